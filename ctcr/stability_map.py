@@ -1,0 +1,260 @@
+"""The exact stability map of a delay system over a box of one or two delays (CTCR).
+
+References
+----------
+N. Olgac, R. Sipahi, IEEE TAC 47(5), 2002 (clustering, invariant root tendency).
+H. Fazelinia, R. Sipahi, N. Olgac, IEEE TAC 52(5), 2007 (building block, spectral delay space).
+A. F. Ergenc, N. Olgac, H. Fazelinia, SIAM J. Control Optim. 46(1), 2007 (Kronecker summation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .counting import line_crossings, segments_of, Segments
+from .errors import ConsistencyError, InputError
+from .kernel import refine, trace_kernel
+from .offspring import offspring_curves
+from .pockets import faces_of
+from .single import SingleDelayMap, count_rhp, single_delay_map
+from .system import DelaySystem, check_delays
+
+__all__ = ["Pocket", "Region", "PointVerdict", "StabilityMap", "stability_map", "check_box"]
+
+TWO_PI = 2.0 * np.pi
+# A point within this distance (seconds, relative to max(1, |tau|)) of a crossing is on the
+# boundary: the crossings are polished to ~1e-12, so 1e-9 leaves three orders of safety.
+BOUNDARY_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Pocket:
+    """A stable region: ``polygon`` exterior vertices, ``holes`` interior rings, ``area``."""
+
+    polygon: np.ndarray
+    holes: tuple
+    area: float
+    point: tuple
+
+
+@dataclass(frozen=True)
+class Region:
+    """A face of the map with its unstable-root count at the interior ``point``."""
+
+    unstable_roots: int
+    area: float
+    point: tuple
+
+
+@dataclass(frozen=True)
+class PointVerdict:
+    tau: tuple
+    unstable_roots: int
+    verdict: str        # "stable" | "unstable" | "boundary"
+
+
+def check_box(box, m: int) -> tuple:
+    """(lo, hi) arrays from [[min, max], ...] with one pair per delay, or an InputError."""
+    try:
+        arr = np.array(box, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("box", box, "must be one [min, max] pair per delay") from None
+    if arr.ndim != 2 or arr.shape != (m, 2):
+        raise InputError("box", box, f"must be {m} [min, max] pair(s), one per delay")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("box", box, "has NaN or infinite entries")
+    if np.any(arr < 0):
+        raise InputError("box", box, "delays must be non-negative")
+    if np.any(arr[:, 0] > arr[:, 1]):
+        raise InputError("box", box, "min is above max")
+    return arr[:, 0].copy(), arr[:, 1].copy()
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """The map of a two-delay system over ``lo <= tau <= hi``."""
+
+    system: DelaySystem
+    lo: np.ndarray
+    hi: np.ndarray
+    unstable_roots_at_origin: int
+    curves: tuple                 # DelayCurve pieces over the counting box [0, hi]
+    regions: tuple
+    pockets: tuple
+    stable_area: float
+    remarks: tuple
+    kernel_grid: int
+    axis: tuple                   # SingleDelayMap along tau1 (tau2 = 0) and along tau2 (tau1 = 0)
+    zero_root: bool
+    segments: Segments = field(repr=False)
+
+    def count(self, tau, path: int = 0):
+        """(unstable roots, on boundary) at ``tau``, carried along axis ``path`` first."""
+        tau = check_delays(tau, 2)
+        if np.any(tau > self.hi * (1 + 1e-12) + 1e-12):
+            raise InputError("tau", tau.tolist(), "lies outside the mapped box")
+        c = path                  # walk along axis c first, then parallel to the other axis
+        o = 1 - c
+        nu, on = self.axis[c].unstable_roots(float(tau[c]), BOUNDARY_TOL)
+        if tau[o] == 0:
+            return nu, on or self.zero_root
+        sc = self.system.scale()
+        lc = line_crossings(self.system.A0, self.system.A, self.segments, c, float(tau[c]), sc)
+        if not lc.converged:
+            raise ConsistencyError(f"crossing polish did not converge on the line tau{c + 1} = "
+                                   f"{tau[c]!r}")
+        tol = BOUNDARY_TOL * max(1.0, float(tau[o]))
+        boundary = on and abs(tau[o]) <= tol
+        for pos, ds in zip(lc.position, lc.ds):
+            if abs(pos - tau[o]) <= tol:
+                boundary = True
+            elif 0 < pos < tau[o]:
+                d = np.sign(ds[o].real)
+                nu += int(2 * d)
+        return nu, boundary or self.zero_root
+
+    def query(self, tau) -> PointVerdict:
+        """Stable, unstable or boundary at ``tau``; both counting paths must agree."""
+        n0, b0 = self.count(tau, 0)
+        n1, b1 = self.count(tau, 1)
+        t = tuple(float(x) for x in np.asarray(tau, float))
+        if b0 or b1:
+            return PointVerdict(t, min(n0, n1), "boundary")
+        if n0 != n1:
+            raise ConsistencyError(f"unstable-root counts at tau = {list(t)} differ between the "
+                                   f"two counting paths ({n0} vs {n1})")
+        if n0 < 0:
+            raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
+        return PointVerdict(t, n0, "stable" if n0 == 0 else "unstable")
+
+
+def _refine_for_box(system, kernel, hi, margin, resolution):
+    """Refine kernel curves until every chord is short in the delay plane of the box."""
+    H = hi + margin
+    h = np.maximum(H / resolution, 1e-9)
+    sc = system.scale()
+
+    def pieces(na, nb, wa, wb):
+        wmin = np.minimum(wa, wb)
+        good = wmin > 1e-9
+        ws = np.where(good, wmin, 1.0)
+        dnu = np.abs(nb - na)
+        dw = np.abs(wb - wa)
+        rel = np.ones(len(wa), bool)
+        for k in range(2):
+            for nu_k, w_k in ((na[:, k], wa), (nb[:, k], wb)):
+                pass
+            up = np.floor((H[k] * ws - np.minimum(na[:, k], nb[:, k])) / TWO_PI)
+            dn = np.ceil((-margin[k] * ws - np.maximum(na[:, k], nb[:, k])) / TWO_PI)
+            rel &= up >= dn
+        step = np.max((dnu / ws[:, None] + H[None, :] * dw[:, None] / ws[:, None]) / h[None, :],
+                      axis=1)
+        return np.where(good & rel, np.minimum(np.ceil(step), 256), 1)
+
+    out = []
+    for cv in kernel.curves:
+        if np.all(cv.omega < 0):
+            continue                   # mirror image of an omega > 0 curve
+        for _ in range(3):
+            new = refine(system.A0, system.A, cv, pieces, sc)
+            if new is cv:
+                break
+            cv = new
+        out.append(cv)
+    return out
+
+
+def stability_map(system: DelaySystem, box, resolution: int = 400):
+    """The exact CTCR map of a one- or two-delay system over ``box``.
+
+    Returns a :class:`ctcr.single.SingleDelayMap` for one delay and a :class:`StabilityMap` for
+    two. ``resolution`` sets the chord length of the drawn curves (box size / resolution); the
+    vertices themselves are exact to Newton accuracy whatever it is.
+    """
+    if not isinstance(system, DelaySystem):
+        raise InputError("system", system, "must be a ctcr.DelaySystem")
+    if system.m > 2:
+        raise InputError("delays", system.m, "the stability map is for one or two delays; "
+                         "query points of systems with more delays with the rightmost-root engine")
+    lo, hi = check_box(box, system.m)
+    if system.m == 1:
+        return single_delay_map(system.A0, system.A[0], lo[0], hi[0], system.scale())
+    A0, (A1, A2) = system.A0, system.A
+    sc = system.scale()
+    remarks = []
+    nu0, on_axis = count_rhp(system.delay_free, sc)
+    zero_root = bool(np.linalg.svd(system.delay_free, compute_uv=False)[-1] <= 1e-12 * max(sc, 1))
+    if zero_root:
+        remarks.append("root at s = 0 for every delay (det(A0 + A1 + A2) = 0): no point is "
+                       "asymptotically stable")
+    elif on_axis:
+        remarks.append("the delay-free system has roots on the imaginary axis")
+    axis = (single_delay_map(A0 + A2, A1, 0.0, hi[0], sc),
+            single_delay_map(A0 + A1, A2, 0.0, hi[1], sc))
+    for k in range(2):
+        if np.linalg.norm(system.A[k]) == 0:
+            remarks.append(f"delay {system.names[k]} does not enter the system: its map is that "
+                           f"of a single delay")
+    margin = 1e-3 * np.maximum(hi - lo, 1e-6) + 1e-9
+    if any(np.linalg.norm(Ak) == 0 for Ak in system.A):
+        curves = _straight_curves(system, axis, hi, margin)
+        grid = 0
+    else:
+        kernel = trace_kernel(A0, A1, A2)
+        remarks.extend(kernel.remarks)
+        grid = kernel.grid
+        refined = _refine_for_box(system, kernel, hi, margin, resolution)
+        curves = offspring_curves(refined, -margin, hi + margin)
+    segs = segments_of(curves)
+    if not curves and nu0 == 0 and not zero_root and not on_axis:
+        remarks.append("no curve in the box: stable over the whole box")
+    partial = StabilityMap(system, lo, hi, nu0, tuple(curves), (), (), 0.0, tuple(remarks), grid,
+                           axis, zero_root, segs)
+    faces = faces_of(curves, lo, hi)
+    regions, stable = [], []
+    for f in faces:
+        p = f.representative_point()
+        n_a, b_a = partial.count((p.x, p.y), 0)
+        n_b, b_b = partial.count((p.x, p.y), 1)
+        if n_a != n_b and not (b_a or b_b):
+            raise ConsistencyError(f"unstable-root counts at {[p.x, p.y]} differ between the two "
+                                   f"counting paths ({n_a} vs {n_b})")
+        if n_a < 0:
+            raise ConsistencyError(f"unstable-root count went negative at {[p.x, p.y]}")
+        regions.append(Region(int(n_a), float(f.area), (p.x, p.y)))
+        if n_a == 0 and not zero_root and not on_axis:
+            stable.append(f)
+    pockets = []
+    if stable:
+        import shapely
+        merged = shapely.get_parts(shapely.union_all(stable))
+        for g in sorted(merged, key=lambda g: -g.area):
+            rp = g.representative_point()
+            pockets.append(Pocket(np.asarray(g.exterior.coords),
+                                  tuple(np.asarray(r.coords) for r in g.interiors),
+                                  float(g.area), (rp.x, rp.y)))
+    total = float(sum(p.area for p in pockets))
+    return StabilityMap(system, lo, hi, nu0, tuple(curves), tuple(regions), tuple(pockets), total,
+                        tuple(remarks), grid, axis, zero_root, segs)
+
+
+def _straight_curves(system, axis, hi, margin):
+    """Curves of a system in which one delay does not appear: straight lines."""
+    from .offspring import DelayCurve
+    curves = []
+    for k in range(2):
+        if np.linalg.norm(system.A[1 - k]) != 0:
+            continue
+        for c in axis[k].crossings:
+            tau = np.zeros((2, 2))
+            tau[:, k] = c.tau
+            tau[:, 1 - k] = [-margin[1 - k], hi[1 - k] + margin[1 - k]]
+            a = np.zeros((2, 2), complex)
+            nu = np.zeros((2, 2))
+            nu[:, k] = c.omega * c.tau
+            nu[:, 1 - k] = c.omega * tau[:, 1 - k]
+            a[:, k] = -c.ds_dtau / (1j * c.omega + c.tau * c.ds_dtau)
+            curves.append(DelayCurve(tau, np.full(2, c.omega), nu, a, (0, 0)))
+    return curves

@@ -1,0 +1,141 @@
+"""Spectral delay space: the matrix M(nu) = A0 + sum_k A_k exp(-i nu_k) and its imaginary eigenvalues.
+
+A delay point tau has a root s = i omega iff M(nu) has the eigenvalue i omega at nu_k = omega tau_k
+(mod 2 pi). Working with nu (the spectral delay space of Fazelinia, Sipahi & Olgac, IEEE TAC 2007)
+turns the search for crossings into a compact problem.
+
+The workhorse is the Kronecker-sum test of DOMAIN.md section 3 (Ergenc, Olgac & Fazelinia,
+SIAM J. Control Optim. 2007; Louisell's and Chen, Gu & Nett's matrix-pencil test for one delay):
+with every z_j but one fixed on the unit circle, M has an eigenvalue on the imaginary axis only if
+
+    z^2 (A_k (x) I) + z [ C (x) I + I (x) conj(C) ] + (I (x) A_k) = 0,   C = A0 + sum_{j != k} A_j z_j
+
+has a unimodular solution z = z_k. That quadratic eigenvalue problem is solved exactly (a
+generalised eigenvalue problem of size 2 n^2: no grid in the unknown phase), and every candidate is
+then checked against the eigenvalues of M and polished.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["m_matrix", "eig_lr", "unimodular_solutions", "imaginary_eigs", "UNIMODULAR_TOL"]
+
+# A computed eigenvalue of the quadratic problem is accepted as unimodular within this distance
+# of the unit circle: eigenvalues of a well-conditioned pencil carry errors of order
+# sqrt(machine eps) at worst (double roots at tangencies), so 1e-6 keeps tangential contacts
+# and is then sharpened by Newton; false candidates are removed by the eigenvalue check.
+UNIMODULAR_TOL = 1e-6
+
+
+def m_matrix(A0, A, nu):
+    """M(nu) for one phase vector ``nu`` of shape (m,) or a stack of shape (P, m)."""
+    nu = np.asarray(nu, dtype=float)
+    z = np.exp(-1j * nu)
+    if nu.ndim == 1:
+        return A0 + sum(Ak * zk for Ak, zk in zip(A, z))
+    M = np.broadcast_to(A0.astype(complex), (nu.shape[0],) + A0.shape).copy()
+    for k, Ak in enumerate(A):
+        M += z[:, k, None, None] * Ak
+    return M
+
+
+def eig_lr(M):
+    """Eigenvalues, right eigenvectors and left eigenvectors (rows, normalised W V = I), batched."""
+    lam, V = np.linalg.eig(M)
+    W = np.linalg.inv(V)
+    return lam, V, W
+
+
+def unimodular_solutions(Ak, C):
+    """Unimodular z with det(z^2 (Ak(x)I) + z (C(x)I + I(x)conj C) + I(x)Ak) = 0.
+
+    Parameters
+    ----------
+    Ak : (n, n) real array, the matrix whose phase is unknown.
+    C : (n, n) complex array, everything else in M.
+
+    Returns
+    -------
+    z : 1-D complex array of the solutions within UNIMODULAR_TOL of the unit circle,
+        projected onto it.
+    """
+    n = C.shape[0]
+    eye = np.eye(n)
+    Q2 = np.kron(Ak, eye)
+    Q1 = np.kron(C, eye) + np.kron(eye, np.conj(C))
+    Q0 = np.kron(eye, Ak)
+    N = n * n
+    # First companion linearisation: [0 I; -Q0 -Q1] - z [I 0; 0 Q2].
+    L = np.zeros((2 * N, 2 * N), dtype=complex)
+    L[:N, N:] = np.eye(N)
+    L[N:, :N] = -Q0
+    L[N:, N:] = -Q1
+    R = np.zeros((2 * N, 2 * N), dtype=complex)
+    R[:N, :N] = np.eye(N)
+    R[N:, N:] = Q2
+    alpha, beta = sla.eig(L, R, right=False, homogeneous_eigvals=True)
+    ok = np.abs(beta) > 1e-12 * np.maximum(np.abs(alpha), 1e-300)
+    z = alpha[ok] / beta[ok]
+    z = z[np.abs(np.abs(z) - 1.0) < UNIMODULAR_TOL]
+    return z / np.abs(z)
+
+
+def imaginary_eigs(M, tol):
+    """Eigenvalues of M within ``tol`` of the imaginary axis (any sign of the imaginary part)."""
+    lam = np.linalg.eigvals(M)
+    return lam[np.abs(lam.real) < tol]
+
+
+def _pick(lam, target):
+    """Index of the eigenvalue of each stacked matrix closest to ``target`` (shape (P,))."""
+    return np.argmin(np.abs(lam - target[:, None]), axis=1)
+
+
+def branch_data(A0, A, nu, target):
+    """At each phase vector, the eigenvalue of M(nu) nearest ``target`` and its sensitivities.
+
+    Returns ``lam`` (P,) and ``a`` (P, m) with a_k = w_k^T A_k z_k v / (w^T v), so that
+    d lambda / d nu_k = -i a_k (first-order eigenvalue perturbation) and, at a root s = i omega,
+    ds/dtau_k = -s a_k / (1 + sum_j tau_j a_j) (Olgac & Sipahi 2002, root tendency).
+    """
+    nu = np.atleast_2d(np.asarray(nu, dtype=float))
+    M = m_matrix(A0, A, nu)
+    lam, V, W = eig_lr(M)
+    idx = _pick(lam, np.asarray(target, dtype=complex).reshape(-1))
+    P = nu.shape[0]
+    rows = np.arange(P)
+    v = V[rows, :, idx]          # (P, n)
+    w = W[rows, idx, :]          # (P, n)
+    z = np.exp(-1j * nu)
+    a = np.empty((P, len(A)), dtype=complex)
+    for k, Ak in enumerate(A):
+        a[:, k] = np.einsum("pi,ij,pj->p", w, Ak, v) * z[:, k]
+    return lam[rows, idx], a
+
+
+def project_to_curve(A0, A, nu, target, scale, iters=8):
+    """Newton projection of phase vectors onto {Re lambda(nu) = 0} along the gradient.
+
+    Minimum-norm Newton steps on the single real equation Re lambda = 0 (for one delay this is
+    plain Newton). Converges quadratically near a simple imaginary eigenvalue.
+
+    Returns ``nu`` (P, m), ``lam`` (P,), ``a`` (P, m) and a boolean ``ok`` (P,) that is False for
+    points that did not converge to |Re lambda| <= 1e-12 * scale.
+    """
+    nu = np.array(np.atleast_2d(nu), dtype=float)
+    target = np.asarray(target, dtype=complex).reshape(-1).copy()
+    for _ in range(iters):
+        lam, a = branch_data(A0, A, nu, target)
+        g = lam.real
+        grad = (-1j * a).real                      # d Re(lambda)/d nu
+        gn = np.sum(grad * grad, axis=1)
+        step = np.where(gn[:, None] > 0, -g[:, None] * grad / np.where(gn > 0, gn, 1)[:, None], 0)
+        nu = nu + step
+        target = 1j * lam.imag
+        if np.all(np.abs(g) <= 1e-13 * scale):
+            break
+    lam, a = branch_data(A0, A, nu, target)
+    ok = np.abs(lam.real) <= 1e-12 * scale
+    return nu, lam, a, ok
