@@ -1,0 +1,57 @@
+"""Plain-data (JSON-ready) views of the map results."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .single import SingleDelayMap
+from .tendency import root_tendency
+
+__all__ = ["map_to_dict"]
+
+
+def _curves_in_box(m):
+    out = []
+    for c in m.curves:
+        inside = np.all((c.tau >= m.lo - 1e-12) & (c.tau <= m.hi + 1e-12), axis=1)
+        if not inside.any():
+            continue
+        idx = np.nonzero(inside)[0]
+        ds = root_tendency(c.tau, c.omega, c.a)
+        for run in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1):
+            out.append({
+                "points": c.tau[run].tolist(),
+                "omega": c.omega[run].tolist(),
+                "tendency": ds[run].real.tolist(),
+            })
+    return out
+
+
+def map_to_dict(m) -> dict:
+    """The documented JSON of ``delaysched map``."""
+    if isinstance(m, SingleDelayMap):
+        return {
+            "delays": 1,
+            "box": [[m.lo, m.hi]],
+            "unstable_roots_at_origin": m.unstable_roots_at_zero,
+            "crossings": [{"tau": c.tau, "omega": c.omega, "direction": c.direction}
+                          for c in m.crossings],
+            "intervals": [{"start": a, "end": b, "unstable_roots": n} for a, b, n in m.intervals],
+            "stable_intervals": [[a, b] for a, b in m.stable_intervals],
+            "stable_length": float(sum(b - a for a, b in m.stable_intervals)),
+            "remarks": list(m.remarks),
+        }
+    return {
+        "delays": 2,
+        "box": [[float(a), float(b)] for a, b in zip(m.lo, m.hi)],
+        "unstable_roots_at_origin": m.unstable_roots_at_origin,
+        "curves": _curves_in_box(m),
+        "pockets": [{"area": p.area, "polygon": p.polygon.tolist(),
+                     "holes": [h.tolist() for h in p.holes], "point": list(p.point)}
+                    for p in m.pockets],
+        "stable_area": m.stable_area,
+        "regions": [{"unstable_roots": r.unstable_roots, "area": r.area, "point": list(r.point)}
+                    for r in m.regions],
+        "kernel_grid": m.kernel_grid,
+        "remarks": list(m.remarks),
+    }

@@ -1,0 +1,1 @@
+"""Sub-commands of ``delaysched`` (one module each, discovered by :mod:`design.cli`)."""

@@ -1,0 +1,43 @@
+"""Argument parsing shared by the sub-commands."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from ctcr.errors import InputError
+
+__all__ = ["parse_floats", "parse_box", "emit_json", "load"]
+
+
+def parse_floats(text: str, field: str, count: int | None = None) -> list:
+    """'a,b,...' as floats, or an InputError naming ``field``."""
+    try:
+        vals = [float(v) for v in str(text).split(",")]
+    except ValueError:
+        raise InputError(field, text, "must be comma-separated numbers") from None
+    if count is not None and len(vals) != count:
+        raise InputError(field, text, f"must have {count} comma-separated numbers")
+    for v in vals:
+        if v != v or v in (float("inf"), float("-inf")):
+            raise InputError(field, text, "has NaN or infinite entries")
+    return vals
+
+
+def parse_box(text: str, m: int) -> list:
+    vals = parse_floats(text, "--box", 2 * m)
+    return [[vals[2 * k], vals[2 * k + 1]] for k in range(m)]
+
+
+def emit_json(data, path=None):
+    """Write ``data`` to ``path`` atomically, or to stdout when ``path`` is None or '-'."""
+    if path in (None, "-"):
+        sys.stdout.write(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    else:
+        from design.atomic import write_json
+        write_json(path, data)
+
+
+def load(problem):
+    from problems.load import load_problem
+    return load_problem(problem)

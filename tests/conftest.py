@@ -1,0 +1,51 @@
+"""Shared fixtures: the paper's plant and cases, seeded random systems."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+@pytest.fixture(scope="session")
+def case_i():
+    from problems.load import load_problem
+    return load_problem("case_i")
+
+
+@pytest.fixture(scope="session")
+def case_ii():
+    from problems.load import load_problem
+    return load_problem("case_ii")
+
+
+@pytest.fixture(scope="session")
+def map_case_ii(case_ii):
+    from ctcr.stability_map import stability_map
+    return stability_map(case_ii.system, case_ii.box_list)
+
+
+@pytest.fixture(scope="session")
+def map_case_i(case_i):
+    from ctcr.stability_map import stability_map
+    return stability_map(case_i.system, case_i.box_list)
+
+
+def run_cli(*argv):
+    """Run the command line in-process: (exit status, stdout, stderr)."""
+    import contextlib
+    import io
+    from design.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(argv))
+        except SystemExit as exc:
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
