@@ -1,0 +1,44 @@
+"""The paper's Figs. 3 and 4, qualitatively, from the printed model (DOMAIN.md section 5)."""
+
+import numpy as np
+import pytest
+
+
+def pocket_of(m, point):
+    from shapely.geometry import Point, Polygon
+    for i, p in enumerate(m.pockets):
+        if Polygon(p.polygon, [h for h in p.holes]).contains(Point(point)):
+            return i
+    return None
+
+
+def test_case_i_has_one_small_pocket_at_the_origin(map_case_i, case_i):
+    m = map_case_i
+    assert m.unstable_roots_at_origin == 0
+    assert len(m.pockets) == 1
+    assert pocket_of(m, case_i.points["P2"]) == 0
+    assert pocket_of(m, case_i.points["P1"]) == 0
+    box_area = 0.3 * 1.5
+    assert m.stable_area < 0.01 * box_area
+    assert m.query(case_i.points["Q"]).verdict == "unstable"      # (0.2, 1.0), as the paper says
+
+
+def test_case_ii_has_a_pocket_at_the_origin_and_one_near_tau2_of_one(map_case_ii, case_ii):
+    m = map_case_ii
+    assert len(m.pockets) == 2
+    origin = pocket_of(m, (0.005, 0.005))
+    assert origin is not None
+    upper = [i for i, p in enumerate(m.pockets) if i != origin]
+    ys = m.pockets[upper[0]].polygon[:, 1]
+    assert ys.min() > 0.8 and ys.max() < 1.3 and ys.min() < 1.0 < ys.max()
+    pts = case_ii.points
+    assert m.query(pts["P1"]).verdict == "stable"
+    assert m.query(pts["P3"]).verdict == "stable"
+    assert m.query(pts["P4"]).verdict == "stable"
+    assert m.query(pts["P6"]).verdict == "unstable"
+    assert m.query(pts["P7"]).verdict == "stable"
+    assert pocket_of(m, pts["P4"]) == pocket_of(m, pts["P7"]) == upper[0]
+
+
+def test_case_ii_is_larger_than_case_i(map_case_i, map_case_ii):
+    assert map_case_ii.stable_area > 20 * map_case_i.stable_area
