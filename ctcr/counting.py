@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .tendency import root_tendency
-from .torus import branch_data
+from .torus import branch_data, project_to_curve
 
 __all__ = ["Segments", "segments_of", "line_crossings", "LineCrossings"]
 
@@ -96,6 +96,14 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
         if np.all(np.abs(F1) <= 1e-13 * scale) and np.all(np.abs(F2) <= 1e-13 * (1 + TWO_PI * np.abs(J[:, c]))):
             break
     lam, a = branch_data(A0, A, nu, target)
+    bad = ~((np.abs(lam.real) <= 1e-10 * scale) & (lam.imag > 0) &
+            (np.abs(nu[:, c] + TWO_PI * J[:, c] - p * lam.imag) <= 1e-9 * (1 + np.abs(J[:, c]))))
+    if bad.any():
+        # Near a turning point of the curve (tangent to the line) Newton may wander: fall back
+        # to bisection along the chord, each trial point projected onto the curve.
+        b = np.nonzero(bad)[0]
+        nb, lb, ab = _bisect(A0, A, seg, idx[b], c, p, scale)
+        nu[b], lam[b], a[b] = nb, lb, ab
     w = lam.imag
     converged = bool(np.all(np.abs(lam.real) <= 1e-10 * scale) and np.all(w > 0))
     tau = np.empty((len(idx), 2))
@@ -109,3 +117,26 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
     keep[1:] = ~((np.abs(np.diff(pos)) < 1e-11 * (1 + np.abs(pos[1:]))) &
                  (np.abs(np.diff(w)) < 1e-9 * (1 + np.abs(w[1:]))))
     return LineCrossings(pos[keep], w[keep], ds[keep], converged)
+
+
+def _bisect(A0, A, seg: Segments, idx, c, p, scale, iters=60):
+    """Crossings of tau_c = p on the chords ``idx`` by bisection along the projected chord."""
+    J = seg.jk[idx]
+    lo_t = np.zeros(len(idx))
+    hi_t = np.ones(len(idx))
+    sign_lo = np.sign(seg.ta[idx, c] - p)
+
+    def at(t):
+        nu = seg.nua[idx] + t[:, None] * (seg.nub[idx] - seg.nua[idx])
+        w = seg.wa[idx] + t * (seg.wb[idx] - seg.wa[idx])
+        nu, lam, a, _ = project_to_curve(A0, A, nu, 1j * w, scale)
+        return nu, lam, a, (nu[:, c] + TWO_PI * J[:, c]) / lam.imag - p
+
+    for _ in range(iters):
+        mid = 0.5 * (lo_t + hi_t)
+        _, _, _, f = at(mid)
+        left = np.sign(f) == sign_lo
+        lo_t = np.where(left, mid, lo_t)
+        hi_t = np.where(left, hi_t, mid)
+    nu, lam, a, _ = at(0.5 * (lo_t + hi_t))
+    return nu, lam, a

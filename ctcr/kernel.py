@@ -76,17 +76,21 @@ def _line_points(A0, A1, A2, fixed, values, scale):
         return np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2), complex)
     nu = np.array(found_nu)
     target = np.array(found_lam)
-    # Newton along the line: only nu_other moves.
-    for _ in range(8):
-        lam, a = branch_data(A0, (A1, A2), nu, target)
-        g = lam.real
-        d = (-1j * a[:, other]).real
-        step = np.where(np.abs(d) > 0, -g / np.where(d != 0, d, 1.0), 0.0)
-        nu[:, other] += step
-        target = 1j * lam.imag
-        if np.all(np.abs(g) <= 1e-13 * scale):
+    # Newton along the line: only nu_other moves; converged points leave the active set.
+    lam = np.empty(len(nu), complex)
+    a = np.empty(nu.shape, complex)
+    active = np.arange(len(nu))
+    for it in range(9):
+        la, aa = branch_data(A0, (A1, A2), nu[active], target[active])
+        lam[active], a[active] = la, aa
+        g = la.real
+        done = np.abs(g) <= 1e-13 * scale
+        active, g, aa, la = active[~done], g[~done], aa[~done], la[~done]
+        if len(active) == 0 or it == 8:
             break
-    lam, a = branch_data(A0, (A1, A2), nu, target)
+        d = (-1j * aa[:, other]).real
+        nu[active, other] += np.where(d != 0, -g / np.where(d != 0, d, 1.0), 0.0)
+        target[active] = 1j * la.imag
     ok = np.abs(lam.real) <= 1e-11 * scale
     nu, lam, a = nu[ok], lam[ok], a[ok]
     nu[:, other] %= TWO_PI

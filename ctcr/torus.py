@@ -126,16 +126,23 @@ def project_to_curve(A0, A, nu, target, scale, iters=8):
     """
     nu = np.array(np.atleast_2d(nu), dtype=float)
     target = np.asarray(target, dtype=complex).reshape(-1).copy()
-    for _ in range(iters):
-        lam, a = branch_data(A0, A, nu, target)
-        g = lam.real
-        grad = (-1j * a).real                      # d Re(lambda)/d nu
-        gn = np.sum(grad * grad, axis=1)
-        step = np.where(gn[:, None] > 0, -g[:, None] * grad / np.where(gn > 0, gn, 1)[:, None], 0)
-        nu = nu + step
-        target = 1j * lam.imag
-        if np.all(np.abs(g) <= 1e-13 * scale):
+    lam = np.empty(len(nu), complex)
+    a = np.empty(nu.shape, complex)
+    active = np.arange(len(nu))
+    for _ in range(iters + 1):
+        if len(active) == 0:
             break
-    lam, a = branch_data(A0, A, nu, target)
+        la, aa = branch_data(A0, A, nu[active], target[active])
+        lam[active], a[active] = la, aa
+        g = la.real
+        done = np.abs(g) <= 1e-13 * scale
+        active, g, aa, la = active[~done], g[~done], aa[~done], la[~done]
+        if len(active) == 0 or _ == iters:
+            break
+        grad = (-1j * aa).real                     # d Re(lambda)/d nu
+        gn = np.sum(grad * grad, axis=1)
+        safe = np.where(gn > 0, gn, 1.0)
+        nu[active] += np.where(gn[:, None] > 0, -g[:, None] * grad / safe[:, None], 0.0)
+        target[active] = 1j * la.imag
     ok = np.abs(lam.real) <= 1e-12 * scale
     return nu, lam, a, ok

@@ -42,3 +42,23 @@ def test_case_ii_has_a_pocket_at_the_origin_and_one_near_tau2_of_one(map_case_ii
 
 def test_case_ii_is_larger_than_case_i(map_case_i, map_case_ii):
     assert map_case_ii.stable_area > 20 * map_case_i.stable_area
+
+
+def test_curve_points_are_roots_to_1e9_seconds(map_case_ii, case_ii):
+    # Independent route: one Newton step on det(Delta(i omega, tau)) = 0 in (omega, tau2) at the
+    # vertices; its size bounds the vertex's distance from the true curve (quadratic convergence).
+    sysm = case_ii.system
+    A0, (A1, A2) = sysm.A0, sysm.A
+    rng = np.random.default_rng(7)
+    verts = [(t, w) for c in map_case_ii.curves for t, w in zip(c.tau, c.omega)]
+    for i in rng.choice(len(verts), size=200, replace=False):
+        (t1, t2), w = verts[i]
+        s = 1j * w
+        e1, e2 = np.exp(-s * t1), np.exp(-s * t2)
+        D = s * np.eye(4) - A0 - A1 * e1 - A2 * e2
+        f = np.linalg.det(D)
+        Di = np.linalg.inv(D)
+        fw = f * np.trace(Di @ (1j * (np.eye(4) + t1 * A1 * e1 + t2 * A2 * e2)))
+        ft = f * np.trace(Di @ (s * A2 * e2))
+        step = np.linalg.solve([[fw.real, ft.real], [fw.imag, ft.imag]], [-f.real, -f.imag])
+        assert abs(step[1]) < 1e-9

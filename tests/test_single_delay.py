@@ -26,7 +26,7 @@ def test_hayes_closed_form(a, b):
     # tau_j = (arccos(-a / b) + 2 pi j) / omega, always destabilising.
     omega = np.sqrt(b * b - a * a)
     tau0 = np.arccos(-a / b) / omega
-    m = single_delay_map([[a]], [[b]], 0.0, tau0 + 4 * np.pi / omega)
+    m = single_delay_map([[a]], [[b]], 0.0, tau0 + 5 * np.pi / omega)
     taus = [c.tau for c in m.crossings]
     assert taus == pytest.approx([tau0 + 2 * np.pi * j / omega for j in range(3)], rel=1e-12)
     assert all(c.omega == pytest.approx(omega, rel=1e-12) for c in m.crossings)
