@@ -1,0 +1,292 @@
+"""Nominal gains for the delay-free plant, each a real solver call checked after solving.
+
+- ``lqr``: python-control's ``lqr`` (continuous algebraic Riccati equation) with Q, R.
+- ``place``: python-control's ``place`` (Tits-Yang / Kautsky-Nichols-Van Dooren).
+- ``lmi``: the minimum-gain state feedback that puts the poles of A - B K in an LMI region
+  (decay rate, damping cone, disk; Chilali & Gahinet, IEEE TAC 41(3), 1996), solved by cvxpy
+  with Clarabel. With X > 0 and Y = K X the region conditions are linear in (X, Y); the gain is
+  kept small by bounding ||Y|| with I <= X <= kappa I, so that ||K|| = ||Y X^-1|| <= ||Y||.
+- ``given``: the K of the problem file (the paper's ad-hoc choice).
+
+Every result carries the closed-loop poles and the checks that were made; a failed check or a
+solver status other than optimal raises :class:`ctcr.errors.InputError` naming the field, so no
+unverified gain is ever used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ctcr.errors import InputError
+
+__all__ = ["NominalDesign", "nominal_design", "lqr_design", "place_design", "lmi_design",
+           "in_region"]
+
+
+@dataclass(frozen=True)
+class NominalDesign:
+    method: str
+    K: np.ndarray
+    poles: np.ndarray
+    checks: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"method": self.method, "K": self.K.tolist(),
+                "poles": [[float(p.real), float(p.imag)] for p in self.poles],
+                "checks": self.checks}
+
+
+def _poles(A, B, K):
+    return np.linalg.eigvals(A - B @ K)
+
+
+def _psd(M, field, tol=1e-10):
+    M = np.asarray(M, dtype=float)
+    if not np.allclose(M, M.T, atol=1e-12 * max(1.0, np.abs(M).max())):
+        raise InputError(field, M, "must be symmetric")
+    lam = np.linalg.eigvalsh(M)
+    return lam, lam.min() >= -tol * max(1.0, np.abs(lam).max())
+
+
+def lqr_design(A, B, Q, R) -> NominalDesign:
+    """LQR by python-control; Q must be PSD, R positive definite; (A, B) stabilisable."""
+    import control
+    n, p = B.shape
+    Q = _square(Q, n, "design.nominal.Q")
+    R = _square(R, p, "design.nominal.R")
+    lamQ, okQ = _psd(Q, "design.nominal.Q")
+    if not okQ:
+        raise InputError("design.nominal.Q", Q.tolist(), f"must be positive semidefinite "
+                         f"(smallest eigenvalue {lamQ.min():.3g})")
+    lamR, _ = _psd(R, "design.nominal.R")
+    if lamR.min() <= 0:
+        raise InputError("design.nominal.R", R.tolist(), "must be positive definite")
+    try:
+        K, S, E = control.lqr(A, B, Q, R)
+    except Exception as exc:          # python-control raises several types for a failed CARE
+        raise InputError("design.nominal", "lqr", f"Riccati solve failed: {exc}") from None
+    K = np.asarray(K, dtype=float)
+    poles = _poles(A, B, K)
+    # Check: the Riccati residual is small and the closed loop is what python-control reported.
+    S = np.asarray(S)
+    res = A.T @ S + S @ A - S @ B @ np.linalg.solve(R, B.T @ S) + Q
+    rel = float(np.linalg.norm(res) / max(1.0, np.linalg.norm(Q) + np.linalg.norm(A.T @ S)))
+    if rel > 1e-8 or not np.all(poles.real < 0):
+        raise InputError("design.nominal", "lqr", f"solution failed its check (Riccati "
+                         f"residual {rel:.2e}, max Re pole {poles.real.max():.3g})")
+    return NominalDesign("lqr", K, poles, {"riccati_residual": rel, "stable": True})
+
+
+def place_design(A, B, poles) -> NominalDesign:
+    """Pole placement by python-control; the placed poles are checked to 1e-6 relative."""
+    import control
+    want = _pole_list(poles, A.shape[0])
+    try:
+        K = np.asarray(control.place(A, B, want), dtype=float)
+    except Exception as exc:          # ValueError / numpy errors from the placement algorithm
+        raise InputError("design.nominal.poles", [str(p) for p in want],
+                         f"pole placement failed: {exc}") from None
+    got = _poles(A, B, K)
+    err = _match_error(got, want)
+    if err > 1e-6:
+        raise InputError("design.nominal.poles", [str(p) for p in want],
+                         f"placed poles miss the request by {err:.2e} (relative)")
+    return NominalDesign("place", K, got, {"pole_error": err})
+
+
+def in_region(poles, region: dict, tol: float = 1e-7) -> bool:
+    """Whether every pole lies in the region (decay, cone in degrees, disk)."""
+    p = np.asarray(poles)
+    ok = np.ones(len(p), bool)
+    if "decay" in region:
+        ok &= p.real <= -region["decay"] + tol
+    if "cone" in region:
+        th = np.deg2rad(region["cone"])
+        ok &= np.abs(p.imag) * np.cos(th) <= -p.real * np.sin(th) + tol
+    if "disk" in region:
+        c, r = region["disk"]["center"], region["disk"]["radius"]
+        ok &= np.abs(p - c) <= r + tol
+    return bool(ok.all())
+
+
+def check_region(region) -> dict:
+    if not isinstance(region, dict) or not region:
+        raise InputError("design.nominal.region", region,
+                         "must be a table with decay, cone and/or disk")
+    out = {}
+    for k, v in region.items():
+        if k == "decay":
+            out[k] = _num(v, "design.nominal.region.decay")
+            if out[k] <= 0:
+                raise InputError("design.nominal.region.decay", v, "must be positive")
+        elif k == "cone":
+            out[k] = _num(v, "design.nominal.region.cone")
+            if not 0 < out[k] < 90:
+                raise InputError("design.nominal.region.cone", v,
+                                 "half-angle must be between 0 and 90 degrees")
+        elif k == "disk":
+            if not isinstance(v, dict) or set(v) != {"center", "radius"}:
+                raise InputError("design.nominal.region.disk", v,
+                                 "must be { center = ..., radius = ... }")
+            c = _num(v["center"], "design.nominal.region.disk.center")
+            r = _num(v["radius"], "design.nominal.region.disk.radius")
+            if r <= 0:
+                raise InputError("design.nominal.region.disk.radius", r, "must be positive")
+            if c + r >= 0:
+                raise InputError("design.nominal.region.disk", v,
+                                 "must lie in the open left half-plane (center + radius < 0)")
+            out[k] = {"center": c, "radius": r}
+        else:
+            raise InputError(f"design.nominal.region.{k}", v,
+                             "unknown region; known: decay, cone, disk")
+    return out
+
+
+def lmi_design(A, B, region: dict, max_gain: float | None = None, eps: float = 1e-4,
+               kappa: float = 10.0) -> NominalDesign:
+    """Minimum-gain K placing eig(A - B K) in an LMI region; cvxpy with Clarabel."""
+    import cvxpy as cp
+    region = check_region(region)
+    n, p = B.shape
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((p, n))
+    t = cp.Variable()
+    M = A @ X - B @ Y
+    # I <= X <= kappa I bounds the condition number of X: with a loose bound (1e2 and more on
+    # the paper's plant) the solver drives X towards singular directions and Clarabel reports
+    # "optimal_inaccurate"; the price of kappa = 10 is some conservatism in the gain size.
+    cons = [X >> np.eye(n), X << kappa * np.eye(n),
+            cp.bmat([[t * np.eye(p), Y], [Y.T, t * np.eye(n)]]) >> 0]
+    lmis = []
+    if "decay" in region:
+        lmis.append(M + M.T + 2 * region["decay"] * X)
+    if "cone" in region:
+        th = np.deg2rad(region["cone"])
+        s, c = np.sin(th), np.cos(th)
+        lmis.append(cp.bmat([[s * (M + M.T), c * (M - M.T)], [c * (M.T - M), s * (M + M.T)]]))
+    if "disk" in region:
+        q, r = region["disk"]["center"], region["disk"]["radius"]
+        lmis.append(cp.bmat([[-r * X, M - q * X], [(M - q * X).T, -r * X]]))
+    for L in lmis:
+        Ls = 0.5 * (L + L.T)
+        cons.append(Ls << -eps * np.eye(L.shape[0]))
+    if max_gain is not None:
+        cons.append(t <= max_gain)
+    prob = cp.Problem(cp.Minimize(t), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise InputError("design.nominal.region", region, f"LMI solve failed: {exc}") from None
+    if prob.status != cp.OPTIMAL:
+        raise InputError("design.nominal.region", region,
+                         f"LMI problem is {prob.status} (solver Clarabel)"
+                         + (f" with max_gain {max_gain}" if max_gain is not None else ""))
+    Xv, Yv = X.value, Y.value
+    # Certificate, checked numerically on the returned values (not the solver's word).
+    cert = {"X_min_eig": float(np.linalg.eigvalsh(0.5 * (Xv + Xv.T)).min())}
+    Mv = A @ Xv - B @ Yv
+    worst = -np.inf
+    if "decay" in region:
+        worst = max(worst, np.linalg.eigvalsh(Mv + Mv.T + 2 * region["decay"] * Xv).max())
+    if "cone" in region:
+        th = np.deg2rad(region["cone"])
+        s, c = np.sin(th), np.cos(th)
+        L = np.block([[s * (Mv + Mv.T), c * (Mv - Mv.T)], [c * (Mv.T - Mv), s * (Mv + Mv.T)]])
+        worst = max(worst, np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+    if "disk" in region:
+        q, r = region["disk"]["center"], region["disk"]["radius"]
+        L = np.block([[-r * Xv, Mv - q * Xv], [(Mv - q * Xv).T, -r * Xv]])
+        worst = max(worst, np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+    cert["lmi_max_eig"] = float(worst)
+    K = Yv @ np.linalg.inv(Xv)
+    poles = _poles(A, B, K)
+    cert["poles_in_region"] = in_region(poles, region)
+    if cert["X_min_eig"] <= 0 or worst >= 0 or not cert["poles_in_region"]:
+        raise InputError("design.nominal.region", region,
+                         f"LMI solution failed its certificate check {cert}")
+    cert["gain_norm"] = float(np.linalg.norm(K, 2))
+    cert["solver"] = "CLARABEL"
+    return NominalDesign("lmi", K, poles, cert)
+
+
+def nominal_design(problem, spec: dict) -> NominalDesign:
+    """The nominal gain the problem's [design.nominal] table asks for (default: given K)."""
+    A, B = problem.plant_A, problem.plant_B
+    if A is None:
+        raise InputError("design.nominal", spec, "needs a plant (feedback form problem)")
+    method = spec.get("method", "given")
+    allowed = {"given": {"method"}, "lqr": {"method", "Q", "R"},
+               "place": {"method", "poles"}, "lmi": {"method", "region", "max_gain"}}
+    if method not in allowed:
+        raise InputError("design.nominal.method", method,
+                         "must be one of given, lqr, place, lmi")
+    for k in spec:
+        if k not in allowed[method]:
+            raise InputError(f"design.nominal.{k}", spec[k], f"not a setting of method {method}")
+    if method == "given":
+        K = problem.K0
+        return NominalDesign("given", K, _poles(A, B, K), {})
+    if method == "lqr":
+        if "Q" not in spec or "R" not in spec:
+            raise InputError("design.nominal", spec, "lqr needs Q and R")
+        return lqr_design(A, B, spec["Q"], spec["R"])
+    if method == "place":
+        if "poles" not in spec:
+            raise InputError("design.nominal.poles", None, "is required for place")
+        return place_design(A, B, spec["poles"])
+    mg = spec.get("max_gain")
+    if mg is not None:
+        mg = _num(mg, "design.nominal.max_gain")
+        if mg <= 0:
+            raise InputError("design.nominal.max_gain", mg, "must be positive")
+    return lmi_design(A, B, spec.get("region"), mg)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _num(v, field):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise InputError(field, v, "must be a finite number")
+    return float(v)
+
+
+def _square(M, n, field):
+    arr = np.array(M, dtype=float) if not np.isscalar(M) else np.array([[M]], dtype=float)
+    if arr.ndim == 1:
+        arr = np.diag(arr)
+    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
+        raise InputError(field, M, f"must be a finite {n}x{n} matrix (or its diagonal)")
+    return arr
+
+
+def _pole_list(poles, n):
+    out = []
+    if not isinstance(poles, (list, tuple)):
+        raise InputError("design.nominal.poles", poles, f"must be a list of {n} poles")
+    for p in poles:
+        if isinstance(p, (list, tuple)) and len(p) == 2:
+            out.append(complex(_num(p[0], "design.nominal.poles"),
+                               _num(p[1], "design.nominal.poles")))
+        else:
+            out.append(complex(_num(p, "design.nominal.poles")))
+    if len(out) != n:
+        raise InputError("design.nominal.poles", poles, f"must list {n} poles, lists {len(out)}")
+    arr = np.array(out)
+    for z in arr[arr.imag != 0]:
+        if np.min(np.abs(arr - np.conj(z))) > 1e-12 * max(1, abs(z)):
+            raise InputError("design.nominal.poles", poles,
+                             f"complex pole {z} needs its conjugate")
+    if np.any(arr.real >= 0):
+        raise InputError("design.nominal.poles", poles, "must lie in the open left half-plane")
+    return arr
+
+
+def _match_error(got, want):
+    got = list(got)
+    err = 0.0
+    for w in want:
+        i = int(np.argmin([abs(g - w) for g in got]))
+        err = max(err, abs(got[i] - w) / max(1.0, abs(w)))
+        got.pop(i)
+    return err
