@@ -16,7 +16,8 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-__all__ = ["CartPendulumParameters", "linear_model", "STATE_NAMES", "INPUT_NAMES"]
+__all__ = ["CartPendulumParameters", "linear_model", "nonlinear_dynamics", "STATE_NAMES",
+           "INPUT_NAMES"]
 
 STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
 INPUT_NAMES = ("I1", "I2")
@@ -78,3 +79,69 @@ def linear_model(p: CartPendulumParameters = CartPendulumParameters()):
     B = np.zeros((4, 2))
     B[2:, :] = Minv @ actuation
     return A, B
+
+
+def nonlinear_dynamics(p: CartPendulumParameters = CartPendulumParameters(), *,
+                       coulomb: bool = True, velocity_scale=(1e-3, 1e-3)):
+    """The right-hand side of the nonlinear model, paper eqs. (1)-(2), as a fast scalar function.
+
+    .. math::
+
+        (M + m) x'' + m l \\cos\\theta\\, \\theta'' - m l \\theta'^2 \\sin\\theta + F_{fric} = F
+        = K_{T1} I_1 / r
+
+        (I + m l^2) \\theta'' + T_{fric} + m l \\cos\\theta\\, x'' + m g l \\sin\\theta = T
+        = K_{T2} I_2
+
+    with ``F_fric = b x' + b0 sgn(x')`` and ``T_fric = c theta' + c0 sgn(theta')`` (eq. (5) for
+    F and T, with the misprinted K_r read as K_T; DOMAIN.md section 1). The 2x2 mass matrix is
+    inverted in closed form; its determinant ``(M+m)(I+ml^2) - (ml cos theta)^2`` is positive
+    for every theta because ``I > 0``.
+
+    Coulomb friction: ``sgn(v)`` is replaced by ``tanh(v / v_s)`` with the velocity scale
+    ``velocity_scale = (v_s for x' in m/s, v_s for theta' in rad/s)``. The regularised force is
+    smooth, so a fixed-step integrator keeps its order across velocity reversals; the price is a
+    creep velocity of at most about ``3 v_s`` while the force is below the breakaway level
+    (``atanh(0.995) = 3``). The default 1e-3 is far below what the rig can observe: the x encoder
+    resolves 23 um per 1 ms sample (0.023 m/s) and the theta encoder 1.5e-3 rad per sample
+    (1.5 rad/s). The stiffest linearised rate it introduces is ``b0 / v_s`` divided by the
+    effective cart mass, about 260 1/s for the printed parameters.
+
+    Parameters
+    ----------
+    p : CartPendulumParameters
+    coulomb : bool
+        ``False`` drops the Coulomb terms (b0, c0); the viscous terms b, c always stay (they are
+        part of the linear model's A).
+    velocity_scale : (float, float)
+        Regularisation scales ``v_s`` of ``sgn(x')`` and ``sgn(theta')``.
+
+    Returns
+    -------
+    callable
+        ``f(x, theta, x_dot, theta_dot, I1, I2) -> (x_dot, theta_dot, x_ddot, theta_ddot)``,
+        plain floats in and out.
+    """
+    import math
+    vs1, vs2 = (float(v) for v in velocity_scale)
+    if not (vs1 > 0 and vs2 > 0 and math.isfinite(vs1) and math.isfinite(vs2)):
+        from ctcr.errors import InputError
+        raise InputError("velocity_scale", velocity_scale, "must be two positive numbers")
+    M11 = p.M + p.m
+    M22 = p.inertia + p.m * p.l ** 2
+    ml = p.m * p.l
+    mgl = p.m * p.g * p.l
+    b, c = p.b, p.c
+    b0, c0 = (p.b0, p.c0) if coulomb else (0.0, 0.0)
+    kF, kT = p.K_T1 / p.r, p.K_T2
+    cos, sin, tanh = math.cos, math.sin, math.tanh
+
+    def f(x, th, v, w, I1, I2):
+        ct, st = cos(th), sin(th)
+        r1 = kF * I1 - b * v - b0 * tanh(v / vs1) + ml * w * w * st
+        r2 = kT * I2 - c * w - c0 * tanh(w / vs2) - mgl * st
+        m12 = ml * ct
+        det = M11 * M22 - m12 * m12
+        return v, w, (M22 * r1 - m12 * r2) / det, (M11 * r2 - m12 * r1) / det
+
+    return f

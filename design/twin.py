@@ -1,0 +1,740 @@
+"""The digital twin of the seed paper's rig (section V): a sampled-data simulation.
+
+Plant
+    The nonlinear cart-pendulum of eqs. (1)-(2) with viscous and Coulomb friction on the cart and
+    the hub, driven in current mode (eq. (5): F = K_T1 I1 / r, T = K_T2 I2); see
+    :func:`problems.cart_pendulum.nonlinear_dynamics`. Coulomb friction's ``sgn(v)`` is
+    regularised as ``tanh(v / v_s)`` with ``v_s = 1e-3`` (m/s on the cart, rad/s on the hub),
+    twenty times below the smallest velocity the encoders can resolve in one sample (23 um/ms);
+    the right-hand side is then smooth within each sample, which an event-based stick-slip model
+    would buy at the price of root-finding on every reversal (four per second here) for a creep
+    (< 3 v_s while stuck) the controller cannot see.
+
+Integration
+    Between two samples the current is held (zero-order hold), so the plant is an autonomous,
+    smooth ODE over each 1 ms interval. It is integrated with the classical fourth-order
+    Runge-Kutta method, ``substeps`` equal steps per sample (default 4, h = 0.25 ms), written on
+    plain floats. Why not ``solve_ivp`` per sample: 10,000 calls of a few hundred microseconds
+    each miss the 1 s budget for 10 s of simulated time; one call over the whole run is
+    impossible because the input jumps at every sample. The fixed step is safe: the stiffest
+    rate of the plant is the regularised Coulomb slope, about 260 1/s, so ``h lambda = 0.065``
+    is far inside RK4's stability interval (2.78), and the local error O((h lambda)^5) is
+    negligible; ``tests/test_twin.py`` checks the states against ``solve_ivp`` (DOP853,
+    rtol 1e-11) restarted at every sample with the same held inputs.
+
+Controller (as the rig runs it)
+    At every sample ``t_k = k Ts`` (Ts = 1 ms) the encoders are read (quantised to 23 um on x and
+    2 pi / 4096 rad on theta, rounding to the nearest count), velocities come from a filtered
+    differentiator (backward difference through a first-order low-pass of bandwidth
+    ``differentiator_bandwidth`` Hz, discretised exactly: ``v_k = v_{k-1} + a (dy/Ts - v_{k-1})``,
+    ``a = 1 - exp(-2 pi f_c Ts)``), and the error ``e_k = X_d(t_k) - X_meas(t_k)`` (eq. (9)) is
+    pushed into a buffer. The current applied over ``[t_j, t_j+1)`` is
+
+        I_in(t_j) = I_d(t_j) + sum_lines K_line e_line(t_j - n_line Ts)          (eqs. (9), (10))
+
+    with ``n_line = round(tau_line / Ts)`` the TOTAL delay of the line in samples: the inherent
+    loop delay (5 samples, sensing to actuation) plus the hold buffer (``n_line - 5`` samples)
+    that delay scheduling adds. The feedforward ``I_d = B_low^-1 (X_d''_low - A_low X_d)``
+    (eq. (7), DOMAIN.md section 1) is known in advance and evaluated at the actuation instant,
+    so the error dynamics are those of eq. (10) up to sampling: the zero-order hold adds on
+    average half a sample of delay to every line, the differentiator about ``Ts/2 + 1/(2 pi f_c)``
+    to the velocity lines. Before the first sample the buffers hold the first measured error
+    (the constant initial function of the delay equation).
+
+Divergence
+    The run stops with status ``"diverged"`` as soon as a tracking error leaves the rig's range
+    (|x_d - x| > ``limit_x``, default 0.5 m, the half-length of a typical track; |theta_d - theta|
+    > ``limit_theta``, default 1 rad, far outside the small-angle range the linear analysis
+    assumes) or a state stops being finite; the verdict names the time and the signal.
+
+References
+----------
+N. Olgac, ..., "Full-state feedback control design with 'delay scheduling' for cart-and-pendulum
+dynamics" (the seed paper): eqs. (1)-(2), (5), (7), (9), (10), (14), (15) and section V.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ctcr.errors import InputError
+from problems.cart_pendulum import nonlinear_dynamics
+
+from .scenarios import Impulse, Reference, Scenario, make_scenario
+
+__all__ = ["TwinSettings", "DelayRealisation", "TrackingMetrics", "EnvelopeFit",
+           "DisturbanceMetrics", "TwinResult", "realise_delays", "simulate", "run_twin",
+           "envelope_decay", "settings_from_problem"]
+
+STATUS_COMPLETED = "completed"
+STATUS_DIVERGED = "diverged"
+
+
+def _num(value, field_name, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(field_name, value, "must be a finite number")
+    if positive and value <= 0:
+        raise InputError(field_name, value, "must be positive")
+    if nonneg and value < 0:
+        raise InputError(field_name, value, "must not be negative")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class TwinSettings:
+    """How faithful the twin is, and how its metrics are taken.
+
+    Parameters
+    ----------
+    friction : bool
+        Coulomb friction (b0, c0) on; viscous friction (b, c) is always in (it is in A).
+    quantisation : bool
+        Encoder quantisation on.
+    x_resolution : float
+        Cart encoder resolution, m (23 um, section V).
+    theta_counts : int
+        Pendulum encoder counts per revolution (4096, i.e. 0.088 degrees).
+    differentiator_bandwidth : float
+        Bandwidth of the filtered differentiator, Hz. The default 50 Hz is about twenty times
+        the fastest closed-loop mode of case I at zero delay (|s| = 17.6 rad/s = 2.8 Hz), "much
+        larger than the bandwidth of the system" as the paper asks, while one theta count
+        (1.5e-3 rad) in one sample makes a velocity spike of only 0.4 rad/s after the filter.
+    friction_velocity_scale : (float, float)
+        ``v_s`` of the ``tanh`` regularisation of ``sgn`` (m/s, rad/s).
+    substeps : int
+        RK4 steps per sample.
+    transient : float
+        Start-up time (s) excluded from the tracking metrics.
+    settle_band : float
+        Settling: the disturbance response stays within this fraction of its peak.
+    fit_start : float
+        The envelope fit of the decay starts this long (s) after the end of the impulse, so that
+        modes faster than the dominant one have died out.
+    fit_floor : float
+        Envelope peaks below this fraction (default 1e-2, 40 dB) of the largest one are left
+        out. The response is taken on the true plant state, where quantisation and friction
+        leave a noise floor near 1e-3 of the peak (measured at P3 and P4 of case II; a floor
+        flattens the fitted envelope), so 40 dB keeps a decade of margin; on the rig the
+        encoders would end the fit at a few counts instead.
+    limit_x, limit_theta : float
+        Divergence thresholds on the tracking errors (m, rad).
+    start : str
+        ``"reference"``: the plant starts on the reference (position and velocity);
+        ``"rest"``: at rest at the origin.
+    """
+
+    friction: bool = True
+    quantisation: bool = True
+    x_resolution: float = 23e-6
+    theta_counts: int = 4096
+    differentiator_bandwidth: float = 50.0
+    friction_velocity_scale: tuple = (1e-3, 1e-3)
+    substeps: int = 4
+    transient: float = 2.0
+    settle_band: float = 0.05
+    fit_start: float = 1.0
+    fit_floor: float = 1e-2
+    limit_x: float = 0.5
+    limit_theta: float = 1.0
+    start: str = "reference"
+
+    def __post_init__(self):
+        pre = "simulation."
+        for name in ("friction", "quantisation"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(pre + name, getattr(self, name), "must be true or false")
+        _num(self.x_resolution, pre + "x_resolution", positive=True)
+        tc = self.theta_counts
+        if isinstance(tc, bool) or not isinstance(tc, int) or tc <= 0:
+            raise InputError(pre + "theta_counts", tc, "must be a positive integer")
+        _num(self.differentiator_bandwidth, pre + "differentiator_bandwidth", positive=True)
+        vs = self.friction_velocity_scale
+        if not isinstance(vs, (tuple, list)) or len(vs) != 2:
+            raise InputError(pre + "friction_velocity_scale", vs, "must be two positive numbers")
+        object.__setattr__(self, "friction_velocity_scale",
+                           tuple(_num(v, pre + "friction_velocity_scale", positive=True)
+                                 for v in vs))
+        ss = self.substeps
+        if isinstance(ss, bool) or not isinstance(ss, int) or not 1 <= ss <= 1000:
+            raise InputError(pre + "substeps", ss, "must be an integer in 1..1000")
+        _num(self.transient, pre + "transient", nonneg=True)
+        band = _num(self.settle_band, pre + "settle_band", positive=True)
+        if band >= 1:
+            raise InputError(pre + "settle_band", band, "must be below 1")
+        _num(self.fit_start, pre + "fit_start", nonneg=True)
+        fl = _num(self.fit_floor, pre + "fit_floor", positive=True)
+        if fl >= 1:
+            raise InputError(pre + "fit_floor", fl, "must be below 1")
+        _num(self.limit_x, pre + "limit_x", positive=True)
+        _num(self.limit_theta, pre + "limit_theta", positive=True)
+        if self.start not in ("reference", "rest"):
+            raise InputError(pre + "start", self.start, "must be 'reference' or 'rest'")
+
+    @property
+    def theta_resolution(self) -> float:
+        return 2.0 * math.pi / self.theta_counts
+
+    def as_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["friction_velocity_scale"] = list(self.friction_velocity_scale)
+        return d
+
+
+_SIM_KEYS = {f.name for f in fields(TwinSettings)} | {"duration", "impulse"}
+
+
+def settings_from_problem(problem, **overrides):
+    """Settings from the problem's optional ``[simulation]`` table, then ``overrides``.
+
+    Keys: every :class:`TwinSettings` field, ``duration`` (s) and an ``impulse`` table
+    (``amplitude``, ``width``, ``time``). Returns ``(settings, duration or None, impulse dict or
+    None)``; an unknown key or a bad value is an :class:`InputError` naming ``simulation.KEY``.
+    """
+    raw = dict(getattr(problem, "simulation", {}) or {})
+    for key in raw:
+        if key not in _SIM_KEYS:
+            raise InputError(f"simulation.{key}", raw[key],
+                             f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}")
+    duration = raw.pop("duration", None)
+    if duration is not None:
+        duration = _num(duration, "simulation.duration", positive=True)
+    impulse = raw.pop("impulse", None)
+    if impulse is not None and not isinstance(impulse, dict):
+        raise InputError("simulation.impulse", impulse, "must be a table")
+    if "friction_velocity_scale" in raw and isinstance(raw["friction_velocity_scale"], list):
+        raw["friction_velocity_scale"] = tuple(raw["friction_velocity_scale"])
+    raw.update(overrides)
+    return TwinSettings(**raw), duration, impulse
+
+
+# ---------------------------------------------------------------------------------------- delays
+@dataclass(frozen=True)
+class DelayRealisation:
+    """A delay point as the rig realises it: whole samples, inherent part plus hold buffer.
+
+    ``requested`` is the total delay per line (s), ``samples`` its rounding to the sample grid,
+    ``realised = samples * sample_period``, ``hold_samples = samples - inherent_samples`` the
+    hold buffer, ``rounding = realised - requested``.
+    """
+
+    requested: tuple
+    realised: tuple
+    samples: tuple
+    inherent_samples: tuple
+    hold_samples: tuple
+    rounding: tuple
+    sample_period: float
+
+    @property
+    def rounded(self) -> bool:
+        """True when some requested delay was not a whole number of samples."""
+        return any(abs(r) > 1e-12 for r in self.rounding)
+
+    def as_dict(self) -> dict:
+        return {"requested_s": list(self.requested), "realised_s": list(self.realised),
+                "samples": list(self.samples), "inherent_samples": list(self.inherent_samples),
+                "hold_samples": list(self.hold_samples), "rounding_s": list(self.rounding),
+                "rounded": self.rounded, "sample_period_s": self.sample_period}
+
+
+def realise_delays(problem, tau, field_name: str = "tau") -> DelayRealisation:
+    """Round the total delays ``tau`` to the problem's sample grid and split off the inherent part.
+
+    A delay shorter than the inherent delay of its line cannot be realised by a hold buffer
+    (delay scheduling only prolongs): :class:`InputError` naming ``field_name``.
+    """
+    m = problem.system.m
+    try:
+        arr = np.array(tau, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(field_name, tau, "must be a list of numbers") from None
+    if arr.size != m:
+        raise InputError(field_name, tau, f"must have one delay per line ({m}), has {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(field_name, tau, "has NaN or infinite entries")
+    ts = problem.sample_period if problem.sample_period is not None else 1e-3
+    inherent = problem.inherent if problem.inherent is not None else (0.0,) * m
+    for k, (t, i) in enumerate(zip(arr, inherent)):
+        if t < i - 1e-12:
+            name = problem.system.names[k]
+            raise InputError(field_name, tau.tolist() if isinstance(tau, np.ndarray) else tau,
+                             f"{name} = {t:g} s is shorter than the inherent delay {i:g} s of "
+                             "its line; a hold buffer can only prolong a delay")
+    samples = tuple(int(round(t / ts)) for t in arr)
+    inh = tuple(int(round(i / ts)) for i in inherent)
+    realised = tuple(n * ts for n in samples)
+    return DelayRealisation(requested=tuple(float(t) for t in arr), realised=realised,
+                            samples=samples, inherent_samples=inh,
+                            hold_samples=tuple(n - i for n, i in zip(samples, inh)),
+                            rounding=tuple(r - t for r, t in zip(realised, arr)),
+                            sample_period=float(ts))
+
+
+# ---------------------------------------------------------------------------------------- metrics
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """Peak and RMS tracking errors over ``window`` (s), in m (x) and rad (theta)."""
+
+    window: tuple
+    peak_x: float
+    rms_x: float
+    peak_theta: float
+    rms_theta: float
+
+    def as_dict(self) -> dict:
+        return {"window_s": list(self.window), "peak_x_m": self.peak_x, "rms_x_m": self.rms_x,
+                "peak_theta_rad": self.peak_theta, "rms_theta_rad": self.rms_theta,
+                "peak_theta_deg": math.degrees(self.peak_theta),
+                "rms_theta_deg": math.degrees(self.rms_theta)}
+
+
+@dataclass(frozen=True)
+class EnvelopeFit:
+    """Decay rate of an oscillation's envelope: ``log|peak_i| ~ intercept - rate * t_i``.
+
+    ``rate`` is in 1/s (positive: decaying), to be compared with ``-Re s_dominant``;
+    ``time_constant = 1 / rate`` is the paper's gamma of eq. (15). ``ok`` is False (with a
+    ``reason``) when fewer than three peaks stand above the noise floor.
+    """
+
+    ok: bool
+    rate: float | None
+    intercept: float | None
+    r_squared: float | None
+    n_peaks: int
+    window: tuple
+    reason: str = ""
+
+    @property
+    def time_constant(self) -> float | None:
+        if not self.ok or self.rate is None or self.rate <= 0:
+            return None
+        return 1.0 / self.rate
+
+    def as_dict(self) -> dict:
+        return {"ok": self.ok, "rate_per_s": self.rate, "time_constant_s": self.time_constant,
+                "intercept": self.intercept, "r_squared": self.r_squared,
+                "n_peaks": self.n_peaks, "window_s": list(self.window), "reason": self.reason}
+
+
+def envelope_decay(t, r, t_start: float, t_end: float | None = None, floor: float = 0.02,
+                   abs_floor: float = 0.0) -> EnvelopeFit:
+    """Fit the decay rate of the envelope of an oscillating signal ``r(t)``.
+
+    The envelope is sampled by the largest ``|r|`` of every half-cycle (the stretch between two
+    sign changes) that starts after ``t_start``; a half-cycle maximum is a point of the envelope
+    of a decaying oscillation up to a phase error that shrinks with the damping ratio. The peaks
+    above ``max(floor * largest peak, abs_floor)`` are fitted by least squares as
+    ``log|peak| = c - rate t``. For a response dominated by one root pair ``s = -sigma +- i w``
+    the envelope is ``C exp(-sigma t)``, so ``rate`` estimates ``-Re s_dominant`` (eq. (15));
+    a subdominant pair biases it by about ``(sigma_2 - sigma_1)`` times its relative amplitude.
+    """
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+    t_end = float(t[-1]) if t_end is None else float(t_end)
+    sel = (t >= t_start) & (t <= t_end)
+    tt, rr = t[sel], r[sel]
+    window = (float(t_start), float(t_end))
+    if tt.size < 3:
+        return EnvelopeFit(False, None, None, None, 0, window, "no samples in the fit window")
+    sign = np.sign(rr)
+    change = np.nonzero(sign[1:] * sign[:-1] < 0)[0] + 1
+    bounds = np.concatenate([[0], change, [rr.size]])
+    pk_t, pk_v = [], []
+    # the first and last stretches are cut by the window: their maxima are not envelope points
+    for a, b in zip(bounds[1:-2], bounds[2:-1]):
+        if b - a < 1:
+            continue
+        j = a + int(np.argmax(np.abs(rr[a:b])))
+        pk_t.append(tt[j])
+        pk_v.append(abs(rr[j]))
+    if len(pk_v) < 3:
+        return EnvelopeFit(False, None, None, None, len(pk_v), window,
+                           "fewer than three half-cycles in the fit window")
+    pk_t, pk_v = np.array(pk_t), np.array(pk_v)
+    keep = pk_v >= max(floor * pk_v.max(), abs_floor)
+    # past the last peak above the floor the envelope is noise; peaks under the floor before it
+    # are the troughs of a beat between two modes and are left out too
+    if keep.any():
+        keep[int(np.nonzero(keep)[0][-1]) + 1:] = False
+    pk_t, pk_v = pk_t[keep], pk_v[keep]
+    if pk_v.size < 3:
+        return EnvelopeFit(False, None, None, None, int(pk_v.size), window,
+                           "fewer than three envelope peaks above the noise floor")
+    y = np.log(pk_v)
+    slope, icpt = np.polyfit(pk_t, y, 1)
+    resid = y - (icpt + slope * pk_t)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(resid ** 2)) / ss if ss > 0 else 1.0
+    return EnvelopeFit(True, float(-slope), float(icpt), r2, int(pk_v.size),
+                       (float(pk_t[0]), float(pk_t[-1])))
+
+
+@dataclass(frozen=True)
+class DisturbanceMetrics:
+    """The response to the impulse: disturbed run minus the same run without the impulse.
+
+    Peaks in m and rad; settling times (s after the impulse's start) are the last time the
+    response exceeds ``band`` times its peak, ``None`` when it has not settled by the end of the
+    run; decay fits per signal. ``decay_rate`` is the smaller of the two fitted rates: every
+    mode decays at least as fast as the dominant one, so a signal in which faster modes still
+    take part shows a larger apparent rate, and the slower envelope is the better estimate of
+    ``-Re s_dominant`` (at P4 of case II the cart error is still mixed with the pair at
+    -0.153 +- 6.37i after 40 s, the pendulum error follows the dominant -0.093 +- 3.00i).
+    ``time_constant`` is its inverse, gamma of eq. (15).
+    """
+
+    impulse_time: float
+    impulse_width: float
+    band: float
+    peak_x: float
+    peak_theta: float
+    settling_x: float | None
+    settling_theta: float | None
+    decay_x: EnvelopeFit
+    decay_theta: EnvelopeFit
+
+    @property
+    def settling_time(self) -> float | None:
+        if self.settling_x is None or self.settling_theta is None:
+            return None
+        return max(self.settling_x, self.settling_theta)
+
+    @property
+    def decay_rate(self) -> float | None:
+        rates = [f.rate for f in (self.decay_x, self.decay_theta) if f.ok]
+        return min(rates) if rates else None
+
+    @property
+    def time_constant(self) -> float | None:
+        rate = self.decay_rate
+        return 1.0 / rate if rate is not None and rate > 0 else None
+
+    def as_dict(self) -> dict:
+        return {"impulse_time_s": self.impulse_time, "impulse_width_s": self.impulse_width,
+                "settle_band": self.band, "peak_x_m": self.peak_x,
+                "peak_theta_rad": self.peak_theta, "settling_x_s": self.settling_x,
+                "settling_theta_s": self.settling_theta, "settling_time_s": self.settling_time,
+                "decay_rate_per_s": self.decay_rate,
+                "time_constant_s": self.time_constant,
+                "decay_x": self.decay_x.as_dict(), "decay_theta": self.decay_theta.as_dict()}
+
+
+def _settling(t, r, t0, band):
+    sel = t >= t0
+    tt, rr = t[sel], np.abs(r[sel])
+    peak = float(rr.max()) if rr.size else 0.0
+    if peak == 0.0:
+        return peak, 0.0
+    above = np.nonzero(rr > band * peak)[0]
+    last = int(above[-1])
+    if last >= rr.size - 1:
+        return peak, None
+    return peak, float(tt[last + 1] - t0)
+
+
+# ---------------------------------------------------------------------------------------- result
+def _frozen(a):
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class TwinResult:
+    """One run of the twin: time series (SI units), the delays realised, status and metrics.
+
+    ``state`` is the true plant state [x, theta, x', theta'] at the samples, ``measured`` what
+    the controller saw (quantised, differentiated), ``reference`` X_d, ``error = X_d - state``,
+    ``current`` [I1, I2] as held over each sample (the last row repeats the one before), and for
+    the impulse scenario ``response`` = error minus the error of the undisturbed run.
+    """
+
+    problem: str
+    scenario: Scenario
+    settings: TwinSettings
+    delays: DelayRealisation
+    duration: float
+    status: str
+    verdict: str
+    diverged_at: float | None
+    t: np.ndarray
+    state: np.ndarray
+    measured: np.ndarray
+    reference: np.ndarray
+    current: np.ndarray
+    error: np.ndarray
+    response: np.ndarray | None = None
+    tracking: TrackingMetrics | None = None
+    disturbance: DisturbanceMetrics | None = None
+
+    @property
+    def diverged(self) -> bool:
+        return self.status == STATUS_DIVERGED
+
+    def as_dict(self) -> dict:
+        """Plain data for JSON (no time series)."""
+        return {"problem": self.problem, "scenario": self.scenario.as_dict(),
+                "duration_s": self.duration, "status": self.status, "verdict": self.verdict,
+                "diverged_at_s": self.diverged_at, "delays": self.delays.as_dict(),
+                "settings": self.settings.as_dict(),
+                "tracking": None if self.tracking is None else self.tracking.as_dict(),
+                "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
+                "samples": int(self.t.size)}
+
+    def csv_text(self) -> str:
+        """The time series as CSV with a header naming each column and its unit."""
+        cols = [("t_s", self.t), ("x_m", self.state[:, 0]), ("theta_rad", self.state[:, 1]),
+                ("x_dot_m_s", self.state[:, 2]), ("theta_dot_rad_s", self.state[:, 3]),
+                ("x_d_m", self.reference[:, 0]), ("theta_d_rad", self.reference[:, 1]),
+                ("e_x_m", self.error[:, 0]), ("e_theta_rad", self.error[:, 1]),
+                ("x_meas_m", self.measured[:, 0]), ("theta_meas_rad", self.measured[:, 1]),
+                ("I1_A", self.current[:, 0]), ("I2_A", self.current[:, 1])]
+        if self.response is not None:
+            cols += [("response_x_m", self.response[:, 0]),
+                     ("response_theta_rad", self.response[:, 1])]
+        buf = io.StringIO()
+        buf.write(",".join(c for c, _ in cols) + "\n")
+        np.savetxt(buf, np.column_stack([v for _, v in cols]), delimiter=",", fmt="%.10g")
+        return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------------------- the run
+@dataclass(frozen=True)
+class _Run:
+    status: str
+    verdict: str
+    diverged_at: float | None
+    t: np.ndarray
+    state: np.ndarray
+    measured: np.ndarray
+    reference: np.ndarray
+    current: np.ndarray
+    impulse_samples: tuple = field(default=(0, 0))
+
+
+def _delay_terms(problem, delays: DelayRealisation):
+    """The nonzero gain entries as (input row, state column, gain, delay in samples)."""
+    K = np.asarray(problem.K, dtype=float)
+    p, n = K.shape
+    nd = np.zeros((p, n), dtype=int)
+    for k, group in enumerate(problem.lines):
+        for i in group:
+            if problem.line_kind == "measurement":
+                nd[:, i] = delays.samples[k]
+            else:
+                nd[i, :] = delays.samples[k]
+    return [(r, i, float(K[r, i]), int(nd[r, i]))
+            for r in range(p) for i in range(n) if K[r, i] != 0.0]
+
+
+def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: float,
+             settings: TwinSettings, impulse: Impulse | None = None, initial=None) -> _Run:
+    """One closed-loop run of the sampled-data rig; see the module docstring for the model."""
+    params = problem.parameters
+    ts = delays.sample_period
+    nsteps = int(round(duration / ts))
+    tgrid = np.arange(nsteps + 1) * ts
+    Xd, accd = reference.states(tgrid)
+    A, B = np.asarray(problem.plant_A), np.asarray(problem.plant_B)
+    # eq. (7): X_d' = A X_d + B I_d on the lower (acceleration) rows, B_low invertible
+    Id = np.linalg.solve(B[2:, :], (accd - Xd @ A[2:, :].T).T).T
+    dist = np.zeros(nsteps + 1)
+    k0 = kw = 0
+    if impulse is not None:
+        k0 = int(round(impulse.time / ts))
+        kw = max(1, int(round(impulse.width / ts)))
+        dist[k0:k0 + kw] = impulse.amplitude / params.K_T1       # extra current on I1
+    Id[:, 0] += dist
+    f = nonlinear_dynamics(params, coulomb=settings.friction,
+                           velocity_scale=settings.friction_velocity_scale)
+    terms = _delay_terms(problem, delays)
+    if initial is None:
+        X0 = Xd[0] if settings.start == "reference" else np.zeros(4)
+    else:
+        X0 = np.asarray(initial, dtype=float).reshape(4)
+    x, th, v, w = (float(c) for c in X0)
+    quant = settings.quantisation
+    qx, qt = settings.x_resolution, settings.theta_resolution
+    a = 1.0 - math.exp(-2.0 * math.pi * settings.differentiator_bandwidth * ts)
+    lim_x, lim_t = settings.limit_x, settings.limit_theta
+    nsub = settings.substeps
+    h = ts / nsub
+    hh, h6 = 0.5 * h, h / 6.0
+    # the differentiator starts as if it had been running at the initial velocity
+    xm = qx * round(x / qx) if quant else x
+    tm = qt * round(th / qt) if quant else th
+    xm_prev, tm_prev = xm - v * ts, tm - w * ts
+    vm, wm = v, w
+    xd_rows = Xd.tolist()
+    id_rows = Id.tolist()
+    hist = []
+    e0 = None
+    states, meas, cur = [], [], []
+    status, verdict, t_div = STATUS_COMPLETED, "completed without divergence", None
+    for k in range(nsteps + 1):
+        xm = qx * round(x / qx) if quant else x
+        tm = qt * round(th / qt) if quant else th
+        vm += a * ((xm - xm_prev) / ts - vm)
+        wm += a * ((tm - tm_prev) / ts - wm)
+        xm_prev, tm_prev = xm, tm
+        d0, d1, d2, d3 = xd_rows[k]
+        e = (d0 - xm, d1 - tm, d2 - vm, d3 - wm)
+        if e0 is None:
+            e0 = e
+        hist.append(e)
+        states.append((x, th, v, w))
+        meas.append((xm, tm, vm, wm))
+        ex, et = d0 - x, d1 - th
+        if not (abs(ex) <= lim_x and abs(et) <= lim_t and math.isfinite(v) and math.isfinite(w)):
+            status, t_div = STATUS_DIVERGED, k * ts
+            if not (math.isfinite(ex) and math.isfinite(et) and math.isfinite(v)
+                    and math.isfinite(w)):
+                why = "a state is no longer finite"
+            elif abs(ex) > lim_x:
+                why = f"|x_d - x| = {abs(ex):.3g} m exceeds the limit {lim_x:g} m"
+            else:
+                why = f"|theta_d - theta| = {abs(et):.3g} rad exceeds the limit {lim_t:g} rad"
+            verdict = f"diverged at t = {t_div:.3f} s: {why}"
+            cur.append(cur[-1] if cur else (0.0, 0.0))
+            break
+        u = id_rows[k]
+        u0, u1 = u[0], u[1]
+        for r, i, g, n in terms:
+            j = k - n
+            ei = hist[j][i] if j >= 0 else e0[i]
+            if r == 0:
+                u0 += g * ei
+            else:
+                u1 += g * ei
+        cur.append((u0, u1))
+        if k == nsteps:
+            break
+        for _ in range(nsub):
+            a1, b1, c1, d1_ = f(x, th, v, w, u0, u1)
+            a2, b2, c2, d2_ = f(x + hh * a1, th + hh * b1, v + hh * c1, w + hh * d1_, u0, u1)
+            a3, b3, c3, d3_ = f(x + hh * a2, th + hh * b2, v + hh * c2, w + hh * d2_, u0, u1)
+            a4, b4, c4, d4_ = f(x + h * a3, th + h * b3, v + h * c3, w + h * d3_, u0, u1)
+            x += h6 * (a1 + 2.0 * (a2 + a3) + a4)
+            th += h6 * (b1 + 2.0 * (b2 + b3) + b4)
+            v += h6 * (c1 + 2.0 * (c2 + c3) + c4)
+            w += h6 * (d1_ + 2.0 * (d2_ + d3_) + d4_)
+    nrec = len(states)
+    return _Run(status, verdict, t_div, _frozen(tgrid[:nrec]), _frozen(states), _frozen(meas),
+                _frozen(Xd[:nrec]), _frozen(cur), (k0, kw))
+
+
+def _check_problem(problem):
+    if getattr(problem, "form", None) != "feedback" or problem.parameters is None:
+        raise InputError("plant.model", getattr(problem, "model", None),
+                         "the digital twin needs the cart_pendulum plant model")
+    if problem.K.shape != (2, 4):
+        raise InputError("controller.K", problem.K.shape, "must be 2x4 for the cart-pendulum")
+
+
+def simulate(problem, tau, scenario="tracking", duration: float | None = None, *,
+             settings: TwinSettings | None = None, impulse: Impulse | dict | None = None,
+             reference: Reference | None = None, initial=None,
+             tau_field: str = "tau") -> TwinResult:
+    """Simulate the paper's experiment on the twin at the delay point ``tau``.
+
+    Parameters
+    ----------
+    problem : problems.load.Problem
+        A feedback-form cart-pendulum problem (``case_i``, ``case_ii`` or a file); its
+        ``[simulation]`` table, if any, supplies defaults (see :func:`settings_from_problem`).
+    tau : sequence of float
+        Total delay of each feedback line (s), as on the stability map; at least the inherent
+        delay; rounded to whole samples (``result.delays`` reports the rounding).
+    scenario : str or Scenario
+        ``"tracking"`` (eq. (14)) or ``"impulse"`` (tracking plus a torque pulse on the cart
+        motor, section V-ii).
+    duration : float, optional
+        Simulated time (s), default the problem's ``simulation.duration`` or 10 s.
+    settings : TwinSettings, optional
+        Replaces the settings from the problem file.
+    impulse : Impulse or dict, optional
+        The pulse of the impulse scenario (default the problem's ``simulation.impulse`` or
+        :class:`Impulse()`).
+    reference : Reference, optional
+        Other references (default eq. (14)).
+    initial : array of 4, optional
+        Initial plant state (default from ``settings.start``).
+    tau_field : str
+        The field named by an error about ``tau`` (the CLI passes ``--at``).
+
+    Returns
+    -------
+    TwinResult
+        Time series, status (``"completed"`` or ``"diverged"``), realised delays, tracking
+        metrics over ``[settings.transient, duration]`` of the undisturbed run, and for the
+        impulse scenario the disturbance metrics of the response (disturbed run minus the
+        undisturbed one, which isolates the impulse from the friction-driven periodic error).
+    """
+    _check_problem(problem)
+    file_settings, file_duration, file_impulse = settings_from_problem(problem)
+    settings = file_settings if settings is None else settings
+    if not isinstance(settings, TwinSettings):
+        raise InputError("settings", settings, "must be a TwinSettings")
+    if duration is None:
+        duration = file_duration if file_duration is not None else 10.0
+    duration = _num(duration, "duration", positive=True)
+    if isinstance(scenario, Scenario):
+        scen = scenario
+        if reference is not None or impulse is not None:
+            raise InputError("scenario", scenario.name,
+                             "give a Scenario or reference/impulse, not both")
+    else:
+        if scenario == "impulse" and impulse is None:
+            impulse = file_impulse
+        scen = make_scenario(scenario, reference=reference, impulse=impulse)
+    delays = realise_delays(problem, tau, tau_field)
+    if scen.impulse is not None and scen.impulse.time >= duration:
+        raise InputError("impulse.time", scen.impulse.time,
+                         f"must be before the end of the run ({duration:g} s)")
+    if settings.transient >= duration:
+        raise InputError("simulation.transient", settings.transient,
+                         f"must be shorter than the run ({duration:g} s)")
+    base = run_twin(problem, delays, scen.reference, duration, settings, None, initial)
+    run, response, dist = base, None, None
+    status, verdict, t_div = base.status, base.verdict, base.diverged_at
+    if scen.impulse is not None:
+        run = run_twin(problem, delays, scen.reference, duration, settings, scen.impulse, initial)
+        if run.status == STATUS_DIVERGED and base.status != STATUS_DIVERGED:
+            status, verdict, t_div = run.status, run.verdict, run.diverged_at
+        elif base.status == STATUS_DIVERGED:
+            verdict = base.verdict + " (already without the impulse)"
+    error = run.reference - run.state
+    tracking = None
+    if base.status != STATUS_DIVERGED:
+        e = base.reference - base.state
+        sel = base.t >= settings.transient
+        tracking = TrackingMetrics((float(settings.transient), float(base.t[-1])),
+                                   float(np.abs(e[sel, 0]).max()),
+                                   float(np.sqrt(np.mean(e[sel, 0] ** 2))),
+                                   float(np.abs(e[sel, 1]).max()),
+                                   float(np.sqrt(np.mean(e[sel, 1] ** 2))))
+    if scen.impulse is not None:
+        nrec = min(run.t.size, base.t.size)
+        response = _frozen(error[:nrec] - (base.reference - base.state)[:nrec])
+        if status != STATUS_DIVERGED:
+            k0, kw = run.impulse_samples
+            ts = delays.sample_period
+            t0, t1 = k0 * ts, (k0 + kw) * ts
+            t = run.t
+            px, sx = _settling(t, response[:, 0], t0, settings.settle_band)
+            pt, st = _settling(t, response[:, 1], t0, settings.settle_band)
+            fx = envelope_decay(t, response[:, 0], t1 + settings.fit_start,
+                                floor=settings.fit_floor)
+            ft = envelope_decay(t, response[:, 1], t1 + settings.fit_start,
+                                floor=settings.fit_floor)
+            dist = DisturbanceMetrics(t0, kw * ts, settings.settle_band, px, pt, sx, st, fx, ft)
+    return TwinResult(problem=problem.title, scenario=scen, settings=settings, delays=delays,
+                      duration=duration, status=status, verdict=verdict, diverged_at=t_div,
+                      t=run.t, state=run.state, measured=run.measured,
+                      reference=run.reference, current=run.current, error=_frozen(error),
+                      response=response, tracking=tracking, disturbance=dist)
