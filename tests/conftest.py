@@ -13,6 +13,13 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _one_blas_thread():
+    """The command line runs with one BLAS thread per process (design.cli); so do the tests."""
+    from design.cli import limit_blas_threads
+    limit_blas_threads()
+
+
 @pytest.fixture(scope="session")
 def case_i():
     from problems.load import load_problem
