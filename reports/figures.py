@@ -15,7 +15,7 @@ from matplotlib.patches import Polygon as MplPolygon  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
 
-__all__ = ["stability_map_figure", "save"]
+__all__ = ["stability_map_figure", "dominant_map_figure", "save"]
 
 STYLE = {"figure.dpi": 110, "font.size": 9, "axes.grid": False, "savefig.bbox": "tight"}
 
@@ -91,6 +91,70 @@ def stability_map_figure(m, path, title: str = "", points: dict | None = None, a
                                           f"{'s' if len(m.pockets) != 1 else ''}, "
                                           f"area {m.stable_area:.4g} s$^2$)"))
             ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+        if title:
+            ax.set_title(title, fontsize=9)
+        if own:
+            save(fig, path)
+    return path
+
+
+def dominant_map_figure(tau1, tau2, real, path, title: str = "", points: dict | None = None,
+                        levels: int = 12, ax=None):
+    """The rightmost root's real part over the delay plane (the paper's Figs. 7 and 8).
+
+    Parameters
+    ----------
+    tau1, tau2 : 1-D arrays (s), the grid, increasing.
+    real : 2-D array, ``real[j, i]`` = Re s_dom (1/s) at ``(tau1[i], tau2[j])``; NaN where
+        no root was computed (drawn blank).
+    path : PNG or SVG file to write (ignored when ``ax`` is given).
+    points : optional ``{name: (tau1, tau2)}`` to mark.
+
+    Filled contours in 'cividis' (lightness rises monotonically, so the map reads in
+    greyscale), labelled contour lines, and the stability boundary Re s_dom = 0 drawn thick.
+    """
+    t1 = np.asarray(tau1, dtype=float)
+    t2 = np.asarray(tau2, dtype=float)
+    z = np.asarray(real, dtype=float)
+    if t1.ndim != 1 or t2.ndim != 1 or t1.size < 2 or t2.size < 2:
+        raise ValueError(f"tau1 and tau2 must be 1-D grids of at least 2 values, got shapes "
+                         f"{t1.shape} and {t2.shape}")
+    if z.shape != (t2.size, t1.size):
+        raise ValueError(f"real must have shape (len(tau2), len(tau1)) = {(t2.size, t1.size)}, "
+                         f"got {z.shape}")
+    if not np.isfinite(z).any():
+        raise ValueError("real has no finite value to draw")
+    with plt.rc_context(STYLE):
+        own = ax is None
+        if own:
+            fig, ax = plt.subplots(figsize=(6.2, 4.6))
+        else:
+            fig = ax.figure
+        zm = np.ma.masked_invalid(z)
+        cs = ax.contourf(t1, t2, zm, levels=levels, cmap="cividis")
+        lines = ax.contour(t1, t2, zm, levels=cs.levels, colors="k", linewidths=0.3, alpha=0.6)
+        ax.clabel(lines, lines.levels[::2], fontsize=6, fmt="%.2g")
+        zmin, zmax = float(np.nanmin(z)), float(np.nanmax(z))
+        if zmin < 0.0 < zmax:
+            ax.contour(t1, t2, zm, levels=[0.0], colors="k", linewidths=1.6)
+        ax.plot([], [], "k-", lw=1.6, label=r"Re $s_\mathrm{dom}$ = 0 (stability boundary)")
+        cb = fig.colorbar(cs, ax=ax)
+        cb.set_label(r"Re $s_\mathrm{dom}$ (1/s)")
+        if points:
+            first = True
+            for name, (p1, p2) in points.items():
+                if t1[0] <= p1 <= t1[-1] and t2[0] <= p2 <= t2[-1]:
+                    ax.plot(p1, p2, "o", ms=4, mfc="w", mec="k", mew=1.0,
+                            label="named point" if first else None)
+                    first = False
+                    ax.annotate(name, (p1, p2), xytext=(4, 3), textcoords="offset points",
+                                fontsize=8, color="k",
+                                bbox=dict(boxstyle="round,pad=0.1", fc="w", ec="none", alpha=0.7))
+        ax.set_xlim(t1[0], t1[-1])
+        ax.set_ylim(t2[0], t2[-1])
+        ax.set_xlabel(r"$\tau_1$ (s)")
+        ax.set_ylabel(r"$\tau_2$ (s)")
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
         if title:
             ax.set_title(title, fontsize=9)
         if own:
