@@ -68,7 +68,7 @@ from .scenarios import Impulse, Reference, Scenario, make_scenario
 
 __all__ = ["TwinSettings", "DelayRealisation", "TrackingMetrics", "EnvelopeFit",
            "DisturbanceMetrics", "TwinResult", "realise_delays", "simulate", "run_twin",
-           "envelope_decay", "settings_from_problem"]
+           "envelope_decay", "settings_from_problem", "feedforward"]
 
 STATUS_COMPLETED = "completed"
 STATUS_DIVERGED = "diverged"
@@ -517,6 +517,19 @@ class _Run:
     impulse_samples: tuple = field(default=(0, 0))
 
 
+def feedforward(problem, reference: Reference, t):
+    """``(X_d, I_d)`` at times ``t``: the references and the feedforward currents of eq. (7).
+
+    ``I_d = B_low^-1 (X_d''_low - A_low X_d)`` inverts the linear model on its lower two rows
+    (DOMAIN.md section 1); for the cart-pendulum it equals the printed closed form of eq. (7)
+    with the misprint ``m l x_d'`` read as ``m l x_d''``.
+    """
+    Xd, accd = reference.states(t)
+    A, B = np.asarray(problem.plant_A), np.asarray(problem.plant_B)
+    Id = np.linalg.solve(B[2:, :], (accd - Xd @ A[2:, :].T).T).T
+    return Xd, Id
+
+
 def _delay_terms(problem, delays: DelayRealisation):
     """The nonzero gain entries as (input row, state column, gain, delay in samples)."""
     K = np.asarray(problem.K, dtype=float)
@@ -539,10 +552,7 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
     ts = delays.sample_period
     nsteps = int(round(duration / ts))
     tgrid = np.arange(nsteps + 1) * ts
-    Xd, accd = reference.states(tgrid)
-    A, B = np.asarray(problem.plant_A), np.asarray(problem.plant_B)
-    # eq. (7): X_d' = A X_d + B I_d on the lower (acceleration) rows, B_low invertible
-    Id = np.linalg.solve(B[2:, :], (accd - Xd @ A[2:, :].T).T).T
+    Xd, Id = feedforward(problem, reference, tgrid)
     dist = np.zeros(nsteps + 1)
     k0 = kw = 0
     if impulse is not None:
@@ -671,7 +681,8 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
     -------
     TwinResult
         Time series, status (``"completed"`` or ``"diverged"``), realised delays, tracking
-        metrics over ``[settings.transient, duration]`` of the undisturbed run, and for the
+        metrics over ``[settings.transient, duration]`` of the undisturbed run (over the second
+        half when the run is shorter than twice the transient), and for the
         impulse scenario the disturbance metrics of the response (disturbed run minus the
         undisturbed one, which isolates the impulse from the friction-driven periodic error).
     """
@@ -696,9 +707,6 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
     if scen.impulse is not None and scen.impulse.time >= duration:
         raise InputError("impulse.time", scen.impulse.time,
                          f"must be before the end of the run ({duration:g} s)")
-    if settings.transient >= duration:
-        raise InputError("simulation.transient", settings.transient,
-                         f"must be shorter than the run ({duration:g} s)")
     base = run_twin(problem, delays, scen.reference, duration, settings, None, initial)
     run, response, dist = base, None, None
     status, verdict, t_div = base.status, base.verdict, base.diverged_at
@@ -712,8 +720,10 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
     tracking = None
     if base.status != STATUS_DIVERGED:
         e = base.reference - base.state
-        sel = base.t >= settings.transient
-        tracking = TrackingMetrics((float(settings.transient), float(base.t[-1])),
+        # a run shorter than the transient is measured over its second half (window reported)
+        t_from = min(settings.transient, 0.5 * duration)
+        sel = base.t >= t_from
+        tracking = TrackingMetrics((float(t_from), float(base.t[-1])),
                                    float(np.abs(e[sel, 0]).max()),
                                    float(np.sqrt(np.mean(e[sel, 0] ** 2))),
                                    float(np.abs(e[sel, 1]).max()),

@@ -1,0 +1,106 @@
+"""Figures of the digital twin's runs (the paper's Figs. 5, 6 and 9), drawn from results.
+
+Each function takes twin results (objects with ``t``, ``state``, ``reference``, ``response``,
+``delays``, ``disturbance``, ``verdict``) and draws them; unit changes for reading (m to cm,
+rad to degrees) are the only arithmetic. Lines are told apart by style and grey level, so the
+figures survive greyscale printing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .figures import STYLE, save  # noqa: E402
+
+__all__ = ["tracking_figure", "disturbance_figure"]
+
+_DEG = 180.0 / math.pi
+_STYLES = [dict(color="0.0", ls="-"), dict(color="0.45", ls="--"), dict(color="0.2", ls="-."),
+           dict(color="0.6", ls=":"), dict(color="0.3", ls=(0, (5, 1, 1, 1)))]
+
+
+def _delay_label(res) -> str:
+    return "(" + ", ".join(f"{t * 1e3:g}" for t in res.delays.realised) + ") ms"
+
+
+def tracking_figure(results, path, labels=None, title: str = ""):
+    """Tracking plots: x and x_d (cm), theta and theta_d (degrees) against time, one column per
+    result (e.g. case I and case II at P1, as the paper's Figs. 5 and 6)."""
+    results = list(results)
+    labels = list(labels) if labels is not None else [r.problem for r in results]
+    with plt.rc_context(STYLE):
+        fig, axs = plt.subplots(2, len(results), figsize=(4.2 * len(results), 5.0),
+                                squeeze=False, sharex="col")
+        for j, (res, lab) in enumerate(zip(results, labels)):
+            ax_x, ax_t = axs[0, j], axs[1, j]
+            ax_x.plot(res.t, res.reference[:, 0] * 100, color="0.55", ls="--", lw=1.4,
+                      label=r"desired $x_d$")
+            ax_x.plot(res.t, res.state[:, 0] * 100, color="0.0", ls="-", lw=0.9,
+                      label=r"cart $x$")
+            ax_t.plot(res.t, res.reference[:, 1] * _DEG, color="0.55", ls="--", lw=1.4,
+                      label=r"desired $\theta_d$")
+            ax_t.plot(res.t, res.state[:, 1] * _DEG, color="0.0", ls="-", lw=0.9,
+                      label=r"pendulum $\theta$")
+            ax_x.set_title(f"{lab}\n" + r"$(\tau_1, \tau_2)$ = " + _delay_label(res)
+                           + ("" if not res.diverged else f"\n{res.verdict}"), fontsize=8)
+            ax_x.set_ylabel("cart position x (cm)")
+            ax_t.set_ylabel(r"pendulum angle $\theta$ (deg)")
+            ax_t.set_xlabel("time t (s)")
+            for ax in (ax_x, ax_t):
+                ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+        if title:
+            fig.suptitle(title, fontsize=9)
+        save(fig, path)
+    return path
+
+
+def disturbance_figure(results, path, labels=None, title: str = "", which: str = "response"):
+    """Disturbance plots, x in mm and theta in degrees, one line per result (the paper's Fig. 9).
+
+    ``which="response"`` draws the tracking errors caused by the impulse (disturbed run minus
+    the undisturbed one); ``which="error"`` the raw tracking errors of the disturbed run, as
+    the rig would record them.
+    """
+    if which not in ("response", "error"):
+        raise ValueError(f"which must be 'response' or 'error', not {which!r}")
+    results = list(results)
+    labels = list(labels) if labels is not None else [r.problem for r in results]
+    with plt.rc_context(STYLE):
+        fig, (ax_x, ax_t) = plt.subplots(2, 1, figsize=(6.8, 5.6), sharex=True)
+        for k, (res, lab) in enumerate(zip(results, labels)):
+            if res.response is None:
+                raise ValueError(f"result {lab!r} has no impulse response (scenario "
+                                 f"{res.scenario.name!r})")
+            st = _STYLES[k % len(_STYLES)]
+            extra = ""
+            d = res.disturbance
+            if d is not None and d.decay_rate is not None:
+                extra = f", envelope decay {d.decay_rate:.3g} 1/s"
+            elif res.diverged:
+                extra = ", diverged"
+            name = f"{lab} {_delay_label(res)}{extra}"
+            series = res.response if which == "response" else res.error
+            ax_x.plot(res.t, series[:, 0] * 1e3, lw=0.9, label=name, **st)
+            ax_t.plot(res.t, series[:, 1] * _DEG, lw=0.9, label=name, **st)
+        if results and results[0].scenario.impulse is not None:
+            t0 = results[0].scenario.impulse.time
+            for ax in (ax_x, ax_t):
+                ax.axvline(t0, color="0.7", lw=0.8, ls=":")
+            ax_x.annotate("impulse", (t0, 0), xytext=(4, 4), textcoords="offset points",
+                          fontsize=7, color="0.4")
+        ax_x.set_ylabel(r"cart error $x_d - x$ (mm)")
+        ax_t.set_ylabel(r"angle error $\theta_d - \theta$ (deg)")
+        ax_x.set_title("tracking errors caused by the impulse (disturbed minus undisturbed run)"
+                       if which == "response" else "tracking errors of the disturbed run",
+                       fontsize=8)
+        ax_t.set_xlabel("time t (s)")
+        ax_x.legend(loc="lower right", fontsize=7, framealpha=0.9)
+        if title:
+            fig.suptitle(title, fontsize=9)
+        save(fig, path)
+    return path
