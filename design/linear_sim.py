@@ -1,4 +1,5 @@
-"""Linear continuous-time simulation of the delayed error dynamics, an independent check of the twin.
+"""Linear continuous-time simulation of the delayed error dynamics: an independent check of the
+twin.
 
     e'(t) = A0 e(t) + sum_k A_k e(t - tau_k) + f(t),    e(t) = phi(t) for t <= 0
 

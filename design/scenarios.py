@@ -108,7 +108,8 @@ class Scenario:
 
     def __post_init__(self):
         if self.name not in SCENARIOS:
-            raise InputError("scenario", self.name, f"unknown scenario; known: {', '.join(SCENARIOS)}")
+            raise InputError("scenario", self.name,
+                             f"unknown scenario; known: {', '.join(SCENARIOS)}")
         if self.name == "impulse" and self.impulse is None:
             raise InputError("impulse", None, "the impulse scenario needs an impulse")
         if self.name == "tracking" and self.impulse is not None:

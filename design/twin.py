@@ -68,7 +68,7 @@ from .scenarios import Impulse, Reference, Scenario, make_scenario
 
 __all__ = ["TwinSettings", "DelayRealisation", "TrackingMetrics", "EnvelopeFit",
            "DisturbanceMetrics", "TwinResult", "realise_delays", "simulate", "run_twin",
-           "envelope_decay", "settings_from_problem", "feedforward"]
+           "envelope_decay", "settings_from_problem", "feedforward", "SectionV", "section_v"]
 
 STATUS_COMPLETED = "completed"
 STATUS_DIVERGED = "diverged"
@@ -566,7 +566,13 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
     if initial is None:
         X0 = Xd[0] if settings.start == "reference" else np.zeros(4)
     else:
-        X0 = np.asarray(initial, dtype=float).reshape(4)
+        try:
+            X0 = np.asarray(initial, dtype=float).reshape(4)
+        except (TypeError, ValueError):
+            raise InputError("initial", initial,
+                             "must be 4 numbers [x, theta, x', theta']") from None
+        if not np.all(np.isfinite(X0)):
+            raise InputError("initial", initial, "has NaN or infinite entries")
     x, th, v, w = (float(c) for c in X0)
     quant = settings.quantisation
     qx, qt = settings.x_resolution, settings.theta_resolution
@@ -748,3 +754,41 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
                       t=run.t, state=run.state, measured=run.measured,
                       reference=run.reference, current=run.current, error=_frozen(error),
                       response=response, tracking=tracking, disturbance=dist)
+
+
+# ---------------------------------------------------------------------------------------- section V
+@dataclass(frozen=True)
+class SectionV:
+    """The paper's experiments on the twin: tracking at P1 for both gain cases (Figs. 5, 6) and
+    the impulse at P3 and P4 of case II (Fig. 9). ``tracking`` and ``disturbance`` map a label
+    to its :class:`TwinResult`."""
+
+    tracking: dict
+    disturbance: dict
+
+    def as_dict(self) -> dict:
+        return {"tracking": {k: r.as_dict() for k, r in self.tracking.items()},
+                "disturbance": {k: r.as_dict() for k, r in self.disturbance.items()}}
+
+
+def section_v(case_i, case_ii, *, tracking_duration: float = 10.0,
+              impulse_duration: float = 30.0, tracking_point: str = "P1",
+              impulse_points=("P3", "P4"), settings: TwinSettings | None = None) -> SectionV:
+    """Run the experiments of section V on the twin (the named points come from the problems).
+
+    The impulse runs last 30 s by default: at P4 of case II the dominant time constant is about
+    11 s (Re s = -0.093), so a 10 s run would show only the start of the decay.
+    """
+    for name, prob in (("case_i", case_i), ("case_ii", case_ii)):
+        if tracking_point not in prob.points:
+            raise InputError("tracking_point", tracking_point, f"is not a named point of {name}")
+    for pt in impulse_points:
+        if pt not in case_ii.points:
+            raise InputError("impulse_points", pt, "is not a named point of case_ii")
+    tracking = {"case I": simulate(case_i, case_i.points[tracking_point], "tracking",
+                                   tracking_duration, settings=settings),
+                "case II": simulate(case_ii, case_ii.points[tracking_point], "tracking",
+                                    tracking_duration, settings=settings)}
+    disturbance = {pt: simulate(case_ii, case_ii.points[pt], "impulse", impulse_duration,
+                                settings=settings) for pt in impulse_points}
+    return SectionV(tracking, disturbance)

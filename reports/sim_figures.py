@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .figures import STYLE, save  # noqa: E402
 
-__all__ = ["tracking_figure", "disturbance_figure"]
+__all__ = ["tracking_figure", "disturbance_figure", "section_v_figures"]
 
 _DEG = 180.0 / math.pi
 _STYLES = [dict(color="0.0", ls="-"), dict(color="0.45", ls="--"), dict(color="0.2", ls="-."),
@@ -104,3 +104,19 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
             fig.suptitle(title, fontsize=9)
         save(fig, path)
     return path
+
+
+def section_v_figures(runs, out_dir) -> dict:
+    """The tracking figure (both cases at P1) and the disturbance figure (P3, P4 of case II) of
+    a :class:`design.twin.SectionV`, as PNG files in ``out_dir``; returns {name: path}."""
+    from pathlib import Path
+    out = Path(out_dir)
+    paths = {"tracking": out / "twin_tracking_P1.png",
+             "disturbance": out / "twin_disturbance.png"}
+    tracking_figure(list(runs.tracking.values()), paths["tracking"],
+                    labels=list(runs.tracking.keys()),
+                    title="Digital twin: trajectory tracking (paper's Figs. 5 and 6)")
+    disturbance_figure(list(runs.disturbance.values()), paths["disturbance"],
+                       labels=[f"case II {k}" for k in runs.disturbance],
+                       title="Digital twin: impulsive torque on the cart motor (paper's Fig. 9)")
+    return paths

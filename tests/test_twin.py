@@ -1,4 +1,5 @@
-"""The digital twin (design.twin), its scenarios and the linear delayed simulation (design.linear_sim).
+"""The digital twin (design.twin), its scenarios, and the linear delayed simulation
+(design.linear_sim).
 
 Two independent routes meet here: the sampled-data nonlinear twin, and the continuous-time
 delay equation e' = A0 e + sum A_k e(t - tau_k) solved by the method of steps, with the
@@ -117,7 +118,8 @@ def test_delays_are_rounded_to_samples_and_reported(case_ii):
 def test_delay_shorter_than_inherent_is_an_input_error(case_ii):
     with pytest.raises(InputError) as exc:
         simulate(case_ii, [0.03, 0.004], "tracking", 1.0)
-    assert exc.value.field == "tau" and "tau2" in exc.value.reason and "inherent" in exc.value.reason
+    assert exc.value.field == "tau"
+    assert "tau2" in exc.value.reason and "inherent" in exc.value.reason
 
 
 @pytest.mark.parametrize("kwargs, field", [
@@ -344,3 +346,17 @@ def test_cli_simulate_bad_input(tmp_path, args, needle):
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("delaysched: error: " + needle)
     assert not js.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_section_v_runs_and_figures(case_i, case_ii, tmp_path):
+    """The set the main job draws: tracking at P1 (both cases), the impulse at P3 and P4."""
+    from design.twin import section_v
+    from reports.sim_figures import section_v_figures
+    runs = section_v(case_i, case_ii, tracking_duration=3.0, impulse_duration=4.0)
+    assert set(runs.tracking) == {"case I", "case II"} and set(runs.disturbance) == {"P3", "P4"}
+    assert runs.disturbance["P4"].delays.hold_samples == (20, 1055)
+    assert json.dumps(runs.as_dict(), allow_nan=False)
+    paths = section_v_figures(runs, tmp_path)
+    assert all(p.stat().st_size > 10_000 for p in paths.values())
+    with pytest.raises(InputError):
+        section_v(case_i, case_ii, impulse_points=("P9",))
