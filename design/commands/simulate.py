@@ -1,4 +1,10 @@
-"""``delaysched simulate``: the paper's experiment on the digital twin at one delay point."""
+"""``delaysched simulate``: the paper's experiment on the digital twin at one delay point.
+
+A run that diverges is a result, not an error: the JSON says ``"status": "diverged"`` with the
+time and the signal, and the exit status is 0. Bad input (a negative duration, an unknown
+scenario, a delay shorter than the inherent delay) is one line on stderr and exit status 2,
+before any output file is written.
+"""
 
 from __future__ import annotations
 
@@ -77,5 +83,11 @@ def run(args) -> int:
     if args.json or not (args.png or args.csv):
         emit_json(data, args.json)
     if args.json not in (None, "-"):
-        print(f"{prob.title} at {args.at}: {res.verdict}")
+        d = res.delays
+        note = ""
+        if d.rounded:
+            note = " (rounded to whole samples from " + ", ".join(
+                f"{t * 1e3:g}" for t in d.requested) + " ms)"
+        print(f"{prob.title}: delays realised as ("
+              + ", ".join(f"{t * 1e3:g}" for t in d.realised) + f") ms{note}: {res.verdict}")
     return 0
