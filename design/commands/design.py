@@ -1,0 +1,46 @@
+"""``delaysched design``: gain synthesis, candidate search, grading and delay scheduling."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ._common import emit_json, load
+
+NAME = "design"
+HELP = "run the problem's [design]: nominal gain, search, grading, schedule"
+ORDER = 40
+
+
+def add_arguments(p):
+    p.add_argument("problem", help="problem file (TOML) with a [design] table")
+    p.add_argument("--dask", metavar="ADDRESS", help="evaluate on a Dask cluster (tcp://...)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--store", default=None,
+                   help="folder of finished candidates (default .delaysched-cache/<problem>)")
+    p.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
+
+
+def run(args) -> int:
+    from ctcr.errors import InputError
+    from design.execution import CandidateStore, Executor
+    from design.run import run_design
+    from design.spec import parse_design
+    prob = load(args.problem)
+    spec = parse_design(prob)                     # validate before any work
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", args.workers, "must be at least 1")
+    store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
+    with Executor(store, workers=args.workers, dask=args.dask,
+                  progress=sys.stderr.isatty()) as ex:
+        result = run_design(prob, ex, spec)
+    emit_json(result, args.json)
+    best = result["best"]
+    if best is None:
+        sys.stderr.write("delaysched: no feasible candidate: nothing is presented as a design\n")
+        return 1
+    if args.json not in (None, "-"):
+        print(f"best: {best['label']}  area {best['stable_area']:.5f} s^2, "
+              f"{best['pockets']} pockets, scheduled {best['schedule']['tau']}, "
+              f"Re s_dom {best['scheduled_re_sdom']:.4f}")
+    return 0

@@ -1,0 +1,147 @@
+"""Evaluation of candidate sweeps: a local process pool by default, a Dask cluster on request.
+
+Finished candidates are stored as they finish, one JSON file each in a content-keyed store
+(:func:`design.grading.candidate_key`), so a sweep that is killed and restarted recomputes
+nothing already done and loses nothing (each file is written atomically).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from ctcr.errors import InputError
+
+from .atomic import write_json
+
+__all__ = ["CandidateStore", "Executor", "evaluate_one"]
+
+
+class CandidateStore:
+    """A folder of finished grades, ``<key>.json`` each."""
+
+    def __init__(self, root):
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key):
+        return self.root / f"{key}.json"
+
+    def get(self, key):
+        p = self.path(key)
+        if not p.exists():
+            return None
+        try:
+            return json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None                 # a damaged entry is recomputed, never trusted
+
+    def put(self, key, grade: dict):
+        write_json(self.path(key), grade)
+
+    def __len__(self):
+        return len(list(self.root.glob("*.json")))
+
+
+def _init_worker():
+    from .cli import limit_blas_threads
+    limit_blas_threads()
+
+
+def evaluate_one(task):
+    """Grade one candidate: ``task`` = (problem, K, settings, label). Top level: picklable."""
+    from .grading import grade
+    problem, K, settings, label = task
+    return grade(problem, K, settings, label)
+
+
+class Executor:
+    """Maps grading tasks over workers, with the store consulted first and filled as results come.
+
+    ``dask`` is a scheduler address (``tcp://host:port``); otherwise ``workers`` local processes
+    (1 evaluates in this process).
+    """
+
+    def __init__(self, store: CandidateStore | None = None, workers: int | None = None,
+                 dask: str | None = None, progress: bool = False):
+        self.store = store
+        self.workers = max(1, workers if workers is not None else (os.cpu_count() or 1))
+        self.dask_address = dask
+        self.progress = progress
+        self._client = None
+        self._pool = None
+        self.computed = 0
+        self.reused = 0
+        if dask:
+            self._client = _connect(dask)
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def map(self, tasks, keys):
+        """Grades for ``tasks`` (in order); ``keys`` their content keys."""
+        results = [None] * len(tasks)
+        todo = []
+        for i, k in enumerate(keys):
+            got = self.store.get(k) if self.store else None
+            if got is not None:
+                results[i] = got
+                self.reused += 1
+            else:
+                todo.append(i)
+        bar = None
+        if self.progress and todo:
+            from tqdm import tqdm
+            bar = tqdm(total=len(todo), desc="candidates", unit="cand", leave=False)
+
+        def finish(i, g):
+            results[i] = g
+            self.computed += 1
+            if self.store:
+                self.store.put(keys[i], g)
+            if bar:
+                bar.update(1)
+
+        try:
+            if self._client is not None:
+                from dask.distributed import as_completed as dask_completed
+                futs = {self._client.submit(evaluate_one, tasks[i], pure=False): i for i in todo}
+                for f in dask_completed(list(futs)):
+                    finish(futs[f], f.result())
+            elif self.workers == 1 or len(todo) <= 1:
+                for i in todo:
+                    finish(i, evaluate_one(tasks[i]))
+            else:
+                if self._pool is None:
+                    self._pool = ProcessPoolExecutor(self.workers, initializer=_init_worker)
+                futs = {self._pool.submit(evaluate_one, tasks[i]): i for i in todo}
+                for f in as_completed(futs):
+                    finish(futs[f], f.result())
+        finally:
+            if bar:
+                bar.close()
+        return results
+
+
+def _connect(address: str):
+    if not isinstance(address, str) or "://" not in address:
+        raise InputError("--dask", address, "must be a scheduler address like tcp://HOST:PORT")
+    try:
+        from dask.distributed import Client
+        return Client(address, timeout="5s")
+    except (OSError, TimeoutError) as exc:
+        raise InputError("--dask", address, f"cannot reach the Dask scheduler "
+                         f"({exc.__class__.__name__})") from None

@@ -1,0 +1,106 @@
+"""Grading of one candidate gain: every number the design layer ranks by, computed afresh.
+
+For a gain K the grade holds: the CTCR map's pocket count and stable area inside the box, the
+unstable-root count at the origin, the verdict and Re s_dom at the inherent delays, the delay
+schedule (:mod:`design.schedule`) with Re s_dom, margin and distance to the nearest boundary at
+the scheduled point, the tracking error on the digital twin there, and the gain size. It then
+says whether the constraints hold and what the objective is. The grade is plain data (JSON)
+keyed by the content of its inputs, so that it can be cached and shipped between processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+
+import numpy as np
+
+from ctcr.stability_map import stability_map
+
+__all__ = ["grade", "candidate_key", "score", "choose_best"]
+
+
+def candidate_key(problem, K, settings: dict) -> str:
+    """A content hash of everything the grade depends on."""
+    payload = {
+        "A": np.round(problem.plant_A, 15).tolist(), "B": np.round(problem.plant_B, 15).tolist(),
+        "lines": [list(g) for g in problem.lines], "kind": problem.line_kind,
+        "box": problem.box_list, "inherent": list(problem.inherent or ()),
+        "Ts": problem.sample_period, "simulation": problem.simulation,
+        "parameters": problem.parameters.as_dict() if problem.parameters else None,
+        "K": np.asarray(K, float).round(14).tolist(), "settings": settings, "version": 1,
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def grade(problem, K, settings: dict, label: str = "") -> dict:
+    """The grade of gain ``K`` on ``problem`` (see the module docstring)."""
+    from .schedule import schedule_delays
+    t0 = time.perf_counter()
+    K = np.asarray(K, dtype=float)
+    cand = problem.with_gain(K, 1.0)
+    system = cand.system
+    m = stability_map(system, problem.box_list)
+    out = {"label": label, "K": K.tolist(), "gain_norm": float(np.linalg.norm(K)),
+           "pockets": len(m.pockets), "stable_area": m.stable_area,
+           "pocket_areas": [p.area for p in m.pockets],
+           "unstable_roots_at_origin": m.unstable_roots_at_origin,
+           "delay_free_poles": [[float(z.real), float(z.imag)] for z in
+                                np.linalg.eigvals(system.delay_free)],
+           "remarks": list(m.remarks)}
+    inherent = problem.inherent or (0.0, 0.0)
+    Ts = problem.sample_period or 1e-3
+    sched = schedule_delays(m, system, inherent, Ts, margin_samples=settings["margin_samples"])
+    out["schedule"] = sched.as_dict()
+    out["inherent_verdict"] = sched.inherent_verdict
+    out["inherent_re_sdom"] = sched.inherent_re_sdom
+    out["schedulable"] = sched.feasible
+    out["scheduled_re_sdom"] = sched.re_sdom
+    out["boundary_distance"] = sched.boundary_distance
+    out["tracking"] = None
+    if sched.feasible and problem.model == "cart_pendulum":
+        from .twin import simulate
+        r = simulate(cand, sched.tau, "tracking", duration=settings["twin_duration"])
+        out["tracking"] = {"status": r.status, "verdict": r.verdict,
+                           **(r.tracking.as_dict() if r.tracking else {})}
+    out["violations"] = _violations(out, settings["constraints"])
+    out["feasible"] = sched.feasible and not out["violations"]
+    out["score"] = score(out, settings["weights"])
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def _violations(g, cons) -> list:
+    v = []
+    tr = g["tracking"]
+    for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
+        if key in cons:
+            if tr is None or field not in tr:
+                v.append(f"{key}: no tracking run (no schedulable point or the twin diverged)")
+            elif tr[field] > cons[key]:
+                v.append(f"{key}: {tr[field]:.4g} > {cons[key]:.4g}")
+    if "max_re_sdom" in cons:
+        r = g["scheduled_re_sdom"]
+        if r is None or r > cons["max_re_sdom"]:
+            v.append(f"max_re_sdom: {r if r is None else round(r, 5)} > {cons['max_re_sdom']}")
+    return v
+
+
+def score(g, weights) -> float:
+    """The weighted objective (maximised): area, pocket count and schedulability."""
+    return float(weights.get("area", 1.0) * g["stable_area"]
+                 + weights.get("pockets", 0.0) * g["pockets"]
+                 + weights.get("schedulable", 0.0) * (1.0 if g["schedulable"] else 0.0))
+
+
+def choose_best(grades, rule: str):
+    """The best feasible grade by ``rule`` (objective: max score; area; re_sdom: min)."""
+    feas = [g for g in grades if g["feasible"]]
+    if not feas:
+        return None
+    if rule == "re_sdom":
+        return min(feas, key=lambda g: g["scheduled_re_sdom"])
+    if rule == "area":
+        return max(feas, key=lambda g: g["stable_area"])
+    return max(feas, key=lambda g: g["score"])

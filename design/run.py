@@ -1,0 +1,54 @@
+"""A whole design: nominal gain, candidate search, grading, choice and schedule."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ctcr.errors import InputError
+
+from .grading import candidate_key, choose_best
+from .nominal import nominal_design
+from .search import alpha_search, structured_search
+from .spec import parse_design
+
+__all__ = ["run_design"]
+
+
+def run_design(problem, executor, spec=None) -> dict:
+    """Run the problem's [design] table; plain data for JSON and the report."""
+    if problem.form != "feedback":
+        raise InputError("design", problem.title, "needs a feedback-form problem (plant and K)")
+    if problem.inherent is None or problem.sample_period is None:
+        raise InputError("delays.inherent", problem.inherent,
+                         "a design needs inherent delays and a sample period")
+    spec = spec or parse_design(problem)
+    t0 = time.perf_counter()
+    nom = nominal_design(problem, spec.nominal)
+    K = nom.K
+    settings = spec.grading_settings()
+    if spec.kind == "alpha":
+        search = alpha_search(problem, K, spec, executor)
+    elif spec.kind == "structured":
+        search = structured_search(problem, K, spec, executor)
+    else:
+        key = candidate_key(problem, K, settings)
+        g = executor.map([(problem, K, settings, nom.method)], [key])[0]
+        g["key"] = key
+        search = {"kind": "none", "candidates": [g], "best": choose_best([g], spec.choose),
+                  "evaluations": 1}
+    best = search["best"]
+    return {
+        "problem": problem.title, "problem_sha256": problem.sha256,
+        "nominal": nom.as_dict(), "spec": {"choose": spec.choose, "kind": spec.kind,
+                                           "weights": spec.weights,
+                                           "constraints": spec.constraints,
+                                           "margin_samples": spec.margin_samples,
+                                           "twin_duration": spec.twin_duration},
+        "search": {k: v for k, v in search.items() if k not in ("candidates", "best")},
+        "candidates": search["candidates"], "best": best,
+        "status": "ok" if best is not None else "no feasible candidate",
+        "computed": executor.computed, "reused": executor.reused,
+        "seconds": time.perf_counter() - t0,
+    }

@@ -1,0 +1,136 @@
+"""Candidate searches: over alpha (K' = alpha K) and over the free entries of a structured K.
+
+Both maximise the weighted objective of :func:`design.grading.score` over feasible candidates
+(tracking-error bound on the twin, ceiling on Re s_dom at the scheduled point). Infeasible
+candidates rank below every feasible one by the number of violated constraints.
+
+- alpha: a grid over [alpha_min, alpha_max] (evaluated in parallel), then the bracket around the
+  best grid point is shrunk by thirds, two interior points per round in parallel, as the paper
+  does by hand (section III, step iii), only precisely.
+- structured: scipy's differential evolution (global, derivative-free; Storn & Price 1997) over
+  the entries within their bounds, generations evaluated in parallel, then a Nelder-Mead
+  refinement of the best; finally the CasADi refinement of :mod:`design.refine` at the scheduled
+  delays, whose gain is re-graded like any other candidate (fresh CTCR map and schedule).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .grading import candidate_key, choose_best
+
+__all__ = ["alpha_search", "structured_search", "loss"]
+
+
+def loss(g) -> float:
+    """Minimised by the searches: -score when feasible, else 1 + number of violations."""
+    if g["feasible"]:
+        return -g["score"]
+    return 1.0 + len(g["violations"]) + (0 if g["schedulable"] else 1)
+
+
+def _evaluate(executor, problem, Ks, settings, labels):
+    tasks = [(problem, K, settings, lab) for K, lab in zip(Ks, labels)]
+    keys = [candidate_key(problem, K, settings) for K in Ks]
+    grades = executor.map(tasks, keys)
+    for g, k in zip(grades, keys):
+        g["key"] = k
+    return grades
+
+
+def alpha_search(problem, K, spec, executor) -> dict:
+    """Grid over alpha, then parallel bracket refinement around the best."""
+    t0 = time.perf_counter()
+    settings = spec.grading_settings()
+    a0, a1 = spec.alpha_range
+    grid = np.linspace(a0, a1, spec.alpha_grid)
+    grades = _evaluate(executor, problem, [a * K for a in grid], settings,
+                       [f"alpha={a:.4g}" for a in grid])
+    for g, a in zip(grades, grid):
+        g["alpha"] = float(a)
+    losses = [loss(g) for g in grades]
+    i = int(np.argmin(losses))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    best_a, best_l = grid[i], losses[i]
+    for _ in range(spec.refine):
+        if hi - lo <= 1e-4 * max(1.0, hi):
+            break
+        pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
+        gs = _evaluate(executor, problem, [a * K for a in pts], settings,
+                       [f"alpha={a:.5g}" for a in pts])
+        for g, a in zip(gs, pts):
+            g["alpha"] = float(a)
+        grades += gs
+        l1, l2 = loss(gs[0]), loss(gs[1])
+        for a, lv in zip(pts, (l1, l2)):
+            if lv < best_l:
+                best_a, best_l = a, lv
+        # Keep the third that holds the best point seen (objective is not unimodal in general).
+        if best_a <= pts[0]:
+            hi = pts[1]
+        elif best_a >= pts[1]:
+            lo = pts[0]
+        else:
+            lo, hi = pts
+    best = choose_best(grades, spec.choose)
+    return {"kind": "alpha", "candidates": grades, "best": best,
+            "best_alpha": None if best is None else best["alpha"],
+            "evaluations": len(grades), "seconds": time.perf_counter() - t0}
+
+
+def _with_entries(K, entries, x):
+    K = np.array(K, dtype=float)
+    for (i, j), v in zip(entries, x):
+        K[i, j] = v
+    return K
+
+
+def structured_search(problem, K, spec, executor, refine: bool = True) -> dict:
+    """Differential evolution over the free entries, Nelder-Mead polish, CasADi refinement."""
+    from scipy.optimize import differential_evolution, minimize
+    t0 = time.perf_counter()
+    settings = spec.grading_settings()
+    entries, bounds = spec.entries, spec.bounds
+    grades: list = []
+    dim = len(entries)
+    popsize = max(2, int(np.ceil(min(15, spec.budget / (4 * dim)))))
+    maxiter = max(1, spec.budget // (popsize * dim) - 1)
+
+    def batch(xs):
+        Ks = [_with_entries(K, entries, x) for x in xs]
+        gs = _evaluate(executor, problem, Ks, settings,
+                       ["K[" + ", ".join(f"{v:.4g}" for v in x) + "]" for x in xs])
+        grades.extend(gs)
+        return [loss(g) for g in gs]
+
+    def mapper(func, xs):           # differential_evolution's `workers`: map-like callable
+        return batch(list(xs))
+
+    de = differential_evolution(lambda x: batch([x])[0], bounds=list(bounds), seed=spec.seed,
+                                popsize=popsize, maxiter=maxiter, tol=0, polish=False,
+                                init="sobol" if popsize * dim >= 2 else "latinhypercube",
+                                updating="deferred", workers=mapper)
+    # Local refinement: Nelder-Mead from the best point, within the bounds (its evaluations
+    # join the candidates; the choice below looks at all of them).
+    if spec.budget >= 8:
+        minimize(lambda x: batch([np.clip(x, *np.array(bounds).T)])[0], de.x,
+                 method="Nelder-Mead", bounds=list(bounds),
+                 options={"maxfev": max(4, spec.budget // 4), "xatol": 1e-3, "fatol": 1e-7})
+    result = {"kind": "structured", "entries": [list(e) for e in entries],
+              "bounds": [list(b) for b in bounds]}
+    best_so_far = min(grades, key=loss)
+    if refine and spec.casadi and best_so_far["schedulable"]:
+        from .refine import refine_gain
+        tau = best_so_far["schedule"]["tau"]
+        r = refine_gain(problem, np.array(best_so_far["K"]), entries, bounds, tau)
+        result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far["key"]}
+        if r.K is not None and not np.allclose(r.K, best_so_far["K"]):
+            g = _evaluate(executor, problem, [r.K], settings, ["casadi refinement"])[0]
+            g["casadi"] = True
+            grades.append(g)
+    best = choose_best(grades, spec.choose)
+    result.update({"candidates": grades, "best": best, "evaluations": len(grades),
+                   "seconds": time.perf_counter() - t0})
+    return result

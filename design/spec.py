@@ -1,0 +1,174 @@
+"""The ``[design]`` table of a problem file, validated into a :class:`DesignSpec`.
+
+    [design]
+    choose = "objective"              # objective | re_sdom | area: rule for the best candidate
+    [design.nominal]                  # given | lqr | place | lmi (see design.nominal)
+    method = "given"
+    [design.search]
+    kind = "alpha"                    # alpha | structured | none
+    alpha_range = [0.02, 1.0]         # alpha search: K' = alpha K
+    alpha_grid = 20
+    refine = 6                        # golden-section steps around the best grid alpha
+    entries = [[0, 0], [0, 2], [1, 1], [1, 3]]      # structured search: free entries of K
+    bounds = [[1.0, 60.0], [0.0, 3.0], [1.0, 120.0], [0.0, 3.0]]
+    budget = 48                       # candidate evaluations of the global stage
+    seed = 0
+    casadi = true                     # CasADi refinement of the best structured gain
+    [design.objective]                # weights of the maximised score
+    area = 1.0                        # stable-pocket area in the box (s^2)
+    pockets = 0.0                     # per pocket
+    schedulable = 0.0                 # bonus when the inherent delays can be scheduled
+    [design.constraints]
+    tracking_rms_x = 0.011            # m, on the twin at the scheduled point
+    tracking_rms_theta = 0.02         # rad
+    max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the scheduled point
+    [design.schedule]
+    margin_samples = 2
+    [design.twin]
+    duration = 6.0                    # s of tracking on the twin per candidate
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ctcr.errors import InputError
+
+__all__ = ["DesignSpec", "parse_design"]
+
+_KEYS = {
+    "": {"choose", "nominal", "search", "objective", "constraints", "schedule", "twin"},
+    "search": {"kind", "alpha_range", "alpha_grid", "refine", "entries", "bounds", "budget",
+               "seed", "casadi"},
+    "objective": {"area", "pockets", "schedulable"},
+    "constraints": {"tracking_rms_x", "tracking_rms_theta", "max_re_sdom"},
+    "schedule": {"margin_samples"},
+    "twin": {"duration"},
+}
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    choose: str = "objective"
+    nominal: dict = field(default_factory=lambda: {"method": "given"})
+    kind: str = "none"
+    alpha_range: tuple = (0.02, 1.0)
+    alpha_grid: int = 20
+    refine: int = 6
+    entries: tuple = ()
+    bounds: tuple = ()
+    budget: int = 48
+    seed: int = 0
+    casadi: bool = True
+    weights: dict = field(default_factory=lambda: {"area": 1.0, "pockets": 0.0,
+                                                   "schedulable": 0.0})
+    constraints: dict = field(default_factory=dict)
+    margin_samples: int = 2
+    twin_duration: float = 6.0
+
+    def grading_settings(self) -> dict:
+        """What a candidate's grade depends on besides the gain (part of its cache key)."""
+        return {"weights": self.weights, "constraints": self.constraints,
+                "margin_samples": self.margin_samples, "twin_duration": self.twin_duration}
+
+
+def _num(v, f, *, positive=False, nonneg=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise InputError(f, v, "must be a finite number")
+    if positive and v <= 0:
+        raise InputError(f, v, "must be positive")
+    if nonneg and v < 0:
+        raise InputError(f, v, "must not be negative")
+    return float(v)
+
+
+def _int(v, f, lo=0):
+    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+        raise InputError(f, v, f"must be a whole number >= {lo}")
+    return int(v)
+
+
+def _table(d, name):
+    t = d.get(name, {})
+    if not isinstance(t, dict):
+        raise InputError(f"design.{name}", t, "must be a table")
+    for k in t:
+        if name in _KEYS and k not in _KEYS[name]:
+            raise InputError(f"design.{name}.{k}", t[k], f"unknown key; allowed: "
+                             f"{', '.join(sorted(_KEYS[name]))}")
+    return t
+
+
+def parse_design(problem) -> DesignSpec:
+    """The validated design spec of ``problem`` (defaults where the table is silent)."""
+    d = problem.design or {}
+    for k in d:
+        if k not in _KEYS[""]:
+            raise InputError(f"design.{k}", d[k], f"unknown key; allowed: "
+                             f"{', '.join(sorted(_KEYS['']))}")
+    choose = d.get("choose", "objective")
+    if choose not in ("objective", "re_sdom", "area"):
+        raise InputError("design.choose", choose, "must be objective, re_sdom or area")
+    nominal = _table(d, "nominal") or {"method": "given"}
+    s = _table(d, "search")
+    kind = s.get("kind", "none")
+    if kind not in ("alpha", "structured", "none"):
+        raise InputError("design.search.kind", kind, "must be alpha, structured or none")
+    ar = s.get("alpha_range", [0.02, 1.0])
+    if not (isinstance(ar, list) and len(ar) == 2):
+        raise InputError("design.search.alpha_range", ar, "must be [min, max]")
+    a0 = _num(ar[0], "design.search.alpha_range", positive=True)
+    a1 = _num(ar[1], "design.search.alpha_range", positive=True)
+    if a0 > a1:
+        raise InputError("design.search.alpha_range", ar, "min is above max")
+    if a1 > 1:
+        raise InputError("design.search.alpha_range", ar, "alpha must lie in (0, 1]")
+    entries, bounds = (), ()
+    if kind == "structured" or "entries" in s:
+        if problem.K0 is None:
+            raise InputError("design.search.entries", s.get("entries"),
+                             "a structured search needs a gain K in the problem")
+        p, n = problem.K0.shape
+        ent = s.get("entries")
+        if not isinstance(ent, list) or not ent:
+            raise InputError("design.search.entries", ent, "must list [row, col] pairs of K")
+        for e in ent:
+            if (not isinstance(e, list) or len(e) != 2 or not all(isinstance(i, int) for i in e)
+                    or not (0 <= e[0] < p and 0 <= e[1] < n)):
+                raise InputError("design.search.entries", ent,
+                                 f"each entry must be [row, col] inside K ({p}x{n})")
+        bnd = s.get("bounds")
+        if not isinstance(bnd, list) or len(bnd) != len(ent):
+            raise InputError("design.search.bounds", bnd, "must give one [min, max] per entry")
+        out = []
+        for i, b in enumerate(bnd):
+            if not isinstance(b, list) or len(b) != 2:
+                raise InputError("design.search.bounds", bnd, "must give one [min, max] per entry")
+            lo = _num(b[0], f"design.search.bounds[{i}]")
+            hi = _num(b[1], f"design.search.bounds[{i}]")
+            if lo > hi:
+                raise InputError(f"design.search.bounds[{i}]", b, "min is above max")
+            out.append((lo, hi))
+        entries = tuple(tuple(e) for e in ent)
+        bounds = tuple(out)
+    o = _table(d, "objective")
+    weights = {"area": 1.0, "pockets": 0.0, "schedulable": 0.0}
+    for k, v in o.items():
+        weights[k] = _num(v, f"design.objective.{k}")
+    c = _table(d, "constraints")
+    cons = {}
+    for k, v in c.items():
+        cons[k] = _num(v, f"design.constraints.{k}", positive=(k != "max_re_sdom"))
+    sc = _table(d, "schedule")
+    tw = _table(d, "twin")
+    return DesignSpec(
+        choose=choose, nominal=nominal, kind=kind, alpha_range=(a0, a1),
+        alpha_grid=_int(s.get("alpha_grid", 20), "design.search.alpha_grid", 2),
+        refine=_int(s.get("refine", 6), "design.search.refine", 0), entries=entries,
+        bounds=bounds, budget=_int(s.get("budget", 48), "design.search.budget", 1),
+        seed=_int(s.get("seed", 0), "design.search.seed"),
+        casadi=bool(s.get("casadi", True)), weights=weights, constraints=cons,
+        margin_samples=_int(sc.get("margin_samples", 2), "design.schedule.margin_samples"),
+        twin_duration=_num(tw.get("duration", 6.0), "design.twin.duration", positive=True))
