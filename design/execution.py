@@ -96,7 +96,7 @@ class Executor:
         results = [None] * len(tasks)
         todo = []
         for i, k in enumerate(keys):
-            got = self.store.get(k) if self.store else None
+            got = self.store.get(k) if self.store is not None else None
             if got is not None:
                 results[i] = got
                 self.reused += 1
@@ -110,7 +110,7 @@ class Executor:
         def finish(i, g):
             results[i] = g
             self.computed += 1
-            if self.store:
+            if self.store is not None:
                 self.store.put(keys[i], g)
             if bar:
                 bar.update(1)
