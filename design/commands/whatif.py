@@ -1,0 +1,55 @@
+"""``delaysched whatif``: how the grade of the gain moves as one entry of K, or alpha, moves."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ._common import emit_json, load
+
+NAME = "whatif"
+HELP = "grade the gain as one entry of K (or alpha) moves along a range"
+ORDER = 50
+
+
+def add_arguments(p):
+    p.add_argument("problem", help="problem file (TOML) in feedback form, or case_i / case_ii")
+    p.add_argument("--vary", required=True, metavar="NAME=START:STOP:STEPS",
+                   help="K[row,col] (0-based entry of K = alpha K0) or alpha (K' = alpha K0), "
+                        "STEPS values from START to STOP inclusive")
+    p.add_argument("--json", metavar="FILE", help="write the study as JSON ('-' for stdout)")
+    p.add_argument("--png", metavar="FILE", help="draw area, pocket count and Re s_dom (PNG/SVG)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--store", default=None,
+                   help="folder of finished candidates (default .delaysched-cache/<problem>)")
+
+
+def run(args) -> int:
+    """Validate everything, grade the values, then write the figure and the JSON (atomically)."""
+    from ctcr.errors import InputError
+    from design.execution import CandidateStore, Executor
+    from design.spec import parse_design
+    from design.whatif import parse_vary, whatif
+    prob = load(args.problem)
+    name, values = parse_vary(args.vary, prob)
+    settings = parse_design(prob).grading_settings()
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", args.workers, "must be at least 1")
+    if args.png and Path(args.png).suffix.lower() not in (".png", ".svg"):
+        raise InputError("--png", args.png, "must name a .png or .svg file")
+    store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
+    with Executor(store, workers=args.workers, progress=sys.stderr.isatty()) as ex:
+        result = whatif(prob, name, values, ex, settings)
+    if args.png:
+        from reports.whatif_figure import whatif_figure
+        whatif_figure(result, args.png, title=f"{prob.title}: what if {name} changes")
+    to_stdout = args.json == "-" or (args.json is None and not args.png)
+    if args.json or not args.png:
+        emit_json(result, args.json)
+    if not to_stdout:
+        print(f"{'value':>12} {'pockets':>7} {'area (s^2)':>11} {'Re s_dom (1/s)':>14}  status")
+        for r in result["rows"]:
+            re_s = "-" if r["scheduled_re_sdom"] is None else f"{r['scheduled_re_sdom']:.4f}"
+            print(f"{r['value']:>12.6g} {r['pockets']:>7d} {r['stable_area']:>11.5f} "
+                  f"{re_s:>14}  {r['status']}")
+    return 0
