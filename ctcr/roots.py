@@ -269,7 +269,7 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     Delta(s)). Beyond W = r / sin(pi / (2 n)), r = ||A0|| + sum ||A_k|| exp(-sigma tau_k),
     det Delta(s) = s^n det(I - M(s)/s) with ||M(s)/s|| <= sin(pi / (2 n)), so the remaining change
     of arg det(I - M/s) is below pi / 2 in size and is read off exactly from its principal value.
-    On [0, W] the phase is sampled at 16 points per period of the fastest exponential and
+    On [0, W] the phase is sampled at 8 points per period of the fastest exponential and
     bisected wherever two neighbours differ by more than pi / 4, so that no winding hides
     between samples.
 
@@ -292,7 +292,7 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     q = np.sin(np.pi / (2 * n))
     W = max(r / q, 2.0 * abs(sigma), 1.0)
     tmax = float(taus.max()) if taus.size else 0.0
-    h = min(np.pi / (8.0 * tmax) if tmax > 0 else W, W / 64.0)
+    h = min(np.pi / (4.0 * tmax) if tmax > 0 else W, W / 64.0)
     ns = int(np.ceil(W / h)) + 1
     if ns > max_samples:
         return None
