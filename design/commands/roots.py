@@ -1,0 +1,47 @@
+"""``delaysched roots``: the rightmost characteristic roots at given delay points."""
+
+from __future__ import annotations
+
+from ctcr.errors import InputError
+from ctcr.roots import rightmost_roots
+from ctcr.system import check_delays
+
+from ._common import emit_json, load, parse_floats
+
+NAME = "roots"
+HELP = "rightmost characteristic roots at delay points (certified, rightmost first)"
+ORDER = 30
+
+
+def add_arguments(p):
+    p.add_argument("problem", help="problem file (TOML), or case_i / case_ii")
+    p.add_argument("--at", action="append", required=True, metavar="T1,T2",
+                   help="a delay point, one number per delay (repeatable)")
+    p.add_argument("--count", default="6", metavar="K",
+                   help="how many roots per point (both members of a pair are listed)")
+    p.add_argument("--json", action="store_true", help="print JSON (the default output)")
+
+
+def _count(text) -> int:
+    try:
+        k = int(str(text))
+    except ValueError:
+        raise InputError("--count", text, "must be an integer >= 1") from None
+    if k < 1:
+        raise InputError("--count", text, "must be an integer >= 1")
+    return k
+
+
+def run(args) -> int:
+    prob = load(args.problem)
+    m = prob.system.m
+    k = _count(args.count)
+    pts = [check_delays(parse_floats(a, "--at", m), m, "--at") for a in args.at]
+    out = []
+    for p in pts:
+        r = rightmost_roots(prob.system, p, k)
+        d = r.to_dict()
+        out.append({"tau": d["tau"], "roots": d["roots"], "residuals": d["residuals"],
+                    "N": d["N"], "status": d["status"], "notes": d["notes"]})
+    emit_json({"points": out})
+    return 0
