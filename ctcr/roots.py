@@ -270,8 +270,9 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     det Delta(s) = s^n det(I - M(s)/s) with ||M(s)/s|| <= sin(pi / (2 n)), so the remaining change
     of arg det(I - M/s) is below pi / 2 in size and is read off exactly from its principal value.
     On [0, W] the phase is sampled at 8 points per period of the fastest exponential and
-    bisected wherever two neighbours differ by more than pi / 4, so that no winding hides
-    between samples.
+    bisected wherever two neighbours differ by more than pi / 4 or the phase rate
+    Re trace(Delta^-1 Delta') times the gap exceeds pi / 4, so that no winding hides between
+    samples (a root at distance d from the line forces gaps below ~d).
 
     Returns
     -------
@@ -299,25 +300,32 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     w = np.linspace(0.0, W, ns)
 
     def phase(om):
-        D, _ = _delta_batch(A0, Astack, taus, sigma + 1j * om)
+        D, Dp = _delta_batch(A0, Astack, taus, sigma + 1j * om)
         sign, logabs = np.linalg.slogdet(D)
-        return sign, logabs
+        # d arg f / d omega = Re(f'/f) = Re trace(Delta^-1 Delta') (Jacobi's formula)
+        rate = np.trace(_solve(D, Dp), axis1=1, axis2=2).real
+        return sign, logabs, np.where(np.isfinite(rate), rate, np.inf)
 
-    ph, la = phase(w)
+    ph, la, rt = phase(w)
     for _ in range(60):
         d = np.angle(ph[1:] / ph[:-1])
-        bad = np.abs(d) > np.pi / 4
+        # refine where the phase moved by more than pi/4, or could have (the local rate times
+        # the gap): the rate sees a root passing close to the line even when the samples on
+        # either side happen to differ by almost a full turn
+        gaps = w[1:] - w[:-1]
+        bad = (np.abs(d) > np.pi / 4) | (np.maximum(np.abs(rt[1:]), np.abs(rt[:-1])) * gaps
+                                         > np.pi / 4)
         if not bad.any():
             break
         idx = np.nonzero(bad)[0]
-        gaps = w[idx + 1] - w[idx]
-        if np.any(gaps <= 1e-13 * W):
+        if np.any(gaps[idx] <= 1e-13 * W):
             return None                     # a root on (or within rounding of) the line
         mid = 0.5 * (w[idx] + w[idx + 1])
-        pm, lm = phase(mid)
+        pm, lm, rm = phase(mid)
         w = np.insert(w, idx + 1, mid)
         ph = np.insert(ph, idx + 1, pm)
         la = np.insert(la, idx + 1, lm)
+        rt = np.insert(rt, idx + 1, rm)
         if w.size > max_samples:
             return None
     else:
