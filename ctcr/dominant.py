@@ -260,12 +260,19 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
                 stats["missed_roots_found"] += 1
                 up, floor = full(i, j)
                 isfull[i, j] = iscert[i, j] = True
-        if not bnd[i, j] and not _near_axis(up) and _n_rhp(up) != counts[i, j]:
+        # With every tracked root in the right half-plane the tracked count saturates at
+        # 2 L - 1 or 2 L; a larger CTCR count is then consistent, not a miss.
+        def disagrees(up):
+            n = _n_rhp(up)
+            saturated = bool(np.all(up.real[~np.isnan(up)] > 0)) and n >= 2 * L - 1
+            return n != counts[i, j] and not (saturated and counts[i, j] >= n)
+
+        if not bnd[i, j] and not _near_axis(up) and disagrees(up):
             stats["ctcr_rechecks"] += 1
             if not isfull[i, j]:
                 up, floor = full(i, j)
                 isfull[i, j] = iscert[i, j] = True
-            if not _near_axis(up) and _n_rhp(up) != counts[i, j]:
+            if not _near_axis(up) and disagrees(up):
                 raise ConsistencyError(f"unstable-root count at tau = {[t1[i], t2[j]]}: CTCR "
                                        f"gives {counts[i, j]}, the rightmost roots "
                                        f"{_n_rhp(up)}")

@@ -72,12 +72,16 @@ class Executor:
         self.progress = progress
         self._client = None
         self._pool = None
+        self._bar = None
         self.computed = 0
         self.reused = 0
         if dask:
             self._client = _connect(dask)
 
     def close(self):
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
@@ -102,10 +106,10 @@ class Executor:
                 self.reused += 1
             else:
                 todo.append(i)
-        bar = None
-        if self.progress and todo:
+        if self.progress and todo and self._bar is None:
             from tqdm import tqdm
-            bar = tqdm(total=len(todo), desc="candidates", unit="cand", leave=False)
+            self._bar = tqdm(desc="candidates graded", unit="cand", leave=False)
+        bar = self._bar
 
         def finish(i, g):
             results[i] = g
@@ -131,8 +135,8 @@ class Executor:
                 for f in as_completed(futs):
                     finish(futs[f], f.result())
         finally:
-            if bar:
-                bar.close()
+            if bar is not None:
+                bar.refresh()
         return results
 
 

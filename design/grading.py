@@ -29,7 +29,7 @@ def candidate_key(problem, K, settings: dict) -> str:
         "box": problem.box_list, "inherent": list(problem.inherent or ()),
         "Ts": problem.sample_period, "simulation": problem.simulation,
         "parameters": problem.parameters.as_dict() if problem.parameters else None,
-        "K": np.asarray(K, float).round(14).tolist(), "settings": settings, "version": 1,
+        "K": np.asarray(K, float).round(14).tolist(), "settings": settings, "version": 2,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -51,7 +51,10 @@ def grade(problem, K, settings: dict, label: str = "") -> dict:
            "remarks": list(m.remarks)}
     inherent = problem.inherent or (0.0, 0.0)
     Ts = problem.sample_period or 1e-3
-    sched = schedule_delays(m, system, inherent, Ts, margin_samples=settings["margin_samples"])
+    # A lighter search than the schedule command's (fewer lattice points and descents): the
+    # grade ranks candidates; the chosen design is rescheduled in full by the pipeline.
+    sched = schedule_delays(m, system, inherent, Ts, margin_samples=settings["margin_samples"],
+                            coarse=48, starts=2)
     out["schedule"] = sched.as_dict()
     out["inherent_verdict"] = sched.inherent_verdict
     out["inherent_re_sdom"] = sched.inherent_re_sdom

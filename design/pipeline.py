@@ -1,38 +1,430 @@
-"""The main job: the paper's cart-pendulum analysed end to end.
+"""The main job: the paper's cart-pendulum analysed and designed end to end.
 
-For now: the exact CTCR maps of case I and case II (figures and JSON). Each stage adds its
-results to one plain-data ``result`` dictionary that the report presents.
+Stages (each adds plain data to one result dictionary, which the report presents):
+1. the exact CTCR maps of case I and case II (the paper's Figs. 3 and 4);
+2. the dominant-root maps (Figs. 7 and 8) and the certified rightmost roots at the paper's points;
+3. delay scheduling for case II (from the inherent delays, from P5 and from P6) and case I;
+4. the digital twin: tracking at P1 for both gains (Figs. 5, 6), impulse at P3, P4 (Fig. 9);
+5. the design layer: the alpha search on the paper's K and the structured search (problem files
+   ``problems/paper_alpha.toml``, ``problems/paper_structured.toml``);
+6. the reproduction table: one row per claim of the paper (DOMAIN.md section 5), agreement
+   decided here by stated rules, never by copying the paper's numbers.
 """
 
 from __future__ import annotations
 
+import platform
 import time
+from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
+
+from ctcr.dominant import dominant_map
+from ctcr.roots import rightmost_table
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
-from problems.load import load_problem
+from problems.load import HERE as PROBLEMS, load_problem
 
 __all__ = ["run_paper"]
 
+GRID = 200          # dominant-root map resolution per axis (the paper's Figs. 7 and 8)
 
-def run_paper(out: Path, progress=print) -> dict:
-    """Run the paper's cases into ``out``; return the result dictionary (also written as JSON)."""
-    from reports.figures import stability_map_figure
+
+def _stage(progress, timings, name):
+    class _T:
+        def __enter__(self):
+            progress(f"[{name}] ...")
+            self.t = time.perf_counter()
+
+        def __exit__(self, *exc):
+            timings[name] = time.perf_counter() - self.t
+            if exc[0] is None:
+                progress(f"[{name}] done in {timings[name]:.1f} s")
+    return _T()
+
+
+def _problem_section(p) -> dict:
+    from problems.cart_pendulum import STATE_UNITS
+    units = {"M": "kg", "m": "kg", "l": "m", "b": "N s/m", "b0": "N", "c": "N m s/rad",
+             "c0": "N m", "K_T1": "N m/A", "K_T2": "N m/A", "r": "m", "g": "m/s^2"}
+    meaning = {"M": "cart mass", "m": "pendulum mass", "l": "pendulum half length",
+               "b": "viscous friction, cart", "b0": "Coulomb friction, cart",
+               "c": "viscous friction, hub", "c0": "Coulomb friction, hub",
+               "K_T1": "torque constant, cart motor", "K_T2": "torque constant, hub motor",
+               "r": "pinion radius", "g": "gravity"}
+    pars = {k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
+            for k, v in (p.parameters.as_dict().items() if p.parameters else [])}
+    return {"title": "Fully actuated cart-pendulum (seed paper, section II)",
+            "description": p.description, "source": p.source, "sha256": p.sha256,
+            "model": p.model or "", "parameters": pars,
+            "state_names": [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)],
+            "input_names": list(p.input_names), "A": p.plant_A.tolist(), "B": p.plant_B.tolist(),
+            "lines": {"kind": p.line_kind, "names": list(p.system.names),
+                      "groups": [list(g) for g in p.lines]},
+            "box": p.box_list, "inherent": list(p.inherent), "sample_period": p.sample_period,
+            "points": {k: list(v) for k, v in p.points.items()}}
+
+
+def _dominant_section(prob, m, t0):
+    t1 = np.linspace(prob.box[0][0], prob.box[1][0], GRID)
+    t2 = np.linspace(prob.box[0][1], prob.box[1][1], GRID)
+    dm = dominant_map(prob.system, t1, t2, stability=m)
+    rows = rightmost_table(prob.system, prob.points)
+    pts = {}
+    for r in rows:
+        pts[r["name"]] = {"tau": r["tau"], "real": r["dominant"][0],
+                          "imag": abs(r["dominant"][1]), "time_constant": r["time_constant"],
+                          "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
+                          "ctcr_unstable_roots": r["unstable_roots"],
+                          "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
+                          "status": r["status"]}
+    # The fastest grid point reachable from the inherent delays (tau >= inherent).
+    inh = np.array(prob.inherent)
+    mask = (t1[:, None] >= inh[0]) & (t2[None, :] >= inh[1]) & (dm.unstable_roots == 0) \
+        & ~dm.boundary
+    re = np.where(mask, dm.real, np.inf)
+    i, j = np.unravel_index(np.argmin(re), re.shape)
+    best = {"tau": [float(t1[i]), float(t2[j])], "real": float(dm.real[i, j]),
+            "imag": float(dm.imag[i, j])}
+    stats = dict(dm.stats)
+    data = {"method": f"Chebyshev collocation of the infinitesimal generator with Newton "
+                      f"polishing and argument-principle certification, warm-started over a "
+                      f"{GRID} x {GRID} grid and checked against the CTCR counts "
+                      f"({stats.get('full', 0)} full computations)",
+            "points": pts, "best": best, "seconds": time.perf_counter() - t0}
+    return dm, data
+
+
+def _schedule_entry(key, title, s, m) -> dict:
+    from design.schedule import pocket_polygons
+    d = {"case": key, "title": title, "inherent": list(s.inherent),
+         "margin_definition": f"the scheduled point's jitter square of +-{s.margin_samples} "
+                              f"samples lies inside a stable pocket; 'margin' is the largest "
+                              f"such square's half-width, 'distance' the distance to the "
+                              f"nearest stability boundary"}
+    if not s.feasible:
+        d.update({"scheduled": None, "rationale": s.reason})
+        return d
+    d.update({"scheduled": list(s.tau),
+              "added": [float(a - b) for a, b in zip(s.tau, s.inherent)],
+              "samples": list(s.samples_added), "real": s.re_sdom, "imag": abs(s.s_dom[1]),
+              "time_constant": s.time_constant,
+              "margin": s.safe_margin_samples * s.sample_period,
+              "distance": s.boundary_distance, "pocket": s.pocket,
+              "rationale": (f"inherent point is {s.inherent_verdict}"
+                            + (f" with Re s_dom = {s.inherent_re_sdom:.4g} 1/s"
+                               if s.inherent_re_sdom is not None else "")
+                            + f"; prolonging by {list(s.samples_added)} samples reaches pocket "
+                              f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} 1/s "
+                              f"({s.graded_points} points graded)")})
+    return d
+
+
+def _fmt(x, d=3):
+    return "n/a" if x is None else f"{x:.{d}f}"
+
+
+def _reproduction(res, runs, maps, schedules) -> list:
+    """One row per claim; the rule that decides agreement is stated in each row's note."""
+    c1, c2 = res["cases"]["case_i"], res["cases"]["case_ii"]
+    d1, d2 = c1["dominant"]["points"], c2["dominant"]["points"]
+    v1, v2 = c1["map"]["points"], c2["map"]["points"]
+    rows = []
+
+    def two_digits(paper, got):
+        return None if got is None else round(got, 2) == paper
+
+    rows.append({"claim": "P1 (0.020, 0.010) is stable in case I and case II", "point": "P1",
+                 "paper": "stable in both (Figs. 3, 4; experiments Figs. 5, 6)",
+                 "computed": f"case I {v1['P1']['verdict']}, case II {v2['P1']['verdict']}",
+                 "agree": v1["P1"]["verdict"] == v2["P1"]["verdict"] == "stable"})
+    rows.append({"claim": "Case I, P2 (0.005, 0.005): Re s_dom", "point": "P2", "case": "case_i",
+                 "paper": "-0.38 1/s", "computed": f"{_fmt(d1['P2']['real'])} 1/s",
+                 "agree": two_digits(-0.38, d1["P2"]["real"]),
+                 "note": "agree = equal when rounded to the paper's two decimals"})
+    b1 = c1["dominant"]["best"]
+    rows.append({"claim": "Case I: P2 is the fastest point (tau >= inherent delays)",
+                 "case": "case_i", "paper": "P2, the inherent-delay point",
+                 "computed": f"fastest grid point {[round(t, 4) for t in b1['tau']]}, Re s_dom "
+                             f"{_fmt(b1['real'])} 1/s (P2: {_fmt(d1['P2']['real'])})",
+                 "agree": abs(b1["real"] - d1["P2"]["real"]) <= 0.01,
+                 "note": "agree = P2 within 0.01 1/s of the fastest point of the 200 x 200 map"})
+    rows.append({"claim": "Case II, P3 (0.03, 0.07): Re s_dom", "point": "P3", "case": "case_ii",
+                 "paper": "-1.02 1/s (the best point)", "computed": f"{_fmt(d2['P3']['real'])} 1/s",
+                 "agree": two_digits(-1.02, d2["P3"]["real"]),
+                 "note": "agree = equal when rounded to the paper's two decimals"})
+    b2 = c2["dominant"]["best"]
+    rows.append({"claim": "Case II: P3 is the fastest point", "case": "case_ii",
+                 "paper": "P3", "computed": f"fastest grid point "
+                 f"{[round(t, 4) for t in b2['tau']]}, Re s_dom {_fmt(b2['real'])} 1/s "
+                 f"(P3: {_fmt(d2['P3']['real'])})",
+                 "agree": abs(b2["real"] - d2["P3"]["real"]) <= 0.01,
+                 "note": "agree = P3 within 0.01 1/s of the fastest point of the map"})
+    rows.append({"claim": "Case II, P4 (0.025, 1.06): stable, Re s_dom", "point": "P4",
+                 "case": "case_ii", "paper": "stable, -0.8 1/s, almost as fast as P3",
+                 "computed": f"{v2['P4']['verdict']}, {_fmt(d2['P4']['real'])} 1/s",
+                 "agree": v2["P4"]["verdict"] == "stable" and two_digits(-0.8, round(
+                     d2["P4"]["real"], 1)) is True,
+                 "note": "agree = stable and equal to -0.8 at one decimal"})
+    same = schedules.get("P5")
+    rows.append({"claim": "Case II, P5 (0.01, 0.80): stable, in the pocket of P4", "point": "P5",
+                 "case": "case_ii", "paper": "stable; rescheduling P5 to P4 speeds it up",
+                 "computed": f"{v2['P5']['verdict']} (Re s_dom {_fmt(d2['P5']['real'])} 1/s)",
+                 "agree": v2["P5"]["verdict"] == "stable"})
+    if same is not None and same.feasible:
+        rows.append({"claim": "Scheduling from P5 beats P5 inside the pocket of P4",
+                     "case": "case_ii", "paper": "P5 -> P4",
+                     "computed": f"P5 -> {[round(t, 4) for t in same.tau]}, Re s_dom "
+                                 f"{_fmt(same.re_sdom)} 1/s (P4: {_fmt(d2['P4']['real'])})",
+                     "agree": same.re_sdom < d2["P4"]["real"] and (
+                         d2["P5"]["real"] > same.re_sdom),
+                     "note": "agree = the scheduled point is faster than P5 and than P4"})
+    p6 = schedules.get("P6")
+    rows.append({"claim": "Case II: P6 (0.03, 0.50) unstable, P7 (0.10, 1.00) stable",
+                 "paper": "P6 unstable; prolonging to P7 recovers stability", "case": "case_ii",
+                 "computed": f"P6 {v2['P6']['verdict']}, P7 {v2['P7']['verdict']}"
+                             + (f"; scheduled P6 -> {[round(t, 4) for t in p6.tau]}"
+                                if p6 is not None and p6.feasible else ""),
+                 "agree": v2["P6"]["verdict"] == "unstable" and v2["P7"]["verdict"] == "stable"})
+    rows.append({"claim": "(0.2, 1.0): case I unstable, case II stable", "point": "Q",
+                 "paper": "case I unstable, case II stable",
+                 "computed": f"case I {v1['Q']['verdict']}, case II {v2['Q']['verdict']}",
+                 "agree": v1["Q"]["verdict"] == "unstable" and v2["Q"]["verdict"] == "stable"})
+    m1, m2 = maps
+    rows.append({"claim": "Fig. 3: case I has one small pocket at the origin", "case": "case_i",
+                 "paper": "one small stable region at the origin",
+                 "computed": f"{len(m1.pockets)} pocket(s), area {m1.stable_area:.3g} s^2",
+                 "agree": len(m1.pockets) == 1 and m1.query((0.005, 0.005)).verdict == "stable"})
+    up = [p for p in m2.pockets if p.polygon[:, 1].min() < 1.0 < p.polygon[:, 1].max()]
+    rows.append({"claim": "Fig. 4: case II has a pocket at the origin and one near tau2 = 1 s",
+                 "case": "case_ii", "paper": "two pockets, larger stable zone",
+                 "computed": f"{len(m2.pockets)} pockets, area {m2.stable_area:.3g} s^2 "
+                             f"({m2.stable_area / max(m1.stable_area, 1e-300):.0f} x case I)",
+                 "agree": m2.query((0.005, 0.005)).verdict == "stable" and bool(up)})
+    t1, t2 = runs.tracking["case I"].tracking, runs.tracking["case II"].tracking
+    rows.append({"claim": "Figs. 5, 6: at P1 the case I gain tracks better than case II",
+                 "paper": "case II tracks worse, errors still acceptable",
+                 "computed": f"RMS x error {t1.rms_x * 1e3:.2f} mm vs {t2.rms_x * 1e3:.2f} mm; "
+                             f"theta {np.degrees(t1.rms_theta):.3f} deg vs "
+                             f"{np.degrees(t2.rms_theta):.3f} deg (twin)",
+                 "agree": t1.rms_x < t2.rms_x and t1.rms_theta < t2.rms_theta})
+    dist = runs.disturbance
+    r3, r4 = dist["P3"].disturbance, dist["P4"].disturbance
+    dr3 = r3.decay_rate if r3 else None
+    dr4 = r4.decay_rate if r4 else None
+    rows.append({"claim": "Fig. 9: similar disturbance rejection at P3 and P4", "case": "case_ii",
+                 "paper": "similar rejection, in agreement with the rightmost roots",
+                 "computed": f"decay rate {_fmt(dr3)} 1/s at P3 vs -Re s_dom "
+                             f"{_fmt(-d2['P3']['real'])}; {_fmt(dr4)} 1/s at P4 vs "
+                             f"{_fmt(-d2['P4']['real'])} (twin, impulse)",
+                 "agree": (dr3 is not None and dr4 is not None
+                           and 0.5 <= dr4 / dr3 <= 2.0),
+                 "note": "agree = the two decay rates within a factor of 2 of each other"})
+    return rows
+
+
+def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
+    """Run the main job into ``out``; return (result dict, {figure name: path})."""
+    from design.execution import CandidateStore, Executor
+    from design.run import run_design
+    from design.schedule import schedule_delays
+    from design.twin import section_v
+    from reports.figures import (alpha_scan_figure, dominant_map_figure, schedule_figure,
+                                 stability_map_figure)
+    from reports.sim_figures import section_v_figures
     out = Path(out)
-    result = {"cases": {}}
-    for key, fig in (("case_i", "fig3_map_case_i.png"), ("case_ii", "fig4_map_case_ii.png")):
-        prob = load_problem(key)
-        t0 = time.perf_counter()
-        m = stability_map(prob.system, prob.box_list)
-        dt = time.perf_counter() - t0
-        progress(f"{prob.title}: map in {dt:.2f} s, {len(m.pockets)} pocket(s), "
-                 f"stable area {m.stable_area:.5f} s^2")
-        d = map_to_dict(m)
-        d["points"] = {name: m.query(p).__dict__ for name, p in prob.points.items()}
-        d["seconds"] = dt
-        result["cases"][key] = {"title": prob.title, "alpha": prob.alpha,
-                                "K": prob.K.tolist(), "map": d, "figures": {"map": fig},
-                                "problem_sha256": prob.sha256}
-        stability_map_figure(m, out / fig, title=prob.title, points=prob.points)
-    return result
+    fig_dir = out / ".figures-tmp"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    figures: dict = {}
+    timings: dict = {}
+    case_i, case_ii = load_problem("case_i"), load_problem("case_ii")
+    result = {"title": "Delay-scheduling design report: the seed paper's cart-pendulum",
+              "problem": _problem_section(case_i), "cases": {}}
+    maps = []
+    with _stage(progress, timings, "CTCR maps"):
+        for key, prob, fig in (("case_i", case_i, "fig3_map_case_i.png"),
+                               ("case_ii", case_ii, "fig4_map_case_ii.png")):
+            t0 = time.perf_counter()
+            m = stability_map(prob.system, prob.box_list)
+            d = map_to_dict(m)
+            d["points"] = {n: m.query(p).__dict__ for n, p in prob.points.items()}
+            d["seconds"] = time.perf_counter() - t0
+            maps.append(m)
+            stability_map_figure(m, fig_dir / fig, title=prob.title, points=prob.points)
+            figures[fig] = fig_dir / fig
+            result["cases"][key] = {"title": prob.title, "alpha": prob.alpha,
+                                    "K": prob.K.tolist(), "problem_sha256": prob.sha256,
+                                    "map": d, "figures": {"map": {"file": fig, "paper": "Fig. "
+                                                                  + ("3" if key == "case_i"
+                                                                     else "4")}}}
+            progress(f"  {prob.title}: {len(m.pockets)} pocket(s), area {m.stable_area:.5f} s^2")
+    with _stage(progress, timings, "dominant-root maps"):
+        for (key, prob, fig, pf), m in zip((("case_i", case_i, "fig7_dominant_case_i.png", "7"),
+                                            ("case_ii", case_ii, "fig8_dominant_case_ii.png",
+                                             "8")), maps):
+            dm, data = _dominant_section(prob, m, time.perf_counter())
+            dominant_map_figure(dm.tau1, dm.tau2, dm.real.T, fig_dir / fig,
+                                title=f"Re s_dom, {prob.title}", points=prob.points)
+            figures[fig] = fig_dir / fig
+            result["cases"][key]["dominant"] = data
+            result["cases"][key]["figures"]["dominant"] = {"file": fig, "paper": f"Fig. {pf}"}
+    schedules = {}
+    with _stage(progress, timings, "delay scheduling"):
+        m1, m2 = maps
+        Ts = case_ii.sample_period
+        entries = []
+        for name, start in (("inherent", case_ii.inherent), ("P5", case_ii.points["P5"]),
+                            ("P6", case_ii.points["P6"])):
+            s = schedule_delays(m2, case_ii.system, start, Ts, margin_samples=2)
+            schedules[name] = s
+            entries.append(_schedule_entry("case_ii", f"Case II from {name} "
+                                           f"{[round(t, 4) for t in start]}", s, m2))
+        s1 = schedule_delays(m1, case_i.system, case_i.inherent, Ts, margin_samples=2)
+        entries.append(_schedule_entry("case_i", "Case I from the inherent delays", s1, m1))
+        moves = [{"inherent": list(schedules[n].inherent), "scheduled": list(schedules[n].tau),
+                  "label": n, "margin": 2 * Ts} for n in schedules if schedules[n].feasible]
+        schedule_figure(m2, moves, fig_dir / "schedule_case_ii.png",
+                        title="Delay scheduling on the case II map", points=case_ii.points)
+        figures["schedule_case_ii.png"] = fig_dir / "schedule_case_ii.png"
+        entries[0]["figures"] = [{"file": "schedule_case_ii.png",
+                                  "caption": "Scheduling moves on the case II map (squares: "
+                                             "the +-2-sample jitter margin)"}]
+        result["schedule"] = entries
+    with _stage(progress, timings, "digital twin"):
+        runs = section_v(case_i, case_ii)
+        paths = section_v_figures(runs, fig_dir)
+        for p in paths.values():
+            figures[Path(p).name] = Path(p)
+        sims = []
+        for label, r in runs.tracking.items():
+            tm = r.tracking
+            sims.append({"kind": "tracking", "title": f"Tracking at P1, {label}", "point": "P1",
+                         "case": "case_i" if label == "case I" else "case_ii",
+                         "tau": list(r.delays.realised),
+                         "figures": ([{"file": Path(paths["tracking"]).name,
+                                       "paper": "Figs. 5, 6"}] if label == "case I" else []),
+                         "metrics": [{"name": "RMS x error", "value": tm.rms_x * 1e3,
+                                      "unit": "mm"},
+                                     {"name": "peak x error", "value": tm.peak_x * 1e3,
+                                      "unit": "mm"},
+                                     {"name": "RMS theta error",
+                                      "value": float(np.degrees(tm.rms_theta)), "unit": "deg"},
+                                     {"name": "peak theta error",
+                                      "value": float(np.degrees(tm.peak_theta)), "unit": "deg"}],
+                         "notes": [r.verdict]})
+        for pt, r in runs.disturbance.items():
+            dmet = r.disturbance
+            re = result["cases"]["case_ii"]["dominant"]["points"][pt]["real"]
+            sims.append({"kind": "disturbance", "title": f"Impulse at {pt}, case II", "point": pt,
+                         "case": "case_ii", "tau": list(r.delays.realised),
+                         "figures": ([{"file": Path(paths["disturbance"]).name,
+                                       "paper": "Fig. 9"}] if pt == "P3" else []),
+                         "metrics": [{"name": "decay rate of the error envelope",
+                                      "value": dmet.decay_rate, "unit": "1/s"},
+                                     {"name": "-Re s_dom at the point (rightmost root)",
+                                      "value": -re, "unit": "1/s"},
+                                     {"name": "settling time", "value": dmet.settling_time,
+                                      "unit": "s"}],
+                         "notes": [r.verdict]})
+        result["simulations"] = sims
+    with _stage(progress, timings, "design search"):
+        store = Path(store) if store else out / ".candidates"
+        designs = {}
+        with Executor(CandidateStore(store), workers=workers, progress=True) as ex:
+            for key in ("paper_alpha", "paper_structured"):
+                prob = load_problem(PROBLEMS / f"{key}.toml")
+                designs[key] = (prob, run_design(prob, ex))
+                b = designs[key][1]["best"]
+                progress(f"  {prob.title}: {designs[key][1]['search']['evaluations']} "
+                         f"candidates, best area {b['stable_area'] if b else 'none'}")
+        result["design"] = _design_section(designs, figures, fig_dir, alpha_scan_figure)
+    with _stage(progress, timings, "reproduction table"):
+        result["reproduction"] = _reproduction(result, runs, maps, schedules)
+    from reports.render import package_versions
+    result["provenance"] = {
+        "command": "delaysched report --out " + str(out),
+        "versions": package_versions(),
+        "problems": [{"name": p.title, "source": Path(p.source).name, "sha256": p.sha256}
+                     for p in (case_i, case_ii, *(v[0] for v in designs.values()))],
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(), "platform": platform.platform(),
+        "timings": timings}
+    result["summary"] = _summary(result, maps, designs)
+    return result, figures
+
+
+def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
+    cands = []
+    chosen = None
+    best_overall = None
+    for key, (prob, r) in designs.items():
+        for g in r["candidates"]:
+            name = f"{'alpha' if key == 'paper_alpha' else 'structured'}: {g['label']}"
+            row = {"name": name, "method": r["search"]["kind"], "K": g["K"],
+                   "pockets": g["pockets"], "stable_area": g["stable_area"],
+                   "best_tau": g["schedule"]["tau"], "best_real": g["scheduled_re_sdom"],
+                   "margin": (g["schedule"]["safe_margin_samples"] * prob.sample_period
+                              if g["schedulable"] else None),
+                   "grade": g["score"], "status": "feasible" if g["feasible"] else
+                   ("; ".join(g["violations"]) or "not schedulable"),
+                   "chosen": False}
+            if "alpha" in g:
+                row["alpha"] = g["alpha"]
+            cands.append(row)
+            if r["best"] is not None and g["key"] == r["best"]["key"]:
+                row["note"] = f"best of the {r['search']['kind']} search"
+                if best_overall is None or g["score"] > best_overall[0]["score"]:
+                    best_overall = (g, row)
+    if best_overall is not None:
+        best_overall[1]["chosen"] = True
+        chosen = best_overall[1]["name"]
+    pa, ra = designs["paper_alpha"]
+    al = [g for g in ra["candidates"] if "alpha" in g]
+    alpha_scan_figure([g["alpha"] for g in al], [g["stable_area"] for g in al],
+                      [g["pockets"] for g in al], [g["feasible"] for g in al],
+                      fig_dir / "design_alpha_scan.png",
+                      chosen=ra["best"]["alpha"] if ra["best"] else None, paper=0.1,
+                      title="Alpha search on the paper's K")
+    figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
+    ps, rs = designs["paper_structured"]
+    notes = [f"Constraints (both searches): {ra['spec']['constraints']} (RMS tracking errors on "
+             f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
+             f"weights {ra['spec']['weights']}; choice rule '{ra['spec']['choose']}'.",
+             f"Alpha search: {ra['search']['evaluations']} candidates; best alpha "
+             f"{ra['best']['alpha']:.5g}" if ra["best"] else "Alpha search: no feasible alpha."]
+    if "casadi" in rs["search"]:
+        c = rs["search"]["casadi"]
+        notes.append(f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
+                     f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
+                     f"({c['status']}, verified by the certified engine: {c['verified']}); "
+                     f"re-graded as the candidate 'structured: casadi refinement'.")
+    return {"method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
+                      "(grid + bracket refinement) and a structured search over the four "
+                      "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
+                      "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
+                      "and simulated on the twin.",
+            "candidates": cands, "chosen": chosen, "notes": notes,
+            "figures": [{"file": "design_alpha_scan.png",
+                         "caption": "Stable area and pocket count along the alpha search"}]}
+
+
+def _summary(result, maps, designs) -> str:
+    m1, m2 = maps
+    rep = result["reproduction"]
+    agree = sum(1 for r in rep if r["agree"] is True)
+    ra = designs["paper_alpha"][1]
+    rs = designs["paper_structured"][1]
+    s = (f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
+         f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
+         f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
+         f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
+         f"point classifications do not come out of the printed model (see the reproduction "
+         f"table).")
+    if ra["best"]:
+        s += (f" The alpha search picks alpha = {ra['best']['alpha']:.4g} "
+              f"(area {ra['best']['stable_area']:.4f} s^2, {ra['best']['pockets']} pockets)")
+    if rs["best"]:
+        s += (f"; the structured search finds a gain with area "
+              f"{rs['best']['stable_area']:.4f} s^2 under the same tracking bound.")
+    return s

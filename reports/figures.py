@@ -160,3 +160,68 @@ def dominant_map_figure(tau1, tau2, real, path, title: str = "", points: dict | 
         if own:
             save(fig, path)
     return path
+
+
+def alpha_scan_figure(alphas, areas, pockets, feasible, path, chosen=None, paper=None,
+                      title: str = ""):
+    """Stable-pocket area and pocket count against alpha (K' = alpha K), feasibility marked."""
+    alphas, areas = np.asarray(alphas, float), np.asarray(areas, float)
+    pockets, feasible = np.asarray(pockets, int), np.asarray(feasible, bool)
+    order = np.argsort(alphas)
+    alphas, areas, pockets, feasible = alphas[order], areas[order], pockets[order], feasible[order]
+    with plt.rc_context(STYLE):
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.2, 4.4), sharex=True,
+                                     gridspec_kw={"height_ratios": [2, 1]})
+        a1.semilogy(alphas, areas, "-", color="0.5", lw=0.8)
+        a1.semilogy(alphas[feasible], areas[feasible], "o", mfc="k", mec="k", ms=4,
+                    label="meets the constraints")
+        a1.semilogy(alphas[~feasible], areas[~feasible], "x", color="k", ms=5,
+                    label="violates a constraint")
+        a2.step(alphas, pockets, where="mid", color="k", lw=1.0)
+        a2.plot(alphas, pockets, "o", ms=3, color="k")
+        for ax in (a1, a2):
+            if chosen is not None:
+                ax.axvline(chosen, color="k", ls="--", lw=0.9)
+            if paper is not None:
+                ax.axvline(paper, color="0.5", ls=":", lw=1.2)
+        a1.plot([], [], "k--", lw=0.9, label=f"chosen alpha = {chosen:.4g}" if chosen else "chosen")
+        if paper is not None:
+            a1.plot([], [], ":", color="0.5", lw=1.2, label=f"paper's alpha = {paper:g}")
+        a1.set_ylabel("stable area (s$^2$)")
+        a2.set_ylabel("pockets")
+        a2.set_xlabel(r"gain scale $\alpha$ (K' = $\alpha$ K)")
+        a2.yaxis.get_major_locator().set_params(integer=True)
+        a1.legend(fontsize=7, loc="upper right")
+        if title:
+            a1.set_title(title, fontsize=9)
+        save(fig, path)
+    return path
+
+
+def schedule_figure(m, moves, path, title: str = "", points: dict | None = None):
+    """The map with each scheduling move drawn as an arrow, inherent -> scheduled point.
+
+    ``moves``: list of dicts with "inherent", "scheduled", "label" and "margin" (s, half-width
+    of the jitter square drawn around the scheduled point).
+    """
+    from matplotlib.patches import Rectangle
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.2, 4.6))
+        stability_map_figure(m, None, title=title, points=points, ax=ax)
+        for mv in moves:
+            (x0, y0), (x1, y1) = mv["inherent"], mv["scheduled"]
+            ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
+                        arrowprops=dict(arrowstyle="->", color="k", lw=1.2))
+            ax.plot(x0, y0, "s", ms=4, mfc="k", mec="k")
+            ax.plot(x1, y1, "D", ms=4, mfc="w", mec="k")
+            h = mv.get("margin", 0.0)
+            if h:
+                ax.add_patch(Rectangle((x1 - h, y1 - h), 2 * h, 2 * h, fill=False, lw=0.6,
+                                       ec="k"))
+            ax.annotate(mv.get("label", ""), (x1, y1), xytext=(5, -10),
+                        textcoords="offset points", fontsize=7)
+        ax.plot([], [], "s", ms=4, mfc="k", mec="k", label="inherent delays")
+        ax.plot([], [], "D", ms=4, mfc="w", mec="k", label="scheduled delays")
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+        save(fig, path)
+    return path
