@@ -21,6 +21,9 @@ def atomic_path(path, suffix: str | None = None):
     os.close(fd)
     try:
         yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes 0600; publish as a normal file
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

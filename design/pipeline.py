@@ -99,10 +99,9 @@ def _dominant_section(prob, m, t0):
 def _schedule_entry(key, title, s, m) -> dict:
     from design.schedule import pocket_polygons
     d = {"case": key, "title": title, "inherent": list(s.inherent),
-         "margin_definition": f"the scheduled point's jitter square of +-{s.margin_samples} "
-                              f"samples lies inside a stable pocket; 'margin' is the largest "
-                              f"such square's half-width, 'distance' the distance to the "
-                              f"nearest stability boundary"}
+         "margin_definition": f"a jitter of up to +-{s.margin_samples} samples in every delay "
+                              f"stays inside the pocket (required); the margin shown is the "
+                              f"largest such jitter, in seconds"}
     if not s.feasible:
         d.update({"scheduled": None, "rationale": s.reason})
         return d
@@ -358,8 +357,11 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
     cands = []
     chosen = None
     best_overall = None
+    shown = 10
     for key, (prob, r) in designs.items():
-        for g in r["candidates"]:
+        ranked = sorted(r["candidates"], key=lambda g: (not g["feasible"], -g["score"]))
+        keep = ranked[:shown] + [g for g in ranked[shown:] if g.get("casadi")]
+        for g in keep:
             name = f"{'alpha' if key == 'paper_alpha' else 'structured'}: {g['label']}"
             row = {"name": name, "method": r["search"]["kind"], "K": g["K"],
                    "pockets": g["pockets"], "stable_area": g["stable_area"],
@@ -388,7 +390,11 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                       title="Alpha search on the paper's K")
     figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
     ps, rs = designs["paper_structured"]
-    notes = [f"Constraints (both searches): {ra['spec']['constraints']} (RMS tracking errors on "
+    total = sum(len(r["candidates"]) for _, r in designs.values())
+    notes = [f"The table shows the {shown} best candidates of each search (and the CasADi "
+             f"refinement); all {total} graded candidates are in result.json under "
+             f"design.all_candidates.",
+             f"Constraints (both searches): {ra['spec']['constraints']} (RMS tracking errors on "
              f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
              f"weights {ra['spec']['weights']}; choice rule '{ra['spec']['choose']}'.",
              f"Alpha search: {ra['search']['evaluations']} candidates; best alpha "
@@ -405,6 +411,7 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                       "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
                       "and simulated on the twin.",
             "candidates": cands, "chosen": chosen, "notes": notes,
+            "all_candidates": {k: r["candidates"] for k, (_, r) in designs.items()},
             "figures": [{"file": "design_alpha_scan.png",
                          "caption": "Stable area and pocket count along the alpha search"}]}
 

@@ -88,7 +88,7 @@ def _re_sdom(system, tau, certify=False, N=None):
 
 
 def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: int = 120,
-                    sdom=None) -> Schedule:
+                    starts: int = 3, sdom=None) -> Schedule:
     """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc)."""
     inherent = np.asarray(inherent, dtype=float)
     if inherent.shape != (2,) or np.any(~np.isfinite(inherent)) or np.any(inherent < 0):
@@ -154,7 +154,7 @@ def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: in
 
     scored = sorted(cand, key=lambda c: f(c[0]))
     best_k, best_v = None, np.inf
-    for k, stride, _ in scored[:3]:
+    for k, stride, _ in scored[:starts]:
         k = np.array(k)
         step = max(stride // 2, 1)
         while True:

@@ -31,6 +31,9 @@ def save(fig, path):
     os.close(fd)
     try:
         fig.savefig(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes 0600; publish as a normal file
         os.replace(tmp, path)
     finally:
         plt.close(fig)
