@@ -142,24 +142,27 @@ def _reproduction(res, runs, maps, schedules) -> list:
                  "paper": "-0.38 1/s", "computed": f"{_fmt(d1['P2']['real'])} 1/s",
                  "agree": two_digits(-0.38, d1["P2"]["real"]),
                  "note": "agree = equal when rounded to the paper's two decimals"})
-    b1 = c1["dominant"]["best"]
+    def fastest(case, sched, name, d):
+        b = res["cases"][case]["dominant"]["best"]
+        best_re = min(b["real"], sched.re_sdom if sched is not None and sched.feasible
+                      else np.inf)
+        where = (b["tau"] if b["real"] <= best_re else list(sched.tau))
+        return {"computed": f"fastest point found {[round(t, 4) for t in where]}, Re s_dom "
+                            f"{_fmt(best_re)} 1/s ({name}: {_fmt(d[name]['real'])})",
+                "agree": d[name]["real"] <= best_re + 0.01,
+                "note": "fastest of the 200 x 200 dominant-root map (tau >= inherent delays) "
+                        "and of the schedule from the inherent delays; agree = "
+                        f"{name} within 0.01 1/s of it or faster"}
+
     rows.append({"claim": "Case I: P2 is the fastest point (tau >= inherent delays)",
                  "case": "case_i", "paper": "P2, the inherent-delay point",
-                 "computed": f"fastest grid point {[round(t, 4) for t in b1['tau']]}, Re s_dom "
-                             f"{_fmt(b1['real'])} 1/s (P2: {_fmt(d1['P2']['real'])})",
-                 "agree": abs(b1["real"] - d1["P2"]["real"]) <= 0.01,
-                 "note": "agree = P2 within 0.01 1/s of the fastest point of the 200 x 200 map"})
+                 **fastest("case_i", schedules.get("case_i inherent"), "P2", d1)})
     rows.append({"claim": "Case II, P3 (0.03, 0.07): Re s_dom", "point": "P3", "case": "case_ii",
                  "paper": "-1.02 1/s (the best point)", "computed": f"{_fmt(d2['P3']['real'])} 1/s",
                  "agree": two_digits(-1.02, d2["P3"]["real"]),
                  "note": "agree = equal when rounded to the paper's two decimals"})
-    b2 = c2["dominant"]["best"]
     rows.append({"claim": "Case II: P3 is the fastest point", "case": "case_ii",
-                 "paper": "P3", "computed": f"fastest grid point "
-                 f"{[round(t, 4) for t in b2['tau']]}, Re s_dom {_fmt(b2['real'])} 1/s "
-                 f"(P3: {_fmt(d2['P3']['real'])})",
-                 "agree": abs(b2["real"] - d2["P3"]["real"]) <= 0.01,
-                 "note": "agree = P3 within 0.01 1/s of the fastest point of the map"})
+                 "paper": "P3", **fastest("case_ii", schedules.get("inherent"), "P3", d2)})
     rows.append({"claim": "Case II, P4 (0.025, 1.06): stable, Re s_dom", "point": "P4",
                  "case": "case_ii", "paper": "stable, -0.8 1/s, almost as fast as P3",
                  "computed": f"{v2['P4']['verdict']}, {_fmt(d2['P4']['real'])} 1/s",
@@ -213,13 +216,21 @@ def _reproduction(res, runs, maps, schedules) -> list:
     dr3 = r3.decay_rate if r3 else None
     dr4 = r4.decay_rate if r4 else None
     rows.append({"claim": "Fig. 9: similar disturbance rejection at P3 and P4", "case": "case_ii",
-                 "paper": "similar rejection, in agreement with the rightmost roots",
-                 "computed": f"decay rate {_fmt(dr3)} 1/s at P3 vs -Re s_dom "
-                             f"{_fmt(-d2['P3']['real'])}; {_fmt(dr4)} 1/s at P4 vs "
-                             f"{_fmt(-d2['P4']['real'])} (twin, impulse)",
+                 "paper": "similar rejection (Re s_dom -1.02 and -0.8)",
+                 "computed": f"decay rate of the error envelope {_fmt(dr3)} 1/s at P3, "
+                             f"{_fmt(dr4)} 1/s at P4 (twin, impulse)",
                  "agree": (dr3 is not None and dr4 is not None
                            and 0.5 <= dr4 / dr3 <= 2.0),
                  "note": "agree = the two decay rates within a factor of 2 of each other"})
+    ok = [dr is not None and abs(dr - (-d2[p]["real"])) <= 0.2 * abs(d2[p]["real"])
+          for p, dr in (("P3", dr3), ("P4", dr4))]
+    rows.append({"claim": "Fig. 9: the disturbance decay follows the rightmost roots",
+                 "case": "case_ii", "paper": "in agreement with the rightmost pole locations",
+                 "computed": f"P3: {_fmt(dr3)} vs -Re s_dom {_fmt(-d2['P3']['real'])} 1/s; "
+                             f"P4: {_fmt(dr4)} vs {_fmt(-d2['P4']['real'])} 1/s",
+                 "agree": all(ok),
+                 "note": "agree = each decay rate within 20 % of -Re s_dom (Coulomb friction "
+                         "at the velocity reversals is not in the linear roots)"})
     return rows
 
 
@@ -280,9 +291,11 @@ def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
             entries.append(_schedule_entry("case_ii", f"Case II from {name} "
                                            f"{[round(t, 4) for t in start]}", s, m2))
         s1 = schedule_delays(m1, case_i.system, case_i.inherent, Ts, margin_samples=2)
+        schedules["case_i inherent"] = s1
         entries.append(_schedule_entry("case_i", "Case I from the inherent delays", s1, m1))
         moves = [{"inherent": list(schedules[n].inherent), "scheduled": list(schedules[n].tau),
-                  "label": n, "margin": 2 * Ts} for n in schedules if schedules[n].feasible]
+                  "label": n, "margin": 2 * Ts} for n in ("inherent", "P5", "P6")
+                 if schedules[n].feasible]
         schedule_figure(m2, moves, fig_dir / "schedule_case_ii.png",
                         title="Delay scheduling on the case II map", points=case_ii.points)
         figures["schedule_case_ii.png"] = fig_dir / "schedule_case_ii.png"
