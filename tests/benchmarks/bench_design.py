@@ -60,8 +60,8 @@ def main():
     rates = {}
     for w in (1, 2):
         with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=w) as ex:
-            if w > 1:       # start the pool outside the timing
-                ex.map([tasks[0]], ["warm-up"])
+            if w > 1:       # start the pool (and its imports) outside the timing
+                ex.map(tasks[:2], ["warm-up-0", "warm-up-1"])
             t0 = time.perf_counter()
             ex.map(tasks, keys)
             rates[w] = len(tasks) / (time.perf_counter() - t0)
