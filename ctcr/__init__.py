@@ -1,0 +1,24 @@
+"""ctcr: exact stability analysis of LTI multiple-time-delay systems.
+
+    x'(t) = A0 x(t) + sum_k A_k x(t - tau_k)
+
+- :class:`DelaySystem` — the system, from raw matrices or a feedback form (``from_feedback``).
+- :func:`stability_map` — the exact CTCR map over a box of one or two delays: crossing curves,
+  root tendencies, unstable-root counts in every region, stable pockets as polygons.
+- :func:`rightmost_roots` — certified rightmost characteristic roots at any delay point.
+- :func:`point_stability` — stable / unstable / boundary at delay points (any number of delays).
+- :func:`dominant_map` — Re s_dom over a grid of the delay plane.
+
+The package depends on numpy, scipy and shapely only, and knows nothing of the applications
+built on it.
+"""
+
+from .dominant import dominant_map
+from .errors import ConsistencyError, InputError
+from .point import point_stability
+from .roots import rightmost_roots
+from .stability_map import stability_map
+from .system import DelaySystem
+
+__all__ = ["DelaySystem", "stability_map", "rightmost_roots", "point_stability", "dominant_map",
+           "InputError", "ConsistencyError"]

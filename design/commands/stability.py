@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from ctcr.stability_map import stability_map
+from ctcr.point import point_stability
 from ctcr.system import check_delays
 
 from ._common import emit_json, load, parse_floats
@@ -21,16 +19,10 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
 
 
-def point_verdicts(system, points, box_hi=None) -> list:
-    """Verdicts at ``points`` (a list of delay vectors) for a system of any number of delays."""
-    from ctcr.point import point_stability
-    return point_stability(system, points, box_hi)
-
-
 def run(args) -> int:
     prob = load(args.problem)
     m = prob.system.m
     pts = [check_delays(parse_floats(a, "--at", m), m, "--at").tolist() for a in args.at]
-    out = point_verdicts(prob.system, pts, prob.box[1])
+    out = point_stability(prob.system, pts, prob.box[1])
     emit_json({"points": out})
     return 0
