@@ -116,7 +116,7 @@ class Executor:
             self.computed += 1
             if self.store is not None:
                 self.store.put(keys[i], g)
-            if bar:
+            if bar is not None:
                 bar.update(1)
 
         try:

@@ -66,9 +66,9 @@ def _problem_section(p) -> dict:
             "points": {k: list(v) for k, v in p.points.items()}}
 
 
-def _dominant_section(prob, m, t0):
-    t1 = np.linspace(prob.box[0][0], prob.box[1][0], GRID)
-    t2 = np.linspace(prob.box[0][1], prob.box[1][1], GRID)
+def _dominant_section(prob, m, t0, grid):
+    t1 = np.linspace(prob.box[0][0], prob.box[1][0], grid)
+    t2 = np.linspace(prob.box[0][1], prob.box[1][1], grid)
     dm = dominant_map(prob.system, t1, t2, stability=m)
     rows = rightmost_table(prob.system, prob.points)
     pts = {}
@@ -90,7 +90,7 @@ def _dominant_section(prob, m, t0):
     stats = dict(dm.stats)
     data = {"method": f"Chebyshev collocation of the infinitesimal generator with Newton "
                       f"polishing and argument-principle certification, warm-started over a "
-                      f"{GRID} x {GRID} grid and checked against the CTCR counts "
+                      f"{grid} x {grid} grid and checked against the CTCR counts "
                       f"({stats.get('full', 0)} full computations)",
             "points": pts, "best": best, "seconds": time.perf_counter() - t0}
     return dm, data
@@ -234,8 +234,15 @@ def _reproduction(res, runs, maps, schedules) -> list:
     return rows
 
 
-def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
-    """Run the main job into ``out``; return (result dict, {figure name: path})."""
+def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = GRID,
+              quick: bool = False) -> tuple:
+    """Run the main job into ``out``; return (result dict, {figure name: path}).
+
+    ``grid`` is the dominant-map resolution; ``quick`` shrinks the design searches (4 alpha
+    values, a budget of 4 structured candidates) for smoke tests of the whole pipeline.
+    """
+    import dataclasses
+    from design.spec import parse_design
     from design.execution import CandidateStore, Executor
     from design.run import run_design
     from design.schedule import schedule_delays
@@ -273,7 +280,7 @@ def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
         for (key, prob, fig, pf), m in zip((("case_i", case_i, "fig7_dominant_case_i.png", "7"),
                                             ("case_ii", case_ii, "fig8_dominant_case_ii.png",
                                              "8")), maps):
-            dm, data = _dominant_section(prob, m, time.perf_counter())
+            dm, data = _dominant_section(prob, m, time.perf_counter(), grid)
             dominant_map_figure(dm.tau1, dm.tau2, dm.real.T, fig_dir / fig,
                                 title=f"Re s_dom, {prob.title}", points=prob.points)
             figures[fig] = fig_dir / fig
@@ -346,7 +353,10 @@ def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
         with Executor(CandidateStore(store), workers=workers, progress=True) as ex:
             for key in ("paper_alpha", "paper_structured"):
                 prob = load_problem(PROBLEMS / f"{key}.toml")
-                designs[key] = (prob, run_design(prob, ex))
+                spec = parse_design(prob)
+                if quick:
+                    spec = dataclasses.replace(spec, alpha_grid=4, refine=0, budget=4)
+                designs[key] = (prob, run_design(prob, ex, spec))
                 b = designs[key][1]["best"]
                 progress(f"  {prob.title}: {designs[key][1]['search']['evaluations']} "
                          f"candidates, best area {b['stable_area'] if b else 'none'}")
@@ -363,6 +373,8 @@ def run_paper(out: Path, progress=print, workers=None, store=None) -> tuple:
         "python": platform.python_version(), "platform": platform.platform(),
         "timings": timings}
     result["summary"] = _summary(result, maps, designs)
+    if quick:
+        result["summary"] += " (Quick run: reduced design searches, not the full main job.)"
     return result, figures
 
 
