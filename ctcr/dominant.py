@@ -1,27 +1,66 @@
 """Dominant-root maps: the rightmost characteristic root at every point of a delay grid.
 
 The analogue of the seed paper's Figs. 7 and 8 (Re s_dom over the delay plane). A certified
-per-point computation (:func:`ctcr.roots.rightmost_roots`) costs a collocation eigenproblem; here
-most points are reached by continuation instead:
+per-point computation (:func:`ctcr.roots.rightmost_roots`: collocation eigenproblem, Newton
+polish, argument-principle count) costs ~7-15 ms; here most points are reached by continuation.
 
-* the grid is swept line by line (tau2 = const); every line starts from the roots of the previous
-  line (with a linear predictor) and all its points are Newton-polished in one batch
-  (:func:`ctcr.roots.newton_roots`), tracking a set of the ``track`` rightmost roots (upper
-  half-plane members) from the last full computation;
-* roots are continuous in the delays, so a root that becomes rightmost is missed only if an
-  untracked root rises above the tracked dominant one. At a full computation every root right of
-  a certified cut is tracked; from there a *floor* below which all untracked roots lie is carried
-  along, raised at every step by ``speed_factor`` times the largest move of a tracked root. When
-  the floor reaches the dominant root, or when the dominant root switches between tracked roots,
-  the point is re-certified by an argument-principle count on a line below the tracked set
-  (:func:`ctcr.roots.count_right_of`), and a full computation replaces the tracked set if the
-  count shows a root that is not tracked;
-* the number of tracked roots with Re s > 0 is compared at every point with the exact CTCR count
-  (Olgac & Sipahi 2002); a disagreement triggers a full computation, and a disagreement that
-  survives it raises :class:`ctcr.errors.ConsistencyError` naming the point;
-* a Newton failure, a residual above :data:`ctcr.roots.RESIDUAL_TOL`, two tracked roots merging
-  or a root jumping further than a quarter of its distance to its neighbours also trigger a full
-  computation.
+The scheme
+----------
+* The grid is swept line by line (tau2 = const, one column ``[:, j]`` of the arrays). Every line
+  starts from the tracked roots of the previous line (with a linear predictor where the previous
+  two lines carry the same branches) and all its points x tracked roots are Newton-polished in one
+  vectorised batch (:func:`ctcr.roots.newton_roots`). The tracked set is the ``track`` rightmost
+  upper-half-plane roots of the last full computation, followed as branches.
+* A *full computation* is a certified :func:`ctcr.roots.rightmost_roots` (``2 * track`` roots,
+  argument-principle count right of its cut; a collocation size scaled from the one certified at
+  the far corner, grown automatically when the certificate fails). It re-seeds the tracked set.
+  Full computations are made
+
+  (a) where the number of tracked roots with Re s > 0 differs from the exact CTCR count of the
+      point (Olgac & Sipahi 2002; :func:`ctcr_grid_counts`, one line-crossing computation per grid
+      line). A disagreement is accepted only in the saturated case (every tracked root in the
+      right half-plane and CTCR counting more). If the full computation still disagrees,
+      :class:`ctcr.errors.ConsistencyError` names the point. Points that CTCR or a root within
+      AXIS_TOL of the axis put on a boundary are not compared;
+  (b) where the dominant root switches between tracked branches, and where a tracked root may
+      have jumped: Newton failure, residual above :data:`ctcr.roots.RESIDUAL_TOL`, two tracked
+      roots merging, a move above a quarter of the distance to the nearest other tracked root,
+      or (with the predictor) a correction above half the predicted move;
+  (c) on a coarse sub-lattice (every ``lattice``-th point in each direction, plus the last row
+      and column), whatever the continuation did. There the continued dominant root must equal
+      the full one (to DUPLICATE_TOL); if it does not, every point of the lattice cells around
+      that lattice point (the neighbourhood reached since the previous lattice line) is
+      recomputed in full, and the event is counted in ``stats`` ("lattice_misses").
+
+What is guaranteed
+------------------
+* Every value in the map is a genuine characteristic root at its point: Newton-converged with a
+  relative residual <= RESIDUAL_TOL. Hence Re s_dom in the map is never above the true value.
+* At every full point (``DominantMap.full``: the lattice, switches, jumps, CTCR rechecks and
+  recomputed neighbourhoods) the value is the certified rightmost root.
+* At every non-boundary point the tracked roots give the exact CTCR number of roots with
+  Re s > 0 (or saturate): so the stability verdict of every point is exact, and at an unstable
+  point no root in the right half-plane is missing from the tracked set unless more than
+  ``2 * track - 1`` roots are unstable (then the map's value is still the rightmost of the
+  tracked ones, a genuine root, and the saturation is counted in ``stats``).
+* A root that rises from below the tracked set and becomes rightmost is caught at the next CTCR
+  check if it enters the right half-plane, and at the next lattice point that it is still
+  rightmost at.
+
+What is not guaranteed
+----------------------
+* Between lattice points, at stable (or saturated) points, an untracked root that overtakes the
+  tracked dominant root without crossing the imaginary axis, and falls back below it before the
+  continuation reaches a lattice point where it is still rightmost, is not seen: the map then
+  shows the tracked root, a genuine root with a smaller real part. Re-running with a finer
+  ``lattice`` (``lattice=1`` is a full computation everywhere) or ``strict=True`` narrows this.
+* ``strict=True`` adds the argument-principle recount of the earlier scheme: a floor below which
+  all untracked roots lie is carried from every full computation, raised per step by
+  ``speed_factor`` times the largest move of a tracked root (a heuristic: untracked roots lie
+  further out, where |ds/dtau| is larger), and whenever it reaches the lowest tracked root the
+  point is re-certified by a count on a line below the tracked set
+  (:func:`ctcr.roots.count_right_of`), with a full computation if the count shows a root that is
+  not tracked. It is 20-40 times slower and its floor is itself a heuristic bound, not a proof.
 
 References
 ----------
@@ -63,13 +102,15 @@ class DominantMap:
     full : ndarray of bool
         Points where a full certified computation was made.
     certified : ndarray of bool
-        Points where an argument-principle count confirmed the tracked set (full points included).
+        Points where the rightmost root is certified: full points, and (strict mode) points where
+        an argument-principle count confirmed the tracked set.
     N : int
-        The collocation size of the full computations.
+        The collocation size certified at the far corner (full computations scale it down with
+        the largest delay of their point and grow it when their certificate fails).
     track : int
         Roots tracked (upper half-plane members).
     stats : tuple of (str, int)
-        Counts: full computations, certificates, CTCR mismatches resolved, missed roots found.
+        Counts: full computations and their reasons, certificates, lattice misses, saturations.
     notes : tuple of str
     """
 
@@ -137,19 +178,71 @@ def _n_rhp(up):
     return np.sum(np.where(pos, np.where(up.imag > 0, 2, 1), 0), axis=-1)
 
 
+def _saturated(up, L):
+    """Every tracked root in the right half-plane and 2 L - 1 or more roots represented."""
+    valid = ~np.isnan(up)
+    return np.all(np.where(valid, up.real > 0, True), axis=-1) & (_n_rhp(up) >= 2 * L - 1)
+
+
+def _disagrees(up, cnt, L):
+    """The tracked RHP count differs from the CTCR count ``cnt`` (saturation allowed)."""
+    n = _n_rhp(up)
+    return (n != cnt) & ~(_saturated(up, L) & (cnt >= n))
+
+
 def _nanargmax(s):
     """Index of the rightmost tracked root per row (NaN entries are absent roots)."""
     re = np.where(np.isnan(s.real), -np.inf, s.real)
-    return np.argmax(re, axis=1)
+    return np.argmax(re, axis=-1)
 
 
 def _near_axis(up):
     return np.any(np.abs(up.real) <= AXIS_TOL * np.maximum(1.0, np.abs(up)), axis=-1)
 
 
+def _lattice(n, step):
+    idx = np.arange(0, n, step)
+    if idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    return idx
+
+
+def _fold(s):
+    """Representatives in the closed upper half-plane (nearly real roots made real)."""
+    s = np.where(s.imag < 0, np.conj(s), s)
+    return np.where(np.abs(s.imag) <= DUPLICATE_TOL * (1 + np.abs(s)), s.real + 0j, s)
+
+
+def _merge(old, new, L):
+    """Per row, the L rightmost distinct roots of two sets of genuine roots (NaN: no root).
+
+    Returns (merged, changed); unchanged rows keep ``old`` as it is (branch order kept).
+    """
+    allr = np.concatenate([old, new], axis=1)
+    K = allr.shape[1]
+    with np.errstate(invalid="ignore"):
+        dist = np.abs(allr[:, :, None] - allr[:, None, :])
+        close = dist <= DUPLICATE_TOL * (1 + np.abs(allr))[:, :, None]
+    earlier = np.tril(np.ones((K, K), bool), -1)[None]
+    allr = np.where(np.any(close & earlier, axis=2), np.nan + 0j, allr)
+    key = np.where(np.isnan(allr.real), np.inf, -allr.real)
+    order = np.argsort(key, axis=1, kind="stable")[:, :L]
+    merged = np.take_along_axis(allr, order, axis=1)
+    changed = np.any((order >= L) & ~np.isnan(merged), axis=1) | \
+        (np.isnan(merged).sum(axis=1) != np.isnan(old).sum(axis=1))
+    return np.where(changed[:, None], merged, old), changed
+
+
+def _dominant(s):
+    return np.take_along_axis(s, _nanargmax(s)[:, None], axis=1)[:, 0]
+
+
 def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=None,
-                 speed_factor: float = 4.0, strict: bool = True) -> DominantMap:
+                 speed_factor: float = 4.0, strict: bool = False,
+                 lattice: int | None = None) -> DominantMap:
     """The rightmost root at every point of the grid ``tau1 x tau2`` (two delays).
+
+    See the module docstring for the scheme and for exactly what it guarantees.
 
     Parameters
     ----------
@@ -160,22 +253,25 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
     stability : StabilityMap, optional
         A CTCR map whose box contains the grid (built over [0, max] if not given).
     speed_factor : float
-        The floor of the untracked roots rises per step by this factor times the largest move
-        of a tracked root (untracked roots lie further out, where roots move faster: |ds/dtau_k|
-        grows like |s|; 4 covers the frequency ratios between the tracked and the next roots of
-        the systems tested). Whenever the floor reaches the lowest tracked root, the point is
-        re-certified by a count, so tracked and untracked roots never mix unnoticed.
-
+        Strict mode only: the floor of the untracked roots rises per step by this factor times
+        the largest move of a tracked root.
     strict : bool
-        Re-certify when the floor reaches the lowest tracked root (default; tracked and
-        untracked roots can then never swap unnoticed). With False, only when it reaches the
-        dominant root: several times cheaper, and the dominant root is still right unless
-        Newton continuation swaps a tracked root for an untracked one that the predictor check
-        does not see.
+        Also re-certify by an argument-principle count wherever the floor of the untracked
+        roots reaches the lowest tracked root (the earlier default; 20-40 times slower).
+    lattice : int, optional
+        Spacing (in grid steps, both directions) of the sub-lattice of full computations that
+        re-seed the tracked set and check the continued values; default about 8 cells per
+        direction. ``lattice=1`` makes a full computation at every point.
 
     Returns
     -------
     DominantMap
+
+    Raises
+    ------
+    ConsistencyError
+        A full computation that cannot be certified, or that disagrees with the CTCR count at a
+        non-boundary point, or a continued root right of a certified rightmost root.
     """
     if not isinstance(system, DelaySystem) or system.m != 2:
         raise InputError("system", system, "the dominant-root map is for a two-delay DelaySystem")
@@ -186,6 +282,9 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
             raise InputError(name, t, "must be finite, non-negative and increasing")
     if isinstance(track, bool) or not isinstance(track, (int, np.integer)) or track < 1:
         raise InputError("track", track, "must be an integer >= 1")
+    if lattice is not None and (isinstance(lattice, bool) or
+                                not isinstance(lattice, (int, np.integer)) or lattice < 1):
+        raise InputError("lattice", lattice, "must be an integer >= 1")
     L = int(track)
     if stability is None:
         from .stability_map import stability_map
@@ -193,168 +292,292 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
     counts, bnd = ctcr_grid_counts(stability, t1, t2)
     A0, mats = system.A0, system.A
     n1, n2 = t1.size, t2.size
-    stats = {"full": 0, "certificates": 0, "ctcr_rechecks": 0, "missed_roots_found": 0,
-             "switches": 0}
+    S1 = int(lattice) if lattice else max(1, int(np.ceil((n1 - 1) / 8)))
+    S2 = int(lattice) if lattice else max(1, int(np.ceil((n2 - 1) / 8)))
+    lat_row = np.zeros(n1, bool)
+    lat_row[_lattice(n1, S1)] = True
+    lat_col = np.zeros(n2, bool)
+    lat_col[_lattice(n2, S2)] = True
+    stats = {"full": 0, "full_lattice": 0, "full_switch": 0, "full_jump": 0, "full_ctcr": 0,
+             "full_missed": 0, "switches": 0, "ctcr_rechecks": 0, "missed_roots_found": 0,
+             "reseeded": 0, "neighbourhood_fixed": 0, "certificates": 0, "saturated": 0}
     notes = []
 
     # The collocation size for full computations: certified at the far corner (largest delays
-    # need the most nodes), then used everywhere (each full computation is still certified).
+    # need the most nodes); a point scales it by its largest delay (the resolved disc
+    # |s| <= N / tau_max stays the same) and grows it when its own certificate fails.
+    # The collocation size for full computations: certified at the far corner (largest delays
+    # need the most nodes), then used everywhere; a point whose certificate fails with it is
+    # recomputed with automatic growth.
     corner = rightmost_roots(system, (t1[-1], t2[-1]), 2 * L)
-    N_map = corner.N
+    N_map = int(corner.N)
 
-    def full(i, j):
+    def full(i, j, reason):
         stats["full"] += 1
+        stats["full_" + reason] += 1
+        tau = (t1[i], t2[j])
         cnt = 2 * L
         while True:
-            r = rightmost_roots(system, (t1[i], t2[j]), cnt, N=N_map if N_map else None)
+            for Nn in ([N_map] if N_map else []) + [None]:
+                r = rightmost_roots(system, tau, cnt, N=Nn)
+                if not r.certified:
+                    continue
+                up, floor = _upper(r, L)
+                if up is not None:
+                    return up, floor
+                if r.status == "exact":
+                    # no delay active: the spectrum is finite; absent roots are NaN (empty
+                    # slots, filled when the set is next re-seeded)
+                    up = r.roots[r.roots.imag >= 0]
+                    return np.concatenate([up, np.full(L - up.size, np.nan + 0j)]), -np.inf
+                break
             if not r.certified:
-                r = rightmost_roots(system, (t1[i], t2[j]), cnt)
-            if not r.certified:
-                raise ConsistencyError(f"rightmost roots at tau = {[t1[i], t2[j]]} could not be "
+                raise ConsistencyError(f"rightmost roots at tau = {list(tau)} could not be "
                                        f"certified ({r.status}): {'; '.join(r.notes)}")
-            up, floor = _upper(r, L)
-            if up is not None:
-                return up, floor
-            if r.status == "exact":
-                # no delay active: the spectrum is finite; absent roots are NaN, so that the
-                # next point (where roots come in from -infinity) is computed in full
-                up = r.roots[r.roots.imag >= 0]
-                return np.concatenate([up, np.full(L - up.size, np.nan + 0j)]), -np.inf
+            if cnt >= 64 * L:
+                raise ConsistencyError(f"fewer than {L} upper roots certified at tau = "
+                                       f"{list(tau)} ({r.status})")
             cnt *= 2
 
     def certify(i, j, up):
         """Count below the tracked set: True when every root right of the line is tracked."""
         stats["certificates"] += 1
-        # below the lowest tracked root, by 10% of its size: the count must then equal the
-        # number of tracked roots, and the new floor leaves room before it reaches them again
         lo = float(np.nanmin(up.real))
         sigma = lo - 0.1 * (1.0 + abs(lo))
-        taus = np.array([t1[i], t2[j]])
-        k = count_right_of(A0, mats, taus, sigma)
+        k = count_right_of(A0, mats, np.array([t1[i], t2[j]]), sigma)
         if k is None:
             return False, sigma
         above = up.real > sigma
         return k == int(np.sum(np.where(up.imag[above] > 0, 2, 1))), sigma
 
-    R = np.empty((n1, n2, L), complex)       # tracked upper roots per point
-    F = np.empty((n1, n2))                   # floor of the untracked roots
+    R = np.full((n1, n2, L), np.nan + 0j)    # tracked upper roots per point (NaN: empty slot)
+    F = np.full((n1, n2), -np.inf)           # floor of the untracked roots (strict mode)
     isfull = np.zeros((n1, n2), bool)
     iscert = np.zeros((n1, n2), bool)
+    done = np.zeros((n1, n2), bool)
+    reseeded = np.zeros((n1, n2), bool)      # branch order not continued from the line before
     dom_idx = np.zeros((n1, n2), int)
 
-    def settle(i, j, up, floor, src_dom):
-        """Final checks at one point after continuation; may replace ``up`` by a full result."""
-        d = int(np.nanargmax(up.real))
-        need_cert = False
-        if src_dom is not None and d != src_dom:
-            stats["switches"] += 1
-            need_cert = True
-        if floor >= (np.min(up.real) if strict else up[d].real) and not np.isnan(up).any():
-            need_cert = True
-        if need_cert:
-            ok, sigma = certify(i, j, up)
-            if ok:
-                iscert[i, j] = True
-                floor = sigma
-            else:
-                stats["missed_roots_found"] += 1
-                up, floor = full(i, j)
-                isfull[i, j] = iscert[i, j] = True
-        # With every tracked root in the right half-plane the tracked count saturates at
-        # 2 L - 1 or 2 L; a larger CTCR count is then consistent, not a miss.
-        def disagrees(up):
-            n = _n_rhp(up)
-            saturated = bool(np.all(up.real[~np.isnan(up)] > 0)) and n >= 2 * L - 1
-            return n != counts[i, j] and not (saturated and counts[i, j] >= n)
+    def ctcr_bad(i, j, up):
+        return (not bnd[i, j] and not _near_axis(up[None])[0]
+                and bool(_disagrees(up[None], counts[i, j], L)[0]))
 
-        if not bnd[i, j] and not _near_axis(up) and disagrees(up):
-            stats["ctcr_rechecks"] += 1
-            if not isfull[i, j]:
-                up, floor = full(i, j)
-                isfull[i, j] = iscert[i, j] = True
-            if not _near_axis(up) and disagrees(up):
-                raise ConsistencyError(f"unstable-root count at tau = {[t1[i], t2[j]]}: CTCR "
-                                       f"gives {counts[i, j]}, the rightmost roots "
-                                       f"{_n_rhp(up)}")
+    def put_full(i, j, reason):
+        up, floor = full(i, j, reason)
+        isfull[i, j] = iscert[i, j] = done[i, j] = reseeded[i, j] = True
+        if ctcr_bad(i, j, up):
+            raise ConsistencyError(f"unstable-root count at tau = {[t1[i], t2[j]]}: CTCR "
+                                   f"gives {counts[i, j]}, the certified rightmost roots "
+                                   f"{_n_rhp(up)}")
         R[i, j], F[i, j] = up, floor
-        dom_idx[i, j] = int(np.nanargmax(up.real))
+        dom_idx[i, j] = int(_nanargmax(up))
+        return up
 
-    def continue_batch(guess, prev, taus, predicted=None):
-        """Newton from ``guess`` (P, L); flags of points that need a full computation."""
+    def missed(i, j, cont, up):
+        """Compare a continued dominant root with the full result at the same point."""
+        fd = up[int(_nanargmax(up))]
+        tol = DUPLICATE_TOL * (1.0 + abs(fd))
+        if cont.real > fd.real + tol:
+            raise ConsistencyError(f"at tau = {[t1[i], t2[j]]} a continued root {cont!r} lies "
+                                   f"right of the certified rightmost root {fd!r}")
+        return bool(fd.real > cont.real + tol)
+
+    def newton_valid(guess, taus):
+        """Newton from ``guess`` (P, L) at ``taus`` (P, 2): roots folded, NaN where not valid."""
         P = guess.shape[0]
-        s, conv = newton_roots(A0, mats, np.repeat(taus, L, axis=0), guess.reshape(-1))
-        res = np.full(s.size, np.inf)
+        tt = np.repeat(taus, L, axis=0)
+        g = guess.reshape(-1)
+        s = np.full(g.size, np.nan + 0j)
+        conv = np.zeros(g.size, bool)
+        fin = ~np.isnan(g)
+        if fin.any():
+            s[fin], conv[fin] = newton_roots(A0, mats, tt[fin], g[fin])
+        res = np.full(g.size, np.inf)
         if conv.any():
-            res[conv] = relative_residuals(A0, mats, np.repeat(taus, L, axis=0)[conv], s[conv])
-        s = s.reshape(P, L)
-        # keep the representatives in the closed upper half-plane
-        s = np.where(s.imag < 0, np.conj(s), s)
-        s = np.where(np.abs(s.imag) <= DUPLICATE_TOL * (1 + np.abs(s)), s.real + 0j, s)
-        bad = ~np.all(conv.reshape(P, L) & (res.reshape(P, L) <= RESIDUAL_TOL), axis=1)
-        if L > 1:
-            eye = np.eye(L, dtype=bool)[None]
-            dist = np.where(eye, np.inf, np.abs(s[:, :, None] - s[:, None, :]))
-            bad |= np.any(dist <= DUPLICATE_TOL * (1 + np.abs(s))[:, :, None], axis=(1, 2))
-            # a root that moved further than a quarter of its distance to the other tracked
-            # roots may have jumped to another root's basin
-            dp = np.where(eye, np.inf, np.abs(prev[:, :, None] - prev[:, None, :]))
-            bad |= np.any(np.abs(s - prev) > 0.25 * dp.min(axis=2), axis=1)
-        if predicted is not None:
-            # with a linear predictor the correction is second order in the step, a jump to
-            # another root is first order: a correction above half the predicted motion is a jump
-            mot = np.abs(guess - prev)
-            bad |= predicted & np.any(np.abs(s - guess) > 0.5 * mot + 1e-9 * (1 + np.abs(s)),
-                                      axis=1)
-        move = np.max(np.abs(s - prev), axis=1)
+            res[conv] = relative_residuals(A0, mats, tt[conv], s[conv])
+        valid = (conv & (res <= RESIDUAL_TOL)).reshape(P, L)
+        s = _fold(s.reshape(P, L))
+        return np.where(valid, s, np.nan + 0j), valid
+
+    def spread(front, jmax, column_only, improve):
+        """Carry improved root sets to neighbouring points by continuation and union.
+
+        ``front``: points whose sets are new. A neighbour (done, not full, line <= jmax) takes
+        the union of its set and the continued one; it joins the next front when its set
+        changed (``improve`` False: re-seeding) or its dominant root moved right (``improve``
+        True: repairing a miss). Returns the points whose dominant root moved right.
+        """
+        better = []
+        for _ in range(4 * (n1 + n2)):
+            if not front:
+                break
+            pairs, seen = [], set()
+            for (i, j) in front:
+                nbrs = ((i - 1, j), (i + 1, j)) if column_only else \
+                    ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1))
+                for (a, b) in nbrs:
+                    if (0 <= a < n1 and 0 <= b <= jmax and (a, b) not in seen and done[a, b]
+                            and not isfull[a, b]):
+                        seen.add((a, b))
+                        pairs.append((i, j, a, b))
+            if not pairs:
+                break
+            pr = np.array(pairs)
+            src = R[pr[:, 0], pr[:, 1]]
+            taus = np.column_stack([t1[pr[:, 2]], t2[pr[:, 3]]])
+            s, _ = newton_valid(src, taus)
+            old = R[pr[:, 2], pr[:, 3]]
+            merged, changed = _merge(old, s, L)
+            od, nd = _dominant(old), _dominant(merged)
+            with np.errstate(invalid="ignore"):
+                up = (nd.real > od.real + DUPLICATE_TOL * (1 + np.abs(nd))) | \
+                    (np.isnan(od) & ~np.isnan(nd))
+            sel = up if improve else changed
+            front = []
+            for k in np.nonzero(sel)[0]:
+                a, b = int(pr[k, 2]), int(pr[k, 3])
+                R[a, b] = merged[k]
+                dom_idx[a, b] = int(_nanargmax(merged[k]))
+                reseeded[a, b] = True
+                stats["reseeded" if not improve else "neighbourhood_fixed"] += 1
+                front.append((a, b))
+                if up[k]:
+                    better.append((a, b))
+        return better
+
+    def repair(seeds, jmax):
+        """A miss at ``seeds``: repair the neighbourhood, then re-check it against CTCR."""
+        if not seeds:
+            return
+        stats["missed_roots_found"] += len(seeds)
+        fixed = spread(list(seeds), jmax, False, True)
+        for (a, b) in fixed:
+            if not isfull[a, b] and ctcr_bad(a, b, R[a, b]):
+                stats["ctcr_rechecks"] += 1
+                cont = R[a, b, dom_idx[a, b]]
+                up = put_full(a, b, "ctcr")
+                if missed(a, b, cont, up):
+                    repair([(a, b)], jmax)
+
+    def process(j, rows, s, bad, floor, src):
+        """Checks (a) and (b) on continued roots ``s`` at points ``rows`` of line j, and the
+        lattice points of (c)."""
+        d = _nanargmax(s)
+        R[rows, j], F[rows, j], dom_idx[rows, j], done[rows, j] = s, floor, d, True
+        ok = ~bad
+        reason = np.full(rows.size, "", dtype=object)
+        reason[bad] = "jump"
+        switch = ok & (src >= 0) & (d != src)
+        stats["switches"] += int(np.sum(switch))
+        reason[switch] = "switch"
+        mism = ok & ~switch & ~bnd[rows, j] & ~_near_axis(s) & _disagrees(s, counts[rows, j], L)
+        stats["ctcr_rechecks"] += int(np.sum(mism))
+        reason[mism] = "ctcr"
+        stats["saturated"] += int(np.sum(ok & ~bnd[rows, j] & _saturated(s, L)
+                                         & (counts[rows, j] > _n_rhp(s))))
+        if strict:
+            with np.errstate(invalid="ignore"):
+                hit = ok & (reason == "") & (floor >= np.nanmin(s.real, axis=1))
+            for k in np.nonzero(hit)[0]:
+                good, sigma = certify(rows[k], j, s[k])
+                if good:
+                    iscert[rows[k], j] = True
+                    F[rows[k], j] = sigma
+                else:
+                    reason[k] = "missed"
+        if lat_col[j]:
+            reason[lat_row[rows] & (reason == "")] = "lattice"
+        misses = []
+        for k in np.nonzero(reason != "")[0]:
+            i = int(rows[k])
+            up = put_full(i, j, reason[k])
+            if ok[k] and missed(i, j, s[k, d[k]], up):
+                misses.append((i, j))
+        repair(misses, j)
+
+    def reseed_line(j):
+        """(c): carry the lattice full sets of line j along it to every other point."""
+        front = [(int(i), j) for i in np.nonzero(lat_row & isfull[:, j])[0]]
+        better = spread(front, j, True, False)
+        repair(better, j)
+        for i in np.nonzero(reseeded[:, j] & ~isfull[:, j])[0]:
+            if ctcr_bad(i, j, R[i, j]):
+                stats["ctcr_rechecks"] += 1
+                cont = R[i, j, dom_idx[i, j]]
+                up = put_full(i, j, "ctcr")
+                if missed(i, j, cont, up):
+                    repair([(i, j)], j)
+
+    def continue_batch(guess, prev, taus):
+        """Newton from ``guess`` (P, L); flags of points whose continuation is not trusted.
+
+        Only roots in the competitive band Re s >= Re s_dom - (1 + |s_dom|) (at the previous
+        point or the new one) are checked for jumps and merges: a far root that jumps or merges
+        is only a weaker member of the tracked set, no longer a tracked branch (its slot is
+        emptied or refilled at the next re-seed); a far root that fails Newton leaves an empty
+        slot.
+        """
+        s, valid = newton_valid(guess, taus)
+        pd, sd = _dominant(prev), _dominant(s)
+        with np.errstate(invalid="ignore"):
+            band = (prev.real >= (pd.real - 1.0 - np.abs(pd))[:, None]) | \
+                (s.real >= (sd.real - 1.0 - np.abs(sd))[:, None])
+        band &= ~np.isnan(prev)
+        bad = np.any(band & ~valid, axis=1) | np.isnan(sd)
+        # two tracked roots on one root, or a jump to another root's basin: Newton's correction
+        # from the prediction is large against the distance from the root to its nearest
+        # neighbour among the tracked roots and their conjugates
+        with np.errstate(invalid="ignore"):
+            nb = np.abs(s[:, :, None] - np.concatenate([s, np.conj(s)], axis=1)[:, None, :])
+            nb[:, np.arange(L), np.arange(L)] = np.inf
+            dup = nb <= DUPLICATE_TOL * (1 + np.abs(s))[:, :, None]
+            dup[:, :, L:] = False
+            merge = np.any(dup, axis=2)
+            spacing = np.where(dup, np.inf, nb).min(axis=2)
+            jump = np.abs(s - guess) > 0.25 * spacing
+        bad |= np.any(band & (merge | jump), axis=1)
+        # outside the band: a merged copy becomes an empty slot
+        later = np.any(dup & np.tril(np.ones((L, 2 * L), bool), -1)[None], axis=2)
+        s = np.where(later & ~band, np.nan + 0j, s)
+        with np.errstate(invalid="ignore"):
+            move = np.nanmax(np.where(np.isnan(s) | np.isnan(prev), 0.0, np.abs(s - prev)),
+                             axis=1)
         return s, bad, move
 
     # first line (tau2 = t2[0]), sequentially along tau1
-    up, floor = full(0, 0)
-    isfull[0, 0] = iscert[0, 0] = True
-    settle(0, 0, up, floor, None)
+    put_full(0, 0, "lattice")
     for i in range(1, n1):
         g = R[i - 1, 0][None]
         s, bad, move = continue_batch(g, g, np.array([[t1[i], t2[0]]]))
-        if bad[0]:
-            up, floor = full(i, 0)
-            isfull[i, 0] = iscert[i, 0] = True
-        else:
-            up, floor = s[0], F[i - 1, 0] + speed_factor * move[0]
-        settle(i, 0, up, floor, None if isfull[i, 0] else dom_idx[i - 1, 0])
+        process(0, np.array([i]), s, bad, F[i - 1, 0] + speed_factor * move,
+                np.array([dom_idx[i - 1, 0]]))
+    reseed_line(0)
     # the other lines, each as one batch from the line before
+    rows_all = np.arange(n1)
     taus_line = np.column_stack([t1, np.zeros(n1)])
     for j in range(1, n2):
         prev = R[:, j - 1]
         guess = prev.copy()
-        same = np.zeros(n1, bool)
         if j >= 2:
-            # linear predictor where the previous two points track the same roots
-            same = ~isfull[:, j - 1]
+            # linear predictor where the previous two points carry the same branches
+            same = ~reseeded[:, j - 1]
             guess[same] = 2 * prev[same] - R[same, j - 2]
+            guess = np.where(np.isnan(guess), prev, guess)
             guess = np.where(guess.imag < 0, guess.real + 0j, guess)
         taus_line[:, 1] = t2[j]
-        s, bad, move = continue_batch(guess, prev, taus_line, same)
-        floor = F[:, j - 1] + speed_factor * move
-        src = dom_idx[:, j - 1]
-        d = _nanargmax(s)
-        dre = np.take_along_axis(s, d[:, None], axis=1)[:, 0].real
-        lim = np.min(s.real, axis=1) if strict else dre
-        slow = (bad | (d != src) | (floor >= lim) |
-                np.isnan(s).any(axis=1) |
-                (~bnd[:, j] & ~_near_axis(s) & (_n_rhp(s) != counts[:, j])))
-        fast = ~slow
-        R[fast, j], F[fast, j], dom_idx[fast, j] = s[fast], floor[fast], d[fast]
-        for i in np.nonzero(slow)[0]:
-            if bad[i]:
-                up, fl = full(i, j)
-                isfull[i, j] = iscert[i, j] = True
-                settle(i, j, up, fl, None)
-            else:
-                settle(i, j, s[i], floor[i], src[i])
+        s, bad, move = continue_batch(guess, prev, taus_line)
+        process(j, rows_all, s, bad, F[:, j - 1] + speed_factor * move,
+                dom_idx[:, j - 1].copy())
+        if lat_col[j]:
+            reseed_line(j)
     dom = np.take_along_axis(R, dom_idx[:, :, None], axis=2)[:, :, 0]
     bnd_all = bnd | _near_axis(R)
-    for a in (dom.real, dom.imag):
+    if stats["saturated"]:
+        notes.append(f"{stats['saturated']} points have more unstable roots than the "
+                     f"{2 * L} tracked: their value is the rightmost tracked root")
+    real = np.ascontiguousarray(dom.real)
+    imag = np.abs(dom.imag)
+    for a in (real, imag):
         a.setflags(write=False)
-    return DominantMap(t1, t2, np.ascontiguousarray(dom.real), np.abs(dom.imag), counts,
-                       bnd_all, isfull, iscert, int(N_map), L, tuple(stats.items()),
-                       tuple(notes))
+    return DominantMap(t1, t2, real, imag, counts, bnd_all, isfull, iscert, N_map, L,
+                       tuple(stats.items()), tuple(notes))
