@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["DelaySystem", "as_matrix", "check_delays"]
+__all__ = ["DelaySystem", "as_matrix", "check_delays", "check_number"]
 
 
 def as_matrix(value, field: str, *, rows: int | None = None, cols: int | None = None,
@@ -44,6 +44,18 @@ def as_matrix(value, field: str, *, rows: int | None = None, cols: int | None = 
         raise InputError(field, value, f"must have {cols} columns, has {arr.shape[1]}")
     arr.setflags(write=False)
     return arr
+
+
+def check_number(value, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    """A finite real number (not a bool), or an :class:`InputError` naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value):
+        raise InputError(field, value, "must be a finite number")
+    if positive and value <= 0:
+        raise InputError(field, value, "must be positive")
+    if nonneg and value < 0:
+        raise InputError(field, value, "must not be negative")
+    return float(value)
 
 
 def check_delays(tau, m: int, field: str = "tau") -> np.ndarray:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.system import check_number as _num
 
 __all__ = ["NominalDesign", "nominal_design", "lqr_design", "place_design", "lmi_design",
            "in_region"]
@@ -245,11 +246,6 @@ def nominal_design(problem, spec: dict) -> NominalDesign:
 
 
 # ----------------------------------------------------------------------------- helpers
-def _num(v, field):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise InputError(field, v, "must be a finite number")
-    return float(v)
-
 
 def _square(M, n, field):
     arr = np.array(M, dtype=float) if not np.isscalar(M) else np.array([[M]], dtype=float)

@@ -15,20 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.system import check_number as _finite
 
 __all__ = ["Reference", "Impulse", "Scenario", "make_scenario", "SCENARIOS", "PAPER_REFERENCE"]
 
 SCENARIOS = ("tracking", "impulse")
 
-
-def _finite(value, field, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(field, value, "must be a finite number")
-    if positive and value <= 0:
-        raise InputError(field, value, "must be positive")
-    if nonneg and value < 0:
-        raise InputError(field, value, "must not be negative")
-    return float(value)
 
 
 @dataclass(frozen=True)

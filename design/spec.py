@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.system import check_number as _num
 
 __all__ = ["DesignSpec", "parse_design"]
 
@@ -73,15 +74,6 @@ class DesignSpec:
         return {"weights": self.weights, "constraints": self.constraints,
                 "margin_samples": self.margin_samples, "twin_duration": self.twin_duration}
 
-
-def _num(v, f, *, positive=False, nonneg=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-        raise InputError(f, v, "must be a finite number")
-    if positive and v <= 0:
-        raise InputError(f, v, "must be positive")
-    if nonneg and v < 0:
-        raise InputError(f, v, "must not be negative")
-    return float(v)
 
 
 def _int(v, f, lo=0):

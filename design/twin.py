@@ -62,6 +62,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.system import check_number as _num
 from problems.cart_pendulum import nonlinear_dynamics
 
 from .scenarios import Impulse, Reference, Scenario, make_scenario
@@ -73,15 +74,6 @@ __all__ = ["TwinSettings", "DelayRealisation", "TrackingMetrics", "EnvelopeFit",
 STATUS_COMPLETED = "completed"
 STATUS_DIVERGED = "diverged"
 
-
-def _num(value, field_name, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(field_name, value, "must be a finite number")
-    if positive and value <= 0:
-        raise InputError(field_name, value, "must be positive")
-    if nonneg and value < 0:
-        raise InputError(field_name, value, "must not be negative")
-    return float(value)
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ import numpy as np
 from ctcr.errors import InputError
 from ctcr.stability_map import check_box
 from ctcr.system import DelaySystem, as_matrix
+from ctcr.system import check_number as _number
 
 from .cart_pendulum import CartPendulumParameters, linear_model
 
@@ -107,15 +108,6 @@ def _table(doc: dict, name: str) -> dict:
     _check_keys(t, name)
     return t
 
-
-def _number(value, field: str, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise InputError(field, value, "must be a finite number")
-    if positive and value <= 0:
-        raise InputError(field, value, "must be positive")
-    if nonneg and value < 0:
-        raise InputError(field, value, "must not be negative")
-    return float(value)
 
 
 def _delays_vector(value, m: int, field: str):
