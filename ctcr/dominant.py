@@ -78,8 +78,10 @@ import numpy as np
 
 from .counting import line_crossings
 from .errors import ConsistencyError, InputError
-from .roots import (AXIS_TOL, DUPLICATE_TOL, RESIDUAL_TOL, count_right_of, newton_roots,
-                    relative_residuals, rightmost_roots)
+from .roots import (AXIS_TOL, DUPLICATE_TOL, RESIDUAL_TOL, _active, _cut, _expand, _select,
+                    _upper_unique, count_right_of, newton_roots, relative_residuals,
+                    rightmost_roots)
+from .spectral import generator_matrix
 from .system import DelaySystem
 
 __all__ = ["DominantMap", "dominant_map", "ctcr_grid_counts"]
@@ -237,9 +239,100 @@ def _dominant(s):
     return np.take_along_axis(s, _nanargmax(s)[:, None], axis=1)[:, 0]
 
 
+
+class _Done:
+    """A finished result with the interface of a future."""
+
+    def __init__(self, value):
+        self._value = value
+
+    def result(self):
+        return self._value
+
+
+def _verifier(workers):
+    """A one-process pool (fork) for the switch verifications, or None (run in-process)."""
+    import multiprocessing as mp
+    import os
+    if workers is None:
+        workers = 1 if (os.cpu_count() or 1) >= 2 else 0
+    if not workers or "fork" not in mp.get_all_start_methods():
+        return None
+    from concurrent.futures import ProcessPoolExecutor
+    return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
+
+
+def certified_batch(system: DelaySystem, points, count: int, N: int):
+    """Certified rightmost roots at many delay points, the eigenproblems and Newton batched.
+
+    The same computation as ``rightmost_roots(system, tau, count, N=N)`` at every point
+    (collocation eigenvalues, Newton polish of the same candidates, argument-principle count right
+    of the same cut), with the Newton iterations of all points in one vectorised call. Points
+    where that is not certified, or with a zero delay, are recomputed by
+    :func:`ctcr.roots.rightmost_roots` with automatic growth of N.
+
+    Returns
+    -------
+    list of (roots, cut) per point: ``roots`` the upper-half-plane roots, rightmost first, every
+    root right of ``cut`` among them. Raises ConsistencyError where no certificate is reached.
+    """
+    pts = [tuple(float(x) for x in t) for t in points]
+    out = [None] * len(pts)
+    cand, owner, taus_c, prep = [], [], [], {}
+    for k, tau in enumerate(pts):
+        A0, mats, taus = _active(system, tau)
+        if len(mats) != system.m:
+            continue
+        G = generator_matrix(A0, mats, taus, N)
+        prep[k] = (A0, mats, taus, G)
+    if prep:
+        keys = list(prep)
+        ev = np.linalg.eigvals(np.stack([prep[k][3] for k in keys]))
+        for k, e in zip(keys, ev):
+            tmax = float(prep[k][2].max())
+            up_ev = e[e.imag >= -1e-9 * (1 + np.abs(e))]
+            inside = up_ev[np.abs(up_ev) <= N / tmax]
+            outside = up_ev[np.abs(up_ev) > N / tmax]
+            k_in = min(inside.size, 2 * count + 8)
+            c = np.concatenate([inside[np.argsort(-inside.real)[:k_in]],
+                                outside[np.argsort(-outside.real)[:4]]])
+            cand.append(c)
+            owner.append(np.full(c.size, k))
+            taus_c.append(np.tile(prep[k][2], (c.size, 1)))
+        cand = np.concatenate(cand)
+        owner = np.concatenate(owner)
+        taus_c = np.vstack(taus_c)
+        A0, mats = prep[keys[0]][0], prep[keys[0]][1]
+        sr, conv = newton_roots(A0, mats, taus_c, cand)
+        res = np.full(sr.size, np.inf)
+        if conv.any():
+            res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
+        okr = conv & (res <= RESIDUAL_TOL)
+        for k in keys:
+            m = owner == k
+            up, ur = _upper_unique(sr[m], res[m], okr[m])
+            if up.size == 0:
+                continue
+            kk, nxt = _select(up, ur, count)
+            sel, sel_r = up[:kk], ur[:kk]
+            cut = _cut(float(sel[-1].real), nxt)
+            full_list, _ = _expand(sel, sel_r)
+            counted = count_right_of(prep[k][0], prep[k][1], prep[k][2], cut)
+            if counted == full_list.size:
+                out[k] = (sel, cut)
+    for k, tau in enumerate(pts):
+        if out[k] is None:
+            r = rightmost_roots(system, tau, count)
+            if not r.certified:
+                raise ConsistencyError(f"rightmost roots at tau = {list(tau)} could not be "
+                                       f"certified ({r.status}): {'; '.join(r.notes)}")
+            out[k] = (r.roots[r.roots.imag >= 0], r.cut)
+    return out
+
+
 def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=None,
                  speed_factor: float = 4.0, strict: bool = False,
-                 lattice: int | None = None) -> DominantMap:
+                 lattice: int | None = None, workers: int | None = None) -> DominantMap:
     """The rightmost root at every point of the grid ``tau1 x tau2`` (two delays).
 
     See the module docstring for the scheme and for exactly what it guarantees.
@@ -262,6 +355,10 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
         Spacing (in grid steps, both directions) of the sub-lattice of full computations that
         re-seed the tracked set and check the continued values; default about 8 cells per
         direction. ``lattice=1`` makes a full computation at every point.
+    workers : int, optional
+        0: everything in this process. 1 (default when the machine has two or more cores): the
+        certified computations at the switch points run in one forked worker process while the
+        sweep goes on.
 
     Returns
     -------
@@ -312,10 +409,14 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
     corner = rightmost_roots(system, (t1[-1], t2[-1]), 2 * L)
     N_map = int(corner.N)
 
-    def full(i, j, reason):
+    def full(i, j, reason, pre=None):
         stats["full"] += 1
         stats["full_" + reason] += 1
         tau = (t1[i], t2[j])
+        if pre is not None and pre[0].size >= L:
+            up = pre[0]
+            return up[:L].copy(), float(pre[1] if up.size == L else
+                                         0.5 * (up[L - 1].real + up[L].real))
         cnt = 2 * L
         while True:
             for Nn in ([N_map] if N_map else []) + [None]:
@@ -362,8 +463,8 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
         return (not bnd[i, j] and not _near_axis(up[None])[0]
                 and bool(_disagrees(up[None], counts[i, j], L)[0]))
 
-    def put_full(i, j, reason):
-        up, floor = full(i, j, reason)
+    def put_full(i, j, reason, pre=None):
+        up, floor = full(i, j, reason, pre)
         isfull[i, j] = iscert[i, j] = done[i, j] = reseeded[i, j] = True
         if ctcr_bad(i, j, up):
             raise ConsistencyError(f"unstable-root count at tau = {[t1[i], t2[j]]}: CTCR "
@@ -459,6 +560,38 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
                 if missed(a, b, cont, up):
                     repair([(a, b)], jmax)
 
+    pending, futures = [], []
+    pool = _verifier(workers)
+
+    def submit():
+        if not pending:
+            return
+        pts = [(t1[i], t2[j]) for i, j in pending]
+        if pool is not None:
+            futures.append((list(pending), pool.submit(certified_batch, system, pts, 4, N_map)))
+        else:
+            futures.append((list(pending), _Done(certified_batch(system, pts, 4, N_map))))
+        pending.clear()
+
+    def verify_all():
+        """(b): a certified computation at every switch point; a miss is repaired."""
+        submit()
+        try:
+            results = [(idx, f.result()) for idx, f in futures]
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        for idx, res in results:
+            for (i, j), (roots, _cut_) in zip(idx, res):
+                stats["full"] += 1
+                stats["full_switch"] += 1
+                isfull[i, j] = iscert[i, j] = True
+                cont = R[i, j, dom_idx[i, j]]
+                if missed(i, j, cont, roots):
+                    isfull[i, j] = False
+                    put_full(i, j, "missed")
+                    repair([(i, j)], n2 - 1)
+
     def process(j, rows, s, bad, floor, src):
         """Checks (a) and (b) on continued roots ``s`` at points ``rows`` of line j, and the
         lattice points of (c)."""
@@ -487,10 +620,20 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
                     reason[k] = "missed"
         if lat_col[j]:
             reason[lat_row[rows] & (reason == "")] = "lattice"
+        # switches are verified later, in batches (and on the second core): the continued set
+        # is kept, and a verification that finds a root right of it repairs the map then
+        for k in np.nonzero(reason == "switch")[0]:
+            pending.append((int(rows[k]), j))
+        if len(pending) >= 16:
+            submit()
+        ks = np.nonzero((reason != "") & (reason != "switch"))[0]
+        pre = [None] * ks.size
+        if ks.size > 1 and N_map:
+            pre = certified_batch(system, [(t1[rows[k]], t2[j]) for k in ks], 2 * L, N_map)
         misses = []
-        for k in np.nonzero(reason != "")[0]:
+        for k, pk in zip(ks, pre):
             i = int(rows[k])
-            up = put_full(i, j, reason[k])
+            up = put_full(i, j, reason[k], pk)
             if ok[k] and missed(i, j, s[k, d[k]], up):
                 misses.append((i, j))
         repair(misses, j)
@@ -570,6 +713,7 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
                 dom_idx[:, j - 1].copy())
         if lat_col[j]:
             reseed_line(j)
+    verify_all()
     dom = np.take_along_axis(R, dom_idx[:, :, None], axis=2)[:, :, 0]
     bnd_all = bnd | _near_axis(R)
     if stats["saturated"]:
