@@ -260,7 +260,7 @@ def _solve(D, B):
 
 
 # ---------------------------------------------------------------------------------- counting
-def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
+def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000, hints=None):
     """The number of roots (with multiplicity) with Re s > sigma, by the argument principle.
 
     On the line s = sigma + i omega, with n states, Stepan's formula for retarded equations gives
@@ -273,6 +273,14 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     bisected wherever two neighbours differ by more than pi / 4 or the phase rate
     Re trace(Delta^-1 Delta') times the gap exceeds pi / 4, so that no winding hides between
     samples (a root at distance d from the line forces gaps below ~d).
+
+    ``hints`` are approximate roots known to the caller (both sides of the line). The bisection
+    tests only see the phase at the samples: a root at distance d from the line changes the
+    phase by about pi within ~d of its frequency, and where the smooth part of the phase happens
+    to add about -pi over the same gap the two cancel to a multiple of 2 pi that no sample sees
+    (found on case II at tau = (0.2985, 1.0327): a root 0.0015 left of the line was counted on
+    the right). So the initial samples include, for every hint, its frequency and offsets of
+    d * (1/2, 1, 2, 4, 8) on both sides, which resolves that root's half-turn.
 
     Returns
     -------
@@ -298,6 +306,12 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000):
     if ns > max_samples:
         return None
     w = np.linspace(0.0, W, ns)
+    if hints is not None and np.size(hints):
+        hz = np.asarray(hints, dtype=complex).reshape(-1)
+        d = np.maximum(np.abs(hz.real - sigma), 1e-12 * (1.0 + np.abs(hz)))
+        offs = np.array([-8, -4, -2, -1, -0.5, 0.0, 0.5, 1, 2, 4, 8])
+        extra = (np.abs(hz.imag)[:, None] + d[:, None] * offs[None, :]).ravel()
+        w = np.unique(np.concatenate([w, extra[(extra > 0) & (extra < W)]]))
 
     def phase(om):
         D, Dp = _delta_batch(A0, Astack, taus, sigma + 1j * om)
@@ -510,7 +524,7 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
                     status = "converged"
                     break
                 full, _ = _expand(sel, sel_r)
-                counted = count_right_of(A0, mats, taus, cut)
+                counted = count_right_of(A0, mats, taus, cut, hints=up)
                 if counted is None:
                     notes.append(f"N={Nc}: argument-principle count right of {cut:.6g} not made")
                     status = "converged"
