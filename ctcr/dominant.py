@@ -395,7 +395,7 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
     lat_row[_lattice(n1, S1)] = True
     lat_col = np.zeros(n2, bool)
     lat_col[_lattice(n2, S2)] = True
-    stats = {"full": 0, "full_lattice": 0, "full_switch": 0, "full_jump": 0, "full_ctcr": 0,
+    stats = {"full": 0, "full_lattice": 0, "full_verify": 0, "full_jump": 0, "full_ctcr": 0,
              "full_missed": 0, "switches": 0, "ctcr_rechecks": 0, "missed_roots_found": 0,
              "reseeded": 0, "neighbourhood_fixed": 0, "certificates": 0, "saturated": 0}
     notes = []
@@ -584,7 +584,7 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
         for idx, res in results:
             for (i, j), (roots, _cut_) in zip(idx, res):
                 stats["full"] += 1
-                stats["full_switch"] += 1
+                stats["full_verify"] += 1
                 isfull[i, j] = iscert[i, j] = True
                 cont = R[i, j, dom_idx[i, j]]
                 if missed(i, j, cont, roots):
@@ -606,8 +606,12 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
         mism = ok & ~switch & ~bnd[rows, j] & ~_near_axis(s) & _disagrees(s, counts[rows, j], L)
         stats["ctcr_rechecks"] += int(np.sum(mism))
         reason[mism] = "ctcr"
-        stats["saturated"] += int(np.sum(ok & ~bnd[rows, j] & _saturated(s, L)
-                                         & (counts[rows, j] > _n_rhp(s))))
+        # saturated: more unstable roots than tracked, so an untracked one may be rightmost;
+        # verified like a switch
+        sat = ok & (reason == "") & ~bnd[rows, j] & _saturated(s, L) & \
+            (counts[rows, j] > _n_rhp(s))
+        stats["saturated"] += int(np.sum(sat))
+        reason[sat] = "verify"
         if strict:
             with np.errstate(invalid="ignore"):
                 hit = ok & (reason == "") & (floor >= np.nanmin(s.real, axis=1))
@@ -619,14 +623,14 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
                 else:
                     reason[k] = "missed"
         if lat_col[j]:
-            reason[lat_row[rows] & (reason == "")] = "lattice"
+            reason[lat_row[rows] & np.isin(reason, ["", "switch", "verify"])] = "lattice"
         # switches are verified later, in batches (and on the second core): the continued set
         # is kept, and a verification that finds a root right of it repairs the map then
-        for k in np.nonzero(reason == "switch")[0]:
+        for k in np.nonzero((reason == "switch") | (reason == "verify"))[0]:
             pending.append((int(rows[k]), j))
         if len(pending) >= 16:
             submit()
-        ks = np.nonzero((reason != "") & (reason != "switch"))[0]
+        ks = np.nonzero((reason != "") & (reason != "switch") & (reason != "verify"))[0]
         pre = [None] * ks.size
         if ks.size > 1 and N_map:
             pre = certified_batch(system, [(t1[rows[k]], t2[j]) for k in ks], 2 * L, N_map)
@@ -718,7 +722,7 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
     bnd_all = bnd | _near_axis(R)
     if stats["saturated"]:
         notes.append(f"{stats['saturated']} points have more unstable roots than the "
-                     f"{2 * L} tracked: their value is the rightmost tracked root")
+                     f"{2 * L} tracked: each was verified by a certified computation")
     real = np.ascontiguousarray(dom.real)
     imag = np.abs(dom.imag)
     for a in (real, imag):

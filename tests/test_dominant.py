@@ -31,6 +31,61 @@ def test_dominant_map_equals_per_point(case_ii, small_map):
         assert abs(dm.imag[i, j] - abs(r.roots[0].imag)) <= 1e-8, (i, j)
 
 
+@pytest.fixture(scope="module")
+def map_case_i(case_i):
+    from ctcr.stability_map import stability_map
+    return stability_map(case_i.system, case_i.box_list)
+
+
+def _check_against_per_point(system, dm, n_points, seed):
+    rng = np.random.default_rng(seed)
+    idx = [(int(i), int(j)) for i, j in zip(rng.integers(0, dm.tau1.size, n_points),
+                                              rng.integers(0, dm.tau2.size, n_points))]
+    idx += [(0, 0), (dm.tau1.size - 1, dm.tau2.size - 1), (0, dm.tau2.size - 1)]
+    for i, j in idx:
+        r = rightmost_roots(system, (dm.tau1[i], dm.tau2[j]), 2)
+        assert r.certified
+        assert abs(dm.real[i, j] - r.roots[0].real) <= 1e-8, (i, j)
+        assert abs(dm.imag[i, j] - abs(r.roots[0].imag)) <= 1e-8, (i, j)
+
+
+def test_dominant_map_case_ii_few_hundred_points(case_ii, map_case_ii):
+    # the default (fast) scheme on a finer grid: equal to per-point certified computations
+    t1 = np.linspace(0.0, 0.3, 60)
+    t2 = np.linspace(0.0, 1.5, 60)
+    dm = dominant_map(case_ii.system, t1, t2, stability=map_case_ii)
+    _check_against_per_point(case_ii.system, dm, 250, 7)
+    ok = ~dm.boundary
+    assert np.array_equal(dm.real[ok] > 0, dm.unstable_roots[ok] > 0)
+
+
+def test_dominant_map_case_i(case_i, map_case_i):
+    # case I: up to 10 roots in the right half-plane (more than the 8 tracked at some points)
+    t1 = np.linspace(0.0, 0.3, 30)
+    t2 = np.linspace(0.0, 1.5, 36)
+    dm = dominant_map(case_i.system, t1, t2, stability=map_case_i)
+    _check_against_per_point(case_i.system, dm, 150, 3)
+    ok = ~dm.boundary
+    assert np.array_equal(dm.real[ok] > 0, dm.unstable_roots[ok] > 0)
+
+
+def test_dominant_map_modes_agree(case_ii, map_case_ii):
+    # strict (argument-principle recounts), in-process, and a full computation everywhere
+    t1 = np.linspace(0.0, 0.3, 9)
+    t2 = np.linspace(0.0, 1.5, 11)
+    fast = dominant_map(case_ii.system, t1, t2, stability=map_case_ii)
+    strict = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, strict=True)
+    local = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, workers=0)
+    every = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, lattice=1)
+    assert every.full.all()
+    for other in (strict, local, every):
+        assert np.max(np.abs(other.real - fast.real)) <= 1e-8
+        assert np.max(np.abs(other.imag - fast.imag)) <= 1e-8
+    assert strict.stat("certificates") > 0
+    with pytest.raises(InputError, match="lattice"):
+        dominant_map(case_ii.system, t1, t2, stability=map_case_ii, lattice=0)
+
+
 def test_dominant_map_sign_matches_ctcr(small_map):
     dm = small_map
     ok = ~dm.boundary

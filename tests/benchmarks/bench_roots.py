@@ -1,6 +1,8 @@
 """Benchmark: dominant-root map vs per-point computation; Pade (python-control) and qpmr peers.
 
-Run as ``.venv/bin/python tests/benchmarks/bench_roots.py [--n 200] [--check 300]``. Not collected
+Run as ``.venv/bin/python tests/benchmarks/bench_roots.py [--n 200] [--check 300] [--strict]
+[--workers 0] [--cases case_ii,case_i] [--no-peers]``: the 200 x 200 maps of case II (the issue's
+5 s target) and case I, timed against per-point certified computations. Not collected
 by pytest. BLAS is pinned to one thread (before numpy loads): on a 2-core machine shared with
 other work, multi-threaded OpenBLAS makes small eigenproblems 10x slower at random.
 """
@@ -27,14 +29,15 @@ from ctcr.stability_map import stability_map  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 
 
-def bench_map(n: int, check: int, strict: bool):
-    prob = load_problem("case_ii")
+def bench_map(case: str, n: int, check: int, strict: bool, workers):
+    prob = load_problem(case)
     sysm = prob.system
-    t1 = np.linspace(0.0, 0.3, n)
-    t2 = np.linspace(0.0, 1.5, n)
+    (lo1, lo2), (hi1, hi2) = prob.box
+    t1 = np.linspace(lo1, hi1, n)
+    t2 = np.linspace(lo2, hi2, n)
     stab = stability_map(sysm, prob.box_list)
     t0 = time.perf_counter()
-    dm = dominant_map(sysm, t1, t2, stability=stab, strict=strict)
+    dm = dominant_map(sysm, t1, t2, stability=stab, strict=strict, workers=workers)
     t_map = time.perf_counter() - t0
     rng = np.random.default_rng(2024)
     ii, jj = rng.integers(0, n, check), rng.integers(0, n, check)
@@ -46,11 +49,13 @@ def bench_map(n: int, check: int, strict: bool):
         e = max(abs(r.roots[0].real - dm.real[i, j]), abs(abs(r.roots[0].imag) - dm.imag[i, j]))
         if e > err:
             err, worst = e, (float(t1[i]), float(t2[j]))
-    t_pt = (time.perf_counter() - t0) / check
-    print(f"case II dominant map {n}x{n} (strict={strict}): {t_map:.2f} s; stats {dict(dm.stats)}")
+    t_pt = (time.perf_counter() - t0) / max(check, 1)
+    print(f"{case} dominant map {n}x{n} (strict={strict}): {t_map:.2f} s; stats {dict(dm.stats)}")
     print(f"  per-point certified computation: {t_pt * 1e3:.2f} ms/point -> {n * n} points "
           f"~ {t_pt * n * n:.1f} s; ratio per-point / map = {t_pt * n * n / t_map:.1f}")
     print(f"  max |map - per-point| over {check} random grid points: {err:.2e} (at {worst})")
+    for note in dm.notes:
+        print(f"  note: {note}")
 
 
 def pade_rightmost(sysm, tau, order):
@@ -145,12 +150,19 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=200)
     ap.add_argument("--check", type=int, default=300)
-    ap.add_argument("--fast", action="store_true", help="strict=False (cheaper re-certification)")
+    ap.add_argument("--strict", action="store_true",
+                    help="strict=True (argument-principle recounts as well; much slower)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="0: no worker process for the switch verifications (default: one)")
+    ap.add_argument("--cases", default="case_ii,case_i", help="comma-separated problems to map")
     ap.add_argument("--no-map", action="store_true")
+    ap.add_argument("--no-peers", action="store_true")
     a = ap.parse_args()
     if not a.no_map:
-        bench_map(a.n, a.check, not a.fast)
-    bench_peers()
+        for case in a.cases.split(","):
+            bench_map(case.strip(), a.n, a.check, a.strict, a.workers)
+    if not a.no_peers:
+        bench_peers()
 
 
 if __name__ == "__main__":
