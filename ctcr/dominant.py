@@ -2,65 +2,83 @@
 
 The analogue of the seed paper's Figs. 7 and 8 (Re s_dom over the delay plane). A certified
 per-point computation (:func:`ctcr.roots.rightmost_roots`: collocation eigenproblem, Newton
-polish, argument-principle count) costs ~7-15 ms; here most points are reached by continuation.
+polish, argument-principle count) costs ~7-15 ms; here most points are reached by continuation
+(200 x 200 points of the paper's cases in ~3 s on two cores instead of ~6 minutes).
 
 The scheme
 ----------
 * The grid is swept line by line (tau2 = const, one column ``[:, j]`` of the arrays). Every line
   starts from the tracked roots of the previous line (with a linear predictor where the previous
   two lines carry the same branches) and all its points x tracked roots are Newton-polished in one
-  vectorised batch (:func:`ctcr.roots.newton_roots`). The tracked set is the ``track`` rightmost
-  upper-half-plane roots of the last full computation, followed as branches.
-* A *full computation* is a certified :func:`ctcr.roots.rightmost_roots` (``2 * track`` roots,
-  argument-principle count right of its cut; a collocation size scaled from the one certified at
-  the far corner, grown automatically when the certificate fails). It re-seeds the tracked set.
-  Full computations are made
+  vectorised batch (:func:`ctcr.roots.newton_roots`). The tracked set at a point is ``track``
+  upper-half-plane roots, followed as branches; every member is a genuine root (Newton-converged,
+  relative residual <= :data:`ctcr.roots.RESIDUAL_TOL`), a member that fails is an empty slot.
+* A *certified computation* is :func:`ctcr.roots.rightmost_roots` with the collocation size
+  certified at the far corner (or :func:`certified_batch`, the same computation for many points
+  with the Newton iterations batched): collocation eigenvalues, Newton polish, and an
+  argument-principle count showing that no root right of its cut is missing (automatic growth of
+  N where that count fails). They are made
 
   (a) where the number of tracked roots with Re s > 0 differs from the exact CTCR count of the
       point (Olgac & Sipahi 2002; :func:`ctcr_grid_counts`, one line-crossing computation per grid
-      line). A disagreement is accepted only in the saturated case (every tracked root in the
-      right half-plane and CTCR counting more). If the full computation still disagrees,
+      line). The set is replaced by the certified one; if that still disagrees,
       :class:`ctcr.errors.ConsistencyError` names the point. Points that CTCR or a root within
-      AXIS_TOL of the axis put on a boundary are not compared;
-  (b) where the dominant root switches between tracked branches, and where a tracked root may
-      have jumped: Newton failure, residual above :data:`ctcr.roots.RESIDUAL_TOL`, two tracked
-      roots merging, a move above a quarter of the distance to the nearest other tracked root,
-      or (with the predictor) a correction above half the predicted move;
+      AXIS_TOL of the axis put on a boundary are not compared. The saturated case (every tracked
+      root in the right half-plane, CTCR counting more) is not a disagreement, but the point is
+      verified as in (b), since an untracked unstable root could be rightmost there;
+  (b) where the dominant root switches between tracked branches (verification: the certified
+      rightmost pair must equal the continued dominant root; run in batches, by default in one
+      forked worker process while the sweep goes on), and where a tracked root in the
+      competitive band Re s >= Re s_dom - (1 + |s_dom|) may have jumped: Newton failure or large
+      residual, two tracked roots merging, or Newton's correction from the prediction above a
+      quarter of the distance to the nearest other tracked root (or conjugate); the set is then
+      replaced. Far roots (below the band) that jump or merge just leave the set weaker (they are
+      no longer branches; see (c));
   (c) on a coarse sub-lattice (every ``lattice``-th point in each direction, plus the last row
-      and column), whatever the continuation did. There the continued dominant root must equal
-      the full one (to DUPLICATE_TOL); if it does not, every point of the lattice cells around
-      that lattice point (the neighbourhood reached since the previous lattice line) is
-      recomputed in full, and the event is counted in ``stats`` ("lattice_misses").
+      and column; about 9 x 9 points by default). There the set is replaced by the certified one
+      and carried along the whole lattice line by continuation (union with each point's own set,
+      the ``track`` rightmost distinct roots kept), so that every point of a lattice line is
+      re-seeded.
+
+  Wherever a certified computation or a re-seed shows a root right of the continued dominant
+  root (a miss), the neighbourhood is recomputed: the corrected set is carried by continuation to
+  the neighbouring grid points already computed (both directions, earlier lines included), each
+  keeping the union with its own set, and the repair spreads for as long as it moves some
+  point's dominant root to the right; repaired points are checked against CTCR again. A
+  continued root right of a certified rightmost root raises ConsistencyError. ``stats`` counts
+  every kind of event ("missed_roots_found", "neighbourhood_fixed", ...).
 
 What is guaranteed
 ------------------
-* Every value in the map is a genuine characteristic root at its point: Newton-converged with a
-  relative residual <= RESIDUAL_TOL. Hence Re s_dom in the map is never above the true value.
-* At every full point (``DominantMap.full``: the lattice, switches, jumps, CTCR rechecks and
-  recomputed neighbourhoods) the value is the certified rightmost root.
+* Every value in the map is a genuine characteristic root at its point (Newton-converged, relative
+  residual <= RESIDUAL_TOL), so Re s_dom in the map is never above the true value.
+* At every point of ``DominantMap.full`` (lattice, switches, jumps, CTCR rechecks, saturated
+  points) the value is the certified rightmost root.
 * At every non-boundary point the tracked roots give the exact CTCR number of roots with
-  Re s > 0 (or saturate): so the stability verdict of every point is exact, and at an unstable
-  point no root in the right half-plane is missing from the tracked set unless more than
-  ``2 * track - 1`` roots are unstable (then the map's value is still the rightmost of the
-  tracked ones, a genuine root, and the saturation is counted in ``stats``).
-* A root that rises from below the tracked set and becomes rightmost is caught at the next CTCR
-  check if it enters the right half-plane, and at the next lattice point that it is still
-  rightmost at.
+  Re s > 0, or saturate and are certified: the stability verdict of every point is exact, and at
+  an unstable point no unstable root that could be rightmost is missing.
+* A root that rises from below the tracked set and becomes rightmost is caught where it enters
+  the right half-plane (CTCR), and at the next lattice line if it is still rightmost there (the
+  re-seed carries the certified sets along the whole line); every catch repairs the points
+  around it that the corrected set reaches by continuation.
 
 What is not guaranteed
 ----------------------
-* Between lattice points, at stable (or saturated) points, an untracked root that overtakes the
+* At stable (Re s_dom < 0) points between lattice lines: an untracked root that overtakes the
   tracked dominant root without crossing the imaginary axis, and falls back below it before the
-  continuation reaches a lattice point where it is still rightmost, is not seen: the map then
-  shows the tracked root, a genuine root with a smaller real part. Re-running with a finer
-  ``lattice`` (``lattice=1`` is a full computation everywhere) or ``strict=True`` narrows this.
+  next lattice line (or is rightmost only in a region that no catch reaches by continuation), is
+  not seen; the map then shows the tracked root, a genuine root with a smaller real part. The
+  tests and the benchmark find no such point on the paper's cases (equal to per-point certified
+  computations to ~1e-14 at hundreds of random points), but that is evidence, not proof. A finer
+  ``lattice`` (``lattice=1``: a certified computation at every point) or ``strict=True`` narrows
+  it.
 * ``strict=True`` adds the argument-principle recount of the earlier scheme: a floor below which
-  all untracked roots lie is carried from every full computation, raised per step by
+  all untracked roots lie is carried from every certified computation, raised per step by
   ``speed_factor`` times the largest move of a tracked root (a heuristic: untracked roots lie
-  further out, where |ds/dtau| is larger), and whenever it reaches the lowest tracked root the
+  further out, where |ds/dtau| is larger), and wherever it reaches the lowest tracked root the
   point is re-certified by a count on a line below the tracked set
   (:func:`ctcr.roots.count_right_of`), with a full computation if the count shows a root that is
-  not tracked. It is 20-40 times slower and its floor is itself a heuristic bound, not a proof.
+  not tracked. It is many times slower and its floor is a heuristic bound, not a proof either.
 
 References
 ----------
@@ -78,13 +96,14 @@ import numpy as np
 
 from .counting import line_crossings
 from .errors import ConsistencyError, InputError
-from .roots import (AXIS_TOL, DUPLICATE_TOL, RESIDUAL_TOL, _active, _cut, _expand, _select,
+from .roots import (AXIS_TOL, DUPLICATE_TOL, RESIDUAL_TOL, _active, _cut, _delta_batch,
+                    _expand, _select,
                     _upper_unique, count_right_of, newton_roots, relative_residuals,
                     rightmost_roots)
 from .spectral import generator_matrix
 from .system import DelaySystem
 
-__all__ = ["DominantMap", "dominant_map", "ctcr_grid_counts"]
+__all__ = ["DominantMap", "dominant_map", "ctcr_grid_counts", "certified_batch"]
 
 
 @dataclass(frozen=True)
@@ -102,7 +121,8 @@ class DominantMap:
     boundary : ndarray of bool
         Points that CTCR (or a root within AXIS_TOL of the axis) puts on a stability boundary.
     full : ndarray of bool
-        Points where a full certified computation was made.
+        Points where a certified computation was made (the lattice, switch and saturated points,
+        jumps and CTCR rechecks); there the value is the certified rightmost root.
     certified : ndarray of bool
         Points where the rightmost root is certified: full points, and (strict mode) points where
         an argument-principle count confirmed the tracked set.
@@ -238,6 +258,33 @@ def _merge(old, new, L):
 def _dominant(s):
     return np.take_along_axis(s, _nanargmax(s)[:, None], axis=1)[:, 0]
 
+
+
+def _residual_ok(A0, mats, taus, s):
+    """relative_residuals(...) <= RESIDUAL_TOL, decided mostly without an SVD.
+
+    For any b, sigma_min(Delta) <= |b| / |Delta^-1 b| (one inverse-iteration step), so a small
+    bound accepts a root safely; only roots the bound does not accept get the exact SVD value.
+    """
+    Astack = np.array(mats, dtype=float).reshape(len(mats), *A0.shape)
+    D, _ = _delta_batch(A0, Astack, taus, s)
+    n = A0.shape[0]
+    b = np.exp(1j * np.arange(1, n + 1))[:, None]             # fixed, generic direction
+    with np.errstate(all="ignore"):
+        try:
+            v = np.linalg.solve(D, np.broadcast_to(b, (s.size, n, 1)))[:, :, 0]
+            bound = np.sqrt(n) / np.linalg.norm(v, axis=1)
+        except np.linalg.LinAlgError:
+            bound = np.full(s.size, np.inf)
+        E = np.abs(np.exp(-s[:, None] * np.asarray(taus, float)))
+    size = np.abs(s) + np.linalg.norm(A0, 2)
+    for k, Ak in enumerate(mats):
+        size = size + np.linalg.norm(Ak, 2) * E[:, k]
+    ok = np.nan_to_num(bound / np.maximum(size, 1e-300), nan=np.inf) <= RESIDUAL_TOL
+    rest = ~ok
+    if rest.any():
+        ok[rest] = relative_residuals(A0, mats, taus[rest], s[rest]) <= RESIDUAL_TOL
+    return ok
 
 
 class _Done:
@@ -493,10 +540,10 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
         fin = ~np.isnan(g)
         if fin.any():
             s[fin], conv[fin] = newton_roots(A0, mats, tt[fin], g[fin])
-        res = np.full(g.size, np.inf)
+        ok = np.zeros(g.size, bool)
         if conv.any():
-            res[conv] = relative_residuals(A0, mats, tt[conv], s[conv])
-        valid = (conv & (res <= RESIDUAL_TOL)).reshape(P, L)
+            ok[conv] = _residual_ok(A0, mats, tt[conv], s[conv])
+        valid = ok.reshape(P, L)
         s = _fold(s.reshape(P, L))
         return np.where(valid, s, np.nan + 0j), valid
 
