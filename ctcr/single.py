@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from .errors import ConsistencyError, InputError
 from .torus import project_to_curve, unimodular_solutions
 
 __all__ = ["Crossing", "SingleDelayMap", "single_delay_map", "kernel_crossings", "count_rhp"]
@@ -148,7 +148,6 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         count = nu0 + 2 * sum(c[2] for c in _all_crossings(kernel, mid) if c[0] < mid)
         intervals.append((float(a), float(b), int(count)))
     if any(c[2] < 0 for c in intervals):
-        from .errors import ConsistencyError
         raise ConsistencyError("unstable-root count went negative along the delay axis")
     stable = tuple((a, b) for a, b, c in intervals
                    if c == 0 and not zero_root and not on_axis)

@@ -144,8 +144,7 @@ def _refine_for_box(system, kernel, hi, margin, resolution):
         dw = np.abs(wb - wa)
         rel = np.ones(len(wa), bool)
         for k in range(2):
-            for nu_k, w_k in ((na[:, k], wa), (nb[:, k], wb)):
-                pass
+            # Relevant: some offspring of the chord's phases lands in [-margin, H] (either end).
             up = np.floor((H[k] * ws - np.minimum(na[:, k], nb[:, k])) / TWO_PI)
             dn = np.ceil((-margin[k] * ws - np.maximum(na[:, k], nb[:, k])) / TWO_PI)
             rel &= up >= dn
@@ -216,15 +215,9 @@ def stability_map(system: DelaySystem, box, resolution: int = 400):
     regions, stable = [], []
     for f in faces:
         p = f.representative_point()
-        n_a, b_a = partial.count((p.x, p.y), 0)
-        n_b, b_b = partial.count((p.x, p.y), 1)
-        if n_a != n_b and not (b_a or b_b):
-            raise ConsistencyError(f"unstable-root counts at {[p.x, p.y]} differ between the two "
-                                   f"counting paths ({n_a} vs {n_b})")
-        if n_a < 0:
-            raise ConsistencyError(f"unstable-root count went negative at {[p.x, p.y]}")
-        regions.append(Region(int(n_a), float(f.area), (p.x, p.y)))
-        if n_a == 0 and not zero_root and not on_axis:
+        v = partial.query((p.x, p.y))        # both counting paths, never negative
+        regions.append(Region(int(v.unstable_roots), float(f.area), (p.x, p.y)))
+        if v.verdict == "stable" and not on_axis:
             stable.append(f)
     pockets = []
     if stable:

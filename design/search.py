@@ -110,7 +110,7 @@ def structured_search(problem, K, spec, executor, refine: bool = True) -> dict:
 
     de = differential_evolution(lambda x: batch([x])[0], bounds=list(bounds), seed=spec.seed,
                                 popsize=popsize, maxiter=maxiter, tol=0, polish=False,
-                                init="sobol" if popsize * dim >= 2 else "latinhypercube",
+                                init="sobol",
                                 updating="deferred", workers=mapper)
     # Local refinement: Nelder-Mead from the best point, within the bounds (its evaluations
     # join the candidates; the choice below looks at all of them).
