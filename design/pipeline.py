@@ -378,6 +378,18 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
     return result, figures
 
 
+def spec_entries(prob):
+    from design.spec import parse_design
+    return parse_design(prob).entries
+
+
+def _gain_text(K, entries) -> str:
+    """The free entries of K (or all nonzero ones), e.g. 'K00 = 4.543, K02 = 0.2611'."""
+    K = np.asarray(K)
+    idx = entries or [tuple(ij) for ij in np.argwhere(K != 0)]
+    return ", ".join(f"K{i}{j} = {K[i, j]:.4g}" for i, j in idx)
+
+
 def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
     cands = []
     chosen = None
@@ -387,8 +399,13 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
         ranked = sorted(r["candidates"], key=lambda g: (not g["feasible"], -g["score"]))
         keep = ranked[:shown] + [g for g in ranked[shown:] if g.get("casadi")]
         for g in keep:
-            name = f"{'alpha' if key == 'paper_alpha' else 'structured'}: {g['label']}"
-            row = {"name": name, "method": r["search"]["kind"], "K": g["K"],
+            if "alpha" in g:
+                name = f"alpha = {g['alpha']:.5g}"
+            elif g.get("casadi"):
+                name = "CasADi refinement: " + _gain_text(g["K"], spec_entries(prob))
+            else:
+                name = _gain_text(g["K"], spec_entries(prob))
+            row = {"name": name,
                    "pockets": g["pockets"], "stable_area": g["stable_area"],
                    "best_tau": g["schedule"]["tau"], "best_real": g["scheduled_re_sdom"],
                    "margin": (g["schedule"]["safe_margin_samples"] * prob.sample_period
@@ -396,8 +413,6 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                    "grade": g["score"], "status": "feasible" if g["feasible"] else
                    ("; ".join(g["violations"]) or "not schedulable"),
                    "chosen": False}
-            if "alpha" in g:
-                row["alpha"] = g["alpha"]
             cands.append(row)
             if r["best"] is not None and g["key"] == r["best"]["key"]:
                 row["note"] = f"best of the {r['search']['kind']} search"
@@ -430,6 +445,9 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                      f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
                      f"({c['status']}, verified by the certified engine: {c['verified']}); "
                      f"re-graded as the candidate 'structured: casadi refinement'.")
+    notes.append("Gains: alpha candidates are alpha K with the paper's K (eq. 12); structured "
+                 "candidates list the four free entries of K (row, column from 0), the others "
+                 "being zero as in the paper's block-diagonal K.")
     return {"method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
                       "(grid + bracket refinement) and a structured search over the four "
                       "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
