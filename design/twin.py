@@ -62,7 +62,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from ctcr.errors import InputError
-from ctcr.system import check_number as _num
+from ctcr.system import check_delays, check_number as _num
 from problems.cart_pendulum import nonlinear_dynamics
 
 from .scenarios import Impulse, Reference, Scenario, make_scenario
@@ -240,14 +240,7 @@ def realise_delays(problem, tau, field_name: str = "tau") -> DelayRealisation:
     (delay scheduling only prolongs): :class:`InputError` naming ``field_name``.
     """
     m = problem.system.m
-    try:
-        arr = np.array(tau, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(field_name, tau, "must be a list of numbers") from None
-    if arr.size != m:
-        raise InputError(field_name, tau, f"must have one delay per line ({m}), has {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(field_name, tau, "has NaN or infinite entries")
+    arr = check_delays(tau, m, field_name)
     ts = problem.sample_period if problem.sample_period is not None else 1e-3
     inherent = problem.inherent if problem.inherent is not None else (0.0,) * m
     for k, (t, i) in enumerate(zip(arr, inherent)):
