@@ -66,7 +66,9 @@ def lqr_design(A, B, Q, R) -> NominalDesign:
         raise InputError("design.nominal.R", R.tolist(), "must be positive definite")
     try:
         K, S, E = control.lqr(A, B, Q, R)
-    except Exception as exc:          # python-control raises several types for a failed CARE
+    except (ValueError, TypeError, np.linalg.LinAlgError) as exc:
+        # python-control's ControlArgument/ControlDimension derive from these; scipy's CARE
+        # solver raises LinAlgError or ValueError on a non-stabilisable pair
         raise InputError("design.nominal", "lqr", f"Riccati solve failed: {exc}") from None
     K = np.asarray(K, dtype=float)
     poles = _poles(A, B, K)
@@ -86,7 +88,7 @@ def place_design(A, B, poles) -> NominalDesign:
     want = _pole_list(poles, A.shape[0])
     try:
         K = np.asarray(control.place(A, B, want), dtype=float)
-    except Exception as exc:          # ValueError / numpy errors from the placement algorithm
+    except (ValueError, TypeError, np.linalg.LinAlgError) as exc:   # from the placement
         raise InputError("design.nominal.poles", [str(p) for p in want],
                          f"pole placement failed: {exc}") from None
     got = _poles(A, B, K)
