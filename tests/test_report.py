@@ -32,6 +32,7 @@ from PIL import Image  # noqa: E402
 from ctcr.roots import rightmost_roots  # noqa: E402
 from ctcr.serialize import map_to_dict  # noqa: E402
 from ctcr.spectral import generator_eigenvalues  # noqa: E402
+from design.schedule import boundary_distance  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
 from design.linear_sim import pulse_forcing, simulate_delay_system  # noqa: E402
 from problems.load import load_problem  # noqa: E402
@@ -147,8 +148,10 @@ def paper(tmp_path_factory):
                                    "chosen": key == "case_ii"} for key, c in cases.items()]},
         "cases": cases,
         "schedule": {"case": "case_ii", "inherent": list(pr.inherent), "scheduled": best["tau"],
-                     "real": best["real"], "imag": best["imag"], "margin": 0.01,
-                     "margin_definition": "test value", "rationale": "The best point tested."},
+                     "real": best["real"], "imag": best["imag"],
+                     "margin": boundary_distance(maps["case_ii"], best["tau"]),
+                     "margin_definition": "distance to the nearest stability boundary",
+                     "rationale": "The best point tested."},
         "simulations": [
             {"kind": "tracking", "title": "Tracking at P1, case II", "case": "case_ii",
              "point": "P1", "tau": list(pr.points["P1"]), "figures": ["track.png"],
