@@ -53,5 +53,10 @@ def map_to_dict(m) -> dict:
         "regions": [{"unstable_roots": r.unstable_roots, "area": r.area, "point": list(r.point)}
                     for r in m.regions],
         "kernel_grid": m.kernel_grid,
+        "degenerate": {
+            "curve_crossings": [{"tau": list(t), "omega": [wa, wb]}
+                                for t, wa, wb in m.crossing_points],
+            "direction_changes": [{"tau": list(t), "omega": w} for t, w in m.direction_changes],
+        },
         "remarks": list(m.remarks),
     }

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .counting import line_crossings, segments_of, Segments
+from .degenerate import curve_crossings, direction_changes
 from .errors import ConsistencyError, InputError
 from .kernel import refine, trace_kernel
 from .offspring import offspring_curves
@@ -89,6 +90,8 @@ class StabilityMap:
     axis: tuple                   # SingleDelayMap along tau1 (tau2 = 0) and along tau2 (tau1 = 0)
     zero_root: bool
     segments: Segments = field(repr=False)
+    crossing_points: tuple = ()       # ((tau1, tau2), omega_a, omega_b): two roots on the axis
+    direction_changes: tuple = ()     # ((tau1, tau2), omega): tangential contact or cusp
 
     def count(self, tau, path: int = 0):
         """(unstable roots, on boundary) at ``tau``, carried along axis ``path`` first."""
@@ -229,8 +232,16 @@ def stability_map(system: DelaySystem, box, resolution: int = 400):
                                   tuple(np.asarray(r.coords) for r in g.interiors),
                                   float(g.area), (rp.x, rp.y)))
     total = float(sum(p.area for p in pockets))
+    cross = tuple(curve_crossings(curves, lo, hi))
+    turns = tuple(direction_changes(curves, lo, hi))
+    if cross:
+        remarks.append(f"{len(cross)} point(s) where two curves cross: two roots on the "
+                       f"imaginary axis at once, at different frequencies")
+    if turns:
+        remarks.append(f"{len(turns)} point(s) where a curve's crossing direction changes "
+                       f"(tangential contact of a root, or a cusp of the curve)")
     return StabilityMap(system, lo, hi, nu0, tuple(curves), tuple(regions), tuple(pockets), total,
-                        tuple(remarks), grid, axis, zero_root, segs)
+                        tuple(remarks), grid, axis, zero_root, segs, cross, turns)
 
 
 def _straight_curves(system, axis, hi, margin):

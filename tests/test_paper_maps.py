@@ -62,3 +62,18 @@ def test_curve_points_are_roots_to_1e9_seconds(map_case_ii, case_ii):
         ft = f * np.trace(Di @ (s * A2 * e2))
         step = np.linalg.solve([[fw.real, ft.real], [fw.imag, ft.imag]], [-f.real, -f.imag])
         assert abs(step[1]) < 1e-9
+
+
+def test_crossing_curves_are_reported_and_are_double_roots(map_case_i, map_case_ii, case_i,
+                                                          case_ii):
+    # Degenerate case of DOMAIN.md section 3: where two curves cross, two roots sit on the axis.
+    from ctcr.spectral import generator_eigenvalues
+    for m, prob in ((map_case_i, case_i), (map_case_ii, case_ii)):
+        assert m.crossing_points and any("two curves cross" in r for r in m.remarks)
+        for tau, wa, wb in m.crossing_points:
+            lam = generator_eigenvalues(prob.system.A0, prob.system.A, tau, 48)
+            for w in (wa, wb):
+                # Independent route: a collocation eigenvalue near i w. The point is the
+                # intersection of chords drawn at box / 400, so it is within ~1e-5 s of the true
+                # one, where the roots lie within |ds/dtau| 1e-5 ~ 1e-4 of the axis.
+                assert np.min(np.abs(lam - 1j * w)) < 2e-4 * max(1.0, w)
