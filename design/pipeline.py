@@ -44,6 +44,15 @@ def _stage(progress, timings, name):
     return _T()
 
 
+def _shown_path(source: str) -> str:
+    """A problem file as the report shows it: relative to the project for built-in files."""
+    path = Path(source)
+    try:
+        return str(path.resolve().relative_to(PROBLEMS.parent))
+    except ValueError:
+        return path.name
+
+
 def _problem_section(p) -> dict:
     from problems.cart_pendulum import STATE_UNITS
     units = {"M": "kg", "m": "kg", "l": "m", "b": "N s/m", "b0": "N", "c": "N m s/rad",
@@ -56,7 +65,7 @@ def _problem_section(p) -> dict:
     pars = {k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
             for k, v in (p.parameters.as_dict().items() if p.parameters else [])}
     return {"title": "Fully actuated cart-pendulum (seed paper, section II)",
-            "description": p.description, "source": p.source, "sha256": p.sha256,
+            "description": p.description, "source": _shown_path(p.source), "sha256": p.sha256,
             "model": p.model or "", "parameters": pars,
             "state_names": [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)],
             "input_names": list(p.input_names), "A": p.plant_A.tolist(), "B": p.plant_B.tolist(),
@@ -367,7 +376,7 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
     result["provenance"] = {
         "command": "delaysched report --out " + str(out),
         "versions": package_versions(),
-        "problems": [{"name": p.title, "source": Path(p.source).name, "sha256": p.sha256}
+        "problems": [{"name": p.title, "source": _shown_path(p.source), "sha256": p.sha256}
                      for p in (case_i, case_ii, *(v[0] for v in designs.values()))],
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "python": platform.python_version(), "platform": platform.platform(),
