@@ -7,7 +7,7 @@ import sys
 
 from ctcr.errors import InputError
 
-__all__ = ["parse_floats", "parse_box", "emit_json", "load"]
+__all__ = ["parse_floats", "parse_box", "emit_json", "load", "add_points_argument", "parse_points"]
 
 
 def parse_floats(text: str, field: str, count: int | None = None) -> list:
@@ -41,3 +41,15 @@ def emit_json(data, path=None):
 def load(problem):
     from problems.load import load_problem
     return load_problem(problem)
+
+
+def add_points_argument(p):
+    """The repeatable ``--at T1,T2`` option of the point queries."""
+    p.add_argument("--at", action="append", required=True, metavar="T1,T2",
+                   help="a delay point, one number per delay (repeatable)")
+
+
+def parse_points(values, m: int) -> list:
+    """The ``--at`` values as validated delay vectors of length ``m``."""
+    from ctcr.system import check_delays
+    return [check_delays(parse_floats(a, "--at", m), m, "--at") for a in values]

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
-from ctcr.system import check_delays
 
-from ._common import emit_json, load, parse_floats
+from ._common import add_points_argument, emit_json, load, parse_points
 
 NAME = "roots"
 HELP = "rightmost characteristic roots at delay points (certified, rightmost first)"
@@ -15,8 +14,7 @@ ORDER = 30
 
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML), or case_i / case_ii")
-    p.add_argument("--at", action="append", required=True, metavar="T1,T2",
-                   help="a delay point, one number per delay (repeatable)")
+    add_points_argument(p)
     p.add_argument("--count", default="6", metavar="K",
                    help="how many roots per point (both members of a pair are listed)")
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
@@ -36,7 +34,7 @@ def run(args) -> int:
     prob = load(args.problem)
     m = prob.system.m
     k = _count(args.count)
-    pts = [check_delays(parse_floats(a, "--at", m), m, "--at") for a in args.at]
+    pts = parse_points(args.at, m)
     out = []
     for p in pts:
         r = rightmost_roots(prob.system, p, k)
