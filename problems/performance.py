@@ -50,13 +50,8 @@ def parse_reference(raw, state_names, field: str = "simulation.reference") -> di
     The frequency must be positive (a sine of frequency 0 is identically zero); the amplitude
     may have either sign.
     """
-    names = tuple(state_names)
-    if not isinstance(raw, dict):
-        raise InputError(field, raw, "must be a table of state = [amplitude, frequency_hz]")
     out = {}
-    for name, v in raw.items():
-        key = f"{field}.{name}"
-        _state(name, names, key)
+    for key, name, v in _state_entries(raw, state_names, field, "[amplitude, frequency_hz]"):
         if not isinstance(v, (list, tuple)) or len(v) != 2:
             raise InputError(key, v, "must be [amplitude, frequency_hz]")
         out[name] = (_number(v[0], key), _number(v[1], key, positive=True))
@@ -65,15 +60,19 @@ def parse_reference(raw, state_names, field: str = "simulation.reference") -> di
 
 def parse_state_table(raw, state_names, field: str, *, positive: bool = True) -> dict:
     """``{state name: number}`` from a table keyed by state names (positive numbers)."""
+    return {name: _number(v, key, positive=positive, nonneg=not positive)
+            for key, name, v in _state_entries(raw, state_names, field, "number")}
+
+
+def _state_entries(raw, state_names, field: str, what: str):
+    """(field.name, name, value) of a table keyed by state names, each name checked."""
     names = tuple(state_names)
     if not isinstance(raw, dict):
-        raise InputError(field, raw, "must be a table of state = number")
-    out = {}
+        raise InputError(field, raw, f"must be a table of state = {what}")
     for name, v in raw.items():
         key = f"{field}.{name}"
         _state(name, names, key)
-        out[name] = _number(v, key, positive=positive, nonneg=not positive)
-    return out
+        yield key, name, v
 
 
 def check_performance(simulation: dict, design: dict, state_names, input_names,

@@ -5,6 +5,7 @@ import pytest
 
 from ctcr.errors import InputError
 from design.synthesis.nominal import in_region, lmi_design, lqr_design, place_design
+from design.synthesis.lmi import real_axis_stretch
 
 
 @pytest.fixture(scope="module")
@@ -104,14 +105,7 @@ REGIONS = [{"cone": 45.0}, {"cone": 20.0}, {"decay": 0.3}, {"decay": 2.0}, {"dis
 def _poles_inside(region, n):
     """n distinct poles well inside the region: one complex pair at mid-depth (for n >= 3), the
     rest real, spread over the inner half of the region's stretch of the real axis."""
-    lo, hi = -np.inf, 0.0                       # the real axis inside the region: [lo, hi]
-    if "decay" in region:
-        hi = -region["decay"]
-    if "disk" in region:
-        c, r = region["disk"]["center"], region["disk"]["radius"]
-        lo, hi = max(lo, c - r), min(hi, c + r)
-    if not np.isfinite(lo):
-        lo = hi - 4.0 if hi < 0 else -4.0
+    lo, hi = real_axis_stretch(region)          # the real axis inside the region: [lo, hi]
     a, b = lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)
     x = 0.5 * (a + b)
     ymax = np.inf

@@ -211,6 +211,14 @@ def _stall_limit(rs, val, max_stalls):
     return max_stalls if tied else 2 * max_stalls + 1
 
 
+def _stall_status(rs, val, max_stalls, stalls, trust, ok) -> str:
+    """Why the descent stops after ``stalls`` failed reductions ("" while it goes on)."""
+    if stalls >= _stall_limit(rs, val, max_stalls) or trust < 1e-6:
+        word = "converged" if ok else "stalled"
+        return f"{word} (no certified progress in {stalls} trust-region reductions)"
+    return ""
+
+
 class _Seeds(list):
     """Tracked upper-half-plane roots of one point, with the full root list for the radii."""
 
@@ -294,10 +302,9 @@ def descend(
                 break
             stalls += 1
             trust *= 0.3
-            if stalls >= _stall_limit(rs, val, max_stalls) or trust < 1e-6:
-                status = ("converged" if ok else "stalled") + (
-                    f" (no certified progress in {stalls} trust-region reductions)"
-                )
+            stop = _stall_status(rs, val, max_stalls, stalls, trust, ok)
+            if stop:
+                status = stop
                 break
             continue
         Kn = with_entries(K, entries, kn)
@@ -328,10 +335,9 @@ def descend(
         else:
             stalls += 1
             trust *= 0.3
-        if stalls >= _stall_limit(rs, val, max_stalls) or trust < 1e-6:
-            status = ("converged" if ok else "stalled") + (
-                f" (no certified progress in {stalls} trust-region reductions)"
-            )
+        stop = _stall_status(rs, val, max_stalls, stalls, trust, ok)
+        if stop:
+            status = stop
             break
     return Descent(
         K,

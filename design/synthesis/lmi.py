@@ -19,7 +19,8 @@ from ctcr.system import check_number as _num
 
 from .nominal import NominalDesign, poles_of
 
-__all__ = ["lmi_design", "in_region", "check_region", "uncontrollable_modes", "region_blocks"]
+__all__ = ["lmi_design", "in_region", "check_region", "uncontrollable_modes", "region_blocks",
+           "real_axis_stretch"]
 
 
 def in_region(poles, region: dict, tol: float = 1e-7) -> bool:
@@ -142,7 +143,7 @@ def _coordinates(A, B, region):
     yield "balanced", T, np.zeros((B.shape[1], A.shape[0])), _input_scale(B / d[:, None])
     import control
     try:
-        Kw = np.asarray(control.place(A, B, _interiorpoles_of(region, A.shape[0])), dtype=float)
+        Kw = np.asarray(control.place(A, B, _interior_poles(region, A.shape[0])), dtype=float)
     except (ValueError, TypeError, np.linalg.LinAlgError):
         return
     lam, V = np.linalg.eig(A - B @ Kw)
@@ -171,9 +172,12 @@ def _input_scale(Bs):
     return np.diag(2.0 ** -np.round(np.log2(nrm)))
 
 
-def _interiorpoles_of(region, n):
-    """n distinct real poles inside the region, spread over the middle half of the stretch of
-    the negative real axis that lies in it (a cone alone: [-3, -1] rad/s)."""
+def real_axis_stretch(region) -> tuple[float, float]:
+    """The stretch [lo, hi] of the negative real axis inside ``region`` (decay, cone, disk).
+
+    A region without a disk reaches to -inf; it is cut at ``hi - 4 max(1, |hi|)`` rad/s so that
+    poles spread over it stay finite (a cone alone: [-4, 0]).
+    """
     lo, hi = -np.inf, 0.0
     if "decay" in region:
         hi = -region["decay"]
@@ -182,6 +186,13 @@ def _interiorpoles_of(region, n):
         lo, hi = max(lo, c - r), min(hi, c + r)
     if not np.isfinite(lo):
         lo = hi - 4.0 * max(1.0, abs(hi))
+    return float(lo), float(hi)
+
+
+def _interior_poles(region, n):
+    """n distinct real poles inside the region, spread over the middle half of its stretch of
+    the negative real axis (:func:`real_axis_stretch`; a cone alone: [-3, -1] rad/s)."""
+    lo, hi = real_axis_stretch(region)
     a, b = lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)
     return list(np.linspace(a, b, n)) if n > 1 else [0.5 * (a + b)]
 
