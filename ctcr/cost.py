@@ -302,7 +302,7 @@ def map_check(system: DelaySystem, box, field: str, limits: Limits):
     """
     hi = np.array([float(b[1]) for b in box])
     advice = (f"a smaller {field}, fewer states or delayed matrices of low rank, or a larger "
-              f"--max-seconds/--max-memory")
+              f"time or memory bound")
     limits.check(map_cost(system, hi), field, box, advice)
 
     def check(omegas, box_hi):

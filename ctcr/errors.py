@@ -35,6 +35,14 @@ class InputError(ValueError):
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {describe(value)})")
 
+    def renamed(self, field: str) -> "InputError":
+        """The same error naming ``field`` instead (a command line names its flags this way)."""
+        new = type(self).__new__(type(self))     # subclasses keep their extra fields
+        new.__dict__.update(self.__dict__)
+        new.field = field
+        new.args = (f"{field}: {self.reason} (got {describe(self.value)})",)
+        return new
+
 
 class ConsistencyError(RuntimeError):
     """Two independent routes to the same number disagree: never papered over.

@@ -119,7 +119,7 @@ def point_stability(system: DelaySystem, points, box_hi=None, *, limits: Limits 
     """
     if not isinstance(system, DelaySystem):
         raise InputError("system", system, "must be a ctcr.DelaySystem")
-    pts = [check_delays(p, system.m, "--at") for p in points]
+    pts = [check_delays(p, system.m, "points") for p in points]
     if not pts:
         raise InputError("points", points, "needs at least one delay point")
     limits = limits or Limits()
@@ -165,14 +165,14 @@ def _roots_reach(system, p, omega, limits, why=""):
     need = collocation_size(omega, float(np.max(p)))
     lead = f"{why}, and " if why else ""
     if need > CAP_ROOM * roots_cap(n):
-        raise CostError("--at", p.tolist(), f"{lead}the rightmost roots would need a "
+        raise CostError("points", p.tolist(), f"{lead}the rightmost roots would need a "
                         f"collocation size N ~ {need:.3g} (cap {roots_cap(n)}) for crossing "
                         f"frequencies up to {omega:.3g} rad/s; query a point nearer the origin",
                         rc)
     if not limits.fits(rc):
         raise CostError("system", f"{n} states", f"{lead}the rightmost roots would need "
-                        f"{rc.describe()}, beyond the bounds; fewer states, or a larger "
-                        f"--max-seconds/--max-memory", rc)
+                        f"{rc.describe()}, beyond the bounds; fewer states, or larger time and "
+                        f"memory bounds", rc)
 
 
 def reach_check(system: DelaySystem, points, limits: Limits) -> None:
@@ -182,4 +182,4 @@ def reach_check(system: DelaySystem, points, limits: Limits) -> None:
     """
     omega = frequency_bound(system)
     for p in points:
-        _roots_reach(system, check_delays(p, system.m, "--at"), omega, limits)
+        _roots_reach(system, check_delays(p, system.m, "points"), omega, limits)

@@ -457,4 +457,7 @@ def load_problem(path) -> Problem:
 
 
 def builtin_problem(name: str) -> Problem:
+    """One of the seed paper's two cases by name (``"case_i"`` or ``"case_ii"``)."""
+    if name not in BUILTIN:
+        raise InputError("name", name, "is not a built-in problem (" + ", ".join(BUILTIN) + ")")
     return load_problem(name)

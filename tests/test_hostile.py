@@ -41,6 +41,21 @@ def test_negative_delay_is_our_error_not_argparse(case_ii):
     assert "--at" in err and "expected one argument" not in err
 
 
+def test_library_names_its_argument_and_the_command_line_its_flag(case_ii):
+    """A point the rightmost roots cannot reach: ctcr names ``points``, the CLI ``--at``."""
+    from ctcr.cost import CostError, Limits
+    from ctcr.point import reach_check
+    with pytest.raises(CostError) as info:
+        reach_check(case_ii.system, [[1000.0, 1000.0]], Limits())
+    assert info.value.field == "points" and "--" not in str(info.value)
+    renamed = info.value.renamed("--at")
+    assert isinstance(renamed, CostError) and renamed.cost == info.value.cost
+    assert str(renamed) == "--at" + str(info.value)[len("points"):]
+    code, out, err = run_cli("roots", "case_ii", "--at", "1000,1000")
+    assert code == 2 and one_line(err) and out == ""
+    assert err.startswith("delaysched: error: --at: the rightmost roots would need")
+
+
 @pytest.mark.parametrize("a0, field", [("[[true, 0.0], [0.0, -1.0]]", "system.A0"),
                                        ("[[-1e308, 0.0], [0.0, -1.0]]", "system.A0")])
 def test_bad_matrix_entries_are_refused(tmp_path, a0, field):

@@ -4,10 +4,26 @@ from __future__ import annotations
 
 import json
 import sys
+from contextlib import contextmanager
 
 from ctcr.errors import InputError
 
 __all__ = ["parse_floats", "parse_box", "emit_json", "load", "add_points_argument", "parse_points"]
+
+
+@contextmanager
+def flags(**names):
+    """Errors raised inside name the command line's flags: ``with flags(points="--at"):``.
+
+    Library code names its own arguments (``points``, ``dask``, ...); only the command line
+    knows the flags they came from, so it translates an :class:`InputError`'s field here.
+    """
+    try:
+        yield
+    except InputError as exc:
+        if exc.field not in names:
+            raise
+        raise exc.renamed(names[exc.field]) from None
 
 
 def parse_floats(text: str, field: str, count: int | None = None) -> list:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import emit_json, load
+from .common import emit_json, flags, load
 
 NAME = "design"
 HELP = "run the problem's [design]: nominal gain, search, grading, schedule"
@@ -30,8 +30,8 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "must be at least 1")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
-    with Executor(store, workers=args.workers, dask=args.dask,
-                  progress=sys.stderr.isatty()) as ex:
+    with flags(dask="--dask"), Executor(store, workers=args.workers, dask=args.dask,
+                                        progress=sys.stderr.isatty()) as ex:
         result = run_design(prob, ex, spec)
     emit_json(result, args.json)
     best = result["best"]

@@ -7,7 +7,7 @@ from ctcr.point import reach_check
 from ctcr.roots import rightmost_roots
 
 from ..execution import budget
-from .common import add_points_argument, emit_json, load, parse_points
+from .common import add_points_argument, emit_json, flags, load, parse_points
 
 NAME = "roots"
 HELP = "rightmost characteristic roots at delay points (certified, rightmost first)"
@@ -36,7 +36,8 @@ def run(args) -> int:
     m = prob.system.m
     k = _count(args.count)
     pts = parse_points(args.at, m)
-    reach_check(prob.system, pts, budget.limits_from(args))
+    with flags(points="--at"):
+        reach_check(prob.system, pts, budget.limits_from(args))
     out = []
     for p in budget.progress(pts, "points"):
         r = rightmost_roots(prob.system, p, k)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ctcr.point import point_stability
 
 from ..execution import budget
-from .common import add_points_argument, emit_json, load, parse_points
+from .common import add_points_argument, emit_json, flags, load, parse_points
 
 NAME = "stability"
 HELP = "unstable-root count and verdict at delay points"
@@ -21,7 +21,8 @@ def run(args) -> int:
     prob = load(args.problem)
     m = prob.system.m
     pts = [p.tolist() for p in parse_points(args.at, m)]
-    out = point_stability(prob.system, pts, prob.box[1], limits=budget.limits_from(args),
-                          progress=lambda it: budget.progress(it, "points"))
+    with flags(points="--at"):
+        out = point_stability(prob.system, pts, prob.box[1], limits=budget.limits_from(args),
+                              progress=lambda it: budget.progress(it, "points"))
     emit_json({"points": out})
     return 0

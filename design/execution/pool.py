@@ -210,7 +210,7 @@ class Executor:
             if idle >= self.DASK_NO_WORKER_GRACE:
                 for f in pending:
                     f.cancel()
-                raise InputError("--dask", self.dask_address,
+                raise InputError("dask", self.dask_address,
                                  f"the cluster has had no worker for {idle:.0f} s; stopped with "
                                  f"{self.computed} candidates finished and kept in the store "
                                  f"({len(pending)} not graded)")
@@ -218,13 +218,13 @@ class Executor:
 
 def _connect(address: str):
     if not isinstance(address, str) or "://" not in address:
-        raise InputError("--dask", address, "must be a scheduler address like tcp://HOST:PORT")
+        raise InputError("dask", address, "must be a scheduler address like tcp://HOST:PORT")
     try:
         from dask.distributed import Client
         return Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:
-        raise InputError("--dask", address, f"cannot reach the Dask scheduler "
+        raise InputError("dask", address, f"cannot reach the Dask scheduler "
                          f"({exc.__class__.__name__})") from None
     except ValueError as exc:              # e.g. an unknown address scheme
-        raise InputError("--dask", address, f"is not a usable scheduler address "
+        raise InputError("dask", address, f"is not a usable scheduler address "
                          f"({' '.join(str(exc).split())[:120]})") from None
