@@ -15,7 +15,7 @@ import numpy as np
 
 from .kernel import KernelCurve
 
-__all__ = ["DelayCurve", "offspring_curves"]
+__all__ = ["DelayCurve", "offspring_curves", "inside_runs"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -91,7 +91,7 @@ def _chords_meet_box(tau, lo, hi):
     return t0 <= t1
 
 
-def _inside_runs(tau, lo, hi):
+def inside_runs(tau, lo, hi):
     """Index runs of vertices on chords that meet [lo, hi]^2, padded by one vertex each side.
 
     A chord with both ends outside the box may still cut through it (across a corner, or a
@@ -138,7 +138,7 @@ def offspring_curves(curves, lo, hi, omega_min: float = 1e-9, mult=None):
                     continue
                 for k in range(k0, k1 + 1):
                     tau = np.column_stack([t1, (nu[:, 1] + TWO_PI * k) / w])
-                    for sl in _inside_runs(tau, lo, hi):
+                    for sl in inside_runs(tau, lo, hi):
                         result.append(DelayCurve(tau[sl], w[sl], nu[sl], a[sl], (j, k)))
         if m != 1:
             result[start:] = [replace(c, mult=m) for c in result[start:]]
@@ -173,6 +173,6 @@ def _lapped(nu, w, a, wind, lo, hi):
             tau[:, o] = (ext_nu[:, o] + TWO_PI * mo) / ext_w
             jk = [0, 0]
             jk[c], jk[o] = rc, mo
-            for sl in _inside_runs(tau, lo, hi):
+            for sl in inside_runs(tau, lo, hi):
                 out.append(DelayCurve(tau[sl], ext_w[sl], ext_nu[sl], ext_a[sl], tuple(jk)))
     return out

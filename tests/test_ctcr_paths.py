@@ -89,12 +89,12 @@ def test_case_ii_structure_k00_2_5(case_ii_k25):
 
 def test_chord_through_the_box_with_both_ends_outside_is_kept():
     # A chord across the corner of the box: no vertex inside, but the curve passes through it.
-    from ctcr.offspring import _inside_runs
+    from ctcr.offspring import inside_runs
 
     tau = np.array([[-0.5, 0.6], [0.6, -0.5], [2.0, -3.0]])  # passes (0, 0.1) and (0.1, 0)
-    runs = _inside_runs(tau, np.zeros(2), np.ones(2))
+    runs = inside_runs(tau, np.zeros(2), np.ones(2))
     assert [(s.start, s.stop) for s in runs] == [(0, 3)]
-    assert _inside_runs(tau + 5.0, np.zeros(2), np.ones(2)) == []
+    assert inside_runs(tau + 5.0, np.zeros(2), np.ones(2)) == []
 
 
 def test_count_right_of_a_squared_determinant():

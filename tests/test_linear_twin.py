@@ -54,9 +54,9 @@ def test_zoh_matches_scipy_cont2discrete(plant):
 def test_delay_lines_are_those_of_the_delay_system(plant):
     """Each hold buffer of the twin carries the gain block that ctcr's DelaySystem puts on that
     delay: -B G_line = A_k (measurement lines: columns of K; actuation lines: rows of K)."""
-    from design.twin.linear import _gain_terms
+    from design.twin.linear import gain_terms
     d = type("D", (), {"samples": tuple(range(1, plant.system.m + 1))})()
-    terms = {n: G for G, n in _gain_terms(plant, d)}
+    terms = {n: G for G, n in gain_terms(plant, d)}
     assert np.allclose(sum(terms.values()), plant.K)
     for k, Ak in enumerate(plant.system.A):
         assert np.allclose(-plant.plant_B @ terms[k + 1], Ak)

@@ -78,7 +78,7 @@ from .linear_settings import (
 )
 
 __all__ = ["DEFAULT_DURATION", "FeedForward", "LinearTwinResult", "default_duration",
-           "feedforward_plan", "simulate_linear", "zoh"]
+           "feedforward_plan", "gain_terms", "simulate_linear", "zoh"]
 
 STATUS_COMPLETED = "completed"
 STATUS_DIVERGED = "diverged"
@@ -101,7 +101,7 @@ def zoh(A, B, Ts: float):
     return E[:n, :n], E[:n, n:]
 
 
-def _gain_terms(problem, delays: DelayRealisation):
+def gain_terms(problem, delays: DelayRealisation):
     """``[(G, n)]``: the gain acting on the error ``n`` samples old, one per distinct delay."""
     K = np.asarray(problem.K, dtype=float)
     p, n = K.shape
@@ -344,7 +344,7 @@ def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | 
         drift = abs(imp.amplitude) * kw * ts * float(np.abs(B[:, j]).max()) * max(1.0, duration)
         scale = max(scale, drift)
     lim = np.array([settings.limits.get(nm, _LIMIT_FACTOR * scale) for nm in names])
-    terms = _gain_terms(problem, delays)
+    terms = gain_terms(problem, delays)
     base = _run(Ad, Bd, terms, Xd, Ud, np.zeros_like(dist), x0, settings, names, lim, ts)
     run, status, verdict, t_div = base, base.status, base.verdict, base.diverged_at
     response = dist_m = None
