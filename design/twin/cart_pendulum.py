@@ -67,7 +67,13 @@ from ctcr.system import check_number as _num
 from problems.cart_pendulum import nonlinear_dynamics
 
 from .delays import DelayRealisation, realise_delays
-from .metrics import DisturbanceMetrics, TrackingMetrics, envelope_decay, settling
+from .metrics import (
+    DisturbanceMetrics,
+    TrackingMetrics,
+    envelope_decay,
+    settling,
+    tracking_metrics,
+)
 from .scenarios import Impulse, Reference, Scenario, make_scenario
 from .settings import TwinSettings, settings_from_problem
 
@@ -370,12 +376,9 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
         e = base.reference - base.state
         # a run shorter than the transient is measured over its second half (window reported)
         t_from = min(settings.transient, 0.5 * duration)
-        sel = base.t >= t_from
-        tracking = TrackingMetrics((float(t_from), float(base.t[-1])),
-                                   float(np.abs(e[sel, 0]).max()),
-                                   float(np.sqrt(np.mean(e[sel, 0] ** 2))),
-                                   float(np.abs(e[sel, 1]).max()),
-                                   float(np.sqrt(np.mean(e[sel, 1] ** 2))))
+        st = tracking_metrics(base.t, e[:, :2], ("x", "theta"), t_from)
+        tracking = TrackingMetrics(st.window, st.peak["x"], st.rms["x"], st.peak["theta"],
+                                   st.rms["theta"])
     if scen.impulse is not None:
         nrec = min(run.t.size, base.t.size)
         response = _frozen(error[:nrec] - (base.reference - base.state)[:nrec])

@@ -7,7 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .metrics import EnvelopeFit, envelope_decay, settling
+from .metrics import (
+    EnvelopeFit,
+    StateTracking,
+    envelope_decay,
+    settling,
+    tracking_metrics,
+)
 
 #: A fit of log|r| by one exponential counts when it explains this share of the variance: fits of
 #: a response dominated by one mode give r^2 > 0.99 (ideal sensors, the three plants of
@@ -16,26 +22,6 @@ from .metrics import EnvelopeFit, envelope_decay, settling
 R2_MIN = 0.95
 
 __all__ = ["ImpulseMetrics", "StateTracking", "fit_decay", "impulse_metrics", "tracking_metrics"]
-
-
-@dataclass(frozen=True)
-class StateTracking:
-    """Peak and RMS of ``X_d - X`` per state over ``window`` (s), in the states' units."""
-
-    window: tuple
-    peak: dict
-    rms: dict
-
-    def as_dict(self) -> dict:
-        return {"window_s": list(self.window), "peak": dict(self.peak), "rms": dict(self.rms)}
-
-
-def tracking_metrics(t, error, state_names, t_from: float) -> StateTracking:
-    sel = t >= t_from
-    e = error[sel]
-    peak = {n: float(np.abs(e[:, i]).max()) for i, n in enumerate(state_names)}
-    rms = {n: float(np.sqrt(np.mean(e[:, i] ** 2))) for i, n in enumerate(state_names)}
-    return StateTracking((float(t_from), float(t[-1])), peak, rms)
 
 
 def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> EnvelopeFit:

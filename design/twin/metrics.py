@@ -8,7 +8,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TrackingMetrics", "EnvelopeFit", "envelope_decay", "DisturbanceMetrics", "settling"]
+__all__ = ["StateTracking", "tracking_metrics", "TrackingMetrics", "EnvelopeFit", "envelope_decay",
+           "DisturbanceMetrics", "settling"]
+
+
+@dataclass(frozen=True)
+class StateTracking:
+    """Peak and RMS of ``X_d - X`` per state over ``window`` (s), in the states' units."""
+
+    window: tuple
+    peak: dict
+    rms: dict
+
+    def as_dict(self) -> dict:
+        return {"window_s": list(self.window), "peak": dict(self.peak), "rms": dict(self.rms)}
+
+
+def tracking_metrics(t, error, state_names, t_from: float) -> StateTracking:
+    """Peak and RMS of each column of ``error`` (one per name) over ``t >= t_from``."""
+    sel = t >= t_from
+    e = error[sel]
+    peak = {n: float(np.abs(e[:, i]).max()) for i, n in enumerate(state_names)}
+    rms = {n: float(np.sqrt(np.mean(e[:, i] ** 2))) for i, n in enumerate(state_names)}
+    return StateTracking((float(t_from), float(t[-1])), peak, rms)
 
 
 @dataclass(frozen=True)
