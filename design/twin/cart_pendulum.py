@@ -68,6 +68,7 @@ from problems.cart_pendulum import nonlinear_dynamics
 
 from .delays import DelayRealisation, realise_delays
 from .metrics import (
+    RunStatus,
     DisturbanceMetrics,
     TrackingMetrics,
     envelope_decay,
@@ -78,13 +79,13 @@ from .scenarios import Impulse, Reference, Scenario, make_scenario
 from .settings import TwinSettings, settings_from_problem
 
 __all__ = ["TwinResult", "simulate", "run_twin", "feedforward", "STATUS_COMPLETED",
-           "STATUS_DIVERGED",
+           "STATUS_DIVERGED", "RunStatus",
            # re-exported for callers of the twin
            "TwinSettings", "settings_from_problem", "DelayRealisation", "realise_delays",
            "TrackingMetrics", "DisturbanceMetrics", "envelope_decay"]
 
-STATUS_COMPLETED = "completed"
-STATUS_DIVERGED = "diverged"
+STATUS_COMPLETED = RunStatus.COMPLETED
+STATUS_DIVERGED = RunStatus.DIVERGED
 
 
 def _frozen(a):
@@ -108,7 +109,7 @@ class TwinResult:
     settings: TwinSettings
     delays: DelayRealisation
     duration: float
-    status: str
+    status: RunStatus
     verdict: str
     diverged_at: float | None
     t: np.ndarray
@@ -154,7 +155,7 @@ class TwinResult:
 
 @dataclass(frozen=True)
 class _Run:
-    status: str
+    status: RunStatus
     verdict: str
     diverged_at: float | None
     t: np.ndarray

@@ -62,6 +62,7 @@ from ctcr.system import check_number as _num
 
 from .delays import DelayRealisation, realise_delays
 from .feedforward import FeedForward, feedforward_plan
+from .metrics import RunStatus
 from .linear_metrics import (
     ImpulseMetrics,
     StateTracking,
@@ -80,8 +81,8 @@ from .linear_settings import (
 __all__ = ["DEFAULT_DURATION", "FeedForward", "LinearTwinResult", "default_duration",
            "feedforward_plan", "gain_terms", "simulate_linear", "zoh"]
 
-STATUS_COMPLETED = "completed"
-STATUS_DIVERGED = "diverged"
+STATUS_COMPLETED = RunStatus.COMPLETED
+STATUS_DIVERGED = RunStatus.DIVERGED
 _LIMIT_FACTOR = 1e6
 _CHECK_EVERY = 128
 
@@ -119,7 +120,7 @@ def gain_terms(problem, delays: DelayRealisation):
 
 @dataclass(frozen=True)
 class _Run:
-    status: str
+    status: RunStatus
     verdict: str
     diverged_at: float | None
     state: np.ndarray
@@ -190,7 +191,7 @@ class LinearTwinResult:
     settings: LinearTwinSettings
     delays: DelayRealisation
     duration: float
-    status: str
+    status: RunStatus
     verdict: str
     diverged_at: float | None
     state_names: tuple

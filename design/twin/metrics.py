@@ -5,11 +5,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
-__all__ = ["StateTracking", "tracking_metrics", "TrackingMetrics", "EnvelopeFit", "envelope_decay",
-           "DisturbanceMetrics", "settling"]
+__all__ = ["RunStatus", "StateTracking", "tracking_metrics", "TrackingMetrics", "EnvelopeFit",
+           "envelope_decay", "DisturbanceMetrics", "settling"]
+
+
+class RunStatus(StrEnum):
+    """How a simulated run ended: every sample computed, or stopped where the state diverged."""
+
+    COMPLETED = "completed"
+    DIVERGED = "diverged"
 
 
 @dataclass(frozen=True)
