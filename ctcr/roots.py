@@ -30,6 +30,7 @@ the roots in a right half-plane, spectral discretisation and Newton correction).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -54,6 +55,7 @@ __all__ = [
     "AXIS_TOL",
     "RESIDUAL_TOL",
     "RootsResult",
+    "RootsStatus",
     "check_against_ctcr",
     "count_right_of",
     "newton_roots",
@@ -61,6 +63,15 @@ __all__ = [
     "rightmost_roots",
     "rightmost_table",
 ]
+
+class RootsStatus(StrEnum):
+    """How far a set of rightmost roots is certified (see :class:`RootsResult`)."""
+
+    EXACT = "exact"            # no delay active: plain eigenvalues
+    CERTIFIED = "certified"    # settled, and the argument principle counts them all
+    CONVERGED = "converged"    # settled, but the count could not be made
+    CAP = "cap"                # N reached its cap first: roots may be missing to their right
+
 
 @dataclass(frozen=True)
 class RootsResult:
@@ -78,7 +89,7 @@ class RootsResult:
     N : int
         The discretisation size (Chebyshev nodes N + 1) of the last collocation used; 0 when
         no delay is active (the roots are then the eigenvalues of A0 + sum A_k).
-    status : str
+    status : RootsStatus
         ``"exact"`` (no delay active: plain eigenvalues), ``"certified"`` (the roots stopped moving
         and the argument principle counts exactly ``len(roots)`` roots right of ``cut``),
         ``"converged"`` (stopped moving, but the count could not be made), ``"cap"`` (N reached
@@ -96,7 +107,7 @@ class RootsResult:
     roots: np.ndarray
     residuals: np.ndarray
     N: int
-    status: str
+    status: RootsStatus
     cut: float
     counted: int | None
     notes: tuple
@@ -104,7 +115,7 @@ class RootsResult:
     @property
     def certified(self) -> bool:
         """True when no root to the right of ``cut`` can be missing."""
-        return self.status in ("exact", "certified")
+        return self.status in (RootsStatus.EXACT, RootsStatus.CERTIFIED)
 
     @property
     def dominant(self) -> complex:
@@ -201,7 +212,7 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
         roots, rr = expand_pairs(up[:k], ur[:k])
         if len(up) and (2 * np.sum(up.imag != 0) + np.sum(up.imag == 0)) < n:
             notes.append("a multiple eigenvalue is listed once")
-        return RootsResult(tpl, _ro(roots), _ro(rr), 0, "exact", -np.inf, None,
+        return RootsResult(tpl, _ro(roots), _ro(rr), 0, RootsStatus.EXACT, -np.inf, None,
                            ("no delay active: eigenvalues of A0 + sum A_k",) + tuple(notes))
     tmax = float(taus.max())
     if N_max is None:
@@ -211,7 +222,7 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
         raise InputError("N", N, "must be an integer >= 2")
     Nc = int(N) if fixed else 16
     prev = None
-    status, counted, cut = "cap", None, -np.inf
+    status, counted, cut = RootsStatus.CAP, None, -np.inf
     best = None
     while True:
         G = generator_matrix(A0, mats, taus, Nc)
@@ -233,16 +244,16 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
             if settled:
                 cut = cut_below(float(sel[-1].real), nxt)
                 if not certify:
-                    status = "converged"
+                    status = RootsStatus.CONVERGED
                     break
                 full, _ = expand_pairs(sel, sel_r)
                 counted = count_right_of(A0, mats, taus, cut, hints=up)
                 if counted is None:
                     notes.append(f"N={Nc}: argument-principle count right of {cut:.6g} not made")
-                    status = "converged"
+                    status = RootsStatus.CONVERGED
                     break
                 if counted == full.size:
-                    status = "certified"
+                    status = RootsStatus.CERTIFIED
                     break
                 if counted > full.size:
                     # Coincident roots are merged into one entry above; a root of multiplicity
@@ -255,7 +266,7 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
                         best = (sel, sel_r, Nc, nxt)
                         notes.append(f"roots of multiplicity {int(mult.max())} listed with "
                                      f"their multiplicity (winding number around each)")
-                        status = "certified"
+                        status = RootsStatus.CERTIFIED
                         break
                 notes.append(f"N={Nc}: {counted} roots right of {cut:.6g} by the argument "
                              f"principle, {full.size} found")
@@ -266,15 +277,15 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
         if Nc >= N_max:
             notes.append(f"N reached its cap {N_max} before the rightmost roots were certified; "
                          f"roots may be missing to the right of those returned")
-            status = "cap"
+            status = RootsStatus.CAP
             break
         Nc = min(Nn, N_max)
     if best is None:
-        return RootsResult(tpl, _ro(np.zeros(0, complex)), _ro(np.zeros(0)), Nc, "cap", np.inf,
-                           None, tuple(notes) + ("no root found",))
+        return RootsResult(tpl, _ro(np.zeros(0, complex)), _ro(np.zeros(0)), Nc, RootsStatus.CAP,
+                           np.inf, None, tuple(notes) + ("no root found",))
     sel, sel_r, Nused, nxt = best
-    if status == "cap" and fixed:
-        status = "converged" if counted is None else "cap"
+    if status == RootsStatus.CAP and fixed:
+        status = RootsStatus.CONVERGED if counted is None else RootsStatus.CAP
     if not np.isfinite(cut):
         cut = cut_below(float(sel[-1].real), nxt)
     roots, rr = expand_pairs(sel, sel_r)

@@ -23,6 +23,7 @@ from ctcr.collocation import DUPLICATE_TOL
 from ctcr.roots import (
     RESIDUAL_TOL,
     RootsResult,
+    RootsStatus,
     count_right_of,
     newton_roots,
     relative_residuals,
@@ -159,7 +160,7 @@ def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
                 np.array(right),
                 resid,
                 found.N,
-                "certified",
+                RootsStatus.CERTIFIED,
                 float(cut),
                 int(counted),
                 ("certified with the NLP's roots merged in",),
