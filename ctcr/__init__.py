@@ -5,6 +5,8 @@
 - :class:`DelaySystem` — the system, from raw matrices or a feedback form (``from_feedback``).
 - :func:`stability_map` — the exact CTCR map over a box of one or two delays: crossing curves,
   root tendencies, unstable-root counts in every region, stable pockets as polygons.
+- :class:`DelayMap` — what both maps offer (``query(tau)`` -> :class:`PointVerdict`, the count
+  at the origin, ``zero_root``, ``remarks``, the stable measure and its unit, ``to_dict()``).
 - :func:`rightmost_roots` — certified rightmost characteristic roots at any delay point.
 - :func:`point_stability` — stable / unstable / boundary at delay points (any number of delays).
 - :func:`dominant_map` — Re s_dom over a grid of the delay plane.
@@ -19,6 +21,7 @@ from .area_gradient import AreaGradient, area_gradient
 from .dominant import dominant_map
 from .errors import ConsistencyError, InputError
 from .point import point_stability
+from .protocol import DelayMap, PointVerdict
 from .roots import rightmost_roots
 from .sensitivity import (
     AbscissaGradient,
@@ -32,6 +35,6 @@ from .stability_map import stability_map
 from .system import DelaySystem
 
 __all__ = ["DelaySystem", "stability_map", "rightmost_roots", "point_stability", "dominant_map",
-           "InputError", "ConsistencyError"]
+           "InputError", "ConsistencyError", "DelayMap", "PointVerdict"]
 __all__ += ["AbscissaGradient", "AreaGradient", "RootSensitivity", "abscissa_gradient",
             "area_gradient", "gain_derivatives", "root_sensitivities", "root_sensitivity"]

@@ -16,7 +16,8 @@ import numpy as np
 from .cost import (CostError, Limits, collocation_size, frequency_bound, map_cost, roots_cap,
                    roots_cost)
 from .errors import ConsistencyError, InputError
-from .stability_map import BOUNDARY_TOL, stability_map
+from .protocol import DelayMap
+from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
 __all__ = ["point_stability", "reach_check", "MAP_CHEAP"]
@@ -50,12 +51,7 @@ def _by_roots(system: DelaySystem, p) -> dict:
     return {"tau": p.tolist(), "unstable_roots": int(n), "verdict": verdict, "method": "roots"}
 
 
-def _by_map(m, p) -> dict:
-    if isinstance(m.lo, float):                     # one delay: a SingleDelayMap
-        n, on = m.unstable_roots(float(p[0]), BOUNDARY_TOL)
-        zero = any("s = 0" in r for r in m.remarks)
-        verdict = "boundary" if (on or zero) else ("stable" if n == 0 else "unstable")
-        return {"tau": p.tolist(), "unstable_roots": int(n), "verdict": verdict, "method": "map"}
+def _by_map(m: DelayMap, p) -> dict:
     v = m.query(p)
     return {"tau": list(v.tau), "unstable_roots": int(v.unstable_roots), "verdict": v.verdict,
             "method": "map"}

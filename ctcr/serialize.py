@@ -33,7 +33,7 @@ def map_to_dict(m) -> dict:
         return {
             "delays": 1,
             "box": [[m.lo, m.hi]],
-            "unstable_roots_at_origin": m.unstable_roots_at_zero,
+            "unstable_roots_at_origin": m.unstable_roots_at_origin,
             "crossings": [{"tau": c.tau, "omega": c.omega, "direction": c.direction}
                           for c in m.crossings],
             "intervals": [{"start": a, "end": b, "unstable_roots": n} for a, b, n in m.intervals],

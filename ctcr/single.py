@@ -14,6 +14,8 @@ from itertools import pairwise
 import numpy as np
 
 from .errors import ConsistencyError, InputError
+from .protocol import BOUNDARY_TOL, PointVerdict
+from .system import check_delays
 from .torus import project_to_curve, unimodular_solutions
 
 __all__ = ["Crossing", "KernelCrossing", "SingleDelayMap", "count_rhp", "kernel_crossings",
@@ -108,22 +110,40 @@ class SingleDelayMap:
 
     ``intervals`` are (start, end, unstable_roots) pieces covering [lo, hi] (unstable_roots None
     beyond a crossing whose effect could not be decided); ``stable_intervals`` the ones with no
-    unstable root. ``remarks`` names any degenerate case met.
+    unstable root. ``remarks`` names any degenerate case met; ``zero_root`` is True when s = 0
+    is a root for every delay (det(A0 + A1) = 0). Satisfies :class:`ctcr.protocol.DelayMap`
+    (with :meth:`query`, :attr:`stable_measure`).
     """
 
     lo: float
     hi: float
     kernel: tuple            # KernelCrossing, sorted by (omega, nu)
     crossings: tuple         # Crossing, sorted by tau, lo <= tau <= hi
-    unstable_roots_at_zero: int
+    unstable_roots_at_origin: int
     intervals: tuple
     stable_intervals: tuple
     remarks: tuple
+    zero_root: bool
+
+    @property
+    def delays(self) -> int:
+        """Number of delays: 1."""
+        return 1
 
     @property
     def stable_length(self) -> float:
         """Total length (s) of the stable intervals."""
         return float(sum(b - a for a, b in self.stable_intervals))
+
+    @property
+    def stable_measure(self) -> float:
+        """Measure of the stable set in the box: :attr:`stable_length` (s)."""
+        return self.stable_length
+
+    @property
+    def measure_unit(self) -> str:
+        """Unit of :attr:`stable_measure`: ``"s"``."""
+        return "s"
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""
@@ -140,14 +160,58 @@ class SingleDelayMap:
 
         The count is None when a crossing below ``tau`` could not be decided.
         """
-        nu = self.unstable_roots_at_zero
+        nu = self.unstable_roots_at_origin
         boundary = False
-        for c in _all_crossings(self.kernel, tau + tol + _max_width(self.kernel)):
-            if abs(c.tau - tau) <= tol * max(1.0, tau) + c.width / c.omega:
+        band = tol * max(1.0, tau)      # relative beyond 1 s, on both sides of ``tau``
+        for c in _all_crossings(self.kernel, tau + band + _max_width(self.kernel)):
+            if abs(c.tau - tau) <= band + c.width / c.omega:
                 boundary = True
             elif c.tau < tau:
                 nu = None if (nu is None or c.change is None) else nu + c.change
         return nu, boundary
+
+    def query(self, tau) -> PointVerdict:
+        """Stable, unstable, boundary or inconclusive at the delay ``tau``.
+
+        The count is carried from tau = 0 over the crossings below ``tau``
+        (:meth:`unstable_roots`); the crossings are offspring of the kernel, so any
+        non-negative delay can be queried, inside the box [lo, hi] or beyond it.
+
+        Parameters
+        ----------
+        tau : float or sequence of one float
+            The delay (s), non-negative.
+
+        Returns
+        -------
+        PointVerdict
+            ``tau`` as a 1-tuple. "boundary" within :data:`ctcr.protocol.BOUNDARY_TOL`
+            (relative to max(1, tau)) of a crossing, or everywhere when :attr:`zero_root`;
+            "inconclusive" with ``unstable_roots`` None and a ``reason`` when a crossing below
+            ``tau`` could not be decided in floating point; else "stable" (no root with
+            Re s > 0) or "unstable", with the count.
+
+        Raises
+        ------
+        InputError
+            ``tau`` is not one finite non-negative number.
+        ConsistencyError
+            The carried count went negative.
+        """
+        t = float(check_delays(tau, 1)[0])
+        n, on = self.unstable_roots(t, BOUNDARY_TOL)
+        pt = (t,)
+        if on or self.zero_root:
+            why = "a root at s = 0 for every delay" if self.zero_root and not on else ""
+            return PointVerdict(pt, n, "boundary", why)
+        if n is None:
+            c = next(c for c in _all_crossings(self.kernel, t) if c.change is None)
+            return PointVerdict(pt, None, "inconclusive",
+                                f"the crossing at tau = {c.tau:.10g} (omega = {c.omega:.10g}) "
+                                f"could not be decided in floating point")
+        if n < 0:
+            raise ConsistencyError(f"unstable-root count went negative at tau = {t!r}")
+        return PointVerdict(pt, n, "stable" if n == 0 else "unstable")
 
 
 def _max_width(kernel):
@@ -301,7 +365,7 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         scale = float(np.linalg.norm(A0, 2) + np.linalg.norm(A1, 2))
     remarks = []
     nu0, on_axis = count_rhp(A0 + A1, scale)
-    zero_root = np.linalg.svd(A0 + A1, compute_uv=False)[-1] <= 1e-12 * max(scale, 1.0)
+    zero_root = bool(np.linalg.svd(A0 + A1, compute_uv=False)[-1] <= 1e-12 * max(scale, 1.0))
     if zero_root:
         remarks.append("root at s = 0 for every delay (det(A0 + A1) = 0): no delay is "
                        "asymptotically stable")
@@ -340,4 +404,4 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
     stable = tuple((a, b) for a, b, c in intervals
                    if c == 0 and not zero_root and not on_axis)
     return SingleDelayMap(float(lo), float(hi), kernel, crossings, nu0, tuple(intervals), stable,
-                          tuple(remarks))
+                          tuple(remarks), zero_root)

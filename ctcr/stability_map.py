@@ -20,15 +20,13 @@ from .errors import ConsistencyError, InputError
 from .kernel import refine, trace_kernel
 from .offspring import offspring_curves
 from .pockets import faces_of
+from .protocol import BOUNDARY_TOL, PointVerdict
 from .single import count_rhp, single_delay_map
 from .system import DelaySystem, check_delays
 
 __all__ = ["Pocket", "PointVerdict", "Region", "StabilityMap", "check_box", "stability_map"]
 
 TWO_PI = 2.0 * np.pi
-# A point within this distance (seconds, relative to max(1, |tau|)) of a crossing is on the
-# boundary: the crossings are polished to ~1e-12, so 1e-9 leaves three orders of safety.
-BOUNDARY_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -50,14 +48,6 @@ class Region:
     point: tuple
 
 
-@dataclass(frozen=True)
-class PointVerdict:
-    tau: tuple
-    unstable_roots: int | None
-    verdict: str        # "stable" | "unstable" | "boundary" | "inconclusive"
-    reason: str = ""
-
-
 def check_box(box, m: int) -> tuple:
     """(lo, hi) arrays from [[min, max], ...] with one pair per delay, or an InputError."""
     try:
@@ -77,7 +67,10 @@ def check_box(box, m: int) -> tuple:
 
 @dataclass(frozen=True)
 class StabilityMap:
-    """The map of a two-delay system over ``lo <= tau <= hi``."""
+    """The map of a two-delay system over ``lo <= tau <= hi``.
+
+    Satisfies :class:`ctcr.protocol.DelayMap` (with :meth:`query`, :attr:`stable_measure`).
+    """
 
     system: DelaySystem
     lo: np.ndarray
@@ -94,6 +87,21 @@ class StabilityMap:
     segments: Segments = field(repr=False)
     crossing_points: tuple = ()       # ((tau1, tau2), omega_a, omega_b): two roots on the axis
     direction_changes: tuple = ()     # ((tau1, tau2), omega): tangential contact or cusp
+
+    @property
+    def delays(self) -> int:
+        """Number of delays: 2."""
+        return 2
+
+    @property
+    def stable_measure(self) -> float:
+        """Measure of the stable set in the box: :attr:`stable_area` (s^2)."""
+        return float(self.stable_area)
+
+    @property
+    def measure_unit(self) -> str:
+        """Unit of :attr:`stable_measure`: ``"s^2"``."""
+        return "s^2"
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""

@@ -29,8 +29,9 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from ctcr.errors import InputError
+from ctcr.protocol import DelayMap
 from ctcr.single import SingleDelayMap
-from ctcr.stability_map import BOUNDARY_TOL, StabilityMap, check_box, stability_map
+from ctcr.stability_map import StabilityMap, check_box, stability_map
 
 __all__ = ["GridRegions", "IntervalRegions", "PlaneRegions", "map_regions", "regions_of"]
 
@@ -62,7 +63,18 @@ class _Regions:
                 "pocket_measures": list(self.pocket_measures), "remarks": list(self.remarks)}
 
 
-class PlaneRegions(_Regions):
+class _MapRegions(_Regions):
+    """One or two delays: the regions of an exact CTCR map (:class:`ctcr.protocol.DelayMap`)."""
+
+    map: DelayMap
+
+    def verdict(self, tau) -> tuple:
+        """(verdict, unstable-root count) at ``tau``: :meth:`ctcr.protocol.DelayMap.query`."""
+        v = self.map.query(tau)
+        return v.verdict, int(v.unstable_roots)
+
+
+class PlaneRegions(_MapRegions):
     """Two delays: the pockets of a CTCR :class:`StabilityMap` as shapely polygons."""
 
     measure_unit = "s^2"
@@ -99,10 +111,6 @@ class PlaneRegions(_Regions):
             out[(out < 0) & shapely.contains(P, geo)] = i
         return out
 
-    def verdict(self, tau) -> tuple:
-        v = self.map.query(tau)
-        return v.verdict, int(v.unstable_roots)
-
     def boundary_distance(self, tau):
         lines = [LineString(c.tau) for c in self.map.curves if len(c.tau) >= 2]
         if not lines:
@@ -110,7 +118,7 @@ class PlaneRegions(_Regions):
         return float(shapely.MultiLineString(lines).distance(Point(tau)))
 
 
-class IntervalRegions(_Regions):
+class IntervalRegions(_MapRegions):
     """One delay: the stable intervals of a :class:`SingleDelayMap` are the pockets."""
 
     measure_unit = "s"
@@ -123,7 +131,6 @@ class IntervalRegions(_Regions):
         self.intervals = tuple((float(a), float(b)) for a, b in m.stable_intervals)
         self.pocket_measures = tuple(b - a for a, b in self.intervals)
         self.remarks = tuple(m.remarks)
-        self._zero = any("s = 0" in r for r in m.remarks)
 
     def bounds(self, i):
         a, b = self.intervals[i]
@@ -141,13 +148,6 @@ class IntervalRegions(_Regions):
             hi_ok = (t + half < b) | ((b == self.hi[0]) & (t + half <= b))
             out[(out < 0) & lo_ok & hi_ok] = i
         return out
-
-    def verdict(self, tau) -> tuple:
-        t = float(np.asarray(tau, float).reshape(-1)[0])
-        n, on = self.map.unstable_roots(t, BOUNDARY_TOL)
-        if on or self._zero:
-            return "boundary", int(n)
-        return ("stable" if n == 0 else "unstable"), int(n)
 
     def boundary_distance(self, tau):
         t = float(np.asarray(tau, float).reshape(-1)[0])

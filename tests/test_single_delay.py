@@ -32,7 +32,7 @@ def test_hayes_closed_form(a, b):
     assert all(c.omega == pytest.approx(omega, rel=1e-12) for c in m.crossings)
     assert all(c.direction == 1 for c in m.crossings)
     stable_at_zero = a + b < 0
-    assert m.unstable_roots_at_zero == (0 if stable_at_zero else 1)
+    assert m.unstable_roots_at_origin == (0 if stable_at_zero else 1)
     assert bool(m.stable_intervals) == stable_at_zero
 
 
