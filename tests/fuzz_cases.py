@@ -180,16 +180,8 @@ def run_case(case: Case, tally: Tally, failures: list) -> None:
     for tau in case.points:
         tally.points += 1
         try:
-            if sysm.m == 1:
-                n, on = m.unstable_roots(float(tau[0]))
-                verdict = (
-                    "boundary"
-                    if on
-                    else ("inconclusive" if n is None else "stable" if n == 0 else "unstable")
-                )
-            else:
-                v = m.query(tau)
-                n, verdict = v.unstable_roots, v.verdict
+            v = m.query(tau)  # one or two delays: ctcr.DelayMap
+            n, verdict = v.unstable_roots, v.verdict
         except ConsistencyError as e:
             tally.consistency_errors += 1
             failures.append((case.name, tau.tolist(), f"query: {e}"))
