@@ -16,8 +16,9 @@ nearest stability boundary. This module supplies them:
   (corners, edge and face centres), which is exact for whole-sample jitter only at those
   points; the report says so.
 
-The adapter is here (``design``) rather than in ``ctcr`` so that the CTCR map objects stay
-untouched.
+The verdict at a point of either exact map is :meth:`ctcr.protocol.DelayMap.query`, which both
+map types offer; the pocket geometry (polygons or intervals) is what differs, and that adapter
+is here (``design``) rather than in ``ctcr`` so that the CTCR map objects stay untouched by it.
 """
 
 from __future__ import annotations
