@@ -21,7 +21,7 @@ from .area_gradient import AreaGradient, area_gradient
 from .dominant import dominant_map
 from .errors import ConsistencyError, InputError
 from .point import point_stability
-from .protocol import DelayMap, PointVerdict
+from .protocol import DelayMap, PointVerdict, Verdict
 from .roots import rightmost_roots
 from .sensitivity import (
     AbscissaGradient,
@@ -35,6 +35,6 @@ from .stability_map import stability_map
 from .system import DelaySystem
 
 __all__ = ["DelaySystem", "stability_map", "rightmost_roots", "point_stability", "dominant_map",
-           "InputError", "ConsistencyError", "DelayMap", "PointVerdict"]
+           "InputError", "ConsistencyError", "DelayMap", "PointVerdict", "Verdict"]
 __all__ += ["AbscissaGradient", "AreaGradient", "RootSensitivity", "abscissa_gradient",
             "area_gradient", "gain_derivatives", "root_sensitivities", "root_sensitivity"]

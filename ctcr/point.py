@@ -16,7 +16,7 @@ import numpy as np
 from .cost import (CostError, Limits, collocation_size, frequency_bound, map_cost, roots_cap,
                    roots_cost)
 from .errors import ConsistencyError, InputError
-from .protocol import DelayMap
+from .protocol import DelayMap, Verdict
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
@@ -43,18 +43,21 @@ def _by_roots(system: DelaySystem, p) -> dict:
     r = rhp_roots(system, p)
     n = r.unstable_count()
     if r.on_axis():
-        verdict = "boundary"
+        verdict = Verdict.BOUNDARY
     elif not (r.certified and r.cut < 0):
-        verdict = "inconclusive"
+        verdict = Verdict.INCONCLUSIVE
     else:
-        verdict = "stable" if n == 0 else "unstable"
+        verdict = Verdict.of_count(n)
     return {"tau": p.tolist(), "unstable_roots": int(n), "verdict": verdict, "method": "roots"}
 
 
-def _by_map(m: DelayMap, p) -> dict:
+def _by_map(m: DelayMap, p) -> tuple:
+    """(row, "") from the map, or (None, why) when the map left the count undecided."""
     v = m.query(p)
+    if v.unstable_roots is None:
+        return None, f"the map left the count undecided ({v.reason})"
     return {"tau": list(v.tau), "unstable_roots": int(v.unstable_roots), "verdict": v.verdict,
-            "method": "map"}
+            "method": "map"}, ""
 
 
 def _try_map(system, hi, limits):
@@ -134,20 +137,23 @@ def point_stability(system: DelaySystem, points, box_hi=None, *, limits: Limits 
     for p in wrap(pts):
         if mp is not None:
             try:
-                out.append(_by_map(mp, p))
-                continue
+                row, why = _by_map(mp, p)
+                if row is not None:
+                    out.append(row)
+                    continue
             except ConsistencyError as exc:
                 why = f"the map could not decide ({exc})"
         _roots_reach(system, p, omega, limits, why)
         r = _by_roots(system, p)
-        if r["verdict"] == "inconclusive" and system.m <= 2 and mp is None and retry is None:
+        if r["verdict"] == Verdict.INCONCLUSIVE and system.m <= 2 and mp is None and retry is None:
             retry = _try_map(system, hi, limits)       # once: the map within the full limits
-        if r["verdict"] == "inconclusive" and retry is not None and retry[0] is not None:
+        if r["verdict"] == Verdict.INCONCLUSIVE and retry is not None and retry[0] is not None:
             try:
-                r = _by_map(retry[0], p)
+                row, undecided = _by_map(retry[0], p)
+                r, why = (r, undecided) if row is None else (row, why)
             except ConsistencyError as exc:
                 why = f"the map could not decide ({exc})"
-        if r["verdict"] == "inconclusive" and why.startswith("the map could not"):
+        if r["verdict"] == Verdict.INCONCLUSIVE and why.startswith("the map could not"):
             raise ConsistencyError(f"at tau = {p.tolist()}: {why}, and the rightmost roots "
                                    f"could not be certified")
         out.append(r)

@@ -10,15 +10,30 @@ stable measure uses these members and does not branch on the type. What genuinel
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["BOUNDARY_TOL", "DelayMap", "PointVerdict"]
+__all__ = ["BOUNDARY_TOL", "DelayMap", "PointVerdict", "Verdict"]
 
 # A point within this distance (seconds, relative to max(1, |tau|)) of a crossing is on the
 # boundary: the crossings are polished to ~1e-12, so 1e-9 leaves three orders of safety.
 BOUNDARY_TOL = 1e-9
+
+
+class Verdict(StrEnum):
+    """The stability of a delay system at one delay point (a string in JSON and text)."""
+
+    STABLE = "stable"              # no characteristic root with Re s >= 0
+    UNSTABLE = "unstable"          # a root with Re s > 0
+    BOUNDARY = "boundary"          # a root on the imaginary axis (a crossing, or s = 0)
+    INCONCLUSIVE = "inconclusive"  # the count could not be decided in floating point
+
+    @classmethod
+    def of_count(cls, unstable_roots: int) -> "Verdict":
+        """STABLE for no unstable root, else UNSTABLE (off the boundary)."""
+        return cls.STABLE if unstable_roots == 0 else cls.UNSTABLE
 
 
 @dataclass(frozen=True)
@@ -32,7 +47,7 @@ class PointVerdict:
     unstable_roots : int or None
         Number of characteristic roots with Re s > 0 there, counted with multiplicity; None
         when a crossing on the way from the origin could not be decided.
-    verdict : str
+    verdict : Verdict
         ``"stable"`` (no unstable root, off the boundary), ``"unstable"``, ``"boundary"``
         (within :data:`BOUNDARY_TOL` of a crossing, or a root at s = 0 for every delay) or
         ``"inconclusive"`` (the count could not be decided in floating point).
@@ -42,7 +57,7 @@ class PointVerdict:
 
     tau: tuple
     unstable_roots: int | None
-    verdict: str        # "stable" | "unstable" | "boundary" | "inconclusive"
+    verdict: Verdict
     reason: str = ""
 
 

@@ -48,6 +48,7 @@ from .collocation import (
     upper_unique,
 )
 from .errors import ConsistencyError, InputError
+from .protocol import Verdict
 from .spectral import generator_matrix
 from .system import DelaySystem, check_delays
 
@@ -61,7 +62,6 @@ __all__ = [
     "newton_roots",
     "relative_residuals",
     "rightmost_roots",
-    "rightmost_table",
 ]
 
 class RootsStatus(StrEnum):
@@ -312,14 +312,16 @@ def check_against_ctcr(system: DelaySystem, tau, result: RootsResult | None = No
     -------
     dict
         {"tau", "ctcr": count, "roots": count, "verdict"}; the verdict is "boundary" when either
-        route puts a root on the axis (then the counts are not compared).
+        route puts a root on the axis (then the counts are not compared). When the map leaves
+        the count undecided (:class:`ctcr.protocol.Verdict` INCONCLUSIVE), "ctcr" is None and
+        the certified roots alone give the verdict ("inconclusive" if they are not certified).
 
     Raises
     ------
     ConsistencyError
         When the counts differ at a point that neither route calls a boundary.
     """
-    from .stability_map import BOUNDARY_TOL, stability_map
+    from .stability_map import stability_map
     if system.m > 2:
         raise InputError("delays", system.m, "CTCR counts exist for one or two delays")
     tau = check_delays(tau, system.m)
@@ -328,16 +330,16 @@ def check_against_ctcr(system: DelaySystem, tau, result: RootsResult | None = No
     if stability is None:
         hi = np.maximum(tau, 1e-6) if box_hi is None else np.maximum(tau, np.asarray(box_hi, float))
         stability = stability_map(system, [[0.0, float(h)] for h in hi])
-    if system.m == 1:
-        nu, on = stability.unstable_roots(float(tau[0]), BOUNDARY_TOL)
-        on = on or any("s = 0" in r for r in stability.remarks)
-    else:
-        v = stability.query(tau)
-        nu, on = v.unstable_roots, v.verdict == "boundary"
+    v = stability.query(tau)
     mine = result.unstable_count()
-    boundary = on or result.on_axis()
+    if v.verdict == Verdict.INCONCLUSIVE:           # nothing to compare against: roots alone
+        alone = (Verdict.BOUNDARY if result.on_axis() else Verdict.of_count(mine)
+                 if result.certified and result.cut < 0 else Verdict.INCONCLUSIVE)
+        return {"tau": list(result.tau), "ctcr": None, "roots": int(mine), "verdict": alone}
+    nu = v.unstable_roots
+    boundary = v.verdict == Verdict.BOUNDARY or result.on_axis()
     out = {"tau": list(result.tau), "ctcr": int(nu), "roots": int(mine),
-           "verdict": "boundary" if boundary else ("stable" if nu == 0 else "unstable")}
+           "verdict": Verdict.BOUNDARY if boundary else Verdict.of_count(nu)}
     if not boundary:
         if not result.certified:
             raise ConsistencyError(f"rightmost roots at tau = {list(result.tau)} could not be "
@@ -360,45 +362,3 @@ def rhp_roots(system: DelaySystem, tau, **kw) -> RootsResult:
         if r.cut < 0 or r.roots.size < count or count >= 256:
             return r
         count *= 2
-
-
-def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
-    """Plain data for a table of rightmost roots at named points.
-
-    Parameters
-    ----------
-    points : dict name -> delay vector, or a sequence of delay vectors (named by index).
-
-    Returns
-    -------
-    list of dict
-        One row per point: name, tau, dominant [re, im], time_constant 1 / |Re s_dom| (None when
-        Re s_dom = 0), roots and residuals (``count`` rightmost), N, status, and for one or two
-        delays the CTCR count and verdict (``check_against_ctcr``; a disagreement raises).
-    """
-    items = points.items() if isinstance(points, dict) else enumerate(points)
-    items = [(str(k), check_delays(v, system.m, f"points[{k}]")) for k, v in items]
-    stab = None
-    if system.m <= 2 and items:
-        from .stability_map import stability_map
-        hi = np.max(np.vstack([t for _, t in items]), axis=0)
-        stab = stability_map(system, [[0.0, float(max(h, 1e-6))] for h in hi])
-    rows = []
-    for name, t in items:
-        r = rightmost_roots(system, t, count)
-        d = r.dominant
-        row = {"name": name, "tau": t.tolist(), "dominant": [d.real, d.imag],
-               "time_constant": None if d.real == 0 else 1.0 / abs(d.real),
-               "roots": [[z.real, z.imag] for z in r.roots],
-               "residuals": r.residuals.tolist(), "N": r.N, "status": r.status}
-        if stab is not None:
-            chk = check_against_ctcr(system, t, None, stab)
-            row["unstable_roots"] = chk["ctcr"]
-            row["verdict"] = chk["verdict"]
-        else:
-            rr = rhp_roots(system, t)
-            row["unstable_roots"] = rr.unstable_count()
-            row["verdict"] = ("boundary" if rr.on_axis() else
-                              "stable" if rr.unstable_count() == 0 else "unstable")
-        rows.append(row)
-    return rows

@@ -14,7 +14,7 @@ from itertools import pairwise
 import numpy as np
 
 from .errors import ConsistencyError, InputError
-from .protocol import BOUNDARY_TOL, PointVerdict
+from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .system import check_delays
 from .torus import project_to_curve, unimodular_solutions
 
@@ -203,15 +203,15 @@ class SingleDelayMap:
         pt = (t,)
         if on or self.zero_root:
             why = "a root at s = 0 for every delay" if self.zero_root and not on else ""
-            return PointVerdict(pt, n, "boundary", why)
+            return PointVerdict(pt, n, Verdict.BOUNDARY, why)
         if n is None:
             c = next(c for c in _all_crossings(self.kernel, t) if c.change is None)
-            return PointVerdict(pt, None, "inconclusive",
+            return PointVerdict(pt, None, Verdict.INCONCLUSIVE,
                                 f"the crossing at tau = {c.tau:.10g} (omega = {c.omega:.10g}) "
                                 f"could not be decided in floating point")
         if n < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {t!r}")
-        return PointVerdict(pt, n, "stable" if n == 0 else "unstable")
+        return PointVerdict(pt, n, Verdict.of_count(n))
 
 
 def _max_width(kernel):

@@ -20,7 +20,7 @@ from .errors import ConsistencyError, InputError
 from .kernel import refine, trace_kernel
 from .offspring import offspring_curves
 from .pockets import faces_of
-from .protocol import BOUNDARY_TOL, PointVerdict
+from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .single import count_rhp, single_delay_map
 from .system import DelaySystem, check_delays
 
@@ -153,23 +153,23 @@ class StabilityMap:
         t = tuple(float(x) for x in np.asarray(tau, float))
         if b0 or b1:
             known = [n for n in (n0, n1) if n is not None]
-            return PointVerdict(t, min(known) if known else None, "boundary")
+            return PointVerdict(t, min(known) if known else None, Verdict.BOUNDARY)
         if n0 is None or n1 is None:
             if n0 is None and n1 is None:
-                return PointVerdict(t, None, "inconclusive",
+                return PointVerdict(t, None, Verdict.INCONCLUSIVE,
                                     "a crossing on both counting paths could not be decided")
             # One path is decided: the other is undecided, not contradicting it.
             n = n0 if n1 is None else n1
             if n < 0:
                 raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
-            return PointVerdict(t, n, "stable" if n == 0 else "unstable",
+            return PointVerdict(t, n, Verdict.of_count(n),
                                 "one counting path crosses an undecided crossing")
         if n0 != n1:
             raise ConsistencyError(f"unstable-root counts at tau = {list(t)} differ between the "
                                    f"two counting paths ({n0} vs {n1})")
         if n0 < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
-        return PointVerdict(t, n0, "stable" if n0 == 0 else "unstable")
+        return PointVerdict(t, n0, Verdict.of_count(n0))
 
 
 def _refine_for_box(system, kernel, hi, margin, resolution):
@@ -301,7 +301,7 @@ def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method
         v = partial.query((p.x, p.y))        # both counting paths, never negative
         n_r = None if v.unstable_roots is None else int(v.unstable_roots)
         regions.append(Region(n_r, float(f.area), (p.x, p.y)))
-        if v.verdict == "stable" and not on_axis:
+        if v.verdict == Verdict.STABLE and not on_axis:
             stable.append(f)
     pockets = []
     if stable:

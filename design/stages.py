@@ -1,14 +1,20 @@
 """Pieces shared by the jobs that end in a report (the paper's main job, the study of any
-problem): stage timing with progress lines, how a problem file is shown, a schedule's entry."""
+problem): stage timing with progress lines, how a problem file is shown, a schedule's entry,
+the table of rightmost roots at the problem's named points."""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
+import numpy as np
+
+from ctcr.protocol import Verdict
+from ctcr.roots import check_against_ctcr, rhp_roots, rightmost_roots
+from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
 
-__all__ = ["stage", "shown_path", "schedule_entry"]
+__all__ = ["stage", "shown_path", "schedule_entry", "rightmost_table"]
 
 
 def stage(progress, timings, name):
@@ -57,3 +63,46 @@ def schedule_entry(key, title, s, m) -> dict:
                               f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} 1/s "
                               f"({s.graded_points} points graded)")})
     return d
+
+
+def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
+    """Plain data for a table of rightmost roots at named points.
+
+    Parameters
+    ----------
+    points : dict name -> delay vector, or a sequence of delay vectors (named by index).
+
+    Returns
+    -------
+    list of dict
+        One row per point: name, tau, dominant [re, im], time_constant 1 / |Re s_dom| (None when
+        Re s_dom = 0), roots and residuals (``count`` rightmost), N, status, and for one or two
+        delays the CTCR count and verdict (:func:`ctcr.roots.check_against_ctcr`; a
+        disagreement raises).
+    """
+    items = points.items() if isinstance(points, dict) else enumerate(points)
+    items = [(str(k), check_delays(v, system.m, f"points[{k}]")) for k, v in items]
+    stab = None
+    if system.m <= 2 and items:
+        from ctcr.stability_map import stability_map
+        hi = np.max(np.vstack([t for _, t in items]), axis=0)
+        stab = stability_map(system, [[0.0, float(max(h, 1e-6))] for h in hi])
+    rows = []
+    for name, t in items:
+        r = rightmost_roots(system, t, count)
+        d = r.dominant
+        row = {"name": name, "tau": t.tolist(), "dominant": [d.real, d.imag],
+               "time_constant": None if d.real == 0 else 1.0 / abs(d.real),
+               "roots": [[z.real, z.imag] for z in r.roots],
+               "residuals": r.residuals.tolist(), "N": r.N, "status": r.status}
+        if stab is not None:
+            chk = check_against_ctcr(system, t, None, stab)
+            row["unstable_roots"] = chk["ctcr"]
+            row["verdict"] = chk["verdict"]
+        else:
+            rr = rhp_roots(system, t)
+            row["unstable_roots"] = rr.unstable_count()
+            row["verdict"] = (Verdict.BOUNDARY if rr.on_axis() else
+                              Verdict.of_count(rr.unstable_count()))
+        rows.append(row)
+    return rows

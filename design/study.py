@@ -30,9 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from ctcr.point import point_stability
-from ctcr.roots import rightmost_roots, rightmost_table
+from ctcr.roots import rightmost_roots
 from ctcr.serialize import map_to_dict
 
+from .stages import rightmost_table
 from .stages import schedule_entry as _schedule_entry
 from .stages import shown_path as _shown_path
 from .stages import stage as _stage

@@ -155,3 +155,35 @@ def test_query_rejects_bad_delays():
         with pytest.raises(InputError):
             m.query(bad)
     assert m.query([0.5]) == m.query(0.5) == m.query(np.array([0.5]))
+
+
+def _undecided_hayes():
+    """The map of x' = -x - 2 x(t - tau) over [0, 5] with its one crossing made undecided."""
+    m = single_delay_map([[-1.0]], [[-2.0]], 0.0, 5.0)
+    k = m.kernel[0]
+    return dataclasses.replace(m, kernel=(dataclasses.replace(k, change=None, kind="undecided"),))
+
+
+def test_point_stability_falls_back_to_the_roots_when_the_map_cannot_count(monkeypatch):
+    """A count the map leaves undecided is answered by the certified roots, never guessed."""
+    import ctcr.point as point
+    from ctcr.roots import rhp_roots
+    system = DelaySystem([[-1.0]], ([[-2.0]],))
+    tau_star, _ = hayes_star(1.0, 2.0)
+    monkeypatch.setattr(point, "_try_map", lambda *a, **k: (_undecided_hayes(), 2.0, ""))
+    below, above = point.point_stability(system, [[0.5 * tau_star], [1.5 * tau_star]])
+    assert below["method"] == "map" and below["verdict"] == "stable"
+    r = rhp_roots(system, [1.5 * tau_star])
+    assert r.certified and r.unstable_count() == 2
+    assert above["method"] == "roots" and above["verdict"] == "unstable"
+    assert above["unstable_roots"] == 2
+
+
+def test_check_against_ctcr_with_an_undecided_count_uses_the_roots_alone():
+    from ctcr.roots import check_against_ctcr
+    system = DelaySystem([[-1.0]], ([[-2.0]],))
+    tau_star, _ = hayes_star(1.0, 2.0)
+    out = check_against_ctcr(system, [1.5 * tau_star], stability=_undecided_hayes())
+    assert out["ctcr"] is None and out["roots"] == 2 and out["verdict"] == "unstable"
+    ok = check_against_ctcr(system, [0.5 * tau_star], stability=_undecided_hayes())
+    assert ok["ctcr"] == 0 == ok["roots"] and ok["verdict"] == "stable"

@@ -11,9 +11,10 @@ from scipy.special import lambertw
 from ctcr.errors import ConsistencyError, InputError
 from ctcr.point import point_stability
 from ctcr.roots import (RESIDUAL_TOL, RootsResult, check_against_ctcr, count_right_of,
-                        rightmost_roots, rightmost_table)
+                        rightmost_roots)
 from ctcr.single import single_delay_map
 from ctcr.stability_map import stability_map
+from design.stages import rightmost_table
 from ctcr.system import DelaySystem
 from tests.conftest import run_cli
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ctcr.dominant import dominant_map
-from ctcr.roots import rightmost_table
+from ..stages import rightmost_table
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 from problems.load import HERE as PROBLEMS, load_problem
