@@ -22,7 +22,7 @@ from .dominant import dominant_map
 from .errors import ConsistencyError, InputError
 from .point import point_stability
 from .protocol import DelayMap, PointVerdict, Verdict
-from .roots import rightmost_roots
+from .roots import RootsResult, RootsStatus, rightmost_roots
 from .sensitivity import (
     AbscissaGradient,
     RootSensitivity,
@@ -35,6 +35,7 @@ from .stability_map import stability_map
 from .system import DelaySystem
 
 __all__ = ["DelaySystem", "stability_map", "rightmost_roots", "point_stability", "dominant_map",
-           "InputError", "ConsistencyError", "DelayMap", "PointVerdict", "Verdict"]
+           "InputError", "ConsistencyError", "DelayMap", "PointVerdict", "Verdict",
+           "RootsResult", "RootsStatus"]
 __all__ += ["AbscissaGradient", "AreaGradient", "RootSensitivity", "abscissa_gradient",
             "area_gradient", "gain_derivatives", "root_sensitivities", "root_sensitivity"]
