@@ -4,7 +4,7 @@ Reads ``result["readings"]`` (built by :func:`design.paper.readings.readings_sec
 main job's readings stage) and lays it out: the side-by-side table of the paper's claims under
 the model as printed and under each reading, the count of agreeing claims per column, the study
 table of the readings tried and the K_T2 what-if with its figure. It computes no number; it
-only picks fields and checks their shape (a :class:`reports.render.ReportError` names the
+only picks fields and checks their shape (a :class:`reports.checks.ReportError` names the
 field at fault).
 
 Schema of ``result["readings"]``::
@@ -28,7 +28,7 @@ __all__ = ["readings_view"]
 
 
 def _fail(where, reason):
-    from .render import ReportError
+    from .checks import ReportError
     raise ReportError(f"{where}: {reason}")
 
 

@@ -4,7 +4,7 @@ Reads ``result["schedule_or_retune"]`` (built by
 :func:`design.synthesis.compare.schedule_or_retune`) and ``result["pareto"]``
 (:meth:`design.synthesis.pareto.ParetoResult.to_dict` plus the main job's notes) and lays them
 out for the template. It computes no number: it only picks fields,
-checks their shape (a :class:`reports.render.ReportError` names the field at fault) and resolves
+checks their shape (a :class:`reports.checks.ReportError` names the field at fault) and resolves
 the figures.
 
 Schema of ``result["schedule_or_retune"]``::
@@ -36,7 +36,7 @@ __all__ = ["pareto_view", "retune_view"]
 
 
 def _fail(where, reason):
-    from .render import ReportError
+    from .checks import ReportError
     raise ReportError(f"{where}: {reason}")
 
 
