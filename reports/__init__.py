@@ -1,20 +1,23 @@
 """reports: the design report (HTML and PDF) and the figures, from computed results only.
 
-- :class:`~reports.schema.ReportInput` — the report's input as typed sections (:mod:`reports.schema`); its
-  ``from_dict`` checks the plain-data result dictionary the pipeline builds, ``to_dict`` gives
-  it back.
-- :func:`~reports.render.write_report` — ``report.html`` and ``report.pdf`` into a folder, atomically;
-  :func:`~reports.render.render_html` — the HTML text alone. Both take a ``ReportInput`` or the plain dict.
-- :class:`~reports.checks.ReportError` — a wrong field or figure, or a failed PDF; the message names the field.
-- :func:`~reports.render.package_versions` — installed versions, for the report's provenance section.
-- The figure functions design uses: :func:`~reports.figures.stability_map_figure`, :func:`~reports.figures.dominant_map_figure`,
-  :func:`~reports.figures.dominant_line_figure`, :func:`~reports.figures.schedule_figure`, :func:`~reports.figures.alpha_scan_figure`
-  (:mod:`reports.figures`); :func:`~reports.sim_figures.tracking_figure`, :func:`~reports.sim_figures.disturbance_figure`,
-  :func:`~reports.sim_figures.twin_figure`, :func:`~reports.sim_figures.section_v_figures` (:mod:`reports.sim_figures`). They are
-  imported on first use, so that importing the package for the report alone does not import
-  matplotlib. The figures named like their modules are imported from those modules:
+- :class:`~reports.schema.ReportInput` — the report's input as typed sections; its
+  ``from_dict`` checks the plain-data result dictionary the pipeline builds, ``to_dict``
+  gives it back (:mod:`reports.schema`).
+- :func:`~reports.render.write_report` — ``report.html`` and ``report.pdf`` into a folder,
+  atomically; :func:`~reports.render.render_html` — the HTML text alone. Both take a
+  ``ReportInput`` or the plain dict.
+- :class:`~reports.checks.ReportError` — a wrong field or figure, or a failed PDF; the
+  message names the field.
+- :func:`~reports.render.package_versions` — installed versions, for the provenance section.
+- The figure functions design uses: :func:`~reports.figures.stability_map_figure`,
+  :func:`~reports.figures.dominant_map_figure`, :func:`~reports.figures.dominant_line_figure`,
+  :func:`~reports.figures.schedule_figure`, :func:`~reports.figures.alpha_scan_figure`,
+  :func:`~reports.sim_figures.tracking_figure`, :func:`~reports.sim_figures.disturbance_figure`,
+  :func:`~reports.sim_figures.twin_figure` and :func:`~reports.sim_figures.section_v_figures`.
+  They are imported on first use, so that importing the package for the report alone does not
+  import matplotlib. The figures named like their modules are imported from those modules,
   ``from reports.pareto_figure import pareto_figure`` (likewise ``transitions_figure`` and
-  ``whatif_figure``); as package attributes the names are the modules.
+  ``whatif_figure``): as attributes of the package these names are the modules.
 
 The package computes no number: every number shown is read from its input and only formatted.
 """

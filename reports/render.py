@@ -44,10 +44,10 @@ DEFAULT_PACKAGES = ("delaysched", "numpy", "scipy", "control", "cvxpy", "clarabe
 
 
 def report_input(result) -> ReportInput:
-    """The checked :class:`~reports.schema.ReportInput` of a result dict or of a ``ReportInput``.
+    """The checked :class:`~reports.schema.ReportInput` of a result dict or a ``ReportInput``.
 
-    A ``ReportInput`` made in code is checked as its plain data (:meth:`~reports.schema.ReportInput.to_dict`)
-    would be, so both kinds of input meet the same checks.
+    A ``ReportInput`` made in code is checked as its plain data
+    (:meth:`~reports.schema.Record.to_dict`) would be, so both kinds meet the same checks.
     """
     if isinstance(result, ReportInput):
         result = result.to_dict()
@@ -68,9 +68,9 @@ def render_html(result: ReportInput | dict, figures=None,
                 out_dir=None) -> tuple[str, dict]:
     """The report's HTML text and a summary ``{"sections", "omitted", "figures"}``.
 
-    ``result`` is a :class:`~reports.schema.ReportInput` or its plain-data dict. ``figures`` maps the names
-    used in ``result`` to files; ``None`` resolves the names inside ``out_dir``. Raises
-    :class:`~reports.checks.ReportError` naming the field at fault.
+    ``result`` is a :class:`~reports.schema.ReportInput` or its plain-data dict. ``figures``
+    maps the names used in ``result`` to files; ``None`` resolves the names inside ``out_dir``.
+    Raises :class:`~reports.checks.ReportError` naming the field at fault.
     """
     inp = report_input(result)
     if figures is None and out_dir is None:

@@ -20,7 +20,7 @@ the views that lay them out, :mod:`reports.readings_view` and :mod:`reports.retu
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
 from .checks import check_matrix, fail, need_dict, typed
@@ -73,8 +73,11 @@ class Record:
                    given=tuple(d))
 
     def to_dict(self) -> dict:
-        """The plain data: the keys given, in order, then fields set since and not null."""
+        """The plain data: the keys given, in order, then the required fields and the fields
+        set since that are not null, then the other keys outside the schema."""
         names = self.schema_keys()
+        required = {f.name for f in fields(self)
+                    if f.default is MISSING and f.default_factory is MISSING}
         out = {}
         for k in self.given:
             if k in names:
@@ -82,7 +85,7 @@ class Record:
             elif k in self.extra:
                 out[k] = _plain(self.extra[k])
         for k in names:
-            if k not in out and getattr(self, k) is not None:
+            if k not in out and (k in required or getattr(self, k) is not None):
                 out[k] = _plain(getattr(self, k))
         for k, v in self.extra.items():
             if k not in out:
@@ -92,12 +95,15 @@ class Record:
 
 @dataclass
 class DelayLines(Record):
-    """Which signal each delay acts on (``result["problem"]["lines"]``)."""
+    """Which signal each delay acts on (``result["problem"]["lines"]``).
 
-    groups: list[list[int]]          # required: one list per delay, of indices into state_names
-                                     # (measurement) or input_names (actuation)
-    kind: str = "measurement"        # "measurement" | "actuation"
-    names: list[str] | None = None   # one per delay (default tau1, tau2, ...)
+    ``groups`` holds one list per delay of indices into the problem's ``state_names`` (kind
+    "measurement": the delay is on those measured states) or ``input_names`` ("actuation").
+    """
+
+    groups: list[list[int]]          #: required: per delay, indices of the lines
+    kind: str = "measurement"        #: "measurement" | "actuation"
+    names: list[str] | None = None   #: one per delay (default tau1, tau2, ...)
 
 
 @dataclass
@@ -108,20 +114,20 @@ class ProblemSection(Record):
     ``points`` is ``{name: tau}``, the named delay points.
     """
 
-    title: str                                   # required
-    description: str | None = None               # text
-    source: str | None = None                    # the problem file
-    sha256: str | None = None                    # hex, of the problem file
-    model: str | None = None                     # text
+    title: str                                   #: required
+    description: str | None = None               #: text
+    source: str | None = None                    #: the problem file
+    sha256: str | None = None                    #: hex, of the problem file
+    model: str | None = None                     #: text
     parameters: dict[str, Any] | None = None
     state_names: list[str] | None = None
     input_names: list[str] | None = None
-    A: Matrix | None = None                      # n x n, checked as a matrix
-    B: Matrix | None = None                      # n x m, checked as a matrix
-    lines: DelayLines | None = None       # groups required; names, if any, one per group
-    box: list[list[float]] | None = None         # [[min, max], one per delay]
-    inherent: Tau | None = None
-    sample_period: float | None = None           # s
+    A: Matrix | None = None                      #: n x n, checked as a matrix
+    B: Matrix | None = None                      #: n x m, checked as a matrix
+    lines: DelayLines | None = None              #: groups required; names one per group
+    box: list[list[float]] | None = None         #: [[min, max], one per delay]
+    inherent: Tau | None = None                  #: the delays as built
+    sample_period: float | None = None           #: in s
     points: dict[str, Tau] | None = None
 
     @classmethod
@@ -148,15 +154,15 @@ class Candidate(Record):
     The report shows a column only if at least one candidate has that key.
     """
 
-    name: str                                    # required
+    name: str                                    #: required
     method: str | None = None
     alpha: float | None = None
     K: Matrix | None = None
     pockets: int | None = None
-    stable_area: float | None = None             # s^2
+    stable_area: float | None = None             #: in s^2
     best_tau: Tau | None = None
-    best_real: float | None = None               # Re s_dom at best_tau, 1/s
-    margin: float | None = None                  # s
+    best_real: float | None = None               #: Re s_dom at best_tau, 1/s
+    margin: float | None = None                  #: in s
     grade: float | str | None = None
     status: str | None = None
     chosen: bool | None = None
@@ -168,10 +174,10 @@ class DesignSection(Record):
     """``result["design"]``: the design method and its graded candidates."""
 
     method: str | None = None
-    candidates: list[Candidate] | None = None    # each a dict with a name
-    chosen: str | None = None                    # a candidate's name
+    candidates: list[Candidate] | None = None    #: each a dict with a name
+    chosen: str | None = None                    #: a candidate's name
     notes: list[str] | None = None
-    figures: list | None = None                  # [figref]
+    figures: list | None = None                  #: [figref]
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "result.design") -> DesignSection:
@@ -206,13 +212,13 @@ class CaseSection(Record):
     ``map``, ``dominant`` and ``figures`` are checked.
     """
 
-    title: str                                   # required
+    title: str                                   #: required
     alpha: float | None = None
     K: Matrix | None = None
-    problem_sha256: str | None = None            # hex
-    map: dict | None = None                      # ctcr.serialize.map_to_dict + points, seconds
-    dominant: dict | None = None                 # the dict above (design.study builds it)
-    figures: dict | None = None                  # {"map": figref, "dominant": figref}
+    problem_sha256: str | None = None            #: hex
+    map: dict | None = None                      #: ctcr.serialize.map_to_dict + points, seconds
+    dominant: dict | None = None                 #: the dict above (design.study builds it)
+    figures: dict | None = None                  #: {"map": figref, "dominant": figref}
 
     @classmethod
     def from_dict(cls, d, where: str) -> CaseSection:
@@ -230,21 +236,21 @@ class ScheduleEntry(Record):
     ``alternatives`` is ``[{"tau": tau, "real": number, "margin": number, "note": text}]``.
     """
 
-    case: str | None = None                      # a key of result["cases"]
+    case: str | None = None                      #: a key of result["cases"]
     title: str | None = None
-    inherent: Tau | None = None
-    scheduled: Tau | None = None                 # the delays to run with
-    added: Tau | None = None                     # the prolongation, >= 0
-    samples: list[int] | None = None             # added, in samples
-    real: float | None = None                    # Re s_dom there
+    inherent: Tau | None = None                  #: the delays as built
+    scheduled: Tau | None = None                 #: the delays to run with
+    added: Tau | None = None                     #: the prolongation, >= 0
+    samples: list[int] | None = None             #: added, in samples
+    real: float | None = None                    #: Re s_dom there
     imag: float | None = None
     time_constant: float | None = None
-    margin: float | None = None                  # s
+    margin: float | None = None                  #: in s
     margin_definition: str | None = None
     pocket: int | None = None
     rationale: str | None = None
     alternatives: list[dict] | None = None
-    figures: list | None = None                  # [figref]
+    figures: list | None = None                  #: [figref]
 
 
 @dataclass
@@ -254,12 +260,12 @@ class Simulation(Record):
     ``metrics`` is ``[{"name": text, "value": number | text, "unit": text}]``.
     """
 
-    kind: str                                    # required: "tracking" | "disturbance"
-    title: str                                   # required
-    case: str | None = None                      # a key of result["cases"]
-    point: str | None = None                     # a point name
+    kind: str                                    #: required: "tracking" | "disturbance"
+    title: str                                   #: required
+    case: str | None = None                      #: a key of result["cases"]
+    point: str | None = None                     #: a point name
     tau: Tau | None = None
-    figures: list | None = None                  # [figref]
+    figures: list | None = None                  #: [figref]
     metrics: list[dict] | None = None
     notes: list[str] | None = None
 
@@ -276,10 +282,10 @@ class Simulation(Record):
 class ReproductionRow(Record):
     """One claim of the paper (docs/theory.md, section 5) and what the workbench computes."""
 
-    claim: str                                   # required
-    paper: str                                   # required: what the paper says
-    computed: str                                # required: what the workbench computes
-    agree: bool | None                           # required: true, false or null (not checked)
+    claim: str                                   #: required
+    paper: str                                   #: required: what the paper says
+    computed: str                                #: required: what the workbench computes
+    agree: bool | None                           #: required: true, false or null (not checked)
     point: str | None = None
     case: str | None = None
     tau: Tau | None = None
@@ -301,8 +307,8 @@ class ReproductionRow(Record):
 class ReproductionVariant(Record):
     """Another reading of the model, its reproduction rows shown labelled."""
 
-    label: str                                   # required
-    rows: list[ReproductionRow]                  # required
+    label: str                                   #: required
+    rows: list[ReproductionRow]                  #: required
     description: str | None = None
 
     @classmethod
@@ -322,13 +328,13 @@ class Provenance(Record):
     the report lists the hashes of ``result["problem"]`` and of each case.
     """
 
-    command: str | None = None                   # the command that reproduces the report
-    versions: dict[str, str] | None = None       # {package: version}, see package_versions
+    command: str | None = None                   #: the command that reproduces the report
+    versions: dict[str, str] | None = None       #: {package: version}, see package_versions
     problems: list[dict] | None = None
-    created: str | None = None                   # ISO time
+    created: str | None = None                   #: ISO time
     python: str | None = None
     platform: str | None = None
-    timings: dict[str, float] | None = None      # {stage: seconds}
+    timings: dict[str, float] | None = None      #: {stage: seconds}
 
 
 @dataclass
@@ -345,18 +351,18 @@ class ReportInput(Record):
     (the section's standard text and references are always shown).
     """
 
-    title: str | None = None                     # default "Design report: " + problem title
-    summary: str | None = None                   # text, what the report found (shown first)
+    title: str | None = None                     #: default "Design report: " + problem title
+    summary: str | None = None                   #: text, what the report found (shown first)
     problem: ProblemSection | None = None
     design: DesignSection | None = None
-    cases: dict[str, CaseSection] | None = None  # in display order
+    cases: dict[str, CaseSection] | None = None  #: in display order
     schedule: ScheduleEntry | list[ScheduleEntry] | None = None
     simulations: list[Simulation] | None = None
     reproduction: list[ReproductionRow] | None = None
     reproduction_variants: list[ReproductionVariant] | None = None
-    readings: dict | None = None                 # schema in reports.readings_view
-    schedule_or_retune: dict | None = None       # schema in reports.retune_view
-    pareto: dict | None = None                   # schema in reports.retune_view
+    readings: dict | None = None                 #: schema in reports.readings_view
+    schedule_or_retune: dict | None = None       #: schema in reports.retune_view
+    pareto: dict | None = None                   #: schema in reports.retune_view
     skipped: dict[str, str] | None = None
     methods: list[dict] | None = None
     provenance: Provenance | None = None
