@@ -47,7 +47,7 @@ def report_input(result) -> ReportInput:
     """The checked :class:`~reports.schema.ReportInput` of a result dict or a ``ReportInput``.
 
     A ``ReportInput`` made in code is checked as its plain data
-    (:meth:`~reports.schema.Record.to_dict`) would be, so both kinds meet the same checks.
+    (:meth:`~reports.record.Record.to_dict`) would be, so both kinds meet the same checks.
     """
     if isinstance(result, ReportInput):
         result = result.to_dict()

@@ -1,7 +1,7 @@
 """The report's input: the result dictionary as typed sections, with the checks made on it.
 
 The pipeline builds the report's input as plain (JSON-able) data; :meth:`ReportInput.from_dict`
-checks it and gives the typed sections, :meth:`ReportInput.to_dict` gives the same plain data
+checks it and gives the typed sections, :meth:`~reports.record.Record.to_dict` the same data
 back (``ReportInput.from_dict(d).to_dict() == d``: the keys the input gave, in its order, and
 keys outside the schema, kept in each section's ``extra``). A wrong field is a
 :class:`~reports.checks.ReportError` whose one-line message names it, for example
@@ -20,78 +20,21 @@ the views that lay them out, :mod:`reports.readings_view` and :mod:`reports.retu
 from __future__ import annotations
 
 import json
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass
 from typing import Any
 
 from .checks import check_matrix, fail, need_dict, typed
+from .record import Record
 
 __all__ = ["Candidate", "CaseSection", "DelayLines", "DesignSection", "ProblemSection",
-           "Provenance", "Record", "ReportInput", "ReproductionRow", "ReproductionVariant",
+           "Provenance", "ReportInput", "ReproductionRow", "ReproductionVariant",
            "ScheduleEntry", "Simulation"]
 
 Tau = list[float]
 Matrix = list[list[float]]
 
 
-def _plain(v):
-    """Plain data of a field value: records as dicts, containers copied."""
-    if isinstance(v, Record):
-        return v.to_dict()
-    if isinstance(v, list):
-        return [_plain(x) for x in v]
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    return v
-
-
 # ---------------------------------------------------------------- the sections
-
-@dataclass
-class Record:
-    """Base of the sections: their keys outside the schema and the order the input gave.
-
-    ``extra`` holds the keys of the input dict that are not fields (shown where the template
-    reads them, kept by :meth:`to_dict`); ``given`` the input's keys in order, so that
-    :meth:`to_dict` gives back the very same dict, a key given as null included.
-    """
-
-    extra: dict = field(default_factory=dict, kw_only=True)
-    given: tuple = field(default=(), kw_only=True, repr=False, compare=False)
-
-    @classmethod
-    def schema_keys(cls) -> tuple[str, ...]:
-        """The schema's keys: the field names other than ``extra`` and ``given``."""
-        return tuple(f.name for f in fields(cls) if f.name not in ("extra", "given"))
-
-    @classmethod
-    def _build(cls, d: dict, **converted):
-        """An instance from the checked dict ``d``; ``converted`` the fields already converted."""
-        names = cls.schema_keys()
-        values = {k: d[k] for k in names if k in d}
-        values.update(converted)
-        return cls(**values, extra={k: v for k, v in d.items() if k not in names},
-                   given=tuple(d))
-
-    def to_dict(self) -> dict:
-        """The plain data: the keys given, in order, then the required fields and the fields
-        set since that are not null, then the other keys outside the schema."""
-        names = self.schema_keys()
-        required = {f.name for f in fields(self)
-                    if f.default is MISSING and f.default_factory is MISSING}
-        out = {}
-        for k in self.given:
-            if k in names:
-                out[k] = _plain(getattr(self, k))
-            elif k in self.extra:
-                out[k] = _plain(self.extra[k])
-        for k in names:
-            if k not in out and (k in required or getattr(self, k) is not None):
-                out[k] = _plain(getattr(self, k))
-        for k, v in self.extra.items():
-            if k not in out:
-                out[k] = _plain(v)
-        return out
-
 
 @dataclass
 class DelayLines(Record):
@@ -143,8 +86,8 @@ class ProblemSection(Record):
             if names and len(names) != len(groups):
                 fail(f"{where}.lines.names",
                      f"has {len(names)} names for {len(groups)} delay groups")
-            lines = DelayLines._build(lines)
-        return cls._build(d, **({"lines": lines} if lines is not None else {}))
+            lines = DelayLines.from_checked(lines)
+        return cls.from_checked(d, **({"lines": lines} if lines is not None else {}))
 
 
 @dataclass
@@ -183,13 +126,13 @@ class DesignSection(Record):
     def from_dict(cls, d: dict, where: str = "result.design") -> DesignSection:
         cands = typed(d, "candidates", list, where)
         if cands is None:
-            return cls._build(d)
+            return cls.from_checked(d)
         out = []
         for i, c in enumerate(cands):
             need_dict(c, f"{where}.candidates[{i}]")
             typed(c, "name", str, f"{where}.candidates[{i}]", required=True)
-            out.append(Candidate._build(c))
-        return cls._build(d, candidates=out)
+            out.append(Candidate.from_checked(c))
+        return cls.from_checked(d, candidates=out)
 
 
 @dataclass
@@ -226,7 +169,7 @@ class CaseSection(Record):
         typed(d, "title", str, where, required=True)
         for key in ("map", "dominant", "figures"):
             typed(d, key, dict, where)
-        return cls._build(d)
+        return cls.from_checked(d)
 
 
 @dataclass
@@ -275,7 +218,7 @@ class Simulation(Record):
         if d.get("kind") not in ("tracking", "disturbance"):
             fail(f"{where}.kind", f"must be 'tracking' or 'disturbance', got {d.get('kind')!r}")
         typed(d, "title", str, where, required=True)
-        return cls._build(d)
+        return cls.from_checked(d)
 
 
 @dataclass
@@ -300,7 +243,7 @@ class ReproductionRow(Record):
             fail(f"{where}.agree", "is required (true, false or null)")
         if d["agree"] not in (True, False, None):
             fail(f"{where}.agree", f"must be true, false or null, got {d['agree']!r}")
-        return cls._build(d)
+        return cls.from_checked(d)
 
 
 @dataclass
@@ -317,7 +260,7 @@ class ReproductionVariant(Record):
         typed(d, "label", str, where, required=True)
         rows = [ReproductionRow.from_dict(r, f"{where}.rows[{j}]")
                 for j, r in enumerate(typed(d, "rows", list, where, required=True))]
-        return cls._build(d, rows=rows)
+        return cls.from_checked(d, rows=rows)
 
 
 @dataclass
@@ -400,9 +343,9 @@ class ReportInput(Record):
         if sched is not None and not isinstance(sched, (dict, list)):
             fail(f"{w}.schedule", "must be a dict or a list of dicts")
         if isinstance(sched, dict):
-            sections["schedule"] = ScheduleEntry._build(sched)
+            sections["schedule"] = ScheduleEntry.from_checked(sched)
         elif sched is not None:
-            sections["schedule"] = [ScheduleEntry._build(need_dict(s, f"{w}.schedule[{i}]"))
+            sections["schedule"] = [ScheduleEntry.from_checked(need_dict(s, f"{w}.schedule[{i}]"))
                                  for i, s in enumerate(sched)]
         sims = typed(result, "simulations", list, w)
         if sims is not None:
@@ -419,8 +362,8 @@ class ReportInput(Record):
                 for i, v in enumerate(variants)]
         prov = typed(result, "provenance", dict, w)
         if prov is not None:
-            sections["provenance"] = Provenance._build(prov)
+            sections["provenance"] = Provenance.from_checked(prov)
         for key, why in (typed(result, "skipped", dict, w) or {}).items():
             if not isinstance(why, str):
                 fail(f"{w}.skipped.{key}", f"must be text, got {type(why).__name__}")
-        return cls._build(result, **sections)
+        return cls.from_checked(result, **sections)
