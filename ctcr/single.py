@@ -373,7 +373,9 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         remarks.append("delay-free system has roots on the imaginary axis")
     kernel = kernel_crossings(A0, A1, scale)
     for k in kernel:
-        if k.kind != "simple":
+        # A degenerate crossing first met beyond the box does not shape this map: not remarked
+        # (near omega = 0 floating point also meets |z| = 1 at tau ~ pi / omega, far away).
+        if k.kind != "simple" and k.nu / k.omega <= hi * (1 + BOUNDARY_TOL):
             what = {"tangential": "tangential contact: a root touches the axis and returns "
                                   "(no change in the count)",
                     "multiple": f"{k.multiplicity} roots on the axis at once, counted with "

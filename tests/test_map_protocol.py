@@ -187,3 +187,13 @@ def test_check_against_ctcr_with_an_undecided_count_uses_the_roots_alone():
     assert out["ctcr"] is None and out["roots"] == 2 and out["verdict"] == "unstable"
     ok = check_against_ctcr(system, [0.5 * tau_star], stability=_undecided_hayes())
     assert ok["ctcr"] == 0 == ok["roots"] and ok["verdict"] == "stable"
+
+
+def test_no_remark_of_a_degenerate_crossing_far_beyond_the_box():
+    """|z(omega)| -> 1 as omega -> 0 here (z -> -1), so floating point meets the unit circle at
+    omega ~ 5e-9, tau ~ 7e8 s; that limit point does not shape a map over [0, 30] s."""
+    A0, A1 = np.array([[0.0, 1.0], [-1.0, -1.0]]), np.array([[0.0, 0.0], [-1.0, -1.5]])
+    m = single_delay_map(A0, A1, 0.0, 30.0)
+    assert all(c.tau <= 30.0 for c in m.crossings) and m.remarks == ()
+    for a, b, n in m.intervals:
+        assert n == independent_count(A0, A1, 0.5 * (a + b))
