@@ -298,9 +298,9 @@ def run_study(problem, out, progress=print, workers=None, store=None, grid: int 
         with _stage(progress, timings, "design search"):
             design = _run_design(p, spec, out, store, workers, quick)
             result["design"] = design_section(p, design, fig_dir, figures)
-            b = design["best"]
-            progress(f"  {design['search']['evaluations']} candidates, best: "
-                     + ("none feasible" if b is None else b["label"]))
+            b = design.best_label
+            progress(f"  {design.search['evaluations']} candidates, best: "
+                     + ("none feasible" if b is None else b))
     else:
         skipped["design"] = "the problem has no [design] table"
     rows = reproduction_rows(p, case)
@@ -352,7 +352,7 @@ def _summary(p, regions, case, sched, design) -> str:
         else:
             s += f" Scheduling: {sched.reason}."
     if design is not None:
-        b = design["best"]
+        b = design.best_label
         s += (" Design: no feasible candidate." if b is None else
-              f" Design: best candidate {b['label']} of {design['search']['evaluations']}.")
+              f" Design: best candidate {b} of {design.search['evaluations']}.")
     return s

@@ -1,15 +1,18 @@
 """Report pieces of a study (:mod:`design.study`): the design section and the paper's rows.
 
-:func:`design_section` turns the plain result of :func:`design.synthesis.driver.run_design` into
-the report's design section (candidates ranked, the chosen one marked, an alpha-scan figure for
-an alpha search). :func:`reproduction_rows` gives, for the paper's own problems only, one row per
-claim of the paper about that case's named points; agreement is decided by the stated rule in
-each row, never by copying the paper's numbers.
+:func:`design_section` turns the result of :func:`design.synthesis.driver.run_design` (a
+:class:`~design.synthesis.results.DesignResult`) into the report's design section, plain data
+(candidates ranked, the chosen one marked, an alpha-scan figure for an alpha search).
+:func:`reproduction_rows` gives, for the paper's own problems only, one row per claim of the
+paper about that case's named points; agreement is decided by the stated rule in each row, never
+by copying the paper's numbers.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .synthesis.results import DesignResult
 
 __all__ = ["PAPER_CLAIMS", "design_section", "reproduction_rows"]
 
@@ -33,53 +36,53 @@ def _gain_text(K, entries) -> str:
     return ", ".join(f"K{i}{j} = {K[i, j]:.4g}" for i, j in idx)
 
 
-def design_section(problem, r: dict, fig_dir, figures) -> dict:
-    """The report's design section of one ``run_design`` result."""
+def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
+    """The report's design section of one ``run_design`` result (plain data for the report)."""
     from .synthesis.spec import parse_design
     entries = parse_design(problem).entries
     unit = {"s": "stable length (s)", "s^2": "stable area (s^2)"}
-    ranked = sorted(r["candidates"], key=lambda g: (not g["feasible"], -g["score"]))
-    best_key = r["best"]["key"] if r["best"] is not None else None
+    ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
+    best_key = r.best.key if r.best is not None else None
     rows = []
     for g in ranked[:SHOWN]:
-        if "alpha" in g:
-            name = f"alpha = {g['alpha']:.5g}"
-        elif g.get("casadi"):
-            name = "CasADi refinement: " + _gain_text(g["K"], entries)
+        if g.alpha is not None:
+            name = f"alpha = {g.alpha:.5g}"
+        elif g.casadi:
+            name = "CasADi refinement: " + _gain_text(g.K, entries)
         else:
-            name = _gain_text(g["K"], entries)
-        sched = g["schedule"]
-        rows.append({"name": name, "pockets": g["pockets"], "stable_area": g["stable_area"],
-                     "best_tau": sched["tau"], "best_real": g["scheduled_re_sdom"],
+            name = _gain_text(g.K, entries)
+        sched = g.schedule
+        rows.append({"name": name, "pockets": g.pockets, "stable_area": g.stable_area,
+                     "best_tau": sched["tau"], "best_real": g.scheduled_re_sdom,
                      "margin": (sched["safe_margin_samples"] * sched["sample_period"]
-                                if g["schedulable"] else None),
-                     "grade": g["score"],
-                     "status": "feasible" if g["feasible"] else
-                     ("; ".join(g["violations"]) or "not schedulable"),
-                     "chosen": g.get("key") == best_key})
-    measure = unit.get(ranked[0].get("measure_unit") if ranked else None,
+                                if g.schedulable else None),
+                     "grade": g.score,
+                     "status": "feasible" if g.feasible else
+                     ("; ".join(g.violations) or "not schedulable"),
+                     "chosen": g.key == best_key})
+    measure = unit.get(ranked[0].measure_unit if ranked else None,
                        "stable measure (none: no exact map)")
     notes = [(f"The table lists the {min(SHOWN, len(ranked))} best of {len(ranked)} graded "
              f"candidates; all are in result.json under design.all_candidates."),
-             (f"Constraints: {r['spec']['constraints'] or 'none'}; objective weights "
-             f"{r['spec']['weights']}; choice rule '{r['spec']['choose']}'. The 'stable area' "
+             (f"Constraints: {r.spec['constraints'] or 'none'}; objective weights "
+             f"{r.spec['weights']}; choice rule '{r.spec['choose']}'. The 'stable area' "
              f"column is the {measure}."),
-             f"Nominal gain: {r['nominal'].get('method', 'given')}."]
-    if r["best"] is None:
+             f"Nominal gain: {r.nominal.get('method', 'given')}."]
+    if r.best is None:
         notes.append("No candidate meets the constraints: nothing is presented as a design.")
-    out = {"method": f"{r['search']['kind']} search over the gain; every candidate mapped "
+    out = {"method": f"{r.search['kind']} search over the gain; every candidate mapped "
                      f"(CTCR for one or two delays), scheduled from the inherent delays and "
                      f"graded by its rightmost root.",
            "candidates": rows, "chosen": next((x["name"] for x in rows if x["chosen"]), None),
            "chosen_key": best_key,            # the chosen design's "key" in all_candidates
-           "notes": notes, "all_candidates": r["candidates"]}
-    al = [g for g in r["candidates"] if "alpha" in g and g["stable_area"] is not None]
+           "notes": notes, "all_candidates": [g.to_dict() for g in r.candidates]}
+    al = [g for g in r.candidates if g.alpha is not None and g.stable_area is not None]
     if len(al) >= 2:
         from reports.figures import alpha_scan_figure
-        alpha_scan_figure([g["alpha"] for g in al], [max(g["stable_area"], 1e-300) for g in al],
-                          [g["pockets"] for g in al], [g["feasible"] for g in al],
+        alpha_scan_figure([g.alpha for g in al], [max(g.stable_area, 1e-300) for g in al],
+                          [g.pockets for g in al], [g.feasible for g in al],
                           fig_dir / "design_alpha_scan.png",
-                          chosen=r["best"]["alpha"] if r["best"] else None,
+                          chosen=r.best.alpha if r.best else None,
                           title=f"Alpha search, {problem.title}",
                           measure=measure)
         figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"

@@ -114,17 +114,17 @@ def test_a_tighter_tracking_bound_excludes_the_candidates_above_it(tmp_path):
     spec = parse_design(prob)
     with Executor(CandidateStore(tmp_path / "a"), workers=1) as ex:
         loose = run_design(prob, ex, spec)
-    err = sorted(g["performance"]["tracking"]["rms"]["angle"] for g in loose["candidates"])
+    err = sorted(g.performance["tracking"]["rms"]["angle"] for g in loose.candidates)
     cut = 0.5 * (err[0] + err[-1])
     tight = replace(spec, constraints={**spec.constraints, "tracking_rms": {"angle": cut}})
     with Executor(CandidateStore(tmp_path / "b"), workers=1) as ex:
         r = run_design(prob, ex, tight)
-    for g in r["candidates"]:
-        above = g["performance"]["tracking"]["rms"]["angle"] > cut
-        assert g["feasible"] is not above
-        assert any(v.startswith("tracking_rms.angle:") for v in g["violations"]) is above
-    assert not all(g["feasible"] for g in r["candidates"])
-    assert r["best"]["performance"]["tracking"]["rms"]["angle"] <= cut
+    for g in r.candidates:
+        above = g.performance["tracking"]["rms"]["angle"] > cut
+        assert g.feasible is not above
+        assert any(v.startswith("tracking_rms.angle:") for v in g.violations) is above
+    assert not all(g.feasible for g in r.candidates)
+    assert r.best.performance["tracking"]["rms"]["angle"] <= cut
 
 
 @pytest.mark.parametrize("plant", list(PLANTS))
@@ -218,12 +218,12 @@ def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):
     prob = load_problem(ROOT / "problems" / "dc_servo.toml")
     with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
         r = run_design(prob, ex)
-    best = r["best"]
-    assert r["status"] == "ok" and best["measure_unit"] == "s"
-    m = prob.with_gain(np.array(best["K"])).system
+    best = r.best
+    assert r.status == "ok" and best.measure_unit == "s"
+    m = prob.with_gain(np.array(best.K)).system
     from ctcr.stability_map import stability_map
     sm = stability_map(m, prob.box_list)
-    assert best["stable_area"] == pytest.approx(sm.stable_length, rel=1e-12)
+    assert best.stable_area == pytest.approx(sm.stable_length, rel=1e-12)
     code, out, err = run_cli("schedule", str(ROOT / "problems" / "dc_servo.toml"),
                              "--inherent", "0.05")
     assert code == 0, err
@@ -299,9 +299,9 @@ def test_design_result_has_no_infinite_numbers_when_the_box_has_no_boundary():
                                 state_names=prob.state_names, input_names=prob.input_names,
                                 design=prob.design, simulation=prob.simulation)
     g = grade(small, small.K, parse_design(small).grading_settings())
-    json.dumps(g, allow_nan=False)
-    assert g["boundary_distance"] is None
-    assert g["schedule"]["boundary_note"] == "no stability boundary inside the box"
+    json.dumps(g.to_dict(), allow_nan=False)
+    assert g.boundary_distance is None
+    assert g.schedule["boundary_note"] == "no stability boundary inside the box"
 
 
 def test_paper_problem_report_has_its_reproduction_rows(tmp_path):

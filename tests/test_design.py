@@ -33,24 +33,24 @@ def alpha_result(tmp_path_factory):
 
 def test_alpha_search_finds_two_pockets_and_states_area_against_alpha_01(alpha_result):
     prob, r = alpha_result
-    best = r["best"]
-    assert r["status"] == "ok" and best["feasible"]
-    assert best["pockets"] >= 2
+    best = r.best
+    assert r.status == "ok" and best.feasible
+    assert best.pockets >= 2
     spec = parse_design(prob)
     ref = grade(prob, 0.1 * prob.K0, spec.grading_settings(), "alpha=0.1")
-    print(f"\nalpha search: best alpha {best['alpha']:.5f}, area {best['stable_area']:.5f} s^2, "
-          f"{best['pockets']} pockets; alpha = 0.1 (paper): area {ref['stable_area']:.5f} s^2, "
-          f"{ref['pockets']} pockets")
+    print(f"\nalpha search: best alpha {best.alpha:.5f}, area {best.stable_area:.5f} s^2, "
+          f"{best.pockets} pockets; alpha = 0.1 (paper): area {ref.stable_area:.5f} s^2, "
+          f"{ref.pockets} pockets")
     # The tracking bound is active: a smaller alpha has a larger area but tracks too badly.
-    assert best["stable_area"] > ref["stable_area"]
-    assert best["tracking"]["rms_x_m"] <= spec.constraints["tracking_rms_x"]
-    smaller = [g for g in r["candidates"] if g["alpha"] < best["alpha"] and g["schedulable"]]
-    assert smaller and all(not g["feasible"] or g["score"] <= best["score"] for g in smaller)
+    assert best.stable_area > ref.stable_area
+    assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
+    smaller = [g for g in r.candidates if g.alpha < best.alpha and g.schedulable]
+    assert smaller and all(not g.feasible or g.score <= best.score for g in smaller)
     # Re-check the chosen gain by CTCR, independently of the stored grade.
-    m = stability_map(prob.with_gain(np.array(best["K"])).system, prob.box_list)
-    assert len(m.pockets) == best["pockets"]
-    assert m.stable_area == pytest.approx(best["stable_area"], rel=1e-9)
-    assert m.query(best["schedule"]["tau"]).verdict == "stable"
+    m = stability_map(prob.with_gain(np.array(best.K)).system, prob.box_list)
+    assert len(m.pockets) == best.pockets
+    assert m.stable_area == pytest.approx(best.stable_area, rel=1e-9)
+    assert m.query(best.schedule["tau"]).verdict == "stable"
 
 
 def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
@@ -58,30 +58,30 @@ def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
     spec = dataclasses.replace(parse_design(prob), budget=16)
     with Executor(CandidateStore(tmp_path / "store"), workers=2) as ex:
         r = run_design(prob, ex, spec)
-    best = r["best"]
+    best = r.best
     case2 = grade(prob, prob.K, spec.grading_settings(), "case II")
     bound = spec.constraints
-    print(f"\nstructured search: best {best['label']} area {best['stable_area']:.5f} s^2 "
-          f"vs case II {case2['stable_area']:.5f} s^2 under RMS bounds x <= "
+    print(f"\nstructured search: best {best.label} area {best.stable_area:.5f} s^2 "
+          f"vs case II {case2.stable_area:.5f} s^2 under RMS bounds x <= "
           f"{bound['tracking_rms_x']} m, theta <= {bound['tracking_rms_theta']} rad "
-          f"(best: {best['tracking']['rms_x_m']:.4f} m, {best['tracking']['rms_theta_rad']:.4f} "
-          f"rad; case II: {case2['tracking']['rms_x_m']:.4f} m, "
-          f"{case2['tracking']['rms_theta_rad']:.4f} rad)")
-    assert case2["feasible"]                           # case II meets the same bound
-    assert best["feasible"]
-    assert best["stable_area"] > case2["stable_area"]
-    assert best["tracking"]["rms_x_m"] <= bound["tracking_rms_x"]
-    assert best["tracking"]["rms_theta_rad"] <= bound["tracking_rms_theta"]
+          f"(best: {best.tracking['rms_x_m']:.4f} m, {best.tracking['rms_theta_rad']:.4f} "
+          f"rad; case II: {case2.tracking['rms_x_m']:.4f} m, "
+          f"{case2.tracking['rms_theta_rad']:.4f} rad)")
+    assert case2.feasible                           # case II meets the same bound
+    assert best.feasible
+    assert best.stable_area > case2.stable_area
+    assert best.tracking["rms_x_m"] <= bound["tracking_rms_x"]
+    assert best.tracking["rms_theta_rad"] <= bound["tracking_rms_theta"]
     # The CasADi refinement ran and its claim was verified by the certified engine.
-    assert "casadi" in r["search"]
-    c = r["search"]["casadi"]
+    assert "casadi" in r.search
+    c = r.search["casadi"]
     assert c["re_sdom_after"] <= c["re_sdom_before"]
     if c["re_sdom_after"] < c["re_sdom_before"]:
         from ctcr.roots import rightmost_roots
         got = rightmost_roots(prob.with_gain(np.array(c["K"])).system, c["tau"], count=2)
         assert got.dominant.real == pytest.approx(c["re_sdom_after"], abs=1e-9)
     # Only the free entries moved.
-    K = np.array(best["K"])
+    K = np.array(best.K)
     mask = np.zeros_like(K, bool)
     for i, j in spec.entries:
         mask[i, j] = True
@@ -102,7 +102,8 @@ def test_store_makes_a_rerun_free(tmp_path):
     with Executor(CandidateStore(tmp_path), workers=1) as ex:
         again = ex.map(tasks, keys)
         assert ex.computed == 0 and ex.reused == 2
-    assert again == json.loads(json.dumps(first))
+    assert again == first                          # Grades read back from the store
+    assert [g.to_dict() for g in again] == json.loads(json.dumps([g.to_dict() for g in first]))
 
 
 def test_killed_sweep_restarts_without_recomputing(tmp_path):
@@ -149,7 +150,7 @@ def test_dask_local_cluster_gives_the_same_grades(tmp_path):
         local = ex.map(tasks, keys)
     for a, b in zip(remote, local):
         for k in ("pockets", "stable_area", "scheduled_re_sdom", "feasible"):
-            assert a[k] == b[k]
+            assert getattr(a, k) == getattr(b, k)
 
 
 def _variant(tmp_path, old, new, base=ALPHA):

@@ -20,10 +20,10 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
 
     monkeypatch.setattr(grading, "map_regions", refuse)
     g = grading.grade(prob, prob.K, settings, "K")
-    assert g["status"] == "inconclusive" and not g["feasible"] and not g["schedulable"]
-    assert "two counting paths" in g["reason"] and g["violations"][0].startswith("inconclusive")
+    assert g.status == "inconclusive" and not g.feasible and not g.schedulable
+    assert "two counting paths" in g.reason and g.violations[0].startswith("inconclusive")
     row = _row(1.0, prob.K, g, "key")
-    assert row["status"] == "inconclusive" and row["scheduled_tau"] is None
+    assert row.status == "inconclusive" and row.scheduled_tau is None
     # ranks below every feasible candidate, like any infeasible one
     from design.synthesis.search import loss
     assert loss(g) > 0
@@ -32,4 +32,4 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
 def test_conclusive_grade_says_graded(case_ii):
     settings = parse_design(case_ii).grading_settings()
     g = grading.grade(case_ii, np.asarray(case_ii.K), settings, "case II")
-    assert g["status"] == "graded" and g["pockets"] == 2
+    assert g.status == "graded" and g.pockets == 2

@@ -1,6 +1,8 @@
 """The gradient-based structured searches: the area gradient, the ascents, the two-stage search
 and their input checks."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -96,10 +98,10 @@ def test_two_stage_is_feasible_and_not_below_its_first_stage(two_stage):
     assert r["method"] == "two_stage"
     assert r["global_evaluations"] == 8 and r["evaluations"] <= spec.budget
     best = r["best"]
-    assert best is not None and best["feasible"] and not best["violations"]
-    assert best["tracking"]["rms_x_m"] <= spec.constraints["tracking_rms_x"]
-    assert best["tracking"]["rms_theta_rad"] <= spec.constraints["tracking_rms_theta"]
-    assert best["stable_area"] >= r["global_best_area"]
+    assert best is not None and best.feasible and not best.violations
+    assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
+    assert best.tracking["rms_theta_rad"] <= spec.constraints["tracking_rms_theta"]
+    assert best.stable_area >= r["global_best_area"]
     (a,) = r["ascents"]
     assert a["feasible"] and a["area"] >= a["start_area"] and a["stopped_by"]
     assert len(a["active_bounds"]) == len(spec.entries)
@@ -115,15 +117,15 @@ def test_two_stage_candidates_recheck(paper, two_stage):
     from ctcr.roots import rightmost_roots
     from ctcr.stability_map import stability_map
     _, r = two_stage
-    feas = [g for g in r["candidates"] if g["feasible"]]
+    feas = [g for g in r["candidates"] if g.feasible]
     assert r["best"] in feas
     for g in feas:
-        system = paper.with_gain(np.array(g["K"]), 1.0).system
+        system = paper.with_gain(np.array(g.K), 1.0).system
         area = stability_map(system, paper.box_list).stable_area
-        assert area == pytest.approx(g["stable_area"], rel=1e-12, abs=1e-14)
-        tau = g["schedule"]["tau"]
+        assert area == pytest.approx(g.stable_area, rel=1e-12, abs=1e-14)
+        tau = g.schedule["tau"]
         dom = rightmost_roots(system, tau, count=2).dominant
-        assert dom.real == pytest.approx(g["scheduled_re_sdom"], abs=1e-9)
+        assert dom.real == pytest.approx(g.scheduled_re_sdom, abs=1e-9)
         assert dom.real < 0
 
 
@@ -141,11 +143,11 @@ def test_project_keeps_box_and_constraint_tangent():
 def test_constrained_ascent_needs_a_feasible_start(paper):
     from design.synthesis.two_stage import constrained_ascent
     with pytest.raises(InputError, match="feasible start"):
-        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4, {"feasible": False}, None,
-                           {}, budget=2)
+        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4,
+                           SimpleNamespace(feasible=False, label="start"), None, {}, budget=2)
     with pytest.raises(InputError, match="design.search.budget"):
-        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4, {"feasible": True}, None,
-                           {}, budget=-1)
+        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4,
+                           SimpleNamespace(feasible=True, label="start"), None, {}, budget=-1)
 
 
 def test_spec_two_stage_keys(paper):

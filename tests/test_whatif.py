@@ -53,12 +53,12 @@ def test_row_at_the_problems_own_alpha_equals_a_direct_grade(alpha_study, case_i
     row = min(rows, key=lambda r: abs(r["value"] - case_ii.alpha))
     assert row["value"] == pytest.approx(case_ii.alpha, abs=1e-15)
     g = grade(case_ii, case_ii.K, parse_design(case_ii).grading_settings(), "direct")
-    assert row["pockets"] == g["pockets"]
-    assert row["stable_area"] == pytest.approx(g["stable_area"], abs=1e-12)
-    np.testing.assert_allclose(row["pocket_areas"], g["pocket_areas"], rtol=0, atol=1e-12)
-    assert row["scheduled_tau"] == pytest.approx(g["schedule"]["tau"], abs=1e-12)
-    assert row["scheduled_re_sdom"] == pytest.approx(g["scheduled_re_sdom"], abs=1e-9)
-    assert row["feasible"] == g["feasible"]
+    assert row["pockets"] == g.pockets
+    assert row["stable_area"] == pytest.approx(g.stable_area, abs=1e-12)
+    np.testing.assert_allclose(row["pocket_areas"], g.pocket_areas, rtol=0, atol=1e-12)
+    assert row["scheduled_tau"] == pytest.approx(g.schedule["tau"], abs=1e-12)
+    assert row["scheduled_re_sdom"] == pytest.approx(g.scheduled_re_sdom, abs=1e-9)
+    assert row["feasible"] == g.feasible
 
 
 def test_case_ii_stable_area_shrinks_as_alpha_grows(alpha_study):
@@ -170,10 +170,11 @@ def test_library_entry_checks_its_values(case_ii):
         def map(self, tasks, keys):
             raise AssertionError("graded despite bad input")
 
-    for name, values, words in (("alpha", [0.1, float("nan")], "finite"),
-                                ("alpha", [0.1, -1.0], "positive"),
-                                ("K[0,0]", [], "at least one value"),
-                                ("K[9,0]", [1.0], "outside K")):
+    # the library names its own arguments (the command line names --vary, tested above)
+    for name, values, words, field in (("alpha", [0.1, float("nan")], "finite", "values"),
+                                       ("alpha", [0.1, -1.0], "positive", "values"),
+                                       ("K[0,0]", [], "at least one value", "values"),
+                                       ("K[9,0]", [1.0], "outside K", "name")):
         with pytest.raises(InputError, match=words) as exc:
             whatif(case_ii, name, values, NoWork())
-        assert exc.value.field == "--vary"
+        assert exc.value.field == field

@@ -36,25 +36,25 @@ def kt2_study(tmp_path_factory):
 
 
 def test_rows_equal_a_direct_computation_of_the_modified_problem(kt2_study):
-    assert kt2_study["kind"] == "parameter" and kt2_study["entry"] == "K_T2"
-    assert kt2_study["current"] == 0.045
-    for v, row in zip(K_T2, kt2_study["rows"]):
+    assert kt2_study.kind == "parameter" and kt2_study.entry == "K_T2"
+    assert kt2_study.current == 0.045
+    for v, row in zip(K_T2, kt2_study.rows):
         direct = _case_ii_with(v)
         m = stability_map(direct.system, direct.box_list)
-        assert row["pockets"] == len(m.pockets)
-        assert row["stable_area"] == pytest.approx(m.stable_area, rel=1e-9, abs=1e-12)
+        assert row.pockets == len(m.pockets)
+        assert row.stable_area == pytest.approx(m.stable_area, rel=1e-9, abs=1e-12)
         for name in ("P3", "P5", "P7"):
             r = rightmost_roots(direct.system, direct.points[name])
-            assert row["points"][name]["re_sdom"] == pytest.approx(float(r.dominant.real),
+            assert row.points[name]["re_sdom"] == pytest.approx(float(r.dominant.real),
                                                                   abs=1e-9)
-            assert row["points"][name]["verdict"] == m.query(direct.points[name]).verdict
+            assert row.points[name]["verdict"] == m.query(direct.points[name]).verdict
 
 
 def test_the_second_reading_makes_p5_stable(kt2_study):
     """K_T2 = 0.022 (the table's 'K_e' read as the hub motor's constant) stabilises P5, which
     the printed K_T2 = 0.045 leaves unstable (computed here, not assumed: both directions)."""
-    by = {row["value"]: row for row in kt2_study["rows"]}
-    assert by[0.022]["points"]["P5"]["verdict"] == "stable"
+    by = {row.value: row for row in kt2_study.rows}
+    assert by[0.022].points["P5"]["verdict"] == "stable"
     direct = _case_ii_with(0.045)
     assert float(rightmost_roots(direct.system, direct.points["P5"]).dominant.real) > 0
 
@@ -99,11 +99,11 @@ def test_matrix_plant_entry(tmp_path):
     prob = load_problem(f)
     with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
         res = whatif(prob, "plant.A[1,0]", [-3.0, -1.0], ex)
-    for v, row in zip((-3.0, -1.0), res["rows"]):
+    for v, row in zip((-3.0, -1.0), res.rows):
         direct = load_problem(f).with_plant(A=np.array([[0.0, 1.0], [v, -0.3]]))
         m = stability_map(direct.system, direct.box_list)
-        assert row["stable_area"] == pytest.approx(m.stable_area, rel=1e-9, abs=1e-12)
-        assert row["points"]["a"]["verdict"] == m.query((0.1, 0.1)).verdict
+        assert row.stable_area == pytest.approx(m.stable_area, rel=1e-9, abs=1e-12)
+        assert row.points["a"]["verdict"] == m.query((0.1, 0.1)).verdict
 
 
 @pytest.mark.parametrize("vary, says", [("plant.K_X=1:2:2", "unknown plant parameter"),

@@ -33,20 +33,21 @@ def run(args) -> int:
     with Executor(store, workers=args.workers, dask=args.dask,
                   progress=sys.stderr.isatty()) as ex:
         result = run_design(prob, ex, spec)
-    emit_json(result, args.json)
-    best = result["best"]
+    emit_json(result.to_dict(), args.json)       # the edge: plain data
+    best = result.best
     if best is None:
         sys.stderr.write("delaysched: no feasible candidate: nothing is presented as a design\n")
         return 1
-    if args.json not in (None, "-") and spec.kind in ("abscissa", "joint"):
+    if args.json not in (None, "-") and result.mode:
+        # the abscissa and joint modes' best is plain data (see DesignResult.best)
         where = best.get("tau") or [p["tau"] for p in best.get("points", [])]
         print(f"best: {best['label']}  Re s_dom {best['re_sdom']:.4f} at {where}, "
               f"K = {best['K']}")
     elif args.json not in (None, "-"):
-        meas = ("no exact map" if best["stable_area"] is None else
-                f"{'length' if best.get('measure_unit') == 's' else 'area'} "
-                f"{best['stable_area']:.4g} {best.get('measure_unit') or 's^2'}")
-        tau = [round(t, 6) for t in best["schedule"]["tau"]]
-        print(f"best: {best['label']}  {meas}, {best['pockets']} stable region(s), "
-              f"scheduled {tau}, Re s_dom {best['scheduled_re_sdom']:.4g}")
+        meas = ("no exact map" if best.stable_area is None else
+                f"{'length' if best.measure_unit == 's' else 'area'} "
+                f"{best.stable_area:.4g} {best.measure_unit or 's^2'}")
+        tau = [round(t, 6) for t in best.schedule["tau"]]
+        print(f"best: {best.label}  {meas}, {best.pockets} stable region(s), "
+              f"scheduled {tau}, Re s_dom {best.scheduled_re_sdom:.4g}")
     return 0

@@ -36,7 +36,7 @@ def run(args) -> int:
     prob = load(args.problem)
     if len(args.vary) > 2:
         raise InputError("--vary", args.vary, "give one parameter, or two for a grid")
-    varied = [parse_vary(v, prob) for v in args.vary]
+    varied = [parse_vary(v, prob, field="--vary") for v in args.vary]
     settings = parse_design(prob).grading_settings()
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "must be at least 1")
@@ -44,23 +44,27 @@ def run(args) -> int:
         raise InputError("--png", args.png, "must name a .png or .svg file")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     with Executor(store, workers=args.workers, progress=sys.stderr.isatty()) as ex:
-        if len(varied) == 1:
-            result = whatif(prob, *varied[0], ex, settings)
-        else:
-            result = whatif_grid(prob, varied[0], varied[1], ex, settings)
+        try:
+            if len(varied) == 1:
+                result = whatif(prob, *varied[0], ex, settings)
+            else:
+                result = whatif_grid(prob, varied[0], varied[1], ex, settings)
+        except InputError as exc:          # the library names its arguments; here: the flag
+            raise InputError("--vary", exc.value, exc.reason) from None
+    data = result.to_dict()                # the edge: plain data for the figure and the JSON
     if args.png:
         from reports.whatif_figure import whatif_figure, whatif_grid_figure
         names = " and ".join(n for n, _ in varied)
         draw = whatif_figure if len(varied) == 1 else whatif_grid_figure
-        draw(result, args.png, title=f"{prob.title}: what if {names} change")
+        draw(data, args.png, title=f"{prob.title}: what if {names} change")
     to_stdout = args.json == "-" or (args.json is None and not args.png)
     if args.json or not args.png:
-        emit_json(result, args.json)
+        emit_json(data, args.json)
     if not to_stdout:
         print(f"{'value':>12} {'pockets':>7} {'area (s^2)':>11} {'Re s_dom (1/s)':>14}  status")
-        for r in result["rows"]:
-            re_s = "-" if r["scheduled_re_sdom"] is None else f"{r['scheduled_re_sdom']:.4f}"
-            value = ",".join(f"{v:.6g}" for v in np.atleast_1d(r["value"]))
-            print(f"{value:>12} {r['pockets']:>7d} {r['stable_area']:>11.5f} "
-                  f"{re_s:>14}  {r['status']}")
+        for r in result.rows:
+            re_s = "-" if r.scheduled_re_sdom is None else f"{r.scheduled_re_sdom:.4f}"
+            value = ",".join(f"{v:.6g}" for v in np.atleast_1d(r.value))
+            print(f"{value:>12} {r.pockets:>7d} {r.stable_area:>11.5f} "
+                  f"{re_s:>14}  {r.status.value}")
     return 0

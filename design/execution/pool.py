@@ -3,6 +3,10 @@
 Finished candidates are stored as they finish, one JSON file each in a content-keyed store
 (:func:`design.synthesis.grading.candidate_key`), so a sweep that is killed and restarted recomputes
 nothing already done and loses nothing (each file is written atomically).
+
+The store is an edge of the design layer: it holds each grade as plain data
+(:meth:`design.synthesis.results.Grade.to_dict`) and gives back
+:class:`~design.synthesis.results.Grade` objects; the workers return Grades (they pickle).
 """
 
 from __future__ import annotations
@@ -46,7 +50,10 @@ class CandidateStore:
     def path(self, key):
         return self.root / f"{key}.json"
 
-    def get(self, key):
+    def get(self, key: str):
+        """The stored grade of ``key`` (a :class:`~design.synthesis.results.Grade`), or None
+        when there is none (or it was damaged and set aside)."""
+        from ..synthesis.results import Grade
         p = self.path(key)
         if not p.exists():
             return None
@@ -55,7 +62,10 @@ class CandidateStore:
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             g = None
         if isinstance(g, dict) and all(k in g for k in GRADE_KEYS):
-            return g
+            try:
+                return Grade.from_dict(g)
+            except (KeyError, TypeError, ValueError):
+                pass
         self._set_aside(p)
         return None
 
@@ -68,8 +78,9 @@ class CandidateStore:
         except OSError:
             self.warn(f"delaysched: warning: damaged store entry {p} ignored; recomputing it")
 
-    def put(self, key, grade: dict):
-        write_json(self.path(key), grade)
+    def put(self, key: str, grade) -> None:
+        """Store ``grade`` (a Grade, or its plain data) under ``key``."""
+        write_json(self.path(key), grade if isinstance(grade, dict) else grade.to_dict())
 
     def __len__(self):
         return len(list(self.root.glob("*.json")))
@@ -139,8 +150,9 @@ class Executor:
     def __exit__(self, *exc):
         self.close()
 
-    def map(self, tasks, keys):
-        """Grades for ``tasks`` (in order); ``keys`` their content keys."""
+    def map(self, tasks: list, keys: list[str]) -> list:
+        """Grades (:class:`~design.synthesis.results.Grade`) for ``tasks`` (in order); ``keys``
+        their content keys."""
         results = [None] * len(tasks)
         todo = []
         for i, k in enumerate(keys):

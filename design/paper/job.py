@@ -353,10 +353,10 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
                 if quick:
                     spec = dataclasses.replace(spec, alpha_grid=4, refine=0, budget=4)
                 designs[key] = (prob, run_design(prob, ex, spec))
-                b = designs[key][1]["best"]
-                progress(f"  {prob.title}: {designs[key][1]['search']['evaluations']} "
+                b = designs[key][1].best
+                progress(f"  {prob.title}: {designs[key][1].search['evaluations']} "
                          f"candidates, best area "
-                         + (f"{b['stable_area']:.4g} s^2" if b else "none"))
+                         + (f"{b.stable_area:.4g} s^2" if b else "none"))
         result["design"] = _design_section(designs, figures, fig_dir, alpha_scan_figure)
     with _stage(progress, timings, "schedule or re-tune"):
         # Issue 9: for case II from P5 and from P6, scheduling only, re-tuning only and both.
@@ -421,51 +421,51 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
     best_overall = None
     shown = 10
     for key, (prob, r) in designs.items():
-        ranked = sorted(r["candidates"], key=lambda g: (not g["feasible"], -g["score"]))
-        keep = ranked[:shown] + [g for g in ranked[shown:] if g.get("casadi")]
+        ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
+        keep = ranked[:shown] + [g for g in ranked[shown:] if g.casadi]
         for g in keep:
-            if "alpha" in g:
-                name = f"alpha = {g['alpha']:.5g}"
-            elif g.get("casadi"):
-                name = "CasADi refinement: " + _gain_text(g["K"], spec_entries(prob))
+            if g.alpha is not None:
+                name = f"alpha = {g.alpha:.5g}"
+            elif g.casadi:
+                name = "CasADi refinement: " + _gain_text(g.K, spec_entries(prob))
             else:
-                name = _gain_text(g["K"], spec_entries(prob))
+                name = _gain_text(g.K, spec_entries(prob))
             row = {"name": name,
-                   "pockets": g["pockets"], "stable_area": g["stable_area"],
-                   "best_tau": g["schedule"]["tau"], "best_real": g["scheduled_re_sdom"],
-                   "margin": (g["schedule"]["safe_margin_samples"] * prob.sample_period
-                              if g["schedulable"] else None),
-                   "grade": g["score"], "status": "feasible" if g["feasible"] else
-                   ("; ".join(g["violations"]) or "not schedulable"),
+                   "pockets": g.pockets, "stable_area": g.stable_area,
+                   "best_tau": g.schedule["tau"], "best_real": g.scheduled_re_sdom,
+                   "margin": (g.schedule["safe_margin_samples"] * prob.sample_period
+                              if g.schedulable else None),
+                   "grade": g.score, "status": "feasible" if g.feasible else
+                   ("; ".join(g.violations) or "not schedulable"),
                    "chosen": False}
             cands.append(row)
-            if r["best"] is not None and g["key"] == r["best"]["key"]:
-                row["note"] = f"best of the {r['search']['kind']} search"
-                if best_overall is None or g["score"] > best_overall[0]["score"]:
+            if r.best is not None and g.key == r.best.key:
+                row["note"] = f"best of the {r.search['kind']} search"
+                if best_overall is None or g.score > best_overall[0].score:
                     best_overall = (g, row)
     if best_overall is not None:
         best_overall[1]["chosen"] = True
         chosen = best_overall[1]["name"]
     pa, ra = designs["paper_alpha"]
-    al = [g for g in ra["candidates"] if "alpha" in g]
-    alpha_scan_figure([g["alpha"] for g in al], [g["stable_area"] for g in al],
-                      [g["pockets"] for g in al], [g["feasible"] for g in al],
+    al = [g for g in ra.candidates if g.alpha is not None]
+    alpha_scan_figure([g.alpha for g in al], [g.stable_area for g in al],
+                      [g.pockets for g in al], [g.feasible for g in al],
                       fig_dir / "design_alpha_scan.png",
-                      chosen=ra["best"]["alpha"] if ra["best"] else None, paper=0.1,
+                      chosen=ra.best.alpha if ra.best else None, paper=0.1,
                       title="Alpha search on the paper's K")
     figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
     ps, rs = designs["paper_structured"]
-    total = sum(len(r["candidates"]) for _, r in designs.values())
+    total = sum(len(r.candidates) for _, r in designs.values())
     notes = [f"The table shows the {shown} best candidates of each search (and the CasADi "
              f"refinement); all {total} graded candidates are in result.json under "
              f"design.all_candidates.",
-             f"Constraints (both searches): {ra['spec']['constraints']} (RMS tracking errors on "
+             f"Constraints (both searches): {ra.spec['constraints']} (RMS tracking errors on "
              f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
-             f"weights {ra['spec']['weights']}; choice rule '{ra['spec']['choose']}'.",
-             f"Alpha search: {ra['search']['evaluations']} candidates; best alpha "
-             f"{ra['best']['alpha']:.5g}" if ra["best"] else "Alpha search: no feasible alpha."]
-    if "casadi" in rs["search"]:
-        c = rs["search"]["casadi"]
+             f"weights {ra.spec['weights']}; choice rule '{ra.spec['choose']}'.",
+             f"Alpha search: {ra.search['evaluations']} candidates; best alpha "
+             f"{ra.best.alpha:.5g}" if ra.best else "Alpha search: no feasible alpha."]
+    if "casadi" in rs.search:
+        c = rs.search["casadi"]
         notes.append(f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
                      f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
                      f"({c['status']}, verified by the certified engine: {c['verified']}); "
@@ -479,7 +479,8 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                       "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
                       "and simulated on the twin.",
             "candidates": cands, "chosen": chosen, "notes": notes,
-            "all_candidates": {k: r["candidates"] for k, (_, r) in designs.items()},
+            "all_candidates": {k: [g.to_dict() for g in r.candidates]
+                               for k, (_, r) in designs.items()},
             "figures": [{"file": "design_alpha_scan.png",
                          "caption": "Stable area and pocket count along the alpha search"}]}
 
@@ -496,10 +497,10 @@ def _summary(result, maps, designs) -> str:
          f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
          f"point classifications do not come out of the printed model (see the reproduction "
          f"table).")
-    if ra["best"]:
-        s += (f" The alpha search picks alpha = {ra['best']['alpha']:.4g} "
-              f"(area {ra['best']['stable_area']:.4f} s^2, {ra['best']['pockets']} pockets)")
-    if rs["best"]:
+    if ra.best:
+        s += (f" The alpha search picks alpha = {ra.best.alpha:.4g} "
+              f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)")
+    if rs.best:
         s += (f"; the structured search finds a gain with area "
-              f"{rs['best']['stable_area']:.4f} s^2 under the same tracking bound.")
+              f"{rs.best.stable_area:.4f} s^2 under the same tracking bound.")
     return s

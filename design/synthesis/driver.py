@@ -3,20 +3,22 @@
 from __future__ import annotations
 
 import time
-
+from dataclasses import replace
 
 from ctcr.errors import InputError
 
 from .grading import candidate_key, choose_best
 from .nominal import nominal_design
+from .results import DesignResult, DesignStatus
 from .search import alpha_search, structured_search
 from .spec import parse_design
 
 __all__ = ["run_design"]
 
 
-def run_design(problem, executor, spec=None) -> dict:
-    """Run the problem's [design] table; plain data for JSON and the report."""
+def run_design(problem, executor, spec=None) -> DesignResult:
+    """Run the problem's [design] table (its plain data, ``.to_dict()``, for JSON and the
+    report)."""
     if problem.form != "feedback":
         raise InputError("design", problem.title, "needs a feedback-form problem (plant and K)")
     if problem.inherent is None or problem.sample_period is None:
@@ -38,28 +40,28 @@ def run_design(problem, executor, spec=None) -> dict:
         search = structured_search(problem, K, spec, executor)
     else:
         key = candidate_key(problem, K, settings)
-        g = executor.map([(problem, K, settings, nom.method)], [key])[0]
-        g["key"] = key
+        g = replace(executor.map([(problem, K, settings, nom.method)], [key])[0], key=key)
         search = {"kind": "none", "candidates": [g], "best": choose_best([g], spec.choose),
                   "evaluations": 1}
     best = search["best"]
-    return {
-        "problem": problem.title, "problem_sha256": problem.sha256,
-        "nominal": nom.as_dict(), "spec": {"choose": spec.choose, "kind": spec.kind,
-                                           "weights": spec.weights,
-                                           "constraints": spec.constraints,
-                                           "margin_samples": spec.margin_samples,
-                                           "twin_duration": spec.twin_duration},
-        "search": {k: v for k, v in search.items() if k not in ("candidates", "best")},
-        "candidates": search["candidates"], "best": best,
-        "status": "ok" if best is not None else "no feasible candidate",
-        "computed": executor.computed, "reused": executor.reused,
-        "seconds": time.perf_counter() - t0,
-    }
+    return DesignResult(
+        problem=problem.title, problem_sha256=problem.sha256,
+        nominal=nom.as_dict(), spec={"choose": spec.choose, "kind": spec.kind,
+                                     "weights": spec.weights,
+                                     "constraints": spec.constraints,
+                                     "margin_samples": spec.margin_samples,
+                                     "twin_duration": spec.twin_duration},
+        search={k: v for k, v in search.items() if k not in ("candidates", "best")},
+        candidates=search["candidates"], best=best,
+        status=DesignStatus.OK if best is not None else DesignStatus.NO_FEASIBLE_CANDIDATE,
+        computed=executor.computed, reused=executor.reused,
+        seconds=time.perf_counter() - t0,
+    )
 
 
-def _run_mode(problem, executor, spec, nom, t0) -> dict:
-    """The abscissa and joint modes: a typed result, returned as plain data."""
+def _run_mode(problem, executor, spec, nom, t0) -> DesignResult:
+    """The abscissa and joint modes: the search's typed result, kept as plain data in
+    ``search``; ``best`` a plain dict."""
     from .abscissa import abscissa_search
     from .joint import joint_search
 
@@ -79,13 +81,13 @@ def _run_mode(problem, executor, spec, nom, t0) -> dict:
         win = next((r for r in res["routes"] if r["route"] == res["winner"]), None)
         best = dict(win, label=f"joint, route {res['winner']}",
                     verification=res["verification"]) if ok and win else None
-    return {
-        "problem": problem.title, "problem_sha256": problem.sha256,
-        "nominal": nom.as_dict(),
-        "spec": {"choose": spec.choose, "kind": spec.kind, "constraints": spec.constraints,
-                 "margin_samples": spec.margin_samples, "twin_duration": spec.twin_duration,
-                 "starts": spec.starts, "seed": spec.seed, "spread": spec.spread},
-        "search": res, "candidates": [], "best": best,
-        "status": "ok" if ok else res["status"],
-        "computed": 0, "reused": 0, "seconds": time.perf_counter() - t0,
-    }
+    return DesignResult(
+        problem=problem.title, problem_sha256=problem.sha256,
+        nominal=nom.as_dict(),
+        spec={"choose": spec.choose, "kind": spec.kind, "constraints": spec.constraints,
+              "margin_samples": spec.margin_samples, "twin_duration": spec.twin_duration,
+              "starts": spec.starts, "seed": spec.seed, "spread": spec.spread},
+        search=res, candidates=[], best=best,
+        status=DesignStatus.OK if ok else DesignStatus(res["status"]),
+        computed=0, reused=0, seconds=time.perf_counter() - t0,
+    )

@@ -6,8 +6,9 @@ s; three or more: no exact map, measure None, see :mod:`design.regions`), the
 unstable-root count at the origin, the verdict and Re s_dom at the inherent delays, the delay
 schedule (:mod:`design.schedule`) with Re s_dom, margin and distance to the nearest boundary at
 the scheduled point, the tracking error on the digital twin there, and the gain size. It then
-says whether the constraints hold and what the objective is. The grade is plain data (JSON)
-keyed by the content of its inputs, so that it can be cached and shipped between processes.
+says whether the constraints hold and what the objective is. The grade is a
+:class:`design.synthesis.results.Grade`, keyed by the content of its inputs; its plain data
+(:meth:`~design.synthesis.results.Grade.to_dict`) is what the candidate store caches.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -23,6 +25,7 @@ from ctcr.errors import ConsistencyError
 from ..regions import map_regions
 
 from .performance import GENERIC_KEYS, evaluate_performance, performance_violations
+from .results import Grade, GradeStatus
 
 __all__ = ["grade", "candidate_key", "score", "choose_best"]
 
@@ -40,7 +43,7 @@ def candidate_key(problem, K, settings: dict) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
 
-def grade(problem, K, settings: dict, label: str = "") -> dict:
+def grade(problem, K, settings: dict, label: str = "") -> Grade:
     """The grade of gain ``K`` on ``problem`` (see the module docstring)."""
     from ..schedule import schedule_delays
     t0 = time.perf_counter()
@@ -54,13 +57,6 @@ def grade(problem, K, settings: dict, label: str = "") -> dict:
         # "inconclusive" (never feasible) with the reason, and the sweep goes on.
         return _inconclusive(label, K, system, str(exc), time.perf_counter() - t0)
     poles = np.linalg.eigvals(system.delay_free)
-    out = {"label": label, "status": "graded", "K": K.tolist(),
-           "gain_norm": float(np.linalg.norm(K)),
-           "pockets": R.count, "stable_area": R.measure, "measure_unit": R.measure_unit,
-           "pocket_areas": list(R.pocket_measures),
-           "unstable_roots_at_origin": int(np.sum(poles.real > 0)),
-           "delay_free_poles": [[float(z.real), float(z.imag)] for z in poles],
-           "remarks": list(R.remarks)}
     inherent = problem.inherent or (0.0,) * system.m
     Ts = problem.sample_period or 1e-3
     # A lighter search than the schedule command's (fewer lattice points and descents): the
@@ -68,51 +64,51 @@ def grade(problem, K, settings: dict, label: str = "") -> dict:
     sched = schedule_delays(R, system, inherent, Ts, margin_samples=settings["margin_samples"],
                             coarse=48 if system.m <= 2 else 24, starts=2,
                             delay_weight=settings.get("delay_weight"))
-    out["schedule"] = sched.as_dict()
-    out["inherent_verdict"] = sched.inherent_verdict
-    out["inherent_re_sdom"] = sched.inherent_re_sdom
-    out["schedulable"] = sched.feasible
-    out["scheduled_re_sdom"] = sched.re_sdom
-    out["boundary_distance"] = sched.boundary_distance
-    out["tracking"] = None
+    tracking = None
     if sched.feasible and problem.model == "cart_pendulum":
         from ..twin.cart_pendulum import simulate
         r = simulate(cand, sched.tau, "tracking", duration=settings["twin_duration"])
-        out["tracking"] = {"status": r.status, "verdict": r.verdict,
-                           **(r.tracking.as_dict() if r.tracking else {})}
+        tracking = {"status": r.status, "verdict": r.verdict,
+                    **(r.tracking.as_dict() if r.tracking else {})}
     cons = settings["constraints"]
-    out["performance"] = None
+    performance = None
     if sched.feasible and any(k in cons for k in GENERIC_KEYS):
-        out["performance"] = evaluate_performance(cand, sched.tau, cons,
-                                                  settings["twin_duration"])
-    out["violations"] = _violations(out, cons)
+        performance = evaluate_performance(cand, sched.tau, cons, settings["twin_duration"])
+    violations = _violations(tracking, sched.re_sdom, cons)
     if any(k in cons for k in GENERIC_KEYS):
-        out["violations"] += performance_violations(out["performance"], cons)
-    out["feasible"] = sched.feasible and not out["violations"]
-    out["score"] = score(out, settings["weights"])
-    out["seconds"] = time.perf_counter() - t0
-    return out
+        violations += performance_violations(performance, cons)
+    g = Grade(label=label, status=GradeStatus.GRADED, K=K.tolist(),
+              gain_norm=float(np.linalg.norm(K)), pockets=R.count, stable_area=R.measure,
+              measure_unit=R.measure_unit, pocket_areas=list(R.pocket_measures),
+              unstable_roots_at_origin=int(np.sum(poles.real > 0)),
+              delay_free_poles=[[float(z.real), float(z.imag)] for z in poles],
+              remarks=list(R.remarks), schedule=sched.as_dict(),
+              inherent_verdict=sched.inherent_verdict, inherent_re_sdom=sched.inherent_re_sdom,
+              schedulable=sched.feasible, scheduled_re_sdom=sched.re_sdom,
+              boundary_distance=sched.boundary_distance, tracking=tracking,
+              performance=performance, violations=violations,
+              feasible=sched.feasible and not violations, score=0.0, seconds=0.0)
+    return replace(g, score=score(g, settings["weights"]), seconds=time.perf_counter() - t0)
 
 
-def _inconclusive(label, K, system, reason: str, seconds: float) -> dict:
+def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
     """The grade of a gain whose map two independent routes computed differently."""
     why = f"inconclusive: {reason}"
-    return {"label": label, "status": "inconclusive", "reason": reason, "K": K.tolist(),
-            "gain_norm": float(np.linalg.norm(K)), "pockets": 0, "stable_area": 0.0,
-            "pocket_areas": [], "unstable_roots_at_origin": None,
-            "delay_free_poles": [[float(z.real), float(z.imag)] for z in
-                                 np.linalg.eigvals(system.delay_free)],
-            "remarks": [why], "schedule": {"tau": None, "safe_margin_samples": None,
-                                           "feasible": False, "reason": why},
-            "inherent_verdict": "inconclusive", "inherent_re_sdom": None,
-            "schedulable": False, "scheduled_re_sdom": None, "boundary_distance": None,
-            "tracking": None, "violations": [why], "feasible": False, "score": 0.0,
-            "seconds": seconds}
+    return Grade(label=label, status=GradeStatus.INCONCLUSIVE, reason=reason, K=K.tolist(),
+                 gain_norm=float(np.linalg.norm(K)), pockets=0, stable_area=0.0,
+                 pocket_areas=[], unstable_roots_at_origin=None,
+                 delay_free_poles=[[float(z.real), float(z.imag)] for z in
+                                   np.linalg.eigvals(system.delay_free)],
+                 remarks=[why], schedule={"tau": None, "safe_margin_samples": None,
+                                          "feasible": False, "reason": why},
+                 inherent_verdict="inconclusive", inherent_re_sdom=None,
+                 schedulable=False, scheduled_re_sdom=None, boundary_distance=None,
+                 tracking=None, violations=[why], feasible=False, score=0.0, seconds=seconds)
 
 
-def _violations(g, cons) -> list:
+def _violations(tracking, scheduled_re_sdom, cons) -> list:
     v = []
-    tr = g["tracking"]
+    tr = tracking
     for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
         if key in cons:
             if tr is None or field not in tr:
@@ -120,26 +116,26 @@ def _violations(g, cons) -> list:
             elif tr[field] > cons[key]:
                 v.append(f"{key}: {tr[field]:.4g} > {cons[key]:.4g}")
     if "max_re_sdom" in cons:
-        r = g["scheduled_re_sdom"]
+        r = scheduled_re_sdom
         if r is None or r > cons["max_re_sdom"]:
             v.append(f"max_re_sdom: {r if r is None else round(r, 5)} > {cons['max_re_sdom']}")
     return v
 
 
-def score(g, weights) -> float:
+def score(g: Grade, weights: dict) -> float:
     """The weighted objective (maximised): area, pocket count and schedulability."""
-    return float(weights.get("area", 1.0) * (g["stable_area"] or 0.0)
-                 + weights.get("pockets", 0.0) * g["pockets"]
-                 + weights.get("schedulable", 0.0) * (1.0 if g["schedulable"] else 0.0))
+    return float(weights.get("area", 1.0) * (g.stable_area or 0.0)
+                 + weights.get("pockets", 0.0) * g.pockets
+                 + weights.get("schedulable", 0.0) * (1.0 if g.schedulable else 0.0))
 
 
-def choose_best(grades, rule: str):
+def choose_best(grades: list[Grade], rule: str) -> Grade | None:
     """The best feasible grade by ``rule`` (objective: max score; area; re_sdom: min)."""
-    feas = [g for g in grades if g["feasible"]]
+    feas = [g for g in grades if g.feasible]
     if not feas:
         return None
     if rule == "re_sdom":
-        return min(feas, key=lambda g: g["scheduled_re_sdom"])
+        return min(feas, key=lambda g: g.scheduled_re_sdom)
     if rule == "area":
-        return max(feas, key=lambda g: g["stable_area"] or 0.0)
-    return max(feas, key=lambda g: g["score"])
+        return max(feas, key=lambda g: g.stable_area or 0.0)
+    return max(feas, key=lambda g: g.score)

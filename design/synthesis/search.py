@@ -20,28 +20,28 @@ Infeasible candidates rank below every feasible one by the number of violated co
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .grading import candidate_key, choose_best
+from .results import Grade
 
 __all__ = ["alpha_search", "structured_search", "loss"]
 
 
-def loss(g) -> float:
+def loss(g: Grade) -> float:
     """Minimised by the searches: -score when feasible, else 1 + number of violations."""
-    if g["feasible"]:
-        return -g["score"]
-    return 1.0 + len(g["violations"]) + (0 if g["schedulable"] else 1)
+    if g.feasible:
+        return -g.score
+    return 1.0 + len(g.violations) + (0 if g.schedulable else 1)
 
 
-def _evaluate(executor, problem, Ks, settings, labels):
+def _evaluate(executor, problem, Ks, settings, labels) -> list[Grade]:
     tasks = [(problem, K, settings, lab) for K, lab in zip(Ks, labels)]
     keys = [candidate_key(problem, K, settings) for K in Ks]
     grades = executor.map(tasks, keys)
-    for g, k in zip(grades, keys):
-        g["key"] = k
-    return grades
+    return [replace(g, key=k) for g, k in zip(grades, keys)]
 
 
 def alpha_search(problem, K, spec, executor) -> dict:
@@ -52,8 +52,7 @@ def alpha_search(problem, K, spec, executor) -> dict:
     grid = np.linspace(a0, a1, spec.alpha_grid)
     grades = _evaluate(executor, problem, [a * K for a in grid], settings,
                        [f"alpha={a:.4g}" for a in grid])
-    for g, a in zip(grades, grid):
-        g["alpha"] = float(a)
+    grades = [replace(g, alpha=float(a)) for g, a in zip(grades, grid)]
     losses = [loss(g) for g in grades]
     i = int(np.argmin(losses))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
@@ -64,8 +63,7 @@ def alpha_search(problem, K, spec, executor) -> dict:
         pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
         gs = _evaluate(executor, problem, [a * K for a in pts], settings,
                        [f"alpha={a:.5g}" for a in pts])
-        for g, a in zip(gs, pts):
-            g["alpha"] = float(a)
+        gs = [replace(g, alpha=float(a)) for g, a in zip(gs, pts)]
         grades += gs
         l1, l2 = loss(gs[0]), loss(gs[1])
         for a, lv in zip(pts, (l1, l2)):
@@ -80,7 +78,7 @@ def alpha_search(problem, K, spec, executor) -> dict:
             lo, hi = pts
     best = choose_best(grades, spec.choose)
     return {"kind": "alpha", "candidates": grades, "best": best,
-            "best_alpha": None if best is None else best["alpha"],
+            "best_alpha": None if best is None else best.alpha,
             "evaluations": len(grades), "seconds": time.perf_counter() - t0}
 
 
@@ -164,10 +162,10 @@ def _distinct_best(grades, entries, bounds, n, sep=0.05):
     """The ``n`` feasible grades of largest area, at least ``sep`` box widths apart (max norm)."""
     lo, hi = np.array(bounds, dtype=float).T
     span = np.where(hi > lo, hi - lo, 1.0)
-    feas = sorted((g for g in grades if g["feasible"]), key=lambda g: -(g["stable_area"] or 0))
+    feas = sorted((g for g in grades if g.feasible), key=lambda g: -(g.stable_area or 0))
     out, us = [], []
     for g in feas:
-        u = (np.array([g["K"][i][j] for i, j in entries]) - lo) / span
+        u = (np.array([g.K[i][j] for i, j in entries]) - lo) / span
         if all(np.max(np.abs(u - v)) >= sep for v in us):
             out.append(g)
             us.append(u)
@@ -204,15 +202,15 @@ def _two_stage_structured(problem, K, spec, executor, refine):
         maps += r["map_evaluations"]
         grades += r.pop("grades")
         best = r.pop("best")
-        ascents.append({"seed": q, "start_area": g0["stable_area"],
-                        "start_x": [float(g0["K"][i][j]) for i, j in entries],
-                        "area": r["area"], "x": r["x"], "feasible": bool(best["feasible"]),
+        ascents.append({"seed": q, "start_area": g0.stable_area,
+                        "start_x": [float(g0.K[i][j]) for i, j in entries],
+                        "area": r["area"], "x": r["x"], "feasible": bool(best.feasible),
                         "stopped_by": r["stopped_by"], "active_bounds": r["active_bounds"],
                         "on_bound": r["on_bound"], "iterations": r["iterations"],
                         "evaluations": r["evaluations"], "map_evaluations": r["map_evaluations"]})
     result = {"kind": "structured", "method": "two_stage", "entries": [list(e) for e in entries],
               "bounds": [list(b) for b in bounds], "global_evaluations": stage1,
-              "global_best_area": None if first is None else first["stable_area"],
+              "global_best_area": None if first is None else first.stable_area,
               "ascents": ascents, "map_evaluations": maps,
               "note": (None if seeds else "no feasible gain in the global stage: "
                        "nothing to ascend from")}
@@ -223,15 +221,14 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
     """CasADi refinement of the best at its scheduled delays, then the choice."""
     settings = spec.grading_settings()
     best_so_far = min(grades, key=loss)
-    if refine and spec.casadi and best_so_far["schedulable"]:
+    if refine and spec.casadi and best_so_far.schedulable:
         from .refine import refine_gain
-        tau = best_so_far["schedule"]["tau"]
-        r = refine_gain(problem, np.array(best_so_far["K"]), entries, bounds, tau)
-        result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far["key"]}
-        if r.K is not None and not np.allclose(r.K, best_so_far["K"]):
+        tau = best_so_far.schedule["tau"]
+        r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
+        result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far.key}
+        if r.K is not None and not np.allclose(r.K, best_so_far.K):
             g = _evaluate(executor, problem, [r.K], settings, ["casadi refinement"])[0]
-            g["casadi"] = True
-            grades.append(g)
+            grades.append(replace(g, casadi=True))
     best = choose_best(grades, spec.choose)
     result.update({"candidates": grades, "best": best, "evaluations": len(grades),
                    "seconds": time.perf_counter() - t0})

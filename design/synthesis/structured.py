@@ -28,6 +28,7 @@ N. Olgac, R. Sipahi, IEEE TAC 47(5), 2002 (CTCR, the map that is differentiated)
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -231,7 +232,7 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         x, a = run["path"][k]
         g = grade_batch([_with_entries(K, entries, x)],
                         [f"ascent {run['index']} step {k}: area {a:.4g}"])[0]
-        g["ascent"] = {"start": run["index"], "step": k}
+        g = replace(g, ascent={"start": run["index"], "step": k})
         used += 1
         grades.append(g)
         return g
@@ -246,8 +247,8 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
             continue
         n = len(run["path"])
         g = grade_at(run, n - 1)
-        if g["feasible"]:
-            run["feasible_area"] = g["stable_area"]
+        if g.feasible:
+            run["feasible_area"] = g.stable_area
             run["stopped_by"] = ("bound " + ", ".join(f"{e}:{b}" for e, b in
                                                       zip(map(list, entries), run["active_bounds"])
                                                       if b) if any(run["active_bounds"])
@@ -258,12 +259,12 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         while lo_k < hi_k and used < grade_budget:
             mid = (lo_k + hi_k) // 2
             gm = grade_at(run, mid)
-            if gm["feasible"]:
+            if gm.feasible:
                 good, lo_k = gm, mid + 1
             else:
                 first_bad, bad_g, hi_k = mid, gm, mid
-        run["feasible_area"] = None if good is None else good["stable_area"]
-        reasons = bad_g["violations"] or (["not schedulable"] if not bad_g["schedulable"] else [])
+        run["feasible_area"] = None if good is None else good.stable_area
+        reasons = bad_g.violations or (["not schedulable"] if not bad_g.schedulable else [])
         run["stopped_by"] = f"step {first_bad}: " + "; ".join(reasons)
     study = [{"start": [float(v) for v in r["start"]], "area_reached": r["area"],
               "x_reached": [float(v) for v in r["x"]], "maps": r["evaluations"],

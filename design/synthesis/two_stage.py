@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .results import Grade
 from .structured import _with_entries, area_and_gradient
 
 __all__ = ["constraint_measures", "constrained_ascent"]
@@ -48,7 +49,7 @@ _FD_STEP = 0.02
 _PGTOL = 1e-5
 
 
-def constraint_measures(g: dict, constraints: dict) -> dict:
+def constraint_measures(g: Grade, constraints: dict) -> dict:
     """Normalised constraint values of a grade: ``(value - bound) / |bound|``, > 0 violated.
 
     Covers the bounds a grade reports with a number (tracking RMS on the twin, the ceiling on
@@ -57,13 +58,13 @@ def constraint_measures(g: dict, constraints: dict) -> dict:
     diverged) has value ``None``: it has no gradient to slide along.
     """
     out = {}
-    tr = g.get("tracking") or {}
+    tr = g.tracking or {}
     for key, fld in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
         if key in constraints:
             out[key] = _ratio(tr.get(fld), constraints[key])
     if "max_re_sdom" in constraints:
-        out["max_re_sdom"] = _ratio(g.get("scheduled_re_sdom"), constraints["max_re_sdom"])
-    perf = g.get("performance") or {}
+        out["max_re_sdom"] = _ratio(g.scheduled_re_sdom, constraints["max_re_sdom"])
+    perf = g.performance or {}
     for key, what in (("tracking_rms", "rms"), ("tracking_peak", "peak")):
         for name, bound in (constraints.get(key) or {}).items():
             val = (((perf.get("tracking") or {}).get(what)) or {}).get(name)
@@ -95,8 +96,8 @@ def _area(problem, K) -> float:
 
 def _names(g) -> list:
     """The constraint names a grade violates (the text before the colon of each violation)."""
-    out = [v.split(":")[0] for v in g["violations"]]
-    if not g["schedulable"] and not out:
+    out = [v.split(":")[0] for v in g.violations]
+    if not g.schedulable and not out:
         out.append("schedulable")
     return out
 
@@ -161,18 +162,18 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
     """
     from ctcr.errors import InputError
     from ctcr.sensitivity import gain_derivatives
-    if not grade0.get("feasible"):
-        raise InputError("design.search", grade0.get("label"), "the ascent needs a feasible start")
+    if not grade0.feasible:
+        raise InputError("design.search", grade0.label, "the ascent needs a feasible start")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise InputError("design.search.budget", budget, "must be a whole number >= 0")
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     lo, hi = np.array(bounds, dtype=float).T
     span = np.where(hi > lo, hi - lo, 1.0)
     to_x = lambda u: lo + np.clip(u, 0, 1) * span          # noqa: E731
-    K0 = np.asarray(grade0["K"], float)
+    K0 = np.asarray(grade0.K, float)
     cur = grade0
     u = np.clip((np.array([K0[i, j] for i, j in entries]) - lo) / span, 0, 1)
-    area = float(cur["stable_area"] or 0.0)
+    area = float(cur.stable_area or 0.0)
     grades, iters, normals = [], [], {}
     used = maps = 0
     stopped = None
@@ -222,26 +223,26 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
             first = False
             gs = run([u + t * d for t in pts], f"step {len(iters)}")
             for t, gg in zip(pts, gs):
-                if gg["feasible"] and (gg["stable_area"] or 0.0) > area + _AREA_TOL and \
-                        (best_g is None or gg["stable_area"] > best_g["stable_area"]):
+                if gg.feasible and (gg.stable_area or 0.0) > area + _AREA_TOL and \
+                        (best_g is None or gg.stable_area > best_g.stable_area):
                     best_t, best_g = t, gg
-            feas = [t for t, gg in zip(pts, gs) if gg["feasible"]]
-            if gs[-1]["feasible"] and pts[-1] == t_hi:
+            feas = [t for t, gg in zip(pts, gs) if gg.feasible]
+            if gs[-1].feasible and pts[-1] == t_hi:
                 bad_g = None               # the longest step is feasible: not blocked
                 break
             t_lo = max([t_lo] + feas)
-            above = [(t, gg) for t, gg in zip(pts, gs) if not gg["feasible"] and t > t_lo]
+            above = [(t, gg) for t, gg in zip(pts, gs) if not gg.feasible and t > t_lo]
             if above:
                 t_hi, bad_g = above[0]
             if t_hi - t_lo <= 0.05 * t_hi:
                 break                      # bracketed closely enough
         blocked = None if bad_g is None else _names(bad_g)
-        iters.append({"area": area if best_g is None else float(best_g["stable_area"]),
+        iters.append({"area": area if best_g is None else float(best_g.stable_area),
                       "step": best_t, "ray_length": ts[k], "blocked_by": blocked,
                       "normals": sorted(normals)})
         if best_g is not None:
             u = u + best_t * d
-            cur, area = best_g, float(best_g["stable_area"])
+            cur, area = best_g, float(best_g.stable_area)
         if blocked is None:
             blocked_before = False
             continue
@@ -266,9 +267,9 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
                 continue
             normals[c] = np.array([(v - meas0[c]) / s for v, s in zip(vals, steps)])
         for gg, q in zip(gs, range(len(d))):        # a difference point may itself be better
-            if gg["feasible"] and (gg["stable_area"] or 0.0) > area + _AREA_TOL:
+            if gg.feasible and (gg.stable_area or 0.0) > area + _AREA_TOL:
                 u = u + steps[q] * np.eye(len(d))[q]
-                cur, area = gg, float(gg["stable_area"])
+                cur, area = gg, float(gg.stable_area)
     tol = 1e-9
     active = [("lower" if v <= tol else "upper" if v >= 1 - tol else None) for v in u]
     return {"best": cur, "area": area, "x": [float(v) for v in to_x(u)], "grades": grades,
@@ -323,10 +324,10 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
                           [f"study start {q}" for q in range(len(pts))])
     grades, rows, maps = list(g_start), [], 0
     for q, (x0, g0) in enumerate(zip(pts, g_start)):
-        row = {"start": [float(v) for v in x0], "start_area": g0["stable_area"],
-               "start_feasible": bool(g0["feasible"]), "grades": 1, "maps": 0}
+        row = {"start": [float(v) for v in x0], "start_area": g0.stable_area,
+               "start_feasible": bool(g0.feasible), "grades": 1, "maps": 0}
         used = 0
-        if not g0["feasible"]:
+        if not g0.feasible:
             run = area_ascent(problem, K, entries, bounds, x0, maxfun=15)
             maps += run["evaluations"]
             row["maps"] += run["evaluations"]
@@ -341,14 +342,14 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
                 used += len(gs)
                 grades += gs
                 for gg in gs:
-                    if gg["feasible"] and (feas is None or gg["stable_area"] > feas["stable_area"]):
+                    if gg.feasible and (feas is None or gg.stable_area > feas.stable_area):
                         feas = gg
-                    elif not gg["feasible"]:
+                    elif not gg.feasible:
                         bad = gg
             if feas is None:
                 row.update(area=0.0, feasible=False, active_bounds=run["active_bounds"],
                            stopped_by="no feasible iterate on the ascent path: "
-                           + "; ".join(bad["violations"] or ["not schedulable"]))
+                           + "; ".join(bad.violations or ["not schedulable"]))
                 row["grades"] += used
                 rows.append(row)
                 continue
@@ -363,8 +364,8 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
         row["grades"] += used + r["evaluations"]
         row["maps"] += r["map_evaluations"]
         rows.append(row)
-    feas = [g for g in grades if g["feasible"]]
-    best = max(feas, key=lambda g: g["stable_area"] or 0.0) if feas else None
+    feas = [g for g in grades if g.feasible]
+    best = max(feas, key=lambda g: g.stable_area or 0.0) if feas else None
     return {"starts": rows, "best": best, "grades": grades, "evaluations": len(grades),
             "map_evaluations": maps}
 

@@ -10,8 +10,11 @@ physical parameter of a model-based plant, e.g. ``plant.K_T2``) or ``plant.A[i,j
 points run in parallel and land in the same content-keyed store as the design sweeps: a what-if
 over gains a design already graded recomputes nothing.
 
-The result is plain data (JSON): the parameter, its values, the problem's own value of it, the
-gain used at each value and one row of grade summaries per value.
+The result is a :class:`design.synthesis.results.WhatIfResult`: the parameter, its values, the
+problem's own value of it, the gain used at each value and one
+:class:`~design.synthesis.results.WhatIfRow` of grade summaries per value; its plain data
+(``to_dict()``) is what ``delaysched whatif --json`` writes. Errors name this module's own
+arguments (``name``, ``values``, ...); the command line names its ``--vary`` flag instead.
 """
 
 from __future__ import annotations
@@ -25,8 +28,10 @@ import numpy as np
 from ctcr.errors import InputError
 
 from .grading import candidate_key
+from .results import Grade, GradeStatus, WhatIfResult, WhatIfRow, WhatIfStatus
 
-__all__ = ["whatif", "whatif_grid", "parse_name", "parse_vary", "ROW_KEYS"]
+__all__ = ["whatif", "whatif_grid", "parse_name", "parse_vary", "ROW_KEYS", "WhatIfResult",
+           "WhatIfRow"]
 
 #: The keys of each row of :func:`whatif`'s result, in order.
 ROW_KEYS = ("value", "K", "status", "pockets", "stable_area", "pocket_areas", "schedulable",
@@ -39,7 +44,7 @@ _PLANT_PARAMETER = re.compile(r"^plant\.([A-Za-z_]\w*)$")
 _PLANT_ENTRY = re.compile(r"^plant\.([AB])\[([+-]?\d+),([+-]?\d+)\]$")
 
 
-def parse_name(name: str, problem, field: str = "--vary"):
+def parse_name(name: str, problem, field: str = "name") -> tuple:
     """The parameter ``name`` checked against ``problem``.
 
     Parameters
@@ -112,7 +117,7 @@ def _parse_plant_name(name: str, problem, field: str):
     return "parameter", mt.group(1)
 
 
-def parse_vary(text: str, problem, field: str = "--vary"):
+def parse_vary(text: str, problem, field: str = "text") -> tuple:
     """``NAME=START:STOP:STEPS`` as ``(name, values)``, the values ``linspace(START, STOP, STEPS)``.
 
     Parameters
@@ -162,7 +167,7 @@ def parse_vary(text: str, problem, field: str = "--vary"):
     return name, values
 
 
-def _check_values(name, values, problem, field):
+def _check_values(name, values, problem, field="values"):
     kind, entry = parse_name(name, problem, field)
     if len(values) == 0:
         raise InputError(field, values, "needs at least one value")
@@ -220,38 +225,37 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
-def _row(value, K, g, key, points=None) -> dict:
-    tr = g.get("tracking") or {}
-    if g.get("status") == "inconclusive":
-        status = "inconclusive"          # the map's two counting routes disagreed
-    elif g["feasible"]:
-        status = "feasible"
-    elif g["schedulable"]:
-        status = "infeasible"            # schedulable, but a constraint of [design] is violated
+def _row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
+    tr = g.tracking or {}
+    if g.status is GradeStatus.INCONCLUSIVE:
+        status = WhatIfStatus.INCONCLUSIVE   # the map's two counting routes disagreed
+    elif g.feasible:
+        status = WhatIfStatus.FEASIBLE
+    elif g.schedulable:
+        status = WhatIfStatus.INFEASIBLE     # schedulable, but a constraint of [design] fails
     else:
-        status = "unschedulable"         # no safe scheduled point in any pocket
-    sched = g.get("schedule") or {}
-    row = {
-        "value": [float(v) for v in value] if isinstance(value, list) else float(value),
-        "K": np.asarray(K, float).tolist(), "status": status,
-        "pockets": int(g["pockets"]), "stable_area": float(g["stable_area"]),
-        "pocket_areas": [float(a) for a in g["pocket_areas"]],
-        "schedulable": bool(g["schedulable"]),
-        "scheduled_tau": None if sched.get("tau") is None else [float(t) for t in sched["tau"]],
-        "scheduled_re_sdom": _finite(g["scheduled_re_sdom"]),
-        "boundary_distance": _finite(g["boundary_distance"]),
-        "inherent_verdict": g["inherent_verdict"],
-        "inherent_re_sdom": _finite(g["inherent_re_sdom"]),
-        "tracking_rms_x_m": _finite(tr.get("rms_x_m")),
-        "tracking_rms_theta_rad": _finite(tr.get("rms_theta_rad")),
-        "gain_norm": float(g["gain_norm"]), "violations": list(g["violations"]),
-        "feasible": bool(g["feasible"]), "score": float(g["score"]), "key": key,
-        "points": points or {},
-    }
-    return row
+        status = WhatIfStatus.UNSCHEDULABLE  # no safe scheduled point in any pocket
+    sched = g.schedule or {}
+    return WhatIfRow(
+        value=[float(v) for v in value] if isinstance(value, list) else float(value),
+        K=np.asarray(K, float).tolist(), status=status,
+        pockets=int(g.pockets), stable_area=float(g.stable_area),
+        pocket_areas=[float(a) for a in g.pocket_areas],
+        schedulable=bool(g.schedulable),
+        scheduled_tau=None if sched.get("tau") is None else [float(t) for t in sched["tau"]],
+        scheduled_re_sdom=_finite(g.scheduled_re_sdom),
+        boundary_distance=_finite(g.boundary_distance),
+        inherent_verdict=g.inherent_verdict,
+        inherent_re_sdom=_finite(g.inherent_re_sdom),
+        tracking_rms_x_m=_finite(tr.get("rms_x_m")),
+        tracking_rms_theta_rad=_finite(tr.get("rms_theta_rad")),
+        gain_norm=float(g.gain_norm), violations=list(g.violations),
+        feasible=bool(g.feasible), score=float(g.score), key=key,
+        points=points or {},
+    )
 
 
-def whatif(problem, name: str, values, executor, settings: dict | None = None) -> dict:
+def whatif(problem, name: str, values, executor, settings: dict | None = None) -> WhatIfResult:
     """Grade the problem's gain at each value of one parameter.
 
     Parameters
@@ -272,70 +276,73 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
 
     Returns
     -------
-    dict
+    WhatIfResult
         ``problem``, ``problem_sha256``, ``name``, ``kind`` ("alpha", "entry", "parameter",
         "plant_A" or "plant_B"), ``entry`` ([i, j], a parameter name or None), ``current``
         (the problem's own value of the parameter), ``values``,
-        ``settings``, ``rows`` (one per value, keys :data:`ROW_KEYS`; ``status`` is "feasible",
-        "infeasible" (schedulable but violating a constraint), "unschedulable" or
-        "inconclusive" (the exact map could not be decided; the sweep goes on)),
-        ``computed`` and ``reused`` (grades computed now and taken from the store), ``seconds``.
+        ``settings``, ``rows`` (one :class:`WhatIfRow` per value, fields :data:`ROW_KEYS`;
+        ``status`` is "feasible", "infeasible" (schedulable but violating a constraint),
+        "unschedulable" or "inconclusive" (the exact map could not be decided; the sweep goes
+        on)), ``computed`` and ``reused`` (grades computed now and taken from the store),
+        ``seconds``.
 
     Raises
     ------
     ctcr.errors.InputError
-        On a raw-form problem, a bad name or a bad value (field ``--vary``).
+        On a raw-form problem or a bad name (field ``name``) or a bad value (field
+        ``values``).
     """
-    kind, entry = parse_name(name, problem)
+    kind, entry = parse_name(name, problem, "name")
     name = "".join(name.split())
     values = list(values)
-    _check_values(name, values, problem, "--vary")
+    _check_values(name, values, problem, "values")
     values = [float(v) for v in values]
     t0 = time.perf_counter()
     computed0, reused0 = executor.computed, executor.reused
     rows = _grade_all(problem, [[(kind, entry, v)] for v in values], values, name, executor,
                       settings)
-    return {
-        "problem": problem.title, "problem_sha256": problem.sha256, "name": name,
-        "kind": kind, "entry": _entry_out(entry), "current": _current(problem, kind, entry),
-        "values": values, "settings": rows[0][1],
-        "rows": [r for r, _ in rows],
-        "computed": executor.computed - computed0, "reused": executor.reused - reused0,
-        "seconds": time.perf_counter() - t0,
-    }
+    return WhatIfResult(
+        problem=problem.title, problem_sha256=problem.sha256, name=name,
+        kind=kind, entry=_entry_out(entry), current=_current(problem, kind, entry),
+        values=values, settings=rows[0][1],
+        rows=[r for r, _ in rows],
+        computed=executor.computed - computed0, reused=executor.reused - reused0,
+        seconds=time.perf_counter() - t0,
+    )
 
 
-def whatif_grid(problem, first, second, executor, settings: dict | None = None) -> dict:
+def whatif_grid(problem, first: tuple, second: tuple, executor,
+                settings: dict | None = None) -> WhatIfResult:
     """Grade the problem's gain on the grid of two parameters (``first``, ``second``).
 
     Each of ``first`` and ``second`` is ``(name, values)`` as for :func:`whatif`. The rows run
     over the grid with the second parameter fastest; each row's ``value`` is the pair. The
     result has ``names``, ``kinds``, ``entries``, ``current`` (pairs), ``grid`` (the two value
-    lists) and ``rows``; the rest as :func:`whatif`.
+    lists) and ``rows``; the rest as :func:`whatif`. Errors name ``first`` or ``second``.
     """
     (n1, v1), (n2, v2) = first, second
     specs = []
-    for name, values in ((n1, v1), (n2, v2)):
-        kind, entry = parse_name(name, problem)
+    for arg, (name, values) in (("first", (n1, v1)), ("second", (n2, v2))):
+        kind, entry = parse_name(name, problem, arg)
         values = [float(v) for v in values]
-        _check_values(name, values, problem, "--vary")
+        _check_values(name, values, problem, arg)
         specs.append(("".join(name.split()), kind, entry, values))
     if specs[0][0] == specs[1][0]:
-        raise InputError("--vary", specs[0][0], "the two parameters must differ")
+        raise InputError("second", specs[0][0], "the two parameters must differ")
     t0 = time.perf_counter()
     computed0, reused0 = executor.computed, executor.reused
     (a, ka, ea, va), (b, kb, eb, vb) = specs
     pairs = [(x, y) for x in va for y in vb]
     rows = _grade_all(problem, [[(ka, ea, x), (kb, eb, y)] for x, y in pairs],
                       [list(p) for p in pairs], f"{a},{b}", executor, settings)
-    return {
-        "problem": problem.title, "problem_sha256": problem.sha256, "names": [a, b],
-        "kinds": [ka, kb], "entries": [_entry_out(ea), _entry_out(eb)],
-        "current": [_current(problem, ka, ea), _current(problem, kb, eb)], "grid": [va, vb],
-        "settings": rows[0][1], "rows": [r for r, _ in rows],
-        "computed": executor.computed - computed0, "reused": executor.reused - reused0,
-        "seconds": time.perf_counter() - t0,
-    }
+    return WhatIfResult(
+        problem=problem.title, problem_sha256=problem.sha256, names=[a, b],
+        kinds=[ka, kb], entries=[_entry_out(ea), _entry_out(eb)],
+        current=[_current(problem, ka, ea), _current(problem, kb, eb)], grid=[va, vb],
+        settings=rows[0][1], rows=[r for r, _ in rows],
+        computed=executor.computed - computed0, reused=executor.reused - reused0,
+        seconds=time.perf_counter() - t0,
+    )
 
 
 def _entry_out(entry):

@@ -1,0 +1,129 @@
+"""The typed results above ctcr: round trips to plain data and back, and the status strings."""
+
+import json
+
+import numpy as np
+import pytest
+
+from design.execution.pool import CandidateStore, Executor
+from design.synthesis import grading
+from design.synthesis.grading import candidate_key, grade
+from design.synthesis.results import (DesignResult, DesignStatus, Grade, GradeStatus,
+                                      WhatIfResult, WhatIfRow, WhatIfStatus)
+from design.synthesis.spec import parse_design
+from design.synthesis.whatif import ROW_KEYS, whatif, whatif_grid
+from problems.load import load_problem
+
+#: The keys grade() has always written, in order (a graded and an inconclusive grade).
+GRADED_KEYS = ["label", "status", "K", "gain_norm", "pockets", "stable_area", "measure_unit",
+               "pocket_areas", "unstable_roots_at_origin", "delay_free_poles", "remarks",
+               "schedule", "inherent_verdict", "inherent_re_sdom", "schedulable",
+               "scheduled_re_sdom", "boundary_distance", "tracking", "performance",
+               "violations", "feasible", "score", "seconds"]
+INCONCLUSIVE_KEYS = ["label", "status", "reason", "K", "gain_norm", "pockets", "stable_area",
+                     "pocket_areas", "unstable_roots_at_origin", "delay_free_poles", "remarks",
+                     "schedule", "inherent_verdict", "inherent_re_sdom", "schedulable",
+                     "scheduled_re_sdom", "boundary_distance", "tracking", "violations",
+                     "feasible", "score", "seconds"]
+
+
+@pytest.fixture(scope="module")
+def case_ii_grade():
+    prob = load_problem("case_ii")
+    return prob, grade(prob, prob.K, parse_design(prob).grading_settings(), "case II")
+
+
+def test_enums_are_todays_strings():
+    assert [s.value for s in GradeStatus] == ["graded", "inconclusive"]
+    assert {s.value for s in DesignStatus} == {"ok", "no feasible candidate",
+                                               "no stabilising gain found",
+                                               "no schedulable design", "verification failed"}
+    assert {s.value for s in WhatIfStatus} == {"feasible", "infeasible", "unschedulable",
+                                               "inconclusive"}
+    assert json.dumps([GradeStatus.GRADED, DesignStatus.OK]) == '["graded", "ok"]'
+    assert f"{DesignStatus.NO_FEASIBLE_CANDIDATE}" == "no feasible candidate"
+    assert GradeStatus("inconclusive") is GradeStatus.INCONCLUSIVE
+
+
+def test_a_real_grade_round_trips(case_ii_grade):
+    prob, g = case_ii_grade
+    assert isinstance(g, Grade) and g.status is GradeStatus.GRADED and g.pockets == 2
+    d = g.to_dict()
+    assert list(d) == GRADED_KEYS and d["status"] == "graded" and type(d["status"]) is str
+    assert Grade.from_dict(d) == g
+    # through JSON (what the candidate store holds) too
+    back = Grade.from_dict(json.loads(json.dumps(d, allow_nan=False)))
+    assert back == g and back.to_dict() == d
+
+
+def test_keys_added_by_the_searches_round_trip(case_ii_grade):
+    from dataclasses import replace
+    _, g = case_ii_grade
+    h = replace(g, key="abc", alpha=0.1, ascent={"start": 0, "step": 2}, casadi=True)
+    d = h.to_dict()
+    assert list(d)[-4:] == ["key", "alpha", "ascent", "casadi"]
+    assert Grade.from_dict(d) == h
+    assert "key" not in g.to_dict() and "casadi" not in g.to_dict()
+
+
+def test_an_inconclusive_grade_round_trips(monkeypatch):
+    from ctcr.errors import ConsistencyError
+    prob = load_problem("case_ii")
+
+    def refuse(system, box):
+        raise ConsistencyError("counts differ (test)")
+
+    monkeypatch.setattr(grading, "map_regions", refuse)
+    g = grade(prob, prob.K, parse_design(prob).grading_settings(), "K")
+    assert g.status is GradeStatus.INCONCLUSIVE and g.inconclusive and not g.feasible
+    d = g.to_dict()
+    assert list(d) == INCONCLUSIVE_KEYS and d["status"] == "inconclusive"
+    assert Grade.from_dict(json.loads(json.dumps(d))) == g
+
+
+def test_an_older_stored_grade_without_the_newer_keys_loads():
+    old = {"K": [[1.0, 0.0]], "feasible": False, "score": 0.0, "violations": ["x"],
+           "schedulable": False, "stable_area": 0.1, "pockets": 1}
+    g = Grade.from_dict(old)
+    assert g.status is GradeStatus.GRADED and g.tracking is None and g.performance is None
+    assert g.stable_area == 0.1 and g.remarks == []
+
+
+def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
+    prob, g = case_ii_grade
+    st = parse_design(prob).grading_settings()
+    key = candidate_key(prob, prob.K, st)
+    store = CandidateStore(tmp_path)
+    store.put(key, g)
+    assert json.loads(store.path(key).read_text()) == json.loads(json.dumps(g.to_dict()))
+    assert store.get(key) == g
+    with Executor(store, workers=1) as ex:
+        (got,) = ex.map([(prob, prob.K, st, "case II")], [key])
+        assert ex.reused == 1 and ex.computed == 0
+    assert got == g
+
+
+def test_design_and_whatif_results_round_trip(tmp_path):
+    from dataclasses import replace
+    from design.synthesis.driver import run_design
+    prob = load_problem("case_ii")
+    spec = replace(parse_design(prob), kind="none")
+    with Executor(CandidateStore(tmp_path / "s"), workers=1) as ex:
+        r = run_design(prob, ex, spec)
+        w = whatif(prob, "alpha", [0.08, 0.1], ex)
+        wg = whatif_grid(prob, ("alpha", [0.1]), ("K[0,0]", [4.0, 4.2]), ex)
+    assert isinstance(r, DesignResult) and r.status in (DesignStatus.OK,
+                                                         DesignStatus.NO_FEASIBLE_CANDIDATE)
+    assert isinstance(r.candidates[0], Grade) and r.candidates[0].key is not None
+    d = r.to_dict()
+    assert json.loads(json.dumps(d)) == d and d["status"] == r.status.value
+    assert DesignResult.from_dict(d) == r
+    for res in (w, wg):
+        assert isinstance(res, WhatIfResult) and all(isinstance(x, WhatIfRow) for x in res.rows)
+        d = res.to_dict()
+        assert all(list(row) == list(ROW_KEYS) for row in d["rows"])
+        assert WhatIfResult.from_dict(json.loads(json.dumps(d))) == res
+    assert "values" in w.to_dict() and "grid" not in w.to_dict()
+    assert wg.is_grid and wg.to_dict()["names"] == ["alpha", "K[0,0]"]
+    assert [x.value for x in wg.rows] == [[0.1, 4.0], [0.1, 4.2]]
+    assert np.allclose(w.rows[1].K, prob.K)
