@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import emit_json, load
+from .common import emit_json, flags, load
 
 NAME = "whatif"
 HELP = "grade the gain as one entry of K (or alpha) moves along a range"
@@ -43,14 +43,13 @@ def run(args) -> int:
     if args.png and Path(args.png).suffix.lower() not in (".png", ".svg"):
         raise InputError("--png", args.png, "must name a .png or .svg file")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
-    with Executor(store, workers=args.workers, progress=sys.stderr.isatty()) as ex:
-        try:
-            if len(varied) == 1:
-                result = whatif(prob, *varied[0], ex, settings)
-            else:
-                result = whatif_grid(prob, varied[0], varied[1], ex, settings)
-        except InputError as exc:          # the library names its arguments; here: the flag
-            raise InputError("--vary", exc.value, exc.reason) from None
+    # the library names its arguments; the command line its flag
+    vary = {f: "--vary" for f in ("name", "values", "first", "second")}
+    with flags(**vary), Executor(store, workers=args.workers, progress=sys.stderr.isatty()) as ex:
+        if len(varied) == 1:
+            result = whatif(prob, *varied[0], ex, settings)
+        else:
+            result = whatif_grid(prob, varied[0], varied[1], ex, settings)
     data = result.to_dict()                # the edge: plain data for the figure and the JSON
     if args.png:
         from reports.whatif_figure import whatif_figure, whatif_grid_figure

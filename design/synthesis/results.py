@@ -23,16 +23,7 @@ __all__ = ["GradeStatus", "DesignStatus", "WhatIfStatus", "Grade", "DesignResult
            "WhatIfResult"]
 
 
-class _StrEnum(str, enum.Enum):
-    """A string-valued enum whose ``str()`` and format are its value."""
-
-    def __str__(self) -> str:
-        return str(self.value)
-
-    __format__ = str.__format__
-
-
-class GradeStatus(_StrEnum):
+class GradeStatus(enum.StrEnum):
     """How a grade ended: ``GRADED`` (the exact map was computed and the candidate graded) or
     ``INCONCLUSIVE`` (the map's two independent counting routes disagreed; never feasible)."""
 
@@ -40,7 +31,7 @@ class GradeStatus(_StrEnum):
     INCONCLUSIVE = "inconclusive"
 
 
-class DesignStatus(_StrEnum):
+class DesignStatus(enum.StrEnum):
     """The status of a whole design (:func:`design.synthesis.driver.run_design`).
 
     ``OK``: a feasible (and, in the abscissa and joint modes, verified) design was found;
@@ -56,7 +47,7 @@ class DesignStatus(_StrEnum):
     VERIFICATION_FAILED = "verification failed"
 
 
-class WhatIfStatus(_StrEnum):
+class WhatIfStatus(enum.StrEnum):
     """The status of one what-if row: ``FEASIBLE``; ``INFEASIBLE`` (schedulable but violating a
     constraint of ``[design]``); ``UNSCHEDULABLE`` (no safe scheduled point in any pocket);
     ``INCONCLUSIVE`` (the exact map could not be decided)."""
