@@ -17,11 +17,21 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 __all__ = ["CartPendulumParameters", "linear_model", "nonlinear_dynamics", "STATE_NAMES",
-           "INPUT_NAMES"]
+           "INPUT_NAMES", "STATE_UNITS", "PARAMETER_UNITS", "PARAMETER_MEANINGS"]
 
 STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
 INPUT_NAMES = ("I1", "I2")
 STATE_UNITS = ("m", "rad", "m/s", "rad/s")
+
+#: The unit and meaning of each physical parameter (the paper's table in section II).
+PARAMETER_UNITS = {"M": "kg", "m": "kg", "l": "m", "b": "N s/m", "b0": "N", "c": "N m s/rad",
+                   "c0": "N m", "K_T1": "N m/A", "K_T2": "N m/A", "r": "m", "g": "m/s^2"}
+PARAMETER_MEANINGS = {"M": "cart mass", "m": "pendulum mass", "l": "pendulum half length",
+                      "b": "viscous friction, cart", "b0": "Coulomb friction, cart",
+                      "c": "viscous friction, hub", "c0": "Coulomb friction, hub",
+                      "K_T1": "torque constant, cart motor",
+                      "K_T2": "torque constant, hub motor", "r": "pinion radius",
+                      "g": "gravity"}
 
 
 @dataclass(frozen=True)

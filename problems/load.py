@@ -41,22 +41,13 @@ from ctcr.system import check_number as _number
 
 from .cart_pendulum import CartPendulumParameters, linear_model
 from .performance import check_performance
-from .schema import check_design_keys, check_simulation_keys
+from .readings import parse_readings
+from .schema import check_design_keys, check_section_keys, check_simulation_keys
 
 __all__ = ["Problem", "load_problem", "parse_problem", "builtin_problem", "BUILTIN"]
 
 HERE = Path(__file__).resolve().parent
 BUILTIN = {"case_i": HERE / "case_i.toml", "case_ii": HERE / "case_ii.toml"}
-
-_SECTIONS = {
-    "": {"title", "description", "system", "plant", "controller", "delays", "analysis",
-         "design", "simulation", "readings"},
-    "system": {"A0", "A", "names"},
-    "plant": {"model", "parameters", "A", "B", "state_names", "input_names"},
-    "controller": {"K", "alpha"},
-    "delays": {"kind", "lines", "names", "inherent", "sample_period"},
-    "analysis": {"box", "points"},
-}
 
 
 @dataclass(frozen=True)
@@ -244,69 +235,11 @@ class Problem:
         return replace(prob, readings={}, title=f"{self.title} [reading: {name}]")
 
 
-def _readings(doc: dict, params, lines, kind, system_names, pA, pB, K) -> dict:
-    """The ``[readings]`` table, every key checked (the field named is readings.NAME.KEY)."""
-    table = doc.get("readings", {})
-    if not isinstance(table, dict):
-        raise InputError("readings", table, "must be a table of name = { changes, why = text }")
-    if table and params is None:
-        raise InputError("readings", sorted(table), "readings change the parameters of a "
-                         "model-based plant ([plant] model = ...); this plant has none")
-    known = set(CartPendulumParameters.__dataclass_fields__)
-    out = {}
-    for name, r in table.items():
-        w = f"readings.{name}"
-        if not isinstance(r, dict):
-            raise InputError(w, r, "must be a table { PARAMETER = value, ..., why = text }")
-        why = r.get("why")
-        if not isinstance(why, str) or not why.strip():
-            raise InputError(f"{w}.why", why, "is required: a sentence saying why this reading "
-                             "is defensible")
-        changes = {}
-        for k, v in r.items():
-            if k == "why":
-                continue
-            if k == "lines":
-                if not isinstance(v, list) or not v or not all(isinstance(g, list) for g in v):
-                    raise InputError(f"{w}.lines", v, "must be a list of line-index lists, one "
-                                     "per delay (as delays.lines)")
-                try:
-                    DelaySystem.from_feedback(pA, pB, K, v, kind, names=system_names)
-                except InputError as exc:
-                    raise InputError(f"{w}.lines", v, exc.reason) from None
-                changes[k] = [[int(i) for i in g] for g in v]
-                continue
-            if k not in known:
-                raise InputError(f"{w}.{k}", v, "unknown key; a reading changes plant "
-                                 f"parameters ({', '.join(sorted(known))}) or lines, and "
-                                 "says why")
-            changes[k] = _number(v, f"{w}.{k}")
-        if not changes:
-            raise InputError(w, r, "changes nothing: give at least one parameter or lines")
-        pars = {k: v for k, v in changes.items() if k != "lines"}
-        try:
-            replace(params, **pars)             # the model's own checks (positive masses, ...)
-        except InputError as exc:
-            raise InputError(f"{w}.{exc.field.rsplit('.', 1)[-1]}", exc.value,
-                             exc.reason) from None
-        out[str(name)] = {"changes": changes, "why": why.strip()}
-    return out
-
-
-def _check_keys(table: dict, section: str):
-    allowed = _SECTIONS[section]
-    for key in table:
-        if key not in allowed:
-            where = f"{section}.{key}" if section else key
-            raise InputError(where, table[key], f"unknown key in [{section or 'top level'}]; "
-                             f"allowed: {', '.join(sorted(allowed))}")
-
-
 def _table(doc: dict, name: str) -> dict:
     t = doc.get(name, {})
     if not isinstance(t, dict):
         raise InputError(name, t, "must be a table")
-    _check_keys(t, name)
+    check_section_keys(t, name)
     return t
 
 
@@ -323,7 +256,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError("problem", source, f"is not valid TOML: {exc}") from None
-    _check_keys(doc, "")
+    check_section_keys(doc, "")
     title = doc.get("title", Path(source).stem)
     if not isinstance(title, str):
         raise InputError("title", title, "must be a string")
@@ -418,7 +351,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     box = _box(analysis, system.m)
     check_simulation_keys(simulation, model)
     check_performance(simulation, design, snames, inames, model)
-    readings = _readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
+    readings = parse_readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
     return Problem(system=system, box=box, form="feedback", plant_A=pA, plant_B=pB, K0=K0,
                    alpha=alpha, lines=tuple(tuple(int(i) for i in g) for g in lines),
                    line_kind=kind, inherent=inherent, sample_period=ts,

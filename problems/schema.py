@@ -1,4 +1,4 @@
-"""The keys of a problem file's ``[design]`` and ``[simulation]`` tables, in one place.
+"""The keys of every table of a problem file, in one place.
 
 The loader (:func:`problems.load.parse_problem`) checks every key of every table when the file is
 read, so a misspelt key anywhere (``[simulation] frictoin = false``, ``nominal = { QQ = 1 }``)
@@ -12,8 +12,20 @@ from __future__ import annotations
 
 from ctcr.errors import InputError
 
-__all__ = ["DESIGN_KEYS", "NOMINAL_KEYS", "SIMULATION_KEYS", "check_design_keys",
-           "check_simulation_keys"]
+__all__ = ["SECTION_KEYS", "DESIGN_KEYS", "NOMINAL_KEYS", "SIMULATION_KEYS", "IMPULSE_KEYS",
+           "check_section_keys", "check_design_keys", "check_simulation_keys"]
+
+#: The top level of a problem file and its plain tables (``[design]`` and ``[simulation]``
+#: have their own key sets below).
+SECTION_KEYS = {
+    "": {"title", "description", "system", "plant", "controller", "delays", "analysis",
+         "design", "simulation", "readings"},
+    "system": {"A0", "A", "names"},
+    "plant": {"model", "parameters", "A", "B", "state_names", "input_names"},
+    "controller": {"K", "alpha"},
+    "delays": {"kind", "lines", "names", "inherent", "sample_period"},
+    "analysis": {"box", "points"},
+}
 
 #: ``[design]`` and its sub-tables.
 DESIGN_KEYS = {
@@ -60,6 +72,16 @@ def _unknown(table: dict, allowed, where: str):
         if key not in allowed:
             raise InputError(f"{where}.{key}", table[key],
                              f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+
+def check_section_keys(table: dict, section: str) -> None:
+    """Every key of the top level (``section`` "") or of a plain table is known."""
+    allowed = SECTION_KEYS[section]
+    for key in table:
+        if key not in allowed:
+            where = f"{section}.{key}" if section else key
+            raise InputError(where, table[key], f"unknown key in [{section or 'top level'}]; "
+                             f"allowed: {', '.join(sorted(allowed))}")
 
 
 def check_design_keys(design: dict) -> None:

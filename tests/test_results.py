@@ -8,8 +8,8 @@ import pytest
 from design.execution.pool import CandidateStore, Executor
 from design.synthesis import grading
 from design.synthesis.grading import candidate_key, grade
-from design.synthesis.results import (DesignResult, DesignStatus, Grade, GradeStatus,
-                                      WhatIfResult, WhatIfRow, WhatIfStatus)
+from design.synthesis.results import DesignResult, DesignStatus, Grade, GradeStatus
+from design.synthesis.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 from design.synthesis.spec import parse_design
 from design.synthesis.whatif import ROW_KEYS, whatif, whatif_grid
 from problems.load import load_problem

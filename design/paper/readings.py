@@ -2,8 +2,8 @@
 
 A reading (the ``[readings]`` table of ``problems/case_i.toml`` and ``case_ii.toml``) changes
 some parameters or the delay lines of both cases. :func:`reading_inputs` computes, for the two
-problems of a reading, everything the reproduction rules (:func:`design.paper.job._reproduction`)
-read, with the main job's own stage code:
+problems of a reading, everything the reproduction rules
+(:func:`design.paper.reproduction.reproduction_rows`) read, with the main job's own stage code:
 
 - the exact CTCR maps of both cases and the verdict at every named point (stage 1);
 - the certified rightmost roots at the points whose Re s_dom a rule reads (case I: P2; case II:
@@ -119,9 +119,9 @@ def score_reading(case_i, case_ii, name: str = "") -> dict:
 
     Top level and picklable: the main job maps it over worker processes.
     """
-    from .job import _reproduction
+    from .reproduction import reproduction_rows
     inp = reading_inputs(case_i, case_ii)
-    rows = _reproduction(inp.res, inp.runs, inp.maps, inp.schedules)
+    rows = reproduction_rows(inp.res, inp.runs, inp.maps, inp.schedules)
     return {"name": name, "rows": rows, "agree": sum(1 for r in rows if r["agree"] is True),
             "total": len(rows), "numbers": _numbers(inp), "seconds": inp.seconds}
 

@@ -12,8 +12,8 @@
 from .driver import run_design
 from .grading import candidate_key, choose_best, grade
 from .nominal import NominalDesign, nominal_design
-from .results import (DesignResult, DesignStatus, Grade, GradeStatus, WhatIfResult, WhatIfRow,
-                      WhatIfStatus)
+from .results import DesignResult, DesignStatus, Grade, GradeStatus
+from .whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 from .spec import DesignSpec, parse_design
 from .whatif import parse_vary, whatif, whatif_grid
 

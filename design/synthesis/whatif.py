@@ -10,9 +10,9 @@ physical parameter of a model-based plant, e.g. ``plant.K_T2``) or ``plant.A[i,j
 points run in parallel and land in the same content-keyed store as the design sweeps: a what-if
 over gains a design already graded recomputes nothing.
 
-The result is a :class:`design.synthesis.results.WhatIfResult`: the parameter, its values, the
-problem's own value of it, the gain used at each value and one
-:class:`~design.synthesis.results.WhatIfRow` of grade summaries per value; its plain data
+The result is a :class:`~design.synthesis.whatif_results.WhatIfResult`: the parameter, its
+values, the problem's own value of it, the gain used at each value and one
+:class:`~design.synthesis.whatif_results.WhatIfRow` of grade summaries per value; its plain data
 (``to_dict()``) is what ``delaysched whatif --json`` writes. Errors name this module's own
 arguments (``name``, ``values``, ...); the command line names its ``--vary`` flag instead.
 """
@@ -28,7 +28,8 @@ import numpy as np
 from ctcr.errors import InputError
 
 from .grading import candidate_key
-from .results import Grade, GradeStatus, WhatIfResult, WhatIfRow, WhatIfStatus
+from .results import Grade, GradeStatus
+from .whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
 __all__ = ["whatif", "whatif_grid", "parse_name", "parse_vary", "ROW_KEYS", "WhatIfResult",
            "WhatIfRow"]
