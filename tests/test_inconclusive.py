@@ -7,7 +7,7 @@ import numpy as np
 from ctcr.errors import ConsistencyError
 from design.synthesis import grading
 from design.synthesis.spec import parse_design
-from design.synthesis.whatif import _row
+from design.synthesis.whatif import whatif_row
 from problems.load import load_problem
 
 
@@ -22,7 +22,7 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
     g = grading.grade(prob, prob.K, settings, "K")
     assert g.status == "inconclusive" and not g.feasible and not g.schedulable
     assert "two counting paths" in g.reason and g.violations[0].startswith("inconclusive")
-    row = _row(1.0, prob.K, g, "key")
+    row = whatif_row(1.0, prob.K, g, "key")
     assert row.status == "inconclusive" and row.scheduled_tau is None
     # ranks below every feasible candidate, like any infeasible one
     from design.synthesis.search import loss

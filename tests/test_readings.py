@@ -170,7 +170,7 @@ def test_p5_transition_is_where_the_certified_root_crosses():
 def test_upper_pocket_split_is_bracketed_by_direct_maps():
     """The bisection's bracket: below it the upper stable region is part of the inherent delays'
     pocket, above it a pocket of its own (direct maps of the file with K_T2 changed)."""
-    from design.synthesis.transitions import UPPER_BAND, _upper_state, transitions
+    from design.synthesis.transitions import UPPER_BAND, upper_state, transitions
     tr = transitions(load_problem("case_ii"), "plant.K_T2", [0.02, 0.0225], points=(),
                      extend=0)
     (t,) = tr["transitions"]
@@ -179,4 +179,4 @@ def test_upper_pocket_split_is_bracketed_by_direct_maps():
     for value, state in ((t["lo"], "merged"), (t["hi"], "separate")):
         direct = _with_kt2("case_ii", value)
         m = stability_map(direct.system, direct.box_list)
-        assert _upper_state(m, direct.inherent, UPPER_BAND)[0] == state
+        assert upper_state(m, direct.inherent, UPPER_BAND)[0] == state

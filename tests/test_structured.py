@@ -130,13 +130,13 @@ def test_two_stage_candidates_recheck(paper, two_stage):
 
 
 def test_project_keeps_box_and_constraint_tangent():
-    from design.synthesis.two_stage import _project
+    from design.synthesis.two_stage import project_step
     u = np.array([0.0, 0.5, 1.0])
     c = np.array([0.0, 1.0, 1.0])
-    d = _project(np.array([-1.0, 1.0, 1.0]), u, [c])
+    d = project_step(np.array([-1.0, 1.0, 1.0]), u, [c])
     assert d[0] == 0 and d[2] == 0                 # held at the active bounds
     assert d @ c <= 1e-12                          # no increase of the binding constraint
-    d = _project(np.array([0.0, 1.0, -1.0]), u, [])
+    d = project_step(np.array([0.0, 1.0, -1.0]), u, [])
     np.testing.assert_allclose(d, [0.0, 1.0, -1.0])
 
 

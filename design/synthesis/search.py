@@ -37,7 +37,8 @@ def loss(g: Grade) -> float:
     return 1.0 + len(g.violations) + (0 if g.schedulable else 1)
 
 
-def _evaluate(executor, problem, Ks, settings, labels) -> list[Grade]:
+def evaluate_gains(executor, problem, Ks, settings, labels) -> list[Grade]:
+    """The grades of the gains ``Ks`` through ``executor`` (content-keyed: reused if stored)."""
     tasks = [(problem, K, settings, lab) for K, lab in zip(Ks, labels)]
     keys = [candidate_key(problem, K, settings) for K in Ks]
     grades = executor.map(tasks, keys)
@@ -50,7 +51,7 @@ def alpha_search(problem, K, spec, executor) -> dict:
     settings = spec.grading_settings()
     a0, a1 = spec.alpha_range
     grid = np.linspace(a0, a1, spec.alpha_grid)
-    grades = _evaluate(executor, problem, [a * K for a in grid], settings,
+    grades = evaluate_gains(executor, problem, [a * K for a in grid], settings,
                        [f"alpha={a:.4g}" for a in grid])
     grades = [replace(g, alpha=float(a)) for g, a in zip(grades, grid)]
     losses = [loss(g) for g in grades]
@@ -61,7 +62,7 @@ def alpha_search(problem, K, spec, executor) -> dict:
         if hi - lo <= 1e-4 * max(1.0, hi):
             break
         pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
-        gs = _evaluate(executor, problem, [a * K for a in pts], settings,
+        gs = evaluate_gains(executor, problem, [a * K for a in pts], settings,
                        [f"alpha={a:.5g}" for a in pts])
         gs = [replace(g, alpha=float(a)) for g, a in zip(gs, pts)]
         grades += gs
@@ -137,7 +138,7 @@ def _evolution(problem, K, spec, executor, entries, bounds, budget, polish, min_
 
     def batch(xs):
         Ks = [_with_entries(K, entries, x) for x in xs]
-        gs = _evaluate(executor, problem, Ks, settings,
+        gs = evaluate_gains(executor, problem, Ks, settings,
                        ["K[" + ", ".join(f"{v:.4g}" for v in x) + "]" for x in xs])
         grades.extend(gs)
         return [loss(g) for g in gs]
@@ -192,7 +193,7 @@ def _two_stage_structured(problem, K, spec, executor, refine):
     ascents, maps = [], 0
 
     def grade_batch(Ks, labels):
-        return _evaluate(executor, problem, Ks, settings, labels)
+        return evaluate_gains(executor, problem, Ks, settings, labels)
 
     for q, g0 in enumerate(seeds):
         share = left // (len(seeds) - q)
@@ -227,7 +228,7 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
         r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
         result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far.key}
         if r.K is not None and not np.allclose(r.K, best_so_far.K):
-            g = _evaluate(executor, problem, [r.K], settings, ["casadi refinement"])[0]
+            g = evaluate_gains(executor, problem, [r.K], settings, ["casadi refinement"])[0]
             grades.append(replace(g, casadi=True))
     best = choose_best(grades, spec.choose)
     result.update({"candidates": grades, "best": best, "evaluations": len(grades),
@@ -241,7 +242,7 @@ def _gradient_structured(problem, K, spec, executor, refine):
     settings = spec.grading_settings()
 
     def grade_batch(Ks, labels):
-        return _evaluate(executor, problem, Ks, settings, labels)
+        return evaluate_gains(executor, problem, Ks, settings, labels)
 
     r = gradient_structured_search(problem, K, spec.entries, spec.bounds, grade_batch,
                                    starts=spec.starts, seed=spec.seed, grade_budget=spec.budget)

@@ -43,7 +43,7 @@ def _variant(problem, kind, entry, value):
     return prob.with_gain(K, 1.0)
 
 
-def _upper_state(m, inherent, band):
+def upper_state(m, inherent, band):
     """'separate', 'merged' or 'absent' (see the module docstring) and the upper pocket's area."""
     import shapely
     pt = shapely.Point(*inherent)
@@ -75,7 +75,7 @@ def _evaluate(problem, kind, entry, value, points, upper_band) -> dict:
     inh = tuple(prob.inherent)
     own = [shapely.Polygon(p.polygon, [np.asarray(h) for h in p.holes])
            .covers(shapely.Point(*inh)) for p in m.pockets]
-    state, upper_area = _upper_state(m, inh, upper_band)
+    state, upper_area = upper_state(m, inh, upper_band)
     row.update(pockets=len(m.pockets), stable_area=float(m.stable_area),
                pocket_areas=[float(p.area) for p in m.pockets],
                inherent_pocket_area=float(sum(p.area for p, o in zip(m.pockets, own) if o)),

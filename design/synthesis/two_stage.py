@@ -102,7 +102,7 @@ def _names(g) -> list:
     return out
 
 
-def _project(d, u, normals, tol=1e-12):
+def project_step(d, u, normals, tol=1e-12):
     """Gradient projection: ``d`` without its components out of the unit box at active bounds
     and along the normals it would increase (Rosen 1960); repeated until the active set holds."""
     d = np.array(d, float)
@@ -194,7 +194,7 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
         a_map, g, info = area_and_gradient(problem, _with_entries(K, entries, to_x(u)),
                                            entries, params)
         maps += 1
-        d = _project(np.asarray(g, float) * span, u, list(normals.values()))
+        d = project_step(np.asarray(g, float) * span, u, list(normals.values()))
         if np.linalg.norm(d) < _PGTOL:
             stopped = _optimum_reason(u, normals, entries)
             break

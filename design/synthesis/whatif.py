@@ -226,7 +226,8 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
-def _row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
+def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
+    """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
     tr = g.tracking or {}
     if g.status is GradeStatus.INCONCLUSIVE:
         status = WhatIfStatus.INCONCLUSIVE   # the map's two counting routes disagreed
@@ -379,5 +380,5 @@ def _grade_all(problem, changes, values, name, executor, settings):
         keys.append(candidate_key(prob, K, st))
     grades = executor.map(tasks, keys)
     for (prob, K), v, g, k in zip(variants, values, grades, keys):
-        out.append((_row(v, K, g, k, _points(prob, K)), settings_used))
+        out.append((whatif_row(v, K, g, k, _points(prob, K)), settings_used))
     return out

@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
 from design.execution.pool import CandidateStore, Executor
-from design.synthesis.search import _evaluate, structured_search
+from design.synthesis.search import evaluate_gains, structured_search
 from design.synthesis.spec import parse_design
 from design.synthesis.structured import default_bounds
 from design.synthesis.two_stage import multistart_study
@@ -99,7 +99,7 @@ def main():
         t0 = time.perf_counter()
         st = multistart_study(
             prob, prob.K, spec.entries, bounds,
-            lambda Ks, labels: _evaluate(ex, prob, Ks, settings, labels), spec.constraints,
+            lambda Ks, labels: evaluate_gains(ex, prob, Ks, settings, labels), spec.constraints,
             starts=starts, seed=spec.seed, per_start_budget=per_start, workers=ex.workers)
         t_st = time.perf_counter() - t0
     print(f"\nmultistart study: {len(st['starts'])} starts in the default bounds "
