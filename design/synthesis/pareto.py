@@ -112,8 +112,9 @@ def pareto_front(
         Radii of the trust ball in units of the bound half-widths ``w``.
     bounds : list of (lo, hi), optional
         Default: :func:`design.synthesis.abscissa.default_bounds` with ``spread``.
-    extra : sequence of (label, K) or (label, K, RootsResult)
-        Further gains to grade and include (they need not satisfy any ball); the roots, when
+    extra : sequence of tuple
+        Further gains to grade and include, ``(label, K)`` or ``(label, K, roots)`` with a
+        :class:`ctcr.roots.RootsResult` (they need not satisfy any ball); the roots, when
         given, seed the certification (needed at nearly tied rightmost roots).
     bound_x : float, optional
         The RMS cart-error bound (m) to mark and to meet.
