@@ -34,8 +34,27 @@ from .sensitivity import (
 from .stability_map import stability_map
 from .system import DelaySystem
 
-__all__ = ["DelaySystem", "stability_map", "rightmost_roots", "point_stability", "dominant_map",
-           "InputError", "ConsistencyError", "DelayMap", "PointVerdict", "Verdict",
-           "RootsResult", "RootsStatus"]
-__all__ += ["AbscissaGradient", "AreaGradient", "RootSensitivity", "abscissa_gradient",
-            "area_gradient", "gain_derivatives", "root_sensitivities", "root_sensitivity"]
+__all__ = [
+    "DelaySystem",
+    "stability_map",
+    "rightmost_roots",
+    "point_stability",
+    "dominant_map",
+    "InputError",
+    "ConsistencyError",
+    "DelayMap",
+    "PointVerdict",
+    "Verdict",
+    "RootsResult",
+    "RootsStatus",
+]
+__all__ += [
+    "AbscissaGradient",
+    "AreaGradient",
+    "RootSensitivity",
+    "abscissa_gradient",
+    "area_gradient",
+    "gain_derivatives",
+    "root_sensitivities",
+    "root_sensitivity",
+]

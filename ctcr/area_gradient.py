@@ -133,16 +133,16 @@ def _nearest_brute(pts, ta, tb, chunk=128):
     par = np.empty(len(pts))
     dist = np.empty(len(pts))
     for c0 in range(0, len(pts), chunk):
-        P = pts[c0:c0 + chunk]
+        P = pts[c0 : c0 + chunk]
         rel = P[:, None, :] - ta[None, :, :]
         t = np.clip(np.einsum("gsk,sk->gs", rel, d) / dd, 0.0, 1.0)
         off = rel - t[:, :, None] * d[None, :, :]
         r = np.einsum("gsk,gsk->gs", off, off)
         j = np.argmin(r, axis=1)
         g = np.arange(len(P))
-        idx[c0:c0 + chunk] = j
-        par[c0:c0 + chunk] = t[g, j]
-        dist[c0:c0 + chunk] = np.sqrt(r[g, j])
+        idx[c0 : c0 + chunk] = j
+        par[c0 : c0 + chunk] = t[g, j]
+        dist[c0 : c0 + chunk] = np.sqrt(r[g, j])
     return idx, par, dist
 
 
@@ -155,6 +155,7 @@ def _nearest_chords(pts, ta, tb, k: int = 16):
     sample is farther than that; the few points for which it is not are searched exhaustively.
     """
     from scipy.spatial import cKDTree
+
     S = len(ta)
     if S <= 4 * k:
         return _nearest_brute(pts, ta, tb)
@@ -218,8 +219,10 @@ class _Corners:
         j, t, dist = _nearest_chords(X, seg.ta, seg.tb)
         if np.any(dist > max(1e3 * self.tol, slack)):
             i = int(np.argmax(dist))
-            raise ConsistencyError(f"a pocket edge at tau = {X[i].tolist()} lies neither on the "
-                                   f"box nor on a curve of the map (distance {dist[i]:.3g})")
+            raise ConsistencyError(
+                f"a pocket edge at tau = {X[i].tolist()} lies neither on the "
+                f"box nor on a curve of the map (distance {dist[i]:.3g})"
+            )
         w = seg.wa[j] + t * (seg.wb[j] - seg.wa[j])
         return (w, j) if chords else w
 
@@ -237,7 +240,7 @@ class _Corners:
         box = _box_edges(V, nxt, lo, hi, self.tol)
         moved, self.shift = 0, getattr(self, "shift", 0.0)
         prev = np.roll(V, 1, axis=0)
-        box_in = np.roll(box, 1)                    # the edge arriving at vertex i
+        box_in = np.roll(box, 1)  # the edge arriving at vertex i
         # a point just inside each curve edge picks that edge's curve (and frequency)
         w_in, j_in = np.zeros(R), np.zeros(R, int)
         w_out, j_out = np.zeros(R), np.zeros(R, int)
@@ -250,10 +253,13 @@ class _Corners:
             if box_in[i] and box[i]:
                 continue
             if box_in[i] != box[i]:
-                k_sides = [k for k in range(2)
-                           if min(abs(V[i, k] - lo[k]), abs(V[i, k] - hi[k])) <= self.tol]
+                k_sides = [
+                    k
+                    for k in range(2)
+                    if min(abs(V[i, k] - lo[k]), abs(V[i, k] - hi[k])) <= self.tol
+                ]
                 if len(k_sides) != 1:
-                    continue               # a box corner on a curve: nothing to slide along
+                    continue  # a box corner on a curve: nothing to slide along
                 new = self._slide(V[i], 1 - k_sides[0], w_out[i] if box_in[i] else w_in[i])
             elif self._different((j_in[i], j_out[i]), (w_in[i], w_out[i])):
                 new = self._cross(V[i], w_in[i], w_out[i])
@@ -284,8 +290,10 @@ class _Corners:
             if abs(s[0].real) <= _PROJ_TOL * (1.0 + abs(s[0])):
                 return tau
             tau[o] -= s[0].real / d_tau[0, o].real
-        raise ConsistencyError(f"the curve of omega ~ {omega:.6g} could not be followed to the "
-                               f"box side near tau = {tau.tolist()}")
+        raise ConsistencyError(
+            f"the curve of omega ~ {omega:.6g} could not be followed to the "
+            f"box side near tau = {tau.tolist()}"
+        )
 
     def _cross(self, tau, w1, w2):
         """The crossing point, near tau, of the curves of frequencies ~w1 and ~w2."""
@@ -293,8 +301,11 @@ class _Corners:
         s = np.array([1j * w1, 1j * w2])
         for _ in range(_PROJ_MAXIT):
             s, ok, d_tau = self.track(np.vstack([tau, tau]), s)
-            if not ok.all() or abs(s[0].imag - w1) > _OMEGA_TOL * (1 + w1) \
-                    or abs(s[1].imag - w2) > _OMEGA_TOL * (1 + w2):
+            if (
+                not ok.all()
+                or abs(s[0].imag - w1) > _OMEGA_TOL * (1 + w1)
+                or abs(s[1].imag - w2) > _OMEGA_TOL * (1 + w2)
+            ):
                 break
             if np.all(np.abs(s.real) <= _PROJ_TOL * (1.0 + np.abs(s))):
                 return tau
@@ -303,8 +314,10 @@ class _Corners:
                 tau = tau - np.linalg.solve(J, s.real)
             except np.linalg.LinAlgError:
                 break
-        raise ConsistencyError(f"the crossing of the curves of omega ~ {w1:.6g} and {w2:.6g} "
-                               f"could not be located near tau = {tau.tolist()}")
+        raise ConsistencyError(
+            f"the crossing of the curves of omega ~ {w1:.6g} and {w2:.6g} "
+            f"could not be located near tau = {tau.tolist()}"
+        )
 
 
 def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient:
@@ -355,8 +368,18 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
     if smap.zero_root:
         notes.append("a root at s = 0 for every delay: there is no stable area to differentiate")
     if npk == 0:
-        return AreaGradient(float(smap.stable_area), np.zeros(P), np.zeros((0, P)), 0, 0.0, 0.0,
-                            0, 0.0, 0, tuple(notes))
+        return AreaGradient(
+            float(smap.stable_area),
+            np.zeros(P),
+            np.zeros((0, P)),
+            0,
+            0.0,
+            0.0,
+            0,
+            0.0,
+            0,
+            tuple(notes),
+        )
     lo, hi = np.asarray(smap.lo, float), np.asarray(smap.hi, float)
     diag = float(np.hypot(*(hi - lo)))
     tol = _ON_TOL * max(diag, 1e-12)
@@ -392,8 +415,18 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
             owner.append(np.full(len(a), ip))
     if not pts:
         notes.append("the pockets are bounded by the box only: their area does not change")
-        return AreaGradient(float(smap.stable_area), np.zeros(P), np.zeros((npk, P)), 0, 0.0, 0.0,
-                            0, 0.0, 0, tuple(notes))
+        return AreaGradient(
+            float(smap.stable_area),
+            np.zeros(P),
+            np.zeros((npk, P)),
+            0,
+            0.0,
+            0.0,
+            0,
+            0.0,
+            0,
+            tuple(notes),
+        )
     X = np.vstack(pts)
     W = np.concatenate(wts)
     Nn = np.vstack(nrm)
@@ -419,23 +452,35 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
     bad = ~ok | ~done | wrong
     if np.any(bad):
         i = int(np.nonzero(bad)[0][0])
-        raise ConsistencyError(f"{int(bad.sum())} boundary point(s) could not be projected onto "
-                               f"their crossing curve (first at tau = {X[i].tolist()}, omega "
-                               f"~ {omega0[i]:.6g}, root {complex(s[i]):.6g})")
+        raise ConsistencyError(
+            f"{int(bad.sum())} boundary point(s) could not be projected onto "
+            f"their crossing curve (first at tau = {X[i].tolist()}, omega "
+            f"~ {omega0[i]:.6g}, root {complex(s[i]):.6g})"
+        )
     tau = X + delta[:, None] * Nn
     d_par, d_tau, _, _, _ = _sensitivities(A0, Astack, tau, s, params)
     slope = np.einsum("ck,ck->c", d_tau.real, Nn)
     mismatch = int(np.sum(slope <= 0))
     if mismatch:
-        notes.append(f"{mismatch} boundary point(s) where the root does not cross outwards "
-                     f"to the right (tangency or a poorly resolved chord)")
-    flux = -d_par.real / slope[:, None] * W[:, None]            # (c, P)
+        notes.append(
+            f"{mismatch} boundary point(s) where the root does not cross outwards "
+            f"to the right (tangency or a poorly resolved chord)"
+        )
+    flux = -d_par.real / slope[:, None] * W[:, None]  # (c, P)
     per = np.zeros((npk, P))
     np.add.at(per, own, flux)
     grad = per.sum(axis=0)
     grad.setflags(write=False)
     per.setflags(write=False)
-    return AreaGradient(float(smap.stable_area), grad, per, moved,
-                        dA_corners + float(np.sum(delta * W)),
-                        float(np.sum(W)), len(X), float(np.max(np.abs(delta))), mismatch,
-                        tuple(notes))
+    return AreaGradient(
+        float(smap.stable_area),
+        grad,
+        per,
+        moved,
+        dA_corners + float(np.sum(delta * W)),
+        float(np.sum(W)),
+        len(X),
+        float(np.max(np.abs(delta))),
+        mismatch,
+        tuple(notes),
+    )

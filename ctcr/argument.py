@@ -51,7 +51,7 @@ def _balanced_norms(A0, mats):
         scl = np.ones(A0.shape[0])
     scl = np.where(np.isfinite(scl) & (scl > 0), scl, 1.0)
 
-    def nrm(M):                      # D^-1 M D with D = diag(scl)
+    def nrm(M):  # D^-1 M D with D = diag(scl)
         return float(np.linalg.norm(M * scl[None, :] / scl[:, None], 2))
 
     plain = [float(np.linalg.norm(A0, 2))] + [float(np.linalg.norm(Ak, 2)) for Ak in mats]
@@ -148,8 +148,9 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000, hin
         # the gap): the rate sees a root passing close to the line even when the samples on
         # either side happen to differ by almost a full turn
         gaps = w[1:] - w[:-1]
-        bad = (np.abs(d) > np.pi / 4) | (np.maximum(np.abs(rt[1:].real), np.abs(rt[:-1].real))
-                                         * gaps > np.pi / 4)
+        bad = (np.abs(d) > np.pi / 4) | (
+            np.maximum(np.abs(rt[1:].real), np.abs(rt[:-1].real)) * gaps > np.pi / 4
+        )
         # ... or where the logarithmic derivative f'/f changed by more than pi/4 over the gap.
         # A zero of multiplicity m at distance d from the line, between two samples g1, g2 >> d
         # from its frequency, turns the phase by about m pi: for even m a whole number of turns
@@ -163,7 +164,7 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000, hin
             break
         idx = np.nonzero(bad)[0]
         if np.any(gaps[idx] <= 1e-13 * W):
-            return None                     # a root on (or within rounding of) the line
+            return None  # a root on (or within rounding of) the line
         mid = 0.5 * (w[idx] + w[idx + 1])
         pm, lm, rm = phase(mid)
         w = np.insert(w, idx + 1, mid)
@@ -175,7 +176,7 @@ def count_right_of(A0, mats, taus, sigma: float, max_samples: int = 400_000, hin
     else:
         return None
     if not np.all(np.isfinite(la)):
-        return None                        # det exactly zero on the line
+        return None  # det exactly zero on the line
     total = float(np.sum(np.angle(ph[1:] / ph[:-1])))
     sW = sigma + 1j * W
     D, _ = delta_batch(A0, Astack, taus, np.array([sW]))

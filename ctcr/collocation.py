@@ -19,10 +19,26 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["AXIS_TOL", "DUPLICATE_TOL", "EXP_MAX", "NEWTON_MAXIT", "RESIDUAL_TOL", "STEP_TOL",
-           "active_terms", "collocation_candidates", "cut_below", "delta_batch", "expand_pairs",
-           "newton_roots", "relative_residuals", "residual_ok", "select_rightmost",
-           "solve_batched", "spectral_norms", "upper_unique"]
+__all__ = [
+    "AXIS_TOL",
+    "DUPLICATE_TOL",
+    "EXP_MAX",
+    "NEWTON_MAXIT",
+    "RESIDUAL_TOL",
+    "STEP_TOL",
+    "active_terms",
+    "collocation_candidates",
+    "cut_below",
+    "delta_batch",
+    "expand_pairs",
+    "newton_roots",
+    "relative_residuals",
+    "residual_ok",
+    "select_rightmost",
+    "solve_batched",
+    "spectral_norms",
+    "upper_unique",
+]
 
 # A polished root is accepted when the smallest singular value of Delta(s), relative to the size
 # of its terms, is at most this. That quotient is the relative backward error of s (Tisseur,
@@ -98,8 +114,9 @@ def spectral_norms(A0, mats):
     if val is None:
         if len(_NORMS) > 256:
             _NORMS.clear()
-        val = _NORMS[key] = np.array([np.linalg.norm(A0, 2)] +
-                                     [np.linalg.norm(np.asarray(Ak, float), 2) for Ak in mats])
+        val = _NORMS[key] = np.array(
+            [np.linalg.norm(A0, 2)] + [np.linalg.norm(np.asarray(Ak, float), 2) for Ak in mats]
+        )
     return val
 
 
@@ -139,7 +156,7 @@ def residual_ok(A0, mats, taus, s):
     Astack = np.array(mats, dtype=float).reshape(len(mats), *A0.shape)
     D, _ = delta_batch(A0, Astack, taus, s)
     n = A0.shape[0]
-    b = np.exp(1j * np.arange(1, n + 1))[:, None]             # fixed, generic direction
+    b = np.exp(1j * np.arange(1, n + 1))[:, None]  # fixed, generic direction
     with np.errstate(all="ignore"):
         # an exactly singular Delta(s) gives v = inf, bound 0: s is an exact root
         v = solve_batched(D, np.broadcast_to(b, (s.size, n, 1)).astype(complex))[:, :, 0]
@@ -205,8 +222,11 @@ def solve_batched(D, B):
         return np.linalg.solve(D, B)
     except np.linalg.LinAlgError:
         pass
-    out = np.full(np.broadcast_shapes(D.shape[:-2], B.shape[:-2]) + B.shape[-2:], np.inf,
-                  dtype=np.result_type(D, B))
+    out = np.full(
+        np.broadcast_shapes(D.shape[:-2], B.shape[:-2]) + B.shape[-2:],
+        np.inf,
+        dtype=np.result_type(D, B),
+    )
     with np.errstate(all="ignore"):
         regular = np.linalg.det(D) != 0
     try:
@@ -291,5 +311,6 @@ def collocation_candidates(ev, N: int, tmax: float, count: int):
     inside = up_ev[np.abs(up_ev) <= N / tmax]
     outside = up_ev[np.abs(up_ev) > N / tmax]
     k_in = min(inside.size, 2 * count + 8)
-    return np.concatenate([inside[np.argsort(-inside.real)[:k_in]],
-                           outside[np.argsort(-outside.real)[:4]]])
+    return np.concatenate(
+        [inside[np.argsort(-inside.real)[:k_in]], outside[np.argsort(-outside.real)[:4]]]
+    )

@@ -31,8 +31,19 @@ import numpy as np
 from .errors import InputError
 from .system import DelaySystem
 
-__all__ = ["Cost", "Limits", "CostError", "frequency_bound", "roots_cost", "roots_cap",
-           "collocation_size", "kernel_cost", "offspring_cost", "map_cost", "axis_crossings"]
+__all__ = [
+    "Cost",
+    "Limits",
+    "CostError",
+    "frequency_bound",
+    "roots_cost",
+    "roots_cap",
+    "collocation_size",
+    "kernel_cost",
+    "offspring_cost",
+    "map_cost",
+    "axis_crossings",
+]
 
 # s / n^3 of numpy.linalg.eigvals on a real n x n matrix (measured 0.9e-9 .. 1.8e-9 for
 # n = 400 .. 1200, one thread), of a complex eigvals (5e-9 .. 7e-9) and of a complex generalised
@@ -98,8 +109,9 @@ class Limits:
     bytes: float | None = None
 
     def fits(self, cost: Cost) -> bool:
-        return ((self.seconds is None or cost.seconds <= self.seconds)
-                and (self.bytes is None or cost.bytes <= self.bytes))
+        return (self.seconds is None or cost.seconds <= self.seconds) and (
+            self.bytes is None or cost.bytes <= self.bytes
+        )
 
     def check(self, cost: Cost, field: str, value, advice: str) -> Cost:
         """``cost`` if it fits, else a :class:`CostError` naming ``field`` and what to change."""
@@ -110,8 +122,12 @@ class Limits:
             over.append(f"the time bound {_secs(self.seconds)}")
         if self.bytes is not None and cost.bytes > self.bytes:
             over.append(f"the memory bound {_bytes(self.bytes)}")
-        raise CostError(field, value, f"would need {cost.describe()}, beyond "
-                        f"{' and '.join(over)}; {advice}", cost)
+        raise CostError(
+            field,
+            value,
+            f"would need {cost.describe()}, beyond {' and '.join(over)}; {advice}",
+            cost,
+        )
 
 
 class CostError(InputError):
@@ -201,13 +217,18 @@ def roots_cost(n: int, calls: int = 1) -> Cost:
     count of roots asked for until the cut is left of the axis).
     """
     rows = _roots_rows(n)
-    t = [EIG_REAL * r ** 3 for r in rows]
-    return Cost(sum(t[:2]) * calls, BASE_BYTES + COPIES * F8 * rows[-1] ** 2,
-                f"collocation eigenproblems of up to {rows[-1]} rows", sum(t) * calls)
+    t = [EIG_REAL * r**3 for r in rows]
+    return Cost(
+        sum(t[:2]) * calls,
+        BASE_BYTES + COPIES * F8 * rows[-1] ** 2,
+        f"collocation eigenproblems of up to {rows[-1]} rows",
+        sum(t) * calls,
+    )
 
 
 def _line_size(A: np.ndarray) -> tuple:
     from .pencil import numerical_rank
+
     n = A.shape[0]
     r = numerical_rank(A)
     return (2 * n * max(r, 1), "low-rank") if r < n else (2 * n * n, "Kronecker")
@@ -217,13 +238,16 @@ def kernel_cost(system: DelaySystem) -> Cost:
     """The line eigenproblems of the kernel (two delays) or of the crossings (one delay)."""
     sizes = [_line_size(np.asarray(Ak, float)) for Ak in system.A]
     d, route = max(sizes)
-    if route == "Kronecker":        # complex generalised (QZ) on a 2 n^2 pencil
-        per, mem = QZ_COMPLEX * d ** 3, 2 * COPIES * C16 * d ** 2
-    else:                           # complex standard eigenproblem of size 2 n r
-        per, mem = EIG_COMPLEX * d ** 3, COPIES * C16 * d ** 2
+    if route == "Kronecker":  # complex generalised (QZ) on a 2 n^2 pencil
+        per, mem = QZ_COMPLEX * d**3, 2 * COPIES * C16 * d**2
+    else:  # complex standard eigenproblem of size 2 n r
+        per, mem = EIG_COMPLEX * d**3, COPIES * C16 * d**2
     lines = KERNEL_LINES if system.m == 2 else 1
-    return Cost(lines * (per + LINE_OVERHEAD), BASE_BYTES + mem,
-                f"{lines} {route} line eigenproblem(s) of size {d}")
+    return Cost(
+        lines * (per + LINE_OVERHEAD),
+        BASE_BYTES + mem,
+        f"{lines} {route} line eigenproblem(s) of size {d}",
+    )
 
 
 def axis_crossings(system: DelaySystem, hi, omega=None) -> tuple:
@@ -239,6 +263,7 @@ def axis_crossings(system: DelaySystem, hi, omega=None) -> tuple:
     with np.errstate(over="ignore", invalid="ignore"):
         if kernel_cost(system).seconds / KERNEL_LINES * system.m < 1.0:
             from .single import kernel_crossings
+
             total, top = 0.0, 0.0
             for k in range(system.m):
                 rest = system.A0 + sum(A for j, A in enumerate(system.A) if j != k)
@@ -263,7 +288,7 @@ def offspring_cost(omegas, hi, faces: bool = True) -> Cost:
     if not copies <= MAX_COPIES:
         secs = np.inf
     elif faces:
-        secs = FACE_SECONDS * copies ** FACE_EXPONENT
+        secs = FACE_SECONDS * copies**FACE_EXPONENT
     else:
         secs = COPY_SECONDS * copies
     return Cost(secs, BASE_BYTES + COPY_BYTES * copies, f"~{copies:.3g} curve copies in the box")
@@ -283,8 +308,11 @@ def map_cost(system: DelaySystem, hi, omegas=None, faces: bool = True) -> Cost:
     c = kernel_cost(system)
     wb = frequency_bound(system)
     nax, top = axis_crossings(system, hi, wb)
-    c = c + Cost(AXIS_SECONDS * nax ** 2 if nax <= MAX_AXIS_CROSSINGS else np.inf,
-                 BASE_BYTES + 200 * nax, f"~{nax:.3g} crossings along the delay axes")
+    c = c + Cost(
+        AXIS_SECONDS * nax**2 if nax <= MAX_AXIS_CROSSINGS else np.inf,
+        BASE_BYTES + 200 * nax,
+        f"~{nax:.3g} crossings along the delay axes",
+    )
     if system.m == 2 and omegas is not None:
         c = c + offspring_cost(omegas, hi, faces)
     elif system.m == 2 and top:
@@ -301,8 +329,10 @@ def map_check(system: DelaySystem, box, field: str, limits: Limits):
     (``stability_map(..., cost_check=...)``) and raises :class:`CostError` naming ``field``.
     """
     hi = np.array([float(b[1]) for b in box])
-    advice = (f"a smaller {field}, fewer states or delayed matrices of low rank, or a larger "
-              f"time or memory bound")
+    advice = (
+        f"a smaller {field}, fewer states or delayed matrices of low rank, or a larger "
+        f"time or memory bound"
+    )
     limits.check(map_cost(system, hi), field, box, advice)
 
     def check(omegas, box_hi):

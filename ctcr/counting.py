@@ -30,13 +30,13 @@ TWO_PI = 2.0 * np.pi
 class Segments:
     """All chords of all delay curves, flattened for vectorised queries."""
 
-    ta: np.ndarray    # (S, 2) start points
-    tb: np.ndarray    # (S, 2) end points
+    ta: np.ndarray  # (S, 2) start points
+    tb: np.ndarray  # (S, 2) end points
     nua: np.ndarray
     nub: np.ndarray
     wa: np.ndarray
     wb: np.ndarray
-    jk: np.ndarray    # (S, 2) integer shifts
+    jk: np.ndarray  # (S, 2) integer shifts
     mult: np.ndarray  # (S,) roots on the axis along the chord's curve
     fixed: np.ndarray  # (S,) count change decided for the whole curve (NaN: from the tendency)
     undecided: np.ndarray  # (S,) bool: the curve's crossing effect is undecided
@@ -70,9 +70,9 @@ def segments_of(curves) -> Segments:
 class LineCrossings:
     """Crossings of the line tau_c = p: positions along the other delay, omega, ds/dtau."""
 
-    position: np.ndarray   # tau_other at each crossing, sorted
+    position: np.ndarray  # tau_other at each crossing, sorted
     omega: np.ndarray
-    ds: np.ndarray         # (C, 2)
+    ds: np.ndarray  # (C, 2)
     converged: bool
     # (C,) count change crossing in the direction of travel; NaN: undecided
     change: np.ndarray = None
@@ -117,12 +117,16 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
         d2 = (-F2 * j11 + F1 * j2[:, 0]) / det
         nu = nu + np.column_stack([d1, d2])
         target = 1j * lam.imag
-        if (np.all(np.abs(F1) <= 1e-13 * scale)
-                and np.all(np.abs(F2) <= 1e-13 * (1 + TWO_PI * np.abs(J[:, c])))):
+        if np.all(np.abs(F1) <= 1e-13 * scale) and np.all(
+            np.abs(F2) <= 1e-13 * (1 + TWO_PI * np.abs(J[:, c]))
+        ):
             break
     lam, a = branch_data(A0, A, nu, target)
-    bad = ~((np.abs(lam.real) <= 1e-10 * scale) & (lam.imag > 0) &
-            (np.abs(nu[:, c] + TWO_PI * J[:, c] - p * lam.imag) <= 1e-9 * (1 + np.abs(J[:, c]))))
+    bad = ~(
+        (np.abs(lam.real) <= 1e-10 * scale)
+        & (lam.imag > 0)
+        & (np.abs(nu[:, c] + TWO_PI * J[:, c] - p * lam.imag) <= 1e-9 * (1 + np.abs(J[:, c])))
+    )
     # Each crossing must stay on its own chord: near a fold of the curve (the line passes close
     # to a turning point) the chords on either side of the tip both cross the line, and Newton
     # from both may converge to the same crossing, losing the other. A result farther from the

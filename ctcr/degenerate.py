@@ -69,8 +69,11 @@ def curve_crossings(curves, lo, hi, rel: float = 1e-6) -> list:
             continue
         inter = lines[i].intersection(lines[j])
         for g in shapely.get_parts(inter):
-            pts = np.asarray(g.coords) if g.geom_type == "Point" else np.asarray(
-                g.representative_point().coords)
+            pts = (
+                np.asarray(g.coords)
+                if g.geom_type == "Point"
+                else np.asarray(g.representative_point().coords)
+            )
             for p in pts:
                 if np.any(p < lo - 1e-12) or np.any(p > hi + 1e-12):
                     continue
@@ -86,9 +89,9 @@ def direction_changes(curves, lo, hi) -> list:
     out = []
     for c in curves:
         if len(c.tau) < 3 or not np.isnan(getattr(c, "fixed_change", np.nan)):
-            continue                          # too short, or a straight line decided as a whole
-        R = root_tendency(c.tau, c.omega, c.a).real          # (P, 2) Re ds/dtau
-        t = np.gradient(c.tau, axis=0)                      # tangent at the vertices
+            continue  # too short, or a straight line decided as a whole
+        R = root_tendency(c.tau, c.omega, c.a).real  # (P, 2) Re ds/dtau
+        t = np.gradient(c.tau, axis=0)  # tangent at the vertices
         n = np.column_stack([-t[:, 1], t[:, 0]])
         d = np.sum(R * n, axis=1) / np.maximum(np.linalg.norm(n, axis=1), 1e-300)
         scale = np.maximum(np.linalg.norm(R, axis=1), 1e-300)
@@ -98,7 +101,11 @@ def direction_changes(curves, lo, hi) -> list:
             u = s[i] / (s[i] - s[i + 1])
             p = c.tau[i] + u * (c.tau[i + 1] - c.tau[i])
             if np.all(p >= lo) and np.all(p <= hi):
-                out.append((tuple(float(x) for x in p),
-                            float(c.omega[i] + u * (c.omega[i + 1] - c.omega[i]))))
+                out.append(
+                    (
+                        tuple(float(x) for x in p),
+                        float(c.omega[i] + u * (c.omega[i + 1] - c.omega[i])),
+                    )
+                )
     out.sort()
     return out

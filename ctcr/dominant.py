@@ -171,22 +171,35 @@ class DominantMap:
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready); NaN entries (no root computed) become None."""
+
         def arr(a):
             a = np.asarray(a)
             if a.dtype.kind == "f":
                 return [[None if not np.isfinite(x) else float(x) for x in row] for row in a]
             return a.tolist()
-        return {"tau1": self.tau1.tolist(), "tau2": self.tau2.tolist(), "real": arr(self.real),
-                "imag": arr(self.imag), "unstable_roots": arr(self.unstable_roots),
-                "boundary": arr(self.boundary), "full": arr(self.full),
-                "certified": arr(self.certified), "N": int(self.N), "track": int(self.track),
-                "stats": dict(self.stats), "notes": list(self.notes)}
+
+        return {
+            "tau1": self.tau1.tolist(),
+            "tau2": self.tau2.tolist(),
+            "real": arr(self.real),
+            "imag": arr(self.imag),
+            "unstable_roots": arr(self.unstable_roots),
+            "boundary": arr(self.boundary),
+            "full": arr(self.full),
+            "certified": arr(self.certified),
+            "N": int(self.N),
+            "track": int(self.track),
+            "stats": dict(self.stats),
+            "notes": list(self.notes),
+        }
 
     def __repr__(self) -> str:
         with np.errstate(all="ignore"):
             lo = float(np.nanmin(self.real)) if np.isfinite(self.real).any() else float("nan")
-        return (f"DominantMap({self.tau1.size} x {self.tau2.size} grid, min Re s_dom {lo:.4g} "
-                f"1/s, {int(self.full.sum())} certified computations)")
+        return (
+            f"DominantMap({self.tau1.size} x {self.tau2.size} grid, min Re s_dom {lo:.4g} "
+            f"1/s, {int(self.full.sum())} certified computations)"
+        )
 
 
 def ctcr_grid_counts(stab, tau1, tau2):
@@ -196,6 +209,7 @@ def ctcr_grid_counts(stab, tau1, tau2):
     tau1), but with the crossings of each line tau2 = const found once for all its points.
     """
     from .stability_map import BOUNDARY_TOL
+
     tau1 = np.asarray(tau1, float)
     sysm = stab.system
     sc = sysm.scale()
@@ -221,9 +235,18 @@ def ctcr_grid_counts(stab, tau1, tau2):
     return counts, bnd
 
 
-def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=None,
-                 speed_factor: float = 4.0, strict: bool = False,
-                 lattice: int | None = None, workers: int | None = None) -> DominantMap:
+def dominant_map(
+    system: DelaySystem,
+    tau1,
+    tau2,
+    *,
+    track: int = 4,
+    stability=None,
+    speed_factor: float = 4.0,
+    strict: bool = False,
+    lattice: int | None = None,
+    workers: int | None = None,
+) -> DominantMap:
     """The rightmost root at every point of the grid ``tau1 x tau2`` (two delays).
 
     See the module docstring for the scheme and for exactly what it guarantees.
@@ -270,20 +293,34 @@ def dominant_map(system: DelaySystem, tau1, tau2, *, track: int = 4, stability=N
             raise InputError(name, t, "must be finite, non-negative and increasing")
     if isinstance(track, bool) or not isinstance(track, (int, np.integer)) or track < 1:
         raise InputError("track", track, "must be an integer >= 1")
-    if lattice is not None and (isinstance(lattice, bool) or
-                                not isinstance(lattice, (int, np.integer)) or lattice < 1):
+    if lattice is not None and (
+        isinstance(lattice, bool) or not isinstance(lattice, (int, np.integer)) or lattice < 1
+    ):
         raise InputError("lattice", lattice, "must be an integer >= 1")
     if stability is None:
         from .stability_map import stability_map
+
         stability = stability_map(system, [[0.0, max(t1[-1], 1e-6)], [0.0, max(t2[-1], 1e-6)]])
     counts, bnd = ctcr_grid_counts(stability, t1, t2)
-    sweep = DominantSweep(system, t1, t2, counts, bnd, track, lattice, strict, speed_factor,
-                          workers)
+    sweep = DominantSweep(
+        system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, workers
+    )
     dom = sweep.run()
     real = np.ascontiguousarray(dom.real)
     imag = np.abs(dom.imag)
     for a in (real, imag):
         a.setflags(write=False)
-    return DominantMap(t1, t2, real, imag, counts, bnd | near_axis(sweep.R), sweep.isfull,
-                       sweep.iscert, sweep.N_map, sweep.L, tuple(sweep.stats.items()),
-                       tuple(sweep.notes))
+    return DominantMap(
+        t1,
+        t2,
+        real,
+        imag,
+        counts,
+        bnd | near_axis(sweep.R),
+        sweep.isfull,
+        sweep.iscert,
+        sweep.N_map,
+        sweep.L,
+        tuple(sweep.stats.items()),
+        tuple(sweep.notes),
+    )

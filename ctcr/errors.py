@@ -37,7 +37,7 @@ class InputError(ValueError):
 
     def renamed(self, field: str) -> "InputError":
         """The same error naming ``field`` instead (a command line names its flags this way)."""
-        new = type(self).__new__(type(self))     # subclasses keep their extra fields
+        new = type(self).__new__(type(self))  # subclasses keep their extra fields
         new.__dict__.update(self.__dict__)
         new.field = field
         new.args = (f"{field}: {self.reason} (got {describe(self.value)})",)

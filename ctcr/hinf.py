@@ -73,10 +73,16 @@ class HinfResult:
         return self.status == "finite"
 
     def to_dict(self) -> dict:
-        return {"tau": list(self.tau), "status": self.status, "value": self.value,
-                "frequency_rad_s": self.frequency, "omega_max_rad_s": self.omega_max,
-                "evaluations": self.evaluations,
-                "rightmost": [self.rightmost.real, self.rightmost.imag], "reason": self.reason}
+        return {
+            "tau": list(self.tau),
+            "status": self.status,
+            "value": self.value,
+            "frequency_rad_s": self.frequency,
+            "omega_max_rad_s": self.omega_max,
+            "evaluations": self.evaluations,
+            "rightmost": [self.rightmost.real, self.rightmost.imag],
+            "reason": self.reason,
+        }
 
 
 def sigma_max(system: DelaySystem, B_in, tau, omega) -> np.ndarray:
@@ -90,8 +96,9 @@ def sigma_max(system: DelaySystem, B_in, tau, omega) -> np.ndarray:
     return np.linalg.svd(G, compute_uv=False)[:, 0]
 
 
-def hinf_norm(system: DelaySystem, B_in, tau, *, max_points: int = 200_000,
-              roots=None) -> HinfResult:
+def hinf_norm(
+    system: DelaySystem, B_in, tau, *, max_points: int = 200_000, roots=None
+) -> HinfResult:
     """``sup_omega sigma_max(G(i omega))`` of ``G(s) = Delta(s)^-1 B_in`` at the delays ``tau``.
 
     Parameters
@@ -121,13 +128,29 @@ def hinf_norm(system: DelaySystem, B_in, tau, *, max_points: int = 200_000,
     dom = rr.dominant
     scale = max(1.0, abs(dom))
     if abs(dom.real) <= AXIS_TOL * scale:
-        return HinfResult(tau, "infinite", None, None, None, 0, dom,
-                          f"a characteristic root on the imaginary axis ({dom.real:.3g} "
-                          f"{dom.imag:+.4g}i): G has a pole at {abs(dom.imag):.4g} rad/s")
+        return HinfResult(
+            tau,
+            "infinite",
+            None,
+            None,
+            None,
+            0,
+            dom,
+            f"a characteristic root on the imaginary axis ({dom.real:.3g} "
+            f"{dom.imag:+.4g}i): G has a pole at {abs(dom.imag):.4g} rad/s",
+        )
     if dom.real > 0:
-        return HinfResult(tau, "unstable", None, None, None, 0, dom,
-                          f"unstable: rightmost root {dom.real:.4g} {dom.imag:+.4g}i, so G is "
-                          "not in H-infinity (the norm is infinite)")
+        return HinfResult(
+            tau,
+            "unstable",
+            None,
+            None,
+            None,
+            0,
+            dom,
+            f"unstable: rightmost root {dom.real:.4g} {dom.imag:+.4g}i, so G is "
+            "not in H-infinity (the norm is infinite)",
+        )
     c = float(np.linalg.norm(system.A0, 2) + sum(np.linalg.norm(Ak, 2) for Ak in system.A))
     bnorm = float(np.linalg.norm(B, 2))
     g0 = float(sigma_max(system, B, tau, [0.0])[0])
@@ -140,26 +163,40 @@ def hinf_norm(system: DelaySystem, B_in, tau, *, max_points: int = 200_000,
     w_max = c + bnorm / best
     sig = [-z.real for z in rr.roots if z.real < 0]
     spacing = max(0.25 * min(sig), w_max / max_points)
-    grid = np.union1d(np.arange(0.0, w_max + spacing, spacing),
-                      [abs(z.imag) for z in rr.roots if abs(z.imag) <= w_max])
+    grid = np.union1d(
+        np.arange(0.0, w_max + spacing, spacing),
+        [abs(z.imag) for z in rr.roots if abs(z.imag) <= w_max],
+    )
     vals = sigma_max(system, B, tau, grid)
     evals += grid.size
     i = int(np.argmax(vals))
     best_w, best = float(grid[i]), float(vals[i])
-    peaks = [j for j in range(1, grid.size - 1)
-             if vals[j] >= vals[j - 1] and vals[j] >= vals[j + 1]]
+    peaks = [
+        j for j in range(1, grid.size - 1) if vals[j] >= vals[j - 1] and vals[j] >= vals[j + 1]
+    ]
     if vals.size > 1 and vals[0] >= vals[1]:
         peaks.insert(0, 0)
     # refine the peaks that could beat the best one (at least within the grid's resolution)
     for j in sorted(peaks, key=lambda j: -vals[j])[:64]:
         a, b = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
-        res = minimize_scalar(lambda w: -float(sigma_max(system, B, tau, [w])[0]),
-                              bounds=(a, b), method="bounded",
-                              options={"xatol": _XTOL * max(1.0, b)})
+        res = minimize_scalar(
+            lambda w: -float(sigma_max(system, B, tau, [w])[0]),
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": _XTOL * max(1.0, b)},
+        )
         evals += int(res.nfev)
         if -res.fun > best:
             best, best_w = float(-res.fun), float(res.x)
     w_max = c + bnorm / best
-    return HinfResult(tau, "finite", best, best_w, float(w_max), evals, dom,
-                      "peak of sigma_max(G(i w)) over [0, omega_max]; beyond omega_max "
-                      "sigma_max < ||B|| / (w - ||A0|| - sum ||A_k||) <= the peak")
+    return HinfResult(
+        tau,
+        "finite",
+        best,
+        best_w,
+        float(w_max),
+        evals,
+        dom,
+        "peak of sigma_max(G(i w)) over [0, omega_max]; beyond omega_max "
+        "sigma_max < ||B|| / (w - ||A0|| - sum ||A_k||) <= the peak",
+    )

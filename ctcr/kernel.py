@@ -36,8 +36,10 @@ from .torus import branch_data, m_matrix, project_to_curve
 __all__ = ["Kernel", "KernelCurve", "trace_kernel"]
 
 TWO_PI = 2.0 * np.pi
-NO_KERNEL_REMARK = ("no kernel: sigma_min(i omega I - A0) > ||A1|| + ||A2|| at every frequency, "
-                    "so no root reaches the imaginary axis")
+NO_KERNEL_REMARK = (
+    "no kernel: sigma_min(i omega I - A0) > ||A1|| + ||A2|| at every frequency, "
+    "so no root reaches the imaginary axis"
+)
 # Grid offsets (in cells) keep the sweep lines off the special phases 0 and pi, where M is real.
 _OFFSET = (0.1234567, 0.2654321)
 
@@ -109,9 +111,11 @@ def _line_points(A0, A1, A2, fixed, values, scale, solver):
     for i in range(len(nu)):
         if not keep[i]:
             continue
-        same = ((np.abs(nu[:, fixed] - nu[i, fixed]) < 1e-12) &
-                (np.abs(np.angle(np.exp(1j * (nu[:, other] - nu[i, other])))) < 1e-9) &
-                (np.abs(lam.imag - lam[i].imag) < 1e-9 * max(1.0, abs(lam[i].imag))))
+        same = (
+            (np.abs(nu[:, fixed] - nu[i, fixed]) < 1e-12)
+            & (np.abs(np.angle(np.exp(1j * (nu[:, other] - nu[i, other])))) < 1e-9)
+            & (np.abs(lam.imag - lam[i].imag) < 1e-9 * max(1.0, abs(lam[i].imag)))
+        )
         same[i] = False
         keep &= ~same | (np.arange(len(nu)) < i)
     return nu[keep], lam[keep].imag, a[keep]
@@ -152,8 +156,7 @@ def _omega_cost(omegas, locs):
     """Pair costs by continuity of omega (and, weakly, closeness within the cell)."""
     w = np.asarray(omegas)
     L = np.asarray(locs)
-    return np.abs(w[:, None] - w[None, :]) + 1e-3 * np.linalg.norm(L[:, None] - L[None, :],
-                                                                    axis=2)
+    return np.abs(w[:, None] - w[None, :]) + 1e-3 * np.linalg.norm(L[:, None] - L[None, :], axis=2)
 
 
 # Two points of one cell are on one eigenvalue branch only if the eigenvectors of M for their
@@ -196,16 +199,20 @@ def _trace(A0, A1, A2, N, scale, solvers):
         if p < nV:
             i = int(u[p, 0]) % N
             r = int(np.floor(u[p, 1])) % N
-            local = [(((i - 1) % N, r), (1.0, u[p, 1] - np.floor(u[p, 1]))),
-                     ((i, r), (0.0, u[p, 1] - np.floor(u[p, 1])))]
+            local = [
+                (((i - 1) % N, r), (1.0, u[p, 1] - np.floor(u[p, 1]))),
+                ((i, r), (0.0, u[p, 1] - np.floor(u[p, 1]))),
+            ]
         else:
             j = int(u[p, 1]) % N
             c = int(np.floor(u[p, 0])) % N
-            local = [((c, (j - 1) % N), (u[p, 0] - np.floor(u[p, 0]), 1.0)),
-                     ((c, j), (u[p, 0] - np.floor(u[p, 0]), 0.0))]
+            local = [
+                ((c, (j - 1) % N), (u[p, 0] - np.floor(u[p, 0]), 1.0)),
+                ((c, j), (u[p, 0] - np.floor(u[p, 0]), 0.0)),
+            ]
         for cell, loc in local:
             cell_members.setdefault(cell, []).append((p, np.array(loc)))
-    links = [[] for _ in range(len(u))]      # (other point, displacement in grid units)
+    links = [[] for _ in range(len(u))]  # (other point, displacement in grid units)
     crowded = sorted({p for m in cell_members.values() if len(m) > 2 for p, _ in m})
     vec = np.zeros((len(u), A0.shape[0]), complex)
     if crowded:
@@ -331,8 +338,14 @@ def refine(A0, A, curve: KernelCurve, max_step, scale) -> KernelCurve:
     all_nu = np.vstack([nu, pn])
     all_w = np.concatenate([w, pl.imag])
     all_a = np.vstack([a, pa])
-    key = np.concatenate([np.arange(len(nu)).astype(float),
-                          seg_of + np.concatenate([np.arange(1, pieces[s]) / pieces[s]
-                                                   for s in np.nonzero(pieces > 1)[0]])])
+    key = np.concatenate(
+        [
+            np.arange(len(nu)).astype(float),
+            seg_of
+            + np.concatenate(
+                [np.arange(1, pieces[s]) / pieces[s] for s in np.nonzero(pieces > 1)[0]]
+            ),
+        ]
+    )
     order = np.argsort(key, kind="stable")
     return KernelCurve(all_nu[order], all_w[order], all_a[order], curve.winding)

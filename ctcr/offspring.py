@@ -60,8 +60,14 @@ def _arcs(curve: KernelCurve, omega_min: float):
         last, first = runs.pop(), runs.pop(0)
         lap = curve.nu[-1] - curve.nu[0]
         nu = np.vstack([curve.nu[last[:-1]] - lap, curve.nu[first]])
-        out.append((nu, np.concatenate([w[last[:-1]], w[first]]),
-                    np.vstack([curve.a[last[:-1]], curve.a[first]]), None))
+        out.append(
+            (
+                nu,
+                np.concatenate([w[last[:-1]], w[first]]),
+                np.vstack([curve.a[last[:-1]], curve.a[first]]),
+                None,
+            )
+        )
     for r in runs:
         if len(r) >= 2:
             out.append((curve.nu[r], w[r], curve.a[r], None))
@@ -148,7 +154,7 @@ def offspring_curves(curves, lo, hi, omega_min: float = 1e-9, mult=None):
 def _lapped(nu, w, a, wind, lo, hi):
     """Offspring of a closed kernel curve that winds: laps chained into continuous curves."""
     lap = TWO_PI * wind
-    body = slice(0, len(nu) - 1)         # the last vertex repeats the first, one lap on
+    body = slice(0, len(nu) - 1)  # the last vertex repeats the first, one lap on
     out = []
     # Representatives of (j, k) modulo the winding: fix the shift along a winding component.
     c = 0 if wind[0] != 0 else 1

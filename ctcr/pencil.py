@@ -44,8 +44,14 @@ import scipy.linalg as sla
 
 from .errors import InputError
 
-__all__ = ["METHODS", "UNIMODULAR_TOL", "LineSolver", "line_solver", "no_crossing_certificate",
-           "unimodular_solutions"]
+__all__ = [
+    "METHODS",
+    "UNIMODULAR_TOL",
+    "LineSolver",
+    "line_solver",
+    "no_crossing_certificate",
+    "unimodular_solutions",
+]
 
 # A computed solution is accepted as unimodular within this distance of the unit circle (and a
 # computed eigenvalue of T as imaginary within this distance of the axis, relative to ||T||):
@@ -103,7 +109,7 @@ def line_solver(A, method: str = "auto") -> LineSolver:
     r = numerical_rank(A, s)
     if method == "auto" and r >= n:
         return LineSolver(A, "kronecker")
-    r = max(r, 1)        # A = 0: a rank-one zero factor keeps the shapes valid (no solution)
+    r = max(r, 1)  # A = 0: a rank-one zero factor keeps the shapes valid (no solution)
     root = np.sqrt(s[:r])
     return LineSolver(A, "lowrank", Us[:, :r] * root, Vh[:r].T * root)
 
@@ -150,8 +156,7 @@ def _kronecker(Ak, C):
 def _lowrank(U, V, C):
     n, r = U.shape
     Ir = np.eye(r)
-    T = np.block([[np.kron(C, Ir), -np.kron(U, V.T)],
-                  [np.kron(V.T, U), -np.kron(Ir, np.conj(C))]])
+    T = np.block([[np.kron(C, Ir), -np.kron(U, V.T)], [np.kron(V.T, U), -np.kron(Ir, np.conj(C))]])
     lam = np.linalg.eigvals(T)
     size = np.linalg.norm(C, 1) + np.linalg.norm(U, 1) * np.linalg.norm(V, 1)
     omegas = lam.imag[np.abs(lam.real) <= UNIMODULAR_TOL * max(size, 1e-300)]
@@ -191,8 +196,10 @@ def no_crossing_certificate(A0, delayed) -> bool:
     n = A0.shape[0]
     gamma = sum(np.linalg.norm(np.asarray(Ak, float), 2) for Ak in delayed)
     if gamma == 0:
-        return not np.any(np.abs(np.linalg.eigvals(A0).real) <= UNIMODULAR_TOL
-                          * max(np.linalg.norm(A0, 2), 1e-300))
+        return not np.any(
+            np.abs(np.linalg.eigvals(A0).real)
+            <= UNIMODULAR_TOL * max(np.linalg.norm(A0, 2), 1e-300)
+        )
     gamma *= 1.0 + UNIMODULAR_TOL
     if np.linalg.svd(A0, compute_uv=False)[-1] <= gamma:
         return False

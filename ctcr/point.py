@@ -13,8 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cost import (CostError, Limits, collocation_size, frequency_bound, map_cost, roots_cap,
-                   roots_cost)
+from .cost import (
+    CostError,
+    Limits,
+    collocation_size,
+    frequency_bound,
+    map_cost,
+    roots_cap,
+    roots_cost,
+)
 from .errors import ConsistencyError, InputError
 from .protocol import DelayMap, Verdict
 from .stability_map import stability_map
@@ -40,6 +47,7 @@ class _TooCostly(Exception):
 
 def _by_roots(system: DelaySystem, p) -> dict:
     from .roots import rhp_roots
+
     r = rhp_roots(system, p)
     n = r.unstable_count()
     if r.on_axis():
@@ -56,8 +64,12 @@ def _by_map(m: DelayMap, p) -> tuple:
     v = m.query(p)
     if v.unstable_roots is None:
         return None, f"the map left the count undecided ({v.reason})"
-    return {"tau": list(v.tau), "unstable_roots": int(v.unstable_roots), "verdict": v.verdict,
-            "method": "map"}, ""
+    return {
+        "tau": list(v.tau),
+        "unstable_roots": int(v.unstable_roots),
+        "verdict": v.verdict,
+        "method": "map",
+    }, ""
 
 
 def _try_map(system, hi, limits):
@@ -83,8 +95,9 @@ def _try_map(system, hi, limits):
         return None, seen.get("omega"), f"the map could not decide ({exc})"
 
 
-def point_stability(system: DelaySystem, points, box_hi=None, *, limits: Limits | None = None,
-                    progress=None) -> list:
+def point_stability(
+    system: DelaySystem, points, box_hi=None, *, limits: Limits | None = None, progress=None
+) -> list:
     """[{"tau", "unstable_roots", "verdict", "method"}] for each point.
 
     Parameters
@@ -146,7 +159,7 @@ def point_stability(system: DelaySystem, points, box_hi=None, *, limits: Limits 
         _roots_reach(system, p, omega, limits, why)
         r = _by_roots(system, p)
         if r["verdict"] == Verdict.INCONCLUSIVE and system.m <= 2 and mp is None and retry is None:
-            retry = _try_map(system, hi, limits)       # once: the map within the full limits
+            retry = _try_map(system, hi, limits)  # once: the map within the full limits
         if r["verdict"] == Verdict.INCONCLUSIVE and retry is not None and retry[0] is not None:
             try:
                 row, undecided = _by_map(retry[0], p)
@@ -154,8 +167,9 @@ def point_stability(system: DelaySystem, points, box_hi=None, *, limits: Limits 
             except ConsistencyError as exc:
                 why = f"the map could not decide ({exc})"
         if r["verdict"] == Verdict.INCONCLUSIVE and why.startswith("the map could not"):
-            raise ConsistencyError(f"at tau = {p.tolist()}: {why}, and the rightmost roots "
-                                   f"could not be certified")
+            raise ConsistencyError(
+                f"at tau = {p.tolist()}: {why}, and the rightmost roots could not be certified"
+            )
         out.append(r)
     return out
 
@@ -167,14 +181,23 @@ def _roots_reach(system, p, omega, limits, why=""):
     need = collocation_size(omega, float(np.max(p)))
     lead = f"{why}, and " if why else ""
     if need > CAP_ROOM * roots_cap(n):
-        raise CostError("points", p.tolist(), f"{lead}the rightmost roots would need a "
-                        f"collocation size N ~ {need:.3g} (cap {roots_cap(n)}) for crossing "
-                        f"frequencies up to {omega:.3g} rad/s; query a point nearer the origin",
-                        rc)
+        raise CostError(
+            "points",
+            p.tolist(),
+            f"{lead}the rightmost roots would need a "
+            f"collocation size N ~ {need:.3g} (cap {roots_cap(n)}) for crossing "
+            f"frequencies up to {omega:.3g} rad/s; query a point nearer the origin",
+            rc,
+        )
     if not limits.fits(rc):
-        raise CostError("system", f"{n} states", f"{lead}the rightmost roots would need "
-                        f"{rc.describe()}, beyond the bounds; fewer states, or larger time and "
-                        f"memory bounds", rc)
+        raise CostError(
+            "system",
+            f"{n} states",
+            f"{lead}the rightmost roots would need "
+            f"{rc.describe()}, beyond the bounds; fewer states, or larger time and "
+            f"memory bounds",
+            rc,
+        )
 
 
 def reach_check(system: DelaySystem, points, limits: Limits) -> None:

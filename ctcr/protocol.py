@@ -25,9 +25,9 @@ BOUNDARY_TOL = 1e-9
 class Verdict(StrEnum):
     """The stability of a delay system at one delay point (a string in JSON and text)."""
 
-    STABLE = "stable"              # no characteristic root with Re s >= 0
-    UNSTABLE = "unstable"          # a root with Re s > 0
-    BOUNDARY = "boundary"          # a root on the imaginary axis (a crossing, or s = 0)
+    STABLE = "stable"  # no characteristic root with Re s >= 0
+    UNSTABLE = "unstable"  # a root with Re s > 0
+    BOUNDARY = "boundary"  # a root on the imaginary axis (a crossing, or s = 0)
     INCONCLUSIVE = "inconclusive"  # the count could not be decided in floating point
 
     @classmethod

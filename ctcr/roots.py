@@ -64,13 +64,14 @@ __all__ = [
     "rightmost_roots",
 ]
 
+
 class RootsStatus(StrEnum):
     """How far a set of rightmost roots is certified (see :class:`RootsResult`)."""
 
-    EXACT = "exact"            # no delay active: plain eigenvalues
-    CERTIFIED = "certified"    # settled, and the argument principle counts them all
-    CONVERGED = "converged"    # settled, but the count could not be made
-    CAP = "cap"                # N reached its cap first: roots may be missing to their right
+    EXACT = "exact"  # no delay active: plain eigenvalues
+    CERTIFIED = "certified"  # settled, and the argument principle counts them all
+    CONVERGED = "converged"  # settled, but the count could not be made
+    CAP = "cap"  # N reached its cap first: roots may be missing to their right
 
 
 @dataclass(frozen=True)
@@ -134,17 +135,23 @@ class RootsResult:
 
     def __repr__(self) -> str:
         d = self.dominant if self.roots.size else complex("nan")
-        return (f"RootsResult(tau={[round(t, 6) for t in self.tau]}, {self.roots.size} root(s), "
-                f"s_dom = {d.real:.4g}{d.imag:+.4g}i, {self.status}, N={self.N})")
+        return (
+            f"RootsResult(tau={[round(t, 6) for t in self.tau]}, {self.roots.size} root(s), "
+            f"s_dom = {d.real:.4g}{d.imag:+.4g}i, {self.status}, N={self.N})"
+        )
 
     def to_dict(self) -> dict:
         """Plain data: tau, roots as [re, im] pairs, residuals, N, status, cut, counted, notes."""
-        return {"tau": list(self.tau),
-                "roots": [[float(z.real), float(z.imag)] for z in self.roots],
-                "residuals": [float(r) for r in self.residuals], "N": int(self.N),
-                "status": self.status, "cut": float(self.cut),
-                "counted": None if self.counted is None else int(self.counted),
-                "notes": list(self.notes)}
+        return {
+            "tau": list(self.tau),
+            "roots": [[float(z.real), float(z.imag)] for z in self.roots],
+            "residuals": [float(r) for r in self.residuals],
+            "N": int(self.N),
+            "status": self.status,
+            "cut": float(self.cut),
+            "counted": None if self.counted is None else int(self.counted),
+            "notes": list(self.notes),
+        }
 
 
 def _same(a, b) -> bool:
@@ -153,8 +160,15 @@ def _same(a, b) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-9 * (1.0 + np.abs(a))))
 
 
-def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None = None,
-                    N_max: int | None = None, certify: bool = True) -> RootsResult:
+def rightmost_roots(
+    system: DelaySystem,
+    tau,
+    count: int = 6,
+    *,
+    N: int | None = None,
+    N_max: int | None = None,
+    certify: bool = True,
+) -> RootsResult:
     """The ``count`` rightmost characteristic roots at the delay point ``tau``.
 
     Parameters
@@ -212,8 +226,16 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
         roots, rr = expand_pairs(up[:k], ur[:k])
         if len(up) and (2 * np.sum(up.imag != 0) + np.sum(up.imag == 0)) < n:
             notes.append("a multiple eigenvalue is listed once")
-        return RootsResult(tpl, _ro(roots), _ro(rr), 0, RootsStatus.EXACT, -np.inf, None,
-                           ("no delay active: eigenvalues of A0 + sum A_k",) + tuple(notes))
+        return RootsResult(
+            tpl,
+            _ro(roots),
+            _ro(rr),
+            0,
+            RootsStatus.EXACT,
+            -np.inf,
+            None,
+            ("no delay active: eigenvalues of A0 + sum A_k",) + tuple(notes),
+        )
     tmax = float(taus.max())
     if N_max is None:
         N_max = max(40, 1600 // n)
@@ -259,30 +281,46 @@ def rightmost_roots(system: DelaySystem, tau, count: int = 6, *, N: int | None =
                     # Coincident roots are merged into one entry above; a root of multiplicity
                     # m > 1 is listed m times once a winding number around it says so.
                     mult = multiplicities(A0, mats, taus, sel)
-                    if mult is not None and int(np.sum(np.where(sel.imag != 0, 2, 1) * mult)) \
-                            == counted:
+                    if (
+                        mult is not None
+                        and int(np.sum(np.where(sel.imag != 0, 2, 1) * mult)) == counted
+                    ):
                         sel = np.repeat(sel, mult)
                         sel_r = np.repeat(sel_r, mult)
                         best = (sel, sel_r, Nc, nxt)
-                        notes.append(f"roots of multiplicity {int(mult.max())} listed with "
-                                     f"their multiplicity (winding number around each)")
+                        notes.append(
+                            f"roots of multiplicity {int(mult.max())} listed with "
+                            f"their multiplicity (winding number around each)"
+                        )
                         status = RootsStatus.CERTIFIED
                         break
-                notes.append(f"N={Nc}: {counted} roots right of {cut:.6g} by the argument "
-                             f"principle, {full.size} found")
+                notes.append(
+                    f"N={Nc}: {counted} roots right of {cut:.6g} by the argument "
+                    f"principle, {full.size} found"
+                )
             prev = sel
         if fixed:
             break
         Nn = int(np.ceil(1.5 * Nc))
         if Nc >= N_max:
-            notes.append(f"N reached its cap {N_max} before the rightmost roots were certified; "
-                         f"roots may be missing to the right of those returned")
+            notes.append(
+                f"N reached its cap {N_max} before the rightmost roots were certified; "
+                f"roots may be missing to the right of those returned"
+            )
             status = RootsStatus.CAP
             break
         Nc = min(Nn, N_max)
     if best is None:
-        return RootsResult(tpl, _ro(np.zeros(0, complex)), _ro(np.zeros(0)), Nc, RootsStatus.CAP,
-                           np.inf, None, tuple(notes) + ("no root found",))
+        return RootsResult(
+            tpl,
+            _ro(np.zeros(0, complex)),
+            _ro(np.zeros(0)),
+            Nc,
+            RootsStatus.CAP,
+            np.inf,
+            None,
+            tuple(notes) + ("no root found",),
+        )
     sel, sel_r, Nused, nxt = best
     if status == RootsStatus.CAP and fixed:
         status = RootsStatus.CONVERGED if counted is None else RootsStatus.CAP
@@ -299,8 +337,9 @@ def _ro(a):
 
 
 # ---------------------------------------------------------------------------------- cross-checks
-def check_against_ctcr(system: DelaySystem, tau, result: RootsResult | None = None, stability=None,
-                       box_hi=None) -> dict:
+def check_against_ctcr(
+    system: DelaySystem, tau, result: RootsResult | None = None, stability=None, box_hi=None
+) -> dict:
     """Compare the count of roots with Re s > 0 against CTCR at ``tau`` (one or two delays).
 
     The rightmost roots are computed (if ``result`` is not given) until the cut lies left of the
@@ -322,6 +361,7 @@ def check_against_ctcr(system: DelaySystem, tau, result: RootsResult | None = No
         When the counts differ at a point that neither route calls a boundary.
     """
     from .stability_map import stability_map
+
     if system.m > 2:
         raise InputError("delays", system.m, "CTCR counts exist for one or two delays")
     tau = check_delays(tau, system.m)
@@ -332,21 +372,34 @@ def check_against_ctcr(system: DelaySystem, tau, result: RootsResult | None = No
         stability = stability_map(system, [[0.0, float(h)] for h in hi])
     v = stability.query(tau)
     mine = result.unstable_count()
-    if v.verdict == Verdict.INCONCLUSIVE:           # nothing to compare against: roots alone
-        alone = (Verdict.BOUNDARY if result.on_axis() else Verdict.of_count(mine)
-                 if result.certified and result.cut < 0 else Verdict.INCONCLUSIVE)
+    if v.verdict == Verdict.INCONCLUSIVE:  # nothing to compare against: roots alone
+        alone = (
+            Verdict.BOUNDARY
+            if result.on_axis()
+            else Verdict.of_count(mine)
+            if result.certified and result.cut < 0
+            else Verdict.INCONCLUSIVE
+        )
         return {"tau": list(result.tau), "ctcr": None, "roots": int(mine), "verdict": alone}
     nu = v.unstable_roots
     boundary = v.verdict == Verdict.BOUNDARY or result.on_axis()
-    out = {"tau": list(result.tau), "ctcr": int(nu), "roots": int(mine),
-           "verdict": Verdict.BOUNDARY if boundary else Verdict.of_count(nu)}
+    out = {
+        "tau": list(result.tau),
+        "ctcr": int(nu),
+        "roots": int(mine),
+        "verdict": Verdict.BOUNDARY if boundary else Verdict.of_count(nu),
+    }
     if not boundary:
         if not result.certified:
-            raise ConsistencyError(f"rightmost roots at tau = {list(result.tau)} could not be "
-                                   f"certified ({result.status}): {'; '.join(result.notes)}")
+            raise ConsistencyError(
+                f"rightmost roots at tau = {list(result.tau)} could not be "
+                f"certified ({result.status}): {'; '.join(result.notes)}"
+            )
         if mine != nu:
-            raise ConsistencyError(f"unstable-root count at tau = {list(result.tau)}: CTCR gives "
-                                   f"{nu}, the rightmost-root engine {mine}")
+            raise ConsistencyError(
+                f"unstable-root count at tau = {list(result.tau)}: CTCR gives "
+                f"{nu}, the rightmost-root engine {mine}"
+            )
     return out
 
 

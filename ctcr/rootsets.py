@@ -35,9 +35,22 @@ from .roots import rightmost_roots
 from .spectral import generator_matrix
 from .system import DelaySystem
 
-__all__ = ["Done", "certified_batch", "disagrees", "dominant_of", "fold_upper", "lattice_indices",
-           "merge_sets", "n_rhp", "near_axis", "rightmost_index", "saturated",
-           "scaled_size", "verifier_pool", "verify_batch"]
+__all__ = [
+    "Done",
+    "certified_batch",
+    "disagrees",
+    "dominant_of",
+    "fold_upper",
+    "lattice_indices",
+    "merge_sets",
+    "n_rhp",
+    "near_axis",
+    "rightmost_index",
+    "saturated",
+    "scaled_size",
+    "verifier_pool",
+    "verify_batch",
+]
 
 
 def n_rhp(up):
@@ -96,14 +109,14 @@ def merge_sets(old, new, L):
     key = np.where(np.isnan(allr.real), np.inf, -allr.real)
     order = np.argsort(key, axis=1, kind="stable")[:, :L]
     merged = np.take_along_axis(allr, order, axis=1)
-    changed = np.any((order >= L) & ~np.isnan(merged), axis=1) | \
-        (np.isnan(merged).sum(axis=1) != np.isnan(old).sum(axis=1))
+    changed = np.any((order >= L) & ~np.isnan(merged), axis=1) | (
+        np.isnan(merged).sum(axis=1) != np.isnan(old).sum(axis=1)
+    )
     return np.where(changed[:, None], merged, old), changed
 
 
 def dominant_of(s):
     return np.take_along_axis(s, rightmost_index(s)[:, None], axis=1)[:, 0]
-
 
 
 class Done:
@@ -120,11 +133,13 @@ def verifier_pool(workers):
     """A one-process pool (fork) for the switch verifications, or None (run in-process)."""
     import multiprocessing as mp
     import os
+
     if workers is None:
         workers = 1 if (os.cpu_count() or 1) >= 2 else 0
     if not workers or "fork" not in mp.get_all_start_methods():
         return None
     from concurrent.futures import ProcessPoolExecutor
+
     return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
 
 
@@ -144,7 +159,7 @@ def _choose_cut(A0, mats, taus, up, ur, count, need):
     SAMPLE_BUDGET samples is taken.
     """
     n_rhp_up = int(np.sum(up.real >= 0))
-    with_next, _ = expand_pairs(up[:n_rhp_up + 1], ur[:n_rhp_up + 1])
+    with_next, _ = expand_pairs(up[: n_rhp_up + 1], ur[: n_rhp_up + 1])
     k_min, _ = select_rightmost(up, ur, max(1, need, with_next.size))
     k, nxt = select_rightmost(up, ur, count)
     if k < k_min:
@@ -155,9 +170,8 @@ def _choose_cut(A0, mats, taus, up, ur, count, need):
         if k <= k_min or count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET:
             return k, cut
         k -= 1
-        while k > k_min and abs(up[k].real - up[k - 1].real) <= \
-                DUPLICATE_TOL * (1 + abs(up[k])):
-            k -= 1               # a cut cannot split roots of equal real part
+        while k > k_min and abs(up[k].real - up[k - 1].real) <= DUPLICATE_TOL * (1 + abs(up[k])):
+            k -= 1  # a cut cannot split roots of equal real part
         nxt = float(up[k].real)
 
 
@@ -176,8 +190,15 @@ def scaled_size(N: int, tmax: float, tmax_ref: float | None) -> int:
     return int(min(N, max(16, 4 * np.ceil(N * tmax / tmax_ref / 4))))
 
 
-def certified_batch(system: DelaySystem, points, count: int, N: int, need=None,
-                    keep: int = 0, tmax_ref: float | None = None):
+def certified_batch(
+    system: DelaySystem,
+    points,
+    count: int,
+    N: int,
+    need=None,
+    keep: int = 0,
+    tmax_ref: float | None = None,
+):
     """Certified rightmost roots at many delay points, the eigenproblems and Newton batched.
 
     Per point: collocation eigenvalues at size ``N``, Newton polish of the candidates (the
@@ -221,8 +242,9 @@ def certified_batch(system: DelaySystem, points, count: int, N: int, need=None,
             groups.setdefault(key, []).append((k, A0, mats, taus))
     for key, members in groups.items():
         A0, mats, Nk = members[0][1], members[0][2], key[-1]
-        ev = np.linalg.eigvals(np.stack([generator_matrix(A0, mats, t, Nk)
-                                         for _, _, _, t in members]))
+        ev = np.linalg.eigvals(
+            np.stack([generator_matrix(A0, mats, t, Nk) for _, _, _, t in members])
+        )
         cand, owner, taus_c = [], [], []
         for (k, _, _, taus), e in zip(members, ev):
             c = collocation_candidates(e, Nk, float(taus.max()), max(count, need[k]))
@@ -245,13 +267,15 @@ def certified_batch(system: DelaySystem, points, count: int, N: int, need=None,
             full_list, _ = expand_pairs(up[:kk], ur[:kk])
             redo[k] = full_list.size
             if count_right_of(A0, mats, taus, cut, hints=up) == full_list.size:
-                out[k] = (up[:max(kk, keep)], cut)
+                out[k] = (up[: max(kk, keep)], cut)
     for k, tau in enumerate(pts):
         if out[k] is None:
             r = rightmost_roots(system, tau, max(redo.get(k, count), need[k], 1))
             if not r.certified:
-                raise ConsistencyError(f"rightmost roots at tau = {list(tau)} could not be "
-                                       f"certified ({r.status}): {'; '.join(r.notes)}")
+                raise ConsistencyError(
+                    f"rightmost roots at tau = {list(tau)} could not be "
+                    f"certified ({r.status}): {'; '.join(r.notes)}"
+                )
             out[k] = (r.roots[r.roots.imag >= 0], r.cut)
     return out
 
@@ -287,12 +311,15 @@ def verify_batch(system: DelaySystem, points, sets, N: int, tmax_ref: float | No
             m += 1
         cut = cut_below(float(up[m - 1].real), float(up[m].real) if m < up.size else None)
         represented = int(np.sum(np.where(up[:m].imag > 0, 2, 1)))
-        if count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET and \
-                count_right_of(A0, mats, taus, cut, hints=up) == represented:
+        if (
+            count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET
+            and count_right_of(A0, mats, taus, cut, hints=up) == represented
+        ):
             out[k] = (up, cut, True)
     rest = [k for k in range(len(pts)) if out[k] is None]
     if rest:
-        for k, (roots, cut) in zip(rest, certified_batch(system, [pts[k] for k in rest], 2, N,
-                                                           tmax_ref=tmax_ref)):
+        for k, (roots, cut) in zip(
+            rest, certified_batch(system, [pts[k] for k in rest], 2, N, tmax_ref=tmax_ref)
+        ):
             out[k] = (roots, cut, False)
     return out

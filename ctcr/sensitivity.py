@@ -182,19 +182,24 @@ def check_parameters(params, n: int, m: int, field: str = "params") -> tuple:
     try:
         items = list(params)
     except TypeError:
-        raise InputError(field, params, "must be a sequence of (dA0, [dA_1, ..., dA_m]) "
-                         "pairs") from None
+        raise InputError(
+            field, params, "must be a sequence of (dA0, [dA_1, ..., dA_m]) pairs"
+        ) from None
     out = []
     for i, item in enumerate(items):
         try:
             dA0, dAk = item
             dAk = list(dAk)
         except (TypeError, ValueError):
-            raise InputError(f"{field}[{i}]", item, "must be a pair (dA0, [dA_1, ..., dA_m])") \
-                from None
+            raise InputError(
+                f"{field}[{i}]", item, "must be a pair (dA0, [dA_1, ..., dA_m])"
+            ) from None
         if len(dAk) != m:
-            raise InputError(f"{field}[{i}]", item,
-                             f"needs one delayed-matrix derivative per delay ({m}), has {len(dAk)}")
+            raise InputError(
+                f"{field}[{i}]",
+                item,
+                f"needs one delayed-matrix derivative per delay ({m}), has {len(dAk)}",
+            )
         d0 = as_matrix(dA0, f"{field}[{i}].dA0", rows=n, cols=n)
         dk = tuple(as_matrix(a, f"{field}[{i}].dA[{k}]", rows=n, cols=n) for k, a in enumerate(dAk))
         out.append((d0, dk))
@@ -238,8 +243,11 @@ def gain_derivatives(plant_B, lines: Sequence[Sequence[int]], kind: str, entries
             raise InputError(f"entries[{q}]", list(e), "must be a (row, column) pair")
         i, j = e
         if not (0 <= i < p and 0 <= j < n):
-            raise InputError(f"entries[{q}]", [i, j],
-                             f"is outside the {p}x{n} gain (rows 0..{p - 1}, columns 0..{n - 1})")
+            raise InputError(
+                f"entries[{q}]",
+                [i, j],
+                f"is outside the {p}x{n} gain (rows 0..{p - 1}, columns 0..{n - 1})",
+            )
         E = np.zeros((p, n))
         E[i, j] = 1.0
         d = DelaySystem.from_feedback(np.zeros((n, n)), B, E, lines, kind)
@@ -251,7 +259,7 @@ def gain_derivatives(plant_B, lines: Sequence[Sequence[int]], kind: str, entries
 def _delta_parts(A0, Astack, taus, s):
     """Delta(s), Delta'(s), exp(-s tau) and the term size |Delta| for a batch of (s, tau)."""
     n = A0.shape[0]
-    E = np.exp(-s[:, None] * taus)                                  # (c, m)
+    E = np.exp(-s[:, None] * taus)  # (c, m)
     eye = np.eye(n)
     D = s[:, None, None] * eye - A0 - np.einsum("ck,kij->cij", E, Astack)
     Dp = eye + np.einsum("ck,kij->cij", taus * E, Astack)
@@ -285,7 +293,7 @@ def _sensitivities(A0, Astack, taus, s, params):
     with np.errstate(divide="ignore", invalid="ignore"):
         condition = (size / sigma2) * (nDp / np.abs(den))
     # dDelta/dtau_k = s A_k exp(-s tau_k)
-    Av = np.einsum("kij,cj->cki", Astack, v)                        # (c, m, n)
+    Av = np.einsum("kij,cj->cki", Astack, v)  # (c, m, n)
     wAv = np.einsum("ci,cki->ck", wc, Av)
     with np.errstate(divide="ignore", invalid="ignore"):
         d_tau = -(s[:, None] * E * wAv) / den[:, None]
@@ -295,7 +303,7 @@ def _sensitivities(A0, Astack, taus, s, params):
         if len(dk):
             M = M + np.einsum("ck,kij->cij", E, np.array(dk).reshape(len(dk), n, n))
         with np.errstate(divide="ignore", invalid="ignore"):
-            d_par[:, q] = np.einsum("ci,cij,cj->c", wc, M, v) / den   # -(w^H (-M) v) / den
+            d_par[:, q] = np.einsum("ci,cij,cj->c", wc, M, v) / den  # -(w^H (-M) v) / den
     return d_par, d_tau, condition, sigma2 / size, S[:, -1] / size
 
 
@@ -309,13 +317,14 @@ def _gap(z, others) -> float:
     d = np.abs(others - z)
     if d.size:
         i = int(np.argmin(d))
-        if d[i] <= 1e-13 * (1.0 + abs(z)):        # z itself, to rounding
+        if d[i] <= 1e-13 * (1.0 + abs(z)):  # z itself, to rounding
             d = np.delete(d, i)
     return float(d.min()) if d.size else np.inf
 
 
-def root_sensitivities(system: DelaySystem, tau, roots, params=(), *, polish: bool = True,
-                       neighbours=None) -> tuple:
+def root_sensitivities(
+    system: DelaySystem, tau, roots, params=(), *, polish: bool = True, neighbours=None
+) -> tuple:
     """Sensitivities of several roots at one delay point.
 
     Parameters
@@ -365,11 +374,15 @@ def root_sensitivities(system: DelaySystem, tau, roots, params=(), *, polish: bo
         notes, why = notes_all[i], []
         if not np.isfinite(cond[i]) or _EPS * cond[i] > SIMPLE_TOL:
             if ratio[i] <= np.sqrt(SIMPLE_TOL):
-                why.append(f"second singular value {ratio[i]:.2e} relative: a root of "
-                           f"geometric multiplicity >= 2")
+                why.append(
+                    f"second singular value {ratio[i]:.2e} relative: a root of "
+                    f"geometric multiplicity >= 2"
+                )
             else:
-                why.append(f"condition {cond[i]:.2e}: a multiple (defective) or nearly multiple "
-                           f"root, the derivative is not defined or not accurate")
+                why.append(
+                    f"condition {cond[i]:.2e}: a multiple (defective) or nearly multiple "
+                    f"root, the derivative is not defined or not accurate"
+                )
         if gap <= _GAP_TOL * (1.0 + abs(s[i])):
             why.append(f"another root at distance {gap:.2e}: not resolvable from this one")
         if resid[i] > RESIDUAL_TOL:
@@ -381,14 +394,26 @@ def root_sensitivities(system: DelaySystem, tau, roots, params=(), *, polish: bo
             dt[:] = np.nan
         dp.setflags(write=False)
         dt.setflags(write=False)
-        out.append(RootSensitivity(complex(s[i]), tuple(float(t) for t in tau), dp, dt,
-                                   bool(simple), float(cond[i]), float(ratio[i]),
-                                   float(resid[i]), gap, tuple(notes + why)))
+        out.append(
+            RootSensitivity(
+                complex(s[i]),
+                tuple(float(t) for t in tau),
+                dp,
+                dt,
+                bool(simple),
+                float(cond[i]),
+                float(ratio[i]),
+                float(resid[i]),
+                gap,
+                tuple(notes + why),
+            )
+        )
     return tuple(out)
 
 
-def root_sensitivity(system: DelaySystem, tau, s: complex, params=(), *, polish: bool = True,
-                     neighbours=None) -> RootSensitivity:
+def root_sensitivity(
+    system: DelaySystem, tau, s: complex, params=(), *, polish: bool = True, neighbours=None
+) -> RootSensitivity:
     """Sensitivities ds/dp and ds/dtau of the root near ``s`` at the delay point ``tau``.
 
     ds/dp = -(w^H dDelta/dp v) / (w^H Delta'(s) v) with v, w the right and left singular
@@ -408,8 +433,15 @@ def root_sensitivity(system: DelaySystem, tau, s: complex, params=(), *, polish:
     return root_sensitivities(system, tau, [s], params, polish=polish, neighbours=neighbours)[0]
 
 
-def abscissa_gradient(system: DelaySystem, tau, params=(), *, roots: RootsResult | None = None,
-                      count: int = 6, tie_tol: float = TIE_TOL) -> AbscissaGradient:
+def abscissa_gradient(
+    system: DelaySystem,
+    tau,
+    params=(),
+    *,
+    roots: RootsResult | None = None,
+    count: int = 6,
+    tie_tol: float = TIE_TOL,
+) -> AbscissaGradient:
     """The spectral abscissa at ``tau`` with the gradients of its active roots.
 
     Parameters
@@ -441,8 +473,12 @@ def abscissa_gradient(system: DelaySystem, tau, params=(), *, roots: RootsResult
     if not isinstance(system, DelaySystem):
         raise InputError("system", system, "must be a ctcr.DelaySystem")
     tau = check_delays(tau, system.m)
-    if isinstance(tie_tol, bool) or not isinstance(tie_tol, (int, float)) or not tie_tol >= 0 \
-            or not np.isfinite(tie_tol):
+    if (
+        isinstance(tie_tol, bool)
+        or not isinstance(tie_tol, (int, float))
+        or not tie_tol >= 0
+        or not np.isfinite(tie_tol)
+    ):
         raise InputError("tie_tol", tie_tol, "must be a finite number >= 0")
     params = check_parameters(params, system.n, system.m)
     if roots is None:
@@ -450,8 +486,9 @@ def abscissa_gradient(system: DelaySystem, tau, params=(), *, roots: RootsResult
     elif not isinstance(roots, RootsResult):
         raise InputError("roots", roots, "must be a ctcr.roots.RootsResult")
     elif not np.allclose(roots.tau, tau, rtol=0, atol=0):
-        raise InputError("roots", roots.tau,
-                         f"were computed at another delay point than {list(tau)}")
+        raise InputError(
+            "roots", roots.tau, f"were computed at another delay point than {list(tau)}"
+        )
     r = np.asarray(roots.roots)
     if r.size == 0:
         raise InputError("roots", roots, "holds no root")
@@ -462,5 +499,6 @@ def abscissa_gradient(system: DelaySystem, tau, params=(), *, roots: RootsResult
     gp = np.array([z.d_params.real for z in sens]).reshape(len(sens), len(params))
     gt = np.array([z.d_tau.real for z in sens]).reshape(len(sens), system.m)
     smooth = len(sens) == 1 and sens[0].simple
-    return AbscissaGradient(alpha, sens, gp, gt, bool(smooth), bool(roots.certified),
-                            float(tie_tol), roots)
+    return AbscissaGradient(
+        alpha, sens, gp, gt, bool(smooth), bool(roots.certified), float(tie_tol), roots
+    )

@@ -19,11 +19,13 @@ def _curves_in_box(m):
         idx = np.nonzero(inside)[0]
         ds = root_tendency(c.tau, c.omega, c.a)
         for run in np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1):
-            out.append({
-                "points": c.tau[run].tolist(),
-                "omega": c.omega[run].tolist(),
-                "tendency": ds[run].real.tolist(),
-            })
+            out.append(
+                {
+                    "points": c.tau[run].tolist(),
+                    "omega": c.omega[run].tolist(),
+                    "tendency": ds[run].real.tolist(),
+                }
+            )
     return out
 
 
@@ -34,8 +36,9 @@ def map_to_dict(m) -> dict:
             "delays": 1,
             "box": [[m.lo, m.hi]],
             "unstable_roots_at_origin": m.unstable_roots_at_origin,
-            "crossings": [{"tau": c.tau, "omega": c.omega, "direction": c.direction}
-                          for c in m.crossings],
+            "crossings": [
+                {"tau": c.tau, "omega": c.omega, "direction": c.direction} for c in m.crossings
+            ],
             "intervals": [{"start": a, "end": b, "unstable_roots": n} for a, b, n in m.intervals],
             "stable_intervals": [[a, b] for a, b in m.stable_intervals],
             "stable_length": float(sum(b - a for a, b in m.stable_intervals)),
@@ -46,16 +49,25 @@ def map_to_dict(m) -> dict:
         "box": [[float(a), float(b)] for a, b in zip(m.lo, m.hi)],
         "unstable_roots_at_origin": m.unstable_roots_at_origin,
         "curves": _curves_in_box(m),
-        "pockets": [{"area": p.area, "polygon": p.polygon.tolist(),
-                     "holes": [h.tolist() for h in p.holes], "point": list(p.point)}
-                    for p in m.pockets],
+        "pockets": [
+            {
+                "area": p.area,
+                "polygon": p.polygon.tolist(),
+                "holes": [h.tolist() for h in p.holes],
+                "point": list(p.point),
+            }
+            for p in m.pockets
+        ],
         "stable_area": m.stable_area,
-        "regions": [{"unstable_roots": r.unstable_roots, "area": r.area, "point": list(r.point)}
-                    for r in m.regions],
+        "regions": [
+            {"unstable_roots": r.unstable_roots, "area": r.area, "point": list(r.point)}
+            for r in m.regions
+        ],
         "kernel_grid": m.kernel_grid,
         "degenerate": {
-            "curve_crossings": [{"tau": list(t), "omega": [wa, wb]}
-                                for t, wa, wb in m.crossing_points],
+            "curve_crossings": [
+                {"tau": list(t), "omega": [wa, wb]} for t, wa, wb in m.crossing_points
+            ],
             "direction_changes": [{"tau": list(t), "omega": w} for t, w in m.direction_changes],
         },
         "remarks": list(m.remarks),

@@ -18,8 +18,14 @@ from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .system import check_delays
 from .torus import project_to_curve, unimodular_solutions
 
-__all__ = ["Crossing", "KernelCrossing", "SingleDelayMap", "count_rhp", "kernel_crossings",
-           "single_delay_map"]
+__all__ = [
+    "Crossing",
+    "KernelCrossing",
+    "SingleDelayMap",
+    "count_rhp",
+    "kernel_crossings",
+    "single_delay_map",
+]
 
 TWO_PI = 2.0 * np.pi
 
@@ -117,8 +123,8 @@ class SingleDelayMap:
 
     lo: float
     hi: float
-    kernel: tuple            # KernelCrossing, sorted by (omega, nu)
-    crossings: tuple         # Crossing, sorted by tau, lo <= tau <= hi
+    kernel: tuple  # KernelCrossing, sorted by (omega, nu)
+    crossings: tuple  # Crossing, sorted by tau, lo <= tau <= hi
     unstable_roots_at_origin: int
     intervals: tuple
     stable_intervals: tuple
@@ -148,12 +154,15 @@ class SingleDelayMap:
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""
         from .serialize import map_to_dict
+
         return map_to_dict(self)
 
     def __repr__(self) -> str:
         iv = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_intervals) or "none"
-        return (f"SingleDelayMap(tau in [{self.lo:.4g}, {self.hi:.4g}]: stable {iv}, "
-                f"{len(self.crossings)} crossing(s))")
+        return (
+            f"SingleDelayMap(tau in [{self.lo:.4g}, {self.hi:.4g}]: stable {iv}, "
+            f"{len(self.crossings)} crossing(s))"
+        )
 
     def unstable_roots(self, tau: float, tol: float = 1e-9):
         """(count, on_boundary) at ``tau``; the count is carried from tau = 0.
@@ -162,7 +171,7 @@ class SingleDelayMap:
         """
         nu = self.unstable_roots_at_origin
         boundary = False
-        band = tol * max(1.0, tau)      # relative beyond 1 s, on both sides of ``tau``
+        band = tol * max(1.0, tau)  # relative beyond 1 s, on both sides of ``tau``
         for c in _all_crossings(self.kernel, tau + band + _max_width(self.kernel)):
             if abs(c.tau - tau) <= band + c.width / c.omega:
                 boundary = True
@@ -206,9 +215,13 @@ class SingleDelayMap:
             return PointVerdict(pt, n, Verdict.BOUNDARY, why)
         if n is None:
             c = next(c for c in _all_crossings(self.kernel, t) if c.change is None)
-            return PointVerdict(pt, None, Verdict.INCONCLUSIVE,
-                                f"the crossing at tau = {c.tau:.10g} (omega = {c.omega:.10g}) "
-                                f"could not be decided in floating point")
+            return PointVerdict(
+                pt,
+                None,
+                Verdict.INCONCLUSIVE,
+                f"the crossing at tau = {c.tau:.10g} (omega = {c.omega:.10g}) "
+                f"could not be decided in floating point",
+            )
         if n < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {t!r}")
         return PointVerdict(pt, n, Verdict.of_count(n))
@@ -295,8 +308,11 @@ def _analyse(A0, A1, zeros, group, others, scale):
     while h <= h_max:
         lo = _disk(A0, A1, nu_c - h, center, rho)
         hi = _disk(A0, A1, nu_c + h, center, rho)
-        if (len(lo) == len(hi) == mult and np.all(np.abs(lo.real) > SIGN_TOL * scale)
-                and np.all(np.abs(hi.real) > SIGN_TOL * scale)):
+        if (
+            len(lo) == len(hi) == mult
+            and np.all(np.abs(lo.real) > SIGN_TOL * scale)
+            and np.all(np.abs(hi.real) > SIGN_TOL * scale)
+        ):
             change = 2 * int(np.sum(hi.real > 0) - np.sum(lo.real > 0))
             if mult > 1:
                 kind = "multiple"
@@ -304,14 +320,24 @@ def _analyse(A0, A1, zeros, group, others, scale):
                 kind = "tangential"
             else:
                 kind = "higher-order" if abs(a_c.imag) <= 1e-6 * abs(a_c) else "simple"
-            reason = (f"{mult} root(s) at i*{w_c:.6g}; eigenvalues of M with Re > 0 near it: "
-                      f"{int(np.sum(lo.real > 0))} at phase -{h:.1e}, "
-                      f"{int(np.sum(hi.real > 0))} at +{h:.1e}")
+            reason = (
+                f"{mult} root(s) at i*{w_c:.6g}; eigenvalues of M with Re > 0 near it: "
+                f"{int(np.sum(lo.real > 0))} at phase -{h:.1e}, "
+                f"{int(np.sum(hi.real > 0))} at +{h:.1e}"
+            )
             return KernelCrossing(nu_c, w_c, a_c, change, mult, span, kind, reason)
         h *= 10.0
-    return KernelCrossing(nu_c, w_c, a_c, None, mult, max(span, h_max), "undecided",
-                          f"the sign of Re lambda either side of i*{w_c:.6g} is below rounding "
-                          f"within phase {h_max:.1e}")
+    return KernelCrossing(
+        nu_c,
+        w_c,
+        a_c,
+        None,
+        mult,
+        max(span, h_max),
+        "undecided",
+        f"the sign of Re lambda either side of i*{w_c:.6g} is below rounding "
+        f"within phase {h_max:.1e}",
+    )
 
 
 def kernel_crossings(A0, A1, scale=None):
@@ -346,8 +372,11 @@ def _all_crossings(kernel, hi):
                 break
             ds = -1j * k.omega * k.a / (1.0 + tau * k.a)
             direction = 0 if k.change is None else int(np.sign(k.change))
-            res.append(Crossing(tau, k.omega, direction, ds, k.change, k.multiplicity, k.kind,
-                                k.width / k.omega))
+            res.append(
+                Crossing(
+                    tau, k.omega, direction, ds, k.change, k.multiplicity, k.kind, k.width / k.omega
+                )
+            )
             j += 1
     res.sort(key=lambda c: c.tau)
     return res
@@ -367,8 +396,9 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
     nu0, on_axis = count_rhp(A0 + A1, scale)
     zero_root = bool(np.linalg.svd(A0 + A1, compute_uv=False)[-1] <= 1e-12 * max(scale, 1.0))
     if zero_root:
-        remarks.append("root at s = 0 for every delay (det(A0 + A1) = 0): no delay is "
-                       "asymptotically stable")
+        remarks.append(
+            "root at s = 0 for every delay (det(A0 + A1) = 0): no delay is asymptotically stable"
+        )
     elif on_axis:
         remarks.append("delay-free system has roots on the imaginary axis")
     kernel = kernel_crossings(A0, A1, scale)
@@ -376,19 +406,25 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         # A degenerate crossing first met beyond the box does not shape this map: not remarked
         # (near omega = 0 floating point also meets |z| = 1 at tau ~ pi / omega, far away).
         if k.kind != "simple" and k.nu / k.omega <= hi * (1 + BOUNDARY_TOL):
-            what = {"tangential": "tangential contact: a root touches the axis and returns "
-                                  "(no change in the count)",
-                    "multiple": f"{k.multiplicity} roots on the axis at once, counted with "
-                                f"multiplicity",
-                    "higher-order": "a crossing with zero speed (higher-order zero)",
-                    "undecided": "a crossing whose direction floating point cannot decide: "
-                                 "counts beyond it are inconclusive"}[k.kind]
-            remarks.append(f"{what} at omega = {k.omega:.10g}, tau = {k.nu / k.omega:.10g} "
-                           f"+ 2 pi j / omega ({k.reason})")
+            what = {
+                "tangential": "tangential contact: a root touches the axis and returns "
+                "(no change in the count)",
+                "multiple": f"{k.multiplicity} roots on the axis at once, counted with "
+                f"multiplicity",
+                "higher-order": "a crossing with zero speed (higher-order zero)",
+                "undecided": "a crossing whose direction floating point cannot decide: "
+                "counts beyond it are inconclusive",
+            }[k.kind]
+            remarks.append(
+                f"{what} at omega = {k.omega:.10g}, tau = {k.nu / k.omega:.10g} "
+                f"+ 2 pi j / omega ({k.reason})"
+            )
     if not kernel:
-        remarks.append("no crossing at any delay: stability is delay-independent"
-                       if nu0 == 0 and not zero_root and not on_axis
-                       else "no crossing at any delay: instability is delay-independent")
+        remarks.append(
+            "no crossing at any delay: stability is delay-independent"
+            if nu0 == 0 and not zero_root and not on_axis
+            else "no crossing at any delay: instability is delay-independent"
+        )
     crossings = tuple(c for c in _all_crossings(kernel, hi) if c.tau >= lo)
     # Counts on the pieces between crossings.
     edges = [lo] + [c.tau for c in crossings if lo < c.tau < hi] + [hi]
@@ -403,7 +439,15 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         intervals.append((float(a), float(b), None if count is None else int(count)))
     if any(c[2] is not None and c[2] < 0 for c in intervals):
         raise ConsistencyError("unstable-root count went negative along the delay axis")
-    stable = tuple((a, b) for a, b, c in intervals
-                   if c == 0 and not zero_root and not on_axis)
-    return SingleDelayMap(float(lo), float(hi), kernel, crossings, nu0, tuple(intervals), stable,
-                          tuple(remarks), zero_root)
+    stable = tuple((a, b) for a, b, c in intervals if c == 0 and not zero_root and not on_axis)
+    return SingleDelayMap(
+        float(lo),
+        float(hi),
+        kernel,
+        crossings,
+        nu0,
+        tuple(intervals),
+        stable,
+        tuple(remarks),
+        zero_root,
+    )

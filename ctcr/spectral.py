@@ -52,12 +52,12 @@ def generator_matrix(A0, A, tau, N: int):
     if tmax == 0.0:
         return A0 + sum(A)
     x, D = chebyshev(N)
-    theta_scale = 2.0 / tmax                  # theta = tmax (x - 1) / 2
+    theta_scale = 2.0 / tmax  # theta = tmax (x - 1) / 2
     G = np.kron(D * theta_scale, np.eye(n))
     first = np.zeros((n, n * (N + 1)))
     first[:, :n] += A0
     for Ak, tk in zip(A, tau):
-        row = _lagrange_row(x, 1.0 - 2.0 * tk / tmax)   # theta = -tk
+        row = _lagrange_row(x, 1.0 - 2.0 * tk / tmax)  # theta = -tk
         first += np.kron(row[None, :], Ak)
     G[:n, :] = first
     return G

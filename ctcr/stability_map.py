@@ -76,17 +76,17 @@ class StabilityMap:
     lo: np.ndarray
     hi: np.ndarray
     unstable_roots_at_origin: int
-    curves: tuple                 # DelayCurve pieces over the counting box [0, hi]
+    curves: tuple  # DelayCurve pieces over the counting box [0, hi]
     regions: tuple
     pockets: tuple
     stable_area: float
     remarks: tuple
     kernel_grid: int
-    axis: tuple                   # SingleDelayMap along tau1 (tau2 = 0) and along tau2 (tau1 = 0)
+    axis: tuple  # SingleDelayMap along tau1 (tau2 = 0) and along tau2 (tau1 = 0)
     zero_root: bool
     segments: Segments = field(repr=False)
-    crossing_points: tuple = ()       # ((tau1, tau2), omega_a, omega_b): two roots on the axis
-    direction_changes: tuple = ()     # ((tau1, tau2), omega): tangential contact or cusp
+    crossing_points: tuple = ()  # ((tau1, tau2), omega_a, omega_b): two roots on the axis
+    direction_changes: tuple = ()  # ((tau1, tau2), omega): tangential contact or cusp
 
     @property
     def delays(self) -> int:
@@ -106,13 +106,16 @@ class StabilityMap:
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""
         from .serialize import map_to_dict
+
         return map_to_dict(self)
 
     def __repr__(self) -> str:
         box = [[float(a), float(b)] for a, b in zip(self.lo, self.hi)]
-        return (f"StabilityMap({', '.join(self.system.names)} in {box}: {len(self.pockets)} "
-                f"pocket(s), stable area {self.stable_area:.4g} s^2, {len(self.curves)} curve "
-                f"piece(s), {self.unstable_roots_at_origin} unstable root(s) at zero delay)")
+        return (
+            f"StabilityMap({', '.join(self.system.names)} in {box}: {len(self.pockets)} "
+            f"pocket(s), stable area {self.stable_area:.4g} s^2, {len(self.curves)} curve "
+            f"piece(s), {self.unstable_roots_at_origin} unstable root(s) at zero delay)"
+        )
 
     def count(self, tau, path: int = 0):
         """(unstable roots, on boundary) at ``tau``, carried along axis ``path`` first.
@@ -123,7 +126,7 @@ class StabilityMap:
         tau = check_delays(tau, 2)
         if np.any(tau > self.hi * (1 + 1e-12) + 1e-12):
             raise InputError("tau", tau.tolist(), "lies outside the mapped box")
-        c = path                  # walk along axis c first, then parallel to the other axis
+        c = path  # walk along axis c first, then parallel to the other axis
         o = 1 - c
         nu, on = self.axis[c].unstable_roots(float(tau[c]), BOUNDARY_TOL)
         if tau[o] == 0:
@@ -131,8 +134,9 @@ class StabilityMap:
         sc = self.system.scale()
         lc = line_crossings(self.system.A0, self.system.A, self.segments, c, float(tau[c]), sc)
         if not lc.converged:
-            raise ConsistencyError(f"crossing polish did not converge on the line tau{c + 1} = "
-                                   f"{tau[c]!r}")
+            raise ConsistencyError(
+                f"crossing polish did not converge on the line tau{c + 1} = {tau[c]!r}"
+            )
         tol = BOUNDARY_TOL * max(1.0, float(tau[o]))
         boundary = on and abs(tau[o]) <= tol
         for pos, ch in zip(lc.position, lc.change):
@@ -156,17 +160,24 @@ class StabilityMap:
             return PointVerdict(t, min(known) if known else None, Verdict.BOUNDARY)
         if n0 is None or n1 is None:
             if n0 is None and n1 is None:
-                return PointVerdict(t, None, Verdict.INCONCLUSIVE,
-                                    "a crossing on both counting paths could not be decided")
+                return PointVerdict(
+                    t,
+                    None,
+                    Verdict.INCONCLUSIVE,
+                    "a crossing on both counting paths could not be decided",
+                )
             # One path is decided: the other is undecided, not contradicting it.
             n = n0 if n1 is None else n1
             if n < 0:
                 raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
-            return PointVerdict(t, n, Verdict.of_count(n),
-                                "one counting path crosses an undecided crossing")
+            return PointVerdict(
+                t, n, Verdict.of_count(n), "one counting path crosses an undecided crossing"
+            )
         if n0 != n1:
-            raise ConsistencyError(f"unstable-root counts at tau = {list(t)} differ between the "
-                                   f"two counting paths ({n0} vs {n1})")
+            raise ConsistencyError(
+                f"unstable-root counts at tau = {list(t)} differ between the "
+                f"two counting paths ({n0} vs {n1})"
+            )
         if n0 < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
         return PointVerdict(t, n0, Verdict.of_count(n0))
@@ -195,15 +206,16 @@ def _refine_for_box(system, kernel, hi, margin, resolution):
             up = np.floor((H[k] * wmax - np.minimum(na[:, k], nb[:, k])) / TWO_PI)
             dn = np.ceil((-margin[k] * wmax - np.maximum(na[:, k], nb[:, k])) / TWO_PI)
             rel &= up >= dn
-        step = np.max((dnu / ws[:, None] + H[None, :] * dw[:, None] / ws[:, None]) / h[None, :],
-                      axis=1)
+        step = np.max(
+            (dnu / ws[:, None] + H[None, :] * dw[:, None] / ws[:, None]) / h[None, :], axis=1
+        )
         return np.where(good & rel, np.minimum(np.ceil(step), 256), 1)
 
     out = []
     failed = 0
     for cv in kernel.curves:
         if np.all(cv.omega < 0):
-            continue                   # mirror image of an omega > 0 curve
+            continue  # mirror image of an omega > 0 curve
         cv = extend_low_frequency(system.A0, system.A, cv, sc, H, margin)
         cv, _, f = repair_curve(system.A0, system.A, cv, sc)
         failed += f
@@ -224,8 +236,14 @@ def _refine_for_box(system, kernel, hi, margin, resolution):
     return out, failed
 
 
-def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method: str = "auto",
-                  cost_check=None, faces: bool = True):
+def stability_map(
+    system: DelaySystem,
+    box,
+    resolution: int = 400,
+    kernel_method: str = "auto",
+    cost_check=None,
+    faces: bool = True,
+):
     """The exact CTCR map of a one- or two-delay system over ``box``.
 
     Returns a :class:`ctcr.single.SingleDelayMap` for one delay and a :class:`StabilityMap` for
@@ -241,8 +259,12 @@ def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method
     if not isinstance(system, DelaySystem):
         raise InputError("system", system, "must be a ctcr.DelaySystem")
     if system.m > 2:
-        raise InputError("delays", system.m, "the stability map is for one or two delays; "
-                         "query points of systems with more delays with the rightmost-root engine")
+        raise InputError(
+            "delays",
+            system.m,
+            "the stability map is for one or two delays; "
+            "query points of systems with more delays with the rightmost-root engine",
+        )
     lo, hi = check_box(box, system.m)
     if system.m == 1:
         return single_delay_map(system.A0, system.A[0], lo[0], hi[0], system.scale())
@@ -252,20 +274,26 @@ def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method
     nu0, on_axis = count_rhp(system.delay_free, sc)
     zero_root = bool(np.linalg.svd(system.delay_free, compute_uv=False)[-1] <= 1e-12 * max(sc, 1))
     if zero_root:
-        remarks.append("root at s = 0 for every delay (det(A0 + A1 + A2) = 0): no point is "
-                       "asymptotically stable")
+        remarks.append(
+            "root at s = 0 for every delay (det(A0 + A1 + A2) = 0): no point is "
+            "asymptotically stable"
+        )
     elif on_axis:
         remarks.append("the delay-free system has roots on the imaginary axis")
-    axis = (single_delay_map(A0 + A2, A1, 0.0, hi[0], sc),
-            single_delay_map(A0 + A1, A2, 0.0, hi[1], sc))
+    axis = (
+        single_delay_map(A0 + A2, A1, 0.0, hi[0], sc),
+        single_delay_map(A0 + A1, A2, 0.0, hi[1], sc),
+    )
     for k, ax in enumerate(axis):
         for r in ax.remarks:
             if "at omega" in r:
                 remarks.append(f"along {system.names[k]} ({system.names[1 - k]} = 0): {r}")
     for k in range(2):
         if np.linalg.norm(system.A[k]) == 0:
-            remarks.append(f"delay {system.names[k]} does not enter the system: its map is that "
-                           f"of a single delay")
+            remarks.append(
+                f"delay {system.names[k]} does not enter the system: its map is that "
+                f"of a single delay"
+            )
     margin = 1e-3 * np.maximum(hi - lo, 1e-6) + 1e-9
     if any(np.linalg.norm(Ak) == 0 for Ak in system.A):
         curves = _straight_curves(system, axis, hi, margin)
@@ -275,30 +303,36 @@ def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method
         remarks.extend(kernel.remarks)
         grid = kernel.grid
         if cost_check is not None:
-            cost_check([float(np.max(cv.omega)) for cv in kernel.curves if np.any(cv.omega > 0)],
-                       hi)
+            cost_check(
+                [float(np.max(cv.omega)) for cv in kernel.curves if np.any(cv.omega > 0)], hi
+            )
         refined, failed = _refine_for_box(system, kernel, hi, margin, resolution)
         if failed:
-            remarks.append(f"{failed} chord(s) of the kernel curves could not be followed by "
-                           f"continuation: counts near them may be inconsistent")
+            remarks.append(
+                f"{failed} chord(s) of the kernel curves could not be followed by "
+                f"continuation: counts near them may be inconsistent"
+            )
         mult = [curve_multiplicity(A0, system.A, cv, sc) for cv in refined]
         if any(m > 1 for m in mult):
-            remarks.append(f"coincident curves: {sum(m > 1 for m in mult)} kernel curve(s) carry "
-                           f"{max(mult)} roots on the axis at once, counted with multiplicity")
+            remarks.append(
+                f"coincident curves: {sum(m > 1 for m in mult)} kernel curve(s) carry "
+                f"{max(mult)} roots on the axis at once, counted with multiplicity"
+            )
         curves = offspring_curves(refined, -margin, hi + margin, mult=mult)
         curves = insert_turning_points(A0, system.A, curves, sc)
     segs = segments_of(curves)
     if not curves and nu0 == 0 and not zero_root and not on_axis:
         remarks.append("no curve in the box: stable over the whole box")
-    partial = StabilityMap(system, lo, hi, nu0, tuple(curves), (), (), 0.0, tuple(remarks), grid,
-                           axis, zero_root, segs)
+    partial = StabilityMap(
+        system, lo, hi, nu0, tuple(curves), (), (), 0.0, tuple(remarks), grid, axis, zero_root, segs
+    )
     if not faces:
         return partial
     faces = faces_of(curves, lo, hi)
     regions, stable = [], []
     for f in faces:
         p = f.representative_point()
-        v = partial.query((p.x, p.y))        # both counting paths, never negative
+        v = partial.query((p.x, p.y))  # both counting paths, never negative
         n_r = None if v.unstable_roots is None else int(v.unstable_roots)
         regions.append(Region(n_r, float(f.area), (p.x, p.y)))
         if v.verdict == Verdict.STABLE and not on_axis:
@@ -306,28 +340,54 @@ def stability_map(system: DelaySystem, box, resolution: int = 400, kernel_method
     pockets = []
     if stable:
         import shapely
+
         merged = shapely.get_parts(shapely.union_all(stable))
         for g in sorted(merged, key=lambda g: -g.area):
             rp = g.representative_point()
-            pockets.append(Pocket(np.asarray(g.exterior.coords),
-                                  tuple(np.asarray(r.coords) for r in g.interiors),
-                                  float(g.area), (rp.x, rp.y)))
+            pockets.append(
+                Pocket(
+                    np.asarray(g.exterior.coords),
+                    tuple(np.asarray(r.coords) for r in g.interiors),
+                    float(g.area),
+                    (rp.x, rp.y),
+                )
+            )
     total = float(sum(p.area for p in pockets))
     cross = tuple(curve_crossings(curves, lo, hi))
     turns = tuple(direction_changes(curves, lo, hi))
     if cross:
-        remarks.append(f"{len(cross)} point(s) where two curves cross: two roots on the "
-                       f"imaginary axis at once, at different frequencies")
+        remarks.append(
+            f"{len(cross)} point(s) where two curves cross: two roots on the "
+            f"imaginary axis at once, at different frequencies"
+        )
     if turns:
-        remarks.append(f"{len(turns)} point(s) where a curve's crossing direction changes "
-                       f"(tangential contact of a root, or a cusp of the curve)")
-    return StabilityMap(system, lo, hi, nu0, tuple(curves), tuple(regions), tuple(pockets), total,
-                        tuple(remarks), grid, axis, zero_root, segs, cross, turns)
+        remarks.append(
+            f"{len(turns)} point(s) where a curve's crossing direction changes "
+            f"(tangential contact of a root, or a cusp of the curve)"
+        )
+    return StabilityMap(
+        system,
+        lo,
+        hi,
+        nu0,
+        tuple(curves),
+        tuple(regions),
+        tuple(pockets),
+        total,
+        tuple(remarks),
+        grid,
+        axis,
+        zero_root,
+        segs,
+        cross,
+        turns,
+    )
 
 
 def _straight_curves(system, axis, hi, margin):
     """Curves of a system in which one delay does not appear: straight lines."""
     from .offspring import DelayCurve
+
     curves = []
     for k in range(2):
         if np.linalg.norm(system.A[1 - k]) != 0:
@@ -344,6 +404,9 @@ def _straight_curves(system, axis, hi, margin):
             # The single-delay analysis decided the crossing (tangential contacts and multiple
             # roots included): the whole line carries that count change.
             fixed = float("nan") if c.change is None else float(c.change)
-            curves.append(DelayCurve(tau, np.full(2, c.omega), nu, a, (0, 0), c.multiplicity,
-                                     fixed, c.change is None))
+            curves.append(
+                DelayCurve(
+                    tau, np.full(2, c.omega), nu, a, (0, 0), c.multiplicity, fixed, c.change is None
+                )
+            )
     return curves

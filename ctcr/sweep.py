@@ -59,9 +59,22 @@ __all__ = ["BAND_STEPS", "STAT_NAMES", "DominantSweep"]
 # speed_factor of strict mode).
 BAND_STEPS = 4.0
 
-STAT_NAMES = ("full", "full_lattice", "full_verify", "full_jump", "full_ctcr", "full_missed",
-              "switches", "ctcr_rechecks", "missed_roots_found", "reseeded",
-              "neighbourhood_fixed", "certificates", "saturated", "verified_by_count")
+STAT_NAMES = (
+    "full",
+    "full_lattice",
+    "full_verify",
+    "full_jump",
+    "full_ctcr",
+    "full_missed",
+    "switches",
+    "ctcr_rechecks",
+    "missed_roots_found",
+    "reseeded",
+    "neighbourhood_fixed",
+    "certificates",
+    "saturated",
+    "verified_by_count",
+)
 
 
 class DominantSweep:
@@ -77,8 +90,7 @@ class DominantSweep:
     strict, speed_factor, workers : as in :func:`ctcr.dominant.dominant_map`.
     """
 
-    def __init__(self, system, t1, t2, counts, bnd, track, lattice, strict, speed_factor,
-                 workers):
+    def __init__(self, system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, workers):
         self.system = system
         self.A0, self.mats = system.A0, system.A
         self.t1, self.t2 = t1, t2
@@ -126,8 +138,15 @@ class DominantSweep:
         self.stats["full"] += 1
         self.stats["full_" + reason] += 1
         if pre is None:
-            pre = certified_batch(self.system, [(self.t1[i], self.t2[j])], 2 * L,
-                                  self.N_map or 16, [self.need(i, j)], L, self.tmax)[0]
+            pre = certified_batch(
+                self.system,
+                [(self.t1[i], self.t2[j])],
+                2 * L,
+                self.N_map or 16,
+                [self.need(i, j)],
+                L,
+                self.tmax,
+            )[0]
         roots, cut = pre
         up = np.concatenate([roots[:L], np.full(max(0, L - roots.size), np.nan + 0j)])
         if roots.size > L and roots[L].real > cut:
@@ -148,17 +167,22 @@ class DominantSweep:
 
     def ctcr_bad(self, i, j, up):
         """The tracked set disagrees with the CTCR count at a non-boundary point."""
-        return (not self.bnd[i, j] and not near_axis(up[None])[0]
-                and bool(disagrees(up[None], self.counts[i, j], self.L)[0]))
+        return (
+            not self.bnd[i, j]
+            and not near_axis(up[None])[0]
+            and bool(disagrees(up[None], self.counts[i, j], self.L)[0])
+        )
 
     def put_full(self, i, j, reason, pre=None):
         """Replace the set at (i, j) by the certified one (checked against CTCR)."""
         up, floor = self.full(i, j, reason, pre)
         self.isfull[i, j] = self.iscert[i, j] = self.done[i, j] = self.reseeded[i, j] = True
         if self.ctcr_bad(i, j, up):
-            raise ConsistencyError(f"unstable-root count at tau = {[self.t1[i], self.t2[j]]}: "
-                                   f"CTCR gives {self.counts[i, j]}, the certified rightmost "
-                                   f"roots {n_rhp(up)}")
+            raise ConsistencyError(
+                f"unstable-root count at tau = {[self.t1[i], self.t2[j]]}: "
+                f"CTCR gives {self.counts[i, j]}, the certified rightmost "
+                f"roots {n_rhp(up)}"
+            )
         self.R[i, j], self.F[i, j] = up, floor
         self.dom_idx[i, j] = int(rightmost_index(up))
         return up
@@ -168,8 +192,10 @@ class DominantSweep:
         fd = up[int(rightmost_index(up))]
         tol = DUPLICATE_TOL * (1.0 + abs(fd))
         if cont.real > fd.real + tol:
-            raise ConsistencyError(f"at tau = {[self.t1[i], self.t2[j]]} a continued root "
-                                   f"{cont!r} lies right of the certified rightmost root {fd!r}")
+            raise ConsistencyError(
+                f"at tau = {[self.t1[i], self.t2[j]]} a continued root "
+                f"{cont!r} lies right of the certified rightmost root {fd!r}"
+            )
         return bool(fd.real > cont.real + tol)
 
     # ------------------------------------------------------------------ continuation
@@ -210,12 +236,15 @@ class DominantSweep:
         pd, sd = dominant_of(prev), dominant_of(s)
         with np.errstate(invalid="ignore"):
             rm = np.abs(s - prev)
-            rm = np.where(np.isnan(rm), np.nanmax(np.where(np.isnan(rm), 0.0, rm), axis=1,
-                                                  keepdims=True), rm)
+            rm = np.where(
+                np.isnan(rm), np.nanmax(np.where(np.isnan(rm), 0.0, rm), axis=1, keepdims=True), rm
+            )
             lead = np.abs(sd - pd)
             lead = np.where(np.isnan(lead), 0.0, lead)[:, None]
-            reach = np.minimum(BAND_STEPS * (rm + lead), (1.0 + np.abs(pd))[:, None]) + \
-                DUPLICATE_TOL * (1 + np.abs(pd))[:, None]
+            reach = (
+                np.minimum(BAND_STEPS * (rm + lead), (1.0 + np.abs(pd))[:, None])
+                + DUPLICATE_TOL * (1 + np.abs(pd))[:, None]
+            )
             band = (prev.real >= pd.real[:, None] - reach) | (s.real >= sd.real[:, None] - reach)
         band &= ~np.isnan(prev)
         bad = np.any(band & ~valid, axis=1) | np.isnan(sd)
@@ -243,8 +272,7 @@ class DominantSweep:
         later = np.any(dup & np.tril(np.ones((L, 2 * L), bool), -1)[None], axis=2)
         s = np.where(later & ~band, np.nan + 0j, s)
         with np.errstate(invalid="ignore"):
-            move = np.nanmax(np.where(np.isnan(s) | np.isnan(prev), 0.0, np.abs(s - prev)),
-                             axis=1)
+            move = np.nanmax(np.where(np.isnan(s) | np.isnan(prev), 0.0, np.abs(s - prev)), axis=1)
         return s, bad, move
 
     def spread(self, front, jmax, column_only, improve):
@@ -261,12 +289,20 @@ class DominantSweep:
             if not front:
                 break
             pairs, seen = [], set()
-            for (i, j) in front:
-                nbrs = ((i - 1, j), (i + 1, j)) if column_only else \
-                    ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1))
-                for (a, b) in nbrs:
-                    if (0 <= a < n1 and 0 <= b <= jmax and (a, b) not in seen
-                            and self.done[a, b] and not self.isfull[a, b]):
+            for i, j in front:
+                nbrs = (
+                    ((i - 1, j), (i + 1, j))
+                    if column_only
+                    else ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1))
+                )
+                for a, b in nbrs:
+                    if (
+                        0 <= a < n1
+                        and 0 <= b <= jmax
+                        and (a, b) not in seen
+                        and self.done[a, b]
+                        and not self.isfull[a, b]
+                    ):
                         seen.add((a, b))
                         pairs.append((i, j, a, b))
             if not pairs:
@@ -279,8 +315,9 @@ class DominantSweep:
             merged, changed = merge_sets(old, s, self.L)
             od, nd = dominant_of(old), dominant_of(merged)
             with np.errstate(invalid="ignore"):
-                up = (nd.real > od.real + DUPLICATE_TOL * (1 + np.abs(nd))) | \
-                    (np.isnan(od) & ~np.isnan(nd))
+                up = (nd.real > od.real + DUPLICATE_TOL * (1 + np.abs(nd))) | (
+                    np.isnan(od) & ~np.isnan(nd)
+                )
             sel = up if improve else changed
             front = []
             for k in np.nonzero(sel)[0]:
@@ -300,7 +337,7 @@ class DominantSweep:
             return
         self.stats["missed_roots_found"] += len(seeds)
         fixed = self.spread(list(seeds), jmax, False, True)
-        for (a, b) in fixed:
+        for a, b in fixed:
             if not self.isfull[a, b] and self.ctcr_bad(a, b, self.R[a, b]):
                 self.stats["ctcr_rechecks"] += 1
                 cont = self.R[a, b, self.dom_idx[a, b]]
@@ -366,8 +403,7 @@ class DominantSweep:
         reason[mism] = "ctcr"
         # saturated: more unstable roots than tracked, so an untracked one may be rightmost;
         # verified like a switch
-        sat = ok & (reason == "") & ~bnd[rows, j] & saturated(s, L) & \
-            (counts[rows, j] > n_rhp(s))
+        sat = ok & (reason == "") & ~bnd[rows, j] & saturated(s, L) & (counts[rows, j] > n_rhp(s))
         stats["saturated"] += int(np.sum(sat))
         reason[sat] = "verify"
         if self.strict:
@@ -391,9 +427,15 @@ class DominantSweep:
         ks = np.nonzero((reason != "") & (reason != "switch") & (reason != "verify"))[0]
         pre = [None] * ks.size
         if ks.size > 1:
-            pre = certified_batch(self.system, [(self.t1[rows[k]], self.t2[j]) for k in ks],
-                                  2 * L, self.N_map or 16,
-                                  [self.need(int(rows[k]), j) for k in ks], L, self.tmax)
+            pre = certified_batch(
+                self.system,
+                [(self.t1[rows[k]], self.t2[j]) for k in ks],
+                2 * L,
+                self.N_map or 16,
+                [self.need(int(rows[k]), j) for k in ks],
+                L,
+                self.tmax,
+            )
         misses = []
         for k, pk in zip(ks, pre):
             i = int(rows[k])
@@ -425,8 +467,14 @@ class DominantSweep:
         for i in range(1, self.n1):
             g = R[i - 1, 0][None]
             s, bad, move = self.continue_batch(g, g, np.array([[t1[i], t2[0]]]))
-            self.process(0, np.array([i]), s, bad, F[i - 1, 0] + self.speed_factor * move,
-                         np.array([dom_idx[i - 1, 0]]))
+            self.process(
+                0,
+                np.array([i]),
+                s,
+                bad,
+                F[i - 1, 0] + self.speed_factor * move,
+                np.array([dom_idx[i - 1, 0]]),
+            )
         self.reseed_line(0)
         # the other lines, each as one batch from the line before
         rows_all = np.arange(self.n1)
@@ -442,13 +490,21 @@ class DominantSweep:
                 guess = np.where(guess.imag < 0, guess.real + 0j, guess)
             taus_line[:, 1] = t2[j]
             s, bad, move = self.continue_batch(guess, prev, taus_line)
-            self.process(j, rows_all, s, bad, F[:, j - 1] + self.speed_factor * move,
-                         dom_idx[:, j - 1].copy())
+            self.process(
+                j,
+                rows_all,
+                s,
+                bad,
+                F[:, j - 1] + self.speed_factor * move,
+                dom_idx[:, j - 1].copy(),
+            )
             if self.lat_col[j]:
                 self.reseed_line(j)
         self.verify_all()
         if self.stats["saturated"]:
-            self.notes.append(f"{self.stats['saturated']} points have more unstable roots than "
-                              f"the {2 * self.L} tracked: each was verified by a certified "
-                              f"computation")
+            self.notes.append(
+                f"{self.stats['saturated']} points have more unstable roots than "
+                f"the {2 * self.L} tracked: each was verified by a certified "
+                f"computation"
+            )
         return np.take_along_axis(R, dom_idx[:, :, None], axis=2)[:, :, 0]

@@ -38,8 +38,9 @@ def _has_bool(value) -> bool:
     return False
 
 
-def as_matrix(value, field: str, *, rows: int | None = None, cols: int | None = None,
-              square: bool = False) -> np.ndarray:
+def as_matrix(
+    value, field: str, *, rows: int | None = None, cols: int | None = None, square: bool = False
+) -> np.ndarray:
     """A finite real 2-D float array, or an :class:`InputError` naming ``field``.
 
     Booleans are refused (``true`` is not the number 1 in a matrix), and so are entries beyond
@@ -58,8 +59,12 @@ def as_matrix(value, field: str, *, rows: int | None = None, cols: int | None = 
     if not np.all(np.isfinite(arr)):
         raise InputError(field, value, "has NaN or infinite entries")
     if np.abs(arr).max() > MAX_ENTRY:
-        raise InputError(field, value, f"has an entry of magnitude {np.abs(arr).max():.3g}, "
-                         f"beyond {MAX_ENTRY:g}: products of such entries overflow")
+        raise InputError(
+            field,
+            value,
+            f"has an entry of magnitude {np.abs(arr).max():.3g}, "
+            f"beyond {MAX_ENTRY:g}: products of such entries overflow",
+        )
     if square and arr.shape[0] != arr.shape[1]:
         raise InputError(field, value, f"must be square, is {arr.shape[0]}x{arr.shape[1]}")
     if rows is not None and arr.shape[0] != rows:
@@ -72,8 +77,11 @@ def as_matrix(value, field: str, *, rows: int | None = None, cols: int | None = 
 
 def check_number(value, field: str, *, positive: bool = False, nonneg: bool = False) -> float:
     """A finite real number (not a bool), or an :class:`InputError` naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(value):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not np.isfinite(value)
+    ):
         raise InputError(field, value, "must be a finite number")
     if positive and value <= 0:
         raise InputError(field, value, "must be positive")
@@ -136,8 +144,17 @@ class DelaySystem:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_feedback(cls, plant_A=None, plant_B=None, K=None, lines: Sequence[Sequence[int]] = (),
-                      kind: str = "measurement", *, plant=None, names=()) -> "DelaySystem":
+    def from_feedback(
+        cls,
+        plant_A=None,
+        plant_B=None,
+        K=None,
+        lines: Sequence[Sequence[int]] = (),
+        kind: str = "measurement",
+        *,
+        plant=None,
+        names=(),
+    ) -> "DelaySystem":
         """The closed loop of x' = A x + B u with u = -K x, each delay on a set of lines.
 
         With ``kind="measurement"`` the delay ``k`` sits on the measured states ``lines[k]``
@@ -176,14 +193,14 @@ class DelaySystem:
                     raise ValueError
                 idx = [int(i) for i in group]
             except (TypeError, ValueError, OverflowError):
-                raise InputError(f"lines[{k}]", group, "must be a list of line indices "
-                                 "(whole numbers)") from None
+                raise InputError(
+                    f"lines[{k}]", group, "must be a list of line indices (whole numbers)"
+                ) from None
             if not idx:
                 raise InputError(f"lines[{k}]", group, "must name at least one line")
             for i in idx:
                 if not 0 <= i < size:
-                    raise InputError(f"lines[{k}]", group,
-                                     f"line index {i} outside 0..{size - 1}")
+                    raise InputError(f"lines[{k}]", group, f"line index {i} outside 0..{size - 1}")
                 if i in seen:
                     raise InputError(f"lines[{k}]", group, f"line {i} is on two delays")
                 seen.add(i)

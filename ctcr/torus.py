@@ -64,8 +64,8 @@ def branch_data(A0, A, nu, target):
     idx = _pick(lam, np.asarray(target, dtype=complex).reshape(-1))
     P = nu.shape[0]
     rows = np.arange(P)
-    v = V[rows, :, idx]          # (P, n)
-    w = W[rows, idx, :]          # (P, n)
+    v = V[rows, :, idx]  # (P, n)
+    w = W[rows, idx, :]  # (P, n)
     z = np.exp(-1j * nu)
     a = np.empty((P, len(A)), dtype=complex)
     for k, Ak in enumerate(A):
@@ -97,7 +97,7 @@ def project_to_curve(A0, A, nu, target, scale, iters=8):
         active, g, aa, la = active[~done], g[~done], aa[~done], la[~done]
         if len(active) == 0 or _ == iters:
             break
-        grad = (-1j * aa).real                     # d Re(lambda)/d nu
+        grad = (-1j * aa).real  # d Re(lambda)/d nu
         gn = np.sum(grad * grad, axis=1)
         safe = np.where(gn > 0, gn, 1.0)
         nu[active] += np.where(gn[:, None] > 0, -g[:, None] * grad / safe[:, None], 0.0)

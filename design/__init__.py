@@ -11,10 +11,36 @@ Sub-packages, one concept each:
 """
 
 from .schedule import Schedule, schedule_delays
-from .synthesis import (DesignResult, DesignSpec, DesignStatus, Grade, GradeStatus,
-                        WhatIfResult, WhatIfRow, WhatIfStatus, grade, nominal_design,
-                        parse_design, run_design, whatif)
+from .synthesis import (
+    DesignResult,
+    DesignSpec,
+    DesignStatus,
+    Grade,
+    GradeStatus,
+    WhatIfResult,
+    WhatIfRow,
+    WhatIfStatus,
+    grade,
+    nominal_design,
+    parse_design,
+    run_design,
+    whatif,
+)
 
-__all__ = ["Schedule", "schedule_delays", "DesignSpec", "parse_design", "nominal_design",
-           "grade", "run_design", "whatif", "Grade", "GradeStatus", "DesignResult",
-           "DesignStatus", "WhatIfResult", "WhatIfRow", "WhatIfStatus"]
+__all__ = [
+    "Schedule",
+    "schedule_delays",
+    "DesignSpec",
+    "parse_design",
+    "nominal_design",
+    "grade",
+    "run_design",
+    "whatif",
+    "Grade",
+    "GradeStatus",
+    "DesignResult",
+    "DesignStatus",
+    "WhatIfResult",
+    "WhatIfRow",
+    "WhatIfStatus",
+]

@@ -59,9 +59,15 @@ class _Regions:
 
     def summary(self) -> dict:
         """Plain data: kind, pocket count, measures and the remarks of the map."""
-        return {"kind": self.kind, "delays": self.m, "pockets": self.count,
-                "measure": self.measure, "measure_unit": self.measure_unit,
-                "pocket_measures": list(self.pocket_measures), "remarks": list(self.remarks)}
+        return {
+            "kind": self.kind,
+            "delays": self.m,
+            "pockets": self.count,
+            "measure": self.measure,
+            "measure_unit": self.measure_unit,
+            "pocket_measures": list(self.pocket_measures),
+            "remarks": list(self.remarks),
+        }
 
 
 class _MapRegions(_Regions):
@@ -106,8 +112,11 @@ class PlaneRegions(_MapRegions):
         out = np.full(len(pts), -1)
         if len(pts) == 0:
             return out
-        geo = (shapely.box(pts[:, 0] - half, pts[:, 1] - half, pts[:, 0] + half, pts[:, 1] + half)
-               if half > 0 else shapely.points(pts))
+        geo = (
+            shapely.box(pts[:, 0] - half, pts[:, 1] - half, pts[:, 0] + half, pts[:, 1] + half)
+            if half > 0
+            else shapely.points(pts)
+        )
         for i, P in enumerate(self.polys):
             out[(out < 0) & shapely.contains(P, geo)] = i
         return out
@@ -172,8 +181,12 @@ class GridRegions(_Regions):
         self.m = system.m
         self.lo, self.hi = (np.asarray(a, float) for a in check_box(box, system.m))
         self.pocket_measures = (None,)
-        self.remarks = (("no exact map for three or more delays: stability graded at points by "
-                        "certified rightmost roots"),)
+        self.remarks = (
+            (
+                "no exact map for three or more delays: stability graded at points by "
+                "certified rightmost roots"
+            ),
+        )
         self._cache: dict = {}
 
     @property
@@ -188,6 +201,7 @@ class GridRegions(_Regions):
 
     def verdict(self, tau) -> tuple:
         from ctcr.point import point_stability
+
         key = tuple(np.round(np.asarray(tau, float), 12))
         if key not in self._cache:
             r = point_stability(self.system, [list(key)])[0]
@@ -196,15 +210,21 @@ class GridRegions(_Regions):
 
     def pocket_of(self, pts, half: float) -> np.ndarray:
         pts = np.atleast_2d(np.asarray(pts, float))
-        pattern = [np.zeros(self.m)] if half <= 0 else [
-            np.array(d) * half for d in itertools.product((0, -1, 1), repeat=self.m)]
+        pattern = (
+            [np.zeros(self.m)]
+            if half <= 0
+            else [np.array(d) * half for d in itertools.product((0, -1, 1), repeat=self.m)]
+        )
         out = np.full(len(pts), -1)
         for i, p in enumerate(pts):
             ok = True
             for d in pattern:
                 q = p + d
-                if np.any(q < self.lo - 1e-12) or np.any(q > self.hi + 1e-12) or \
-                        self.verdict(q)[0] != "stable":
+                if (
+                    np.any(q < self.lo - 1e-12)
+                    or np.any(q > self.hi + 1e-12)
+                    or self.verdict(q)[0] != "stable"
+                ):
                     ok = False
                     break
             if ok:
@@ -225,8 +245,12 @@ def regions_of(m, system=None, box=None):
         return IntervalRegions(m)
     if m is None and system is not None and box is not None:
         return GridRegions(system, box)
-    raise InputError("map", m, "must be a CTCR map (one or two delays), or None with a system "
-                               "and a box (three or more delays)")
+    raise InputError(
+        "map",
+        m,
+        "must be a CTCR map (one or two delays), or None with a system "
+        "and a box (three or more delays)",
+    )
 
 
 def map_regions(system, box):

@@ -69,24 +69,24 @@ class Schedule:
     sample_period: float
     margin_samples: int
     feasible: bool
-    tau: tuple | None = None                 # the scheduled delays
-    samples_added: tuple | None = None       # hold-buffer lengths, whole samples per line
+    tau: tuple | None = None  # the scheduled delays
+    samples_added: tuple | None = None  # hold-buffer lengths, whole samples per line
     re_sdom: float | None = None
-    s_dom: tuple | None = None               # (re, im)
+    s_dom: tuple | None = None  # (re, im)
     time_constant: float | None = None
     pocket: int | None = None
-    boundary_distance: float | None = None   # to the nearest stability boundary, s
-    safe_margin_samples: int | None = None   # largest q for which the point is safe
+    boundary_distance: float | None = None  # to the nearest stability boundary, s
+    safe_margin_samples: int | None = None  # largest q for which the point is safe
     inherent_verdict: str = ""
     inherent_re_sdom: float | None = None
     graded_points: int = 0
     reason: str = ""
-    delay_weight: float = 0.0                # w, 1/s per s of added delay
+    delay_weight: float = 0.0  # w, 1/s per s of added delay
     delay_weight_rule: str = ""
-    objective: float | None = None           # Re s_dom + w * added delay at the chosen point
-    fastest: dict | None = None              # best Re s_dom graded, ignoring the delay cost
+    objective: float | None = None  # Re s_dom + w * added delay at the chosen point
+    fastest: dict | None = None  # best Re s_dom graded, ignoring the delay cost
     boundary_note: str = ""
-    regions: str = ""                        # plane | intervals | grid
+    regions: str = ""  # plane | intervals | grid
 
     def as_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
@@ -96,9 +96,11 @@ class Schedule:
     def __repr__(self) -> str:
         if not self.feasible:
             return f"Schedule(infeasible from {list(self.inherent)}: {self.reason})"
-        return (f"Schedule({list(self.inherent)} -> {[round(t, 6) for t in self.tau]} s, "
-                f"+{list(self.samples_added)} samples, Re s_dom {self.re_sdom:.4g} 1/s, "
-                f"margin {self.safe_margin_samples} samples)")
+        return (
+            f"Schedule({list(self.inherent)} -> {[round(t, 6) for t in self.tau]} s, "
+            f"+{list(self.samples_added)} samples, Re s_dom {self.re_sdom:.4g} 1/s, "
+            f"margin {self.safe_margin_samples} samples)"
+        )
 
 
 def pocket_polygons(m):
@@ -122,10 +124,12 @@ def default_delay_weight(system) -> tuple:
         # Delay-free loop not stable: use the size of its fastest mode as the time scale.
         rate = float(np.max(np.abs(lam))) or 1.0
         src = f"|lambda|max = {rate:.3g} 1/s (the delay-free closed loop is not stable)"
-    w = DELAY_COST * rate ** 2
-    return w, (f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/s per s of added delay "
-               f"({src}): each {1 / rate:.3g} s of added delay must improve Re s_dom by "
-               f"{DELAY_COST * rate:.3g} 1/s")
+    w = DELAY_COST * rate**2
+    return w, (
+        f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/s per s of added delay "
+        f"({src}): each {1 / rate:.3g} s of added delay must improve Re s_dom by "
+        f"{DELAY_COST * rate:.3g} 1/s"
+    )
 
 
 def _re_sdom(system, tau, certify=False, N=None):
@@ -141,9 +145,19 @@ def _directions(m):
     return [s * e for e in eye for s in (1, -1)]
 
 
-def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: int = 120,
-                    starts: int = 3, sdom=None, delay_weight: float | None = None,
-                    box=None, final=None) -> Schedule:
+def schedule_delays(
+    m,
+    system,
+    inherent,
+    Ts,
+    margin_samples: int = 1,
+    coarse: int = 120,
+    starts: int = 3,
+    sdom=None,
+    delay_weight: float | None = None,
+    box=None,
+    final=None,
+) -> Schedule:
     """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc).
 
     Parameters
@@ -185,17 +199,26 @@ def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: in
         rule = f"w = {w:.3g} 1/s per s of added delay (given)"
     lo, hi = R.lo, R.hi
     if np.any(inherent > hi) or np.any(inherent < lo - 1e-12):
-        raise InputError("inherent", inherent.tolist(), f"lies outside the map's box "
-                         f"{[[float(a), float(b)] for a, b in zip(lo, hi)]}")
+        raise InputError(
+            "inherent",
+            inherent.tolist(),
+            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(lo, hi)]}",
+        )
     v0, _ = R.verdict(inherent)
     re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
-    base = {"inherent": tuple(inherent.tolist()), "sample_period": float(Ts),
-                "margin_samples": int(margin_samples), "inherent_verdict": v0,
-                "inherent_re_sdom": re0, "delay_weight": float(w), "delay_weight_rule": rule,
-                "regions": R.kind}
+    base = {
+        "inherent": tuple(inherent.tolist()),
+        "sample_period": float(Ts),
+        "margin_samples": int(margin_samples),
+        "inherent_verdict": v0,
+        "inherent_re_sdom": re0,
+        "delay_weight": float(w),
+        "delay_weight_rule": rule,
+        "regions": R.kind,
+    }
     half = margin_samples * Ts
     kmax = np.floor((hi - inherent) / Ts + 1e-9).astype(int)
-    cheap = R.kind != "grid"          # pocket geometry: safety is cheap to test
+    cheap = R.kind != "grid"  # pocket geometry: safety is cheap to test
     cand = {}
     target = max(coarse / max(R.count, 1), 1)
     for i in range(R.count):
@@ -214,18 +237,21 @@ def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: in
             cand.setdefault(tuple(int(x) for x in k), stride)
     zero = (0,) * k_m
     if zero not in cand and R.pocket_of(inherent[None, :], half)[0] >= 0:
-        cand[zero] = 1                # staying put is always a candidate when it is safe
+        cand[zero] = 1  # staying put is always a candidate when it is safe
     if not cand:
-        return Schedule(**base, feasible=False,
-                        reason=f"no point reachable by prolonging the inherent delays lies in a "
-                               f"stable region with a margin of {margin_samples} sample(s)")
+        return Schedule(
+            **base,
+            feasible=False,
+            reason=f"no point reachable by prolonging the inherent delays lies in a "
+            f"stable region with a margin of {margin_samples} sample(s)",
+        )
     if sdom is None:
         # The search grades points at a fixed discretisation size: the one the certified engine
         # settles at on the lattice's far corner (largest delays, hardest to resolve); the final
         # point is recomputed certified.
         far = max(cand, key=sum)
         N_search = _re_sdom(system, inherent + np.array(far) * Ts, certify=True)[1].N
-        sdom = (lambda tau: _re_sdom(system, tau, N=N_search or None)[0])
+        sdom = lambda tau: _re_sdom(system, tau, N=N_search or None)[0]
     cache: dict = {}
     safe_cache: dict = {}
 
@@ -242,16 +268,23 @@ def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: in
         k = tuple(int(x) for x in k)
         if k not in safe_cache:
             ka = np.asarray(k)
-            safe_cache[k] = bool(np.all(ka >= 0) and np.all(ka <= kmax) and
-                                 R.pocket_of((inherent + ka * Ts)[None, :], half)[0] >= 0)
+            safe_cache[k] = bool(
+                np.all(ka >= 0)
+                and np.all(ka <= kmax)
+                and R.pocket_of((inherent + ka * Ts)[None, :], half)[0] >= 0
+            )
         return safe_cache[k]
 
     scored = sorted(cand, key=f)
     seeds = [k for k in scored if cheap or safe_k(k)][:starts]
     if not seeds:
-        return Schedule(**base, feasible=False, graded_points=len(cache),
-                        reason=f"no lattice point reachable by prolonging the inherent delays is "
-                               f"stable with a margin of {margin_samples} sample(s)")
+        return Schedule(
+            **base,
+            feasible=False,
+            graded_points=len(cache),
+            reason=f"no lattice point reachable by prolonging the inherent delays is "
+            f"stable with a margin of {margin_samples} sample(s)",
+        )
     moves = _directions(k_m)
     best_k, best_v = None, np.inf
     for k in seeds:
@@ -273,29 +306,52 @@ def schedule_delays(m, system, inherent, Ts, margin_samples: int = 1, coarse: in
     tau = inherent + best_k * Ts
     verdict, _ = R.verdict(tau)
     if verdict != "stable":
-        raise ConsistencyError(f"scheduled point {tau.tolist()} is {verdict} "
-                               f"({'CTCR' if cheap else 'certified roots'})")
+        raise ConsistencyError(
+            f"scheduled point {tau.tolist()} is {verdict} "
+            f"({'CTCR' if cheap else 'certified roots'})"
+        )
     re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
     if re >= 0:
-        raise ConsistencyError(f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
-                               f"it is stable by {'CTCR' if cheap else 'the root count'}")
+        raise ConsistencyError(
+            f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
+            f"it is stable by {'CTCR' if cheap else 'the root count'}"
+        )
     q = margin_samples
     q_cap = 10_000 if cheap else margin_samples + 4
     while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
         q += 1
     pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
-    fastest = {"tau": (inherent + np.array(fk) * Ts).tolist(), "samples_added": list(fk),
-               "re_sdom": float(cache[fk]),
-               "note": "fastest safe point graded, ignoring the delay cost"}
+    fastest = {
+        "tau": (inherent + np.array(fk) * Ts).tolist(),
+        "samples_added": list(fk),
+        "re_sdom": float(cache[fk]),
+        "note": "fastest safe point graded, ignoring the delay cost",
+    }
     dist = R.boundary_distance(tau)
-    note = "" if dist is not None else (
-        "no stability boundary inside the box" if cheap else
-        "not computed: no exact map for three or more delays")
+    note = (
+        ""
+        if dist is not None
+        else (
+            "no stability boundary inside the box"
+            if cheap
+            else "not computed: no exact map for three or more delays"
+        )
+    )
     s = roots.dominant
-    return Schedule(**base, feasible=True, tau=tuple(tau.tolist()),
-                    samples_added=tuple(int(x) for x in best_k), re_sdom=re,
-                    s_dom=(float(s.real), float(s.imag)), time_constant=1.0 / abs(re),
-                    pocket=pocket, boundary_distance=dist, safe_margin_samples=int(q),
-                    graded_points=len(cache), objective=float(re + w * Ts * np.sum(best_k)),
-                    fastest=fastest, boundary_note=note)
+    return Schedule(
+        **base,
+        feasible=True,
+        tau=tuple(tau.tolist()),
+        samples_added=tuple(int(x) for x in best_k),
+        re_sdom=re,
+        s_dom=(float(s.real), float(s.imag)),
+        time_constant=1.0 / abs(re),
+        pocket=pocket,
+        boundary_distance=dist,
+        safe_margin_samples=int(q),
+        graded_points=len(cache),
+        objective=float(re + w * Ts * np.sum(best_k)),
+        fastest=fastest,
+        boundary_note=note,
+    )

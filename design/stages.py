@@ -29,6 +29,7 @@ def stage(progress, timings, name):
             timings[name] = time.perf_counter() - self.t
             if exc[0] is None:
                 progress(f"[{name}] done in {timings[name]:.1f} s")
+
     return _T()
 
 
@@ -43,25 +44,41 @@ def shown_path(source: str) -> str:
 
 def schedule_entry(key, title, s, m) -> dict:
     """The report's entry for one schedule ``s`` (a :class:`design.schedule.Schedule`)."""
-    d = {"case": key, "title": title, "inherent": list(s.inherent),
-         "margin_definition": f"a jitter of up to +-{s.margin_samples} samples in every delay "
-                              f"stays inside the pocket (required); the margin shown is the "
-                              f"largest such jitter, in seconds"}
+    d = {
+        "case": key,
+        "title": title,
+        "inherent": list(s.inherent),
+        "margin_definition": f"a jitter of up to +-{s.margin_samples} samples in every delay "
+        f"stays inside the pocket (required); the margin shown is the "
+        f"largest such jitter, in seconds",
+    }
     if not s.feasible:
         d.update({"scheduled": None, "rationale": s.reason})
         return d
-    d.update({"scheduled": list(s.tau),
-              "added": [float(a - b) for a, b in zip(s.tau, s.inherent)],
-              "samples": list(s.samples_added), "real": s.re_sdom, "imag": abs(s.s_dom[1]),
-              "time_constant": s.time_constant,
-              "margin": s.safe_margin_samples * s.sample_period,
-              "distance": s.boundary_distance, "pocket": s.pocket,
-              "rationale": (f"inherent point is {s.inherent_verdict}"
-                            + (f" with Re s_dom = {s.inherent_re_sdom:.4g} 1/s"
-                               if s.inherent_re_sdom is not None else "")
-                            + f"; prolonging by {list(s.samples_added)} samples reaches pocket "
-                              f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} 1/s "
-                              f"({s.graded_points} points graded)")})
+    d.update(
+        {
+            "scheduled": list(s.tau),
+            "added": [float(a - b) for a, b in zip(s.tau, s.inherent)],
+            "samples": list(s.samples_added),
+            "real": s.re_sdom,
+            "imag": abs(s.s_dom[1]),
+            "time_constant": s.time_constant,
+            "margin": s.safe_margin_samples * s.sample_period,
+            "distance": s.boundary_distance,
+            "pocket": s.pocket,
+            "rationale": (
+                f"inherent point is {s.inherent_verdict}"
+                + (
+                    f" with Re s_dom = {s.inherent_re_sdom:.4g} 1/s"
+                    if s.inherent_re_sdom is not None
+                    else ""
+                )
+                + f"; prolonging by {list(s.samples_added)} samples reaches pocket "
+                f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} 1/s "
+                f"({s.graded_points} points graded)"
+            ),
+        }
+    )
     return d
 
 
@@ -85,16 +102,23 @@ def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
     stab = None
     if system.m <= 2 and items:
         from ctcr.stability_map import stability_map
+
         hi = np.max(np.vstack([t for _, t in items]), axis=0)
         stab = stability_map(system, [[0.0, float(max(h, 1e-6))] for h in hi])
     rows = []
     for name, t in items:
         r = rightmost_roots(system, t, count)
         d = r.dominant
-        row = {"name": name, "tau": t.tolist(), "dominant": [d.real, d.imag],
-               "time_constant": None if d.real == 0 else 1.0 / abs(d.real),
-               "roots": [[z.real, z.imag] for z in r.roots],
-               "residuals": r.residuals.tolist(), "N": r.N, "status": r.status}
+        row = {
+            "name": name,
+            "tau": t.tolist(),
+            "dominant": [d.real, d.imag],
+            "time_constant": None if d.real == 0 else 1.0 / abs(d.real),
+            "roots": [[z.real, z.imag] for z in r.roots],
+            "residuals": r.residuals.tolist(),
+            "N": r.N,
+            "status": r.status,
+        }
         if stab is not None:
             chk = check_against_ctcr(system, t, None, stab)
             row["unstable_roots"] = chk["ctcr"]
@@ -102,7 +126,8 @@ def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
         else:
             rr = rhp_roots(system, t)
             row["unstable_roots"] = rr.unstable_count()
-            row["verdict"] = (Verdict.BOUNDARY if rr.on_axis() else
-                              Verdict.of_count(rr.unstable_count()))
+            row["verdict"] = (
+                Verdict.BOUNDARY if rr.on_axis() else Verdict.of_count(rr.unstable_count())
+            )
         rows.append(row)
     return rows

@@ -16,17 +16,25 @@ from .synthesis.results import DesignResult
 
 __all__ = ["PAPER_CLAIMS", "design_section", "reproduction_rows"]
 
-SHOWN = 12           # candidates listed in the table; all are in result.json
+SHOWN = 12  # candidates listed in the table; all are in result.json
 
 # The seed paper's claims about named points, per case (DOMAIN section 5, P4 as printed first):
 # (point, verdict the paper gives, Re s_dom the paper prints or None, where it says so).
 PAPER_CLAIMS = {
-    "case_i": [("P1", "stable", None, "Figs. 3, 5"), ("P2", "stable", -0.38, "section V"),
-               ("Q", "unstable", None, "section IV")],
-    "case_ii": [("P1", "stable", None, "Figs. 4, 6"), ("P3", "stable", -1.02, "section V"),
-                ("P4", "stable", -0.8, "section V"), ("P5", "stable", None, "section V"),
-                ("P6", "unstable", None, "section IV"), ("P7", "stable", None, "section IV"),
-                ("Q", "stable", None, "section IV")],
+    "case_i": [
+        ("P1", "stable", None, "Figs. 3, 5"),
+        ("P2", "stable", -0.38, "section V"),
+        ("Q", "unstable", None, "section IV"),
+    ],
+    "case_ii": [
+        ("P1", "stable", None, "Figs. 4, 6"),
+        ("P3", "stable", -1.02, "section V"),
+        ("P4", "stable", -0.8, "section V"),
+        ("P5", "stable", None, "section V"),
+        ("P6", "unstable", None, "section IV"),
+        ("P7", "stable", None, "section IV"),
+        ("Q", "stable", None, "section IV"),
+    ],
 }
 
 
@@ -39,6 +47,7 @@ def _gain_text(K, entries) -> str:
 def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     """The report's design section of one ``run_design`` result (plain data for the report)."""
     from .synthesis.spec import parse_design
+
     entries = parse_design(problem).entries
     unit = {"s": "stable length (s)", "s^2": "stable area (s^2)"}
     ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
@@ -52,47 +61,77 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
         else:
             name = _gain_text(g.K, entries)
         sched = g.schedule
-        rows.append({"name": name, "pockets": g.pockets, "stable_area": g.stable_area,
-                     "best_tau": sched["tau"], "best_real": g.scheduled_re_sdom,
-                     "margin": (sched["safe_margin_samples"] * sched["sample_period"]
-                                if g.schedulable else None),
-                     "grade": g.score,
-                     "status": "feasible" if g.feasible else
-                     ("; ".join(g.violations) or "not schedulable"),
-                     "chosen": g.key == best_key})
-    measure = unit.get(ranked[0].measure_unit if ranked else None,
-                       "stable measure (none: no exact map)")
-    notes = [(f"The table lists the {min(SHOWN, len(ranked))} best of {len(ranked)} graded "
-             f"candidates; all are in result.json under design.all_candidates."),
-             (f"Constraints: {r.spec['constraints'] or 'none'}; objective weights "
-             f"{r.spec['weights']}; choice rule '{r.spec['choose']}'. The 'stable area' "
-             f"column is the {measure}."),
-             f"Nominal gain: {r.nominal.get('method', 'given')}."]
+        rows.append(
+            {
+                "name": name,
+                "pockets": g.pockets,
+                "stable_area": g.stable_area,
+                "best_tau": sched["tau"],
+                "best_real": g.scheduled_re_sdom,
+                "margin": (
+                    sched["safe_margin_samples"] * sched["sample_period"] if g.schedulable else None
+                ),
+                "grade": g.score,
+                "status": "feasible"
+                if g.feasible
+                else ("; ".join(g.violations) or "not schedulable"),
+                "chosen": g.key == best_key,
+            }
+        )
+    measure = unit.get(
+        ranked[0].measure_unit if ranked else None, "stable measure (none: no exact map)"
+    )
+    notes = [
+        (
+            f"The table lists the {min(SHOWN, len(ranked))} best of {len(ranked)} graded "
+            f"candidates; all are in result.json under design.all_candidates."
+        ),
+        (
+            f"Constraints: {r.spec['constraints'] or 'none'}; objective weights "
+            f"{r.spec['weights']}; choice rule '{r.spec['choose']}'. The 'stable area' "
+            f"column is the {measure}."
+        ),
+        f"Nominal gain: {r.nominal.get('method', 'given')}.",
+    ]
     if r.best is None:
         notes.append("No candidate meets the constraints: nothing is presented as a design.")
-    out = {"method": f"{r.search['kind']} search over the gain; every candidate mapped "
-                     f"(CTCR for one or two delays), scheduled from the inherent delays and "
-                     f"graded by its rightmost root.",
-           "candidates": rows, "chosen": next((x["name"] for x in rows if x["chosen"]), None),
-           "chosen_key": best_key,            # the chosen design's "key" in all_candidates
-           "notes": notes, "all_candidates": [g.to_dict() for g in r.candidates]}
+    out = {
+        "method": f"{r.search['kind']} search over the gain; every candidate mapped "
+        f"(CTCR for one or two delays), scheduled from the inherent delays and "
+        f"graded by its rightmost root.",
+        "candidates": rows,
+        "chosen": next((x["name"] for x in rows if x["chosen"]), None),
+        "chosen_key": best_key,  # the chosen design's "key" in all_candidates
+        "notes": notes,
+        "all_candidates": [g.to_dict() for g in r.candidates],
+    }
     al = [g for g in r.candidates if g.alpha is not None and g.stable_area is not None]
     if len(al) >= 2:
         from reports.figures import alpha_scan_figure
-        alpha_scan_figure([g.alpha for g in al], [max(g.stable_area, 1e-300) for g in al],
-                          [g.pockets for g in al], [g.feasible for g in al],
-                          fig_dir / "design_alpha_scan.png",
-                          chosen=r.best.alpha if r.best else None,
-                          title=f"Alpha search, {problem.title}",
-                          measure=measure)
+
+        alpha_scan_figure(
+            [g.alpha for g in al],
+            [max(g.stable_area, 1e-300) for g in al],
+            [g.pockets for g in al],
+            [g.feasible for g in al],
+            fig_dir / "design_alpha_scan.png",
+            chosen=r.best.alpha if r.best else None,
+            title=f"Alpha search, {problem.title}",
+            measure=measure,
+        )
         figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
-        out["figures"] = [{"file": "design_alpha_scan.png",
-                           "caption": f"{measure} and region count along the alpha search"}]
+        out["figures"] = [
+            {
+                "file": "design_alpha_scan.png",
+                "caption": f"{measure} and region count along the alpha search",
+            }
+        ]
     return out
 
 
 def _paper_case(problem):
     from problems.load import load_problem
+
     for key in PAPER_CLAIMS:
         if load_problem(key).sha256 == problem.sha256:
             return key
@@ -112,12 +151,17 @@ def reproduction_rows(problem, case) -> list:
             continue
         got = verdicts[point]
         re = roots.get(point, {}).get("real")
-        row = {"claim": f"{point} is {says}" + (f", Re s_dom = {re_paper}" if re_paper else ""),
-               "point": point, "case": "problem", "tau": got["tau"],
-               "paper": f"{says}" + (f", Re s_dom = {re_paper} 1/s" if re_paper else "")
-               + f" ({where})",
-               "computed": f"{got['verdict']} ({got['unstable_roots']} unstable roots)"
-               + (f", Re s_dom = {re:.3f} 1/s" if re is not None else "")}
+        row = {
+            "claim": f"{point} is {says}" + (f", Re s_dom = {re_paper}" if re_paper else ""),
+            "point": point,
+            "case": "problem",
+            "tau": got["tau"],
+            "paper": f"{says}"
+            + (f", Re s_dom = {re_paper} 1/s" if re_paper else "")
+            + f" ({where})",
+            "computed": f"{got['verdict']} ({got['unstable_roots']} unstable roots)"
+            + (f", Re s_dom = {re:.3f} 1/s" if re is not None else ""),
+        }
         agree = got["verdict"] == says
         if re_paper is not None:
             digits = 2 if abs(re_paper * 10 - round(re_paper * 10)) > 1e-9 else 1

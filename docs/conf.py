@@ -97,15 +97,18 @@ def _write_api_pages() -> None:
         mods = _modules(package)
         names = {n for n, _ in mods}
         for name, is_pkg in mods:
-            children = [n for n in sorted(names)
-                        if n.rsplit(".", 1)[0] == name and n != name] if is_pkg else []
+            children = (
+                [n for n in sorted(names) if n.rsplit(".", 1)[0] == name and n != name]
+                if is_pkg
+                else []
+            )
             wanted[f"{name}.rst"] = _page(name, is_pkg, children)
     for old in API_DIR.glob("*.rst"):
         if old.name not in wanted:
             old.unlink()
     for fname, text in wanted.items():
         path = API_DIR / fname
-        if not path.exists() or path.read_text() != text:   # unchanged pages stay cached
+        if not path.exists() or path.read_text() != text:  # unchanged pages stay cached
             path.write_text(text)
 
 
@@ -125,7 +128,7 @@ def _escape_segment(seg: str) -> str:
 
 
 def _escape_bars(app, what, name, obj, options, lines) -> None:
-    literal_indent = None                     # indent of the paragraph that opened a :: block
+    literal_indent = None  # indent of the paragraph that opened a :: block
     for i, line in enumerate(lines):
         stripped = line.strip()
         indent = len(line) - len(line.lstrip())

@@ -15,5 +15,12 @@
 from .cart_pendulum import CartPendulumParameters, linear_model
 from .load import BUILTIN, Problem, builtin_problem, load_problem, parse_problem
 
-__all__ = ["Problem", "load_problem", "parse_problem", "builtin_problem", "BUILTIN",
-           "CartPendulumParameters", "linear_model"]
+__all__ = [
+    "Problem",
+    "load_problem",
+    "parse_problem",
+    "builtin_problem",
+    "BUILTIN",
+    "CartPendulumParameters",
+    "linear_model",
+]

@@ -16,42 +16,69 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-__all__ = ["CartPendulumParameters", "linear_model", "nonlinear_dynamics", "STATE_NAMES",
-           "INPUT_NAMES", "STATE_UNITS", "PARAMETER_UNITS", "PARAMETER_MEANINGS"]
+__all__ = [
+    "CartPendulumParameters",
+    "linear_model",
+    "nonlinear_dynamics",
+    "STATE_NAMES",
+    "INPUT_NAMES",
+    "STATE_UNITS",
+    "PARAMETER_UNITS",
+    "PARAMETER_MEANINGS",
+]
 
 STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
 INPUT_NAMES = ("I1", "I2")
 STATE_UNITS = ("m", "rad", "m/s", "rad/s")
 
 #: The unit and meaning of each physical parameter (the paper's table in section II).
-PARAMETER_UNITS = {"M": "kg", "m": "kg", "l": "m", "b": "N s/m", "b0": "N", "c": "N m s/rad",
-                   "c0": "N m", "K_T1": "N m/A", "K_T2": "N m/A", "r": "m", "g": "m/s^2"}
-PARAMETER_MEANINGS = {"M": "cart mass", "m": "pendulum mass", "l": "pendulum half length",
-                      "b": "viscous friction, cart", "b0": "Coulomb friction, cart",
-                      "c": "viscous friction, hub", "c0": "Coulomb friction, hub",
-                      "K_T1": "torque constant, cart motor",
-                      "K_T2": "torque constant, hub motor", "r": "pinion radius",
-                      "g": "gravity"}
+PARAMETER_UNITS = {
+    "M": "kg",
+    "m": "kg",
+    "l": "m",
+    "b": "N s/m",
+    "b0": "N",
+    "c": "N m s/rad",
+    "c0": "N m",
+    "K_T1": "N m/A",
+    "K_T2": "N m/A",
+    "r": "m",
+    "g": "m/s^2",
+}
+PARAMETER_MEANINGS = {
+    "M": "cart mass",
+    "m": "pendulum mass",
+    "l": "pendulum half length",
+    "b": "viscous friction, cart",
+    "b0": "Coulomb friction, cart",
+    "c": "viscous friction, hub",
+    "c0": "Coulomb friction, hub",
+    "K_T1": "torque constant, cart motor",
+    "K_T2": "torque constant, hub motor",
+    "r": "pinion radius",
+    "g": "gravity",
+}
 
 
 @dataclass(frozen=True)
 class CartPendulumParameters:
     """Physical parameters, SI units; defaults as printed in the paper's table (section II)."""
 
-    M: float = 0.911        # cart mass, kg
-    m: float = 0.231        # pendulum mass, kg
-    l: float = 0.32         # pendulum half length, m
-    b: float = 4.55         # viscous friction on the cart, N s/m
-    b0: float = 0.25        # Coulomb friction on the cart, N
-    c: float = 0.0011       # viscous friction on the hub, N m s/rad
-    c0: float = 0.0023      # Coulomb friction on the hub, N m
-    K_T1: float = 0.045     # cart motor torque constant, N m/A (the table's single K_t)
-    K_T2: float = 0.045     # pendulum motor torque constant, N m/A
-    r: float = 0.0068       # pinion radius, m (0.68 cm)
-    g: float = 9.8          # gravity, m/s^2
+    M: float = 0.911  # cart mass, kg
+    m: float = 0.231  # pendulum mass, kg
+    l: float = 0.32  # pendulum half length, m
+    b: float = 4.55  # viscous friction on the cart, N s/m
+    b0: float = 0.25  # Coulomb friction on the cart, N
+    c: float = 0.0011  # viscous friction on the hub, N m s/rad
+    c0: float = 0.0023  # Coulomb friction on the hub, N m
+    K_T1: float = 0.045  # cart motor torque constant, N m/A (the table's single K_t)
+    K_T2: float = 0.045  # pendulum motor torque constant, N m/A
+    r: float = 0.0068  # pinion radius, m (0.68 cm)
+    g: float = 9.8  # gravity, m/s^2
 
     def __post_init__(self):
         from ctcr.errors import InputError
+
         for f in fields(self):
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
@@ -64,12 +91,13 @@ class CartPendulumParameters:
     @property
     def inertia(self) -> float:
         """I = m l^2 / 3, the pendulum's moment of inertia about its centre of gravity."""
-        return self.m * self.l ** 2 / 3.0
+        return self.m * self.l**2 / 3.0
 
     def mass_matrix(self) -> np.ndarray:
         I = self.inertia
-        return np.array([[self.M + self.m, self.m * self.l],
-                         [self.m * self.l, I + self.m * self.l ** 2]])
+        return np.array(
+            [[self.M + self.m, self.m * self.l], [self.m * self.l, I + self.m * self.l**2]]
+        )
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -79,9 +107,9 @@ def linear_model(p: CartPendulumParameters = CartPendulumParameters()):
     """(A, B) of X' = A X + B I_in for the linearised plant, derived from the parameters."""
     Minv = np.linalg.inv(p.mass_matrix())
     # Generalised forces, linear part: [F - b x', T - c theta' - m g l theta].
-    stiffness = np.array([[0.0, 0.0], [0.0, p.m * p.g * p.l]])     # on [x, theta]
-    damping = np.array([[p.b, 0.0], [0.0, p.c]])                   # on [x', theta']
-    actuation = np.diag([p.K_T1 / p.r, p.K_T2])                    # [I1, I2] -> [F, T]
+    stiffness = np.array([[0.0, 0.0], [0.0, p.m * p.g * p.l]])  # on [x, theta]
+    damping = np.array([[p.b, 0.0], [0.0, p.c]])  # on [x', theta']
+    actuation = np.diag([p.K_T1 / p.r, p.K_T2])  # [I1, I2] -> [F, T]
     A = np.zeros((4, 4))
     A[:2, 2:] = np.eye(2)
     A[2:, :2] = -Minv @ stiffness
@@ -91,8 +119,12 @@ def linear_model(p: CartPendulumParameters = CartPendulumParameters()):
     return A, B
 
 
-def nonlinear_dynamics(p: CartPendulumParameters = CartPendulumParameters(), *,
-                       coulomb: bool = True, velocity_scale=(1e-3, 1e-3)):
+def nonlinear_dynamics(
+    p: CartPendulumParameters = CartPendulumParameters(),
+    *,
+    coulomb: bool = True,
+    velocity_scale=(1e-3, 1e-3),
+):
     """The right-hand side of the nonlinear model, paper eqs. (1)-(2), as a fast scalar function.
 
     .. math::
@@ -133,12 +165,14 @@ def nonlinear_dynamics(p: CartPendulumParameters = CartPendulumParameters(), *,
         plain floats in and out.
     """
     import math
+
     vs1, vs2 = (float(v) for v in velocity_scale)
     if not (vs1 > 0 and vs2 > 0 and math.isfinite(vs1) and math.isfinite(vs2)):
         from ctcr.errors import InputError
+
         raise InputError("velocity_scale", velocity_scale, "must be two positive numbers")
     M11 = p.M + p.m
-    M22 = p.inertia + p.m * p.l ** 2
+    M22 = p.inertia + p.m * p.l**2
     ml = p.m * p.l
     mgl = p.m * p.g * p.l
     b, c = p.b, p.c

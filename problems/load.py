@@ -56,11 +56,11 @@ class Problem:
 
     title: str
     system: DelaySystem
-    box: tuple                               # (lo, hi) arrays
-    form: str                                # "feedback" | "raw"
+    box: tuple  # (lo, hi) arrays
+    form: str  # "feedback" | "raw"
     plant_A: np.ndarray | None = None
     plant_B: np.ndarray | None = None
-    K0: np.ndarray | None = None             # the gain as written
+    K0: np.ndarray | None = None  # the gain as written
     alpha: float = 1.0
     lines: tuple = ()
     line_kind: str = "measurement"
@@ -76,13 +76,29 @@ class Problem:
     description: str = ""
     source: str = ""
     sha256: str = ""
-    readings: dict = field(default_factory=dict)   # name -> {"changes": {...}, "why": text}
+    readings: dict = field(default_factory=dict)  # name -> {"changes": {...}, "why": text}
 
     @classmethod
-    def from_arrays(cls, A, B=None, K=None, *, lines, kind: str = "measurement", box,
-                    inherent=None, sample_period=None, names=(), state_names=(),
-                    input_names=(), points=None, title: str = "problem",
-                    description: str = "", design=None, simulation=None) -> "Problem":
+    def from_arrays(
+        cls,
+        A,
+        B=None,
+        K=None,
+        *,
+        lines,
+        kind: str = "measurement",
+        box,
+        inherent=None,
+        sample_period=None,
+        names=(),
+        state_names=(),
+        input_names=(),
+        points=None,
+        title: str = "problem",
+        description: str = "",
+        design=None,
+        simulation=None,
+    ) -> "Problem":
         """A feedback-form problem from arrays, for notebooks and scripts.
 
         ``Problem.from_arrays(A, B, K, lines=[[0], [1]], kind="measurement", box=[[0, 1],
@@ -93,8 +109,9 @@ class Problem:
         """
         if hasattr(A, "A") and hasattr(A, "B"):
             if K is not None:
-                raise InputError("K", K, "with a StateSpace plant give (plant, K), not three "
-                                         "matrices")
+                raise InputError(
+                    "K", K, "with a StateSpace plant give (plant, K), not three matrices"
+                )
             A, B, K = np.asarray(A.A), np.asarray(A.B), B
         pA = as_matrix(A, "plant.A", square=True)
         pB = as_matrix(B, "plant.B", rows=pA.shape[0])
@@ -104,18 +121,26 @@ class Problem:
         try:
             system = DelaySystem.from_feedback(pA, pB, K0, lines, kind, names=tuple(names))
         except InputError as exc:
-            raise InputError("delays." + exc.field if exc.field.startswith(("lines", "names"))
-                             else exc.field, exc.value, exc.reason) from None
+            raise InputError(
+                "delays." + exc.field if exc.field.startswith(("lines", "names")) else exc.field,
+                exc.value,
+                exc.reason,
+            ) from None
         m = system.m
         try:
             bx = check_box(box, m)
         except InputError as exc:
             raise InputError("analysis.box", exc.value, exc.reason) from None
         inh = None if inherent is None else _delays_vector(list(inherent), m, "delays.inherent")
-        ts = None if sample_period is None else _number(sample_period, "delays.sample_period",
-                                                        positive=True)
-        pts = {str(k): _delays_vector(list(v), m, f"analysis.points.{k}")
-               for k, v in (points or {}).items()}
+        ts = (
+            None
+            if sample_period is None
+            else _number(sample_period, "delays.sample_period", positive=True)
+        )
+        pts = {
+            str(k): _delays_vector(list(v), m, f"analysis.points.{k}")
+            for k, v in (points or {}).items()
+        }
         n, p = pA.shape[0], pB.shape[1]
         sn = tuple(state_names) or tuple(f"x{i + 1}" for i in range(n))
         inn = tuple(input_names) or tuple(f"u{i + 1}" for i in range(p))
@@ -126,34 +151,80 @@ class Problem:
         check_design_keys(dict(design or {}))
         check_simulation_keys(dict(simulation or {}), None)
         check_performance(dict(simulation or {}), dict(design or {}), sn, inn, None)
-        text = repr((pA.tolist(), pB.tolist(), K0.tolist(), lines, kind, bx[0].tolist(),
-                     bx[1].tolist(), inh, ts, design, simulation, sn, inn))
-        return cls(title=title, system=system, box=bx, form="feedback", plant_A=pA, plant_B=pB,
-                   K0=K0, lines=tuple(tuple(int(i) for i in g) for g in lines), line_kind=kind,
-                   inherent=inh, sample_period=ts, points=pts, state_names=sn, input_names=inn,
-                   design=dict(design or {}), simulation=dict(simulation or {}),
-                   description=description, source="<arrays>",
-                   sha256=hashlib.sha256(text.encode()).hexdigest())
+        text = repr(
+            (
+                pA.tolist(),
+                pB.tolist(),
+                K0.tolist(),
+                lines,
+                kind,
+                bx[0].tolist(),
+                bx[1].tolist(),
+                inh,
+                ts,
+                design,
+                simulation,
+                sn,
+                inn,
+            )
+        )
+        return cls(
+            title=title,
+            system=system,
+            box=bx,
+            form="feedback",
+            plant_A=pA,
+            plant_B=pB,
+            K0=K0,
+            lines=tuple(tuple(int(i) for i in g) for g in lines),
+            line_kind=kind,
+            inherent=inh,
+            sample_period=ts,
+            points=pts,
+            state_names=sn,
+            input_names=inn,
+            design=dict(design or {}),
+            simulation=dict(simulation or {}),
+            description=description,
+            source="<arrays>",
+            sha256=hashlib.sha256(text.encode()).hexdigest(),
+        )
 
     def __repr__(self) -> str:
         n = self.system.n
         lines = self.line_kind if self.form == "feedback" else "raw"
-        return (f"Problem({self.title!r}: {n} states, {self.system.m} delay(s) "
-                f"{list(self.system.names)} on {lines} lines, box {self.box_list})")
+        return (
+            f"Problem({self.title!r}: {n} states, {self.system.m} delay(s) "
+            f"{list(self.system.names)} on {lines} lines, box {self.box_list})"
+        )
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): the system, box, lines, delays and the gain."""
-        d = {"title": self.title, "form": self.form, "box": self.box_list,
-             "names": list(self.system.names), "A0": self.system.A0.tolist(),
-             "A": [a.tolist() for a in self.system.A], "lines": [list(g) for g in self.lines],
-             "kind": self.line_kind, "inherent": None if self.inherent is None
-             else list(self.inherent), "sample_period": self.sample_period,
-             "points": {k: list(v) for k, v in self.points.items()}, "source": self.source,
-             "sha256": self.sha256}
+        d = {
+            "title": self.title,
+            "form": self.form,
+            "box": self.box_list,
+            "names": list(self.system.names),
+            "A0": self.system.A0.tolist(),
+            "A": [a.tolist() for a in self.system.A],
+            "lines": [list(g) for g in self.lines],
+            "kind": self.line_kind,
+            "inherent": None if self.inherent is None else list(self.inherent),
+            "sample_period": self.sample_period,
+            "points": {k: list(v) for k, v in self.points.items()},
+            "source": self.source,
+            "sha256": self.sha256,
+        }
         if self.form == "feedback":
-            d.update({"plant_A": self.plant_A.tolist(), "plant_B": self.plant_B.tolist(),
-                      "K": self.K.tolist(), "state_names": list(self.state_names),
-                      "input_names": list(self.input_names)})
+            d.update(
+                {
+                    "plant_A": self.plant_A.tolist(),
+                    "plant_B": self.plant_B.tolist(),
+                    "K": self.K.tolist(),
+                    "state_names": list(self.state_names),
+                    "input_names": list(self.input_names),
+                }
+            )
         return d
 
     @property
@@ -170,13 +241,25 @@ class Problem:
         if self.form != "feedback":
             raise InputError("controller.K", K, "a raw-form problem has no gain to change")
         K = as_matrix(K, "controller.K", rows=self.plant_B.shape[1], cols=self.plant_A.shape[0])
-        system = DelaySystem.from_feedback(self.plant_A, self.plant_B, alpha * K, self.lines,
-                                           self.line_kind, names=self.system.names)
-        return replace(self, K0=K, alpha=float(alpha), system=system,
-                       title=self.title if title is None else title)
+        system = DelaySystem.from_feedback(
+            self.plant_A,
+            self.plant_B,
+            alpha * K,
+            self.lines,
+            self.line_kind,
+            names=self.system.names,
+        )
+        return replace(
+            self,
+            K0=K,
+            alpha=float(alpha),
+            system=system,
+            title=self.title if title is None else title,
+        )
 
-    def with_plant(self, *, parameters: dict | None = None, A=None, B=None,
-                   title: str | None = None) -> "Problem":
+    def with_plant(
+        self, *, parameters: dict | None = None, A=None, B=None, title: str | None = None
+    ) -> "Problem":
         """The same problem (and gain) with another plant.
 
         ``parameters`` changes physical parameters of a model-based plant (the linear model is
@@ -188,28 +271,41 @@ class Problem:
         pars, pA, pB = self.parameters, self.plant_A, self.plant_B
         if parameters:
             if self.parameters is None:
-                raise InputError("plant.parameters", parameters,
-                                 "this problem's plant is given by matrices, not a model")
+                raise InputError(
+                    "plant.parameters",
+                    parameters,
+                    "this problem's plant is given by matrices, not a model",
+                )
             known = set(CartPendulumParameters.__dataclass_fields__)
             for k in parameters:
                 if k not in known:
-                    raise InputError(f"plant.parameters.{k}", parameters[k],
-                                     f"unknown parameter; known: {', '.join(sorted(known))}")
+                    raise InputError(
+                        f"plant.parameters.{k}",
+                        parameters[k],
+                        f"unknown parameter; known: {', '.join(sorted(known))}",
+                    )
             pars = replace(self.parameters, **{k: float(v) for k, v in parameters.items()})
             pA, pB = linear_model(pars)
         if A is not None or B is not None:
             if self.parameters is not None:
-                raise InputError("plant.A", A, "this problem's plant is a model; change its "
-                                 "parameters instead")
+                raise InputError(
+                    "plant.A", A, "this problem's plant is a model; change its parameters instead"
+                )
             if A is not None:
                 pA = as_matrix(A, "plant.A", rows=pA.shape[0], cols=pA.shape[1])
             if B is not None:
                 pB = as_matrix(B, "plant.B", rows=pB.shape[0], cols=pB.shape[1])
-        system = DelaySystem.from_feedback(pA, pB, self.K, self.lines, self.line_kind,
-                                           names=self.system.names)
-        return replace(self, parameters=pars, plant_A=pA, plant_B=pB, system=system,
-                       title=self.title if title is None else title)
-
+        system = DelaySystem.from_feedback(
+            pA, pB, self.K, self.lines, self.line_kind, names=self.system.names
+        )
+        return replace(
+            self,
+            parameters=pars,
+            plant_A=pA,
+            plant_B=pB,
+            system=system,
+            title=self.title if title is None else title,
+        )
 
     def with_reading(self, name: str) -> "Problem":
         """The problem under its reading ``name`` (see the module docstring).
@@ -223,14 +319,18 @@ class Problem:
             ``readings`` when the problem has no reading of that name.
         """
         if name not in self.readings:
-            raise InputError("readings", name, "no such reading; this problem has: "
-                             + (", ".join(self.readings) or "none"))
+            raise InputError(
+                "readings",
+                name,
+                "no such reading; this problem has: " + (", ".join(self.readings) or "none"),
+            )
         changes = dict(self.readings[name]["changes"])
         lines = changes.pop("lines", None)
         prob = self.with_plant(parameters=changes) if changes else self
         if lines is not None:
-            system = DelaySystem.from_feedback(prob.plant_A, prob.plant_B, prob.K, lines,
-                                               prob.line_kind, names=prob.system.names)
+            system = DelaySystem.from_feedback(
+                prob.plant_A, prob.plant_B, prob.K, lines, prob.line_kind, names=prob.system.names
+            )
             prob = replace(prob, system=system, lines=tuple(tuple(g) for g in lines))
         return replace(prob, readings={}, title=f"{self.title} [reading: {name}]")
 
@@ -241,7 +341,6 @@ def _table(doc: dict, name: str) -> dict:
         raise InputError(name, t, "must be a table")
     check_section_keys(t, name)
     return t
-
 
 
 def _delays_vector(value, m: int, field: str):
@@ -269,18 +368,29 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     for name, t in (("design", design), ("simulation", simulation)):
         if not isinstance(t, dict):
             raise InputError(name, t, "must be a table")
-    check_design_keys(design)                       # every key known, at load (schema.py)
+    check_design_keys(design)  # every key known, at load (schema.py)
     sha = hashlib.sha256(text.encode()).hexdigest()
-    common = dict(title=title, description=description, design=design, simulation=simulation,
-                  source=source, sha256=sha)
+    common = dict(
+        title=title,
+        description=description,
+        design=design,
+        simulation=simulation,
+        source=source,
+        sha256=sha,
+    )
     if "system" in doc:
         if "readings" in doc:
-            raise InputError("readings", sorted(doc["readings"]) if isinstance(
-                doc["readings"], dict) else doc["readings"], "a raw-form problem has no plant "
-                "parameters to read otherwise")
+            raise InputError(
+                "readings",
+                sorted(doc["readings"]) if isinstance(doc["readings"], dict) else doc["readings"],
+                "a raw-form problem has no plant parameters to read otherwise",
+            )
         if any(k in doc for k in ("plant", "controller", "delays")):
-            raise InputError("system", "[system]", "give either [system] (raw form) or "
-                             "[plant]/[controller]/[delays], not both")
+            raise InputError(
+                "system",
+                "[system]",
+                "give either [system] (raw form) or [plant]/[controller]/[delays], not both",
+            )
         sysd = _table(doc, "system")
         if "A0" not in sysd:
             raise InputError("system.A0", None, "is required")
@@ -290,13 +400,16 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         mats = sysd["A"]
         if not isinstance(mats, list) or not mats:
             raise InputError("system.A", mats, "must be a list of matrices, one per delay")
-        A = tuple(as_matrix(a, f"system.A[{k}]", rows=A0.shape[0], cols=A0.shape[0])
-                  for k, a in enumerate(mats))
+        A = tuple(
+            as_matrix(a, f"system.A[{k}]", rows=A0.shape[0], cols=A0.shape[0])
+            for k, a in enumerate(mats)
+        )
         names = tuple(sysd.get("names", ()))
         system = DelaySystem(A0, A, names)
         box = _box(analysis, system.m)
-        return Problem(system=system, box=box, form="raw",
-                       points=_points(analysis, system.m), **common)
+        return Problem(
+            system=system, box=box, form="raw", points=_points(analysis, system.m), **common
+        )
     plant = _table(doc, "plant")
     ctrl = _table(doc, "controller")
     delays = _table(doc, "delays")
@@ -313,11 +426,15 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         known = {f for f in CartPendulumParameters.__dataclass_fields__}
         for k in pars:
             if k not in known:
-                raise InputError(f"plant.parameters.{k}", pars[k],
-                                 f"unknown parameter; known: {', '.join(sorted(known))}")
+                raise InputError(
+                    f"plant.parameters.{k}",
+                    pars[k],
+                    f"unknown parameter; known: {', '.join(sorted(known))}",
+                )
         params = CartPendulumParameters(**pars)
         pA, pB = linear_model(params)
         from .cart_pendulum import INPUT_NAMES, STATE_NAMES
+
         snames, inames = STATE_NAMES, INPUT_NAMES
     else:
         if "A" not in plant or "B" not in plant:
@@ -352,11 +469,26 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     check_simulation_keys(simulation, model)
     check_performance(simulation, design, snames, inames, model)
     readings = parse_readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
-    return Problem(system=system, box=box, form="feedback", plant_A=pA, plant_B=pB, K0=K0,
-                   alpha=alpha, lines=tuple(tuple(int(i) for i in g) for g in lines),
-                   line_kind=kind, inherent=inherent, sample_period=ts,
-                   points=_points(analysis, system.m), model=model, parameters=params,
-                   state_names=snames, input_names=inames, readings=readings, **common)
+    return Problem(
+        system=system,
+        box=box,
+        form="feedback",
+        plant_A=pA,
+        plant_B=pB,
+        K0=K0,
+        alpha=alpha,
+        lines=tuple(tuple(int(i) for i in g) for g in lines),
+        line_kind=kind,
+        inherent=inherent,
+        sample_period=ts,
+        points=_points(analysis, system.m),
+        model=model,
+        parameters=params,
+        state_names=snames,
+        input_names=inames,
+        readings=readings,
+        **common,
+    )
 
 
 def _box(analysis: dict, m: int):
@@ -382,8 +514,9 @@ def load_problem(path) -> Problem:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputError("problem", key, "no such file (built-in problems: "
-                         + ", ".join(BUILTIN) + ")") from None
+        raise InputError(
+            "problem", key, "no such file (built-in problems: " + ", ".join(BUILTIN) + ")"
+        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("problem", key, f"cannot be read: {exc.__class__.__name__}") from None
     return parse_problem(text, str(p))

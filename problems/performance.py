@@ -60,8 +60,10 @@ def parse_reference(raw, state_names, field: str = "simulation.reference") -> di
 
 def parse_state_table(raw, state_names, field: str, *, positive: bool = True) -> dict:
     """``{state name: number}`` from a table keyed by state names (positive numbers)."""
-    return {name: _number(v, key, positive=positive, nonneg=not positive)
-            for key, name, v in _state_entries(raw, state_names, field, "number")}
+    return {
+        name: _number(v, key, positive=positive, nonneg=not positive)
+        for key, name, v in _state_entries(raw, state_names, field, "number")
+    }
 
 
 def _state_entries(raw, state_names, field: str, what: str):
@@ -75,8 +77,9 @@ def _state_entries(raw, state_names, field: str, what: str):
         yield key, name, v
 
 
-def check_performance(simulation: dict, design: dict, state_names, input_names,
-                      model: str | None = None) -> None:
+def check_performance(
+    simulation: dict, design: dict, state_names, input_names, model: str | None = None
+) -> None:
     """Check the name-bearing entries of ``[simulation]`` and ``[design.constraints]``.
 
     Raises :class:`InputError` naming the dotted key for a reference, a quantisation, a noise
@@ -94,14 +97,17 @@ def check_performance(simulation: dict, design: dict, state_names, input_names,
             parse_state_table(sim[key], names, f"simulation.{key}")
     imp = sim.get("impulse")
     if isinstance(imp, dict) and "input" in imp and imp["input"] not in tuple(input_names):
-        raise InputError("simulation.impulse.input", imp["input"],
-                         f"no input of that name; inputs: {', '.join(input_names)}")
+        raise InputError(
+            "simulation.impulse.input",
+            imp["input"],
+            f"no input of that name; inputs: {', '.join(input_names)}",
+        )
     cons = (design or {}).get("constraints", {})
     if not isinstance(cons, dict):
-        return                                      # the design spec reports the type error
+        return  # the design spec reports the type error
     referenced = set(refs)
     if model == "cart_pendulum" and "reference" not in sim:
-        referenced = {"x", "theta"}                 # eq. (14)
+        referenced = {"x", "theta"}  # eq. (14)
     for key in TRACKING_KEYS:
         if key not in cons:
             continue
@@ -109,6 +115,9 @@ def check_performance(simulation: dict, design: dict, state_names, input_names,
         bounds = parse_state_table(cons[key], names, field)
         for name in bounds:
             if name not in referenced:
-                raise InputError(f"{field}.{name}", bounds[name],
-                                 f"a tracking bound needs a reference: add "
-                                 f"simulation.reference.{name} = [amplitude, frequency_hz]")
+                raise InputError(
+                    f"{field}.{name}",
+                    bounds[name],
+                    f"a tracking bound needs a reference: add "
+                    f"simulation.reference.{name} = [amplitude, frequency_hz]",
+                )

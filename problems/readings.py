@@ -24,8 +24,12 @@ def parse_readings(doc: dict, params, lines, kind, system_names, pA, pB, K) -> d
     if not isinstance(table, dict):
         raise InputError("readings", table, "must be a table of name = { changes, why = text }")
     if table and params is None:
-        raise InputError("readings", sorted(table), "readings change the parameters of a "
-                         "model-based plant ([plant] model = ...); this plant has none")
+        raise InputError(
+            "readings",
+            sorted(table),
+            "readings change the parameters of a "
+            "model-based plant ([plant] model = ...); this plant has none",
+        )
     known = set(CartPendulumParameters.__dataclass_fields__)
     out = {}
     for name, r in table.items():
@@ -34,16 +38,20 @@ def parse_readings(doc: dict, params, lines, kind, system_names, pA, pB, K) -> d
             raise InputError(w, r, "must be a table { PARAMETER = value, ..., why = text }")
         why = r.get("why")
         if not isinstance(why, str) or not why.strip():
-            raise InputError(f"{w}.why", why, "is required: a sentence saying why this reading "
-                             "is defensible")
+            raise InputError(
+                f"{w}.why", why, "is required: a sentence saying why this reading is defensible"
+            )
         changes = {}
         for k, v in r.items():
             if k == "why":
                 continue
             if k == "lines":
                 if not isinstance(v, list) or not v or not all(isinstance(g, list) for g in v):
-                    raise InputError(f"{w}.lines", v, "must be a list of line-index lists, one "
-                                     "per delay (as delays.lines)")
+                    raise InputError(
+                        f"{w}.lines",
+                        v,
+                        "must be a list of line-index lists, one per delay (as delays.lines)",
+                    )
                 try:
                     DelaySystem.from_feedback(pA, pB, K, v, kind, names=system_names)
                 except InputError as exc:
@@ -51,17 +59,20 @@ def parse_readings(doc: dict, params, lines, kind, system_names, pA, pB, K) -> d
                 changes[k] = [[int(i) for i in g] for g in v]
                 continue
             if k not in known:
-                raise InputError(f"{w}.{k}", v, "unknown key; a reading changes plant "
-                                 f"parameters ({', '.join(sorted(known))}) or lines, and "
-                                 "says why")
+                raise InputError(
+                    f"{w}.{k}",
+                    v,
+                    "unknown key; a reading changes plant "
+                    f"parameters ({', '.join(sorted(known))}) or lines, and "
+                    "says why",
+                )
             changes[k] = _number(v, f"{w}.{k}")
         if not changes:
             raise InputError(w, r, "changes nothing: give at least one parameter or lines")
         pars = {k: v for k, v in changes.items() if k != "lines"}
         try:
-            replace(params, **pars)             # the model's own checks (positive masses, ...)
+            replace(params, **pars)  # the model's own checks (positive masses, ...)
         except InputError as exc:
-            raise InputError(f"{w}.{exc.field.rsplit('.', 1)[-1]}", exc.value,
-                             exc.reason) from None
+            raise InputError(f"{w}.{exc.field.rsplit('.', 1)[-1]}", exc.value, exc.reason) from None
         out[str(name)] = {"changes": changes, "why": why.strip()}
     return out

@@ -12,14 +12,32 @@ from __future__ import annotations
 
 from ctcr.errors import InputError
 
-__all__ = ["SECTION_KEYS", "DESIGN_KEYS", "NOMINAL_KEYS", "SIMULATION_KEYS", "IMPULSE_KEYS",
-           "check_section_keys", "check_design_keys", "check_simulation_keys"]
+__all__ = [
+    "SECTION_KEYS",
+    "DESIGN_KEYS",
+    "NOMINAL_KEYS",
+    "SIMULATION_KEYS",
+    "IMPULSE_KEYS",
+    "check_section_keys",
+    "check_design_keys",
+    "check_simulation_keys",
+]
 
 #: The top level of a problem file and its plain tables (``[design]`` and ``[simulation]``
 #: have their own key sets below).
 SECTION_KEYS = {
-    "": {"title", "description", "system", "plant", "controller", "delays", "analysis",
-         "design", "simulation", "readings"},
+    "": {
+        "title",
+        "description",
+        "system",
+        "plant",
+        "controller",
+        "delays",
+        "analysis",
+        "design",
+        "simulation",
+        "readings",
+    },
     "system": {"A0", "A", "names"},
     "plant": {"model", "parameters", "A", "B", "state_names", "input_names"},
     "controller": {"K", "alpha"},
@@ -29,14 +47,40 @@ SECTION_KEYS = {
 
 #: ``[design]`` and its sub-tables.
 DESIGN_KEYS = {
-    "": frozenset({"choose", "nominal", "search", "objective", "constraints", "schedule",
-                   "twin"}),
-    "search": frozenset({"kind", "alpha_range", "alpha_grid", "refine", "entries", "bounds",
-                         "budget", "seed", "casadi", "method", "starts", "global_budget",
-                         "ascents", "points", "spread", "track", "alternations"}),
+    "": frozenset({"choose", "nominal", "search", "objective", "constraints", "schedule", "twin"}),
+    "search": frozenset(
+        {
+            "kind",
+            "alpha_range",
+            "alpha_grid",
+            "refine",
+            "entries",
+            "bounds",
+            "budget",
+            "seed",
+            "casadi",
+            "method",
+            "starts",
+            "global_budget",
+            "ascents",
+            "points",
+            "spread",
+            "track",
+            "alternations",
+        }
+    ),
     "objective": frozenset({"area", "pockets", "schedulable"}),
-    "constraints": frozenset({"tracking_rms_x", "tracking_rms_theta", "max_re_sdom",
-                              "tracking_rms", "tracking_peak", "settling_time", "hinf"}),
+    "constraints": frozenset(
+        {
+            "tracking_rms_x",
+            "tracking_rms_theta",
+            "max_re_sdom",
+            "tracking_rms",
+            "tracking_peak",
+            "settling_time",
+            "hinf",
+        }
+    ),
     "schedule": frozenset({"margin_samples", "delay_weight"}),
     "twin": frozenset({"duration"}),
 }
@@ -53,25 +97,57 @@ NOMINAL_KEYS = {
 #: plant (the fields of :class:`design.twin.settings.TwinSettings` and
 #: :class:`design.twin.linear_settings.LinearTwinSettings`, plus the run's own keys).
 SIMULATION_KEYS = {
-    "cart_pendulum": frozenset({
-        "friction", "quantisation", "x_resolution", "theta_counts", "differentiator_bandwidth",
-        "friction_velocity_scale", "substeps", "transient", "settle_band", "fit_start",
-        "fit_floor", "limit_x", "limit_theta", "start", "duration", "impulse"}),
-    "linear": frozenset({
-        "quantisation", "noise", "seed", "limits", "transient", "settle_band", "fit_start",
-        "fit_floor", "start", "duration", "impulse", "reference"}),
+    "cart_pendulum": frozenset(
+        {
+            "friction",
+            "quantisation",
+            "x_resolution",
+            "theta_counts",
+            "differentiator_bandwidth",
+            "friction_velocity_scale",
+            "substeps",
+            "transient",
+            "settle_band",
+            "fit_start",
+            "fit_floor",
+            "limit_x",
+            "limit_theta",
+            "start",
+            "duration",
+            "impulse",
+        }
+    ),
+    "linear": frozenset(
+        {
+            "quantisation",
+            "noise",
+            "seed",
+            "limits",
+            "transient",
+            "settle_band",
+            "fit_start",
+            "fit_floor",
+            "start",
+            "duration",
+            "impulse",
+            "reference",
+        }
+    ),
 }
 
 #: Keys of ``[simulation.impulse]`` for each twin.
-IMPULSE_KEYS = {"cart_pendulum": frozenset({"amplitude", "width", "time"}),
-                "linear": frozenset({"input", "amplitude", "width", "time"})}
+IMPULSE_KEYS = {
+    "cart_pendulum": frozenset({"amplitude", "width", "time"}),
+    "linear": frozenset({"input", "amplitude", "width", "time"}),
+}
 
 
 def _unknown(table: dict, allowed, where: str):
     for key in table:
         if key not in allowed:
-            raise InputError(f"{where}.{key}", table[key],
-                             f"unknown key; allowed: {', '.join(sorted(allowed))}")
+            raise InputError(
+                f"{where}.{key}", table[key], f"unknown key; allowed: {', '.join(sorted(allowed))}"
+            )
 
 
 def check_section_keys(table: dict, section: str) -> None:
@@ -80,8 +156,11 @@ def check_section_keys(table: dict, section: str) -> None:
     for key in table:
         if key not in allowed:
             where = f"{section}.{key}" if section else key
-            raise InputError(where, table[key], f"unknown key in [{section or 'top level'}]; "
-                             f"allowed: {', '.join(sorted(allowed))}")
+            raise InputError(
+                where,
+                table[key],
+                f"unknown key in [{section or 'top level'}]; allowed: {', '.join(sorted(allowed))}",
+            )
 
 
 def check_design_keys(design: dict) -> None:
@@ -96,13 +175,17 @@ def check_design_keys(design: dict) -> None:
     if isinstance(nominal, dict):
         method = nominal.get("method", "given")
         if method not in NOMINAL_KEYS:
-            raise InputError("design.nominal.method", method,
-                             f"must be one of {', '.join(NOMINAL_KEYS)}")
+            raise InputError(
+                "design.nominal.method", method, f"must be one of {', '.join(NOMINAL_KEYS)}"
+            )
         for key in nominal:
             if key not in NOMINAL_KEYS[method]:
-                raise InputError(f"design.nominal.{key}", nominal[key],
-                                 f"not a setting of method {method}; its settings: "
-                                 f"{', '.join(sorted(NOMINAL_KEYS[method]))}")
+                raise InputError(
+                    f"design.nominal.{key}",
+                    nominal[key],
+                    f"not a setting of method {method}; its settings: "
+                    f"{', '.join(sorted(NOMINAL_KEYS[method]))}",
+                )
 
 
 def check_simulation_keys(simulation: dict, model: str | None) -> None:

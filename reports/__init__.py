@@ -40,16 +40,31 @@ from .schema import (
 
 # figure function -> the module that defines it (imported when the name is first used)
 _FIGURES = {
-    "alpha_scan_figure": "figures", "dominant_line_figure": "figures",
-    "dominant_map_figure": "figures", "schedule_figure": "figures",
+    "alpha_scan_figure": "figures",
+    "dominant_line_figure": "figures",
+    "dominant_map_figure": "figures",
+    "schedule_figure": "figures",
     "stability_map_figure": "figures",
-    "disturbance_figure": "sim_figures", "section_v_figures": "sim_figures",
-    "tracking_figure": "sim_figures", "twin_figure": "sim_figures",
+    "disturbance_figure": "sim_figures",
+    "section_v_figures": "sim_figures",
+    "tracking_figure": "sim_figures",
+    "twin_figure": "sim_figures",
 }
 
-__all__ = ["ReportInput", "ProblemSection", "DesignSection", "CaseSection", "ScheduleEntry",
-           "Simulation", "ReproductionRow", "ReportError", "write_report", "render_html",
-           "package_versions", *_FIGURES]
+__all__ = [
+    "ReportInput",
+    "ProblemSection",
+    "DesignSection",
+    "CaseSection",
+    "ScheduleEntry",
+    "Simulation",
+    "ReproductionRow",
+    "ReportError",
+    "write_report",
+    "render_html",
+    "package_versions",
+    *_FIGURES,
+]
 
 
 def __getattr__(name: str):

@@ -44,8 +44,9 @@ def mime_of(path: Path, data: bytes, where: str) -> str:
             fail(where, f"{path} is a PNG of size {w}x{h}")
         return "image/png"
     head = data[:4096].lstrip()
-    if path.suffix.lower() == ".svg" and (head.startswith(b"<?xml") or head.startswith(b"<svg")
-                                          or head.startswith(b"<!DOCTYPE svg")):
+    if path.suffix.lower() == ".svg" and (
+        head.startswith(b"<?xml") or head.startswith(b"<svg") or head.startswith(b"<!DOCTYPE svg")
+    ):
         if b"<svg" not in data:
             fail(where, f"{path} has no <svg> element")
         return "image/svg+xml"
@@ -79,8 +80,11 @@ class FigureFiles:
         elif name in self.map:
             path = self.map[name]
         else:
-            fail(where, f"figure {name!r} is not among the figures given "
-                        f"({', '.join(sorted(self.map)) or 'none'})")
+            fail(
+                where,
+                f"figure {name!r} is not among the figures given "
+                f"({', '.join(sorted(self.map)) or 'none'})",
+            )
         try:
             data = path.read_bytes()
         except FileNotFoundError:
@@ -88,9 +92,15 @@ class FigureFiles:
         except OSError as exc:
             fail(where, f"figure file {path} cannot be read ({exc.strerror})")
         mime = mime_of(path, data, where)
-        fig = Figure(number=len(self.used) + 1, name=name, caption=caption or default_caption,
-                     paper=paper, mime=mime, where=where,
-                     uri=f"data:{mime};base64," + base64.b64encode(data).decode("ascii"))
+        fig = Figure(
+            number=len(self.used) + 1,
+            name=name,
+            caption=caption or default_caption,
+            paper=paper,
+            mime=mime,
+            where=where,
+            uri=f"data:{mime};base64," + base64.b64encode(data).decode("ascii"),
+        )
         self.used.append(fig)
         return fig
 

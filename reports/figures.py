@@ -18,8 +18,14 @@ from matplotlib.path import Path as MplPath
 
 from .labels import delay_label, place_labels, region_labels
 
-__all__ = ["alpha_scan_figure", "dominant_line_figure", "dominant_map_figure", "save",
-           "schedule_figure", "stability_map_figure"]
+__all__ = [
+    "alpha_scan_figure",
+    "dominant_line_figure",
+    "dominant_map_figure",
+    "save",
+    "schedule_figure",
+    "stability_map_figure",
+]
 
 STYLE = {"figure.dpi": 110, "font.size": 9, "axes.grid": False, "savefig.bbox": "tight"}
 # A pocket narrower than this fraction of the box (in either delay) gets a zoomed inset.
@@ -31,21 +37,24 @@ def save(fig, path):
     import os
     import tempfile
     from pathlib import Path
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # ``.<name>.tmp<pid>.*``: the name the command line's cleaner recognises after a kill -9
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp{os.getpid()}.", suffix=path.suffix,
-                               dir=path.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.tmp{os.getpid()}.", suffix=path.suffix, dir=path.parent
+    )
     os.close(fd)
     try:
         fig.savefig(tmp)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes 0600; publish as a normal file
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; publish as a normal file
         os.replace(tmp, path)
     finally:
-        if getattr(fig, "number", None) is not None:     # a pyplot figure: release it
+        if getattr(fig, "number", None) is not None:  # a pyplot figure: release it
             import matplotlib.pyplot as plt
+
             plt.close(fig)
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -88,8 +97,9 @@ def _draw_plane(ax, m, lw=0.7):
 def _inset(ax, m, names):
     """A zoomed inset on the tiny pockets, placed in the emptiest corner of the axes."""
     span = np.asarray(m.hi) - np.asarray(m.lo)
-    tiny = [p for p in m.pockets
-            if np.any(np.ptp(p.polygon, axis=0) < TINY * np.maximum(span, 1e-300))]
+    tiny = [
+        p for p in m.pockets if np.any(np.ptp(p.polygon, axis=0) < TINY * np.maximum(span, 1e-300))
+    ]
     if not tiny:
         return None
     lo = np.min([p.polygon.min(axis=0) for p in tiny], axis=0)
@@ -98,8 +108,12 @@ def _inset(ax, m, names):
     zlo = np.maximum(lo - 0.6 * size, m.lo)
     zhi = np.minimum(hi + 0.6 * size, m.hi)
     centre = ((lo + hi) / 2 - m.lo) / np.maximum(span, 1e-300)
-    corners = {(0.60, 0.56): (0.8, 0.8), (0.05, 0.56): (0.2, 0.8), (0.60, 0.06): (0.8, 0.2),
-               (0.05, 0.06): (0.2, 0.2)}
+    corners = {
+        (0.60, 0.56): (0.8, 0.8),
+        (0.05, 0.56): (0.2, 0.8),
+        (0.60, 0.06): (0.8, 0.2),
+        (0.05, 0.06): (0.2, 0.2),
+    }
     where = max(corners, key=lambda k: np.hypot(*(np.array(corners[k]) - centre)))
     ins = ax.inset_axes([where[0], where[1], 0.35, 0.36])
     _draw_plane(ins, m, lw=0.9)
@@ -111,8 +125,15 @@ def _inset(ax, m, names):
     return ins
 
 
-def stability_map_figure(m, path=None, title: str = "", points: dict | None = None, ax=None,
-                         names=None, counts: bool = True):
+def stability_map_figure(
+    m,
+    path=None,
+    title: str = "",
+    points: dict | None = None,
+    ax=None,
+    names=None,
+    counts: bool = True,
+):
     """The map: pockets shaded and hatched, curves drawn, named points marked.
 
     Parameters
@@ -125,6 +146,7 @@ def stability_map_figure(m, path=None, title: str = "", points: dict | None = No
     counts : label unstable regions with their number of unstable roots.
     """
     from ctcr.single import SingleDelayMap
+
     single = isinstance(m, SingleDelayMap)
     if names is None:
         names = ("tau",) if single else tuple(m.system.names)
@@ -142,20 +164,28 @@ def stability_map_figure(m, path=None, title: str = "", points: dict | None = No
             if counts:
                 for a, b, n in m.intervals:
                     if n > 0 and b - a > 0.02 * (m.hi - m.lo):
-                        ax.text((a + b) / 2, 0.5, f"{n} unstable", ha="center", va="center",
-                                fontsize=7, bbox={"boxstyle": "round,pad=0.15", "fc": "w",
-                                                      "ec": "0.6", "lw": 0.5})
+                        ax.text(
+                            (a + b) / 2,
+                            0.5,
+                            f"{n} unstable",
+                            ha="center",
+                            va="center",
+                            fontsize=7,
+                            bbox={"boxstyle": "round,pad=0.15", "fc": "w", "ec": "0.6", "lw": 0.5},
+                        )
             if points:
-                pts = {k: (float(v[0]), 0.2) for k, v in points.items()
-                       if m.lo <= float(v[0]) <= m.hi}
-                for (x, y) in pts.values():
+                pts = {
+                    k: (float(v[0]), 0.2) for k, v in points.items() if m.lo <= float(v[0]) <= m.hi
+                }
+                for x, y in pts.values():
                     ax.plot(x, y, "o", ms=4, mfc="w", mec="k", mew=1.0)
                 place_labels(ax, pts, fontsize=8)
             ax.plot([], [], "k-", label="crossing, destabilising")
             ax.plot([], [], "k--", label="crossing, stabilising")
             ax.fill_between([], [], color="0.80", hatch="///", label="stable")
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.45), fontsize=7, ncol=3,
-                      frameon=False)
+            ax.legend(
+                loc="upper center", bbox_to_anchor=(0.5, -0.45), fontsize=7, ncol=3, frameon=False
+            )
         else:
             _draw_plane(ax, m)
             ax.set_xlim(m.lo[0], m.hi[0])
@@ -166,29 +196,50 @@ def stability_map_figure(m, path=None, title: str = "", points: dict | None = No
             if counts:
                 avoid = region_labels(ax, m.regions, np.prod(np.asarray(m.hi) - m.lo))
             if points:
-                pts = {k: tuple(map(float, v)) for k, v in points.items()
-                       if m.lo[0] <= v[0] <= m.hi[0] and m.lo[1] <= v[1] <= m.hi[1]}
+                pts = {
+                    k: tuple(map(float, v))
+                    for k, v in points.items()
+                    if m.lo[0] <= v[0] <= m.hi[0] and m.lo[1] <= v[1] <= m.hi[1]
+                }
                 for x, y in pts.values():
                     ax.plot(x, y, "o", ms=4, mfc="w", mec="k", mew=1.0)
                 place_labels(ax, pts, fontsize=8, avoid=avoid)
             _inset(ax, m, names)
             ax.plot([], [], "k-", lw=0.7, label="root on the imaginary axis")
-            ax.add_patch(MplPolygon([[0, 0]], fc="0.80", ec="0.35", hatch="///",
-                                    label=f"stable ({len(m.pockets)} pocket"
-                                          f"{'s' if len(m.pockets) != 1 else ''}, "
-                                          f"area {m.stable_area:.4g} s$^2$)"))
+            ax.add_patch(
+                MplPolygon(
+                    [[0, 0]],
+                    fc="0.80",
+                    ec="0.35",
+                    hatch="///",
+                    label=f"stable ({len(m.pockets)} pocket"
+                    f"{'s' if len(m.pockets) != 1 else ''}, "
+                    f"area {m.stable_area:.4g} s$^2$)",
+                )
+            )
             if counts:
-                ax.plot([], [], "s", ms=6, mfc="w", mec="0.5",
-                        label="n: unstable roots in the region")
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=3,
-                      frameon=False)
+                ax.plot(
+                    [], [], "s", ms=6, mfc="w", mec="0.5", label="n: unstable roots in the region"
+                )
+            ax.legend(
+                loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=3, frameon=False
+            )
         if title:
             ax.set_title(title, fontsize=9)
         return _finish(fig, ax, own, path)
 
 
-def dominant_map_figure(tau1, tau2, real, path=None, title: str = "",
-                        points: dict | None = None, levels: int = 12, ax=None, names=None):
+def dominant_map_figure(
+    tau1,
+    tau2,
+    real,
+    path=None,
+    title: str = "",
+    points: dict | None = None,
+    levels: int = 12,
+    ax=None,
+    names=None,
+):
     """The rightmost root's real part over the delay plane (the paper's Figs. 7 and 8).
 
     Parameters
@@ -208,11 +259,14 @@ def dominant_map_figure(tau1, tau2, real, path=None, title: str = "",
     t2 = np.asarray(tau2, dtype=float)
     z = np.asarray(real, dtype=float)
     if t1.ndim != 1 or t2.ndim != 1 or t1.size < 2 or t2.size < 2:
-        raise ValueError(f"tau1 and tau2 must be 1-D grids of at least 2 values, got shapes "
-                         f"{t1.shape} and {t2.shape}")
+        raise ValueError(
+            f"tau1 and tau2 must be 1-D grids of at least 2 values, got shapes "
+            f"{t1.shape} and {t2.shape}"
+        )
     if z.shape != (t2.size, t1.size):
-        raise ValueError(f"real must have shape (len(tau2), len(tau1)) = {(t2.size, t1.size)}, "
-                         f"got {z.shape}")
+        raise ValueError(
+            f"real must have shape (len(tau2), len(tau1)) = {(t2.size, t1.size)}, got {z.shape}"
+        )
     if not np.isfinite(z).any():
         raise ValueError("real has no finite value to draw")
     names = tuple(names) if names else ("tau1", "tau2")
@@ -231,29 +285,50 @@ def dominant_map_figure(tau1, tau2, real, path=None, title: str = "",
         ax.set_xlim(t1[0], t1[-1])
         ax.set_ylim(t2[0], t2[-1])
         if points:
-            pts = {k: tuple(map(float, v)) for k, v in points.items()
-                   if t1[0] <= v[0] <= t1[-1] and t2[0] <= v[1] <= t2[-1]}
+            pts = {
+                k: tuple(map(float, v))
+                for k, v in points.items()
+                if t1[0] <= v[0] <= t1[-1] and t2[0] <= v[1] <= t2[-1]
+            }
             for i, (p1, p2) in enumerate(pts.values()):
-                ax.plot(p1, p2, "o", ms=4, mfc="w", mec="k", mew=1.0,
-                        label="named point" if i == 0 else None)
+                ax.plot(
+                    p1,
+                    p2,
+                    "o",
+                    ms=4,
+                    mfc="w",
+                    mec="k",
+                    mew=1.0,
+                    label="named point" if i == 0 else None,
+                )
             place_labels(ax, pts, fontsize=8, boxed=True)
         ax.set_xlabel(delay_label(names[0]))
         ax.set_ylabel(delay_label(names[1]))
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=2,
-                  frameon=False)
+        ax.legend(
+            loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=2, frameon=False
+        )
         if title:
             ax.set_title(title, fontsize=9)
         return _finish(fig, ax, own, path)
 
 
-def dominant_line_figure(tau, real, path=None, title: str = "", points: dict | None = None,
-                         ax=None, name: str = "tau", intervals=()):
+def dominant_line_figure(
+    tau,
+    real,
+    path=None,
+    title: str = "",
+    points: dict | None = None,
+    ax=None,
+    name: str = "tau",
+    intervals=(),
+):
     """Re s_dom (1/s) against one delay, stable intervals shaded, named points marked."""
     t = np.asarray(tau, float)
     r = np.asarray(real, float)
     if t.ndim != 1 or r.shape != t.shape or t.size < 2:
-        raise ValueError(f"tau and real must be 1-D of the same length >= 2, got {t.shape} "
-                         f"and {r.shape}")
+        raise ValueError(
+            f"tau and real must be 1-D of the same length >= 2, got {t.shape} and {r.shape}"
+        )
     with mpl.rc_context(STYLE):
         fig, ax, own = _axes(ax, (6.2, 3.2))
         for a, b in intervals:
@@ -279,8 +354,17 @@ def dominant_line_figure(tau, real, path=None, title: str = "", points: dict | N
         return _finish(fig, ax, own, path)
 
 
-def alpha_scan_figure(alphas, areas, pockets, feasible, path, chosen=None, paper=None,
-                      title: str = "", measure: str = "stable area (s$^2$)"):
+def alpha_scan_figure(
+    alphas,
+    areas,
+    pockets,
+    feasible,
+    path,
+    chosen=None,
+    paper=None,
+    title: str = "",
+    measure: str = "stable area (s$^2$)",
+):
     """Stable measure and region count against alpha (K' = alpha K), feasibility marked."""
     alphas, areas = np.asarray(alphas, float), np.asarray(areas, float)
     pockets, feasible = np.asarray(pockets, int), np.asarray(feasible, bool)
@@ -290,10 +374,18 @@ def alpha_scan_figure(alphas, areas, pockets, feasible, path, chosen=None, paper
         fig = Figure(figsize=(6.2, 4.4))
         a1, a2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
         a1.semilogy(alphas, areas, "-", color="0.5", lw=0.8)
-        a1.semilogy(alphas[feasible], areas[feasible], "o", mfc="k", mec="k", ms=4,
-                    label="meets the constraints")
-        a1.semilogy(alphas[~feasible], areas[~feasible], "x", color="k", ms=5,
-                    label="violates a constraint")
+        a1.semilogy(
+            alphas[feasible],
+            areas[feasible],
+            "o",
+            mfc="k",
+            mec="k",
+            ms=4,
+            label="meets the constraints",
+        )
+        a1.semilogy(
+            alphas[~feasible], areas[~feasible], "x", color="k", ms=5, label="violates a constraint"
+        )
         a2.step(alphas, pockets, where="mid", color="k", lw=1.0)
         a2.plot(alphas, pockets, "o", ms=3, color="k")
         for ax in (a1, a2):
@@ -315,34 +407,39 @@ def alpha_scan_figure(alphas, areas, pockets, feasible, path, chosen=None, paper
     return path
 
 
-def schedule_figure(m, moves, path=None, title: str = "", points: dict | None = None,
-                    ax=None, names=None):
+def schedule_figure(
+    m, moves, path=None, title: str = "", points: dict | None = None, ax=None, names=None
+):
     """The map with each scheduling move drawn as an arrow, inherent -> scheduled point.
 
     ``moves``: list of dicts with "inherent", "scheduled", "label" and "margin" (s, half-width
     of the jitter square drawn around the scheduled point).
     """
     from matplotlib.patches import Rectangle
+
     with mpl.rc_context(STYLE):
         fig, ax, own = _axes(ax, (6.2, 4.8))
-        stability_map_figure(m, None, title=title, points=points, ax=ax, names=names,
-                             counts=False)
+        stability_map_figure(m, None, title=title, points=points, ax=ax, names=names, counts=False)
         labels = {}
         for mv in moves:
             (x0, y0), (x1, y1) = mv["inherent"], mv["scheduled"]
-            ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
-                        arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.2})
+            ax.annotate(
+                "",
+                xy=(x1, y1),
+                xytext=(x0, y0),
+                arrowprops={"arrowstyle": "->", "color": "k", "lw": 1.2},
+            )
             ax.plot(x0, y0, "s", ms=4, mfc="k", mec="k")
             ax.plot(x1, y1, "D", ms=4, mfc="w", mec="k")
             h = mv.get("margin", 0.0)
             if h:
-                ax.add_patch(Rectangle((x1 - h, y1 - h), 2 * h, 2 * h, fill=False, lw=0.6,
-                                       ec="k"))
+                ax.add_patch(Rectangle((x1 - h, y1 - h), 2 * h, 2 * h, fill=False, lw=0.6, ec="k"))
             if mv.get("label"):
                 labels[mv["label"]] = (x1, y1)
         place_labels(ax, labels, fontsize=7)
         ax.plot([], [], "s", ms=4, mfc="k", mec="k", label="inherent delays")
         ax.plot([], [], "D", ms=4, mfc="w", mec="k", label="scheduled delays")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=3,
-                  frameon=False)
+        ax.legend(
+            loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=3, frameon=False
+        )
         return _finish(fig, ax, own, path)

@@ -18,11 +18,20 @@ __all__ = ["delay_label", "place_labels", "region_labels"]
 
 # Candidate offsets (points) of a label's lower-left corner from its point, in preference order,
 # as functions of the label's width and height.
-_OFFSETS = (lambda w, h: (4, 3), lambda w, h: (4, -h - 3), lambda w, h: (-w - 4, 3),
-            lambda w, h: (-w - 4, -h - 3), lambda w, h: (-w / 2, 6),
-            lambda w, h: (-w / 2, -h - 6), lambda w, h: (8, 12), lambda w, h: (-w - 8, 12),
-            lambda w, h: (8, -h - 12), lambda w, h: (-w - 8, -h - 12), lambda w, h: (14, -4),
-            lambda w, h: (-w - 14, -4))
+_OFFSETS = (
+    lambda w, h: (4, 3),
+    lambda w, h: (4, -h - 3),
+    lambda w, h: (-w - 4, 3),
+    lambda w, h: (-w - 4, -h - 3),
+    lambda w, h: (-w / 2, 6),
+    lambda w, h: (-w / 2, -h - 6),
+    lambda w, h: (8, 12),
+    lambda w, h: (-w - 8, 12),
+    lambda w, h: (8, -h - 12),
+    lambda w, h: (-w - 8, -h - 12),
+    lambda w, h: (14, -4),
+    lambda w, h: (-w - 14, -4),
+)
 
 
 def delay_label(name: str) -> str:
@@ -50,7 +59,7 @@ def place_labels(ax, points: dict, fontsize: float = 8, avoid=(), boxed: bool = 
     frame = ax.bbox.extents if fig.get_figwidth() else None
     xy = {k: trans.transform(v) for k, v in points.items()}
     taken = list(avoid)
-    r = 3.0 * px                       # the marker, as a small box
+    r = 3.0 * px  # the marker, as a small box
     taken += [(p[0] - r, p[1] - r, p[0] + r, p[1] + r) for p in xy.values()]
     for text, (x, y) in points.items():
         X, Y = xy[text]
@@ -60,27 +69,47 @@ def place_labels(ax, points: dict, fontsize: float = 8, avoid=(), boxed: bool = 
         for off in _OFFSETS:
             dx, dy = off(w, h)
             box = (X + dx * px, Y + dy * px, X + (dx + w) * px, Y + (dy + h) * px)
-            cost = sum(_overlap(box, t) for t in taken
-                       if not (t[0] <= X <= t[2] and t[1] <= Y <= t[3] and
-                               t[2] - t[0] <= 2 * r + 1e-9))
-            if frame is not None and (box[0] < frame[0] or box[2] > frame[2] or
-                                      box[1] < frame[1] or box[3] > frame[3]):
+            cost = sum(
+                _overlap(box, t)
+                for t in taken
+                if not (t[0] <= X <= t[2] and t[1] <= Y <= t[3] and t[2] - t[0] <= 2 * r + 1e-9)
+            )
+            if frame is not None and (
+                box[0] < frame[0] or box[2] > frame[2] or box[1] < frame[1] or box[3] > frame[3]
+            ):
                 cost += 0.5 * w * h * px * px
             if cost < best_cost:
                 best, best_cost = ((dx, dy), box), cost
             if cost == 0:
                 break
         (dx, dy), box = best
-        kw = ({"bbox": {"boxstyle": "round,pad=0.1", "fc": "w", "ec": "none", "alpha": 0.7}}
-              if boxed else {})
-        ax.annotate(str(text), (x, y), xytext=(dx, dy), textcoords="offset points",
-                    fontsize=fontsize, ha="left", va="bottom", **kw)
+        kw = (
+            {"bbox": {"boxstyle": "round,pad=0.1", "fc": "w", "ec": "none", "alpha": 0.7}}
+            if boxed
+            else {}
+        )
+        ax.annotate(
+            str(text),
+            (x, y),
+            xytext=(dx, dy),
+            textcoords="offset points",
+            fontsize=fontsize,
+            ha="left",
+            va="bottom",
+            **kw,
+        )
         taken.append(box)
     return taken
 
 
-def region_labels(ax, regions, box_area: float, fontsize: float = 6.5,
-                  min_fraction: float = 0.004, limit: int = 60) -> list:
+def region_labels(
+    ax,
+    regions,
+    box_area: float,
+    fontsize: float = 6.5,
+    min_fraction: float = 0.004,
+    limit: int = 60,
+) -> list:
     """Label unstable regions (``Region`` objects) with their unstable-root count.
 
     Regions smaller than ``min_fraction`` of the box are left unlabelled (the label would cover
@@ -89,8 +118,10 @@ def region_labels(ax, regions, box_area: float, fontsize: float = 6.5,
     fig = ax.figure
     px = fig.dpi / 72.0
     boxes = []
-    big = sorted((r for r in regions if r.unstable_roots > 0 and
-                  r.area >= min_fraction * box_area), key=lambda r: -r.area)[:limit]
+    big = sorted(
+        (r for r in regions if r.unstable_roots > 0 and r.area >= min_fraction * box_area),
+        key=lambda r: -r.area,
+    )[:limit]
     for rg in big:
         text = str(int(rg.unstable_roots))
         X, Y = ax.transData.transform(rg.point)
@@ -98,7 +129,14 @@ def region_labels(ax, regions, box_area: float, fontsize: float = 6.5,
         box = (X - w * px / 2, Y - h * px / 2, X + w * px / 2, Y + h * px / 2)
         if any(_overlap(box, b) for b in boxes):
             continue
-        ax.text(*rg.point, text, ha="center", va="center", fontsize=fontsize, color="0.15",
-                bbox={"boxstyle": "square,pad=0.15", "fc": "w", "ec": "0.5", "lw": 0.4})
+        ax.text(
+            *rg.point,
+            text,
+            ha="center",
+            va="center",
+            fontsize=fontsize,
+            color="0.15",
+            bbox={"boxstyle": "square,pad=0.15", "fc": "w", "ec": "0.5", "lw": 0.4},
+        )
         boxes.append(box)
     return boxes

@@ -38,9 +38,7 @@ def draw_pareto(ax, data: dict, chosen: int | None = None):
         )
     bx = data.get("bound_x_m")
     if bx is not None:
-        ax.axvline(
-            1e3 * bx, color="C3", ls="--", lw=1, label=f"bound {1e3 * bx:.0f} mm"
-        )
+        ax.axvline(1e3 * bx, color="C3", ls="--", lw=1, label=f"bound {1e3 * bx:.0f} mm")
     b = data.get("best_meeting")
     if b is not None:
         c = cands[b]

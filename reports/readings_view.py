@@ -29,6 +29,7 @@ __all__ = ["readings_view"]
 
 def _fail(where, reason):
     from .checks import ReportError
+
     raise ReportError(f"{where}: {reason}")
 
 
@@ -59,12 +60,20 @@ def readings_view(sec, figs) -> dict | None:
     for c in cols:
         nums = c.get("numbers") or {}
         re = nums.get("re_sdom") or {}
-        study.append({"label": c["label"], "changes": c.get("changes", ""),
-                      "why": c.get("why", ""), "agree": c["agree"], "total": c["total"],
-                      "re": [re.get(k) for k in keys],
-                      "pockets_ii": (nums.get("pockets") or {}).get("case_ii"),
-                      "area_ii": (nums.get("stable_area") or {}).get("case_ii"),
-                      "distance": c.get("distance"), "kind": c.get("kind", "reading")})
+        study.append(
+            {
+                "label": c["label"],
+                "changes": c.get("changes", ""),
+                "why": c.get("why", ""),
+                "agree": c["agree"],
+                "total": c["total"],
+                "re": [re.get(k) for k in keys],
+                "pockets_ii": (nums.get("pockets") or {}).get("case_ii"),
+                "area_ii": (nums.get("stable_area") or {}).get("case_ii"),
+                "distance": c.get("distance"),
+                "kind": c.get("kind", "reading"),
+            }
+        )
     wi = sec.get("whatif")
     whatif = None
     if wi:
@@ -72,16 +81,36 @@ def readings_view(sec, figs) -> dict | None:
         grid = []
         for r in list(scan.get("rows") or []) + list(scan.get("extended") or []):
             pts = r.get("points") or {}
-            grid.append({"value": r.get("value"), "status": r.get("status"),
-                         "pockets": r.get("pockets"), "area": r.get("stable_area"),
-                         "upper": r.get("upper"), "upper_area": r.get("upper_area"),
-                         "re": [(pts.get(p) or {}).get("re_sdom") for p in scan.get("points", [])],
-                         "outside": r in (scan.get("extended") or [])})
-        whatif = {"problem": wi.get("problem", ""), "method": wi.get("method", ""),
-                  "sentences": wi.get("sentences") or [], "grid": grid,
-                  "points": scan.get("points") or [], "name": scan.get("name", ""),
-                  "figures": figs.many(wi.get("figures"), f"{w}.whatif.figures",
-                                       "What-if on a plant parameter")}
-    return {"method": sec.get("method", ""), "notes": sec.get("notes") or [], "columns": cols,
-            "rows": rows, "closest": sec.get("closest") or {}, "study": study,
-            "study_keys": ["P2 (case I)", "P3", "P4", "P5"], "whatif": whatif}
+            grid.append(
+                {
+                    "value": r.get("value"),
+                    "status": r.get("status"),
+                    "pockets": r.get("pockets"),
+                    "area": r.get("stable_area"),
+                    "upper": r.get("upper"),
+                    "upper_area": r.get("upper_area"),
+                    "re": [(pts.get(p) or {}).get("re_sdom") for p in scan.get("points", [])],
+                    "outside": r in (scan.get("extended") or []),
+                }
+            )
+        whatif = {
+            "problem": wi.get("problem", ""),
+            "method": wi.get("method", ""),
+            "sentences": wi.get("sentences") or [],
+            "grid": grid,
+            "points": scan.get("points") or [],
+            "name": scan.get("name", ""),
+            "figures": figs.many(
+                wi.get("figures"), f"{w}.whatif.figures", "What-if on a plant parameter"
+            ),
+        }
+    return {
+        "method": sec.get("method", ""),
+        "notes": sec.get("notes") or [],
+        "columns": cols,
+        "rows": rows,
+        "closest": sec.get("closest") or {},
+        "study": study,
+        "study_keys": ["P2 (case I)", "P3", "P4", "P5"],
+        "whatif": whatif,
+    }

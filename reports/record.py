@@ -49,15 +49,15 @@ class Record:
         names = cls.schema_keys()
         values = {k: d[k] for k in names if k in d}
         values.update(converted)
-        return cls(**values, extra={k: v for k, v in d.items() if k not in names},
-                   given=tuple(d))
+        return cls(**values, extra={k: v for k, v in d.items() if k not in names}, given=tuple(d))
 
     def to_dict(self) -> dict:
         """The plain data: the keys given, in order, then the required fields and the fields
         set since that are not null, then the other keys outside the schema."""
         names = self.schema_keys()
-        required = {f.name for f in fields(self)
-                    if f.default is MISSING and f.default_factory is MISSING}
+        required = {
+            f.name for f in fields(self) if f.default is MISSING and f.default_factory is MISSING
+        }
         out = {}
         for k in self.given:
             if k in names:

@@ -33,14 +33,33 @@ from .schema import ReportInput
 from .view import SECTIONS, build_view
 
 # ReportError, SECTIONS, fmt_num and paragraphs are imported from here by callers and tests.
-__all__ = ["write_report", "render_html", "package_versions", "ReportError", "SECTIONS",
-           "fmt_num", "paragraphs"]
+__all__ = [
+    "write_report",
+    "render_html",
+    "package_versions",
+    "ReportError",
+    "SECTIONS",
+    "fmt_num",
+    "paragraphs",
+]
 
 HERE = Path(__file__).resolve().parent
 TEMPLATES = HERE / "templates"
 
-DEFAULT_PACKAGES = ("delaysched", "numpy", "scipy", "control", "cvxpy", "clarabel", "casadi",
-                    "shapely", "matplotlib", "jinja2", "weasyprint", "dask")
+DEFAULT_PACKAGES = (
+    "delaysched",
+    "numpy",
+    "scipy",
+    "control",
+    "cvxpy",
+    "clarabel",
+    "casadi",
+    "shapely",
+    "matplotlib",
+    "jinja2",
+    "weasyprint",
+    "dask",
+)
 
 
 def report_input(result) -> ReportInput:
@@ -55,17 +74,20 @@ def report_input(result) -> ReportInput:
 
 
 def _environment() -> jinja2.Environment:
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)),
-                             autoescape=True, undefined=jinja2.ChainableUndefined,
-                             trim_blocks=True, lstrip_blocks=True)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+        autoescape=True,
+        undefined=jinja2.ChainableUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
     env.filters.update(num=fmt_num, tau=fmt_tau, paragraphs=paragraphs, verdict=verdict_word)
     env.globals.update(cplx=fmt_complex)
     env.tests["given"] = given
     return env
 
 
-def render_html(result: ReportInput | dict, figures=None,
-                out_dir=None) -> tuple[str, dict]:
+def render_html(result: ReportInput | dict, figures=None, out_dir=None) -> tuple[str, dict]:
     """The report's HTML text and a summary ``{"sections", "omitted", "figures"}``.
 
     ``result`` is a :class:`~reports.schema.ReportInput` or its plain-data dict. ``figures``
@@ -79,31 +101,41 @@ def render_html(result: ReportInput | dict, figures=None,
     view = build_view(inp, figs)
     css = (TEMPLATES / "report.css").read_text(encoding="utf-8")
     html = _environment().get_template("report.html.j2").render(v=view, css=Markup(css))
-    info = {"sections": [s["id"] for s in view["sections"]], "omitted": view["omitted"],
-            "figures": [{"number": f.number, "name": f.name, "mime": f.mime, "where": f.where}
-                        for f in view["figures"]]}
+    info = {
+        "sections": [s["id"] for s in view["sections"]],
+        "omitted": view["omitted"],
+        "figures": [
+            {"number": f.number, "name": f.name, "mime": f.mime, "where": f.where}
+            for f in view["figures"]
+        ],
+    }
     return html, info
 
 
 # ---------------------------------------------------------------- PDF and writing
 
+
 def _data_only_fetcher(refused: list):
     """A WeasyPrint URL fetcher that serves ``data:`` URLs and refuses (and records) any other."""
     import weasyprint
-    if hasattr(weasyprint, "URLFetcher"):          # WeasyPrint >= 68: a fetcher class
+
+    if hasattr(weasyprint, "URLFetcher"):  # WeasyPrint >= 68: a fetcher class
+
         class DataOnly(weasyprint.URLFetcher):
             def fetch(self, url, headers=None):
                 if not url.startswith("data:"):
                     refused.append(url)
                     raise ValueError(f"the report must not fetch {url}")
                 return super().fetch(url, headers)
+
         return DataOnly(allowed_protocols=("data",), fail_on_errors=True)
 
-    def fetch(url, *args, **kwargs):                # older WeasyPrint: a plain function
+    def fetch(url, *args, **kwargs):  # older WeasyPrint: a plain function
         if not url.startswith("data:"):
             refused.append(url)
             raise ValueError(f"the report must not fetch {url}")
         return weasyprint.default_url_fetcher(url, *args, **kwargs)
+
     return fetch
 
 
@@ -116,6 +148,7 @@ def _write_pdf(html: str, path: Path) -> int:
     import logging
 
     import weasyprint
+
     fatal = getattr(getattr(weasyprint, "urls", None), "FatalURLFetchingError", None)
     refused: list[str] = []
     errors: list[str] = []
@@ -133,8 +166,9 @@ def _write_pdf(html: str, path: Path) -> int:
         doc.write_pdf(str(path))
     except BaseException as exc:
         if fatal is not None and isinstance(exc, fatal) or refused:
-            raise ReportError("PDF: the HTML refers to external resources: "
-                              + ", ".join(refused or [str(exc)])) from None
+            raise ReportError(
+                "PDF: the HTML refers to external resources: " + ", ".join(refused or [str(exc)])
+            ) from None
         raise
     finally:
         logger.removeHandler(handler)
@@ -173,8 +207,9 @@ def write_report(result: ReportInput | dict, out_dir, figures=None) -> dict:
     html, info = render_html(result, figures, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     # the writer's pid in the name: a killed run's folder is recognised and removed later
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.report-{os.getpid()}-",
-                                dir=out_dir.parent))
+    tmp = Path(
+        tempfile.mkdtemp(prefix=f".{out_dir.name}.report-{os.getpid()}-", dir=out_dir.parent)
+    )
     targets = {"report.html": out_dir / "report.html", "report.pdf": out_dir / "report.pdf"}
     try:
         (tmp / "report.html").write_text(html, encoding="utf-8")
@@ -198,7 +233,7 @@ def _move_all(tmp: Path, targets: dict):
             bak = tmp / f"{name}.previous"
             try:
                 os.link(dst, bak)
-            except OSError:          # no hard links on this file system: copy instead
+            except OSError:  # no hard links on this file system: copy instead
                 shutil.copy2(dst, bak)
             backups[name] = bak
     done = []

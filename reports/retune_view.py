@@ -37,6 +37,7 @@ __all__ = ["pareto_view", "retune_view"]
 
 def _fail(where, reason):
     from .checks import ReportError
+
     raise ReportError(f"{where}: {reason}")
 
 
@@ -67,11 +68,16 @@ def retune_view(sec, figs) -> dict | None:
                 _fail(f"{wp}.rows[{j}].route", "is required (text)")
         points.append({**p, "rows": rows})
     entries = sec.get("entries") or []
-    return {"method": sec.get("method", ""), "answer": sec["answer"],
-            "seconds_meaning": sec.get("seconds_meaning", ""), "points": points,
-            "entries": [f"K{e[0]}{e[1]}" for e in entries],
-            "figures": figs.many(sec.get("figures"), f"{w}.figures",
-                                 "Schedule the delays or re-tune the gain")}
+    return {
+        "method": sec.get("method", ""),
+        "answer": sec["answer"],
+        "seconds_meaning": sec.get("seconds_meaning", ""),
+        "points": points,
+        "entries": [f"K{e[0]}{e[1]}" for e in entries],
+        "figures": figs.many(
+            sec.get("figures"), f"{w}.figures", "Schedule the delays or re-tune the gain"
+        ),
+    }
 
 
 def pareto_view(sec, figs) -> dict | None:
@@ -93,12 +99,27 @@ def pareto_view(sec, figs) -> dict | None:
     front = sec.get("front") or []
     if any(not isinstance(k, int) or not 0 <= k < n for k in front):
         _fail(f"{w}.front", f"must hold indices into the {n} candidates")
-    rows = [{**c, "index": i, "on_front": i in front, "best": i == sec.get("best_meeting"),
-             "chosen": i == sec.get("chosen")} for i, c in enumerate(cands)]
+    rows = [
+        {
+            **c,
+            "index": i,
+            "on_front": i in front,
+            "best": i == sec.get("best_meeting"),
+            "chosen": i == sec.get("chosen"),
+        }
+        for i, c in enumerate(cands)
+    ]
     best = cands[sec["best_meeting"]] if sec.get("best_meeting") is not None else None
-    return {"method": sec.get("method", ""), "problem": sec.get("problem", ""),
-            "tau": sec.get("tau"), "bound_x_m": sec.get("bound_x_m"), "rows": rows,
-            "best": best, "best_reason": sec.get("best_meeting_reason", ""),
-            "chosen_label": sec.get("chosen_label", ""), "statement": sec.get("statement", ""),
-            "seconds": sec.get("seconds"),
-            "figures": figs.many(sec.get("figures"), f"{w}.figures", "Speed against tracking")}
+    return {
+        "method": sec.get("method", ""),
+        "problem": sec.get("problem", ""),
+        "tau": sec.get("tau"),
+        "bound_x_m": sec.get("bound_x_m"),
+        "rows": rows,
+        "best": best,
+        "best_reason": sec.get("best_meeting_reason", ""),
+        "chosen_label": sec.get("chosen_label", ""),
+        "statement": sec.get("statement", ""),
+        "seconds": sec.get("seconds"),
+        "figures": figs.many(sec.get("figures"), f"{w}.figures", "Speed against tracking"),
+    }

@@ -26,15 +26,26 @@ from typing import Any
 from .checks import check_matrix, fail, need_dict, typed
 from .record import Record
 
-__all__ = ["Candidate", "CaseSection", "DelayLines", "DesignSection", "ProblemSection",
-           "Provenance", "ReportInput", "ReproductionRow", "ReproductionVariant",
-           "ScheduleEntry", "Simulation"]
+__all__ = [
+    "Candidate",
+    "CaseSection",
+    "DelayLines",
+    "DesignSection",
+    "ProblemSection",
+    "Provenance",
+    "ReportInput",
+    "ReproductionRow",
+    "ReproductionVariant",
+    "ScheduleEntry",
+    "Simulation",
+]
 
 Tau = list[float]
 Matrix = list[list[float]]
 
 
 # ---------------------------------------------------------------- the sections
+
 
 @dataclass
 class DelayLines(Record):
@@ -44,9 +55,9 @@ class DelayLines(Record):
     "measurement": the delay is on those measured states) or ``input_names`` ("actuation").
     """
 
-    groups: list[list[int]]          #: required: per delay, indices of the lines
-    kind: str = "measurement"        #: "measurement" | "actuation"
-    names: list[str] | None = None   #: one per delay (default tau1, tau2, ...)
+    groups: list[list[int]]  #: required: per delay, indices of the lines
+    kind: str = "measurement"  #: "measurement" | "actuation"
+    names: list[str] | None = None  #: one per delay (default tau1, tau2, ...)
 
 
 @dataclass
@@ -57,20 +68,20 @@ class ProblemSection(Record):
     ``points`` is ``{name: tau}``, the named delay points.
     """
 
-    title: str                                   #: required
-    description: str | None = None               #: text
-    source: str | None = None                    #: the problem file
-    sha256: str | None = None                    #: hex, of the problem file
-    model: str | None = None                     #: text
+    title: str  #: required
+    description: str | None = None  #: text
+    source: str | None = None  #: the problem file
+    sha256: str | None = None  #: hex, of the problem file
+    model: str | None = None  #: text
     parameters: dict[str, Any] | None = None
     state_names: list[str] | None = None
     input_names: list[str] | None = None
-    A: Matrix | None = None                      #: n x n, checked as a matrix
-    B: Matrix | None = None                      #: n x m, checked as a matrix
-    lines: DelayLines | None = None              #: groups required; names one per group
-    box: list[list[float]] | None = None         #: [[min, max], one per delay]
-    inherent: Tau | None = None                  #: the delays as built
-    sample_period: float | None = None           #: in s
+    A: Matrix | None = None  #: n x n, checked as a matrix
+    B: Matrix | None = None  #: n x m, checked as a matrix
+    lines: DelayLines | None = None  #: groups required; names one per group
+    box: list[list[float]] | None = None  #: [[min, max], one per delay]
+    inherent: Tau | None = None  #: the delays as built
+    sample_period: float | None = None  #: in s
     points: dict[str, Tau] | None = None
 
     @classmethod
@@ -84,8 +95,9 @@ class ProblemSection(Record):
             groups = typed(lines, "groups", list, f"{where}.lines", required=True)
             names = lines.get("names") or []
             if names and len(names) != len(groups):
-                fail(f"{where}.lines.names",
-                     f"has {len(names)} names for {len(groups)} delay groups")
+                fail(
+                    f"{where}.lines.names", f"has {len(names)} names for {len(groups)} delay groups"
+                )
             lines = DelayLines.from_checked(lines)
         return cls.from_checked(d, **({"lines": lines} if lines is not None else {}))
 
@@ -97,15 +109,15 @@ class Candidate(Record):
     The report shows a column only if at least one candidate has that key.
     """
 
-    name: str                                    #: required
+    name: str  #: required
     method: str | None = None
     alpha: float | None = None
     K: Matrix | None = None
     pockets: int | None = None
-    stable_area: float | None = None             #: in s^2
+    stable_area: float | None = None  #: in s^2
     best_tau: Tau | None = None
-    best_real: float | None = None               #: Re s_dom at best_tau, 1/s
-    margin: float | None = None                  #: in s
+    best_real: float | None = None  #: Re s_dom at best_tau, 1/s
+    margin: float | None = None  #: in s
     grade: float | str | None = None
     status: str | None = None
     chosen: bool | None = None
@@ -117,10 +129,10 @@ class DesignSection(Record):
     """``result["design"]``: the design method and its graded candidates."""
 
     method: str | None = None
-    candidates: list[Candidate] | None = None    #: each a dict with a name
-    chosen: str | None = None                    #: a candidate's name
+    candidates: list[Candidate] | None = None  #: each a dict with a name
+    chosen: str | None = None  #: a candidate's name
     notes: list[str] | None = None
-    figures: list | None = None                  #: [figref]
+    figures: list | None = None  #: [figref]
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "result.design") -> DesignSection:
@@ -155,13 +167,13 @@ class CaseSection(Record):
     ``map``, ``dominant`` and ``figures`` are checked.
     """
 
-    title: str                                   #: required
+    title: str  #: required
     alpha: float | None = None
     K: Matrix | None = None
-    problem_sha256: str | None = None            #: hex
-    map: dict | None = None                      #: ctcr.serialize.map_to_dict + points, seconds
-    dominant: dict | None = None                 #: the dict above (design.study builds it)
-    figures: dict | None = None                  #: {"map": figref, "dominant": figref}
+    problem_sha256: str | None = None  #: hex
+    map: dict | None = None  #: ctcr.serialize.map_to_dict + points, seconds
+    dominant: dict | None = None  #: the dict above (design.study builds it)
+    figures: dict | None = None  #: {"map": figref, "dominant": figref}
 
     @classmethod
     def from_dict(cls, d, where: str) -> CaseSection:
@@ -179,21 +191,21 @@ class ScheduleEntry(Record):
     ``alternatives`` is ``[{"tau": tau, "real": number, "margin": number, "note": text}]``.
     """
 
-    case: str | None = None                      #: a key of result["cases"]
+    case: str | None = None  #: a key of result["cases"]
     title: str | None = None
-    inherent: Tau | None = None                  #: the delays as built
-    scheduled: Tau | None = None                 #: the delays to run with
-    added: Tau | None = None                     #: the prolongation, >= 0
-    samples: list[int] | None = None             #: added, in samples
-    real: float | None = None                    #: Re s_dom there
+    inherent: Tau | None = None  #: the delays as built
+    scheduled: Tau | None = None  #: the delays to run with
+    added: Tau | None = None  #: the prolongation, >= 0
+    samples: list[int] | None = None  #: added, in samples
+    real: float | None = None  #: Re s_dom there
     imag: float | None = None
     time_constant: float | None = None
-    margin: float | None = None                  #: in s
+    margin: float | None = None  #: in s
     margin_definition: str | None = None
     pocket: int | None = None
     rationale: str | None = None
     alternatives: list[dict] | None = None
-    figures: list | None = None                  #: [figref]
+    figures: list | None = None  #: [figref]
 
 
 @dataclass
@@ -203,12 +215,12 @@ class Simulation(Record):
     ``metrics`` is ``[{"name": text, "value": number | text, "unit": text}]``.
     """
 
-    kind: str                                    #: required: "tracking" | "disturbance"
-    title: str                                   #: required
-    case: str | None = None                      #: a key of result["cases"]
-    point: str | None = None                     #: a point name
+    kind: str  #: required: "tracking" | "disturbance"
+    title: str  #: required
+    case: str | None = None  #: a key of result["cases"]
+    point: str | None = None  #: a point name
     tau: Tau | None = None
-    figures: list | None = None                  #: [figref]
+    figures: list | None = None  #: [figref]
     metrics: list[dict] | None = None
     notes: list[str] | None = None
 
@@ -225,10 +237,10 @@ class Simulation(Record):
 class ReproductionRow(Record):
     """One claim of the paper (docs/theory.md, section 5) and what the workbench computes."""
 
-    claim: str                                   #: required
-    paper: str                                   #: required: what the paper says
-    computed: str                                #: required: what the workbench computes
-    agree: bool | None                           #: required: true, false or null (not checked)
+    claim: str  #: required
+    paper: str  #: required: what the paper says
+    computed: str  #: required: what the workbench computes
+    agree: bool | None  #: required: true, false or null (not checked)
     point: str | None = None
     case: str | None = None
     tau: Tau | None = None
@@ -250,16 +262,18 @@ class ReproductionRow(Record):
 class ReproductionVariant(Record):
     """Another reading of the model, its reproduction rows shown labelled."""
 
-    label: str                                   #: required
-    rows: list[ReproductionRow]                  #: required
+    label: str  #: required
+    rows: list[ReproductionRow]  #: required
     description: str | None = None
 
     @classmethod
     def from_dict(cls, d, where: str) -> ReproductionVariant:
         need_dict(d, where)
         typed(d, "label", str, where, required=True)
-        rows = [ReproductionRow.from_dict(r, f"{where}.rows[{j}]")
-                for j, r in enumerate(typed(d, "rows", list, where, required=True))]
+        rows = [
+            ReproductionRow.from_dict(r, f"{where}.rows[{j}]")
+            for j, r in enumerate(typed(d, "rows", list, where, required=True))
+        ]
         return cls.from_checked(d, rows=rows)
 
 
@@ -271,13 +285,13 @@ class Provenance(Record):
     the report lists the hashes of ``result["problem"]`` and of each case.
     """
 
-    command: str | None = None                   #: the command that reproduces the report
-    versions: dict[str, str] | None = None       #: {package: version}, see package_versions
+    command: str | None = None  #: the command that reproduces the report
+    versions: dict[str, str] | None = None  #: {package: version}, see package_versions
     problems: list[dict] | None = None
-    created: str | None = None                   #: ISO time
+    created: str | None = None  #: ISO time
     python: str | None = None
     platform: str | None = None
-    timings: dict[str, float] | None = None      #: {stage: seconds}
+    timings: dict[str, float] | None = None  #: {stage: seconds}
 
 
 @dataclass
@@ -294,8 +308,8 @@ class ReportInput(Record):
     (the section's standard text and references are always shown).
     """
 
-    title: str | None = None                     #: default "Design report: " + problem title
-    summary: str | None = None                   #: text, what the report found (shown first)
+    title: str | None = None  #: default "Design report: " + problem title
+    summary: str | None = None  #: text, what the report found (shown first)
     problem: ProblemSection | None = None
     design: DesignSection | None = None
     cases: dict[str, CaseSection] | None = None  #: in display order
@@ -303,9 +317,9 @@ class ReportInput(Record):
     simulations: list[Simulation] | None = None
     reproduction: list[ReproductionRow] | None = None
     reproduction_variants: list[ReproductionVariant] | None = None
-    readings: dict | None = None                 #: schema in reports.readings_view
-    schedule_or_retune: dict | None = None       #: schema in reports.retune_view
-    pareto: dict | None = None                   #: schema in reports.retune_view
+    readings: dict | None = None  #: schema in reports.readings_view
+    schedule_or_retune: dict | None = None  #: schema in reports.retune_view
+    pareto: dict | None = None  #: schema in reports.retune_view
     skipped: dict[str, str] | None = None
     methods: list[dict] | None = None
     provenance: Provenance | None = None
@@ -337,29 +351,35 @@ class ReportInput(Record):
             sections["design"] = DesignSection.from_dict(design)
         cases = typed(result, "cases", dict, w)
         if cases is not None:
-            sections["cases"] = {k: CaseSection.from_dict(c, f"{w}.cases.{k}")
-                              for k, c in cases.items()}
+            sections["cases"] = {
+                k: CaseSection.from_dict(c, f"{w}.cases.{k}") for k, c in cases.items()
+            }
         sched = result.get("schedule")
         if sched is not None and not isinstance(sched, (dict, list)):
             fail(f"{w}.schedule", "must be a dict or a list of dicts")
         if isinstance(sched, dict):
             sections["schedule"] = ScheduleEntry.from_checked(sched)
         elif sched is not None:
-            sections["schedule"] = [ScheduleEntry.from_checked(need_dict(s, f"{w}.schedule[{i}]"))
-                                 for i, s in enumerate(sched)]
+            sections["schedule"] = [
+                ScheduleEntry.from_checked(need_dict(s, f"{w}.schedule[{i}]"))
+                for i, s in enumerate(sched)
+            ]
         sims = typed(result, "simulations", list, w)
         if sims is not None:
-            sections["simulations"] = [Simulation.from_dict(s, f"{w}.simulations[{i}]")
-                                    for i, s in enumerate(sims)]
+            sections["simulations"] = [
+                Simulation.from_dict(s, f"{w}.simulations[{i}]") for i, s in enumerate(sims)
+            ]
         rows = typed(result, "reproduction", list, w)
         if rows is not None:
-            sections["reproduction"] = [ReproductionRow.from_dict(r, f"{w}.reproduction[{i}]")
-                                     for i, r in enumerate(rows)]
+            sections["reproduction"] = [
+                ReproductionRow.from_dict(r, f"{w}.reproduction[{i}]") for i, r in enumerate(rows)
+            ]
         variants = typed(result, "reproduction_variants", list, w)
         if variants is not None:
             sections["reproduction_variants"] = [
                 ReproductionVariant.from_dict(v, f"{w}.reproduction_variants[{i}]")
-                for i, v in enumerate(variants)]
+                for i, v in enumerate(variants)
+            ]
         prov = typed(result, "provenance", dict, w)
         if prov is not None:
             sections["provenance"] = Provenance.from_checked(prov)

@@ -15,12 +15,16 @@ from matplotlib.figure import Figure
 
 from .figures import STYLE, save  # noqa: E402
 
-__all__ = ["tracking_figure", "disturbance_figure", "section_v_figures", "twin_axes",
-           "twin_figure"]
+__all__ = ["tracking_figure", "disturbance_figure", "section_v_figures", "twin_axes", "twin_figure"]
 
 _DEG = 180.0 / math.pi
-_STYLES = [dict(color="0.0", ls="-"), dict(color="0.45", ls="--"), dict(color="0.2", ls="-."),
-           dict(color="0.6", ls=":"), dict(color="0.3", ls=(0, (5, 1, 1, 1)))]
+_STYLES = [
+    dict(color="0.0", ls="-"),
+    dict(color="0.45", ls="--"),
+    dict(color="0.2", ls="-."),
+    dict(color="0.6", ls=":"),
+    dict(color="0.3", ls=(0, (5, 1, 1, 1))),
+]
 
 
 def _delay_label(res) -> str:
@@ -34,20 +38,41 @@ def tracking_figure(results, path, labels=None, title: str = ""):
     labels = list(labels) if labels is not None else [r.problem for r in results]
     with mpl.rc_context(STYLE):
         fig = Figure(figsize=(4.2 * len(results), 5.0))
-        axs = fig.subplots(2, len(results),
-                                squeeze=False, sharex="col")
+        axs = fig.subplots(2, len(results), squeeze=False, sharex="col")
         for j, (res, lab) in enumerate(zip(results, labels)):
             ax_x, ax_t = axs[0, j], axs[1, j]
-            ax_x.plot(res.t, res.reference[:, 0] * 100, color="0.55", ls="--", lw=1.4,
-                      label=r"desired $x_d$")
-            ax_x.plot(res.t, res.state[:, 0] * 100, color="0.0", ls="-", lw=0.9,
-                      label=r"cart $x$")
-            ax_t.plot(res.t, res.reference[:, 1] * _DEG, color="0.55", ls="--", lw=1.4,
-                      label=r"desired $\theta_d$")
-            ax_t.plot(res.t, res.state[:, 1] * _DEG, color="0.0", ls="-", lw=0.9,
-                      label=r"pendulum $\theta$")
-            ax_x.set_title(f"{lab}\n" + r"$(\tau_1, \tau_2)$ = " + _delay_label(res)
-                           + ("" if not res.diverged else f"\n{res.verdict}"), fontsize=8)
+            ax_x.plot(
+                res.t,
+                res.reference[:, 0] * 100,
+                color="0.55",
+                ls="--",
+                lw=1.4,
+                label=r"desired $x_d$",
+            )
+            ax_x.plot(res.t, res.state[:, 0] * 100, color="0.0", ls="-", lw=0.9, label=r"cart $x$")
+            ax_t.plot(
+                res.t,
+                res.reference[:, 1] * _DEG,
+                color="0.55",
+                ls="--",
+                lw=1.4,
+                label=r"desired $\theta_d$",
+            )
+            ax_t.plot(
+                res.t,
+                res.state[:, 1] * _DEG,
+                color="0.0",
+                ls="-",
+                lw=0.9,
+                label=r"pendulum $\theta$",
+            )
+            ax_x.set_title(
+                f"{lab}\n"
+                + r"$(\tau_1, \tau_2)$ = "
+                + _delay_label(res)
+                + ("" if not res.diverged else f"\n{res.verdict}"),
+                fontsize=8,
+            )
             ax_x.set_ylabel("cart position x (cm)")
             ax_t.set_ylabel(r"pendulum angle $\theta$ (deg)")
             ax_t.set_xlabel("time t (s)")
@@ -75,8 +100,9 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
         (ax_x, ax_t) = fig.subplots(2, 1, sharex=True)
         for k, (res, lab) in enumerate(zip(results, labels)):
             if res.response is None:
-                raise ValueError(f"result {lab!r} has no impulse response (scenario "
-                                 f"{res.scenario.name!r})")
+                raise ValueError(
+                    f"result {lab!r} has no impulse response (scenario {res.scenario.name!r})"
+                )
             st = _STYLES[k % len(_STYLES)]
             extra = ""
             d = res.disturbance
@@ -92,13 +118,22 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
             t0 = results[0].scenario.impulse.time
             for ax in (ax_x, ax_t):
                 ax.axvline(t0, color="0.7", lw=0.8, ls=":")
-            ax_x.annotate("impulse", (t0, 0), xytext=(4, 4), textcoords="offset points",
-                          fontsize=7, color="0.4")
+            ax_x.annotate(
+                "impulse",
+                (t0, 0),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=7,
+                color="0.4",
+            )
         ax_x.set_ylabel(r"cart error $x_d - x$ (mm)")
         ax_t.set_ylabel(r"angle error $\theta_d - \theta$ (deg)")
-        ax_x.set_title("tracking errors caused by the impulse (disturbed minus undisturbed run)"
-                       if which == "response" else "tracking errors of the disturbed run",
-                       fontsize=8)
+        ax_x.set_title(
+            "tracking errors caused by the impulse (disturbed minus undisturbed run)"
+            if which == "response"
+            else "tracking errors of the disturbed run",
+            fontsize=8,
+        )
         ax_t.set_xlabel("time t (s)")
         ax_x.legend(loc="lower right", fontsize=7, framealpha=0.9)
         if title:
@@ -111,15 +146,21 @@ def section_v_figures(runs, out_dir) -> dict:
     """The tracking figure (both cases at P1) and the disturbance figure (P3, P4 of case II) of
     a :class:`design.twin.SectionV`, as PNG files in ``out_dir``; returns {name: path}."""
     from pathlib import Path
+
     out = Path(out_dir)
-    paths = {"tracking": out / "twin_tracking_P1.png",
-             "disturbance": out / "twin_disturbance.png"}
-    tracking_figure(list(runs.tracking.values()), paths["tracking"],
-                    labels=list(runs.tracking.keys()),
-                    title="Digital twin: trajectory tracking (paper's Figs. 5 and 6)")
-    disturbance_figure(list(runs.disturbance.values()), paths["disturbance"],
-                       labels=[f"case II {k}" for k in runs.disturbance],
-                       title="Digital twin: impulsive torque on the cart motor (paper's Fig. 9)")
+    paths = {"tracking": out / "twin_tracking_P1.png", "disturbance": out / "twin_disturbance.png"}
+    tracking_figure(
+        list(runs.tracking.values()),
+        paths["tracking"],
+        labels=list(runs.tracking.keys()),
+        title="Digital twin: trajectory tracking (paper's Figs. 5 and 6)",
+    )
+    disturbance_figure(
+        list(runs.disturbance.values()),
+        paths["disturbance"],
+        labels=[f"case II {k}" for k in runs.disturbance],
+        title="Digital twin: impulsive torque on the cart motor (paper's Fig. 9)",
+    )
     return paths
 
 
@@ -149,10 +190,15 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
         i = names.index(name)
         st = _STYLES[k % len(_STYLES)]
         if which == "tracking":
-            ax.plot(result.t, result.reference[:, i], lw=1.4, color="0.6", ls="--",
-                    label=f"{name} desired")
-            ax.plot(result.t, result.state[:, i], lw=0.9, color=st["color"], ls="-",
-                    label=name)
+            ax.plot(
+                result.t,
+                result.reference[:, i],
+                lw=1.4,
+                color="0.6",
+                ls="--",
+                label=f"{name} desired",
+            )
+            ax.plot(result.t, result.state[:, i], lw=0.9, color=st["color"], ls="-", label=name)
         else:
             series = result.error if which == "error" else result.response
             lab = name
@@ -164,8 +210,13 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
     if which == "response" and getattr(result, "impulse", None) is not None:
         ax.axvline(result.impulse.time, color="0.7", lw=0.8, ls=":")
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel({"tracking": "state", "error": r"tracking error $X_d - X$",
-                   "response": "response to the impulse"}[which])
+    ax.set_ylabel(
+        {
+            "tracking": "state",
+            "error": r"tracking error $X_d - X$",
+            "response": "response to the impulse",
+        }[which]
+    )
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     return ax
 
@@ -178,7 +229,13 @@ def twin_figure(result, path, title: str = ""):
         axs = fig.subplots(2, 1, sharex=True)
         twin_axes(result, axs[0], "tracking")
         twin_axes(result, axs[1], "response" if result.response is not None else "error")
-        axs[0].set_title((title or result.problem) + "\n" + "delays " + _delay_label(result)
-                         + ("" if not result.diverged else f"; {result.verdict}"), fontsize=8)
+        axs[0].set_title(
+            (title or result.problem)
+            + "\n"
+            + "delays "
+            + _delay_label(result)
+            + ("" if not result.diverged else f"; {result.verdict}"),
+            fontsize=8,
+        )
         save(fig, path)
     return path

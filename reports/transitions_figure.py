@@ -44,29 +44,76 @@ def transitions_figure(result, path, title: str = "", marks=None):
     with mpl.rc_context(STYLE):
         fig = Figure(figsize=(6.4, 6.0))
         ax_a, ax_r = fig.subplots(2, 1, sharex=True)
-        ax_a.plot(x, [r["stable_area"] for r in ok], color="0.0", lw=1.2, marker="o", ms=3,
-                  label="all pockets")
-        ax_a.plot(x, [r["inherent_pocket_area"] for r in ok], color="0.35", lw=1.0, ls="--",
-                  marker="s", ms=3, mfc="1.0", label="pocket of the inherent delays")
-        ax_a.plot(x, [r["upper_area"] for r in ok], color="0.55", lw=1.0, ls="-.", marker="^",
-                  ms=3, label="upper pocket (apart from it, tau2 in "
-                              f"{result['upper_band'][0]:g}-{result['upper_band'][1]:g} s)")
+        ax_a.plot(
+            x,
+            [r["stable_area"] for r in ok],
+            color="0.0",
+            lw=1.2,
+            marker="o",
+            ms=3,
+            label="all pockets",
+        )
+        ax_a.plot(
+            x,
+            [r["inherent_pocket_area"] for r in ok],
+            color="0.35",
+            lw=1.0,
+            ls="--",
+            marker="s",
+            ms=3,
+            mfc="1.0",
+            label="pocket of the inherent delays",
+        )
+        ax_a.plot(
+            x,
+            [r["upper_area"] for r in ok],
+            color="0.55",
+            lw=1.0,
+            ls="-.",
+            marker="^",
+            ms=3,
+            label="upper pocket (apart from it, tau2 in "
+            f"{result['upper_band'][0]:g}-{result['upper_band'][1]:g} s)",
+        )
         if bad:
-            ax_a.plot([r["value"] for r in bad], [0.05] * len(bad), ls="none", marker="D",
-                      ms=5, mfc="1.0", mec="0.3", transform=ax_a.get_xaxis_transform(),
-                      label="map inconclusive (two counting paths disagree)")
+            ax_a.plot(
+                [r["value"] for r in bad],
+                [0.05] * len(bad),
+                ls="none",
+                marker="D",
+                ms=5,
+                mfc="1.0",
+                mec="0.3",
+                transform=ax_a.get_xaxis_transform(),
+                label="map inconclusive (two counting paths disagree)",
+            )
         dashes = ["-", "--", "-.", ":"]
         for k, nm in enumerate(result["points"]):
             ys = [(r["value"], r["points"][nm]["re_sdom"]) for r in ok if nm in r["points"]]
-            ax_r.plot(*zip(*ys), color=f"{0.2 * (k % 4):.2f}", ls=dashes[k % 4], lw=1.1,
-                      marker=".", ms=4, label=f"{nm} (certified)")
+            ax_r.plot(
+                *zip(*ys),
+                color=f"{0.2 * (k % 4):.2f}",
+                ls=dashes[k % 4],
+                lw=1.1,
+                marker=".",
+                ms=4,
+                label=f"{nm} (certified)",
+            )
         ax_r.axhline(0.0, color="0.0", lw=0.8, ls=":")
         for t in result["transitions"]:
             at = t["at"] if t["at"] is not None else 0.5 * (t["lo"] + t["hi"])
             for ax in (ax_a, ax_r):
                 ax.axvline(at, color="0.45", lw=0.8, ls="--", zorder=0)
-            ax_r.text(at, 0.98, f" {_short(t)} ({at:.4g})", rotation=90, va="top",
-                      ha="right", fontsize=6, transform=ax_r.get_xaxis_transform())
+            ax_r.text(
+                at,
+                0.98,
+                f" {_short(t)} ({at:.4g})",
+                rotation=90,
+                va="top",
+                ha="right",
+                fontsize=6,
+                transform=ax_r.get_xaxis_transform(),
+            )
         cur = result["current"]
         end = result["values"][-1]
         for ax in (ax_a, ax_r):
@@ -96,8 +143,9 @@ def _short(t) -> str:
     """A transition's label on the figure: 'P5 unstable', 'upper pocket splits off', ..."""
     if t.get("point"):
         return t["what"].replace(" turns ", " ")
-    return {("merged", "separate"): "upper pocket splits off",
-            ("separate", "merged"): "upper pocket joins",
-            ("separate", "absent"): "upper pocket gone",
-            ("absent", "separate"): "upper pocket appears"}.get(
-        (t.get("from"), t.get("to")), t["what"])
+    return {
+        ("merged", "separate"): "upper pocket splits off",
+        ("separate", "merged"): "upper pocket joins",
+        ("separate", "absent"): "upper pocket gone",
+        ("absent", "separate"): "upper pocket appears",
+    }.get((t.get("from"), t.get("to")), t["what"])

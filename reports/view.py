@@ -39,19 +39,29 @@ def _problem(v: dict, prob) -> None:
     groups = lines.groups if lines is not None else []
     kind = lines.kind if lines is not None else "measurement"
     pool = (prob.state_names if kind == "measurement" else prob.input_names) or []
-    dnames = (lines.names if lines is not None else None) or [f"tau{k + 1}"
-                                                               for k in range(len(groups))]
+    dnames = (lines.names if lines is not None else None) or [
+        f"tau{k + 1}" for k in range(len(groups))
+    ]
     v["delay_lines"] = [
-        {"name": dnames[k],
-         "lines": [pool[i] if isinstance(i, int) and 0 <= i < len(pool) else str(i) for i in g]}
-        for k, g in enumerate(groups)]
+        {
+            "name": dnames[k],
+            "lines": [pool[i] if isinstance(i, int) and 0 <= i < len(pool) else str(i) for i in g],
+        }
+        for k, g in enumerate(groups)
+    ]
     v["line_kind"] = kind
     v["delay_names"] = dnames or [f"tau{k + 1}" for k in range(len(prob.box or []))]
     pars = []
     for name, p in (prob.parameters or {}).items():
         if isinstance(p, dict):
-            pars.append({"name": name, "value": p.get("value"), "unit": p.get("unit", ""),
-                         "meaning": p.get("meaning", "")})
+            pars.append(
+                {
+                    "name": name,
+                    "value": p.get("value"),
+                    "unit": p.get("unit", ""),
+                    "meaning": p.get("meaning", ""),
+                }
+            )
         else:
             pars.append({"name": name, "value": p, "unit": "", "meaning": ""})
     v["parameters"] = pars
@@ -65,12 +75,16 @@ def _provenance(inp: ReportInput) -> dict:
         problems = []
         prob = inp.problem
         if prob and prob.sha256:
-            problems.append({"name": prob.title, "source": prob.to_dict().get("source", ""),
-                             "sha256": prob.sha256})
+            problems.append(
+                {
+                    "name": prob.title,
+                    "source": prob.to_dict().get("source", ""),
+                    "sha256": prob.sha256,
+                }
+            )
         for key, case in (inp.cases or {}).items():
             if case.problem_sha256:
-                problems.append({"name": case.title, "source": key,
-                                 "sha256": case.problem_sha256})
+                problems.append({"name": case.title, "source": key, "sha256": case.problem_sha256})
     return {**prov, "problems": problems}
 
 
@@ -88,68 +102,119 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
     design = inp.design
     if design and (design.method or design.candidates):
         cands = [c.to_dict() for c in design.candidates or []]
-        cols = [c for c in ("method", "alpha", "K", "pockets", "stable_area", "best_tau",
-                            "best_real", "margin", "grade", "status", "note")
-                if any(c in x for x in cands)]
-        v["design"] = {"method": design.method, "candidates": cands, "columns": cols,
-                       "chosen": design.chosen, "notes": design.notes or [],
-                       "figures": figs.many(design.figures, "result.design.figures",
-                                            "Design search")}
+        cols = [
+            c
+            for c in (
+                "method",
+                "alpha",
+                "K",
+                "pockets",
+                "stable_area",
+                "best_tau",
+                "best_real",
+                "margin",
+                "grade",
+                "status",
+                "note",
+            )
+            if any(c in x for x in cands)
+        ]
+        v["design"] = {
+            "method": design.method,
+            "candidates": cands,
+            "columns": cols,
+            "chosen": design.chosen,
+            "notes": design.notes or [],
+            "figures": figs.many(design.figures, "result.design.figures", "Design search"),
+        }
 
     maps, doms = [], []
     for key, case in cases.items():
         f = case.figures or {}
         if case.map is not None or "map" in f:
-            fig = (figs.get(f["map"], f"result.cases.{key}.figures.map",
-                            f"Stability map, {case.title}") if "map" in f else None)
-            maps.append({"key": key, "case": case.to_dict(), "map": case.map or {},
-                         "figure": fig})
+            fig = (
+                figs.get(
+                    f["map"], f"result.cases.{key}.figures.map", f"Stability map, {case.title}"
+                )
+                if "map" in f
+                else None
+            )
+            maps.append({"key": key, "case": case.to_dict(), "map": case.map or {}, "figure": fig})
     for key, case in cases.items():
         f = case.figures or {}
         if case.dominant is not None or "dominant" in f:
-            fig = (figs.get(f["dominant"], f"result.cases.{key}.figures.dominant",
-                            f"Rightmost root over the delay plane, {case.title}")
-                   if "dominant" in f else None)
-            doms.append({"key": key, "case": case.to_dict(), "dominant": case.dominant or {},
-                         "figure": fig})
+            fig = (
+                figs.get(
+                    f["dominant"],
+                    f"result.cases.{key}.figures.dominant",
+                    f"Rightmost root over the delay plane, {case.title}",
+                )
+                if "dominant" in f
+                else None
+            )
+            doms.append(
+                {"key": key, "case": case.to_dict(), "dominant": case.dominant or {}, "figure": fig}
+            )
     v["maps"], v["dominant"] = maps, doms
 
-    scheds = [{**s.to_dict(), "figures": figs.many(s.figures, f"result.schedule[{i}].figures",
-                                                   "Delay-scheduling recommendation")}
-              for i, s in enumerate(inp.schedules)]
+    scheds = [
+        {
+            **s.to_dict(),
+            "figures": figs.many(
+                s.figures, f"result.schedule[{i}].figures", "Delay-scheduling recommendation"
+            ),
+        }
+        for i, s in enumerate(inp.schedules)
+    ]
     v["schedule"] = scheds
     v["retune"] = retune_view(inp.schedule_or_retune, figs)
     v["pareto"] = pareto_view(inp.pareto, figs)
 
     sims = {"tracking": [], "disturbance": []}
     for i, s in enumerate(inp.simulations or []):
-        sims[s.kind].append({**s.to_dict(), "figures": figs.many(
-            s.figures, f"result.simulations[{i}].figures", s.title)})
+        sims[s.kind].append(
+            {
+                **s.to_dict(),
+                "figures": figs.many(s.figures, f"result.simulations[{i}].figures", s.title),
+            }
+        )
     v["tracking"], v["disturbance"] = sims["tracking"], sims["disturbance"]
     v["reproduction"] = [r.to_dict() for r in inp.reproduction or []]
     v["variants"] = [x.to_dict() for x in inp.reproduction_variants or []]
     v["readings"] = readings_view(inp.readings, figs)
     v["methods_extra"] = inp.methods or []
     v["method_topics"] = {
-        "design": "design" in v, "maps": bool(maps), "dominant": bool(doms),
-        "schedule": bool(scheds), "simulation": bool(sims["tracking"] or sims["disturbance"])}
-    if inp.provenance is not None and inp.provenance.to_dict():    # {} counts as absent
+        "design": "design" in v,
+        "maps": bool(maps),
+        "dominant": bool(doms),
+        "schedule": bool(scheds),
+        "simulation": bool(sims["tracking"] or sims["disturbance"]),
+    }
+    if inp.provenance is not None and inp.provenance.to_dict():  # {} counts as absent
         v["provenance"] = _provenance(inp)
 
     present = {
-        "problem": "problem" in v, "design": "design" in v, "maps": bool(maps),
-        "dominant": bool(doms), "schedule": bool(scheds), "retune": bool(v["retune"]),
-        "pareto": bool(v["pareto"]), "tracking": bool(v["tracking"]),
+        "problem": "problem" in v,
+        "design": "design" in v,
+        "maps": bool(maps),
+        "dominant": bool(doms),
+        "schedule": bool(scheds),
+        "retune": bool(v["retune"]),
+        "pareto": bool(v["pareto"]),
+        "tracking": bool(v["tracking"]),
         "disturbance": bool(v["disturbance"]),
         "reproduction": bool(v["reproduction"] or v["variants"] or v["readings"]),
-        "methods": True, "provenance": "provenance" in v}
+        "methods": True,
+        "provenance": "provenance" in v,
+    }
     v["sections"] = [{"id": s, "heading": h, "number": 0} for s, h in SECTIONS if present[s]]
     for n, s in enumerate(v["sections"], 1):
         s["number"] = n
     v["numbers"] = {s["id"]: s["number"] for s in v["sections"]}
     v["omitted"] = [h for s, h in SECTIONS if not present[s]]
     why = inp.skipped or {}
-    v["omitted_why"] = [h + (f" ({why[s]})" if why.get(s) else "") for s, h in SECTIONS
-                        if not present[s]]
+    v["omitted_why"] = [
+        h + (f" ({why[s]})" if why.get(s) else "") for s, h in SECTIONS if not present[s]
+    ]
     v["figures"] = figs.used
     return v

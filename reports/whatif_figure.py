@@ -18,14 +18,28 @@ from .figures import STYLE, save
 __all__ = ["whatif_figure", "whatif_grid_figure"]
 
 _MARK = {
-    "feasible": dict(marker="o", ms=5, mfc="0.0", mec="0.0", ls="none",
-                     label="feasible"),
-    "infeasible": dict(marker="s", ms=5, mfc="1.0", mec="0.0", mew=1.0, ls="none",
-                       label="schedulable, violates a constraint"),
-    "unschedulable": dict(marker="x", ms=6, color="0.0", mew=1.2, ls="none",
-                          label="no safe scheduled point"),
-    "inconclusive": dict(marker="D", ms=5, mfc="1.0", mec="0.45", mew=1.0, ls="none",
-                         label="map inconclusive (not graded)"),
+    "feasible": dict(marker="o", ms=5, mfc="0.0", mec="0.0", ls="none", label="feasible"),
+    "infeasible": dict(
+        marker="s",
+        ms=5,
+        mfc="1.0",
+        mec="0.0",
+        mew=1.0,
+        ls="none",
+        label="schedulable, violates a constraint",
+    ),
+    "unschedulable": dict(
+        marker="x", ms=6, color="0.0", mew=1.2, ls="none", label="no safe scheduled point"
+    ),
+    "inconclusive": dict(
+        marker="D",
+        ms=5,
+        mfc="1.0",
+        mec="0.45",
+        mew=1.0,
+        ls="none",
+        label="map inconclusive (not graded)",
+    ),
 }
 
 
@@ -83,26 +97,37 @@ def whatif_figure(result, path, title: str = ""):
             (ax_a, ax_n, ax_r) = fig.subplots(3, 1, sharex=True)
             ax_p = None
         ax_a.plot(x, [r["stable_area"] for r in rows], color="0.55", lw=1.0, zorder=1)
-        ax_n.plot(x, [r["pockets"] for r in rows], color="0.55", lw=1.0,
-                  zorder=1)
-        sched = [(r["value"], r["scheduled_re_sdom"]) for r in rows
-                 if r["scheduled_re_sdom"] is not None]
+        ax_n.plot(x, [r["pockets"] for r in rows], color="0.55", lw=1.0, zorder=1)
+        sched = [
+            (r["value"], r["scheduled_re_sdom"]) for r in rows if r["scheduled_re_sdom"] is not None
+        ]
         if sched:
             ax_r.plot(*zip(*sched), color="0.55", lw=1.0, zorder=1)
         for status, style in _MARK.items():
             pts = [r for r in rows if r["status"] == status]
-            ax_a.plot([r["value"] for r in pts], [r["stable_area"] for r in pts], zorder=3,
-                      **style)
-            ax_n.plot([r["value"] for r in pts], [r["pockets"] for r in pts], zorder=3,
-                      **{**style, "label": None})
+            ax_a.plot([r["value"] for r in pts], [r["stable_area"] for r in pts], zorder=3, **style)
+            ax_n.plot(
+                [r["value"] for r in pts],
+                [r["pockets"] for r in pts],
+                zorder=3,
+                **{**style, "label": None},
+            )
             have = [r for r in pts if r["scheduled_re_sdom"] is not None]
-            ax_r.plot([r["value"] for r in have], [r["scheduled_re_sdom"] for r in have],
-                      zorder=3, **{**style, "label": None})
+            ax_r.plot(
+                [r["value"] for r in have],
+                [r["scheduled_re_sdom"] for r in have],
+                zorder=3,
+                **{**style, "label": None},
+            )
             none = [r for r in pts if r["scheduled_re_sdom"] is None]
-            if none:    # nothing scheduled: a cross at the foot of the Re s_dom panel
-                ax_r.plot([r["value"] for r in none], [0.07] * len(none), zorder=3,
-                          transform=ax_r.get_xaxis_transform(),
-                          **{**style, "label": "no scheduled point (drawn at the foot)"})
+            if none:  # nothing scheduled: a cross at the foot of the Re s_dom panel
+                ax_r.plot(
+                    [r["value"] for r in none],
+                    [0.07] * len(none),
+                    zorder=3,
+                    transform=ax_r.get_xaxis_transform(),
+                    **{**style, "label": "no scheduled point (drawn at the foot)"},
+                )
         ax_r.axhline(0.0, color="0.0", lw=0.8, ls=":", zorder=0)
         ax_r.plot([], [], color="0.0", lw=0.8, ls=":", label=r"Re $s_\mathrm{dom}$ = 0")
         cur = result["current"]
@@ -115,11 +140,19 @@ def whatif_figure(result, path, title: str = ""):
             # Re s_dom at the named points (certified roots): where a point turns stable
             dashes = ["-", "--", "-.", ":"]
             for k, nm in enumerate(named):
-                ys = [r["points"][nm]["re_sdom"] if nm in r.get("points", {}) else None
-                      for r in rows]
-                ax_p.plot([xv for xv, y in zip(x, ys) if y is not None],
-                          [y for y in ys if y is not None], color=f"{0.15 * (k % 4):.2f}",
-                          ls=dashes[(k // 4) % 4], lw=1.1, marker=".", ms=3, label=nm)
+                ys = [
+                    r["points"][nm]["re_sdom"] if nm in r.get("points", {}) else None for r in rows
+                ]
+                ax_p.plot(
+                    [xv for xv, y in zip(x, ys) if y is not None],
+                    [y for y in ys if y is not None],
+                    color=f"{0.15 * (k % 4):.2f}",
+                    ls=dashes[(k // 4) % 4],
+                    lw=1.1,
+                    marker=".",
+                    ms=3,
+                    label=nm,
+                )
             ax_p.axhline(0.0, color="0.0", lw=0.8, ls=":", zorder=0)
             ax_p.set_ylabel(r"Re $s_\mathrm{dom}$ at named points (1/s)")
             ax_p.legend(loc="best", fontsize=6, ncol=4, framealpha=0.9)
@@ -153,14 +186,16 @@ def whatif_grid_figure(result, path, title: str = ""):
     was scheduled). The problem's own values are marked with a cross.
     """
     import numpy as np
+
     va, vb = result["grid"]
     rows = result["rows"]
     if not rows:
         raise ValueError("the what-if result has no rows to draw")
     area = np.array([r["stable_area"] for r in rows], float).reshape(len(va), len(vb))
     npk = np.array([r["pockets"] for r in rows], int).reshape(len(va), len(vb))
-    re = np.array([np.nan if r["scheduled_re_sdom"] is None else r["scheduled_re_sdom"]
-                   for r in rows], float).reshape(len(va), len(vb))
+    re = np.array(
+        [np.nan if r["scheduled_re_sdom"] is None else r["scheduled_re_sdom"] for r in rows], float
+    ).reshape(len(va), len(vb))
     with mpl.rc_context(STYLE):
         fig = Figure(figsize=(9.0, 3.8))
         (ax_a, ax_r) = fig.subplots(1, 2)
@@ -170,18 +205,31 @@ def whatif_grid_figure(result, path, title: str = ""):
         if area.size <= 400:
             for i, a in enumerate(va):
                 for j, b in enumerate(vb):
-                    ax_a.text(b, a, str(npk[i, j]), ha="center", va="center", fontsize=6,
-                              color="0.0" if area[i, j] < 0.6 * np.nanmax(area) else "1.0")
+                    ax_a.text(
+                        b,
+                        a,
+                        str(npk[i, j]),
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="0.0" if area[i, j] < 0.6 * np.nanmax(area) else "1.0",
+                    )
         im2 = ax_r.pcolormesh(vb, va, np.ma.masked_invalid(re), cmap="viridis", **ext)
         fig.colorbar(im2, ax=ax_r, label=r"Re $s_\mathrm{dom}$ at scheduled point (1/s)")
         cur = result["current"]
         for ax in (ax_a, ax_r):
-            ax.plot([cur[1]], [cur[0]], marker="x", color="red", ms=8, mew=1.5, ls="none",
-                    label="problem's values")
-            ax.set_xlabel(_label(result["kinds"][1], result["entries"][1]),
-                          fontsize=7)
-            ax.set_ylabel(_label(result["kinds"][0], result["entries"][0]),
-                          fontsize=7)
+            ax.plot(
+                [cur[1]],
+                [cur[0]],
+                marker="x",
+                color="red",
+                ms=8,
+                mew=1.5,
+                ls="none",
+                label="problem's values",
+            )
+            ax.set_xlabel(_label(result["kinds"][1], result["entries"][1]), fontsize=7)
+            ax.set_ylabel(_label(result["kinds"][0], result["entries"][0]), fontsize=7)
         ax_a.set_title("area (numbers: pocket count)", fontsize=8)
         ax_r.set_title("scheduled Re s_dom", fontsize=8)
         ax_a.legend(loc="best", fontsize=6)

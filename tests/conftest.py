@@ -16,30 +16,35 @@ if str(ROOT) not in sys.path:
 def _one_blas_thread():
     """The command line runs with one BLAS thread per process (design.cli); so do the tests."""
     from design.cli import limit_blas_threads
+
     limit_blas_threads()
 
 
 @pytest.fixture(scope="session")
 def case_i():
     from problems.load import load_problem
+
     return load_problem("case_i")
 
 
 @pytest.fixture(scope="session")
 def case_ii():
     from problems.load import load_problem
+
     return load_problem("case_ii")
 
 
 @pytest.fixture(scope="session")
 def map_case_ii(case_ii):
     from ctcr.stability_map import stability_map
+
     return stability_map(case_ii.system, case_ii.box_list)
 
 
 @pytest.fixture(scope="session")
 def map_case_i(case_i):
     from ctcr.stability_map import stability_map
+
     return stability_map(case_i.system, case_i.box_list)
 
 
@@ -48,6 +53,7 @@ def run_cli(*argv):
     import contextlib
     import io
     from design.cli import main
+
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:

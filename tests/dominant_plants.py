@@ -53,8 +53,14 @@ def quadruple_tank():
     A = np.diag(-1.0 / T)
     A[0, 2] = a_t[2] / (a_t[0] * T[2])
     A[1, 3] = a_t[3] / (a_t[1] * T[3])
-    B = np.array([[g1 * k1 / a_t[0], 0], [0, g2 * k2 / a_t[1]],
-                  [0, (1 - g2) * k2 / a_t[2]], [(1 - g1) * k1 / a_t[3], 0]])
+    B = np.array(
+        [
+            [g1 * k1 / a_t[0], 0],
+            [0, g2 * k2 / a_t[1]],
+            [0, (1 - g2) * k2 / a_t[2]],
+            [(1 - g1) * k1 / a_t[3], 0],
+        ]
+    )
     sysm = DelaySystem.from_feedback(A, B, lqr(A, B), [[0], [1]], kind="actuation")
     return sysm, (40.0, 40.0)
 
@@ -63,12 +69,17 @@ def flexible_joint():
     """(system, (tau1_max, tau2_max)) of the flexible-joint arm, measurement delays."""
     J1, J2, ks, c1, c2 = 0.1, 0.05, 20.0, 0.05, 0.2
     # states q1, q2, q1', q2' (link, motor)
-    A = np.array([[0, 0, 1, 0], [0, 0, 0, 1],
-                  [-ks / J1, ks / J1, -c1 / J1, 0], [ks / J2, -ks / J2, 0, -c2 / J2]])
+    A = np.array(
+        [
+            [0, 0, 1, 0],
+            [0, 0, 0, 1],
+            [-ks / J1, ks / J1, -c1 / J1, 0],
+            [ks / J2, -ks / J2, 0, -c2 / J2],
+        ]
+    )
     B = np.array([[0.0], [0.0], [0.0], [1.0 / J2]])
     sysm = DelaySystem.from_feedback(A, B, lqr(A, B), [[0, 2], [1, 3]], kind="measurement")
     return sysm, (0.3, 0.3)
 
 
-PLANTS = {"two_mass": two_mass, "quadruple_tank": quadruple_tank,
-          "flexible_joint": flexible_joint}
+PLANTS = {"two_mass": two_mass, "quadruple_tank": quadruple_tank, "flexible_joint": flexible_joint}

@@ -45,8 +45,9 @@ def reports(tmp_path_factory):
     for key, name in PLANTS.items():
         d = tmp_path_factory.mktemp(key) / "out"
         path = ROOT / "problems" / name
-        code, _, err = run_cli("report", str(path), "--out", str(d), "--quick", "--grid", "12",
-                               "--workers", "1")
+        code, _, err = run_cli(
+            "report", str(path), "--out", str(d), "--quick", "--grid", "12", "--workers", "1"
+        )
         assert code == 0, err
         assert "Ipopt" not in err
         out[key] = (load_problem(path), json.loads((d / "result.json").read_text()), d)
@@ -79,8 +80,12 @@ def test_design_meets_the_tracking_bound_on_a_re_simulated_twin(reports, plant):
     recorded = best["performance"]["tracking"]["rms"]
     # Re-simulate the chosen gain at its scheduled point on the twin the design used.
     spec = parse_design(prob)
-    run = simulate_linear(prob.with_gain(np.array(best["K"])), best["schedule"]["tau"],
-                          "tracking", duration=spec.twin_duration)
+    run = simulate_linear(
+        prob.with_gain(np.array(best["K"])),
+        best["schedule"]["tau"],
+        "tracking",
+        duration=spec.twin_duration,
+    )
     assert run.status == "completed" and run.feedforward == "model-inverting"
     for name, b in bound.items():
         assert run.tracking.rms[name] == pytest.approx(recorded[name], rel=RESIM_RTOL)
@@ -95,8 +100,9 @@ def test_simulate_at_the_scheduled_point(reports, plant, tmp_path):
     path = str(ROOT / "problems" / PLANTS[plant])
     for scenario in ("tracking", "impulse"):
         out = tmp_path / f"{scenario}.json"
-        code, _, err = run_cli("simulate", path, "--at", at, "--scenario", scenario,
-                               "--json", str(out))
+        code, _, err = run_cli(
+            "simulate", path, "--at", at, "--scenario", scenario, "--json", str(out)
+        )
         assert code == 0, err
         r = json.loads(out.read_text())
         assert r["status"] == "completed" and r["delays"]["realised_s"] == pytest.approx(tau)
@@ -110,6 +116,7 @@ def test_a_tighter_tracking_bound_excludes_the_candidates_above_it(tmp_path):
 
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.driver import run_design
+
     prob = load_problem(ROOT / "problems" / "dc_servo.toml")
     spec = parse_design(prob)
     with Executor(CandidateStore(tmp_path / "a"), workers=1) as ex:
@@ -131,7 +138,7 @@ def test_a_tighter_tracking_bound_excludes_the_candidates_above_it(tmp_path):
 def test_report_sections_that_apply(reports, plant):
     prob, res, out = reports[plant]
     case = res["cases"]["problem"]
-    assert "reproduction" not in res                        # only for the paper's problems
+    assert "reproduction" not in res  # only for the paper's problems
     # every plant is simulated on a twin (the linear twin here) at the scheduled point
     sims = {x["kind"]: x for x in res["simulations"]}
     assert "disturbance" in sims and "tracking" not in res["skipped"]
@@ -143,7 +150,8 @@ def test_report_sections_that_apply(reports, plant):
         assert set(case["figures"]) == {"map", "dominant"}
     else:
         assert case["map"]["pockets"] and "schedule.png" in {
-            f["file"] for f in res["schedule"][0]["figures"]}
+            f["file"] for f in res["schedule"][0]["figures"]
+        }
     for name, q in case["dominant"]["points"].items():
         assert q["unstable_roots"] == q["ctcr_unstable_roots"], name
     for f in ("report.html", "report.pdf", "result.json", "map.png", "dominant.png"):
@@ -193,6 +201,7 @@ def test_report_in_chromium(reports, chromium, plant):
 def test_report_as_pdf(reports, plant):
     import pypdfium2 as pdfium
     from pypdfium2 import raw
+
     prob, _res, out = reports[plant]
     pdf = pdfium.PdfDocument(str(out / "report.pdf"))
     n = len(pdf)
@@ -202,8 +211,7 @@ def test_report_as_pdf(reports, plant):
         assert f"Page {i + 1} of {n}" in t
     whole = " ".join(texts)
     assert prob.title in whole and "Delay-scheduling recommendation" in whole
-    images = sum(o.type == raw.FPDF_PAGEOBJ_IMAGE for i in range(n)
-                 for o in pdf[i].get_objects())
+    images = sum(o.type == raw.FPDF_PAGEOBJ_IMAGE for i in range(n) for o in pdf[i].get_objects())
     assert images == len([f for f in out.iterdir() if f.suffix == ".png"])
     # No page is left mostly empty before the last one (tables may break across pages).
     for i in range(n - 1):
@@ -215,6 +223,7 @@ def test_report_as_pdf(reports, plant):
 def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.driver import run_design
+
     prob = load_problem(ROOT / "problems" / "dc_servo.toml")
     with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
         r = run_design(prob, ex)
@@ -222,10 +231,12 @@ def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):
     assert r.status == "ok" and best.measure_unit == "s"
     m = prob.with_gain(np.array(best.K)).system
     from ctcr.stability_map import stability_map
+
     sm = stability_map(m, prob.box_list)
     assert best.stable_area == pytest.approx(sm.stable_length, rel=1e-12)
-    code, out, err = run_cli("schedule", str(ROOT / "problems" / "dc_servo.toml"),
-                             "--inherent", "0.05")
+    code, out, err = run_cli(
+        "schedule", str(ROOT / "problems" / "dc_servo.toml"), "--inherent", "0.05"
+    )
     assert code == 0, err
     s = json.loads(out)
     assert s["feasible"] and s["regions"] == "intervals"
@@ -263,7 +274,8 @@ def test_three_delays_stability_roots_schedule_and_a_clear_map_message(tmp_path)
     prob = load_problem(f)
     assert point_stability(prob.system, [s["tau"]])[0]["verdict"] == "stable"
     assert rightmost_roots(prob.system, s["tau"], count=2).dominant.real == pytest.approx(
-        s["re_sdom"], abs=1e-9)
+        s["re_sdom"], abs=1e-9
+    )
     code, _, err = run_cli("map", str(f))
     assert code == 2 and "one or two delays" in err and len(err.strip().splitlines()) == 1
 
@@ -271,17 +283,21 @@ def test_three_delays_stability_roots_schedule_and_a_clear_map_message(tmp_path)
 def test_delay_cost_keeps_a_slow_plant_from_adding_seconds_for_nothing():
     from design.regions import map_regions
     from design.schedule import schedule_delays
+
     prob = load_problem(ROOT / "problems" / "quadruple_tank.toml")
     R = map_regions(prob.system, prob.box_list)
-    free = schedule_delays(R, prob.system, prob.inherent, prob.sample_period, 2,
-                           delay_weight=0.0, coarse=40)
+    free = schedule_delays(
+        R, prob.system, prob.inherent, prob.sample_period, 2, delay_weight=0.0, coarse=40
+    )
     costed = schedule_delays(R, prob.system, prob.inherent, prob.sample_period, 2, coarse=40)
     added_free = sum(free.samples_added) * prob.sample_period
     gain = (costed.inherent_re_sdom - free.re_sdom) / abs(costed.inherent_re_sdom)
-    print(f"\nquadruple tank: Re s_dom {costed.inherent_re_sdom:.6f} at the inherent delays; "
-          f"free search adds {added_free:.1f} s for {100 * gain:.2f} %; with the delay cost "
-          f"(w = {costed.delay_weight:.3g}) adds {sum(costed.samples_added) * 0.1:.1f} s")
-    assert added_free > 1.0 and gain < 0.01          # the case: seconds for < 1 %
+    print(
+        f"\nquadruple tank: Re s_dom {costed.inherent_re_sdom:.6f} at the inherent delays; "
+        f"free search adds {added_free:.1f} s for {100 * gain:.2f} %; with the delay cost "
+        f"(w = {costed.delay_weight:.3g}) adds {sum(costed.samples_added) * 0.1:.1f} s"
+    )
+    assert added_free > 1.0 and gain < 0.01  # the case: seconds for < 1 %
     added = sum(costed.samples_added) * prob.sample_period
     assert added < 0.5 * added_free
     # What the costed schedule adds pays for itself at the stated weight.
@@ -291,13 +307,24 @@ def test_delay_cost_keeps_a_slow_plant_from_adding_seconds_for_nothing():
 def test_design_result_has_no_infinite_numbers_when_the_box_has_no_boundary():
     from design.synthesis.grading import grade
     from design.synthesis.spec import parse_design
+
     prob = load_problem(ROOT / "problems" / "quadruple_tank.toml")
     from problems.load import Problem
-    small = Problem.from_arrays(prob.plant_A, prob.plant_B, prob.K0, lines=prob.lines,
-                                kind="actuation", box=[[0.0, 2.0], [0.0, 2.0]],
-                                inherent=prob.inherent, sample_period=prob.sample_period,
-                                state_names=prob.state_names, input_names=prob.input_names,
-                                design=prob.design, simulation=prob.simulation)
+
+    small = Problem.from_arrays(
+        prob.plant_A,
+        prob.plant_B,
+        prob.K0,
+        lines=prob.lines,
+        kind="actuation",
+        box=[[0.0, 2.0], [0.0, 2.0]],
+        inherent=prob.inherent,
+        sample_period=prob.sample_period,
+        state_names=prob.state_names,
+        input_names=prob.input_names,
+        design=prob.design,
+        simulation=prob.simulation,
+    )
     g = grade(small, small.K, parse_design(small).grading_settings())
     json.dumps(g.to_dict(), allow_nan=False)
     assert g.boundary_distance is None
@@ -306,8 +333,8 @@ def test_design_result_has_no_infinite_numbers_when_the_box_has_no_boundary():
 
 def test_paper_problem_report_has_its_reproduction_rows(tmp_path):
     from design.study import run_study
-    result, _figures = run_study(load_problem("case_ii"), tmp_path / "out", lambda m: None,
-                                grid=12)
+
+    result, _figures = run_study(load_problem("case_ii"), tmp_path / "out", lambda m: None, grid=12)
     rows = result["reproduction"]
     assert {r["point"] for r in rows} == {"P1", "P3", "P4", "P5", "P6", "P7", "Q"}
     assert all(isinstance(r["agree"], bool) for r in rows)

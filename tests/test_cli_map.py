@@ -15,8 +15,9 @@ box = {box}
 """
 
 
-def raw(tmp_path, A0="[[0.3]]", A="[ [[-1.0]], [[-0.8]] ]", box="[[0.0, 8.0], [0.0, 8.0]]",
-        extra=""):
+def raw(
+    tmp_path, A0="[[0.3]]", A="[ [[-1.0]], [[-0.8]] ]", box="[[0.0, 8.0], [0.0, 8.0]]", extra=""
+):
     p = tmp_path / "p.toml"
     p.write_text(RAW.format(A0=A0, A=A, box=box) + extra)
     return str(p)
@@ -44,8 +45,9 @@ def test_map_box_override(tmp_path):
     assert code == 0, err
     d = json.loads(out)
     assert d["box"] == [[0.0, 0.1], [0.0, 0.2]]
-    assert all(0 <= x <= 0.1 + 1e-12 and 0 <= y <= 0.2 + 1e-12
-               for c in d["curves"] for x, y in c["points"])
+    assert all(
+        0 <= x <= 0.1 + 1e-12 and 0 <= y <= 0.2 + 1e-12 for c in d["curves"] for x, y in c["points"]
+    )
 
 
 def test_one_delay_problem_reports_crossings_and_intervals(tmp_path):
@@ -64,8 +66,9 @@ def test_one_delay_problem_reports_crossings_and_intervals(tmp_path):
 
 
 def test_stability_points(tmp_path):
-    code, out, err = run_cli("stability", "case_ii", "--at", "0.02,0.01", "--at", "0.03,0.5",
-                             "--at", "0.1,1.0", "--json")
+    code, out, err = run_cli(
+        "stability", "case_ii", "--at", "0.02,0.01", "--at", "0.03,0.5", "--at", "0.1,1.0", "--json"
+    )
     assert code == 0, err
     d = json.loads(out)
     assert [q["verdict"] for q in d["points"]] == ["stable", "unstable", "stable"]
@@ -74,15 +77,17 @@ def test_stability_points(tmp_path):
 
 
 BAD = [
-    (dict(A0="[[1.0, 2.0]]"), "system.A0"),                                   # not square
-    (dict(A="[ [[1.0, 0.0], [0.0, 1.0]], [[1.0]] ]"), "system.A[0]"),        # mismatched
-    (dict(A0="[[nan]]"), "system.A0"),                                        # NaN
-    (dict(A="[ [[inf]], [[1.0]] ]"), "system.A[0]"),                         # infinite
-    (dict(box="[[0.0, 1.0], [-1.0, 1.0]]"), "analysis.box"),                 # negative delay
-    (dict(box="[[2.0, 1.0], [0.0, 1.0]]"), "analysis.box"),                  # min above max
-    (dict(extra="colour = 3\n"), "analysis.colour"),                        # unknown key
-    (dict(A="[ [[-1.0]], [[-0.5]], [[-0.2]] ]",
-          box="[[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]]"), "delays"),            # three delays
+    (dict(A0="[[1.0, 2.0]]"), "system.A0"),  # not square
+    (dict(A="[ [[1.0, 0.0], [0.0, 1.0]], [[1.0]] ]"), "system.A[0]"),  # mismatched
+    (dict(A0="[[nan]]"), "system.A0"),  # NaN
+    (dict(A="[ [[inf]], [[1.0]] ]"), "system.A[0]"),  # infinite
+    (dict(box="[[0.0, 1.0], [-1.0, 1.0]]"), "analysis.box"),  # negative delay
+    (dict(box="[[2.0, 1.0], [0.0, 1.0]]"), "analysis.box"),  # min above max
+    (dict(extra="colour = 3\n"), "analysis.colour"),  # unknown key
+    (
+        dict(A="[ [[-1.0]], [[-0.5]], [[-0.2]] ]", box="[[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]]"),
+        "delays",
+    ),  # three delays
 ]
 
 
@@ -99,11 +104,14 @@ def test_bad_input_is_one_line_naming_the_field(tmp_path, kw, field):
     assert list(tmp_path.iterdir()) == [tmp_path / "p.toml"]
 
 
-@pytest.mark.parametrize("args,field", [
-    (("--at", "0.1,-0.2"), "--at"),
-    (("--at", "0.1"), "--at"),
-    (("--at", "0.1,nan"), "--at"),
-])
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (("--at", "0.1,-0.2"), "--at"),
+        (("--at", "0.1"), "--at"),
+        (("--at", "0.1,nan"), "--at"),
+    ],
+)
 def test_bad_points(args, field):
     code, _, err = run_cli("stability", "case_ii", *args)
     assert code == 2 and err.count("\n") == 1 and field in err

@@ -28,8 +28,9 @@ def test_fuzz_quick(kind):
 #   its lowest frequency) nor kept (no vertex inside the box), so the path along tau1 missed it.
 # - symmetric 1008, 1010: A_k = -k I with nearly equal eigenvalues of A0: branches side by side
 #   at the same omega, paired across in the kernel sweep (and 300 s spent doubling the grid).
-@pytest.mark.parametrize("kind,seed", [("offset_box", 1001), ("symmetric", 1008),
-                                       ("symmetric", 1010)])
+@pytest.mark.parametrize(
+    "kind,seed", [("offset_box", 1001), ("symmetric", 1008), ("symmetric", 1010)]
+)
 def test_fuzz_regressions(kind, seed):
     tally, failures = Tally(), []
     run_case(make_case(kind, seed), tally, failures)
@@ -54,4 +55,4 @@ def test_kernel_branches_of_nearly_equal_eigenvalues_stay_apart():
         mu = k1 * np.cos(cv.nu[:, 0]) + k2 * np.cos(cv.nu[:, 1])
         assert np.ptp(mu) < 1e-9
         seen.append(mus[np.argmin(np.abs(mus - mu[0]))])
-    assert len(set(np.round(seen, 6))) == 3        # the three eigenvalues with |mu| < k1 + k2
+    assert len(set(np.round(seen, 6))) == 3  # the three eigenvalues with |mu| < k1 + k2

@@ -19,7 +19,7 @@ def spectral_count(sysm, tau):
     counts = []
     for N in (48, 72):
         lam = generator_eigenvalues(sysm.A0, sysm.A, tau, N)
-        near = lam[np.abs(lam) < 60 / max(max(tau), 1e-3)]    # well-resolved part of the spectrum
+        near = lam[np.abs(lam) < 60 / max(max(tau), 1e-3)]  # well-resolved part of the spectrum
         if np.any(np.abs(near.real) < 1e-6):
             return None
         counts.append(int(np.sum(near.real > 0)))
@@ -35,14 +35,33 @@ def random_system(rng, n, rank_one):
             Ak = np.outer(rng.normal(size=n), rng.normal(size=n))
         else:
             Ak = rng.normal(size=(n, n))
-        mats.append(Ak * rng.uniform(0.5, 2.0) / max(np.linalg.norm(Ak, 2), 1e-9)
-                    * np.linalg.norm(A0, 2))
+        mats.append(
+            Ak * rng.uniform(0.5, 2.0) / max(np.linalg.norm(Ak, 2), 1e-9) * np.linalg.norm(A0, 2)
+        )
     return DelaySystem(A0, tuple(mats))
 
 
-CASES = [(seed, n, rank_one) for seed, (n, rank_one) in enumerate(
-    [(2, False), (2, True), (3, False), (3, True), (4, False), (4, True), (5, True), (5, False),
-     (6, True), (6, False), (2, False), (3, True), (4, False), (3, False)])]
+CASES = [
+    (seed, n, rank_one)
+    for seed, (n, rank_one) in enumerate(
+        [
+            (2, False),
+            (2, True),
+            (3, False),
+            (3, True),
+            (4, False),
+            (4, True),
+            (5, True),
+            (5, False),
+            (6, True),
+            (6, False),
+            (2, False),
+            (3, True),
+            (4, False),
+            (3, False),
+        ]
+    )
+]
 
 
 @pytest.mark.parametrize("seed,n,rank_one", CASES)

@@ -22,8 +22,9 @@ from ctcr.system import DelaySystem
 
 def lowrank_system(rng, n, ranks):
     A0 = rng.standard_normal((n, n)) - 1.5 * np.eye(n)
-    mats = tuple(rng.standard_normal((n, r)) @ rng.standard_normal((r, n)) / np.sqrt(n)
-                 for r in ranks)
+    mats = tuple(
+        rng.standard_normal((n, r)) @ rng.standard_normal((r, n)) / np.sqrt(n) for r in ranks
+    )
     return DelaySystem(A0, mats)
 
 
@@ -44,16 +45,21 @@ def test_line_solutions_agree(r):
     z0 = np.exp(-1j * 1.234)
     C1 = rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))
     lam = np.linalg.eigvals(C1 + z0 * A)[0]
-    C = C1 - (lam - 0.7j) * np.eye(n)          # C + z0 A has the eigenvalue 0.7 i
+    C = C1 - (lam - 0.7j) * np.eye(n)  # C + z0 A has the eigenvalue 0.7 i
     assert line_solver(A).method == "lowrank" and line_solver(A).rank == r
     low = unimodular_solutions(A, C, "lowrank")
     kron = unimodular_solutions(A, C, "kronecker")
     assert np.min(np.abs(low - z0)) < 1e-8
+
     # Same candidate set, once each route's candidates are reduced to genuine solutions.
     def genuine(zs):
-        out = [z for z in zs
-               if np.min(np.abs(np.linalg.eigvals(C + z * A).real)) < 1e-8 * np.linalg.norm(A)]
+        out = [
+            z
+            for z in zs
+            if np.min(np.abs(np.linalg.eigvals(C + z * A).real)) < 1e-8 * np.linalg.norm(A)
+        ]
         return np.sort_complex(np.array(out))
+
     g_low, g_kron = genuine(low), genuine(kron)
     assert len(g_low) == len(g_kron) > 0
     assert np.allclose(g_low, g_kron, atol=1e-8)
@@ -100,7 +106,7 @@ def test_counts_against_collocation_n10():
     pts = np.vstack([pts, [r.point for r in m.regions]])
     verdicts = set()
     for p in pts:
-        out = check_against_ctcr(s, p, stability=m)     # raises on any disagreement
+        out = check_against_ctcr(s, p, stability=m)  # raises on any disagreement
         verdicts.add(out["verdict"])
     assert {"stable", "unstable"} <= verdicts
 

@@ -38,9 +38,11 @@ def test_alpha_search_finds_two_pockets_and_states_area_against_alpha_01(alpha_r
     assert best.pockets >= 2
     spec = parse_design(prob)
     ref = grade(prob, 0.1 * prob.K0, spec.grading_settings(), "alpha=0.1")
-    print(f"\nalpha search: best alpha {best.alpha:.5f}, area {best.stable_area:.5f} s^2, "
-          f"{best.pockets} pockets; alpha = 0.1 (paper): area {ref.stable_area:.5f} s^2, "
-          f"{ref.pockets} pockets")
+    print(
+        f"\nalpha search: best alpha {best.alpha:.5f}, area {best.stable_area:.5f} s^2, "
+        f"{best.pockets} pockets; alpha = 0.1 (paper): area {ref.stable_area:.5f} s^2, "
+        f"{ref.pockets} pockets"
+    )
     # The tracking bound is active: a smaller alpha has a larger area but tracks too badly.
     assert best.stable_area > ref.stable_area
     assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
@@ -61,13 +63,15 @@ def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
     best = r.best
     case2 = grade(prob, prob.K, spec.grading_settings(), "case II")
     bound = spec.constraints
-    print(f"\nstructured search: best {best.label} area {best.stable_area:.5f} s^2 "
-          f"vs case II {case2.stable_area:.5f} s^2 under RMS bounds x <= "
-          f"{bound['tracking_rms_x']} m, theta <= {bound['tracking_rms_theta']} rad "
-          f"(best: {best.tracking['rms_x_m']:.4f} m, {best.tracking['rms_theta_rad']:.4f} "
-          f"rad; case II: {case2.tracking['rms_x_m']:.4f} m, "
-          f"{case2.tracking['rms_theta_rad']:.4f} rad)")
-    assert case2.feasible                           # case II meets the same bound
+    print(
+        f"\nstructured search: best {best.label} area {best.stable_area:.5f} s^2 "
+        f"vs case II {case2.stable_area:.5f} s^2 under RMS bounds x <= "
+        f"{bound['tracking_rms_x']} m, theta <= {bound['tracking_rms_theta']} rad "
+        f"(best: {best.tracking['rms_x_m']:.4f} m, {best.tracking['rms_theta_rad']:.4f} "
+        f"rad; case II: {case2.tracking['rms_x_m']:.4f} m, "
+        f"{case2.tracking['rms_theta_rad']:.4f} rad)"
+    )
+    assert case2.feasible  # case II meets the same bound
     assert best.feasible
     assert best.stable_area > case2.stable_area
     assert best.tracking["rms_x_m"] <= bound["tracking_rms_x"]
@@ -78,6 +82,7 @@ def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
     assert c["re_sdom_after"] <= c["re_sdom_before"]
     if c["re_sdom_after"] < c["re_sdom_before"]:
         from ctcr.roots import rightmost_roots
+
         got = rightmost_roots(prob.with_gain(np.array(c["K"])).system, c["tau"], count=2)
         assert got.dominant.real == pytest.approx(c["re_sdom_after"], abs=1e-9)
     # Only the free entries moved.
@@ -93,6 +98,7 @@ def test_store_makes_a_rerun_free(tmp_path):
     spec = parse_design(prob)
     st = spec.grading_settings()
     from design.synthesis.grading import candidate_key
+
     Ks = [a * prob.K0 for a in (0.08, 0.1)]
     tasks = [(prob, K, st, "x") for K in Ks]
     keys = [candidate_key(prob, K, st) for K in Ks]
@@ -102,18 +108,35 @@ def test_store_makes_a_rerun_free(tmp_path):
     with Executor(CandidateStore(tmp_path), workers=1) as ex:
         again = ex.map(tasks, keys)
         assert ex.computed == 0 and ex.reused == 2
-    assert again == first                          # Grades read back from the store
+    assert again == first  # Grades read back from the store
     assert [g.to_dict() for g in again] == json.loads(json.dumps([g.to_dict() for g in first]))
 
 
 def test_killed_sweep_restarts_without_recomputing(tmp_path):
     store = tmp_path / "store"
     out = tmp_path / "d.json"
-    cmd = [sys.executable, "-m", "design.cli", "design", str(ALPHA), "--workers", "1",
-           "--store", str(store), "--json", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "design.cli",
+        "design",
+        str(ALPHA),
+        "--workers",
+        "1",
+        "--store",
+        str(store),
+        "--json",
+        str(out),
+    ]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
+    p = subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list(store.glob("*.json"))) < 3:
         time.sleep(0.2)
@@ -139,11 +162,13 @@ def test_dask_local_cluster_gives_the_same_grades(tmp_path):
     prob = load_problem("case_ii")
     st = parse_design(prob).grading_settings()
     from design.synthesis.grading import candidate_key
+
     Ks = [a * prob.K0 for a in (0.1, 0.12)]
     tasks = [(prob, K, st, "x") for K in Ks]
     keys = [candidate_key(prob, K, st) for K in Ks]
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None, processes=True) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, processes=True
+    ) as cluster:
         with Executor(None, dask=cluster.scheduler_address) as ex:
             remote = ex.map(tasks, keys)
     with Executor(None, workers=1) as ex:
@@ -161,21 +186,33 @@ def _variant(tmp_path, old, new, base=ALPHA):
     return str(p)
 
 
-@pytest.mark.parametrize("old,new,field", [
-    ('nominal = { method = "given" }',
-     'nominal = { method = "lmi", region = { decay = 50.0 }, max_gain = 1.0 }',
-     "design.nominal.region"),
-    ('nominal = { method = "given" }',
-     'nominal = { method = "lqr", Q = [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], '
-     '[0, 0, 0, 1]], R = [[1, 0], [0, 1]] }', "design.nominal.Q"),
-    ('search = { kind = "alpha", alpha_range = [0.02, 1.0]',
-     'search = { kind = "alpha", alpha_range = [0.5, 0.2]', "design.search.alpha_range"),
-])
+@pytest.mark.parametrize(
+    "old,new,field",
+    [
+        (
+            'nominal = { method = "given" }',
+            'nominal = { method = "lmi", region = { decay = 50.0 }, max_gain = 1.0 }',
+            "design.nominal.region",
+        ),
+        (
+            'nominal = { method = "given" }',
+            'nominal = { method = "lqr", Q = [[1, 0, 0, 0], [0, -1, 0, 0], [0, 0, 1, 0], '
+            "[0, 0, 0, 1]], R = [[1, 0], [0, 1]] }",
+            "design.nominal.Q",
+        ),
+        (
+            'search = { kind = "alpha", alpha_range = [0.02, 1.0]',
+            'search = { kind = "alpha", alpha_range = [0.5, 0.2]',
+            "design.search.alpha_range",
+        ),
+    ],
+)
 def test_bad_design_input(tmp_path, old, new, field):
     p = _variant(tmp_path, old, new)
     out = tmp_path / "d.json"
-    code, stdout, err = run_cli("design", p, "--workers", "1", "--store",
-                                str(tmp_path / "s"), "--json", str(out))
+    code, stdout, err = run_cli(
+        "design", p, "--workers", "1", "--store", str(tmp_path / "s"), "--json", str(out)
+    )
     assert code == 2, err
     assert err.count("\n") == 1 and field in err and "Traceback" not in err
     assert not out.exists() and stdout == ""
@@ -190,12 +227,19 @@ def test_structured_bounds_min_above_max(tmp_path):
 
 def test_unreachable_dask_address(tmp_path):
     import socket
+
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
-    s.close()                                   # nothing listens there now
-    code, _, err = run_cli("design", str(ALPHA), "--dask", f"tcp://127.0.0.1:{port}",
-                           "--json", str(tmp_path / "d.json"))
+    s.close()  # nothing listens there now
+    code, _, err = run_cli(
+        "design",
+        str(ALPHA),
+        "--dask",
+        f"tcp://127.0.0.1:{port}",
+        "--json",
+        str(tmp_path / "d.json"),
+    )
     assert code == 2 and "--dask" in err and err.count("\n") == 1
     assert not (tmp_path / "d.json").exists()
 

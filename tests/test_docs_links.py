@@ -23,10 +23,17 @@ def test_markdown_links_resolve_inside_the_repository():
 
 def test_nothing_points_outside_the_repository():
     outside = ("../" + "shared", "DOMAIN" + ".md", "DESIGN" + ".md")
-    files = [p for d in ("ctcr", "design", "problems", "reports", "docs", "tests")
-             for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md", ".toml", ".j2")
-             and "_build" not in p.parts]
+    files = [
+        p
+        for d in ("ctcr", "design", "problems", "reports", "docs", "tests")
+        for p in (ROOT / d).rglob("*")
+        if p.suffix in (".py", ".md", ".toml", ".j2") and "_build" not in p.parts
+    ]
     files += [ROOT / "README.md", ROOT / "pyproject.toml"]
-    hits = [f"{p.relative_to(ROOT)}: {s}" for p in files for s in outside
-            if s in p.read_text(encoding="utf-8")]
+    hits = [
+        f"{p.relative_to(ROOT)}: {s}"
+        for p in files
+        for s in outside
+        if s in p.read_text(encoding="utf-8")
+    ]
     assert not hits, hits

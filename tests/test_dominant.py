@@ -21,8 +21,10 @@ def small_map(case_ii, map_case_ii):
 def test_dominant_map_equals_per_point(case_ii, small_map):
     dm = small_map
     rng = np.random.default_rng(11)
-    idx = [(int(i), int(j)) for i, j in zip(rng.integers(0, dm.tau1.size, 40),
-                                              rng.integers(0, dm.tau2.size, 40))]
+    idx = [
+        (int(i), int(j))
+        for i, j in zip(rng.integers(0, dm.tau1.size, 40), rng.integers(0, dm.tau2.size, 40))
+    ]
     idx += [(0, 0), (dm.tau1.size - 1, dm.tau2.size - 1)]
     for i, j in idx:
         r = rightmost_roots(case_ii.system, (dm.tau1[i], dm.tau2[j]), 2)
@@ -34,13 +36,18 @@ def test_dominant_map_equals_per_point(case_ii, small_map):
 @pytest.fixture(scope="module")
 def map_case_i(case_i):
     from ctcr.stability_map import stability_map
+
     return stability_map(case_i.system, case_i.box_list)
 
 
 def _check_against_per_point(system, dm, n_points, seed):
     rng = np.random.default_rng(seed)
-    idx = [(int(i), int(j)) for i, j in zip(rng.integers(0, dm.tau1.size, n_points),
-                                              rng.integers(0, dm.tau2.size, n_points))]
+    idx = [
+        (int(i), int(j))
+        for i, j in zip(
+            rng.integers(0, dm.tau1.size, n_points), rng.integers(0, dm.tau2.size, n_points)
+        )
+    ]
     idx += [(0, 0), (dm.tau1.size - 1, dm.tau2.size - 1), (0, dm.tau2.size - 1)]
     for i, j in idx:
         r = rightmost_roots(system, (dm.tau1[i], dm.tau2[j]), 2)
@@ -106,12 +113,13 @@ def test_grid_counts_equal_point_queries(case_ii, map_case_ii):
 def test_dominant_map_scalar_closed_form():
     # x' = -a1 x(t - tau1) - a2 x(t - tau2) with tau2 = 0 on the first line: Lambert W there
     from scipy.special import lambertw
+
     sys_ = DelaySystem([[0.0]], [[[-1.0]], [[-0.2]]])
     t1 = np.linspace(0.0, 1.2, 9)
     t2 = np.linspace(0.0, 0.6, 7)
     dm = dominant_map(sys_, t1, t2)
     for i, a in enumerate(t1[1:], start=1):
-        ref = lambertw(-1.0 * a * np.exp(0.2 * a), 0) / a - 0.2   # s + 0.2 + e^{-s a} = 0
+        ref = lambertw(-1.0 * a * np.exp(0.2 * a), 0) / a - 0.2  # s + 0.2 + e^{-s a} = 0
         assert abs(dm.real[i, 0] - ref.real) < 1e-10
         assert abs(dm.imag[i, 0] - abs(ref.imag)) < 1e-10
 

@@ -25,8 +25,9 @@ def test_plant_map_equals_per_point(name):
     t1, t2 = np.linspace(0.0, h1, 30), np.linspace(0.0, h2, 27)
     dm = dominant_map(system, t1, t2)
     rng = np.random.default_rng(5)
-    idx = [(int(i), int(j)) for i, j in zip(rng.integers(0, t1.size, 30),
-                                              rng.integers(0, t2.size, 30))]
+    idx = [
+        (int(i), int(j)) for i, j in zip(rng.integers(0, t1.size, 30), rng.integers(0, t2.size, 30))
+    ]
     idx += [(0, 0), (t1.size - 1, t2.size - 1), (t1.size - 1, 0), (0, t2.size - 1)]
     worst = 0.0
     for i, j in idx:
@@ -38,7 +39,7 @@ def test_plant_map_equals_per_point(name):
     print(f"{name}: {len(idx)} points, max |map - per-point| = {worst:.1e}")
     ok = ~dm.boundary
     assert np.array_equal(dm.real[ok] > 0, dm.unstable_roots[ok] > 0)
-    assert dm.full.sum() < dm.full.size          # continuation held somewhere
+    assert dm.full.sum() < dm.full.size  # continuation held somewhere
 
 
 def test_flexible_joint_small_delays_certified():
@@ -55,7 +56,7 @@ def test_flexible_joint_small_delays_certified():
             r = rightmost_roots(system, (a, b), 2)
             assert abs(dm.real[i, j] - r.roots[0].real) <= 1e-8, (a, b)
     # the certified computation itself: 8 roots asked, the cut kept where the count is made
-    (roots, cut), = certified_batch(system, [(0.0126, 0.0)], 8, 24, need=[1], keep=4)
+    ((roots, cut),) = certified_batch(system, [(0.0126, 0.0)], 8, 24, need=[1], keep=4)
     assert roots.size >= 4 and cut < roots[0].real
     assert abs(roots[0] - rightmost_roots(system, (0.0126, 0.0), 2).roots[0]) <= 1e-8
 

@@ -43,8 +43,10 @@ def test_hinf_against_a_dense_sweep(plant, point):
     # beyond omega_max the proven bound holds on a sample of frequencies
     c = np.linalg.norm(plant.system.A0, 2) + sum(np.linalg.norm(A, 2) for A in plant.system.A)
     far = h.omega_max * np.array([1.0, 1.5, 3.0, 10.0])
-    assert np.all(sigma_max(plant.system, plant.plant_B, tau, far)
-                  <= np.linalg.norm(plant.plant_B, 2) / (far - c) * (1 + 1e-12))
+    assert np.all(
+        sigma_max(plant.system, plant.plant_B, tau, far)
+        <= np.linalg.norm(plant.plant_B, 2) / (far - c) * (1 + 1e-12)
+    )
     json.dumps(h.to_dict(), allow_nan=False)
 
 
@@ -57,8 +59,12 @@ def test_delay_free_against_python_control(plant):
     h = hinf_norm(plant.system, plant.plant_B, tau)
     n, p = plant.plant_B.shape
     Bp = np.hstack([plant.plant_B, np.zeros((n, n - p))])
-    ref = control.norm(control.ss(plant.system.delay_free, Bp, np.eye(n), np.zeros((n, n))),
-                       "inf", tol=1e-10, method="scipy")
+    ref = control.norm(
+        control.ss(plant.system.delay_free, Bp, np.eye(n), np.zeros((n, n))),
+        "inf",
+        tol=1e-10,
+        method="scipy",
+    )
     assert h.value == pytest.approx(ref, rel=1e-8)
 
 

@@ -45,19 +45,22 @@ def test_library_names_its_argument_and_the_command_line_its_flag(case_ii):
     """A point the rightmost roots cannot reach: ctcr names ``points``, the CLI ``--at``."""
     from ctcr.cost import CostError, Limits
     from ctcr.point import reach_check
+
     with pytest.raises(CostError) as info:
         reach_check(case_ii.system, [[1000.0, 1000.0]], Limits())
     assert info.value.field == "points" and "--" not in str(info.value)
     renamed = info.value.renamed("--at")
     assert isinstance(renamed, CostError) and renamed.cost == info.value.cost
-    assert str(renamed) == "--at" + str(info.value)[len("points"):]
+    assert str(renamed) == "--at" + str(info.value)[len("points") :]
     code, out, err = run_cli("roots", "case_ii", "--at", "1000,1000")
     assert code == 2 and one_line(err) and out == ""
     assert err.startswith("delaysched: error: --at: the rightmost roots would need")
 
 
-@pytest.mark.parametrize("a0, field", [("[[true, 0.0], [0.0, -1.0]]", "system.A0"),
-                                       ("[[-1e308, 0.0], [0.0, -1.0]]", "system.A0")])
+@pytest.mark.parametrize(
+    "a0, field",
+    [("[[true, 0.0], [0.0, -1.0]]", "system.A0"), ("[[-1e308, 0.0], [0.0, -1.0]]", "system.A0")],
+)
 def test_bad_matrix_entries_are_refused(tmp_path, a0, field):
     f = tmp_path / "p.toml"
     f.write_text(RAW.format(A0=a0))
@@ -86,33 +89,37 @@ def test_output_into_a_folder_or_under_a_file_fails_before_work(tmp_path, option
 def test_store_that_is_a_file_fails_before_work(tmp_path):
     f = tmp_path / "store"
     f.write_text("not a folder")
-    code, out, err = run_cli("design", "case_ii", "--store", str(f), "--json",
-                             str(tmp_path / "d.json"))
+    code, out, err = run_cli(
+        "design", "case_ii", "--store", str(f), "--json", str(tmp_path / "d.json")
+    )
     assert code == 2 and one_line(err) and "--store" in err
     assert not (tmp_path / "d.json").exists()
 
 
 def test_damaged_store_entries_are_set_aside_and_recomputed(tmp_path):
     store, out = tmp_path / "store", tmp_path / "d.json"
-    code, _, err = run_cli("design", "case_ii", "--store", str(store), "--json", str(out),
-                           "--workers", "1")
+    code, _, err = run_cli(
+        "design", "case_ii", "--store", str(store), "--json", str(out), "--workers", "1"
+    )
     assert code in (0, 1), err
     first = json.loads(out.read_text())
     entries = sorted(store.glob("*.json"))
     assert entries
     for damage in (b"\x00\xff not json", json.dumps({"K": [[1.0]]}).encode()):
         entries[0].write_bytes(damage)
-        code, _, err = run_cli("design", "case_ii", "--store", str(store), "--json", str(out),
-                               "--workers", "1")
+        code, _, err = run_cli(
+            "design", "case_ii", "--store", str(store), "--json", str(out), "--workers", "1"
+        )
         assert code in (0, 1)
         assert "damaged store entry" in err and entries[0].name in err
         assert (store / (entries[0].name + ".damaged")).exists()
         again = json.loads(out.read_text())
+
         def same(g):
             return {k: v for k, v in g.items() if k != "seconds"}
 
         assert same(again["best"]) == same(first["best"]) and again["computed"] == 1
-        json.loads(entries[0].read_text())          # rewritten whole
+        json.loads(entries[0].read_text())  # rewritten whole
 
 
 def test_unexpected_exception_is_one_line_exit_1(monkeypatch):
@@ -133,6 +140,7 @@ def test_dask_cluster_without_workers_stops_with_a_message(tmp_path):
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.spec import parse_design
     from problems.load import load_problem
+
     prob = load_problem("case_ii")
     st = parse_design(prob).grading_settings()
     with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cl:
@@ -148,6 +156,7 @@ def test_report_cleans_what_a_killed_run_left(tmp_path, monkeypatch):
     import subprocess
     import sys
     from design.cli import report as report_command
+
     out = tmp_path / "out"
     (out / ".figures-tmp").mkdir(parents=True)
     (out / ".figures-tmp" / "fig.png").write_bytes(b"x")

@@ -26,6 +26,7 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
     assert row.status == "inconclusive" and row.scheduled_tau is None
     # ranks below every feasible candidate, like any infeasible one
     from design.synthesis.search import loss
+
     assert loss(g) > 0
 
 

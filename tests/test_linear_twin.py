@@ -37,8 +37,9 @@ def _ideal(problem):
     """The problem's [simulation] metrics settings with ideal sensors (no noise, no quantiser):
     what the delay equation describes."""
     sim = problem.simulation
-    return LinearTwinSettings(transient=sim.get("transient", 2.0),
-                              fit_start=sim.get("fit_start", 1.0))
+    return LinearTwinSettings(
+        transient=sim.get("transient", 2.0), fit_start=sim.get("fit_start", 1.0)
+    )
 
 
 # ---------------------------------------------------------------------------------- building blocks
@@ -55,6 +56,7 @@ def test_delay_lines_are_those_of_the_delay_system(plant):
     """Each hold buffer of the twin carries the gain block that ctcr's DelaySystem puts on that
     delay: -B G_line = A_k (measurement lines: columns of K; actuation lines: rows of K)."""
     from design.twin.linear import gain_terms
+
     d = type("D", (), {"samples": tuple(range(1, plant.system.m + 1))})()
     terms = {n: G for G, n in gain_terms(plant, d)}
     assert np.allclose(sum(terms.values()), plant.K)
@@ -66,11 +68,16 @@ def test_feedforward_is_eq7_on_the_cart_pendulum(case_ii):
     """The phasor model inversion reproduces the cart-pendulum twin's eq. (7) feed-forward."""
     from design.twin.cart_pendulum import feedforward
     from design.twin.scenarios import Reference
+
     ref = Reference()
     t = np.linspace(0.0, 5.0, 501)
     Xd_ref, Id_ref = feedforward(case_ii, ref, t)
-    sref = SineReference({"x": (ref.x_amplitude, ref.x_omega / (2 * math.pi)),
-                          "theta": (ref.theta_amplitude, ref.theta_omega / (2 * math.pi))})
+    sref = SineReference(
+        {
+            "x": (ref.x_amplitude, ref.x_omega / (2 * math.pi)),
+            "theta": (ref.theta_amplitude, ref.theta_omega / (2 * math.pi)),
+        }
+    )
     ff = feedforward_plan(case_ii.plant_A, case_ii.plant_B, case_ii.state_names, sref)
     assert ff.mode == "model-inverting"
     Xd, Ud = ff.evaluate(t, 4, 2)
@@ -84,7 +91,7 @@ def test_unreachable_reference_is_feedback_only(plant):
     names = plant.state_names
     targets = {names[0]: (0.01, 0.3), names[1]: (0.01, 0.7), names[2]: (0.01, 1.1)}
     ff = feedforward_plan(plant.plant_A, plant.plant_B, names, SineReference(targets))
-    assert ff.mode == "feedback-only" and ff.residual > 1e-6    # tolerance 1e-8
+    assert ff.mode == "feedback-only" and ff.residual > 1e-6  # tolerance 1e-8
     assert "feedback-only" in ff.note
     assert all(np.all(u == 0) for u in ff.Uh)
 
@@ -110,8 +117,9 @@ def test_twin_follows_the_delay_equation_two_mass_spring():
     r = simulate_linear(p, tau, "impulse", duration=12.0, settings=_ideal(p))
     imp = r.impulse
     f, breaks = pulse_forcing(p.plant_B[:, 0] * imp.amplitude, imp.time, imp.width)
-    dde = simulate_delay_system(p.system, r.delays.realised, 12.0, forcing=f,
-                                forcing_breaks=breaks, t_eval=r.t)
+    dde = simulate_delay_system(
+        p.system, r.delays.realised, 12.0, forcing=f, forcing_breaks=breaks, t_eval=r.t
+    )
     # response = disturbed minus undisturbed error = -(state deviation) = -e of the DDE
     dev = -r.response
     peak = np.abs(dde.e).max()
@@ -141,14 +149,15 @@ def test_impulse_decay_matches_the_dominant_root(plant, point):
 
 # -------------------------------------------------------------------------------- result, settings
 def test_result_to_dict_is_json_and_csv_names_columns(plant):
-    r = simulate_linear(plant, plant.points["A"], "impulse",
-                        duration=plant.simulation["duration"] / 4)
+    r = simulate_linear(
+        plant, plant.points["A"], "impulse", duration=plant.simulation["duration"] / 4
+    )
     d = r.to_dict()
     json.dumps(d, allow_nan=False)
     assert d["twin"] == "linear" and d["feedforward"]["mode"] == "model-inverting"
     head = r.csv_text().splitlines()[0].split(",")
     n = len(plant.state_names)
-    assert head[0] == "t_s" and head[1:1 + n] == list(plant.state_names)
+    assert head[0] == "t_s" and head[1 : 1 + n] == list(plant.state_names)
     assert f"response_{plant.state_names[0]}" in head and plant.input_names[0] in head
     assert "LinearTwinResult" in repr(r)
 
@@ -169,8 +178,13 @@ def test_noise_is_seeded_and_quantiser_rounds():
 def test_diverged_run_is_a_result():
     """Beyond the stability boundary the run stops with a verdict naming the state."""
     p = load_problem(ROOT / "problems" / "quarter_car_sensors.toml")
-    r = simulate_linear(p, [0.005, 0.025], "tracking", duration=5.0,
-                        settings=LinearTwinSettings(limits={"deflection": 0.1}))
+    r = simulate_linear(
+        p,
+        [0.005, 0.025],
+        "tracking",
+        duration=5.0,
+        settings=LinearTwinSettings(limits={"deflection": 0.1}),
+    )
     assert r.status == "diverged" and "deflection" in r.verdict
     assert r.tracking is None
     json.dumps(r.to_dict(), allow_nan=False)
@@ -195,12 +209,18 @@ def test_tracking_bound_without_a_reference_is_an_error_at_load():
     assert "needs a reference" in exc.value.reason
 
 
-@pytest.mark.parametrize("old,new,field", [
-    ("impulse = { input = \"force\"", "impulse = { input = \"torque\"", "simulation.impulse.input"),
-    ("noise = { x1 = 0.001", "noise = { x9 = 0.001", "simulation.noise.x9"),
-    ("reference = { x2 = [0.5, 0.05] }", "reference = { x2 = [0.5, 0.0] }",
-     "simulation.reference.x2"),
-])
+@pytest.mark.parametrize(
+    "old,new,field",
+    [
+        ('impulse = { input = "force"', 'impulse = { input = "torque"', "simulation.impulse.input"),
+        ("noise = { x1 = 0.001", "noise = { x9 = 0.001", "simulation.noise.x9"),
+        (
+            "reference = { x2 = [0.5, 0.05] }",
+            "reference = { x2 = [0.5, 0.0] }",
+            "simulation.reference.x2",
+        ),
+    ],
+)
 def test_bad_simulation_entries_name_the_key(old, new, field):
     with pytest.raises(InputError) as exc:
         parse_problem(_TMS.replace(old, new))
@@ -218,12 +238,26 @@ def test_unknown_simulation_key_names_it():
 @pytest.mark.parametrize("name", PLANTS)
 def test_simulate_cli_end_to_end(name, tmp_path):
     from tests.conftest import run_cli
+
     path = str(ROOT / "problems" / f"{name}.toml")
     p = load_problem(path)
     at = ",".join(str(t) for t in p.points["B"])
-    code, out, err = run_cli("simulate", path, "--at", at, "--scenario", "impulse",
-                             "--no-quantisation", "--no-noise", "--json", str(tmp_path / "r.json"),
-                             "--csv", str(tmp_path / "r.csv"), "--png", str(tmp_path / "r.png"))
+    code, out, err = run_cli(
+        "simulate",
+        path,
+        "--at",
+        at,
+        "--scenario",
+        "impulse",
+        "--no-quantisation",
+        "--no-noise",
+        "--json",
+        str(tmp_path / "r.json"),
+        "--csv",
+        str(tmp_path / "r.csv"),
+        "--png",
+        str(tmp_path / "r.png"),
+    )
     assert code == 0, err
     assert "decay" in out and "-Re s_dom" in out
     d = json.loads((tmp_path / "r.json").read_text())
@@ -233,21 +267,26 @@ def test_simulate_cli_end_to_end(name, tmp_path):
     head = (tmp_path / "r.csv").read_text().splitlines()[0]
     assert head.startswith("t_s," + ",".join(p.state_names))
     # the file's own sensors (noise, quantiser), tracking, JSON on stdout
-    code, out, err = run_cli("simulate", path, "--at", at, "--duration",
-                             str(p.simulation["duration"] / 4))
+    code, out, err = run_cli(
+        "simulate", path, "--at", at, "--duration", str(p.simulation["duration"] / 4)
+    )
     assert code == 0, err
     d = json.loads(out)
     assert d["scenario"] == "tracking" and set(d["tracking"]["rms"]) == set(p.state_names)
 
 
-@pytest.mark.parametrize("argv,field", [
-    (["--at", "0.05,0.1"], "--at"),
-    (["--at", "0.01"], "--at"),                                  # below the inherent 50 ms
-    (["--at", "0.2", "--bandwidth", "50"], "--bandwidth"),
-    (["--at", "0.2", "--scenario", "impulse", "--impulse-input", "torque"], "impulse.input"),
-])
+@pytest.mark.parametrize(
+    "argv,field",
+    [
+        (["--at", "0.05,0.1"], "--at"),
+        (["--at", "0.01"], "--at"),  # below the inherent 50 ms
+        (["--at", "0.2", "--bandwidth", "50"], "--bandwidth"),
+        (["--at", "0.2", "--scenario", "impulse", "--impulse-input", "torque"], "impulse.input"),
+    ],
+)
 def test_simulate_cli_bad_input_exit_2(argv, field):
     from tests.conftest import run_cli
+
     code, out, err = run_cli("simulate", str(ROOT / "problems" / "two_mass_spring.toml"), *argv)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and field in err
@@ -255,9 +294,11 @@ def test_simulate_cli_bad_input_exit_2(argv, field):
 
 def test_simulate_cli_bad_reference_exit_2(tmp_path):
     from tests.conftest import run_cli
+
     f = tmp_path / "bad.toml"
-    f.write_text(_TMS.replace("reference = { x2 = [0.5, 0.05] }",
-                              "reference = { angle = [0.5, 0.5] }"))
+    f.write_text(
+        _TMS.replace("reference = { x2 = [0.5, 0.05] }", "reference = { angle = [0.5, 0.5] }")
+    )
     code, _out, err = run_cli("simulate", str(f), "--at", "0.2")
     assert code == 2 and "simulation.reference.angle" in err and err.count("\n") == 1
     f.write_text(_TMS.replace("tracking_rms = { x2 = 1e-4 }", "tracking_rms = { v1 = 1e-4 }"))

@@ -10,32 +10,60 @@ from tests.conftest import run_cli
 @pytest.fixture(scope="module")
 def job(tmp_path_factory):
     out = tmp_path_factory.mktemp("job") / "out"
-    code, stdout, err = run_cli("report", "--out", str(out), "--grid", "24", "--quick",
-                                "--workers", "2")
+    code, stdout, err = run_cli(
+        "report", "--out", str(out), "--grid", "24", "--quick", "--workers", "2"
+    )
     assert code == 0, err
     return out, err
 
 
 def test_writes_report_figures_and_result(job):
     out, err = job
-    for name in ("report.html", "report.pdf", "result.json", "fig3_map_case_i.png",
-                 "fig4_map_case_ii.png", "fig7_dominant_case_i.png", "fig8_dominant_case_ii.png",
-                 "twin_tracking_P1.png", "twin_disturbance.png", "schedule_case_ii.png",
-                 "design_alpha_scan.png", "pareto_case_ii_P5.png"):
+    for name in (
+        "report.html",
+        "report.pdf",
+        "result.json",
+        "fig3_map_case_i.png",
+        "fig4_map_case_ii.png",
+        "fig7_dominant_case_i.png",
+        "fig8_dominant_case_ii.png",
+        "twin_tracking_P1.png",
+        "twin_disturbance.png",
+        "schedule_case_ii.png",
+        "design_alpha_scan.png",
+        "pareto_case_ii_P5.png",
+    ):
         assert (out / name).stat().st_size > 1000, name
     assert not (out / ".figures-tmp").exists()
     # Progress is shown stage by stage.
-    for stage in ("CTCR maps", "dominant-root maps", "delay scheduling", "digital twin",
-                  "design search", "schedule or re-tune", "Pareto front at P5",
-                  "reproduction table"):
+    for stage in (
+        "CTCR maps",
+        "dominant-root maps",
+        "delay scheduling",
+        "digital twin",
+        "design search",
+        "schedule or re-tune",
+        "Pareto front at P5",
+        "reproduction table",
+    ):
         assert f"[{stage}] done" in err
 
 
 def test_result_json_holds_every_number_the_report_shows(job):
     out, _ = job
     r = json.loads((out / "result.json").read_text())
-    for key in ("problem", "cases", "schedule", "simulations", "design", "reproduction",
-                "provenance", "summary", "schedule_or_retune", "pareto"):
+    for key in (
+        "problem",
+        "cases",
+        "schedule",
+        "simulations",
+        "design",
+        "reproduction",
+        "provenance",
+        "summary",
+        "schedule_or_retune",
+        "pareto",
+    ):
         assert key in r
     html = (out / "report.html").read_text()
     # Numbers in the report come from the result: spot-check a few.
@@ -54,6 +82,7 @@ def test_schedule_or_retune_and_pareto_sections(job):
     import pypdfium2 as pdfium
 
     from reports.render import fmt_num
+
     out, _ = job
     r = json.loads((out / "result.json").read_text())
     html = (out / "report.html").read_text()
@@ -82,8 +111,9 @@ def test_schedule_or_retune_and_pareto_sections(job):
         best = par["candidates"][par["best_meeting"]]
         assert f"{fmt_num(best['re_sdom'])} 1/s</strong>" in sec
     pdf = pdfium.PdfDocument(str(out / "report.pdf"))
-    whole = " ".join(" ".join(pdf[i].get_textpage().get_text_range().split())
-                     for i in range(len(pdf)))
+    whole = " ".join(
+        " ".join(pdf[i].get_textpage().get_text_range().split()) for i in range(len(pdf))
+    )
     assert "Schedule the delays or re-tune the gain?" in whole
     assert "Speed against tracking" in whole
     assert " ".join(sor["answer"].split()) in whole

@@ -46,8 +46,10 @@ def two_delay_map():
 def test_both_maps_satisfy_the_protocol(two_delay_map):
     one = stability_map(DelaySystem([[-1.0]], ([[-2.0]],)), [[0.0, 5.0]])
     assert isinstance(one, SingleDelayMap) and isinstance(two_delay_map, StabilityMap)
-    for m, delays, unit, measure in ((one, 1, "s", one.stable_length),
-                                     (two_delay_map, 2, "s^2", two_delay_map.stable_area)):
+    for m, delays, unit, measure in (
+        (one, 1, "s", one.stable_length),
+        (two_delay_map, 2, "s^2", two_delay_map.stable_area),
+    ):
         assert isinstance(m, DelayMap)
         assert m.delays == delays
         assert m.measure_unit == unit
@@ -65,8 +67,16 @@ def test_both_maps_satisfy_the_protocol(two_delay_map):
 def test_one_delay_json_keys_unchanged():
     m = single_delay_map([[-1.0]], [[-2.0]], 0.0, 5.0)
     d = m.to_dict()
-    assert list(d) == ["delays", "box", "unstable_roots_at_origin", "crossings", "intervals",
-                       "stable_intervals", "stable_length", "remarks"]
+    assert list(d) == [
+        "delays",
+        "box",
+        "unstable_roots_at_origin",
+        "crossings",
+        "intervals",
+        "stable_intervals",
+        "stable_length",
+        "remarks",
+    ]
     assert d["unstable_roots_at_origin"] == 0
     assert d["stable_length"] == m.stable_measure
 
@@ -103,10 +113,10 @@ def test_query_agrees_with_the_argument_principle(system):
     else:
         a, b = HAYES[int(system[-1]) - 1]
         A0, A1 = np.array([[-a]]), np.array([[-b]])
-        hi = 3.7 * hayes_star(a, b)[0]    # not a crossing (4 tau* is one for (1, 2))
+        hi = 3.7 * hayes_star(a, b)[0]  # not a crossing (4 tau* is one for (1, 2))
     m = single_delay_map(A0, A1, 0.0, hi)
     if system == "switching":
-        assert len(m.stable_intervals) == 2      # a stable interval after unstable ones
+        assert len(m.stable_intervals) == 2  # a stable interval after unstable ones
     # Midpoints of every piece between crossings, the box ends, and delays just off each
     # crossing (1e-4 s either side: far off the boundary, near enough to test the side).
     taus = [0.0, hi] + [0.5 * (s + e) for s, e, _ in m.intervals]
@@ -140,8 +150,9 @@ def test_query_inconclusive_past_an_undecided_crossing():
     tau_star, _ = hayes_star(1.0, 2.0)
     m = single_delay_map([[-1.0]], [[-2.0]], 0.0, 5.0)
     k = m.kernel[0]
-    undecided = dataclasses.replace(m, kernel=(dataclasses.replace(k, change=None,
-                                                                   kind="undecided"),))
+    undecided = dataclasses.replace(
+        m, kernel=(dataclasses.replace(k, change=None, kind="undecided"),)
+    )
     assert undecided.query(0.5 * tau_star).verdict == "stable"
     v = undecided.query(1.5 * tau_star)
     assert v.verdict == "inconclusive" and v.unstable_roots is None
@@ -150,6 +161,7 @@ def test_query_inconclusive_past_an_undecided_crossing():
 
 def test_query_rejects_bad_delays():
     from ctcr.errors import InputError
+
     m = single_delay_map([[-1.0]], [[-2.0]], 0.0, 5.0)
     for bad in (-1.0, [1.0, 2.0], float("nan")):
         with pytest.raises(InputError):
@@ -168,6 +180,7 @@ def test_point_stability_falls_back_to_the_roots_when_the_map_cannot_count(monke
     """A count the map leaves undecided is answered by the certified roots, never guessed."""
     import ctcr.point as point
     from ctcr.roots import rhp_roots
+
     system = DelaySystem([[-1.0]], ([[-2.0]],))
     tau_star, _ = hayes_star(1.0, 2.0)
     monkeypatch.setattr(point, "_try_map", lambda *a, **k: (_undecided_hayes(), 2.0, ""))
@@ -181,6 +194,7 @@ def test_point_stability_falls_back_to_the_roots_when_the_map_cannot_count(monke
 
 def test_check_against_ctcr_with_an_undecided_count_uses_the_roots_alone():
     from ctcr.roots import check_against_ctcr
+
     system = DelaySystem([[-1.0]], ([[-2.0]],))
     tau_star, _ = hayes_star(1.0, 2.0)
     out = check_against_ctcr(system, [1.5 * tau_star], stability=_undecided_hayes())

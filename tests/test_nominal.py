@@ -17,12 +17,14 @@ def test_lqr_poles_and_riccati(plant):
     A, B = plant
     Q, R = np.diag([100.0, 100.0, 1.0, 1.0]), np.eye(2)
     d = lqr_design(A, B, Q, R)
-    np.testing.assert_allclose(np.sort_complex(d.poles),
-                               np.sort_complex(np.linalg.eigvals(A - B @ d.K)), rtol=1e-10)
+    np.testing.assert_allclose(
+        np.sort_complex(d.poles), np.sort_complex(np.linalg.eigvals(A - B @ d.K)), rtol=1e-10
+    )
     assert np.all(d.poles.real < 0)
     assert d.checks["riccati_residual"] < 1e-8
     # Independent route: scipy's CARE gives the same gain K = R^-1 B^T P.
     from scipy.linalg import solve_continuous_are
+
     P = solve_continuous_are(A, B, Q, R)
     np.testing.assert_allclose(d.K, np.linalg.solve(R, B.T @ P), rtol=1e-7, atol=1e-9)
 
@@ -35,8 +37,10 @@ def test_place_puts_the_poles_where_asked(plant):
     np.testing.assert_allclose(got, np.sort_complex([-1, -2, -3 + 1j, -3 - 1j]), atol=1e-8)
 
 
-@pytest.mark.parametrize("region", [{"decay": 0.5}, {"disk": {"center": -5.0, "radius": 4.0}},
-                                    {"decay": 0.5, "cone": 60.0}])
+@pytest.mark.parametrize(
+    "region",
+    [{"decay": 0.5}, {"disk": {"center": -5.0, "radius": 4.0}}, {"decay": 0.5, "cone": 60.0}],
+)
 def test_lmi_region_certificate_holds(plant, region):
     A, B = plant
     d = lmi_design(A, B, region)
@@ -71,6 +75,7 @@ def test_bad_poles_are_refused(plant):
 # Gahinet 1996, Thm 2.2: for a fixed closed loop the region LMIs are necessary and sufficient, and
 # Y = K X loses nothing), and its gain is compared with the pole-placement gain of the same region.
 
+
 def _two_mass_spring():
     """Two unit masses, unit spring, force on mass 1; x = [x1, x2, v1, v2]. Controllable, with a
     double pole at 0 (rigid-body mode) and an undamped pair at +-i sqrt(2): the plant of issue 9."""
@@ -90,22 +95,34 @@ def _dc_motor_position():
 
 def _cart_pendulum():
     from problems.load import load_problem
+
     p = load_problem("case_ii")
     return p.plant_A, p.plant_B
 
 
-PLANTS = {"two_mass_spring": _two_mass_spring, "cart_pendulum": _cart_pendulum,
-          "dc_motor_position": _dc_motor_position}
+PLANTS = {
+    "two_mass_spring": _two_mass_spring,
+    "cart_pendulum": _cart_pendulum,
+    "dc_motor_position": _dc_motor_position,
+}
 DISK = {"center": -3.0, "radius": 2.5}
-REGIONS = [{"cone": 45.0}, {"cone": 20.0}, {"decay": 0.3}, {"decay": 2.0}, {"disk": DISK},
-           {"decay": 0.3, "cone": 60.0}, {"cone": 45.0, "disk": DISK},
-           {"decay": 1.0, "disk": DISK}, {"decay": 1.0, "cone": 30.0, "disk": DISK}]
+REGIONS = [
+    {"cone": 45.0},
+    {"cone": 20.0},
+    {"decay": 0.3},
+    {"decay": 2.0},
+    {"disk": DISK},
+    {"decay": 0.3, "cone": 60.0},
+    {"cone": 45.0, "disk": DISK},
+    {"decay": 1.0, "disk": DISK},
+    {"decay": 1.0, "cone": 30.0, "disk": DISK},
+]
 
 
 def _poles_inside(region, n):
     """n distinct poles well inside the region: one complex pair at mid-depth (for n >= 3), the
     rest real, spread over the inner half of the region's stretch of the real axis."""
-    lo, hi = real_axis_stretch(region)          # the real axis inside the region: [lo, hi]
+    lo, hi = real_axis_stretch(region)  # the real axis inside the region: [lo, hi]
     a, b = lo + 0.25 * (hi - lo), hi - 0.25 * (hi - lo)
     x = 0.5 * (a + b)
     ymax = np.inf
@@ -113,7 +130,7 @@ def _poles_inside(region, n):
         ymax = min(ymax, -x * np.tan(np.deg2rad(region["cone"])))
     if "disk" in region:
         c, r = region["disk"]["center"], region["disk"]["radius"]
-        ymax = min(ymax, np.sqrt(r ** 2 - (x - c) ** 2))
+        ymax = min(ymax, np.sqrt(r**2 - (x - c) ** 2))
     ymax = min(ymax, abs(x))
     poles = [[x, 0.5 * ymax], [x, -0.5 * ymax]] if n >= 3 else []
     reals = np.linspace(a, b, n - len(poles) + 2)[1:-1] if n - len(poles) > 0 else []
@@ -128,6 +145,7 @@ def _best_bound_for(A, B, K, region, eps):
     import cvxpy as cp
 
     from design.synthesis.lmi import region_blocks
+
     n = A.shape[0]
     X = cp.Variable((n, n), symmetric=True)
     t = cp.Variable()
@@ -145,7 +163,7 @@ def _best_bound_for(A, B, K, region, eps):
 def test_lmi_feasible_wherever_place_reaches(plant_name, region, record_property):
     A, B = PLANTS[plant_name]()
     want = _poles_inside(region, A.shape[0])
-    Kp = place_design(A, B, want).K                     # the region is reachable: a witness
+    Kp = place_design(A, B, want).K  # the region is reachable: a witness
     assert in_region(np.linalg.eigvals(A - B @ Kp), region, tol=0.0)
     d = lmi_design(A, B, region)
     poles = np.linalg.eigvals(A - B @ d.K)
@@ -158,10 +176,12 @@ def test_lmi_feasible_wherever_place_reaches(plant_name, region, record_property
     ratio = gain / np.linalg.norm(Kp, 2)
     record_property("gain_lmi", gain)
     record_property("gain_place", float(np.linalg.norm(Kp, 2)))
-    print(f"{plant_name} {region}: ||K_lmi|| {gain:.4g} (bound {bound:.4g}), ||K_place|| "
-          f"{np.linalg.norm(Kp, 2):.4g}, ratio {ratio:.3g}; place's best bound "
-          f"{np.sqrt(t_place):.4g} (cond X {cond_place:.3g}), LMI cap active "
-          f"{d.checks['kappa_cap_active']}")
+    print(
+        f"{plant_name} {region}: ||K_lmi|| {gain:.4g} (bound {bound:.4g}), ||K_place|| "
+        f"{np.linalg.norm(Kp, 2):.4g}, ratio {ratio:.3g}; place's best bound "
+        f"{np.sqrt(t_place):.4g} (cond X {cond_place:.3g}), LMI cap active "
+        f"{d.checks['kappa_cap_active']}"
+    )
     # What the LMI minimises is the certified bound (nominal.lmi_design, Notes), and the
     # pole-placement gain with its best certificate is a feasible point of that problem, so
     # bound <= sqrt(t_place) whenever that certificate is inside the conditioning cap. The 1e-4
@@ -193,8 +213,8 @@ def test_issue_9_two_mass_spring_regions_are_feasible(region):
 def test_uncontrollable_mode_outside_region_is_infeasible():
     """A mode feedback cannot move (PBH) outside the region: infeasible, said with the mode."""
     A = np.diag([-0.1, 1.0])
-    B = np.array([[0.0], [1.0]])                 # the -0.1 mode is uncontrollable
+    B = np.array([[0.0], [1.0]])  # the -0.1 mode is uncontrollable
     with pytest.raises(InputError, match=r"infeasible: uncontrollable mode\(s\) -0\.1"):
         lmi_design(A, B, {"decay": 0.5})
-    d = lmi_design(A, B, {"decay": 0.05})        # inside the region: feasible
+    d = lmi_design(A, B, {"decay": 0.05})  # inside the region: feasible
     assert in_region(d.poles, {"decay": 0.05}, tol=0.0)

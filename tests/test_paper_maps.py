@@ -5,6 +5,7 @@ import numpy as np
 
 def pocket_of(m, point):
     from shapely.geometry import Point, Polygon
+
     for i, p in enumerate(m.pockets):
         if Polygon(p.polygon, [h for h in p.holes]).contains(Point(point)):
             return i
@@ -19,7 +20,7 @@ def test_case_i_has_one_small_pocket_at_the_origin(map_case_i, case_i):
     assert pocket_of(m, case_i.points["P1"]) == 0
     box_area = 0.3 * 1.5
     assert m.stable_area < 0.01 * box_area
-    assert m.query(case_i.points["Q"]).verdict == "unstable"      # (0.2, 1.0), as the paper says
+    assert m.query(case_i.points["Q"]).verdict == "unstable"  # (0.2, 1.0), as the paper says
 
 
 def test_case_ii_has_a_pocket_at_the_origin_and_one_near_tau2_of_one(map_case_ii, case_ii):
@@ -63,11 +64,13 @@ def test_curve_points_are_roots_to_1e9_seconds(map_case_ii, case_ii):
         assert abs(step[1]) < 1e-9
 
 
-def test_crossing_curves_are_reported_and_are_double_roots(map_case_i, map_case_ii, case_i,
-                                                          case_ii):
+def test_crossing_curves_are_reported_and_are_double_roots(
+    map_case_i, map_case_ii, case_i, case_ii
+):
     # Degenerate case of docs/theory.md, section 3: where two curves cross, two roots sit on the
     # axis.
     from ctcr.spectral import generator_eigenvalues
+
     for m, prob in ((map_case_i, case_i), (map_case_ii, case_ii)):
         assert m.crossing_points and any("two curves cross" in r for r in m.remarks)
         for tau, wa, wb in m.crossing_points:

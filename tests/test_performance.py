@@ -22,7 +22,8 @@ def test_spec_accepts_generic_keys_by_state_name():
     text = QCAR.read_text().replace(
         "tracking_rms = { deflection = 2e-5 }",
         "tracking_rms = { deflection = 2e-5 }\ntracking_peak = { deflection = 1e-4 }\n"
-        "settling_time = 0.6\nhinf = 0.01")
+        "settling_time = 0.6\nhinf = 0.01",
+    )
     spec = parse_design(parse_problem(text, str(QCAR)))
     assert spec.constraints["tracking_rms"] == {"deflection": 2e-5}
     assert spec.constraints["tracking_peak"] == {"deflection": 1e-4}
@@ -30,14 +31,18 @@ def test_spec_accepts_generic_keys_by_state_name():
     assert parse_design(p).constraints["tracking_rms"] == {"deflection": 2e-5}
 
 
-@pytest.mark.parametrize("line,field", [
-    ("hinf = -1.0", "design.constraints.hinf"),
-    ("tracking_peak = { nope = 1.0 }", "design.constraints.tracking_peak.nope"),
-    ("tracking_peak = { tyre = 1.0 }", "design.constraints.tracking_peak.tyre"),  # no reference
-])
+@pytest.mark.parametrize(
+    "line,field",
+    [
+        ("hinf = -1.0", "design.constraints.hinf"),
+        ("tracking_peak = { nope = 1.0 }", "design.constraints.tracking_peak.nope"),
+        ("tracking_peak = { tyre = 1.0 }", "design.constraints.tracking_peak.tyre"),  # no reference
+    ],
+)
 def test_bad_constraints_name_the_key(line, field):
-    text = QCAR.read_text().replace("tracking_rms = { deflection = 2e-5 }",
-                                    "tracking_rms = { deflection = 2e-5 }\n" + line)
+    text = QCAR.read_text().replace(
+        "tracking_rms = { deflection = 2e-5 }", "tracking_rms = { deflection = 2e-5 }\n" + line
+    )
     with pytest.raises(InputError) as exc:
         parse_design(parse_problem(text, str(QCAR)))
     assert exc.value.field == field
@@ -45,8 +50,12 @@ def test_bad_constraints_name_the_key(line, field):
 
 def test_evaluate_and_violations_on_the_quarter_car():
     p = load_problem(QCAR)
-    cons = {"tracking_rms": {"deflection": 2e-5}, "tracking_peak": {"deflection": 1e-9},
-            "settling_time": 0.6, "hinf": 1e-3}
+    cons = {
+        "tracking_rms": {"deflection": 2e-5},
+        "tracking_peak": {"deflection": 1e-9},
+        "settling_time": 0.6,
+        "hinf": 1e-3,
+    }
     perf = evaluate_performance(p, p.points["A"], cons, duration=1.0)
     json.dumps(perf, allow_nan=False)
     assert perf["tracking"]["rms"]["deflection"] < 2e-5
@@ -61,8 +70,9 @@ def test_evaluate_and_violations_on_the_quarter_car():
 
 
 def test_cart_pendulum_generic_keys_map_to_its_twin(case_ii):
-    perf = evaluate_performance(case_ii, case_ii.points["P1"], {"tracking_rms": {"x": 1.0}},
-                                duration=3.0)
+    perf = evaluate_performance(
+        case_ii, case_ii.points["P1"], {"tracking_rms": {"x": 1.0}}, duration=3.0
+    )
     assert set(perf["tracking"]["rms"]) == {"x", "theta"}
     assert performance_violations(perf, {"tracking_rms": {"x": 1.0}}) == []
 
@@ -73,6 +83,7 @@ def test_design_twin_runs_as_long_as_simulate_unless_told():
     score 1 s of a 20 s-period reference), the cart-pendulum's keep the paper's 6 s, and an
     explicit design.twin.duration wins."""
     from design.twin.linear import default_duration
+
     tms = load_problem(ROOT / "problems" / "two_mass_spring.toml")
     assert parse_design(tms).twin_duration == default_duration(tms) == 40.0
     assert parse_design(load_problem("case_ii")).twin_duration == 6.0

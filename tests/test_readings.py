@@ -33,6 +33,7 @@ def _bad(readings: str) -> str:
 
 # ------------------------------------------------------------------ loading
 
+
 def test_readings_load_from_both_case_files():
     for case in ("case_i", "case_ii"):
         p = load_problem(case)
@@ -41,23 +42,26 @@ def test_readings_load_from_both_case_files():
         q = p.with_reading("hub_constant")
         assert q.parameters.K_T2 == 0.022 and q.parameters.K_T1 == 0.045
         assert "reading: hub_constant" in q.title and q.readings == {}
-        assert p.parameters.K_T2 == 0.045            # the problem itself is unchanged
+        assert p.parameters.K_T2 == 0.045  # the problem itself is unchanged
     swapped = load_problem("case_ii").with_reading("lines_swapped")
     assert swapped.lines == ((1, 3), (0, 2))
     assert swapped.parameters == load_problem("case_ii").parameters
 
 
-@pytest.mark.parametrize("table, field", [
-    ('x = { K_T3 = 0.022, why = "w" }', "readings.x.K_T3"),
-    ('x = { K_T2 = 0.022 }', "readings.x.why"),
-    ('x = { K_T2 = 0.022, why = "" }', "readings.x.why"),
-    ('x = { K_T2 = "a", why = "w" }', "readings.x.K_T2"),
-    ('x = { K_T2 = -1.0, why = "w" }', "readings.x.K_T2"),
-    ('x = { lines = [[0, 2]], why = "w" }', "readings.x.lines"),
-    ('x = { lines = 3, why = "w" }', "readings.x.lines"),
-    ('x = { why = "w" }', "readings.x"),
-    ('x = 3', "readings.x"),
-])
+@pytest.mark.parametrize(
+    "table, field",
+    [
+        ('x = { K_T3 = 0.022, why = "w" }', "readings.x.K_T3"),
+        ("x = { K_T2 = 0.022 }", "readings.x.why"),
+        ('x = { K_T2 = 0.022, why = "" }', "readings.x.why"),
+        ('x = { K_T2 = "a", why = "w" }', "readings.x.K_T2"),
+        ('x = { K_T2 = -1.0, why = "w" }', "readings.x.K_T2"),
+        ('x = { lines = [[0, 2]], why = "w" }', "readings.x.lines"),
+        ('x = { lines = 3, why = "w" }', "readings.x.lines"),
+        ('x = { why = "w" }', "readings.x"),
+        ("x = 3", "readings.x"),
+    ],
+)
 def test_bad_reading_keys_are_refused_naming_the_key(table, field):
     with pytest.raises(InputError) as exc:
         parse_problem(_bad(table + "\n"), "bad.toml")
@@ -69,8 +73,10 @@ def test_readings_on_a_matrix_plant_and_an_unknown_reading_are_refused():
     p = parse_problem(text, "case_ii.toml")
     with pytest.raises(InputError, match="no such reading"):
         p.with_reading("hub_constant")
-    raw = "[system]\nA0 = [[-1.0]]\nA = [[[0.5]]]\n[analysis]\nbox = [[0.0, 1.0]]\n" \
-          "[readings]\nx = { K_T2 = 1.0, why = \"w\" }\n"
+    raw = (
+        "[system]\nA0 = [[-1.0]]\nA = [[[0.5]]]\n[analysis]\nbox = [[0.0, 1.0]]\n"
+        '[readings]\nx = { K_T2 = 1.0, why = "w" }\n'
+    )
     with pytest.raises(InputError) as exc:
         parse_problem(raw, "raw.toml")
     assert exc.value.field == "readings"
@@ -86,6 +92,7 @@ def test_the_command_line_refuses_a_bad_reading_in_one_line_exit_2(tmp_path):
 
 # ------------------------------------------------------------------ scoring
 
+
 @pytest.fixture(scope="module")
 def scored():
     """The printed model and the hub_constant reading scored by the same lean route (maps,
@@ -93,11 +100,16 @@ def scored():
     from concurrent.futures import ProcessPoolExecutor
 
     from design.execution.pool import init_worker
+
     c1, c2 = load_problem("case_i"), load_problem("case_ii")
-    with ProcessPoolExecutor(2, initializer=init_worker) as pool:     # the two run side by side
+    with ProcessPoolExecutor(2, initializer=init_worker) as pool:  # the two run side by side
         printed = pool.submit(score_reading, c1, c2, "printed")
-        hub = pool.submit(score_reading, c1.with_reading("hub_constant"),
-                          c2.with_reading("hub_constant"), "hub_constant")
+        hub = pool.submit(
+            score_reading,
+            c1.with_reading("hub_constant"),
+            c2.with_reading("hub_constant"),
+            "hub_constant",
+        )
         return {"printed": printed.result(), "hub_constant": hub.result()}
 
 
@@ -126,8 +138,9 @@ def test_the_reading_equals_a_direct_computation_of_the_changed_file(scored):
         for name in names:
             r = rightmost_roots(direct.system, direct.points[name])
             # the same certified engine on the same matrices: agreement to Newton's tolerance
-            assert hub["re_sdom"][f"{case} {name}"] == pytest.approx(float(r.dominant.real),
-                                                                    abs=1e-9)
+            assert hub["re_sdom"][f"{case} {name}"] == pytest.approx(
+                float(r.dominant.real), abs=1e-9
+            )
 
 
 def test_the_printed_model_by_the_lean_route_matches_the_main_jobs_rules(scored):
@@ -138,12 +151,16 @@ def test_the_printed_model_by_the_lean_route_matches_the_main_jobs_rules(scored)
 
 def test_side_by_side_section_and_its_rendering(scored):
     from reports.render import render_html
+
     meta = {"hub_constant": load_problem("case_ii").readings["hub_constant"]}
-    sec = readings_section(scored["printed"]["rows"], scored["printed"]["numbers"],
-                           [scored["hub_constant"]], meta)
+    sec = readings_section(
+        scored["printed"]["rows"], scored["printed"]["numbers"], [scored["hub_constant"]], meta
+    )
     assert [c["key"] for c in sec["columns"]] == ["printed", "hub_constant"]
-    assert [c["agree"] for c in sec["columns"]] == [scored["printed"]["agree"],
-                                                     scored["hub_constant"]["agree"]]
+    assert [c["agree"] for c in sec["columns"]] == [
+        scored["printed"]["agree"],
+        scored["hub_constant"]["agree"],
+    ]
     assert all(len(r["cells"]) == 2 for r in sec["rows"]) and len(sec["rows"]) == 15
     best = max(sec["columns"], key=lambda c: c["agree"])
     assert sec["closest"]["key"] == best["key"]
@@ -154,10 +171,13 @@ def test_side_by_side_section_and_its_rendering(scored):
 
 # ------------------------------------------------------------------ the K_T2 transitions
 
+
 def test_p5_transition_is_where_the_certified_root_crosses():
     from design.synthesis.transitions import transitions
-    tr = transitions(load_problem("case_ii"), "plant.K_T2", [0.03, 0.0325], points=("P5",),
-                     extend=0)
+
+    tr = transitions(
+        load_problem("case_ii"), "plant.K_T2", [0.03, 0.0325], points=("P5",), extend=0
+    )
     (t,) = [t for t in tr["transitions"] if t["point"] == "P5"]
     assert t["what"] == "P5 turns unstable" and 0.03 < t["at"] < 0.0325
     below, above = _with_kt2("case_ii", t["at"] - 1e-5), _with_kt2("case_ii", t["at"] + 1e-5)
@@ -171,8 +191,8 @@ def test_upper_pocket_split_is_bracketed_by_direct_maps():
     """The bisection's bracket: below it the upper stable region is part of the inherent delays'
     pocket, above it a pocket of its own (direct maps of the file with K_T2 changed)."""
     from design.synthesis.transitions import UPPER_BAND, upper_state, transitions
-    tr = transitions(load_problem("case_ii"), "plant.K_T2", [0.02, 0.0225], points=(),
-                     extend=0)
+
+    tr = transitions(load_problem("case_ii"), "plant.K_T2", [0.02, 0.0225], points=(), extend=0)
     (t,) = tr["transitions"]
     assert (t["from"], t["to"]) == ("merged", "separate")
     assert 0.02 <= t["lo"] < t["hi"] <= 0.0225 and t["hi"] - t["lo"] <= tr["xtol"]

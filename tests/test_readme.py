@@ -27,14 +27,18 @@ def _python_example() -> str:
 def test_readme_python_example_runs():
     code = _python_example()
     assert "Problem.from_arrays" in code and "stability_map" in code
-    env = {"A": np.array([[0.0, 1.0], [-2.0, -0.3]]), "B": np.eye(2),
-           "K": np.array([[1.0, 0.2], [0.1, 0.8]])}
-    exec(compile(code, "README.md", "exec"), env)       # noqa: S102 - the README's own code
+    env = {
+        "A": np.array([[0.0, 1.0], [-2.0, -0.3]]),
+        "B": np.eye(2),
+        "K": np.array([[1.0, 0.2], [0.1, 0.8]]),
+    }
+    exec(compile(code, "README.md", "exec"), env)  # noqa: S102 - the README's own code
     m, r, s, d = env["m"], env["r"], env["s"], env["d"]
     assert r.certified and s.feasible and env["ok"]
     assert env["inside"] and env["fig"] is not None
     # the design's best gain is re-checked by an independent route: its own exact map
     from ctcr import stability_map
+
     best = env["prob"].with_gain(np.asarray(d.best.K), 1.0)
     mb = stability_map(best.system, best.box_list)
     assert mb.query(d.best.schedule["tau"]).verdict == "stable"

@@ -40,8 +40,9 @@ from reports import render  # noqa: E402
 from reports.figures import dominant_map_figure, save, stability_map_figure  # noqa: E402
 from reports.render import ReportError, package_versions, render_html, write_report  # noqa: E402
 
-CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if os.path.exists("/usr/bin/chromium")
-                                        else None)
+CHROMIUM = shutil.which("chromium") or (
+    "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None
+)
 EVIL = "<script>alert(1)</script>"
 
 # The paper's claims (docs/theory.md, section 5) that this test checks against the printed model:
@@ -89,28 +90,42 @@ def paper(tmp_path_factory):
         name = f"map_{key}.png"
         stability_map_figure(m, fig_dir / name, title=prob.title, points=prob.points)
         figures[name] = fig_dir / name
-        cases[key] = {"title": prob.title, "alpha": prob.alpha, "K": prob.K.tolist(), "map": d,
-                      "problem_sha256": prob.sha256,
-                      "figures": {"map": {"file": name,
-                                          "paper": "Fig. 3" if key == "case_i" else "Fig. 4"}}}
+        cases[key] = {
+            "title": prob.title,
+            "alpha": prob.alpha,
+            "K": prob.K.tolist(),
+            "map": d,
+            "problem_sha256": prob.sha256,
+            "figures": {"map": {"file": name, "paper": "Fig. 3" if key == "case_i" else "Fig. 4"}},
+        }
     # Dominant-root data for case II: a coarse spectral grid for the figure, certified roots at
     # three named points for the table.
     s = pr.system
     t1, t2 = np.linspace(0.0, 0.3, 13), np.linspace(0.0, 1.5, 16)
-    z = np.array([[generator_eigenvalues(s.A0, s.A, (a, b), 10).real.max() for a in t1]
-                  for b in t2])
-    dominant_map_figure(t1, t2, z, fig_dir / "dominant_case_ii.svg", title=pr.title,
-                        points=pr.points)
+    z = np.array(
+        [[generator_eigenvalues(s.A0, s.A, (a, b), 10).real.max() for a in t1] for b in t2]
+    )
+    dominant_map_figure(
+        t1, t2, z, fig_dir / "dominant_case_ii.svg", title=pr.title, points=pr.points
+    )
     figures["dominant_case_ii.svg"] = fig_dir / "dominant_case_ii.svg"
     pts = {}
     for n in ("P1", "P3", "P6"):
         r = rightmost_roots(s, pr.points[n], count=2)
         ctcr_n = cases["case_ii"]["map"]["points"][n]["unstable_roots"]
-        pts[n] = {"tau": list(pr.points[n]), "real": r.dominant.real, "imag": r.dominant.imag,
-                  "time_constant": 1.0 / abs(r.dominant.real), "unstable_roots": r.unstable_count(),
-                  "ctcr_unstable_roots": ctcr_n, "agree": r.unstable_count() == ctcr_n}
-    cases["case_ii"]["dominant"] = {"method": "Chebyshev collocation, Newton-polished",
-                                    "points": pts}
+        pts[n] = {
+            "tau": list(pr.points[n]),
+            "real": r.dominant.real,
+            "imag": r.dominant.imag,
+            "time_constant": 1.0 / abs(r.dominant.real),
+            "unstable_roots": r.unstable_count(),
+            "ctcr_unstable_roots": ctcr_n,
+            "agree": r.unstable_count() == ctcr_n,
+        }
+    cases["case_ii"]["dominant"] = {
+        "method": "Chebyshev collocation, Newton-polished",
+        "points": pts,
+    }
     cases["case_ii"]["figures"]["dominant"] = {"file": "dominant_case_ii.svg", "paper": "Fig. 8"}
     # Simulations of the linear delayed error dynamics.
     labels = list(pr.state_names)
@@ -124,10 +139,17 @@ def paper(tmp_path_factory):
     repro = []
     for claim, point, case, says, verdict in CLAIMS:
         got = cases[case]["map"]["points"][point]
-        repro.append({"claim": claim, "point": point, "case": case, "tau": got["tau"],
-                      "paper": says, "computed": f"{got['verdict']} "
-                                                  f"({got['unstable_roots']} unstable roots)",
-                      "agree": got["verdict"] == verdict})
+        repro.append(
+            {
+                "claim": claim,
+                "point": point,
+                "case": case,
+                "tau": got["tau"],
+                "paper": says,
+                "computed": f"{got['verdict']} ({got['unstable_roots']} unstable roots)",
+                "agree": got["verdict"] == verdict,
+            }
+        )
     best = pts["P3"]
     # Schedule or re-tune, and speed against tracking: rows of the same shape as the main job's,
     # from the numbers computed above (each case's gain at two of its points; RMS of the linear
@@ -136,70 +158,153 @@ def paper(tmp_path_factory):
     from design.synthesis.compare import answer
     from design.synthesis.pareto import non_dominated
     from reports.pareto_figure import pareto_figure
+
     rms = float(np.sqrt(np.mean(tr.e[:, 0] ** 2)))
     rows = []
-    for key, name, label in (("case_ii", "P3", "schedule only"), ("case_ii", "P1", "retune only"),
-                             ("case_ii", "P3", "joint: retune, then schedule")):
+    for key, name, label in (
+        ("case_ii", "P3", "schedule only"),
+        ("case_ii", "P1", "retune only"),
+        ("case_ii", "P3", "joint: retune, then schedule"),
+    ):
         tau = pr.points[name]
         r = rightmost_roots(probs[key].system, tau, count=2)
         k = int(regions_of(maps[key]).pocket_of(np.array([tau]), 0.0)[0])
-        rows.append({"route": label, "tau": list(tau),
-                     "free_entries": [float(probs[key].K[i, j]) for i, j in ((0, 0), (0, 2))],
-                     "re_sdom": float(r.dominant.real), "stable_area": maps[key].stable_area,
-                     "pocket_area": maps[key].pockets[k].area if k >= 0 else None,
-                     "rms_x_m": rms, "rms_theta_rad": None, "seconds": 0.5 + len(rows),
-                     "feasible": True, "joint_winner": label.startswith("joint")})
-    sor_points = [{"start": "P3", "inherent": list(pr.points["P3"]),
-                   "winner": "joint: retune, then schedule", "joint_seconds": 2.5, "rows": rows}]
-    sor = {"method": f"Test rows of {EVIL}.", "points": sor_points, "answer": answer(sor_points),
-           "entries": [[0, 0], [0, 2]], "seconds_meaning": "seconds per route"}
-    cands = [{"source": f"{key} at {n}", "radius": None, "K": probs[key].K.tolist(),
-              "re_sdom": float(pts[n]["real"]) if key == "case_ii" else -0.05,
-              "rms_x_m": rms * (1 + i), "rms_theta_rad": None, "certified": True}
-             for i, (key, n) in enumerate((("case_ii", "P1"), ("case_ii", "P3"),
-                                           ("case_i", "P1")))]
+        rows.append(
+            {
+                "route": label,
+                "tau": list(tau),
+                "free_entries": [float(probs[key].K[i, j]) for i, j in ((0, 0), (0, 2))],
+                "re_sdom": float(r.dominant.real),
+                "stable_area": maps[key].stable_area,
+                "pocket_area": maps[key].pockets[k].area if k >= 0 else None,
+                "rms_x_m": rms,
+                "rms_theta_rad": None,
+                "seconds": 0.5 + len(rows),
+                "feasible": True,
+                "joint_winner": label.startswith("joint"),
+            }
+        )
+    sor_points = [
+        {
+            "start": "P3",
+            "inherent": list(pr.points["P3"]),
+            "winner": "joint: retune, then schedule",
+            "joint_seconds": 2.5,
+            "rows": rows,
+        }
+    ]
+    sor = {
+        "method": f"Test rows of {EVIL}.",
+        "points": sor_points,
+        "answer": answer(sor_points),
+        "entries": [[0, 0], [0, 2]],
+        "seconds_meaning": "seconds per route",
+    }
+    cands = [
+        {
+            "source": f"{key} at {n}",
+            "radius": None,
+            "K": probs[key].K.tolist(),
+            "re_sdom": float(pts[n]["real"]) if key == "case_ii" else -0.05,
+            "rms_x_m": rms * (1 + i),
+            "rms_theta_rad": None,
+            "certified": True,
+        }
+        for i, (key, n) in enumerate((("case_ii", "P1"), ("case_ii", "P3"), ("case_i", "P1")))
+    ]
     front = non_dominated([(c["re_sdom"], c["rms_x_m"]) for c in cands])
     meet = [i for i, c in enumerate(cands) if c["rms_x_m"] <= 2 * rms]
-    pareto = {"method": "Test candidates.", "tau": list(pr.points["P3"]), "candidates": cands,
-              "front": front, "bound_x_m": 2 * rms,
-              "best_meeting": min(meet, key=lambda i: cands[i]["re_sdom"]), "chosen": 0,
-              "chosen_label": "the first candidate", "seconds": 1.0,
-              "figures": [{"file": "pareto.png", "caption": "Speed against tracking"}]}
+    pareto = {
+        "method": "Test candidates.",
+        "tau": list(pr.points["P3"]),
+        "candidates": cands,
+        "front": front,
+        "bound_x_m": 2 * rms,
+        "best_meeting": min(meet, key=lambda i: cands[i]["re_sdom"]),
+        "chosen": 0,
+        "chosen_label": "the first candidate",
+        "seconds": 1.0,
+        "figures": [{"file": "pareto.png", "caption": "Speed against tracking"}],
+    }
     pareto_figure(pareto, fig_dir / "pareto.png", chosen=0)
     figures["pareto.png"] = fig_dir / "pareto.png"
     result = {
         "summary": "Test report built from the real maps of case I and case II.",
         "problem": {
-            "title": f"{EVIL} cart-pendulum", "description": pr.description, "source": pr.source,
-            "sha256": pr.sha256, "model": pr.model,
-            "parameters": {k: getattr(pr.parameters, k)
-                           for k in pr.parameters.__dataclass_fields__},
-            "state_names": list(pr.state_names), "input_names": list(pr.input_names),
-            "A": pr.plant_A.tolist(), "B": pr.plant_B.tolist(),
-            "lines": {"kind": pr.line_kind, "names": list(s.names),
-                      "groups": [list(g) for g in pr.lines]},
-            "box": pr.box_list, "inherent": list(pr.inherent), "sample_period": pr.sample_period,
-            "points": {k: list(v) for k, v in pr.points.items()}},
-        "design": {"method": "Scale the paper's gain by alpha and map each candidate.",
-                   "candidates": [{"name": key, "alpha": c["alpha"], "K": c["K"],
-                                   "pockets": len(c["map"]["pockets"]),
-                                   "stable_area": c["map"]["stable_area"],
-                                   "chosen": key == "case_ii"} for key, c in cases.items()]},
+            "title": f"{EVIL} cart-pendulum",
+            "description": pr.description,
+            "source": pr.source,
+            "sha256": pr.sha256,
+            "model": pr.model,
+            "parameters": {
+                k: getattr(pr.parameters, k) for k in pr.parameters.__dataclass_fields__
+            },
+            "state_names": list(pr.state_names),
+            "input_names": list(pr.input_names),
+            "A": pr.plant_A.tolist(),
+            "B": pr.plant_B.tolist(),
+            "lines": {
+                "kind": pr.line_kind,
+                "names": list(s.names),
+                "groups": [list(g) for g in pr.lines],
+            },
+            "box": pr.box_list,
+            "inherent": list(pr.inherent),
+            "sample_period": pr.sample_period,
+            "points": {k: list(v) for k, v in pr.points.items()},
+        },
+        "design": {
+            "method": "Scale the paper's gain by alpha and map each candidate.",
+            "candidates": [
+                {
+                    "name": key,
+                    "alpha": c["alpha"],
+                    "K": c["K"],
+                    "pockets": len(c["map"]["pockets"]),
+                    "stable_area": c["map"]["stable_area"],
+                    "chosen": key == "case_ii",
+                }
+                for key, c in cases.items()
+            ],
+        },
         "cases": cases,
-        "schedule": {"case": "case_ii", "inherent": list(pr.inherent), "scheduled": best["tau"],
-                     "real": best["real"], "imag": best["imag"],
-                     "margin": boundary_distance(maps["case_ii"], best["tau"]),
-                     "margin_definition": "distance to the nearest stability boundary",
-                     "rationale": "The best point tested."},
+        "schedule": {
+            "case": "case_ii",
+            "inherent": list(pr.inherent),
+            "scheduled": best["tau"],
+            "real": best["real"],
+            "imag": best["imag"],
+            "margin": boundary_distance(maps["case_ii"], best["tau"]),
+            "margin_definition": "distance to the nearest stability boundary",
+            "rationale": "The best point tested.",
+        },
         "schedule_or_retune": sor,
         "pareto": pareto,
         "simulations": [
-            {"kind": "tracking", "title": "Tracking at P1, case II", "case": "case_ii",
-             "point": "P1", "tau": list(pr.points["P1"]), "figures": ["track.png"],
-             "metrics": [{"name": "peak |x| error", "value": float(np.abs(tr.e[:, 0]).max()),
-                          "unit": "m"}]},
-            {"kind": "disturbance", "title": "Disturbance at P3, case II", "case": "case_ii",
-             "point": "P3", "tau": list(pr.points["P3"]), "figures": ["dist.png"]}],
+            {
+                "kind": "tracking",
+                "title": "Tracking at P1, case II",
+                "case": "case_ii",
+                "point": "P1",
+                "tau": list(pr.points["P1"]),
+                "figures": ["track.png"],
+                "metrics": [
+                    {
+                        "name": "peak |x| error",
+                        "value": float(np.abs(tr.e[:, 0]).max()),
+                        "unit": "m",
+                    }
+                ],
+            },
+            {
+                "kind": "disturbance",
+                "title": "Disturbance at P3, case II",
+                "case": "case_ii",
+                "point": "P3",
+                "tau": list(pr.points["P3"]),
+                "figures": ["dist.png"],
+            },
+        ],
         "reproduction": repro,
         "provenance": {"command": "delaysched report --out out", "versions": package_versions()},
     }
@@ -209,12 +314,21 @@ def paper(tmp_path_factory):
 
 # ------------------------------------------------------------------------- Chromium over CDP
 
+
 class Chromium:
     """Headless Chromium driven by the DevTools protocol over a pipe (fds 3 and 4)."""
 
-    FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--remote-debugging-pipe"]
+    FLAGS = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--remote-debugging-pipe",
+    ]
 
     def __init__(self, exe: str):
         self.profile = tempfile.mkdtemp(prefix="chromium-profile-")
@@ -230,10 +344,14 @@ class Chromium:
             os.dup2(a, 3)
             os.dup2(b, 4)
 
-        self.proc = subprocess.Popen([exe, *self.FLAGS, f"--user-data-dir={self.profile}",
-                                      "about:blank"], preexec_fn=child_fds, close_fds=False,
-                                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            [exe, *self.FLAGS, f"--user-data-dir={self.profile}", "about:blank"],
+            preexec_fn=child_fds,
+            close_fds=False,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         os.close(a)
         os.close(b)
         self._q: queue.Queue = queue.Queue()
@@ -288,9 +406,11 @@ class Chromium:
         ses = self.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
         for domain in ("Page", "Runtime", "Log", "Network"):
             self.send(f"{domain}.enable", session=ses)
-        self.send("Emulation.setDeviceMetricsOverride", {"width": 1100, "height": 900,
-                                                         "deviceScaleFactor": 1, "mobile": False},
-                  session=ses)
+        self.send(
+            "Emulation.setDeviceMetricsOverride",
+            {"width": 1100, "height": 900, "deviceScaleFactor": 1, "mobile": False},
+            session=ses,
+        )
         url = html_path.resolve().as_uri()
         self.events = []
         self.send("Page.navigate", {"url": url}, session=ses)
@@ -305,15 +425,25 @@ class Chromium:
           body: document.body.innerText,
           ids: [...document.querySelectorAll('h2[id]')].map(h => h.id),
           reproRows: document.querySelectorAll('table.reproduction tbody tr').length})"""
-        facts = json.loads(self.send("Runtime.evaluate", {"expression": js, "returnByValue": True},
-                                     session=ses)["result"]["value"])
+        facts = json.loads(
+            self.send("Runtime.evaluate", {"expression": js, "returnByValue": True}, session=ses)[
+                "result"
+            ]["value"]
+        )
         shots = []
         for im in facts["images"]:
-            clip = {"x": im["x"], "y": im["y"], "width": max(im["width"], 1),
-                    "height": max(im["height"], 1), "scale": 1}
-            png = self.send("Page.captureScreenshot", {"format": "png", "clip": clip,
-                                                       "captureBeyondViewport": True},
-                            session=ses)["data"]
+            clip = {
+                "x": im["x"],
+                "y": im["y"],
+                "width": max(im["width"], 1),
+                "height": max(im["height"], 1),
+                "scale": 1,
+            }
+            png = self.send(
+                "Page.captureScreenshot",
+                {"format": "png", "clip": clip, "captureBeyondViewport": True},
+                session=ses,
+            )["data"]
             shots.append(Image.open(io.BytesIO(base64.b64decode(png))).convert("L"))
         errors, requests = [], []
         for ev in self.events:
@@ -348,8 +478,10 @@ class Chromium:
 @pytest.fixture(scope="module")
 def chromium():
     if CHROMIUM is None:
-        pytest.skip("Chromium is not installed (Debian: apt-get install chromium); "
-                    "the HTML report cannot be checked in a browser")
+        pytest.skip(
+            "Chromium is not installed (Debian: apt-get install chromium); "
+            "the HTML report cannot be checked in a browser"
+        )
     browser = Chromium(CHROMIUM)
     yield browser
     browser.close()
@@ -361,6 +493,7 @@ def _blank(img: Image.Image) -> bool:
 
 
 # ------------------------------------------------------------------------- HTML
+
 
 def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium):
     result, figures, info, out = paper
@@ -385,9 +518,12 @@ def test_browser_check_detects_requests_console_errors_and_blank_figures(chromiu
     Image.new("RGB", (80, 60), "white").save(white, format="PNG")
     uri = "data:image/png;base64," + base64.b64encode(white.getvalue()).decode()
     bad = tmp_path / "bad.html"
-    bad.write_text(f'<!DOCTYPE html><html><body><img src="{uri}">'
-                   '<img src="http://127.0.0.1:9/x.png"><script>console.error("boom")</script>'
-                   "</body></html>", encoding="utf-8")
+    bad.write_text(
+        f'<!DOCTYPE html><html><body><img src="{uri}">'
+        '<img src="http://127.0.0.1:9/x.png"><script>console.error("boom")</script>'
+        "</body></html>",
+        encoding="utf-8",
+    )
     page = chromium.inspect(bad)
     assert "http://127.0.0.1:9/x.png" in page["requests"]
     assert "boom" in page["errors"]
@@ -404,17 +540,20 @@ def test_html_is_one_offline_file_with_escaped_text(paper):
     for attr in ("src=", "href="):
         for chunk in html.split(attr)[1:]:
             target = chunk[1:].split(chunk[0], 1)[0]
-            assert target.startswith(("data:image/png;base64,", "data:image/svg+xml;base64,",
-                                      "#")), target[:60]
+            assert target.startswith(
+                ("data:image/png;base64,", "data:image/svg+xml;base64,", "#")
+            ), target[:60]
     assert "<link" not in html and "@import" not in html and "url(" not in html
     assert "default-src 'none'" in html
 
 
 # ------------------------------------------------------------------------- PDF
 
+
 def test_pdf_pages_figures_and_reproduction_text(paper):
     import pypdfium2 as pdfium
     import pypdfium2.raw as raw
+
     result, figures, info, out = paper
     pdf = pdfium.PdfDocument(str(out / "report.pdf"))
     n = len(pdf)
@@ -451,8 +590,14 @@ def test_pdf_pages_figures_and_reproduction_text(paper):
         scale = 1.5
         img = page.render(scale=scale).to_pil().convert("L")
         h = page.get_size()[1]
-        crop = img.crop((int(left * scale), int((h - top) * scale),
-                         int(right * scale), int((h - bottom) * scale)))
+        crop = img.crop(
+            (
+                int(left * scale),
+                int((h - top) * scale),
+                int(right * scale),
+                int((h - bottom) * scale),
+            )
+        )
         assert not _blank(crop), f"figure {fig['name']} is blank in the PDF"
     for i in range(n):
         images += sum(o.type == raw.FPDF_PAGEOBJ_IMAGE for o in pdf[i].get_objects())
@@ -461,20 +606,32 @@ def test_pdf_pages_figures_and_reproduction_text(paper):
 
 # ------------------------------------------------------------------------- sections
 
+
 def _tiny_result(title="Small problem"):
-    return {"problem": {"title": title, "A": [[0.0, 1.0], [-1.0, -0.5]],
-                        "state_names": ["q", "q_dot"], "box": [[0.0, 1.0]]},
-            "reproduction": [{"claim": "c1", "paper": "stable", "computed": "stable",
-                              "agree": True}]}
+    return {
+        "problem": {
+            "title": title,
+            "A": [[0.0, 1.0], [-1.0, -0.5]],
+            "state_names": ["q", "q_dot"],
+            "box": [[0.0, 1.0]],
+        },
+        "reproduction": [{"claim": "c1", "paper": "stable", "computed": "stable", "agree": True}],
+    }
 
 
 def test_absent_sections_are_omitted_and_named(tmp_path):
     html, info = render_html(_tiny_result(), figures={}, out_dir=tmp_path)
     assert info["sections"] == ["problem", "reproduction", "methods"]
     assert info["figures"] == []
-    for heading in ("Stability maps", "Dominant-root maps", "Tracking", "Provenance",
-                    "Delay-scheduling recommendation", "Schedule the delays or re-tune the gain?",
-                    "Speed against tracking"):
+    for heading in (
+        "Stability maps",
+        "Dominant-root maps",
+        "Tracking",
+        "Provenance",
+        "Delay-scheduling recommendation",
+        "Schedule the delays or re-tune the gain?",
+        "Speed against tracking",
+    ):
         assert f"{heading}</h2>" not in html
         assert heading in html.split("Not in this result")[1].split("</p>")[0]
     assert "<img" not in html and "Figure 1" not in html
@@ -504,22 +661,35 @@ def test_retune_and_pareto_sections_show_the_result_numbers(paper):
     sec = html.split('<h2 id="pareto">')[1].split("<h2 ")[0]
     p = result["pareto"]
     best = p["candidates"][p["best_meeting"]]
-    assert (f"Best Re s_dom that meets the {render.fmt_num(p['bound_x_m'])} m bound: "
-            f"{render.fmt_num(best['re_sdom'])} 1/s") in sec
+    assert (
+        f"Best Re s_dom that meets the {render.fmt_num(p['bound_x_m'])} m bound: "
+        f"{render.fmt_num(best['re_sdom'])} 1/s"
+    ) in sec
     assert sec.count('class="chosen"') == 1 and "(best within the bound)" in sec
     assert sec.count("<img") == 1
 
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda r: r["pareto"].update(best_meeting=9), r"result\.pareto\.best_meeting: must be an "
-                                                    r"index into the 3 candidates, got 9"),
-    (lambda r: r["schedule_or_retune"].pop("answer"),
-     r"result\.schedule_or_retune\.answer: is required"),
-    (lambda r: r["schedule_or_retune"]["points"][0]["rows"][1].pop("route"),
-     r"result\.schedule_or_retune\.points\[0\]\.rows\[1\]\.route: is required"),
-])
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (
+            lambda r: r["pareto"].update(best_meeting=9),
+            r"result\.pareto\.best_meeting: must be an "
+            r"index into the 3 candidates, got 9",
+        ),
+        (
+            lambda r: r["schedule_or_retune"].pop("answer"),
+            r"result\.schedule_or_retune\.answer: is required",
+        ),
+        (
+            lambda r: r["schedule_or_retune"]["points"][0]["rows"][1].pop("route"),
+            r"result\.schedule_or_retune\.points\[0\]\.rows\[1\]\.route: is required",
+        ),
+    ],
+)
 def test_bad_retune_or_pareto_data_is_refused(paper, tmp_path, mutate, message):
     import copy
+
     result, figures, _, _ = paper
     r = copy.deepcopy(result)
     mutate(r)
@@ -528,6 +698,7 @@ def test_bad_retune_or_pareto_data_is_refused(paper, tmp_path, mutate, message):
 
 
 # ------------------------------------------------------------------------- atomic writing
+
 
 def _old_report(out: Path):
     out.mkdir(parents=True, exist_ok=True)
@@ -546,8 +717,11 @@ def test_missing_figure_fails_before_writing(paper, tmp_path):
     out = tmp_path / "out"
     _old_report(out)
     broken = {**figures, "track.png": tmp_path / "nowhere" / "track.png"}
-    with pytest.raises(ReportError, match=r"result\.simulations\[0\]\.figures\[0\]: figure file "
-                                          r".*nowhere/track\.png does not exist"):
+    with pytest.raises(
+        ReportError,
+        match=r"result\.simulations\[0\]\.figures\[0\]: figure file "
+        r".*nowhere/track\.png does not exist",
+    ):
         write_report(result, out, broken)
     _assert_old_intact(out)
 
@@ -576,7 +750,7 @@ def test_failed_move_restores_previous_report(monkeypatch, tmp_path):
     _old_report(out)
     real_replace = os.replace
 
-    def flaky(src, dst):     # the new PDF cannot be moved in; the HTML already was
+    def flaky(src, dst):  # the new PDF cannot be moved in; the HTML already was
         if Path(src).name == "report.pdf" and Path(dst) == out / "report.pdf":
             raise OSError(5, "Input/output error")
         return real_replace(src, dst)
@@ -599,23 +773,38 @@ def test_success_replaces_old_report_and_leaves_no_temporary(tmp_path):
 
 def test_pdf_engine_refuses_external_resources(tmp_path):
     with pytest.raises(ReportError, match="external resources: file:///etc/hostname"):
-        render._write_pdf('<html><body><img src="file:///etc/hostname"></body></html>',
-                          tmp_path / "x.pdf")
+        render._write_pdf(
+            '<html><body><img src="file:///etc/hostname"></body></html>', tmp_path / "x.pdf"
+        )
 
 
 # ------------------------------------------------------------------------- validation
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda r: r["reproduction"][0].pop("agree"), r"result\.reproduction\[0\]\.agree: is required"),
-    (lambda r: r["reproduction"][0].update(agree="yes"),
-     r"result\.reproduction\[0\]\.agree: must be true, false or null, got 'yes'"),
-    (lambda r: r["problem"].update(A=[[1.0, 2.0], [3.0]]), r"result\.problem\.A\[1\]: has 1"),
-    (lambda r: r["problem"].update(sample_period=float("nan")), r"result: is not plain JSON"),
-    (lambda r: r.update(simulations=[{"kind": "step", "title": "x"}]),
-     r"result\.simulations\[0\]\.kind: must be 'tracking' or 'disturbance', got 'step'"),
-    (lambda r: r.update(cases={"c": {"title": "c", "figures": {"map": "m.png"}}}),
-     r"result\.cases\.c\.figures\.map: figure 'm\.png' is not among the figures given \(none\)"),
-])
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (
+            lambda r: r["reproduction"][0].pop("agree"),
+            r"result\.reproduction\[0\]\.agree: is required",
+        ),
+        (
+            lambda r: r["reproduction"][0].update(agree="yes"),
+            r"result\.reproduction\[0\]\.agree: must be true, false or null, got 'yes'",
+        ),
+        (lambda r: r["problem"].update(A=[[1.0, 2.0], [3.0]]), r"result\.problem\.A\[1\]: has 1"),
+        (lambda r: r["problem"].update(sample_period=float("nan")), r"result: is not plain JSON"),
+        (
+            lambda r: r.update(simulations=[{"kind": "step", "title": "x"}]),
+            r"result\.simulations\[0\]\.kind: must be 'tracking' or 'disturbance', got 'step'",
+        ),
+        (
+            lambda r: r.update(cases={"c": {"title": "c", "figures": {"map": "m.png"}}}),
+            r"result\.cases\.c\.figures\.map: figure 'm\.png' is not among the figures "
+            r"given \(none\)",
+        ),
+    ],
+)
 def test_bad_result_is_refused_with_the_field(tmp_path, mutate, message):
     r = _tiny_result()
     mutate(r)

@@ -29,38 +29,85 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _full() -> dict:
     """Every section of the schema, some keys outside it and some given as null."""
-    row = {"claim": "P1 stable", "paper": "stable", "computed": "stable (0 unstable roots)",
-           "agree": None, "point": "P1", "case": "c", "tau": [0.1, 0.2], "flag": "kept"}
+    row = {
+        "claim": "P1 stable",
+        "paper": "stable",
+        "computed": "stable (0 unstable roots)",
+        "agree": None,
+        "point": "P1",
+        "case": "c",
+        "tau": [0.1, 0.2],
+        "flag": "kept",
+    }
     return {
-        "title": "Report", "summary": "What was found.\n\nSecond paragraph.",
-        "problem": {"title": "Plant", "description": None, "source": "p.toml", "sha256": "ab",
-                    "parameters": {"m": {"value": 1.0, "unit": "kg"}, "k": 2},
-                    "state_names": ["x", "v"], "input_names": ["u"],
-                    "A": [[0.0, 1.0], [-2, -0.5]], "B": [[0.0], [1.0]],
-                    "lines": {"kind": "measurement", "names": ["t1", "t2"],
-                              "groups": [[0], [1]]},
-                    "box": [[0.0, 1.0], [0.0, 2.0]], "inherent": [0.1, 0.2],
-                    "sample_period": 0.01, "points": {"P1": [0.1, 0.2]}, "note": "extra"},
-        "design": {"method": "alpha scan", "chosen": "a",
-                   "candidates": [{"name": "a", "alpha": 0.5, "chosen": True, "grade": None},
-                                  {"name": "b", "status": "infeasible", "score": 3}],
-                   "notes": ["n"]},
-        "cases": {"c": {"title": "Case", "alpha": 0.5, "K": [[1.0, 2.0]],
-                        "map": {"pockets": [{"area": 0.1, "point": [0.1, 0.2]}],
-                                "points": {"P1": {"tau": [0.1, 0.2], "unstable_roots": 0,
-                                                  "verdict": "stable"}}},
-                        "dominant": {"method": "m", "points": {}}, "problem_sha256": "cd"}},
-        "schedule": [{"case": "c", "inherent": [0.1, 0.2], "scheduled": [0.3, 0.2],
-                      "alternatives": [{"tau": [0.3, 0.3], "note": "x"}]}],
-        "simulations": [{"kind": "tracking", "title": "Tracking", "tau": [0.3, 0.2],
-                         "metrics": [{"name": "rms", "value": 0.1, "unit": "m"}]}],
+        "title": "Report",
+        "summary": "What was found.\n\nSecond paragraph.",
+        "problem": {
+            "title": "Plant",
+            "description": None,
+            "source": "p.toml",
+            "sha256": "ab",
+            "parameters": {"m": {"value": 1.0, "unit": "kg"}, "k": 2},
+            "state_names": ["x", "v"],
+            "input_names": ["u"],
+            "A": [[0.0, 1.0], [-2, -0.5]],
+            "B": [[0.0], [1.0]],
+            "lines": {"kind": "measurement", "names": ["t1", "t2"], "groups": [[0], [1]]},
+            "box": [[0.0, 1.0], [0.0, 2.0]],
+            "inherent": [0.1, 0.2],
+            "sample_period": 0.01,
+            "points": {"P1": [0.1, 0.2]},
+            "note": "extra",
+        },
+        "design": {
+            "method": "alpha scan",
+            "chosen": "a",
+            "candidates": [
+                {"name": "a", "alpha": 0.5, "chosen": True, "grade": None},
+                {"name": "b", "status": "infeasible", "score": 3},
+            ],
+            "notes": ["n"],
+        },
+        "cases": {
+            "c": {
+                "title": "Case",
+                "alpha": 0.5,
+                "K": [[1.0, 2.0]],
+                "map": {
+                    "pockets": [{"area": 0.1, "point": [0.1, 0.2]}],
+                    "points": {"P1": {"tau": [0.1, 0.2], "unstable_roots": 0, "verdict": "stable"}},
+                },
+                "dominant": {"method": "m", "points": {}},
+                "problem_sha256": "cd",
+            }
+        },
+        "schedule": [
+            {
+                "case": "c",
+                "inherent": [0.1, 0.2],
+                "scheduled": [0.3, 0.2],
+                "alternatives": [{"tau": [0.3, 0.3], "note": "x"}],
+            }
+        ],
+        "simulations": [
+            {
+                "kind": "tracking",
+                "title": "Tracking",
+                "tau": [0.3, 0.2],
+                "metrics": [{"name": "rms", "value": 0.1, "unit": "m"}],
+            }
+        ],
         "reproduction": [row],
         "reproduction_variants": [{"label": "v", "rows": [dict(row, agree=True)]}],
         "readings": None,
         "skipped": {"pareto": "no front"},
         "methods": [{"title": "t", "text": "x"}],
-        "provenance": {"command": "delaysched report", "versions": {"numpy": "2"},
-                       "timings": {"map": 0.5}, "host": "kept"},
+        "provenance": {
+            "command": "delaysched report",
+            "versions": {"numpy": "2"},
+            "timings": {"map": 0.5},
+            "host": "kept",
+        },
         "extra_top": {"kept": [1, 2]},
     }
 
@@ -70,6 +117,7 @@ def study(tmp_path_factory):
     """(result, figures) of the quick study of the two-mass spring, as the command makes it."""
     from design.study import run_study
     from problems.load import load_problem
+
     out = tmp_path_factory.mktemp("study") / "out"
     prob = load_problem(ROOT / "problems" / "two_mass_spring.toml")
     return run_study(prob, out, progress=lambda msg: None, workers=1, grid=12, quick=True)
@@ -79,7 +127,7 @@ def _same(d: dict):
     inp = ReportInput.from_dict(d)
     back = inp.to_dict()
     assert back == d
-    assert json.dumps(back) == json.dumps(d)           # key order too
+    assert json.dumps(back) == json.dumps(d)  # key order too
     return inp
 
 
@@ -99,10 +147,11 @@ def test_study_result_round_trips(study):
 def test_full_input_round_trips_with_extra_and_null_keys():
     d = _full()
     inp = _same(d)
-    assert inp.problem.lines == DelayLines(groups=[[0], [1]], kind="measurement",
-                                           names=["t1", "t2"])
+    assert inp.problem.lines == DelayLines(
+        groups=[[0], [1]], kind="measurement", names=["t1", "t2"]
+    )
     assert inp.problem.extra == {"note": "extra"} and inp.problem.description is None
-    assert "description" in inp.problem.to_dict()               # given as null: kept
+    assert "description" in inp.problem.to_dict()  # given as null: kept
     assert inp.design.candidates[1].extra == {"score": 3}
     assert inp.reproduction[0].agree is None and inp.reproduction[0].extra == {"flag": "kept"}
     assert inp.reproduction_variants[0].rows[0].agree is True
@@ -128,12 +177,14 @@ def test_absent_sections_are_none():
 
 
 def test_input_made_in_code():
-    inp = ReportInput(problem=ProblemSection(title="Small", A=[[0.0, 1.0], [-1.0, -0.5]]),
-                      reproduction=[ReproductionRow(claim="c", paper="p", computed="c",
-                                                    agree=None)])
-    assert inp.to_dict() == {"problem": {"title": "Small", "A": [[0.0, 1.0], [-1.0, -0.5]]},
-                             "reproduction": [{"claim": "c", "paper": "p", "computed": "c",
-                                               "agree": None}]}
+    inp = ReportInput(
+        problem=ProblemSection(title="Small", A=[[0.0, 1.0], [-1.0, -0.5]]),
+        reproduction=[ReproductionRow(claim="c", paper="p", computed="c", agree=None)],
+    )
+    assert inp.to_dict() == {
+        "problem": {"title": "Small", "A": [[0.0, 1.0], [-1.0, -0.5]]},
+        "reproduction": [{"claim": "c", "paper": "p", "computed": "c", "agree": None}],
+    }
     html, info = render_html(inp, figures={})
     assert info["sections"] == ["problem", "reproduction", "methods"]
     assert html == render_html(inp.to_dict(), figures={})[0]
@@ -145,46 +196,69 @@ def test_input_made_in_code():
         render_html(ReportInput(problem=ProblemSection(title="x", A=[[1.0, 2.0], [3.0]])), {})
 
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda r: r.update(problem={"title": None}), "result.problem.title: is required"),
-    (lambda r: r.update(problem=[1]), "result.problem: must be dict, got list"),
-    (lambda r: r["problem"].update(A=[[1.0, 2.0], [3.0]]),
-     "result.problem.A[1]: has 1 entries, row 0 has 2"),
-    (lambda r: r["problem"].update(B=[[1.0], [True]]),
-     "result.problem.B[1][0]: must be a number, got True"),
-    (lambda r: r["problem"].update(B=[]), "result.problem.B: must be a non-empty list of rows"),
-    (lambda r: r["problem"]["lines"].pop("groups"), "result.problem.lines.groups: is required"),
-    (lambda r: r["problem"]["lines"].update(names=["a"]),
-     "result.problem.lines.names: has 1 names for 2 delay groups"),
-    (lambda r: r["design"]["candidates"].append("c"),
-     "result.design.candidates[2]: must be a dict"),
-    (lambda r: r["design"]["candidates"][1].update(name=7),
-     "result.design.candidates[1].name: must be str, got int"),
-    (lambda r: r["cases"].update(d=3), "result.cases.d: must be a dict"),
-    (lambda r: r["cases"]["c"].update(map=[1]), "result.cases.c.map: must be dict, got list"),
-    (lambda r: r.update(schedule="soon"), "result.schedule: must be a dict or a list of dicts"),
-    (lambda r: r.update(schedule=[{}, 2]), "result.schedule[1]: must be a dict"),
-    (lambda r: r["simulations"][0].update(kind="step"),
-     "result.simulations[0].kind: must be 'tracking' or 'disturbance', got 'step'"),
-    (lambda r: r["simulations"][0].pop("title"), "result.simulations[0].title: is required"),
-    (lambda r: r["reproduction"][0].pop("agree"),
-     "result.reproduction[0].agree: is required (true, false or null)"),
-    (lambda r: r["reproduction"][0].update(agree="yes"),
-     "result.reproduction[0].agree: must be true, false or null, got 'yes'"),
-    (lambda r: r["reproduction_variants"][0]["rows"][0].pop("computed"),
-     "result.reproduction_variants[0].rows[0].computed: is required"),
-    (lambda r: r["reproduction_variants"][0].pop("rows"),
-     "result.reproduction_variants[0].rows: is required"),
-    (lambda r: r.update(provenance="now"), "result.provenance: must be dict, got str"),
-    (lambda r: r["skipped"].update(maps=1), "result.skipped.maps: must be text, got int"),
-])
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda r: r.update(problem={"title": None}), "result.problem.title: is required"),
+        (lambda r: r.update(problem=[1]), "result.problem: must be dict, got list"),
+        (
+            lambda r: r["problem"].update(A=[[1.0, 2.0], [3.0]]),
+            "result.problem.A[1]: has 1 entries, row 0 has 2",
+        ),
+        (
+            lambda r: r["problem"].update(B=[[1.0], [True]]),
+            "result.problem.B[1][0]: must be a number, got True",
+        ),
+        (lambda r: r["problem"].update(B=[]), "result.problem.B: must be a non-empty list of rows"),
+        (lambda r: r["problem"]["lines"].pop("groups"), "result.problem.lines.groups: is required"),
+        (
+            lambda r: r["problem"]["lines"].update(names=["a"]),
+            "result.problem.lines.names: has 1 names for 2 delay groups",
+        ),
+        (
+            lambda r: r["design"]["candidates"].append("c"),
+            "result.design.candidates[2]: must be a dict",
+        ),
+        (
+            lambda r: r["design"]["candidates"][1].update(name=7),
+            "result.design.candidates[1].name: must be str, got int",
+        ),
+        (lambda r: r["cases"].update(d=3), "result.cases.d: must be a dict"),
+        (lambda r: r["cases"]["c"].update(map=[1]), "result.cases.c.map: must be dict, got list"),
+        (lambda r: r.update(schedule="soon"), "result.schedule: must be a dict or a list of dicts"),
+        (lambda r: r.update(schedule=[{}, 2]), "result.schedule[1]: must be a dict"),
+        (
+            lambda r: r["simulations"][0].update(kind="step"),
+            "result.simulations[0].kind: must be 'tracking' or 'disturbance', got 'step'",
+        ),
+        (lambda r: r["simulations"][0].pop("title"), "result.simulations[0].title: is required"),
+        (
+            lambda r: r["reproduction"][0].pop("agree"),
+            "result.reproduction[0].agree: is required (true, false or null)",
+        ),
+        (
+            lambda r: r["reproduction"][0].update(agree="yes"),
+            "result.reproduction[0].agree: must be true, false or null, got 'yes'",
+        ),
+        (
+            lambda r: r["reproduction_variants"][0]["rows"][0].pop("computed"),
+            "result.reproduction_variants[0].rows[0].computed: is required",
+        ),
+        (
+            lambda r: r["reproduction_variants"][0].pop("rows"),
+            "result.reproduction_variants[0].rows: is required",
+        ),
+        (lambda r: r.update(provenance="now"), "result.provenance: must be dict, got str"),
+        (lambda r: r["skipped"].update(maps=1), "result.skipped.maps: must be text, got int"),
+    ],
+)
 def test_bad_input_names_the_field_and_value(mutate, message):
     r = copy.deepcopy(_full())
     mutate(r)
     with pytest.raises(ReportError) as exc:
         ReportInput.from_dict(r)
     assert str(exc.value) == message and "\n" not in str(exc.value)
-    with pytest.raises(ReportError) as again:      # the report refuses it with the same words
+    with pytest.raises(ReportError) as again:  # the report refuses it with the same words
         render_html(r, figures={})
     assert str(again.value) == message
 
@@ -201,5 +275,6 @@ def test_package_exports():
         assert getattr(reports, name) is not None, name
     from reports.figures import stability_map_figure
     from reports.render import write_report
+
     assert reports.stability_map_figure is stability_map_figure
     assert reports.write_report is write_report

@@ -27,6 +27,7 @@ def one_line(err: str) -> bool:
 
 def _json_points(out):
     import json
+
     return json.loads(out)["points"]
 
 
@@ -42,9 +43,11 @@ def test_far_point_is_answered_and_agrees_with_the_roots(case_ii):
 def test_roots_on_the_axis_at_zero_do_not_stop_other_points(tmp_path):
     f = tmp_path / "axis.toml"
     f.write_text(AXIS)
-    sysm = DelaySystem(np.array([[1.0, 1.0], [-1.0, 1.0]]),
-                       (np.array([[-0.5, 0.0], [0.0, -0.5]]), np.array([[-0.5, 0.2], [0.0, -0.5]])))
-    assert np.allclose(np.abs(np.linalg.eigvals(sysm.delay_free).real), 0)   # +-i at tau = 0
+    sysm = DelaySystem(
+        np.array([[1.0, 1.0], [-1.0, 1.0]]),
+        (np.array([[-0.5, 0.0], [0.0, -0.5]]), np.array([[-0.5, 0.2], [0.0, -0.5]])),
+    )
+    assert np.allclose(np.abs(np.linalg.eigvals(sysm.delay_free).real), 0)  # +-i at tau = 0
     for at in ("0.5,0.5", "1,0.2", "0,1"):
         code, out, err = run_cli("stability", str(f), "--at", at)
         assert code == 0, err
@@ -56,15 +59,18 @@ def test_roots_on_the_axis_at_zero_do_not_stop_other_points(tmp_path):
     assert code == 0 and _json_points(out)[0]["verdict"] == "boundary"
 
 
-@pytest.mark.parametrize("argv, field", [
-    (("stability", "case_ii", "--at", "1e308,1"), "--at"),
-    (("stability", "case_ii", "--at", "1000,1000"), "--at"),
-    (("roots", "case_ii", "--at", "1e308,1"), "--at"),
-    (("map", "case_ii", "--box", "0,1000,0,1000", "--json", "-"), "--box"),
-    (("simulate", "case_ii", "--at", "0.02,0.01", "--duration", "1e9"), "--duration"),
-    (("map", "case_ii", "--max-memory", "lots"), "--max-memory"),
-    (("map", "case_ii", "--max-seconds", "-3"), "--max-seconds"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (("stability", "case_ii", "--at", "1e308,1"), "--at"),
+        (("stability", "case_ii", "--at", "1000,1000"), "--at"),
+        (("roots", "case_ii", "--at", "1e308,1"), "--at"),
+        (("map", "case_ii", "--box", "0,1000,0,1000", "--json", "-"), "--box"),
+        (("simulate", "case_ii", "--at", "0.02,0.01", "--duration", "1e9"), "--duration"),
+        (("map", "case_ii", "--max-memory", "lots"), "--max-memory"),
+        (("map", "case_ii", "--max-seconds", "-3"), "--max-seconds"),
+    ],
+)
 def test_out_of_reach_is_refused_in_one_line(argv, field, tmp_path):
     code, out, err = run_cli(*argv)
     assert code == 2 and one_line(err) and field in err and out == ""
@@ -72,6 +78,7 @@ def test_out_of_reach_is_refused_in_one_line(argv, field, tmp_path):
 
 def test_long_sample_period_is_refused(tmp_path):
     from pathlib import Path
+
     text = (Path(__file__).parents[1] / "problems" / "case_ii.toml").read_text()
     f = tmp_path / "slow.toml"
     f.write_text(text.replace("sample_period = 0.001", "sample_period = 10"))
@@ -82,8 +89,18 @@ def test_long_sample_period_is_refused(tmp_path):
 
 
 def test_time_bound_stops_with_one_line():
-    code, out, err = run_cli("roots", "case_ii", "--at", "20,20", "--at", "20,21", "--count",
-                             "40", "--max-seconds", "0.3")
+    code, out, err = run_cli(
+        "roots",
+        "case_ii",
+        "--at",
+        "20,20",
+        "--at",
+        "20,21",
+        "--count",
+        "40",
+        "--max-seconds",
+        "0.3",
+    )
     assert code == 1 and one_line(err) and "time bound" in err and "0 of 2 points" in err
     assert out == ""
 
@@ -91,17 +108,19 @@ def test_time_bound_stops_with_one_line():
 def test_time_up_is_not_swallowed_by_except_exception():
     import time
     from design.execution import budget
+
     with pytest.raises(budget.TimeUp):
         with budget.enforced(Limits(0.2, None)):
             try:
                 time.sleep(5)
-            except Exception:          # noqa: BLE001 - the point of the test
+            except Exception:  # noqa: BLE001 - the point of the test
                 pass
 
 
 def test_bounds_are_restored_after_a_command():
     import resource
     import signal
+
     before = resource.getrlimit(resource.RLIMIT_AS)
     code, _, err = run_cli("stability", "case_ii", "--at", "0.02,0.01")
     assert code == 0, err
@@ -113,28 +132,36 @@ def test_memory_bound_is_a_hard_limit():
     """A command whose allocation passes the bound ends with the one-line out-of-memory error."""
     import subprocess
     import sys
-    code = ("import numpy, sys\n"
-            "from design.execution import budget\n"
-            "from ctcr.cost import Limits\n"
-            "with budget.enforced(Limits(None, 2e8)):\n"
-            "    try:\n"
-            "        numpy.ones(int(1e9))\n"
-            "    except MemoryError:\n"
-            "        sys.exit(7)\n")
+
+    code = (
+        "import numpy, sys\n"
+        "from design.execution import budget\n"
+        "from ctcr.cost import Limits\n"
+        "with budget.enforced(Limits(None, 2e8)):\n"
+        "    try:\n"
+        "        numpy.ones(int(1e9))\n"
+        "    except MemoryError:\n"
+        "        sys.exit(7)\n"
+    )
     from tests.conftest import ROOT
+
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, timeout=60)
     assert r.returncode == 7, r.stderr
 
 
 def test_cost_model_orders_and_refuses_large_systems():
     rng = np.random.default_rng(3)
-    small = DelaySystem(-3 * np.eye(4) + rng.standard_normal((4, 4)),
-                        tuple(rng.standard_normal((4, 4)) for _ in range(2)))
-    big = DelaySystem(-30 * np.eye(60) + rng.standard_normal((60, 60)),
-                      tuple(rng.standard_normal((60, 60)) for _ in range(2)))
+    small = DelaySystem(
+        -3 * np.eye(4) + rng.standard_normal((4, 4)),
+        tuple(rng.standard_normal((4, 4)) for _ in range(2)),
+    )
+    big = DelaySystem(
+        -30 * np.eye(60) + rng.standard_normal((60, 60)),
+        tuple(rng.standard_normal((60, 60)) for _ in range(2)),
+    )
     lim = Limits(60.0, 4e9)
     assert lim.fits(cost.kernel_cost(small))
-    assert not lim.fits(cost.kernel_cost(big))              # 2 n^2 = 7200 Kronecker pencils
+    assert not lim.fits(cost.kernel_cost(big))  # 2 n^2 = 7200 Kronecker pencils
     assert cost.roots_cost(60).seconds < cost.roots_cost(150).seconds
     with pytest.raises(CostError) as exc:
         lim.check(cost.kernel_cost(big), "analysis.box", [[0, 1], [0, 1]], "a smaller box")

@@ -15,16 +15,55 @@ from design.synthesis.whatif import ROW_KEYS, whatif, whatif_grid
 from problems.load import load_problem
 
 #: The keys grade() has always written, in order (a graded and an inconclusive grade).
-GRADED_KEYS = ["label", "status", "K", "gain_norm", "pockets", "stable_area", "measure_unit",
-               "pocket_areas", "unstable_roots_at_origin", "delay_free_poles", "remarks",
-               "schedule", "inherent_verdict", "inherent_re_sdom", "schedulable",
-               "scheduled_re_sdom", "boundary_distance", "tracking", "performance",
-               "violations", "feasible", "score", "seconds"]
-INCONCLUSIVE_KEYS = ["label", "status", "reason", "K", "gain_norm", "pockets", "stable_area",
-                     "pocket_areas", "unstable_roots_at_origin", "delay_free_poles", "remarks",
-                     "schedule", "inherent_verdict", "inherent_re_sdom", "schedulable",
-                     "scheduled_re_sdom", "boundary_distance", "tracking", "violations",
-                     "feasible", "score", "seconds"]
+GRADED_KEYS = [
+    "label",
+    "status",
+    "K",
+    "gain_norm",
+    "pockets",
+    "stable_area",
+    "measure_unit",
+    "pocket_areas",
+    "unstable_roots_at_origin",
+    "delay_free_poles",
+    "remarks",
+    "schedule",
+    "inherent_verdict",
+    "inherent_re_sdom",
+    "schedulable",
+    "scheduled_re_sdom",
+    "boundary_distance",
+    "tracking",
+    "performance",
+    "violations",
+    "feasible",
+    "score",
+    "seconds",
+]
+INCONCLUSIVE_KEYS = [
+    "label",
+    "status",
+    "reason",
+    "K",
+    "gain_norm",
+    "pockets",
+    "stable_area",
+    "pocket_areas",
+    "unstable_roots_at_origin",
+    "delay_free_poles",
+    "remarks",
+    "schedule",
+    "inherent_verdict",
+    "inherent_re_sdom",
+    "schedulable",
+    "scheduled_re_sdom",
+    "boundary_distance",
+    "tracking",
+    "violations",
+    "feasible",
+    "score",
+    "seconds",
+]
 
 
 @pytest.fixture(scope="module")
@@ -35,11 +74,19 @@ def case_ii_grade():
 
 def test_enums_are_todays_strings():
     assert [s.value for s in GradeStatus] == ["graded", "inconclusive"]
-    assert {s.value for s in DesignStatus} == {"ok", "no feasible candidate",
-                                               "no stabilising gain found",
-                                               "no schedulable design", "verification failed"}
-    assert {s.value for s in WhatIfStatus} == {"feasible", "infeasible", "unschedulable",
-                                               "inconclusive"}
+    assert {s.value for s in DesignStatus} == {
+        "ok",
+        "no feasible candidate",
+        "no stabilising gain found",
+        "no schedulable design",
+        "verification failed",
+    }
+    assert {s.value for s in WhatIfStatus} == {
+        "feasible",
+        "infeasible",
+        "unschedulable",
+        "inconclusive",
+    }
     assert json.dumps([GradeStatus.GRADED, DesignStatus.OK]) == '["graded", "ok"]'
     assert f"{DesignStatus.NO_FEASIBLE_CANDIDATE}" == "no feasible candidate"
     assert GradeStatus("inconclusive") is GradeStatus.INCONCLUSIVE
@@ -58,6 +105,7 @@ def test_a_real_grade_round_trips(case_ii_grade):
 
 def test_keys_added_by_the_searches_round_trip(case_ii_grade):
     from dataclasses import replace
+
     _, g = case_ii_grade
     h = replace(g, key="abc", alpha=0.1, ascent={"start": 0, "step": 2}, casadi=True)
     d = h.to_dict()
@@ -68,6 +116,7 @@ def test_keys_added_by_the_searches_round_trip(case_ii_grade):
 
 def test_an_inconclusive_grade_round_trips(monkeypatch):
     from ctcr.errors import ConsistencyError
+
     prob = load_problem("case_ii")
 
     def refuse(system, box):
@@ -82,8 +131,15 @@ def test_an_inconclusive_grade_round_trips(monkeypatch):
 
 
 def test_an_older_stored_grade_without_the_newer_keys_loads():
-    old = {"K": [[1.0, 0.0]], "feasible": False, "score": 0.0, "violations": ["x"],
-           "schedulable": False, "stable_area": 0.1, "pockets": 1}
+    old = {
+        "K": [[1.0, 0.0]],
+        "feasible": False,
+        "score": 0.0,
+        "violations": ["x"],
+        "schedulable": False,
+        "stable_area": 0.1,
+        "pockets": 1,
+    }
     g = Grade.from_dict(old)
     assert g.status is GradeStatus.GRADED and g.tracking is None and g.performance is None
     assert g.stable_area == 0.1 and g.remarks == []
@@ -106,14 +162,17 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
 def test_design_and_whatif_results_round_trip(tmp_path):
     from dataclasses import replace
     from design.synthesis.driver import run_design
+
     prob = load_problem("case_ii")
     spec = replace(parse_design(prob), kind="none")
     with Executor(CandidateStore(tmp_path / "s"), workers=1) as ex:
         r = run_design(prob, ex, spec)
         w = whatif(prob, "alpha", [0.08, 0.1], ex)
         wg = whatif_grid(prob, ("alpha", [0.1]), ("K[0,0]", [4.0, 4.2]), ex)
-    assert isinstance(r, DesignResult) and r.status in (DesignStatus.OK,
-                                                         DesignStatus.NO_FEASIBLE_CANDIDATE)
+    assert isinstance(r, DesignResult) and r.status in (
+        DesignStatus.OK,
+        DesignStatus.NO_FEASIBLE_CANDIDATE,
+    )
     assert isinstance(r.candidates[0], Grade) and r.candidates[0].key is not None
     d = r.to_dict()
     assert json.loads(json.dumps(d)) == d and d["status"] == r.status.value

@@ -10,8 +10,13 @@ from scipy.special import lambertw
 
 from ctcr.errors import ConsistencyError, InputError
 from ctcr.point import point_stability
-from ctcr.roots import (RESIDUAL_TOL, RootsResult, check_against_ctcr, count_right_of,
-                        rightmost_roots)
+from ctcr.roots import (
+    RESIDUAL_TOL,
+    RootsResult,
+    check_against_ctcr,
+    count_right_of,
+    rightmost_roots,
+)
 from ctcr.single import single_delay_map
 from ctcr.stability_map import stability_map
 from design.stages import rightmost_table
@@ -97,8 +102,11 @@ def test_random_systems_residuals_and_ctcr_count(seed):
     # residuals recomputed independently from the characteristic matrix
     for z in r.roots:
         D = sys_.delta(z, tau)
-        size = abs(z) + sum(np.linalg.norm(M, 2) * abs(np.exp(-z * t))
-                            for M, t in zip(sys_.A, tau)) + np.linalg.norm(sys_.A0, 2)
+        size = (
+            abs(z)
+            + sum(np.linalg.norm(M, 2) * abs(np.exp(-z * t)) for M, t in zip(sys_.A, tau))
+            + np.linalg.norm(sys_.A0, 2)
+        )
         assert np.linalg.svd(D, compute_uv=False)[-1] / size < RESIDUAL_TOL
     out = check_against_ctcr(sys_, tau)
     assert out["verdict"] == "boundary" or out["ctcr"] == out["roots"]
@@ -107,8 +115,9 @@ def test_random_systems_residuals_and_ctcr_count(seed):
 def test_ctcr_disagreement_raises():
     sys_ = DelaySystem([[0.0]], [[[-1.0]]])
     # at tau = 2 the pair W_0(-2)/2 is unstable (tau > pi/2): a result that claims none
-    fake = RootsResult((2.0,), np.array([-0.1 + 1j, -0.1 - 1j]), np.zeros(2), 20, "certified",
-                       -0.5, 2, ())
+    fake = RootsResult(
+        (2.0,), np.array([-0.1 + 1j, -0.1 - 1j]), np.zeros(2), 20, "certified", -0.5, 2, ()
+    )
     with pytest.raises(ConsistencyError, match=r"tau = \[2.0\]"):
         check_against_ctcr(sys_, [2.0], fake)
     assert check_against_ctcr(sys_, [2.0])["ctcr"] == 2
@@ -171,8 +180,9 @@ def test_rightmost_table_plain_data(case_ii):
 
 
 def test_cli_roots_json():
-    code, out, err = run_cli("roots", "case_ii", "--at", "0.025,1.06", "--at", "0.03,0.5",
-                             "--count", "3", "--json")
+    code, out, err = run_cli(
+        "roots", "case_ii", "--at", "0.025,1.06", "--at", "0.03,0.5", "--count", "3", "--json"
+    )
     assert code == 0, err
     data = json.loads(out)
     assert [p["tau"] for p in data["points"]] == [[0.025, 1.06], [0.03, 0.5]]
@@ -184,12 +194,15 @@ def test_cli_roots_json():
     assert data["points"][0]["roots"][0][0] < 0 < data["points"][1]["roots"][0][0]
 
 
-@pytest.mark.parametrize("argv,field", [
-    (["--at", "0.1"], "--at"),
-    (["--at", "0.1,-0.2"], "--at"),
-    (["--at", "0.1,0.2", "--count", "0"], "--count"),
-    (["--at", "0.1,0.2", "--count", "two"], "--count"),
-])
+@pytest.mark.parametrize(
+    "argv,field",
+    [
+        (["--at", "0.1"], "--at"),
+        (["--at", "0.1,-0.2"], "--at"),
+        (["--at", "0.1,0.2", "--count", "0"], "--count"),
+        (["--at", "0.1,0.2", "--count", "two"], "--count"),
+    ],
+)
 def test_cli_roots_bad_input(argv, field):
     code, out, err = run_cli("roots", "case_ii", *argv)
     assert code == 2
@@ -205,6 +218,7 @@ def test_count_with_a_root_close_to_the_line_on_case_ii():
     from ctcr.collocation import delta_batch
     from ctcr.roots import count_right_of, rightmost_roots
     from problems.load import load_problem
+
     sysm = load_problem("case_ii").system
     tau = np.array((0.2984924623115578, 1.0326633165829144))
     r = rightmost_roots(sysm, tau, count=2)

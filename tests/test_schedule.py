@@ -12,8 +12,10 @@ MARGIN = 2
 @pytest.fixture(scope="module")
 def schedules(case_ii, map_case_ii):
     pts = case_ii.points
-    return {name: schedule_delays(map_case_ii, case_ii.system, pts[name], TS, MARGIN)
-            for name in ("P5", "P6", "P2")}
+    return {
+        name: schedule_delays(map_case_ii, case_ii.system, pts[name], TS, MARGIN)
+        for name in ("P5", "P6", "P2")
+    }
 
 
 def check_safe(m, s):
@@ -32,11 +34,13 @@ def test_p6_is_brought_into_a_stable_pocket(schedules, map_case_ii, case_ii):
     assert map_case_ii.query(s.tau).verdict == "stable"
     assert np.all(np.array(s.tau) >= np.array(case_ii.points["P6"]) - 1e-15)
     # On the sample grid: whole samples added to the inherent delays.
-    np.testing.assert_allclose(np.array(s.tau), np.array(case_ii.points["P6"]) +
-                               np.array(s.samples_added) * TS, atol=1e-12)
+    np.testing.assert_allclose(
+        np.array(s.tau), np.array(case_ii.points["P6"]) + np.array(s.samples_added) * TS, atol=1e-12
+    )
     # In the pocket of P7 (the paper's recovery point).
     polys = pocket_polygons(map_case_ii)
     from shapely.geometry import Point
+
     assert polys[s.pocket].contains(Point(case_ii.points["P7"]))
     check_safe(map_case_ii, s)
     assert s.boundary_distance >= MARGIN * TS
@@ -44,17 +48,20 @@ def test_p6_is_brought_into_a_stable_pocket(schedules, map_case_ii, case_ii):
 
 def test_p5_is_rescheduled_into_the_pocket_of_p4_and_beats_it(schedules, map_case_ii, case_ii):
     from ctcr.roots import rightmost_roots
+
     s = schedules["P5"]
     assert s.feasible
     polys = pocket_polygons(map_case_ii)
     from shapely.geometry import Point
+
     assert polys[s.pocket].contains(Point(case_ii.points["P4"]))
     re_p4 = rightmost_roots(case_ii.system, case_ii.points["P4"], count=2).dominant.real
     re_p5 = rightmost_roots(case_ii.system, case_ii.points["P5"], count=2).dominant.real
-    assert s.re_sdom < re_p4 < 0 < re_p5            # with the printed model P5 is unstable
+    assert s.re_sdom < re_p4 < 0 < re_p5  # with the printed model P5 is unstable
     # The reported root is the certified rightmost root at the scheduled point.
     assert s.re_sdom == pytest.approx(
-        rightmost_roots(case_ii.system, s.tau, count=2).dominant.real, abs=1e-10)
+        rightmost_roots(case_ii.system, s.tau, count=2).dominant.real, abs=1e-10
+    )
     check_safe(map_case_ii, s)
 
 

@@ -16,26 +16,38 @@ from tests.conftest import ROOT, run_cli
 
 def test_schema_equals_the_twins_settings_fields():
     assert SIMULATION_KEYS["cart_pendulum"] == {f.name for f in fields(TwinSettings)} | {
-        "duration", "impulse"}
+        "duration",
+        "impulse",
+    }
     assert SIMULATION_KEYS["linear"] == {f.name for f in fields(LinearTwinSettings)} | {
-        "duration", "impulse", "reference"}
+        "duration",
+        "impulse",
+        "reference",
+    }
 
 
 CASE_II = BUILTIN["case_ii"].read_text()
 TWO_MASS = (ROOT / "problems" / "two_mass_spring.toml").read_text()
 
 
-@pytest.mark.parametrize("text, field", [
-    (CASE_II + "\n[simulation]\nfrictoin = false\n", "simulation.frictoin"),
-    (CASE_II + '\n[design]\nnominal = { method = "lqr", QQ = 1 }\n', "design.nominal.QQ"),
-    (CASE_II + '\n[design]\nsearch = { kind = "alpha", alpha_grd = 3 }\n',
-     "design.search.alpha_grd"),
-    (CASE_II + '\n[design]\nschedul = { margin_samples = 2 }\n', "design.schedul"),
-    (CASE_II + '\n[simulation]\nimpulse = { amplitude = 1.0, widht = 0.01 }\n',
-     "simulation.impulse.widht"),
-    (CASE_II + '\n[simulation]\nreference = { x = [0.1, 0.4] }\n', "simulation.reference"),
-    (TWO_MASS.replace("[simulation]", "[simulation]\nsubsteps = 4", 1), "simulation.substeps"),
-])
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        (CASE_II + "\n[simulation]\nfrictoin = false\n", "simulation.frictoin"),
+        (CASE_II + '\n[design]\nnominal = { method = "lqr", QQ = 1 }\n', "design.nominal.QQ"),
+        (
+            CASE_II + '\n[design]\nsearch = { kind = "alpha", alpha_grd = 3 }\n',
+            "design.search.alpha_grd",
+        ),
+        (CASE_II + "\n[design]\nschedul = { margin_samples = 2 }\n", "design.schedul"),
+        (
+            CASE_II + "\n[simulation]\nimpulse = { amplitude = 1.0, widht = 0.01 }\n",
+            "simulation.impulse.widht",
+        ),
+        (CASE_II + "\n[simulation]\nreference = { x = [0.1, 0.4] }\n", "simulation.reference"),
+        (TWO_MASS.replace("[simulation]", "[simulation]\nsubsteps = 4", 1), "simulation.substeps"),
+    ],
+)
 def test_unknown_keys_are_refused_at_load(text, field):
     with pytest.raises(InputError) as e:
         parse_problem(text, "p.toml")
@@ -52,5 +64,6 @@ def test_the_command_line_refuses_at_load_with_one_line(tmp_path):
 
 def test_every_shipped_problem_file_loads():
     from problems.load import load_problem
+
     for path in sorted((ROOT / "problems").glob("*.toml")):
         load_problem(path)

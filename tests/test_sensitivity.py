@@ -39,9 +39,9 @@ from ctcr.sensitivity import (
 from ctcr.stability_map import stability_map
 from ctcr.system import DelaySystem
 
-FREE = [[0, 0], [0, 2], [1, 1], [1, 3]]          # case II's structured entries
-REL_TOL = 1e-6                                   # the required agreement
-H_REL = 3e-5                                     # FD step, relative (see the module docstring)
+FREE = [[0, 0], [0, 2], [1, 1], [1, 3]]  # case II's structured entries
+REL_TOL = 1e-6  # the required agreement
+H_REL = 3e-5  # FD step, relative (see the module docstring)
 
 
 def _track(system, tau, s0):
@@ -65,18 +65,22 @@ def _check_root(build, K, entries, tau, s0, sens):
     """Componentwise FD check of ds/dK_ij and ds/dtau_k for one root."""
     errs = []
     for q, (i, j) in enumerate(entries):
+
         def f(d, i=i, j=j):
             Kd = K.copy()
             Kd[i, j] += d
             return _track(build(Kd), tau, s0)
+
         fd = _central(f, _step(abs(K[i, j]), sens.d_params[q], sens.gap))
         errs.append(abs(fd - sens.d_params[q]) / abs(sens.d_params[q]))
     system = build(K)
     for k in range(len(tau)):
+
         def g(d, k=k):
             td = np.array(tau, float)
             td[k] += d
             return _track(system, td, s0)
+
         fd = _central(g, _step(tau[k], sens.d_tau[k], sens.gap))
         errs.append(abs(fd - sens.d_tau[k]) / abs(sens.d_tau[k]))
     return max(errs)
@@ -88,7 +92,7 @@ def _random_study(build, K0, entries, B, lines, kind, box, n_gains, seed, spread
     worst, checked = 0.0, 0
     for _ in range(n_gains):
         K = K0.copy()
-        for (i, j) in entries:
+        for i, j in entries:
             K[i, j] = K0[i, j] * (1 + spread * rng.uniform(-1, 1)) + 0.05 * rng.normal()
         tau = np.array([rng.uniform(0.1 * b, b) for b in box])
         system = build(K)
@@ -96,7 +100,7 @@ def _random_study(build, K0, entries, B, lines, kind, box, n_gains, seed, spread
         sens = root_sensitivities(system, tau, res, params)
         for z in sens:
             if z.root.imag < 0:
-                continue                 # the conjugate carries the same information
+                continue  # the conjugate carries the same information
             assert z.simple, z.notes
             worst = max(worst, _check_root(build, K, entries, tau, z.root, z))
             checked += 1
@@ -106,8 +110,17 @@ def _random_study(build, K0, entries, B, lines, kind, box, n_gains, seed, spread
 def test_case_ii_root_sensitivities(case_ii):
     """20 random gains around case II's, random delays in the paper's box."""
     p = case_ii
-    worst, checked = _random_study(lambda K: p.with_gain(K, 1.0).system, p.K.copy(), FREE,
-                                   p.plant_B, p.lines, p.line_kind, [0.3, 1.5], 20, seed=7)
+    worst, checked = _random_study(
+        lambda K: p.with_gain(K, 1.0).system,
+        p.K.copy(),
+        FREE,
+        p.plant_B,
+        p.lines,
+        p.line_kind,
+        [0.3, 1.5],
+        20,
+        seed=7,
+    )
     assert checked >= 20
     assert worst < REL_TOL, worst
 
@@ -132,8 +145,10 @@ def test_two_mass_spring_root_sensitivities():
 
     def build(K):
         return DelaySystem.from_feedback(A, B, K, lines, "measurement")
-    worst, checked = _random_study(build, K0, entries, B, lines, "measurement", [0.5, 0.5], 20,
-                                   seed=11)
+
+    worst, checked = _random_study(
+        build, K0, entries, B, lines, "measurement", [0.5, 0.5], 20, seed=11
+    )
     assert checked >= 20
     assert worst < REL_TOL, worst
 
@@ -148,8 +163,10 @@ def test_process_with_two_actuation_delays():
 
     def build(K):
         return DelaySystem.from_feedback(A, B, K, lines, "actuation")
-    worst, checked = _random_study(build, K0, entries, B, lines, "actuation", [1.0, 2.0], 20,
-                                   seed=13)
+
+    worst, checked = _random_study(
+        build, K0, entries, B, lines, "actuation", [1.0, 2.0], 20, seed=13
+    )
     assert checked >= 20
     assert worst < REL_TOL, worst
 
@@ -160,7 +177,7 @@ def test_gain_derivatives_are_exact_differences():
     B = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
     K = np.array([[1.0, 0.4, 0.0], [0.2, 0.3, 1.5]])
     for kind, lines in (("actuation", [[0], [1]]), ("measurement", [[0, 2], [1]])):
-        (d0, dk), = gain_derivatives(B, lines, kind, [[1, 2]])
+        ((d0, dk),) = gain_derivatives(B, lines, kind, [[1, 2]])
         Kp = K.copy()
         Kp[1, 2] += 1.0
         s0 = DelaySystem.from_feedback(A, B, K, lines, kind)
@@ -179,7 +196,7 @@ def test_multiple_roots_are_flagged():
     jordan = DelaySystem(np.array([[0.0, 1.0], [0.0, 0.0]]), (-np.eye(2),))
     for system in (copies, jordan):
         scalar = DelaySystem(system.A0[1:, 1:], (system.A[0][1:, 1:],))
-        s = rightmost_roots(scalar, tau, 2).dominant           # a root of the diagonal factor
+        s = rightmost_roots(scalar, tau, 2).dominant  # a root of the diagonal factor
         r = root_sensitivity(system, tau, s, [(np.eye(2), [np.zeros((2, 2))])], polish=False)
         assert not r.simple
         assert np.all(np.isnan(r.d_params)) and np.all(np.isnan(r.d_tau))
@@ -208,7 +225,7 @@ def test_abscissa_gradient_smooth_and_tied(case_ii):
     # x1' = -x1(t - 1) (rightmost pair -0.3181 +- 1.3372i) beside x2' = a x2 with a on the tie
     pair = rightmost_roots(DelaySystem([[0.0]], ([[-1.0]],)), [1.0], 2).dominant
     tie = DelaySystem(np.diag([0.0, pair.real]), (np.diag([-1.0, 0.0]),))
-    dA = [(np.diag([0.0, 1.0]), [np.zeros((2, 2))])]            # p moves the real root only
+    dA = [(np.diag([0.0, 1.0]), [np.zeros((2, 2))])]  # p moves the real root only
     g = abscissa_gradient(tie, [1.0], dA)
     assert not g.smooth and len(g.active) == 2
     assert np.all(np.isnan(g.gradient))
@@ -271,8 +288,11 @@ def test_area_gradient_against_finite_differences(case_ii, which):
         fd_exact = (exact[0] - exact[1]) / (2 * h)
         tol = (err[0] + err[1]) / (2 * h) + 1e-4 * abs(g.gradient[q])
         assert abs(fd - g.gradient[q]) <= tol, (q, fd, g.gradient[q], tol)
-        assert abs(fd_exact - g.gradient[q]) <= 1e-4 * abs(g.gradient[q]), \
-            (q, fd_exact, g.gradient[q])
+        assert abs(fd_exact - g.gradient[q]) <= 1e-4 * abs(g.gradient[q]), (
+            q,
+            fd_exact,
+            g.gradient[q],
+        )
 
 
 def test_area_accuracy_by_refinement(case_ii):
@@ -288,8 +308,14 @@ def test_area_accuracy_by_refinement(case_ii):
     for res in (200, 400, 800):
         m = stability_map(p.system, p.box_list, resolution=res)
         g = area_gradient(m, params)
-        out.append((m.stable_area, m.stable_area + g.area_correction, np.array(g.gradient),
-                    g.area_correction))
+        out.append(
+            (
+                m.stable_area,
+                m.stable_area + g.area_correction,
+                np.array(g.gradient),
+                g.area_correction,
+            )
+        )
     exact = out[-1][1]
     for area, corrected, grad, corr in out:
         assert abs(corrected - exact) <= 1e-10 * exact
@@ -297,4 +323,4 @@ def test_area_accuracy_by_refinement(case_ii):
         assert abs((exact - area) - corr) <= 1e-2 * abs(corr)
         assert np.allclose(grad, out[-1][2], rtol=1e-6, atol=0)
     errs = [exact - a for a, _, _, _ in out]
-    assert 2.5 < errs[0] / errs[1] < 6 and 2.5 < errs[1] / errs[2] < 6   # ~4: second order
+    assert 2.5 < errs[0] / errs[1] < 6 and 2.5 < errs[1] / errs[2] < 6  # ~4: second order

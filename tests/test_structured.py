@@ -20,6 +20,7 @@ ENTRIES = ((0, 0), (0, 2), (1, 1), (1, 3))
 @pytest.fixture(scope="module")
 def problem():
     from problems.load import load_problem
+
     return load_problem("case_ii")
 
 
@@ -29,6 +30,7 @@ def test_area_gradient_matches_central_differences(problem):
     (~3e-8 s^2, ctcr.area_gradient Notes) divided by 2h ~ 1e-4 (1 + |k|), so 2e-3 absolute per
     s^2 per unit gain plus 2 % relative bounds both."""
     from ctcr.stability_map import stability_map
+
     K = problem.K
     _, g, info = area_and_gradient(problem, K, ENTRIES)
     assert info["method"] == "boundary flux"
@@ -38,8 +40,9 @@ def test_area_gradient_matches_central_differences(problem):
         for sgn in (1, -1):
             Kh = np.array(K, float)
             Kh[i, j] += sgn * h
-            vals.append(stability_map(problem.with_gain(Kh, 1.0).system,
-                                      problem.box_list).stable_area)
+            vals.append(
+                stability_map(problem.with_gain(Kh, 1.0).system, problem.box_list).stable_area
+            )
         fd = (vals[0] - vals[1]) / (2 * h)
         assert abs(g[q] - fd) <= 2e-3 + 0.02 * abs(fd), (q, g[q], fd)
 
@@ -58,7 +61,7 @@ def test_ascent_increases_area_within_bounds(problem):
 def test_default_bounds_allow_either_sign():
     K = np.array([[40.0, 0.0, 1.0, 0.0], [0.0, 85.0, 0.0, 1.0]])
     b = default_bounds(K, ENTRIES)
-    assert b[0] == (-40.0, 120.0) and b[1] == (-7.0, 9.0)      # 2 max(1, 0.1 * 40) = 8
+    assert b[0] == (-40.0, 120.0) and b[1] == (-7.0, 9.0)  # 2 max(1, 0.1 * 40) = 8
     assert all(lo < 0 < hi for lo, hi in b)
     with pytest.raises(InputError, match="design.search.bounds"):
         default_bounds(np.zeros((2, 4)), ENTRIES)
@@ -66,8 +69,9 @@ def test_default_bounds_allow_either_sign():
 
 def test_bad_input_is_named(problem):
     with pytest.raises(InputError, match=r"design.search.bounds\[1\]"):
-        gradient_structured_search(problem, problem.K, ENTRIES,
-                                   ((0, 1), (2, 1), (0, 1), (0, 1)), None)
+        gradient_structured_search(
+            problem, problem.K, ENTRIES, ((0, 1), (2, 1), (0, 1), (0, 1)), None
+        )
     with pytest.raises(InputError, match="design.search.starts"):
         gradient_structured_search(problem, problem.K, ENTRIES, (), None, starts=0)
 
@@ -75,6 +79,7 @@ def test_bad_input_is_named(problem):
 @pytest.fixture(scope="module")
 def paper():
     from problems.load import load_problem
+
     return load_problem("problems/paper_structured.toml")
 
 
@@ -87,8 +92,10 @@ def two_stage(paper, tmp_path_factory):
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.search import structured_search
     from design.synthesis.spec import parse_design
-    spec = dataclasses.replace(parse_design(paper), method="two_stage", budget=14,
-                               global_budget=8, ascents=1)
+
+    spec = dataclasses.replace(
+        parse_design(paper), method="two_stage", budget=14, global_budget=8, ascents=1
+    )
     with Executor(CandidateStore(tmp_path_factory.mktemp("store")), workers=2) as ex:
         return spec, structured_search(paper, paper.K, spec, ex, refine=False)
 
@@ -116,6 +123,7 @@ def test_two_stage_candidates_recheck(paper, two_stage):
     residual tolerance) and is in the left half plane."""
     from ctcr.roots import rightmost_roots
     from ctcr.stability_map import stability_map
+
     _, r = two_stage
     feas = [g for g in r["candidates"] if g.feasible]
     assert r["best"] in feas
@@ -131,34 +139,55 @@ def test_two_stage_candidates_recheck(paper, two_stage):
 
 def test_project_keeps_box_and_constraint_tangent():
     from design.synthesis.two_stage import project_step
+
     u = np.array([0.0, 0.5, 1.0])
     c = np.array([0.0, 1.0, 1.0])
     d = project_step(np.array([-1.0, 1.0, 1.0]), u, [c])
-    assert d[0] == 0 and d[2] == 0                 # held at the active bounds
-    assert d @ c <= 1e-12                          # no increase of the binding constraint
+    assert d[0] == 0 and d[2] == 0  # held at the active bounds
+    assert d @ c <= 1e-12  # no increase of the binding constraint
     d = project_step(np.array([0.0, 1.0, -1.0]), u, [])
     np.testing.assert_allclose(d, [0.0, 1.0, -1.0])
 
 
 def test_constrained_ascent_needs_a_feasible_start(paper):
     from design.synthesis.two_stage import constrained_ascent
+
     with pytest.raises(InputError, match="feasible start"):
-        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4,
-                           SimpleNamespace(feasible=False, label="start"), None, {}, budget=2)
+        constrained_ascent(
+            paper,
+            paper.K,
+            ENTRIES,
+            ((0, 1),) * 4,
+            SimpleNamespace(feasible=False, label="start"),
+            None,
+            {},
+            budget=2,
+        )
     with pytest.raises(InputError, match="design.search.budget"):
-        constrained_ascent(paper, paper.K, ENTRIES, ((0, 1),) * 4,
-                           SimpleNamespace(feasible=True, label="start"), None, {}, budget=-1)
+        constrained_ascent(
+            paper,
+            paper.K,
+            ENTRIES,
+            ((0, 1),) * 4,
+            SimpleNamespace(feasible=True, label="start"),
+            None,
+            {},
+            budget=-1,
+        )
 
 
 def test_spec_two_stage_keys(paper):
     import dataclasses
 
     from design.synthesis.spec import parse_design
+
     d = dict(paper.design)
     d["search"] = dict(d["search"], method="two_stage", ascents=0)
     with pytest.raises(InputError, match="design.search.ascents"):
         parse_design(dataclasses.replace(paper, design=d))
-    d["search"] = {k: v for k, v in d["search"].items() if k != "bounds"} | {"ascents": 3,
-                                                                           "global_budget": 8}
+    d["search"] = {k: v for k, v in d["search"].items() if k != "bounds"} | {
+        "ascents": 3,
+        "global_budget": 8,
+    }
     spec = parse_design(dataclasses.replace(paper, design=d))
     assert spec.bounds == () and spec.ascents == 3 and spec.global_budget == 8

@@ -20,8 +20,14 @@ from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from design.twin.delay_equation import pulse_forcing, simulate_delay_system
 from design.twin.scenarios import STILL, Impulse, Reference, make_scenario
-from design.twin.cart_pendulum import (TwinSettings, envelope_decay, feedforward, realise_delays,
-                                       settings_from_problem, simulate)
+from design.twin.cart_pendulum import (
+    TwinSettings,
+    envelope_decay,
+    feedforward,
+    realise_delays,
+    settings_from_problem,
+    simulate,
+)
 from problems.cart_pendulum import nonlinear_dynamics
 from tests.conftest import run_cli
 
@@ -29,8 +35,9 @@ TS = 1e-3
 # Ideal sensors and no Coulomb friction: what the linear delay equation describes. The
 # differentiator's bandwidth is raised to 500 Hz so that its lag (0.3 ms) stays below the
 # zero-order hold's half sample, the one sampling effect the comparison accounts for.
-LINEAR = TwinSettings(friction=False, quantisation=False, differentiator_bandwidth=500.0,
-                      transient=0.0)
+LINEAR = TwinSettings(
+    friction=False, quantisation=False, differentiator_bandwidth=500.0, transient=0.0
+)
 
 
 def _maxdiff(a, b):
@@ -67,8 +74,9 @@ def test_rk4_between_samples_matches_solve_ivp(case_ii):
         ref = [y.copy()]
         for k in range(res.t.size - 1):
             I1, I2 = res.current[k]
-            sol = solve_ivp(lambda t, z: f(*z, I1, I2), (0.0, TS), y, method="DOP853",
-                            rtol=1e-11, atol=1e-14)
+            sol = solve_ivp(
+                lambda t, z: f(*z, I1, I2), (0.0, TS), y, method="DOP853", rtol=1e-11, atol=1e-14
+            )
             y = sol.y[:, -1]
             ref.append(y.copy())
         errs[nsub] = _maxdiff(res.state, np.array(ref))
@@ -83,8 +91,13 @@ def test_coulomb_regularisation_scale_does_not_matter(case_ii):
     below the encoders' velocity resolution, 23 um per ms)."""
     p = case_ii
     a = simulate(p, p.points["P1"], "tracking", 6.0).tracking
-    b = simulate(p, p.points["P1"], "tracking", 6.0,
-                 settings=TwinSettings(friction_velocity_scale=(1e-4, 1e-4), substeps=8)).tracking
+    b = simulate(
+        p,
+        p.points["P1"],
+        "tracking",
+        6.0,
+        settings=TwinSettings(friction_velocity_scale=(1e-4, 1e-4), substeps=8),
+    ).tracking
     for name in ("rms_x", "rms_theta", "peak_x", "peak_theta"):
         assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-2), name
 
@@ -96,11 +109,10 @@ def test_feedforward_is_the_printed_inverse_dynamics(case_ii):
     t = np.linspace(0, 3, 301)
     Xd, Id = feedforward(case_ii, ref, t)
     x, th, xd, thd = Xd.T
-    xdd = -ref.x_amplitude * ref.x_omega ** 2 * np.sin(ref.x_omega * t)
-    thdd = -ref.theta_amplitude * ref.theta_omega ** 2 * np.sin(ref.theta_omega * t)
+    xdd = -ref.x_amplitude * ref.x_omega**2 * np.sin(ref.x_omega * t)
+    thdd = -ref.theta_amplitude * ref.theta_omega**2 * np.sin(ref.theta_omega * t)
     I1 = (p.r * (p.M + p.m) * xdd + p.r * p.b * xd + p.r * p.m * p.l * thdd) / p.K_T1
-    I2 = (4 * p.m * p.l ** 2 * thdd / 3 + p.m * p.l * xdd + p.m * p.g * p.l * th
-          + p.c * thd) / p.K_T2
+    I2 = (4 * p.m * p.l**2 * thdd / 3 + p.m * p.l * xdd + p.m * p.g * p.l * th + p.c * thd) / p.K_T2
     # two routes to the same closed form: agreement to rounding of numbers of size ~3 A
     assert np.allclose(Id[:, 0], I1, atol=1e-12) and np.allclose(Id[:, 1], I2, atol=1e-12)
 
@@ -122,12 +134,15 @@ def test_delay_shorter_than_inherent_is_an_input_error(case_ii):
     assert "tau2" in exc.value.reason and "inherent" in exc.value.reason
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(duration=-1.0), "duration"),
-    (dict(scenario="sine"), "scenario"),
-    (dict(scenario="impulse", impulse={"amplitude": 0.1, "duration": 1}), "impulse.duration"),
-    (dict(scenario="impulse", impulse={"time": 20.0}, duration=5.0), "impulse.time"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(duration=-1.0), "duration"),
+        (dict(scenario="sine"), "scenario"),
+        (dict(scenario="impulse", impulse={"amplitude": 0.1, "duration": 1}), "impulse.duration"),
+        (dict(scenario="impulse", impulse={"time": 20.0}, duration=5.0), "impulse.time"),
+    ],
+)
 def test_bad_arguments_name_their_field(case_ii, kwargs, field):
     kwargs = dict(dict(scenario="tracking", duration=1.0), **kwargs)
     with pytest.raises(InputError) as exc:
@@ -144,8 +159,9 @@ def test_simulation_table_is_validated(case_ii):
     with pytest.raises(InputError) as exc:
         settings_from_problem(bad)
     assert exc.value.field == "simulation.differentiator_bandwidth"
-    good = replace(case_ii, simulation={"duration": 2.5, "quantisation": False,
-                                        "impulse": {"amplitude": 0.02}})
+    good = replace(
+        case_ii, simulation={"duration": 2.5, "quantisation": False, "impulse": {"amplitude": 0.02}}
+    )
     res = simulate(good, [0.03, 0.07], "impulse")
     assert res.duration == 2.5 and not res.settings.quantisation
     assert res.scenario.impulse == Impulse(amplitude=0.02)
@@ -158,14 +174,16 @@ def _zoh_checked(problem, tau_real, res, history, forcing=None, breaks=()):
     DDE(tau + Ts/2) - DDE(tau)), each the largest deviation of x and of theta."""
     kw = dict(history=history, forcing=forcing, forcing_breaks=breaks, t_eval=res.t)
     lin = simulate_delay_system(problem.system, tau_real, res.duration, **kw)
-    lin_zoh = simulate_delay_system(problem.system, np.array(tau_real) + TS / 2, res.duration,
-                                    **kw)
-    return (_maxdiff(res.error, lin.e), _maxdiff(res.error, lin_zoh.e),
-            _maxdiff(lin_zoh.e, lin.e), lin)
+    lin_zoh = simulate_delay_system(problem.system, np.array(tau_real) + TS / 2, res.duration, **kw)
+    return (
+        _maxdiff(res.error, lin.e),
+        _maxdiff(res.error, lin_zoh.e),
+        _maxdiff(lin_zoh.e, lin.e),
+        lin,
+    )
 
 
-@pytest.mark.parametrize("case, point, duration", [("case_ii", "P3", 6.0),
-                                                   ("case_i", "P1", 4.0)])
+@pytest.mark.parametrize("case, point, duration", [("case_ii", "P3", 6.0), ("case_i", "P1", 4.0)])
 def test_twin_agrees_with_the_linear_delay_equation(case, point, duration, request):
     """Small excursions (1 mm, 0.5 degree initial error, zero references), no Coulomb friction,
     ideal encoders. The twin then differs from e' = A0 e + sum A_k e(t - tau_k) only by
@@ -177,8 +195,9 @@ def test_twin_agrees_with_the_linear_delay_equation(case, point, duration, reque
     effect of the delay equation at the realised delays themselves."""
     p = request.getfixturevalue(case)
     X0 = np.array([-1e-3, -math.radians(0.5), 0.0, 0.0])
-    res = simulate(p, p.points[point], "tracking", duration, settings=LINEAR, reference=STILL,
-                   initial=X0)
+    res = simulate(
+        p, p.points[point], "tracking", duration, settings=LINEAR, reference=STILL, initial=X0
+    )
     assert res.status == "completed"
     d_lin, d_zoh, half = _zoh_checked(p, res.delays.realised, res, history=-X0)[:3]
     assert np.all(d_zoh <= 0.25 * half), (d_zoh, half)
@@ -193,12 +212,17 @@ def test_impulse_response_agrees_with_the_forced_delay_equation(case_ii):
     P4, with the same half-sample bound as above."""
     p = case_ii
     imp = Impulse(amplitude=0.01, width=0.02, time=0.5)
-    res = simulate(p, p.points["P4"], make_scenario("impulse", reference=STILL, impulse=imp),
-                   8.0, settings=LINEAR)
-    forcing, breaks = pulse_forcing(-p.plant_B[:, 0] * imp.amplitude / p.parameters.K_T1,
-                                    imp.time, imp.width)
-    d_lin, d_zoh, half, _ = _zoh_checked(p, res.delays.realised, res, np.zeros(4), forcing,
-                                         breaks)
+    res = simulate(
+        p,
+        p.points["P4"],
+        make_scenario("impulse", reference=STILL, impulse=imp),
+        8.0,
+        settings=LINEAR,
+    )
+    forcing, breaks = pulse_forcing(
+        -p.plant_B[:, 0] * imp.amplitude / p.parameters.K_T1, imp.time, imp.width
+    )
+    d_lin, d_zoh, half, _ = _zoh_checked(p, res.delays.realised, res, np.zeros(4), forcing, breaks)
     assert np.all(d_zoh <= 0.25 * half), (d_zoh, half)
     assert np.all(d_lin <= 0.05 * np.abs(res.response[:, :2]).max(axis=0))
 
@@ -223,6 +247,7 @@ def test_linear_sim_against_the_exact_single_delay_solution():
     """x' = -x(t - 1), x = 1 on t <= 0: on [0, 1] x = 1 - t, on [1, 2]
     x = 1 - t + (t - 1)^2 / 2 (method of steps by hand); DOP853 at rtol 1e-10 must reach 1e-9."""
     from ctcr.system import DelaySystem
+
     sys1 = DelaySystem([[0.0]], ([[-1.0]],))
     t = np.linspace(0, 2, 201)
     sol = simulate_delay_system(sys1, [1.0], 2.0, history=[1.0], t_eval=t)
@@ -241,8 +266,9 @@ def test_envelope_decay_recovers_a_known_rate():
     assert not flat.ok and "half-cycles" in flat.reason
 
 
-@pytest.mark.parametrize("point, duration, friction", [("P3", 25.0, False), ("P4", 40.0, False),
-                                                       ("P4", 40.0, True)])
+@pytest.mark.parametrize(
+    "point, duration, friction", [("P3", 25.0, False), ("P4", 40.0, False), ("P4", 40.0, True)]
+)
 def test_decay_after_impulse_matches_the_rightmost_root(case_ii, point, duration, friction):
     """Case II, impulse while tracking: the envelope decay rate of the error caused by the
     impulse agrees with -Re s_dominant (ctcr.roots, at the realised delays) within 10 %.
@@ -252,8 +278,9 @@ def test_decay_after_impulse_matches_the_rightmost_root(case_ii, point, duration
     velocity reversals of the tracking motion is a nonlinearity the linear root does not see,
     so P3 is checked without it."""
     p = case_ii
-    res = simulate(p, p.points[point], "impulse", duration,
-                   settings=TwinSettings(friction=friction))
+    res = simulate(
+        p, p.points[point], "impulse", duration, settings=TwinSettings(friction=friction)
+    )
     assert res.status == "completed"
     s_dom = rightmost_roots(p.system, res.delays.realised, count=2).dominant
     rate = res.disturbance.decay_rate
@@ -269,8 +296,10 @@ def test_case_i_tracks_better_than_case_ii_at_P1(case_i, case_ii):
     b = simulate(case_ii, case_ii.points["P1"], "tracking", 10.0)
     assert a.status == b.status == "completed"
     ta, tb = a.tracking, b.tracking
-    print(f"P1 RMS errors: case I x {ta.rms_x * 1e3:.2f} mm, theta {math.degrees(ta.rms_theta):.3f}"
-          f" deg; case II x {tb.rms_x * 1e3:.2f} mm, theta {math.degrees(tb.rms_theta):.3f} deg")
+    print(
+        f"P1 RMS errors: case I x {ta.rms_x * 1e3:.2f} mm, theta {math.degrees(ta.rms_theta):.3f}"
+        f" deg; case II x {tb.rms_x * 1e3:.2f} mm, theta {math.degrees(tb.rms_theta):.3f} deg"
+    )
     assert 2 * ta.rms_x < tb.rms_x and 2 * ta.rms_theta < tb.rms_theta
     assert 2 * ta.peak_x < tb.peak_x and 2 * ta.peak_theta < tb.peak_theta
     # and both track: errors far below the 10 cm / 10 degree references
@@ -296,10 +325,11 @@ def test_unstable_growth_rate_is_the_rightmost_root(case_ii):
     less than 1 %)."""
     p = case_ii
     X0 = np.array([-1e-4, -1e-3, 0.0, 0.0])
-    res = simulate(p, p.points["P6"], "tracking", 40.0, settings=LINEAR, reference=STILL,
-                   initial=X0)
+    res = simulate(
+        p, p.points["P6"], "tracking", 40.0, settings=LINEAR, reference=STILL, initial=X0
+    )
     assert res.diverged
-    t_end = res.t[np.argmax(np.abs(res.error[:, 1]) > 0.05)]       # still small-angle
+    t_end = res.t[np.argmax(np.abs(res.error[:, 1]) > 0.05)]  # still small-angle
     s_dom = rightmost_roots(p.system, res.delays.realised, count=2).dominant
     # from 1 s on, the next pair (Re s = -2.04) has fallen below e^-2.6 of the growing one
     fit = envelope_decay(res.t, res.error[:, 1], 1.0, t_end, floor=1e-6)
@@ -310,9 +340,22 @@ def test_unstable_growth_rate_is_the_rightmost_root(case_ii):
 # ------------------------------------------------------------------------------ command line
 def test_cli_simulate_json_csv_png(tmp_path):
     js, csv, png = tmp_path / "r.json", tmp_path / "r.csv", tmp_path / "r.png"
-    code, out, err = run_cli("simulate", "case_ii", "--at", "0.0304,0.07", "--scenario",
-                             "impulse", "--duration", "6", "--json", str(js), "--csv", str(csv),
-                             "--png", str(png))
+    code, out, err = run_cli(
+        "simulate",
+        "case_ii",
+        "--at",
+        "0.0304,0.07",
+        "--scenario",
+        "impulse",
+        "--duration",
+        "6",
+        "--json",
+        str(js),
+        "--csv",
+        str(csv),
+        "--png",
+        str(png),
+    )
     assert code == 0, err
     data = json.loads(js.read_text())
     assert data["status"] == "completed" and "completed" in out
@@ -334,12 +377,15 @@ def test_cli_simulate_tracking_to_stdout():
     assert data["delays"]["samples"] == [20, 10]
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--at", "0.03,0.07", "--duration", "-2"], "--duration"),
-    (["--at", "0.03,0.07", "--scenario", "step"], "--scenario"),
-    (["--at", "0.002,0.07"], "--at"),
-    (["--at", "0.03"], "--at"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--at", "0.03,0.07", "--duration", "-2"], "--duration"),
+        (["--at", "0.03,0.07", "--scenario", "step"], "--scenario"),
+        (["--at", "0.002,0.07"], "--at"),
+        (["--at", "0.03"], "--at"),
+    ],
+)
 def test_cli_simulate_bad_input(tmp_path, args, needle):
     js = tmp_path / "out.json"
     code, out, err = run_cli("simulate", "case_ii", *args, "--json", str(js))
@@ -352,6 +398,7 @@ def test_section_v_runs_and_figures(case_i, case_ii, tmp_path):
     """The set the main job draws: tracking at P1 (both cases), the impulse at P3 and P4."""
     from design.paper.section_v import section_v
     from reports.sim_figures import section_v_figures
+
     runs = section_v(case_i, case_ii, tracking_duration=3.0, impulse_duration=4.0)
     assert set(runs.tracking) == {"case I", "case II"} and set(runs.disturbance) == {"P3", "P4"}
     assert runs.disturbance["P4"].delays.hold_samples == (20, 1055)

@@ -22,15 +22,17 @@ def scalar_map():
 
 
 def test_axis_crossings(scalar_map):
-    t1, w1 = hayes(A0 + A2, A1)          # tau2 = 0: x' = (a0 + a2) x + a1 x(t - tau1)
-    t2, w2 = hayes(A0 + A1, A2)          # tau1 = 0
+    t1, w1 = hayes(A0 + A2, A1)  # tau2 = 0: x' = (a0 + a2) x + a1 x(t - tau1)
+    t2, w2 = hayes(A0 + A1, A2)  # tau1 = 0
     ax1, ax2 = scalar_map.axis
     assert ax1.crossings[0].tau == pytest.approx(t1, rel=1e-12)
     assert ax1.crossings[0].omega == pytest.approx(w1, rel=1e-12)
     assert ax2.crossings[0].tau == pytest.approx(t2, rel=1e-12)
     # The curves reach the axes exactly there: just inside stable, just outside unstable.
-    for p, q in (((t1 * (1 - 1e-7), 0.0), (t1 * (1 + 1e-7), 0.0)),
-                 ((0.0, t2 * (1 - 1e-7)), (0.0, t2 * (1 + 1e-7)))):
+    for p, q in (
+        ((t1 * (1 - 1e-7), 0.0), (t1 * (1 + 1e-7), 0.0)),
+        ((0.0, t2 * (1 - 1e-7)), (0.0, t2 * (1 + 1e-7))),
+    ):
         assert scalar_map.query(p).verdict == "stable"
         assert scalar_map.query(q).verdict == "unstable"
         assert scalar_map.query(q).unstable_roots == 2

@@ -8,21 +8,63 @@ import pytest
 
 from tests.conftest import run_cli
 
-ROW_KEYS = {"value", "K", "status", "pockets", "stable_area", "pocket_areas", "schedulable",
-            "scheduled_tau", "scheduled_re_sdom", "boundary_distance", "inherent_verdict",
-            "inherent_re_sdom", "tracking_rms_x_m", "tracking_rms_theta_rad", "gain_norm",
-            "violations", "feasible", "score", "key", "points"}
-TOP_KEYS = {"problem", "problem_sha256", "name", "kind", "entry", "current", "values",
-            "settings", "rows", "computed", "reused", "seconds"}
-ALPHAS = "alpha=0.05:0.2:4"          # 0.05, 0.1, 0.15, 0.2: holds case II's own alpha = 0.1
+ROW_KEYS = {
+    "value",
+    "K",
+    "status",
+    "pockets",
+    "stable_area",
+    "pocket_areas",
+    "schedulable",
+    "scheduled_tau",
+    "scheduled_re_sdom",
+    "boundary_distance",
+    "inherent_verdict",
+    "inherent_re_sdom",
+    "tracking_rms_x_m",
+    "tracking_rms_theta_rad",
+    "gain_norm",
+    "violations",
+    "feasible",
+    "score",
+    "key",
+    "points",
+}
+TOP_KEYS = {
+    "problem",
+    "problem_sha256",
+    "name",
+    "kind",
+    "entry",
+    "current",
+    "values",
+    "settings",
+    "rows",
+    "computed",
+    "reused",
+    "seconds",
+}
+ALPHAS = "alpha=0.05:0.2:4"  # 0.05, 0.1, 0.15, 0.2: holds case II's own alpha = 0.1
 
 
 @pytest.fixture(scope="module")
 def alpha_study(tmp_path_factory):
     d = tmp_path_factory.mktemp("whatif")
     out, png, store = d / "w.json", d / "w.png", d / "store"
-    code, stdout, err = run_cli("whatif", "case_ii", "--vary", ALPHAS, "--workers", "2",
-                                "--store", str(store), "--json", str(out), "--png", str(png))
+    code, stdout, err = run_cli(
+        "whatif",
+        "case_ii",
+        "--vary",
+        ALPHAS,
+        "--workers",
+        "2",
+        "--store",
+        str(store),
+        "--json",
+        str(out),
+        "--png",
+        str(png),
+    )
     assert code == 0, err
     return {"data": json.loads(out.read_text()), "png": png, "store": store, "stdout": stdout}
 
@@ -43,12 +85,13 @@ def test_json_has_one_row_per_value_with_the_documented_keys(alpha_study, case_i
         assert row["status"] in ("feasible", "infeasible", "unschedulable")
         assert (row["status"] == "feasible") == row["feasible"]
         assert (row["scheduled_re_sdom"] is None) == (not row["schedulable"])
-    assert len(alpha_study["stdout"].strip().splitlines()) == 1 + 4      # header and 4 rows
+    assert len(alpha_study["stdout"].strip().splitlines()) == 1 + 4  # header and 4 rows
 
 
 def test_row_at_the_problems_own_alpha_equals_a_direct_grade(alpha_study, case_ii):
     from design.synthesis.grading import grade
     from design.synthesis.spec import parse_design
+
     rows = alpha_study["data"]["rows"]
     row = min(rows, key=lambda r: abs(r["value"] - case_ii.alpha))
     assert row["value"] == pytest.approx(case_ii.alpha, abs=1e-15)
@@ -71,29 +114,51 @@ def test_case_ii_stable_area_shrinks_as_alpha_grows(alpha_study):
 
 
 def test_rerun_reuses_the_store(alpha_study):
-    code, out, err = run_cli("whatif", "case_ii", "--vary", ALPHAS, "--workers", "1",
-                             "--store", str(alpha_study["store"]), "--json", "-")
+    code, out, err = run_cli(
+        "whatif",
+        "case_ii",
+        "--vary",
+        ALPHAS,
+        "--workers",
+        "1",
+        "--store",
+        str(alpha_study["store"]),
+        "--json",
+        "-",
+    )
     assert code == 0, err
     d = json.loads(out)
     assert d["computed"] == 0 and d["reused"] == 4
-    assert [r["stable_area"] for r in d["rows"]] == \
-        [r["stable_area"] for r in alpha_study["data"]["rows"]]
+    assert [r["stable_area"] for r in d["rows"]] == [
+        r["stable_area"] for r in alpha_study["data"]["rows"]
+    ]
 
 
 def test_png_is_written_and_not_blank(alpha_study):
     import matplotlib.image as mpimg
+
     png = alpha_study["png"]
     assert png.stat().st_size > 10_000
     img = mpimg.imread(png)[..., :3]
     dark = (img.mean(axis=2) < 0.5).mean()
-    assert 0.005 < dark < 0.5                       # axes, text and markers, not a flat image
-    assert not list(png.parent.glob(".w.png.*"))     # no temporary left by the atomic write
+    assert 0.005 < dark < 0.5  # axes, text and markers, not a flat image
+    assert not list(png.parent.glob(".w.png.*"))  # no temporary left by the atomic write
 
 
 def test_vary_one_entry_of_k(tmp_path, case_ii):
     # The entry is of the gain in use, K = alpha K0 (case II: alpha = 0.1, so K[1,1] = 8.5).
-    code, out, err = run_cli("whatif", "case_ii", "--vary", "K[1, 1]=8:9:3", "--workers", "2",
-                             "--store", str(tmp_path / "store"), "--json", "-")
+    code, out, err = run_cli(
+        "whatif",
+        "case_ii",
+        "--vary",
+        "K[1, 1]=8:9:3",
+        "--workers",
+        "2",
+        "--store",
+        str(tmp_path / "store"),
+        "--json",
+        "-",
+    )
     assert code == 0, err
     d = json.loads(out)
     assert d["name"] == "K[1,1]" and d["kind"] == "entry" and d["entry"] == [1, 1]
@@ -116,44 +181,63 @@ box = [[0.0, 8.0], [0.0, 8.0]]
 """
 
 
-@pytest.mark.parametrize("vary, extra, field, words", [
-    ("K1,1=1:2:3", (), "--vary", "alpha or K[row,col]"),
-    ("gain=1:2:3", (), "--vary", "alpha or K[row,col]"),
-    ("alpha:0.1:0.2:3", (), "--vary", "NAME=START:STOP:STEPS"),
-    ("K[2,0]=1:2:3", (), "--vary", "outside K (2x4"),
-    ("K[0,4]=1:2:3", (), "--vary", "outside K (2x4"),
-    ("K[-1,0]=1:2:3", (), "--vary", "outside K (2x4"),
-    ("alpha=0.1:0.2:1", (), "--vary", "STEPS must be at least 2"),
-    ("alpha=0.1:0.2:2.5", (), "--vary", "STEPS must be a whole number"),
-    ("alpha=0.1:0.2", (), "--vary", "START:STOP:STEPS"),
-    ("alpha=0.2:0.1:3", (), "--vary", "START must be below STOP"),
-    ("alpha=nan:0.2:3", (), "--vary", "finite"),
-    ("K[0,0]=1:inf:3", (), "--vary", "finite"),
-    ("alpha=x:0.2:3", (), "--vary", "must be numbers"),
-    ("alpha=-0.1:0.2:3", (), "--vary", "alpha must be positive"),
-    ("alpha=0:0.2:3", (), "--vary", "alpha must be positive"),
-    ("alpha=0.05:0.2:3", ("--workers", "0"), "--workers", "at least 1"),
-    ("alpha=0.05:0.2:3", ("--png", "{d}/w.jpg"), "--png", ".png or .svg"),
-])
+@pytest.mark.parametrize(
+    "vary, extra, field, words",
+    [
+        ("K1,1=1:2:3", (), "--vary", "alpha or K[row,col]"),
+        ("gain=1:2:3", (), "--vary", "alpha or K[row,col]"),
+        ("alpha:0.1:0.2:3", (), "--vary", "NAME=START:STOP:STEPS"),
+        ("K[2,0]=1:2:3", (), "--vary", "outside K (2x4"),
+        ("K[0,4]=1:2:3", (), "--vary", "outside K (2x4"),
+        ("K[-1,0]=1:2:3", (), "--vary", "outside K (2x4"),
+        ("alpha=0.1:0.2:1", (), "--vary", "STEPS must be at least 2"),
+        ("alpha=0.1:0.2:2.5", (), "--vary", "STEPS must be a whole number"),
+        ("alpha=0.1:0.2", (), "--vary", "START:STOP:STEPS"),
+        ("alpha=0.2:0.1:3", (), "--vary", "START must be below STOP"),
+        ("alpha=nan:0.2:3", (), "--vary", "finite"),
+        ("K[0,0]=1:inf:3", (), "--vary", "finite"),
+        ("alpha=x:0.2:3", (), "--vary", "must be numbers"),
+        ("alpha=-0.1:0.2:3", (), "--vary", "alpha must be positive"),
+        ("alpha=0:0.2:3", (), "--vary", "alpha must be positive"),
+        ("alpha=0.05:0.2:3", ("--workers", "0"), "--workers", "at least 1"),
+        ("alpha=0.05:0.2:3", ("--png", "{d}/w.jpg"), "--png", ".png or .svg"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, vary, extra, field, words):
     extra = [e.format(d=tmp_path) for e in extra]
     if "--png" not in extra:
         extra += ["--png", str(tmp_path / "w.png")]
-    code, out, err = run_cli("whatif", "case_ii", "--vary", vary, "--json",
-                             str(tmp_path / "w.json"), "--store", str(tmp_path / "store"),
-                             *extra)
+    code, out, err = run_cli(
+        "whatif",
+        "case_ii",
+        "--vary",
+        vary,
+        "--json",
+        str(tmp_path / "w.json"),
+        "--store",
+        str(tmp_path / "store"),
+        *extra,
+    )
     assert code == 2
     assert out == ""
     assert len(err.strip().splitlines()) == 1 and err.startswith("delaysched: error: ")
     assert field in err and words in err
-    assert list(tmp_path.iterdir()) == []           # no JSON, no figure, not even the store
+    assert list(tmp_path.iterdir()) == []  # no JSON, no figure, not even the store
 
 
 def test_raw_form_problem_has_no_gain_to_vary(tmp_path):
     p = tmp_path / "raw.toml"
     p.write_text(RAW)
-    code, out, err = run_cli("whatif", str(p), "--vary", "alpha=0.1:0.2:2",
-                             "--json", str(tmp_path / "w.json"), "--store", str(tmp_path / "s"))
+    code, out, err = run_cli(
+        "whatif",
+        str(p),
+        "--vary",
+        "alpha=0.1:0.2:2",
+        "--json",
+        str(tmp_path / "w.json"),
+        "--store",
+        str(tmp_path / "s"),
+    )
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1
     assert "--vary" in err and "raw-form problem has no gain K" in err
@@ -164,17 +248,19 @@ def test_library_entry_checks_its_values(case_ii):
     from ctcr.errors import InputError
     from design.synthesis.whatif import whatif
 
-    class NoWork:                                   # whatif must refuse before grading
+    class NoWork:  # whatif must refuse before grading
         computed = reused = 0
 
         def map(self, tasks, keys):
             raise AssertionError("graded despite bad input")
 
     # the library names its own arguments (the command line names --vary, tested above)
-    for name, values, words, field in (("alpha", [0.1, float("nan")], "finite", "values"),
-                                       ("alpha", [0.1, -1.0], "positive", "values"),
-                                       ("K[0,0]", [], "at least one value", "values"),
-                                       ("K[9,0]", [1.0], "outside K", "name")):
+    for name, values, words, field in (
+        ("alpha", [0.1, float("nan")], "finite", "values"),
+        ("alpha", [0.1, -1.0], "positive", "values"),
+        ("K[0,0]", [], "at least one value", "values"),
+        ("K[9,0]", [1.0], "outside K", "name"),
+    ):
         with pytest.raises(InputError, match=words) as exc:
             whatif(case_ii, name, values, NoWork())
         assert exc.value.field == field

@@ -22,7 +22,7 @@ K_T2 = (0.015, 0.022, 0.05)
 def _case_ii_with(K_T2: float):
     """Case II parsed from its file text with K_T2 replaced: an independent route to the plant."""
     text = BUILTIN["case_ii"].read_text()
-    text, n = re.subn(r"K_T2 = [0-9.]+", f"K_T2 = {K_T2!r}", text, count=1)   # [plant]
+    text, n = re.subn(r"K_T2 = [0-9.]+", f"K_T2 = {K_T2!r}", text, count=1)  # [plant]
     assert n == 1
     return parse_problem(text, "case_ii_modified.toml")
 
@@ -45,8 +45,7 @@ def test_rows_equal_a_direct_computation_of_the_modified_problem(kt2_study):
         assert row.stable_area == pytest.approx(m.stable_area, rel=1e-9, abs=1e-12)
         for name in ("P3", "P5", "P7"):
             r = rightmost_roots(direct.system, direct.points[name])
-            assert row.points[name]["re_sdom"] == pytest.approx(float(r.dominant.real),
-                                                                  abs=1e-9)
+            assert row.points[name]["re_sdom"] == pytest.approx(float(r.dominant.real), abs=1e-9)
             assert row.points[name]["verdict"] == m.query(direct.points[name]).verdict
 
 
@@ -61,14 +60,31 @@ def test_the_second_reading_makes_p5_stable(kt2_study):
 
 def test_grid_of_two_parameters_and_its_heat_map(tmp_path):
     out, png = tmp_path / "g.json", tmp_path / "g.png"
-    code, stdout, err = run_cli("whatif", "case_ii", "--vary", "plant.K_T2=0.02:0.045:2",
-                                "--vary", "alpha=0.08:0.1:2", "--workers", "2", "--store",
-                                str(tmp_path / "store"), "--json", str(out), "--png", str(png))
+    code, stdout, err = run_cli(
+        "whatif",
+        "case_ii",
+        "--vary",
+        "plant.K_T2=0.02:0.045:2",
+        "--vary",
+        "alpha=0.08:0.1:2",
+        "--workers",
+        "2",
+        "--store",
+        str(tmp_path / "store"),
+        "--json",
+        str(out),
+        "--png",
+        str(png),
+    )
     assert code == 0, err
     data = json.loads(out.read_text())
     assert data["names"] == ["plant.K_T2", "alpha"] and len(data["rows"]) == 4
-    assert [r["value"] for r in data["rows"]] == [[0.02, 0.08], [0.02, 0.1], [0.045, 0.08],
-                                                  [0.045, 0.1]]
+    assert [r["value"] for r in data["rows"]] == [
+        [0.02, 0.08],
+        [0.02, 0.1],
+        [0.045, 0.08],
+        [0.045, 0.1],
+    ]
     assert png.stat().st_size > 1000
     # the (0.045, 0.1) cell is case II itself
     case = load_problem("case_ii")
@@ -106,9 +122,14 @@ def test_matrix_plant_entry(tmp_path):
         assert row.points["a"]["verdict"] == m.query((0.1, 0.1)).verdict
 
 
-@pytest.mark.parametrize("vary, says", [("plant.K_X=1:2:2", "unknown plant parameter"),
-                                        ("plant.A[0,0]=1:2:2", "is a model"),
-                                        ("plant.K_T2=-0.01:0.02:2", "must be positive")])
+@pytest.mark.parametrize(
+    "vary, says",
+    [
+        ("plant.K_X=1:2:2", "unknown plant parameter"),
+        ("plant.A[0,0]=1:2:2", "is a model"),
+        ("plant.K_T2=-0.01:0.02:2", "must be positive"),
+    ],
+)
 def test_bad_plant_parameters(vary, says):
     code, out, err = run_cli("whatif", "case_ii", "--vary", vary)
     assert code == 2 and err.count("\n") == 1 and says in err

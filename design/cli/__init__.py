@@ -30,14 +30,17 @@ __all__ = ["main", "build_parser", "check_outputs", "COMMANDS", "limit_blas_thre
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):           # one line, exit 2 (argparse prints usage too)
+    def error(self, message):  # one line, exit 2 (argparse prints usage too)
         sys.stderr.write(f"delaysched: error: {message}\n")
         raise SystemExit(2)
 
 
 def build_parser():
-    parser = _Parser(prog="delaysched", description="Full-state feedback design with delay "
-                     "scheduling: exact CTCR maps, rightmost roots, design search and reports.")
+    parser = _Parser(
+        prog="delaysched",
+        description="Full-state feedback design with delay "
+        "scheduling: exact CTCR maps, rightmost roots, design search and reports.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for mod in COMMANDS:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
@@ -64,8 +67,12 @@ def _join_negative_values(argv):
     it = iter(range(len(argv)))
     for i in it:
         a = argv[i]
-        if (a.startswith("--") and "=" not in a and i + 1 < len(argv)
-                and _NEGATIVE.match(argv[i + 1])):
+        if (
+            a.startswith("--")
+            and "=" not in a
+            and i + 1 < len(argv)
+            and _NEGATIVE.match(argv[i + 1])
+        ):
             out.append(f"{a}={argv[i + 1]}")
             next(it, None)
         else:
@@ -92,8 +99,9 @@ def check_outputs(args):
         if p.is_dir():
             raise InputError(f"--{name}", v, "is a folder; give a file name")
         if _writable_place(p.parent) is None:
-            raise InputError(f"--{name}", v, "cannot be written (its folder is not a "
-                             "writable folder)")
+            raise InputError(
+                f"--{name}", v, "cannot be written (its folder is not a writable folder)"
+            )
         if p.exists() and not os.access(p, os.W_OK):
             raise InputError(f"--{name}", v, "exists and cannot be overwritten")
     for name in FOLDER_OPTIONS:
@@ -114,8 +122,7 @@ def _internal_error(exc) -> str:
     if tb:
         f = tb[-1]
         try:
-            name = str(Path(f.filename).resolve().relative_to(Path(__file__).resolve()
-                                                               .parents[2]))
+            name = str(Path(f.filename).resolve().relative_to(Path(__file__).resolve().parents[2]))
         except ValueError:
             name = Path(f.filename).name
         where = f" (at {name}:{f.lineno})"
@@ -147,12 +154,12 @@ def main(argv=None) -> int:
         sys.stderr.write("delaysched: interrupted\n")
         return 130
     except MemoryError:
-        sys.stderr.write("delaysched: out of memory: the problem is too large for this "
-                         "machine or its memory bound (fewer states, a smaller box or a coarser "
-                         "grid, or a larger --max-memory)\n")
+        sys.stderr.write(
+            "delaysched: out of memory: the problem is too large for this "
+            "machine or its memory bound (fewer states, a smaller box or a coarser "
+            "grid, or a larger --max-memory)\n"
+        )
         return 1
-    except Exception as exc:            # the last guard: one line, never a traceback
+    except Exception as exc:  # the last guard: one line, never a traceback
         sys.stderr.write(_internal_error(exc) + "\n")
         return 1
-
-

@@ -51,21 +51,29 @@ def emit_json(data, path=None):
         sys.stdout.write(json.dumps(data, indent=1, allow_nan=False) + "\n")
     else:
         from design.execution.atomic import write_json
+
         write_json(path, data)
 
 
 def load(problem):
     from problems.load import load_problem
+
     return load_problem(problem)
 
 
 def add_points_argument(p):
     """The repeatable ``--at T1,T2`` option of the point queries."""
-    p.add_argument("--at", action="append", required=True, metavar="T1,T2",
-                   help="a delay point, one number per delay (repeatable)")
+    p.add_argument(
+        "--at",
+        action="append",
+        required=True,
+        metavar="T1,T2",
+        help="a delay point, one number per delay (repeatable)",
+    )
 
 
 def parse_points(values, m: int) -> list:
     """The ``--at`` values as validated delay vectors of length ``m``."""
     from ctcr.system import check_delays
+
     return [check_delays(parse_floats(a, "--at", m), m, "--at") for a in values]

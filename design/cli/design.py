@@ -15,8 +15,11 @@ def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML) with a [design] table")
     p.add_argument("--dask", metavar="ADDRESS", help="evaluate on a Dask cluster (tcp://...)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
-    p.add_argument("--store", default=None,
-                   help="folder of finished candidates (default .delaysched-cache/<problem>)")
+    p.add_argument(
+        "--store",
+        default=None,
+        help="folder of finished candidates (default .delaysched-cache/<problem>)",
+    )
     p.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
 
 
@@ -25,15 +28,18 @@ def run(args) -> int:
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.driver import run_design
     from design.synthesis.spec import parse_design
+
     prob = load(args.problem)
-    spec = parse_design(prob)                     # validate before any work
+    spec = parse_design(prob)  # validate before any work
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "must be at least 1")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
-    with flags(dask="--dask"), Executor(store, workers=args.workers, dask=args.dask,
-                                        progress=sys.stderr.isatty()) as ex:
+    with (
+        flags(dask="--dask"),
+        Executor(store, workers=args.workers, dask=args.dask, progress=sys.stderr.isatty()) as ex,
+    ):
         result = run_design(prob, ex, spec)
-    emit_json(result.to_dict(), args.json)       # the edge: plain data
+    emit_json(result.to_dict(), args.json)  # the edge: plain data
     best = result.best
     if best is None:
         sys.stderr.write("delaysched: no feasible candidate: nothing is presented as a design\n")
@@ -41,13 +47,17 @@ def run(args) -> int:
     if args.json not in (None, "-") and result.mode:
         # the abscissa and joint modes' best is plain data (see DesignResult.best)
         where = best.get("tau") or [p["tau"] for p in best.get("points", [])]
-        print(f"best: {best['label']}  Re s_dom {best['re_sdom']:.4f} at {where}, "
-              f"K = {best['K']}")
+        print(f"best: {best['label']}  Re s_dom {best['re_sdom']:.4f} at {where}, K = {best['K']}")
     elif args.json not in (None, "-"):
-        meas = ("no exact map" if best.stable_area is None else
-                f"{'length' if best.measure_unit == 's' else 'area'} "
-                f"{best.stable_area:.4g} {best.measure_unit or 's^2'}")
+        meas = (
+            "no exact map"
+            if best.stable_area is None
+            else f"{'length' if best.measure_unit == 's' else 'area'} "
+            f"{best.stable_area:.4g} {best.measure_unit or 's^2'}"
+        )
         tau = [round(t, 6) for t in best.schedule["tau"]]
-        print(f"best: {best.label}  {meas}, {best.pockets} stable region(s), "
-              f"scheduled {tau}, Re s_dom {best.scheduled_re_sdom:.4g}")
+        print(
+            f"best: {best.label}  {meas}, {best.pockets} stable region(s), "
+            f"scheduled {tau}, Re s_dom {best.scheduled_re_sdom:.4g}"
+        )
     return 0

@@ -25,15 +25,22 @@ def run(args) -> int:
     box = parse_box(args.box, prob.system.m) if args.box else prob.box_list
     if prob.system.m > 2:
         from ctcr.errors import InputError
-        raise InputError("delays", prob.system.m, "the map is for one or two delays; use "
-                         "'delaysched stability' for points of a system with more delays")
+
+        raise InputError(
+            "delays",
+            prob.system.m,
+            "the map is for one or two delays; use "
+            "'delaysched stability' for points of a system with more delays",
+        )
     field = "--box" if args.box else "analysis.box"
-    m = stability_map(prob.system, box, cost_check=map_check(prob.system, box, field,
-                                                                budget.limits_from(args)))
+    m = stability_map(
+        prob.system, box, cost_check=map_check(prob.system, box, field, budget.limits_from(args))
+    )
     data = map_to_dict(m)
     data["problem"] = prob.title
     if args.png:
         from reports.figures import stability_map_figure
+
         stability_map_figure(m, args.png, title=prob.title, points=prob.points)
     if args.json or not args.png:
         emit_json(data, args.json)

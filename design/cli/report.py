@@ -13,20 +13,32 @@ import sys
 from pathlib import Path
 
 NAME = "report"
-HELP = "run the pipeline (the paper's problem, or the given problem file) and write " \
-       "report.html, report.pdf, the figures and result.json into --out"
+HELP = (
+    "run the pipeline (the paper's problem, or the given problem file) and write "
+    "report.html, report.pdf, the figures and result.json into --out"
+)
 
 
 def add_arguments(p):
-    p.add_argument("problem", nargs="?",
-                   help="problem file (TOML) or case_i / case_ii; omit for the paper's report")
+    p.add_argument(
+        "problem",
+        nargs="?",
+        help="problem file (TOML) or case_i / case_ii; omit for the paper's report",
+    )
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
-    p.add_argument("--grid", type=int, default=None,
-                   help="dominant-root map points per axis (default 200 for the paper's "
-                        "report, 40 for a problem file)")
-    p.add_argument("--quick", action="store_true",
-                   help="reduced design searches (a smoke test of the pipeline)")
+    p.add_argument(
+        "--grid",
+        type=int,
+        default=None,
+        help="dominant-root map points per axis (default 200 for the paper's "
+        "report, 40 for a problem file)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="reduced design searches (a smoke test of the pipeline)",
+    )
 
 
 def _clean_leftovers(out: Path):
@@ -34,6 +46,7 @@ def _clean_leftovers(out: Path):
     folders (``.<out>.report-<pid>-*`` beside ``out``) whose process is gone, and temporary
     figure files of dead writers."""
     from design.execution.atomic import clean_stale, process_alive
+
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
     if out.is_dir():
         clean_stale(out)
@@ -49,6 +62,7 @@ def run(args) -> int:
     from ctcr.errors import InputError
     from design.execution.atomic import write_json
     from reports.render import write_report
+
     out = Path(args.out)
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
     if grid < 10:
@@ -66,16 +80,23 @@ def run(args) -> int:
 
     if args.problem is None:
         from design.paper.job import run_paper
-        result, figures = run_paper(out, progress, workers=args.workers, grid=grid,
-                                    quick=args.quick)
+
+        result, figures = run_paper(
+            out, progress, workers=args.workers, grid=grid, quick=args.quick
+        )
     else:
         from design.study import run_study
         from problems.load import load_problem
-        prob = load_problem(args.problem)           # bad input: exit 2 before any work
-        command = f"delaysched report {args.problem} --out {out}" + (
-            " --quick" if args.quick else "") + (f" --grid {grid}" if args.grid else "")
-        result, figures = run_study(prob, out, progress, workers=args.workers, grid=grid,
-                                    quick=args.quick, command=command)
+
+        prob = load_problem(args.problem)  # bad input: exit 2 before any work
+        command = (
+            f"delaysched report {args.problem} --out {out}"
+            + (" --quick" if args.quick else "")
+            + (f" --grid {grid}" if args.grid else "")
+        )
+        result, figures = run_study(
+            prob, out, progress, workers=args.workers, grid=grid, quick=args.quick, command=command
+        )
     # Figures, result.json and the report appear together: the figures are moved into place
     # only after the report has been written from them.
     info = write_report(result, out, figures)
@@ -83,6 +104,8 @@ def run(args) -> int:
         shutil.move(str(path), str(out / name))
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
     write_json(out / "result.json", result)
-    progress(f"wrote {info['html']}, {info['pdf']} ({info['pages']} pages), "
-             f"{len(figures)} figures and {out / 'result.json'}")
+    progress(
+        f"wrote {info['html']}, {info['pdf']} ({info['pages']} pages), "
+        f"{len(figures)} figures and {out / 'result.json'}"
+    )
     return 0

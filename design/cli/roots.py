@@ -16,8 +16,12 @@ HELP = "rightmost characteristic roots at delay points (certified, rightmost fir
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML), or case_i / case_ii")
     add_points_argument(p)
-    p.add_argument("--count", default="6", metavar="K",
-                   help="how many roots per point (both members of a pair are listed)")
+    p.add_argument(
+        "--count",
+        default="6",
+        metavar="K",
+        help="how many roots per point (both members of a pair are listed)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
 
 
@@ -42,7 +46,15 @@ def run(args) -> int:
     for p in budget.progress(pts, "points"):
         r = rightmost_roots(prob.system, p, k)
         d = r.to_dict()
-        out.append({"tau": d["tau"], "roots": d["roots"], "residuals": d["residuals"],
-                    "N": d["N"], "status": d["status"], "notes": d["notes"]})
+        out.append(
+            {
+                "tau": d["tau"],
+                "roots": d["roots"],
+                "residuals": d["residuals"],
+                "N": d["N"],
+                "status": d["status"],
+                "notes": d["notes"],
+            }
+        )
     emit_json({"points": out})
     return 0

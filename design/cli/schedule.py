@@ -14,14 +14,25 @@ HELP = "delay scheduling for the problem's gain from given inherent delays"
 
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML), or case_i / case_ii")
-    p.add_argument("--inherent", metavar="T1[,T2,...]",
-                   help="inherent delays (s), one per delay (default: the problem's)")
-    p.add_argument("--margin", type=int, default=None,
-                   help="safety margin in whole samples (default: the problem's, else 2)")
-    p.add_argument("--delay-weight", metavar="W", default=None,
-                   help="cost of added delay, 1/s of Re s_dom per s of delay (default: the "
-                        "problem's design.schedule.delay_weight, else scale-free: 5 %% of "
-                        "|Re lambda_ref| per closed-loop time constant)")
+    p.add_argument(
+        "--inherent",
+        metavar="T1[,T2,...]",
+        help="inherent delays (s), one per delay (default: the problem's)",
+    )
+    p.add_argument(
+        "--margin",
+        type=int,
+        default=None,
+        help="safety margin in whole samples (default: the problem's, else 2)",
+    )
+    p.add_argument(
+        "--delay-weight",
+        metavar="W",
+        default=None,
+        help="cost of added delay, 1/s of Re s_dom per s of delay (default: the "
+        "problem's design.schedule.delay_weight, else scale-free: 5 %% of "
+        "|Re lambda_ref| per closed-loop time constant)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
 
 
@@ -30,6 +41,7 @@ def run(args) -> int:
     from design.regions import map_regions
     from design.schedule import schedule_delays
     from design.synthesis.spec import parse_design
+
     prob = load(args.problem)
     m = prob.system.m
     if args.inherent is not None:
@@ -39,8 +51,7 @@ def run(args) -> int:
     elif prob.inherent is not None:
         inh = list(prob.inherent)
     else:
-        raise InputError("--inherent", None, "is required: the problem gives no "
-                                              "delays.inherent")
+        raise InputError("--inherent", None, "is required: the problem gives no delays.inherent")
     spec = parse_design(prob)
     Ts = prob.sample_period or 1e-3
     margin = args.margin if args.margin is not None else spec.margin_samples
@@ -53,8 +64,15 @@ def run(args) -> int:
             raise InputError("--delay-weight", args.delay_weight, "must not be negative")
     regions = map_regions(prob.system, prob.box_list)
     try:
-        s = schedule_delays(regions, prob.system, inh, Ts, margin_samples=margin,
-                            delay_weight=weight, coarse=120 if m <= 2 else 30)
+        s = schedule_delays(
+            regions,
+            prob.system,
+            inh,
+            Ts,
+            margin_samples=margin,
+            delay_weight=weight,
+            coarse=120 if m <= 2 else 30,
+        )
     except InputError as exc:
         field = "--inherent" if exc.field == "inherent" else exc.field
         raise InputError(field, exc.value, exc.reason) from None

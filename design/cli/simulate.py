@@ -22,24 +22,45 @@ HELP = "sampled-data simulation of the plant's twin (tracking or impulse) at a d
 
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML), or case_i / case_ii")
-    p.add_argument("--at", required=True, metavar="T1,T2",
-                   help="total delay of each feedback line (s), at least the inherent delay")
-    p.add_argument("--scenario", default="tracking", metavar="NAME",
-                   help="tracking (the problem's references; eq. 14 for the cart-pendulum) or "
-                   "impulse (tracking plus a pulse on an input)")
-    p.add_argument("--duration", metavar="S", help="simulated time in s (default 10, or the "
-                   "problem's simulation.duration)")
-    p.add_argument("--impulse", metavar="A,W,T", help="impulse amplitude (cart-pendulum: N m of "
-                   "cart-motor torque; other plants: units of the input), width (s) and start "
-                   "time (s)")
-    p.add_argument("--impulse-input", metavar="NAME", help="the input the impulse acts on "
-                   "(linear twin; default the problem's simulation.impulse.input or the first)")
-    p.add_argument("--no-friction", action="store_true",
-                   help="switch Coulomb friction off (cart-pendulum)")
+    p.add_argument(
+        "--at",
+        required=True,
+        metavar="T1,T2",
+        help="total delay of each feedback line (s), at least the inherent delay",
+    )
+    p.add_argument(
+        "--scenario",
+        default="tracking",
+        metavar="NAME",
+        help="tracking (the problem's references; eq. 14 for the cart-pendulum) or "
+        "impulse (tracking plus a pulse on an input)",
+    )
+    p.add_argument(
+        "--duration",
+        metavar="S",
+        help="simulated time in s (default 10, or the problem's simulation.duration)",
+    )
+    p.add_argument(
+        "--impulse",
+        metavar="A,W,T",
+        help="impulse amplitude (cart-pendulum: N m of "
+        "cart-motor torque; other plants: units of the input), width (s) and start "
+        "time (s)",
+    )
+    p.add_argument(
+        "--impulse-input",
+        metavar="NAME",
+        help="the input the impulse acts on "
+        "(linear twin; default the problem's simulation.impulse.input or the first)",
+    )
+    p.add_argument(
+        "--no-friction", action="store_true", help="switch Coulomb friction off (cart-pendulum)"
+    )
     p.add_argument("--no-quantisation", action="store_true", help="ideal encoders/quantisers")
     p.add_argument("--no-noise", action="store_true", help="no sensor noise (linear twin)")
-    p.add_argument("--bandwidth", metavar="HZ",
-                   help="bandwidth of the velocity differentiator (cart-pendulum)")
+    p.add_argument(
+        "--bandwidth", metavar="HZ", help="bandwidth of the velocity differentiator (cart-pendulum)"
+    )
     p.add_argument("--json", metavar="FILE", help="write the metrics as JSON ('-' for stdout)")
     p.add_argument("--csv", metavar="FILE", help="write the time series as CSV")
     p.add_argument("--png", metavar="FILE", help="draw the run (tracking or disturbance plot)")
@@ -60,9 +81,13 @@ def _impulse(args):
 
 def _run_cart(args, prob, tau, duration, impulse):
     from design.twin.cart_pendulum import settings_from_problem, simulate
+
     if args.impulse_input is not None:
-        raise InputError("--impulse-input", args.impulse_input,
-                         "the cart-pendulum's impulse acts on the cart motor")
+        raise InputError(
+            "--impulse-input",
+            args.impulse_input,
+            "the cart-pendulum's impulse acts on the cart motor",
+        )
     if args.no_noise:
         raise InputError("--no-noise", True, "the cart-pendulum twin has no sensor noise")
     overrides = {}
@@ -76,11 +101,16 @@ def _run_cart(args, prob, tau, duration, impulse):
             raise InputError("--bandwidth", args.bandwidth, "must be positive")
         overrides["differentiator_bandwidth"] = bw
     settings, file_duration, _ = settings_from_problem(prob, **overrides)
-    budget.check_simulation(prob, duration or file_duration or 10.0, settings,
-                            budget.limits_from(args), "--duration" if duration else
-                            "simulation.duration")
-    return simulate(prob, tau, args.scenario, duration, settings=settings, impulse=impulse,
-                    tau_field="--at")
+    budget.check_simulation(
+        prob,
+        duration or file_duration or 10.0,
+        settings,
+        budget.limits_from(args),
+        "--duration" if duration else "simulation.duration",
+    )
+    return simulate(
+        prob, tau, args.scenario, duration, settings=settings, impulse=impulse, tau_field="--at"
+    )
 
 
 def _run_linear(args, prob, tau, duration, impulse):
@@ -88,27 +118,40 @@ def _run_linear(args, prob, tau, duration, impulse):
 
     from design.twin.linear import simulate_linear
     from design.twin.linear_settings import linear_settings_from_problem
+
     for opt, given in (("--no-friction", args.no_friction), ("--bandwidth", args.bandwidth)):
         if given:
             raise InputError(opt, given, "only for the cart-pendulum's nonlinear twin")
     settings, file_duration, file_imp, _ = linear_settings_from_problem(prob)
     # exact zero-order-hold discretisation: no integrator limit, only the run's size
-    budget.check_simulation(prob, duration or file_duration or 10.0, None,
-                            budget.limits_from(args), "--duration" if duration else
-                            "simulation.duration")
+    budget.check_simulation(
+        prob,
+        duration or file_duration or 10.0,
+        None,
+        budget.limits_from(args),
+        "--duration" if duration else "simulation.duration",
+    )
     if args.no_quantisation:
         settings = replace(settings, quantisation={})
     if args.no_noise:
         settings = replace(settings, noise={})
     if args.scenario == "impulse":
-        base = {} if file_imp is None else {"input": file_imp.input,
-                                            "amplitude": file_imp.amplitude,
-                                            "width": file_imp.width, "time": file_imp.time}
+        base = (
+            {}
+            if file_imp is None
+            else {
+                "input": file_imp.input,
+                "amplitude": file_imp.amplitude,
+                "width": file_imp.width,
+                "time": file_imp.time,
+            }
+        )
         impulse = base | (impulse or {})
         if args.impulse_input is not None:
             impulse["input"] = args.impulse_input
-    return simulate_linear(prob, tau, args.scenario, duration, settings=settings,
-                           impulse=impulse, tau_field="--at")
+    return simulate_linear(
+        prob, tau, args.scenario, duration, settings=settings, impulse=impulse, tau_field="--at"
+    )
 
 
 def run(args) -> int:
@@ -116,8 +159,9 @@ def run(args) -> int:
     from design.twin.scenarios import SCENARIOS
 
     if args.scenario not in SCENARIOS:
-        raise InputError("--scenario", args.scenario, f"unknown scenario; known: "
-                         f"{', '.join(SCENARIOS)}")
+        raise InputError(
+            "--scenario", args.scenario, f"unknown scenario; known: {', '.join(SCENARIOS)}"
+        )
     duration = None
     if args.duration is not None:
         duration = parse_floats(args.duration, "--duration", 1)[0]
@@ -126,8 +170,12 @@ def run(args) -> int:
     impulse = _impulse(args)
     prob = load(args.problem)
     if prob.form != "feedback":
-        raise InputError("problem", args.problem, "simulate needs a feedback-form problem "
-                         "(plant, controller K and delay lines), not a raw delay system")
+        raise InputError(
+            "problem",
+            args.problem,
+            "simulate needs a feedback-form problem "
+            "(plant, controller K and delay lines), not a raw delay system",
+        )
     tau = parse_floats(args.at, "--at", prob.system.m)
     cart = prob.model == "cart_pendulum"
     res = (_run_cart if cart else _run_linear)(args, prob, tau, duration, impulse)
@@ -135,22 +183,27 @@ def run(args) -> int:
     data["problem_file"] = prob.source
     if res.disturbance is not None:
         from ctcr.roots import rightmost_roots
+
         dom = rightmost_roots(prob.system, res.delays.realised)
-        data["decay"] = {"rate_per_s": res.disturbance.decay_rate,
-                         "minus_re_sdom_per_s": -dom.dominant.real,
-                         "roots_status": dom.status,
-                         "note": "decay rate of the impulse response against -Re s_dom of the "
-                                 "certified rightmost root at the realised delays"}
+        data["decay"] = {
+            "rate_per_s": res.disturbance.decay_rate,
+            "minus_re_sdom_per_s": -dom.dominant.real,
+            "roots_status": dom.status,
+            "note": "decay rate of the impulse response against -Re s_dom of the "
+            "certified rightmost root at the realised delays",
+        }
     # every output is computed before the first is written; each write is atomic
     if args.png:
         if cart:
             from reports.sim_figures import disturbance_figure, tracking_figure
+
             if res.response is not None:
                 disturbance_figure([res], args.png, labels=[prob.title])
             else:
                 tracking_figure([res], args.png, labels=[prob.title])
         else:
             from reports.sim_figures import twin_figure
+
             twin_figure(res, args.png)
     if args.csv:
         write_text(args.csv, res.csv_text())
@@ -160,13 +213,21 @@ def run(args) -> int:
         d = res.delays
         note = ""
         if d.rounded:
-            note = " (rounded to whole samples from " + ", ".join(
-                f"{t * 1e3:g}" for t in d.requested) + " ms)"
+            note = (
+                " (rounded to whole samples from "
+                + ", ".join(f"{t * 1e3:g}" for t in d.requested)
+                + " ms)"
+            )
         extra = ""
         if "decay" in data and data["decay"]["rate_per_s"] is not None:
-            extra = (f"; decay {data['decay']['rate_per_s']:.4g} 1/s "
-                     f"(-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} 1/s)")
-        print(f"{prob.title}: delays realised as ("
-              + ", ".join(f"{t * 1e3:g}" for t in d.realised) + f") ms{note}: {res.verdict}"
-              + extra)
+            extra = (
+                f"; decay {data['decay']['rate_per_s']:.4g} 1/s "
+                f"(-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} 1/s)"
+            )
+        print(
+            f"{prob.title}: delays realised as ("
+            + ", ".join(f"{t * 1e3:g}" for t in d.realised)
+            + f") ms{note}: {res.verdict}"
+            + extra
+        )
     return 0

@@ -22,7 +22,12 @@ def run(args) -> int:
     m = prob.system.m
     pts = [p.tolist() for p in parse_points(args.at, m)]
     with flags(points="--at"):
-        out = point_stability(prob.system, pts, prob.box[1], limits=budget.limits_from(args),
-                              progress=lambda it: budget.progress(it, "points"))
+        out = point_stability(
+            prob.system,
+            pts,
+            prob.box[1],
+            limits=budget.limits_from(args),
+            progress=lambda it: budget.progress(it, "points"),
+        )
     emit_json({"points": out})
     return 0

@@ -15,16 +15,24 @@ HELP = "grade the gain as one entry of K (or alpha) moves along a range"
 
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML) in feedback form, or case_i / case_ii")
-    p.add_argument("--vary", required=True, action="append", metavar="NAME=START:STOP:STEPS",
-                   help="K[row,col] (0-based entry of K = alpha K0), alpha (K' = alpha K0), or "
-                        "a plant parameter with the gain held: plant.NAME (model-based plant, "
-                        "e.g. plant.K_T2) or plant.A[i,j] / plant.B[i,j]; STEPS values from "
-                        "START to STOP inclusive. Give it twice for a grid of two parameters.")
+    p.add_argument(
+        "--vary",
+        required=True,
+        action="append",
+        metavar="NAME=START:STOP:STEPS",
+        help="K[row,col] (0-based entry of K = alpha K0), alpha (K' = alpha K0), or "
+        "a plant parameter with the gain held: plant.NAME (model-based plant, "
+        "e.g. plant.K_T2) or plant.A[i,j] / plant.B[i,j]; STEPS values from "
+        "START to STOP inclusive. Give it twice for a grid of two parameters.",
+    )
     p.add_argument("--json", metavar="FILE", help="write the study as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="FILE", help="draw area, pocket count and Re s_dom (PNG/SVG)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
-    p.add_argument("--store", default=None,
-                   help="folder of finished candidates (default .delaysched-cache/<problem>)")
+    p.add_argument(
+        "--store",
+        default=None,
+        help="folder of finished candidates (default .delaysched-cache/<problem>)",
+    )
 
 
 def run(args) -> int:
@@ -33,6 +41,7 @@ def run(args) -> int:
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.spec import parse_design
     from design.synthesis.whatif import parse_vary, whatif, whatif_grid
+
     prob = load(args.problem)
     if len(args.vary) > 2:
         raise InputError("--vary", args.vary, "give one parameter, or two for a grid")
@@ -50,9 +59,10 @@ def run(args) -> int:
             result = whatif(prob, *varied[0], ex, settings)
         else:
             result = whatif_grid(prob, varied[0], varied[1], ex, settings)
-    data = result.to_dict()                # the edge: plain data for the figure and the JSON
+    data = result.to_dict()  # the edge: plain data for the figure and the JSON
     if args.png:
         from reports.whatif_figure import whatif_figure, whatif_grid_figure
+
         names = " and ".join(n for n, _ in varied)
         draw = whatif_figure if len(varied) == 1 else whatif_grid_figure
         draw(data, args.png, title=f"{prob.title}: what if {names} change")
@@ -64,6 +74,7 @@ def run(args) -> int:
         for r in result.rows:
             re_s = "-" if r.scheduled_re_sdom is None else f"{r.scheduled_re_sdom:.4f}"
             value = ",".join(f"{v:.6g}" for v in np.atleast_1d(r.value))
-            print(f"{value:>12} {r.pockets:>7d} {r.stable_area:>11.5f} "
-                  f"{re_s:>14}  {r.status.value}")
+            print(
+                f"{value:>12} {r.pockets:>7d} {r.stable_area:>11.5f} {re_s:>14}  {r.status.value}"
+            )
     return 0

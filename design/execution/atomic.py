@@ -26,7 +26,7 @@ def process_alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:          # exists, owned by someone else
+    except PermissionError:  # exists, owned by someone else
         return True
     return True
 
@@ -56,14 +56,15 @@ def atomic_path(path, suffix: str | None = None):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     clean_stale(path.parent)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp{os.getpid()}.",
-                               suffix=suffix or path.suffix, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.tmp{os.getpid()}.", suffix=suffix or path.suffix, dir=path.parent
+    )
     os.close(fd)
     try:
         yield Path(tmp)
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)          # mkstemp makes 0600; publish as a normal file
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; publish as a normal file
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -23,8 +23,17 @@ import threading
 from ctcr.cost import Cost, Limits
 from ctcr.errors import InputError
 
-__all__ = ["DEFAULT_MEMORY", "DEFAULT_SECONDS", "TimeUp", "add_arguments", "limits_from",
-           "enforced", "progress", "check_simulation", "parse_size"]
+__all__ = [
+    "DEFAULT_MEMORY",
+    "DEFAULT_SECONDS",
+    "TimeUp",
+    "add_arguments",
+    "limits_from",
+    "enforced",
+    "progress",
+    "check_simulation",
+    "parse_size",
+]
 
 
 def _physical_memory() -> float:
@@ -58,8 +67,10 @@ class TimeUp(BaseException):
     def __init__(self, seconds: float, done: str):
         self.seconds = seconds
         self.done = done
-        super().__init__(f"the time bound of {seconds:g} s ran out{done}; give a larger "
-                         f"--max-seconds, or less work")
+        super().__init__(
+            f"the time bound of {seconds:g} s ran out{done}; give a larger "
+            f"--max-seconds, or less work"
+        )
 
 
 _SIZE = re.compile(r"^\s*([0-9.eE+]+)\s*([kKmMgGtT]?)[bB]?\s*$")
@@ -69,8 +80,11 @@ def parse_size(text, field: str = "--max-memory") -> float:
     """'4G', '500M', '2e9' as bytes (decimal units), or an InputError naming ``field``."""
     m = _SIZE.match(str(text))
     try:
-        v = float(m.group(1)) * {"": 1, "k": 1e3, "m": 1e6, "g": 1e9, "t": 1e12}[
-            m.group(2).lower()] if m else math.nan
+        v = (
+            float(m.group(1)) * {"": 1, "k": 1e3, "m": 1e6, "g": 1e9, "t": 1e12}[m.group(2).lower()]
+            if m
+            else math.nan
+        )
     except ValueError:
         v = math.nan
     if not (v > 0 and math.isfinite(v)):
@@ -80,10 +94,17 @@ def parse_size(text, field: str = "--max-memory") -> float:
 
 def add_arguments(p):
     """``--max-memory`` and ``--max-seconds`` on a sub-command parser."""
-    p.add_argument("--max-memory", metavar="SIZE", help="memory bound, e.g. 8G (default "
-                   f"{DEFAULT_MEMORY / 1e9:.3g}G); refused at once if the estimate is above it")
-    p.add_argument("--max-seconds", metavar="S", help="time bound in seconds (default "
-                   f"{DEFAULT_SECONDS:g}; none for design and whatif)")
+    p.add_argument(
+        "--max-memory",
+        metavar="SIZE",
+        help="memory bound, e.g. 8G (default "
+        f"{DEFAULT_MEMORY / 1e9:.3g}G); refused at once if the estimate is above it",
+    )
+    p.add_argument(
+        "--max-seconds",
+        metavar="S",
+        help=f"time bound in seconds (default {DEFAULT_SECONDS:g}; none for design and whatif)",
+    )
 
 
 def limits_from(args) -> Limits:
@@ -142,8 +163,10 @@ def enforced(limits: Limits):
             if old_as[0] == resource.RLIM_INFINITY or want < old_as[0]:
                 resource.setrlimit(resource.RLIMIT_AS, (want, hard))
         if limits.seconds is not None and main:
+
             def alarm(signum, frame):
                 raise TimeUp(limits.seconds, DONE.text)
+
             old_handler = signal.signal(signal.SIGALRM, alarm)
             signal.setitimer(signal.ITIMER_REAL, limits.seconds)
             late = limits.seconds * (1 + GRACE[0]) + GRACE[1]
@@ -163,8 +186,10 @@ def enforced(limits: Limits):
 
 
 def _hard_stop(seconds, late):
-    sys.stderr.write(f"delaysched: time bound: {TimeUp(seconds, DONE.text)} (stopped after "
-                     f"{late:g} s inside one long computation)\n")
+    sys.stderr.write(
+        f"delaysched: time bound: {TimeUp(seconds, DONE.text)} (stopped after "
+        f"{late:g} s inside one long computation)\n"
+    )
     sys.stderr.flush()
     os._exit(1)
 
@@ -175,6 +200,7 @@ def progress(items, desc: str, unit: str = "point"):
     bar = None
     if sys.stderr.isatty() and len(items) > 1:
         from tqdm import tqdm
+
         bar = tqdm(total=len(items), desc=desc, unit=unit, leave=False, file=sys.stderr)
     try:
         for i, it in enumerate(items):
@@ -200,8 +226,9 @@ SAMPLE_BYTES = 4e3
 RK4_LIMIT = 2.78
 
 
-def check_simulation(problem, duration: float, settings, limits: Limits,
-                     duration_field: str = "--duration") -> Cost:
+def check_simulation(
+    problem, duration: float, settings, limits: Limits, duration_field: str = "--duration"
+) -> Cost:
     """Price a twin run (samples = duration / Ts) and check that its integrator is stable.
 
     ``settings`` None: the twin is discretised exactly (the linear twin), no integrator check.
@@ -213,21 +240,30 @@ def check_simulation(problem, duration: float, settings, limits: Limits,
         RK4 stability limit; ``duration_field`` when the run would exceed the bounds.
     """
     import numpy as np
+
     ts = problem.sample_period if problem.sample_period is not None else 1e-3
     nsub = int(getattr(settings, "substeps", 1))
     if settings is not None and problem.plant_A is not None:
         rate = float(np.max(np.abs(np.linalg.eigvals(problem.plant_A))))
         if rate * ts / nsub > RK4_LIMIT:
-            raise InputError("delays.sample_period", ts, f"is too long for the twin's "
-                             f"integrator: {nsub} RK4 step(s) per sample of {ts / nsub:g} s, "
-                             f"and the plant's fastest mode {rate:.3g} 1/s needs steps under "
-                             f"{RK4_LIMIT / rate:.3g} s; use a sample period below "
-                             f"{RK4_LIMIT * nsub / rate:.3g} s (or more simulation.substeps)")
+            raise InputError(
+                "delays.sample_period",
+                ts,
+                f"is too long for the twin's "
+                f"integrator: {nsub} RK4 step(s) per sample of {ts / nsub:g} s, "
+                f"and the plant's fastest mode {rate:.3g} 1/s needs steps under "
+                f"{RK4_LIMIT / rate:.3g} s; use a sample period below "
+                f"{RK4_LIMIT * nsub / rate:.3g} s (or more simulation.substeps)",
+            )
     samples = duration / ts
-    cost = Cost(SAMPLE_SECONDS * samples, 150e6 + SAMPLE_BYTES * samples,
-                f"{samples:.3g} samples of {ts:g} s")
-    limits.check(cost, duration_field, duration, f"a --duration under "
-                 f"{_affordable(limits, ts):.3g} s fits")
+    cost = Cost(
+        SAMPLE_SECONDS * samples,
+        150e6 + SAMPLE_BYTES * samples,
+        f"{samples:.3g} samples of {ts:g} s",
+    )
+    limits.check(
+        cost, duration_field, duration, f"a --duration under {_affordable(limits, ts):.3g} s fits"
+    )
     return cost
 
 

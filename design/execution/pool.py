@@ -54,6 +54,7 @@ class CandidateStore:
         """The stored grade of ``key`` (a :class:`~design.synthesis.results.Grade`), or None
         when there is none (or it was damaged and set aside)."""
         from ..synthesis.results import Grade
+
         p = self.path(key)
         if not p.exists():
             return None
@@ -73,8 +74,10 @@ class CandidateStore:
         dest = p.with_name(p.name + ".damaged")
         try:
             os.replace(p, dest)
-            self.warn(f"delaysched: warning: damaged store entry {p} set aside as {dest.name}; "
-                      "recomputing it")
+            self.warn(
+                f"delaysched: warning: damaged store entry {p} set aside as {dest.name}; "
+                "recomputing it"
+            )
         except OSError:
             self.warn(f"delaysched: warning: damaged store entry {p} ignored; recomputing it")
 
@@ -89,6 +92,7 @@ class CandidateStore:
 def init_worker():
     """Initialise a worker process: one BLAS thread, and it ends when its parent does."""
     from .threads import limit_blas_threads
+
     limit_blas_threads()
     _die_with_parent()
 
@@ -98,9 +102,10 @@ def _die_with_parent():
     killed run leaves no idle pool workers behind; elsewhere nothing is done."""
     import ctypes
     import signal
+
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)      # 1 = PR_SET_PDEATHSIG
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
 
@@ -108,6 +113,7 @@ def _die_with_parent():
 def evaluate_one(task):
     """Grade one candidate: ``task`` = (problem, K, settings, label). Top level: picklable."""
     from ..synthesis.grading import grade
+
     problem, K, settings, label = task
     return grade(problem, K, settings, label)
 
@@ -119,8 +125,13 @@ class Executor:
     (1 evaluates in this process).
     """
 
-    def __init__(self, store: CandidateStore | None = None, workers: int | None = None,
-                 dask: str | None = None, progress: bool = False):
+    def __init__(
+        self,
+        store: CandidateStore | None = None,
+        workers: int | None = None,
+        dask: str | None = None,
+        progress: bool = False,
+    ):
         self.store = store
         self.workers = max(1, workers if workers is not None else (os.cpu_count() or 1))
         self.dask_address = dask
@@ -164,6 +175,7 @@ class Executor:
                 todo.append(i)
         if self.progress and todo and self._bar is None:
             from tqdm import tqdm
+
             self._bar = tqdm(desc="candidates graded", unit="cand", leave=False)
         bar = self._bar
 
@@ -192,7 +204,6 @@ class Executor:
                 bar.refresh()
         return results
 
-
     #: Seconds a Dask cluster may have no worker at all before the sweep stops (what finished
     #: is in the store); polled every ``DASK_POLL`` seconds.
     DASK_NO_WORKER_GRACE = 30.0
@@ -200,14 +211,14 @@ class Executor:
 
     def _dask_map(self, tasks, todo, finish):
         from dask.distributed import wait
+
         futs = {self._client.submit(evaluate_one, tasks[i], pure=False): i for i in todo}
         pending = set(futs)
         idle = 0.0
         while pending:
             try:
-                done, pending = wait(pending, timeout=self.DASK_POLL,
-                                     return_when="FIRST_COMPLETED")
-            except TimeoutError:        # distributed's wait raises where nothing finished
+                done, pending = wait(pending, timeout=self.DASK_POLL, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # distributed's wait raises where nothing finished
                 done = set()
             for f in done:
                 finish(futs[f], f.result())
@@ -222,10 +233,13 @@ class Executor:
             if idle >= self.DASK_NO_WORKER_GRACE:
                 for f in pending:
                     f.cancel()
-                raise InputError("dask", self.dask_address,
-                                 f"the cluster has had no worker for {idle:.0f} s; stopped with "
-                                 f"{self.computed} candidates finished and kept in the store "
-                                 f"({len(pending)} not graded)")
+                raise InputError(
+                    "dask",
+                    self.dask_address,
+                    f"the cluster has had no worker for {idle:.0f} s; stopped with "
+                    f"{self.computed} candidates finished and kept in the store "
+                    f"({len(pending)} not graded)",
+                )
 
 
 def _connect(address: str):
@@ -233,10 +247,15 @@ def _connect(address: str):
         raise InputError("dask", address, "must be a scheduler address like tcp://HOST:PORT")
     try:
         from dask.distributed import Client
+
         return Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:
-        raise InputError("dask", address, f"cannot reach the Dask scheduler "
-                         f"({exc.__class__.__name__})") from None
-    except ValueError as exc:              # e.g. an unknown address scheme
-        raise InputError("dask", address, f"is not a usable scheduler address "
-                         f"({' '.join(str(exc).split())[:120]})") from None
+        raise InputError(
+            "dask", address, f"cannot reach the Dask scheduler ({exc.__class__.__name__})"
+        ) from None
+    except ValueError as exc:  # e.g. an unknown address scheme
+        raise InputError(
+            "dask",
+            address,
+            f"is not a usable scheduler address ({' '.join(str(exc).split())[:120]})",
+        ) from None

@@ -40,24 +40,39 @@ from .reproduction import reproduction_rows
 
 __all__ = ["run_paper"]
 
-GRID = 200          # dominant-root map resolution per axis (the paper's Figs. 7 and 8)
+GRID = 200  # dominant-root map resolution per axis (the paper's Figs. 7 and 8)
 
 
 def _problem_section(p) -> dict:
     from problems.cart_pendulum import PARAMETER_MEANINGS as meaning
     from problems.cart_pendulum import PARAMETER_UNITS as units
     from problems.cart_pendulum import STATE_UNITS
-    pars = {k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
-            for k, v in (p.parameters.as_dict().items() if p.parameters else [])}
-    return {"title": "Fully actuated cart-pendulum (seed paper, section II)",
-            "description": p.description, "source": _shown_path(p.source), "sha256": p.sha256,
-            "model": p.model or "", "parameters": pars,
-            "state_names": [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)],
-            "input_names": list(p.input_names), "A": p.plant_A.tolist(), "B": p.plant_B.tolist(),
-            "lines": {"kind": p.line_kind, "names": list(p.system.names),
-                      "groups": [list(g) for g in p.lines]},
-            "box": p.box_list, "inherent": list(p.inherent), "sample_period": p.sample_period,
-            "points": {k: list(v) for k, v in p.points.items()}}
+
+    pars = {
+        k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
+        for k, v in (p.parameters.as_dict().items() if p.parameters else [])
+    }
+    return {
+        "title": "Fully actuated cart-pendulum (seed paper, section II)",
+        "description": p.description,
+        "source": _shown_path(p.source),
+        "sha256": p.sha256,
+        "model": p.model or "",
+        "parameters": pars,
+        "state_names": [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)],
+        "input_names": list(p.input_names),
+        "A": p.plant_A.tolist(),
+        "B": p.plant_B.tolist(),
+        "lines": {
+            "kind": p.line_kind,
+            "names": list(p.system.names),
+            "groups": [list(g) for g in p.lines],
+        },
+        "box": p.box_list,
+        "inherent": list(p.inherent),
+        "sample_period": p.sample_period,
+        "points": {k: list(v) for k, v in p.points.items()},
+    }
 
 
 def _case_map(prob) -> tuple:
@@ -76,13 +91,18 @@ def _case_schedules(case_i, case_ii, m1, m2) -> dict:
     and from P6, case I from its inherent delays; +-2 samples of jitter margin, on case II's
     sample grid."""
     from design.schedule import schedule_delays
+
     Ts = case_ii.sample_period
     schedules = {}
-    for name, start in (("inherent", case_ii.inherent), ("P5", case_ii.points["P5"]),
-                        ("P6", case_ii.points["P6"])):
+    for name, start in (
+        ("inherent", case_ii.inherent),
+        ("P5", case_ii.points["P5"]),
+        ("P6", case_ii.points["P6"]),
+    ):
         schedules[name] = schedule_delays(m2, case_ii.system, start, Ts, margin_samples=2)
-    schedules["case_i inherent"] = schedule_delays(m1, case_i.system, case_i.inherent, Ts,
-                                                   margin_samples=2)
+    schedules["case_i inherent"] = schedule_delays(
+        m1, case_i.system, case_i.inherent, Ts, margin_samples=2
+    )
     return schedules
 
 
@@ -93,31 +113,44 @@ def _dominant_section(prob, m, t0, grid):
     rows = rightmost_table(prob.system, prob.points)
     pts = {}
     for r in rows:
-        pts[r["name"]] = {"tau": r["tau"], "real": r["dominant"][0],
-                          "imag": abs(r["dominant"][1]), "time_constant": r["time_constant"],
-                          "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
-                          "ctcr_unstable_roots": r["unstable_roots"],
-                          "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
-                          "status": r["status"]}
+        pts[r["name"]] = {
+            "tau": r["tau"],
+            "real": r["dominant"][0],
+            "imag": abs(r["dominant"][1]),
+            "time_constant": r["time_constant"],
+            "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
+            "ctcr_unstable_roots": r["unstable_roots"],
+            "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
+            "status": r["status"],
+        }
     # The fastest grid point reachable from the inherent delays (tau >= inherent).
     inh = np.array(prob.inherent)
-    mask = (t1[:, None] >= inh[0]) & (t2[None, :] >= inh[1]) & (dm.unstable_roots == 0) \
-        & ~dm.boundary
+    mask = (
+        (t1[:, None] >= inh[0]) & (t2[None, :] >= inh[1]) & (dm.unstable_roots == 0) & ~dm.boundary
+    )
     re = np.where(mask, dm.real, np.inf)
     i, j = np.unravel_index(np.argmin(re), re.shape)
-    best = {"tau": [float(t1[i]), float(t2[j])], "real": float(dm.real[i, j]),
-            "imag": float(dm.imag[i, j])}
+    best = {
+        "tau": [float(t1[i]), float(t2[j])],
+        "real": float(dm.real[i, j]),
+        "imag": float(dm.imag[i, j]),
+    }
     stats = dict(dm.stats)
-    data = {"method": f"Chebyshev collocation of the infinitesimal generator with Newton "
-                      f"polishing and argument-principle certification, warm-started over a "
-                      f"{grid} x {grid} grid and checked against the CTCR counts "
-                      f"({stats.get('full', 0)} full computations)",
-            "points": pts, "best": best, "seconds": time.perf_counter() - t0}
+    data = {
+        "method": f"Chebyshev collocation of the infinitesimal generator with Newton "
+        f"polishing and argument-principle certification, warm-started over a "
+        f"{grid} x {grid} grid and checked against the CTCR counts "
+        f"({stats.get('full', 0)} full computations)",
+        "points": pts,
+        "best": best,
+        "seconds": time.perf_counter() - t0,
+    }
     return dm, data
 
 
-def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = GRID,
-              quick: bool = False) -> tuple:
+def run_paper(
+    out: Path, progress=print, workers=None, store=None, grid: int = GRID, quick: bool = False
+) -> tuple:
     """Run the main job into ``out``; return (result dict, {figure name: path}).
 
     ``grid`` is the dominant-map resolution; ``quick`` shrinks the design searches (4 alpha
@@ -129,38 +162,63 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
     from design.execution.pool import CandidateStore, Executor
     from design.synthesis.driver import run_design
     from design.paper.section_v import section_v
-    from reports.figures import (alpha_scan_figure, dominant_map_figure, schedule_figure,
-                                 stability_map_figure)
+    from reports.figures import (
+        alpha_scan_figure,
+        dominant_map_figure,
+        schedule_figure,
+        stability_map_figure,
+    )
     from reports.sim_figures import section_v_figures
+
     out = Path(out)
     fig_dir = out / ".figures-tmp"
     fig_dir.mkdir(parents=True, exist_ok=True)
     figures: dict = {}
     timings: dict = {}
     case_i, case_ii = load_problem("case_i"), load_problem("case_ii")
-    result = {"title": "Delay-scheduling design report: the seed paper's cart-pendulum",
-              "problem": _problem_section(case_i), "cases": {}}
+    result = {
+        "title": "Delay-scheduling design report: the seed paper's cart-pendulum",
+        "problem": _problem_section(case_i),
+        "cases": {},
+    }
     maps = []
     with _stage(progress, timings, "CTCR maps"):
-        for key, prob, fig in (("case_i", case_i, "fig3_map_case_i.png"),
-                               ("case_ii", case_ii, "fig4_map_case_ii.png")):
+        for key, prob, fig in (
+            ("case_i", case_i, "fig3_map_case_i.png"),
+            ("case_ii", case_ii, "fig4_map_case_ii.png"),
+        ):
             m, d = _case_map(prob)
             maps.append(m)
             stability_map_figure(m, fig_dir / fig, title=prob.title, points=prob.points)
             figures[fig] = fig_dir / fig
-            result["cases"][key] = {"title": prob.title, "alpha": prob.alpha,
-                                    "K": prob.K.tolist(), "problem_sha256": prob.sha256,
-                                    "map": d, "figures": {"map": {"file": fig, "paper": "Fig. "
-                                                                  + ("3" if key == "case_i"
-                                                                     else "4")}}}
+            result["cases"][key] = {
+                "title": prob.title,
+                "alpha": prob.alpha,
+                "K": prob.K.tolist(),
+                "problem_sha256": prob.sha256,
+                "map": d,
+                "figures": {
+                    "map": {"file": fig, "paper": "Fig. " + ("3" if key == "case_i" else "4")}
+                },
+            }
             progress(f"  {prob.title}: {len(m.pockets)} pocket(s), area {m.stable_area:.5f} s^2")
     with _stage(progress, timings, "dominant-root maps"):
-        for (key, prob, fig, pf), m in zip((("case_i", case_i, "fig7_dominant_case_i.png", "7"),
-                                            ("case_ii", case_ii, "fig8_dominant_case_ii.png",
-                                             "8")), maps):
+        for (key, prob, fig, pf), m in zip(
+            (
+                ("case_i", case_i, "fig7_dominant_case_i.png", "7"),
+                ("case_ii", case_ii, "fig8_dominant_case_ii.png", "8"),
+            ),
+            maps,
+        ):
             dm, data = _dominant_section(prob, m, time.perf_counter(), grid)
-            dominant_map_figure(dm.tau1, dm.tau2, dm.real.T, fig_dir / fig,
-                                title=f"Re s_dom, {prob.title}", points=prob.points)
+            dominant_map_figure(
+                dm.tau1,
+                dm.tau2,
+                dm.real.T,
+                fig_dir / fig,
+                title=f"Re s_dom, {prob.title}",
+                points=prob.points,
+            )
             figures[fig] = fig_dir / fig
             result["cases"][key]["dominant"] = data
             result["cases"][key]["figures"]["dominant"] = {"file": fig, "paper": f"Fig. {pf}"}
@@ -170,22 +228,49 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
         Ts = case_ii.sample_period
         schedules = _case_schedules(case_i, case_ii, m1, m2)
         entries = []
-        for name, start in (("inherent", case_ii.inherent), ("P5", case_ii.points["P5"]),
-                            ("P6", case_ii.points["P6"])):
-            entries.append(_schedule_entry("case_ii", f"Case II from {name} "
-                                           f"{[round(t, 4) for t in start]}", schedules[name],
-                                           m2))
-        entries.append(_schedule_entry("case_i", "Case I from the inherent delays",
-                                       schedules["case_i inherent"], m1))
-        moves = [{"inherent": list(schedules[n].inherent), "scheduled": list(schedules[n].tau),
-                  "label": n, "margin": 2 * Ts} for n in ("inherent", "P5", "P6")
-                 if schedules[n].feasible]
-        schedule_figure(m2, moves, fig_dir / "schedule_case_ii.png",
-                        title="Delay scheduling on the case II map", points=case_ii.points)
+        for name, start in (
+            ("inherent", case_ii.inherent),
+            ("P5", case_ii.points["P5"]),
+            ("P6", case_ii.points["P6"]),
+        ):
+            entries.append(
+                _schedule_entry(
+                    "case_ii",
+                    f"Case II from {name} {[round(t, 4) for t in start]}",
+                    schedules[name],
+                    m2,
+                )
+            )
+        entries.append(
+            _schedule_entry(
+                "case_i", "Case I from the inherent delays", schedules["case_i inherent"], m1
+            )
+        )
+        moves = [
+            {
+                "inherent": list(schedules[n].inherent),
+                "scheduled": list(schedules[n].tau),
+                "label": n,
+                "margin": 2 * Ts,
+            }
+            for n in ("inherent", "P5", "P6")
+            if schedules[n].feasible
+        ]
+        schedule_figure(
+            m2,
+            moves,
+            fig_dir / "schedule_case_ii.png",
+            title="Delay scheduling on the case II map",
+            points=case_ii.points,
+        )
         figures["schedule_case_ii.png"] = fig_dir / "schedule_case_ii.png"
-        entries[0]["figures"] = [{"file": "schedule_case_ii.png",
-                                  "caption": "Scheduling moves on the case II map (squares: "
-                                             "the +-2-sample jitter margin)"}]
+        entries[0]["figures"] = [
+            {
+                "file": "schedule_case_ii.png",
+                "caption": "Scheduling moves on the case II map (squares: "
+                "the +-2-sample jitter margin)",
+            }
+        ]
         result["schedule"] = entries
     with _stage(progress, timings, "digital twin"):
         runs = section_v(case_i, case_ii)
@@ -195,34 +280,66 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
         sims = []
         for label, r in runs.tracking.items():
             tm = r.tracking
-            sims.append({"kind": "tracking", "title": f"Tracking at P1, {label}", "point": "P1",
-                         "case": "case_i" if label == "case I" else "case_ii",
-                         "tau": list(r.delays.realised),
-                         "figures": ([{"file": Path(paths["tracking"]).name,
-                                       "paper": "Figs. 5, 6"}] if label == "case I" else []),
-                         "metrics": [{"name": "RMS x error", "value": tm.rms_x * 1e3,
-                                      "unit": "mm"},
-                                     {"name": "peak x error", "value": tm.peak_x * 1e3,
-                                      "unit": "mm"},
-                                     {"name": "RMS theta error",
-                                      "value": float(np.degrees(tm.rms_theta)), "unit": "deg"},
-                                     {"name": "peak theta error",
-                                      "value": float(np.degrees(tm.peak_theta)), "unit": "deg"}],
-                         "notes": [r.verdict]})
+            sims.append(
+                {
+                    "kind": "tracking",
+                    "title": f"Tracking at P1, {label}",
+                    "point": "P1",
+                    "case": "case_i" if label == "case I" else "case_ii",
+                    "tau": list(r.delays.realised),
+                    "figures": (
+                        [{"file": Path(paths["tracking"]).name, "paper": "Figs. 5, 6"}]
+                        if label == "case I"
+                        else []
+                    ),
+                    "metrics": [
+                        {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
+                        {"name": "peak x error", "value": tm.peak_x * 1e3, "unit": "mm"},
+                        {
+                            "name": "RMS theta error",
+                            "value": float(np.degrees(tm.rms_theta)),
+                            "unit": "deg",
+                        },
+                        {
+                            "name": "peak theta error",
+                            "value": float(np.degrees(tm.peak_theta)),
+                            "unit": "deg",
+                        },
+                    ],
+                    "notes": [r.verdict],
+                }
+            )
         for pt, r in runs.disturbance.items():
             dmet = r.disturbance
             re = result["cases"]["case_ii"]["dominant"]["points"][pt]["real"]
-            sims.append({"kind": "disturbance", "title": f"Impulse at {pt}, case II", "point": pt,
-                         "case": "case_ii", "tau": list(r.delays.realised),
-                         "figures": ([{"file": Path(paths["disturbance"]).name,
-                                       "paper": "Fig. 9"}] if pt == "P3" else []),
-                         "metrics": [{"name": "decay rate of the error envelope",
-                                      "value": dmet.decay_rate, "unit": "1/s"},
-                                     {"name": "-Re s_dom at the point (rightmost root)",
-                                      "value": -re, "unit": "1/s"},
-                                     {"name": "settling time", "value": dmet.settling_time,
-                                      "unit": "s"}],
-                         "notes": [r.verdict]})
+            sims.append(
+                {
+                    "kind": "disturbance",
+                    "title": f"Impulse at {pt}, case II",
+                    "point": pt,
+                    "case": "case_ii",
+                    "tau": list(r.delays.realised),
+                    "figures": (
+                        [{"file": Path(paths["disturbance"]).name, "paper": "Fig. 9"}]
+                        if pt == "P3"
+                        else []
+                    ),
+                    "metrics": [
+                        {
+                            "name": "decay rate of the error envelope",
+                            "value": dmet.decay_rate,
+                            "unit": "1/s",
+                        },
+                        {
+                            "name": "-Re s_dom at the point (rightmost root)",
+                            "value": -re,
+                            "unit": "1/s",
+                        },
+                        {"name": "settling time", "value": dmet.settling_time, "unit": "s"},
+                    ],
+                    "notes": [r.verdict],
+                }
+            )
         result["simulations"] = sims
     with _stage(progress, timings, "design search"):
         store = Path(store) if store else out / ".candidates"
@@ -235,20 +352,27 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
                     spec = dataclasses.replace(spec, alpha_grid=4, refine=0, budget=4)
                 designs[key] = (prob, run_design(prob, ex, spec))
                 b = designs[key][1].best
-                progress(f"  {prob.title}: {designs[key][1].search['evaluations']} "
-                         f"candidates, best area "
-                         + (f"{b.stable_area:.4g} s^2" if b else "none"))
+                progress(
+                    f"  {prob.title}: {designs[key][1].search['evaluations']} "
+                    f"candidates, best area " + (f"{b.stable_area:.4g} s^2" if b else "none")
+                )
         result["design"] = _design_section(designs, figures, fig_dir, alpha_scan_figure)
     with _stage(progress, timings, "schedule or re-tune"):
         # Issue 9: for case II from P5 and from P6, scheduling only, re-tuning only and both.
         from design.synthesis.compare import schedule_or_retune
+
         cprob = load_problem(PROBLEMS / "paper_abscissa.toml")
         cspec = parse_design(cprob)
         if quick:
             cspec = dataclasses.replace(cspec, starts=2)
         optima: dict = {}
-        sor = schedule_or_retune(case_ii, cspec, [(n, case_ii.points[n]) for n in ("P5", "P6")],
-                                 workers or 1, optima=optima)
+        sor = schedule_or_retune(
+            case_ii,
+            cspec,
+            [(n, case_ii.points[n]) for n in ("P5", "P6")],
+            workers or 1,
+            optima=optima,
+        )
         sor["method"] = (
             f"Each start point is taken as the rig's own delays. Scheduling only keeps case II's "
             f"gain (0.1 K) and prolongs the delays on the {case_ii.sample_period:g} s sample grid "
@@ -256,26 +380,35 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
             f"minimises Re s_dom at the point itself over {len(cspec.entries)} entries of K "
             f"({cspec.starts} starts, bounds from the gain: {_shown_path(cprob.source)}); the "
             f"joint mode re-tunes, then schedules, then alternates, and picks its fastest "
-            f"certified route. Tracking errors are the twin's RMS errors at the delays shown.")
+            f"certified route. Tracking errors are the twin's RMS errors at the delays shown."
+        )
         result["schedule_or_retune"] = sor
     with _stage(progress, timings, "Pareto front at P5"):
         from .tradeoff import RADII, pareto_stage
-        result["pareto"] = pareto_stage(cprob, cspec, "P5", optima.get("P5", []), fig_dir,
-                                        figures, radii=RADII)
+
+        result["pareto"] = pareto_stage(
+            cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII
+        )
     with _stage(progress, timings, "reproduction table"):
         result["reproduction"] = reproduction_rows(result, runs, maps, schedules)
     with _stage(progress, timings, "readings and K_T2 what-if"):
         from .readings import readings_stage
+
         readings_stage(case_i, case_ii, result, maps, fig_dir, figures, workers)
     from reports.render import package_versions
+
     result["provenance"] = {
         "command": "delaysched report --out " + str(out),
         "versions": package_versions(),
-        "problems": [{"name": p.title, "source": _shown_path(p.source), "sha256": p.sha256}
-                     for p in (case_i, case_ii, *(v[0] for v in designs.values()))],
+        "problems": [
+            {"name": p.title, "source": _shown_path(p.source), "sha256": p.sha256}
+            for p in (case_i, case_ii, *(v[0] for v in designs.values()))
+        ],
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "python": platform.python_version(), "platform": platform.platform(),
-        "timings": timings}
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "timings": timings,
+    }
     result["summary"] = _summary(result, maps, designs)
     if result.get("readings"):
         result["summary"] += " " + result["readings"]["closest"]["text"]
@@ -286,6 +419,7 @@ def run_paper(out: Path, progress=print, workers=None, store=None, grid: int = G
 
 def spec_entries(prob):
     from design.synthesis.spec import parse_design
+
     return parse_design(prob).entries
 
 
@@ -311,14 +445,23 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                 name = "CasADi refinement: " + _gain_text(g.K, spec_entries(prob))
             else:
                 name = _gain_text(g.K, spec_entries(prob))
-            row = {"name": name,
-                   "pockets": g.pockets, "stable_area": g.stable_area,
-                   "best_tau": g.schedule["tau"], "best_real": g.scheduled_re_sdom,
-                   "margin": (g.schedule["safe_margin_samples"] * prob.sample_period
-                              if g.schedulable else None),
-                   "grade": g.score, "status": "feasible" if g.feasible else
-                   ("; ".join(g.violations) or "not schedulable"),
-                   "chosen": False}
+            row = {
+                "name": name,
+                "pockets": g.pockets,
+                "stable_area": g.stable_area,
+                "best_tau": g.schedule["tau"],
+                "best_real": g.scheduled_re_sdom,
+                "margin": (
+                    g.schedule["safe_margin_samples"] * prob.sample_period
+                    if g.schedulable
+                    else None
+                ),
+                "grade": g.score,
+                "status": "feasible"
+                if g.feasible
+                else ("; ".join(g.violations) or "not schedulable"),
+                "chosen": False,
+            }
             cands.append(row)
             if r.best is not None and g.key == r.best.key:
                 row["note"] = f"best of the {r.search['kind']} search"
@@ -329,41 +472,60 @@ def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
         chosen = best_overall[1]["name"]
     pa, ra = designs["paper_alpha"]
     al = [g for g in ra.candidates if g.alpha is not None]
-    alpha_scan_figure([g.alpha for g in al], [g.stable_area for g in al],
-                      [g.pockets for g in al], [g.feasible for g in al],
-                      fig_dir / "design_alpha_scan.png",
-                      chosen=ra.best.alpha if ra.best else None, paper=0.1,
-                      title="Alpha search on the paper's K")
+    alpha_scan_figure(
+        [g.alpha for g in al],
+        [g.stable_area for g in al],
+        [g.pockets for g in al],
+        [g.feasible for g in al],
+        fig_dir / "design_alpha_scan.png",
+        chosen=ra.best.alpha if ra.best else None,
+        paper=0.1,
+        title="Alpha search on the paper's K",
+    )
     figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
     ps, rs = designs["paper_structured"]
     total = sum(len(r.candidates) for _, r in designs.values())
-    notes = [f"The table shows the {shown} best candidates of each search (and the CasADi "
-             f"refinement); all {total} graded candidates are in result.json under "
-             f"design.all_candidates.",
-             f"Constraints (both searches): {ra.spec['constraints']} (RMS tracking errors on "
-             f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
-             f"weights {ra.spec['weights']}; choice rule '{ra.spec['choose']}'.",
-             f"Alpha search: {ra.search['evaluations']} candidates; best alpha "
-             f"{ra.best.alpha:.5g}" if ra.best else "Alpha search: no feasible alpha."]
+    notes = [
+        f"The table shows the {shown} best candidates of each search (and the CasADi "
+        f"refinement); all {total} graded candidates are in result.json under "
+        f"design.all_candidates.",
+        f"Constraints (both searches): {ra.spec['constraints']} (RMS tracking errors on "
+        f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
+        f"weights {ra.spec['weights']}; choice rule '{ra.spec['choose']}'.",
+        f"Alpha search: {ra.search['evaluations']} candidates; best alpha {ra.best.alpha:.5g}"
+        if ra.best
+        else "Alpha search: no feasible alpha.",
+    ]
     if "casadi" in rs.search:
         c = rs.search["casadi"]
-        notes.append(f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
-                     f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
-                     f"({c['status']}, verified by the certified engine: {c['verified']}); "
-                     f"re-graded as the candidate 'structured: casadi refinement'.")
-    notes.append("Gains: alpha candidates are alpha K with the paper's K (eq. 12); structured "
-                 "candidates list the four free entries of K (row, column from 0), the others "
-                 "being zero as in the paper's block-diagonal K.")
-    return {"method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
-                      "(grid + bracket refinement) and a structured search over the four "
-                      "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
-                      "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
-                      "and simulated on the twin.",
-            "candidates": cands, "chosen": chosen, "notes": notes,
-            "all_candidates": {k: [g.to_dict() for g in r.candidates]
-                               for k, (_, r) in designs.items()},
-            "figures": [{"file": "design_alpha_scan.png",
-                         "caption": "Stable area and pocket count along the alpha search"}]}
+        notes.append(
+            f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
+            f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
+            f"({c['status']}, verified by the certified engine: {c['verified']}); "
+            f"re-graded as the candidate 'structured: casadi refinement'."
+        )
+    notes.append(
+        "Gains: alpha candidates are alpha K with the paper's K (eq. 12); structured "
+        "candidates list the four free entries of K (row, column from 0), the others "
+        "being zero as in the paper's block-diagonal K."
+    )
+    return {
+        "method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
+        "(grid + bracket refinement) and a structured search over the four "
+        "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
+        "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
+        "and simulated on the twin.",
+        "candidates": cands,
+        "chosen": chosen,
+        "notes": notes,
+        "all_candidates": {k: [g.to_dict() for g in r.candidates] for k, (_, r) in designs.items()},
+        "figures": [
+            {
+                "file": "design_alpha_scan.png",
+                "caption": "Stable area and pocket count along the alpha search",
+            }
+        ],
+    }
 
 
 def _summary(result, maps, designs) -> str:
@@ -372,16 +534,22 @@ def _summary(result, maps, designs) -> str:
     agree = sum(1 for r in rep if r["agree"] is True)
     ra = designs["paper_alpha"][1]
     rs = designs["paper_structured"][1]
-    s = (f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
-         f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
-         f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
-         f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
-         f"point classifications do not come out of the printed model (see the reproduction "
-         f"table).")
+    s = (
+        f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
+        f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
+        f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
+        f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
+        f"point classifications do not come out of the printed model (see the reproduction "
+        f"table)."
+    )
     if ra.best:
-        s += (f" The alpha search picks alpha = {ra.best.alpha:.4g} "
-              f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)")
+        s += (
+            f" The alpha search picks alpha = {ra.best.alpha:.4g} "
+            f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)"
+        )
     if rs.best:
-        s += (f"; the structured search finds a gain with area "
-              f"{rs.best.stable_area:.4f} s^2 under the same tracking bound.")
+        s += (
+            f"; the structured search finds a gain with area "
+            f"{rs.best.stable_area:.4f} s^2 under the same tracking bound."
+        )
     return s

@@ -22,13 +22,22 @@ class SectionV:
     disturbance: dict
 
     def as_dict(self) -> dict:
-        return {"tracking": {k: r.as_dict() for k, r in self.tracking.items()},
-                "disturbance": {k: r.as_dict() for k, r in self.disturbance.items()}}
+        return {
+            "tracking": {k: r.as_dict() for k, r in self.tracking.items()},
+            "disturbance": {k: r.as_dict() for k, r in self.disturbance.items()},
+        }
 
 
-def section_v(case_i, case_ii, *, tracking_duration: float = 10.0,
-              impulse_duration: float = 30.0, tracking_point: str = "P1",
-              impulse_points=("P3", "P4"), settings: TwinSettings | None = None) -> SectionV:
+def section_v(
+    case_i,
+    case_ii,
+    *,
+    tracking_duration: float = 10.0,
+    impulse_duration: float = 30.0,
+    tracking_point: str = "P1",
+    impulse_points=("P3", "P4"),
+    settings: TwinSettings | None = None,
+) -> SectionV:
     """Run the experiments of section V on the twin (the named points come from the problems).
 
     The impulse runs last 30 s by default: at P4 of case II the dominant time constant is about
@@ -40,10 +49,20 @@ def section_v(case_i, case_ii, *, tracking_duration: float = 10.0,
     for pt in impulse_points:
         if pt not in case_ii.points:
             raise InputError("impulse_points", pt, "is not a named point of case_ii")
-    tracking = {"case I": simulate(case_i, case_i.points[tracking_point], "tracking",
-                                   tracking_duration, settings=settings),
-                "case II": simulate(case_ii, case_ii.points[tracking_point], "tracking",
-                                    tracking_duration, settings=settings)}
-    disturbance = {pt: simulate(case_ii, case_ii.points[pt], "impulse", impulse_duration,
-                                settings=settings) for pt in impulse_points}
+    tracking = {
+        "case I": simulate(
+            case_i, case_i.points[tracking_point], "tracking", tracking_duration, settings=settings
+        ),
+        "case II": simulate(
+            case_ii,
+            case_ii.points[tracking_point],
+            "tracking",
+            tracking_duration,
+            settings=settings,
+        ),
+    }
+    disturbance = {
+        pt: simulate(case_ii, case_ii.points[pt], "impulse", impulse_duration, settings=settings)
+        for pt in impulse_points
+    }
     return SectionV(tracking, disturbance)

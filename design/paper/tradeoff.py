@@ -24,8 +24,9 @@ __all__ = ["RADII", "pareto_stage"]
 RADII = (0.25,)
 
 
-def pareto_stage(problem, spec, point: str, optima, fig_dir: Path, figures: dict,
-                 radii=RADII) -> dict:
+def pareto_stage(
+    problem, spec, point: str, optima, fig_dir: Path, figures: dict, radii=RADII
+) -> dict:
     """Plain data for ``result["pareto"]``; draws the figure into ``fig_dir``.
 
     ``problem`` is the abscissa problem file (``problems/paper_abscissa.toml``: case II's gain,
@@ -38,46 +39,73 @@ def pareto_stage(problem, spec, point: str, optima, fig_dir: Path, figures: dict
 
     bound = spec.constraints.get("tracking_rms_x")
     tau = problem.points[point]
-    res = pareto_front(problem, problem.K, spec.entries, tau, radii=radii, extra=optima,
-                       bound_x=bound, twin_duration=spec.twin_duration)
+    res = pareto_front(
+        problem,
+        problem.K,
+        spec.entries,
+        tau,
+        radii=radii,
+        extra=optima,
+        bound_x=bound,
+        twin_duration=spec.twin_duration,
+    )
     d = res.to_dict()
     n_ball = sum(1 for c in d["candidates"] if c["source"] == "ball")
-    chosen = next((i for i, c in enumerate(d["candidates"])
-                   if optima and c["source"] == optima[0][0]), None)
-    d.update({
-        "point": point,
-        "problem": _shown(problem.source),
-        "radii": list(radii),
-        "chosen": chosen,
-        "chosen_label": "the re-tuned gain of the schedule-or-retune comparison from "
-                        f"{point} (retune only)" if chosen is not None else "",
-        "method": (f"Computed from {len(d['candidates'])} candidates at {point} "
-                   f"{[round(t, 4) for t in tau]} s: the paper's case II gain (0.1 K); "
-                   f"{n_ball} certified epigraph descents of Re s_dom constrained to balls of "
-                   f"radius {', '.join(f'{r:g}' for r in radii)} (in bound half-widths) around "
-                   f"it, each from the previous optimum; and the {len(optima or [])} distinct "
-                   f"multistart optima that re-tuning at {point} found in the schedule-or-retune "
-                   f"stage. Every candidate is run on the digital twin (tracking, "
-                   f"{spec.twin_duration:g} s); a candidate whose rightmost roots are not "
-                   f"certified, or not stable, is left off the front. The front is the "
-                   f"non-dominated set of (Re s_dom, RMS cart error)."),
-        "figures": [{"file": "pareto_case_ii_P5.png",
-                     "caption": f"Speed against tracking at {point}, case II: Re s_dom against "
-                                f"the twin's RMS cart error (dashed: the tracking bound; star: "
-                                f"the best Re s_dom within it; ring: the chosen design)"}],
-    })
+    chosen = next(
+        (i for i, c in enumerate(d["candidates"]) if optima and c["source"] == optima[0][0]), None
+    )
+    d.update(
+        {
+            "point": point,
+            "problem": _shown(problem.source),
+            "radii": list(radii),
+            "chosen": chosen,
+            "chosen_label": "the re-tuned gain of the schedule-or-retune comparison from "
+            f"{point} (retune only)"
+            if chosen is not None
+            else "",
+            "method": (
+                f"Computed from {len(d['candidates'])} candidates at {point} "
+                f"{[round(t, 4) for t in tau]} s: the paper's case II gain (0.1 K); "
+                f"{n_ball} certified epigraph descents of Re s_dom constrained to balls of "
+                f"radius {', '.join(f'{r:g}' for r in radii)} (in bound half-widths) around "
+                f"it, each from the previous optimum; and the {len(optima or [])} distinct "
+                f"multistart optima that re-tuning at {point} found in the schedule-or-retune "
+                f"stage. Every candidate is run on the digital twin (tracking, "
+                f"{spec.twin_duration:g} s); a candidate whose rightmost roots are not "
+                f"certified, or not stable, is left off the front. The front is the "
+                f"non-dominated set of (Re s_dom, RMS cart error)."
+            ),
+            "figures": [
+                {
+                    "file": "pareto_case_ii_P5.png",
+                    "caption": f"Speed against tracking at {point}, case II: Re s_dom against "
+                    f"the twin's RMS cart error (dashed: the tracking bound; star: "
+                    f"the best Re s_dom within it; ring: the chosen design)",
+                }
+            ],
+        }
+    )
     if d["best_meeting"] is not None:
         c = d["candidates"][d["best_meeting"]]
-        d["statement"] = (f"Within the {bound * 1e3:g} mm bound on the RMS cart error the "
-                          f"fastest design found at {point} has Re s_dom {c['re_sdom']:.4g} 1/s "
-                          f"({c['source']}, {c['rms_x_m'] * 1e3:.3g} mm)"
-                          + (", the chosen design itself" if d["best_meeting"] == chosen
-                             else "") + ".")
+        d["statement"] = (
+            f"Within the {bound * 1e3:g} mm bound on the RMS cart error the "
+            f"fastest design found at {point} has Re s_dom {c['re_sdom']:.4g} 1/s "
+            f"({c['source']}, {c['rms_x_m'] * 1e3:.3g} mm)"
+            + (", the chosen design itself" if d["best_meeting"] == chosen else "")
+            + "."
+        )
     nf = len(d["front"])
-    d["statement"] = (d.get("statement", "") + " " + (
-        f"The non-dominated set has {nf} points." if nf != 1 else
-        "The non-dominated set has one point: among these candidates one design is both the "
-        "fastest and the best tracking, so they show no trade-off between the two.")).strip()
+    d["statement"] = (
+        d.get("statement", "")
+        + " "
+        + (
+            f"The non-dominated set has {nf} points."
+            if nf != 1
+            else "The non-dominated set has one point: among these candidates one design is "
+            "both the fastest and the best tracking, so they show no trade-off between the two."
+        )
+    ).strip()
     path = fig_dir / "pareto_case_ii_P5.png"
     pareto_figure(d, path, chosen)
     figures[path.name] = path
@@ -86,6 +114,7 @@ def pareto_stage(problem, spec, point: str, optima, fig_dir: Path, figures: dict
 
 def _shown(source) -> str:
     from problems.load import HERE as PROBLEMS
+
     path = Path(source)
     try:
         return str(path.resolve().relative_to(PROBLEMS.parent))

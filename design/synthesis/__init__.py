@@ -17,7 +17,23 @@ from .whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 from .spec import DesignSpec, parse_design
 from .whatif import parse_vary, whatif, whatif_grid
 
-__all__ = ["run_design", "grade", "candidate_key", "choose_best", "NominalDesign",
-           "nominal_design", "DesignSpec", "parse_design", "whatif", "whatif_grid", "parse_vary",
-           "Grade", "GradeStatus", "DesignResult", "DesignStatus", "WhatIfResult", "WhatIfRow",
-           "WhatIfStatus"]
+__all__ = [
+    "run_design",
+    "grade",
+    "candidate_key",
+    "choose_best",
+    "NominalDesign",
+    "nominal_design",
+    "DesignSpec",
+    "parse_design",
+    "whatif",
+    "whatif_grid",
+    "parse_vary",
+    "Grade",
+    "GradeStatus",
+    "DesignResult",
+    "DesignStatus",
+    "WhatIfResult",
+    "WhatIfRow",
+    "WhatIfStatus",
+]

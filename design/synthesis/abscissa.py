@@ -56,8 +56,7 @@ def default_bounds(K0, entries, spread: float = 2.0):
         raise InputError(
             "design.search.bounds",
             None,
-            f"no default bounds for entries {bad}: "
-            "their row and column of K are zero; give bounds",
+            f"no default bounds for entries {bad}: their row and column of K are zero; give bounds",
         )
     return k0 - w, k0 + w, w
 
@@ -128,9 +127,7 @@ class AbscissaResult:
 def _one_start(task):
     problem, K, entries, taus, lo, hi, w, k_start, opts = task
     t0 = time.perf_counter()
-    d = descend(
-        problem, with_entries(K, entries, k_start), entries, taus, lo, hi, w, **opts
-    )
+    d = descend(problem, with_entries(K, entries, k_start), entries, taus, lo, hi, w, **opts)
     return {
         "start": [float(x) for x in k_start],
         "start_value": d.start_value,
@@ -155,9 +152,7 @@ def run_starts(tasks, workers: int):
 
     from ..execution.pool import init_worker
 
-    with ProcessPoolExecutor(
-        min(workers, len(tasks)), initializer=init_worker
-    ) as pool:
+    with ProcessPoolExecutor(min(workers, len(tasks)), initializer=init_worker) as pool:
         return list(pool.map(_one_start, tasks))
 
 

@@ -117,9 +117,7 @@ def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
     """
     system = problem.with_gain(K, 1.0).system
     A0, mats, taus = _active(system, tau)
-    cand = np.concatenate(
-        [np.asarray(found.roots, complex), np.asarray(extra, complex)]
-    )
+    cand = np.concatenate([np.asarray(found.roots, complex), np.asarray(extra, complex)])
     s, ok = newton_roots(A0, mats, taus, cand)
     res = np.full(s.size, np.inf)
     if ok.any():

@@ -103,9 +103,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
                 row["stable_area"] = m.stable_area
                 row["pockets"] = len(m.pockets)
                 row["pocket_area"] = R.pocket_measures[k] if k >= 0 else None
-            row["rms_x_m"], row["rms_theta_rad"] = _twin(
-                p, K, row["tau"], spec.twin_duration
-            )
+            row["rms_x_m"], row["rms_theta_rad"] = _twin(p, K, row["tau"], spec.twin_duration)
             row["free_entries"] = [float(K[i, j]) for i, j in spec.entries]
         out.append(
             {
@@ -140,8 +138,11 @@ def _optima(ab) -> list:
     for v, i, K, roots in got:
         if not any(abs(v - u) < 1e-3 for u in seen):
             seen.append(v)
-            label = "re-tuned: best multistart optimum" if not out else \
-                f"re-tuned: multistart optimum of start {i}"
+            label = (
+                "re-tuned: best multistart optimum"
+                if not out
+                else f"re-tuned: multistart optimum of start {i}"
+            )
             out.append((label, K, roots))
     return out
 
@@ -186,20 +187,23 @@ def answer(points) -> str:
         else:
             word = "re-tuning the gain and then scheduling the delays"
         verdicts.add(word)
-        txt = (
-            f"from {pt['start']} {word} wins, Re s_dom {best['re_sdom']:.4g} 1/s"
-            + (f" against {sch['re_sdom']:.4g} 1/s by scheduling only" if sch else
-               " (scheduling only finds no safe point)")
+        txt = f"from {pt['start']} {word} wins, Re s_dom {best['re_sdom']:.4g} 1/s" + (
+            f" against {sch['re_sdom']:.4g} 1/s by scheduling only"
+            if sch
+            else " (scheduling only finds no safe point)"
         )
         if sch and best is not sch and sch["re_sdom"] < 0:
             txt += f" ({best['re_sdom'] / sch['re_sdom']:.3g} times the decay rate)"
         if joint is not None and ret is not None and joint["re_sdom"] >= ret["re_sdom"] - 1e-9:
             txt += ", and the joint mode adds nothing to re-tuning at the point"
         parts.append(txt)
-    lead = {
-        "scheduling the delays": "Schedule the delays",
-        "re-tuning the gain": "Re-tune the gain",
-        "re-tuning the gain and then scheduling the delays": "Re-tune the gain, then schedule",
-    }.get(verdicts.pop(), "") if len(verdicts) == 1 else "It depends on the start"
+    lead = (
+        {
+            "scheduling the delays": "Schedule the delays",
+            "re-tuning the gain": "Re-tune the gain",
+            "re-tuning the gain and then scheduling the delays": "Re-tune the gain, then schedule",
+        }.get(verdicts.pop(), "")
+        if len(verdicts) == 1
+        else "It depends on the start"
+    )
     return f"{lead}: " + "; ".join(parts) + "."
-

@@ -22,8 +22,11 @@ def run_design(problem, executor, spec=None) -> DesignResult:
     if problem.form != "feedback":
         raise InputError("design", problem.title, "needs a feedback-form problem (plant and K)")
     if problem.inherent is None or problem.sample_period is None:
-        raise InputError("delays.inherent", problem.inherent,
-                         "a design needs inherent delays and a sample period")
+        raise InputError(
+            "delays.inherent",
+            problem.inherent,
+            "a design needs inherent delays and a sample period",
+        )
     spec = spec or parse_design(problem)
     t0 = time.perf_counter()
     nom = nominal_design(problem, spec.nominal)
@@ -41,20 +44,31 @@ def run_design(problem, executor, spec=None) -> DesignResult:
     else:
         key = candidate_key(problem, K, settings)
         g = replace(executor.map([(problem, K, settings, nom.method)], [key])[0], key=key)
-        search = {"kind": "none", "candidates": [g], "best": choose_best([g], spec.choose),
-                  "evaluations": 1}
+        search = {
+            "kind": "none",
+            "candidates": [g],
+            "best": choose_best([g], spec.choose),
+            "evaluations": 1,
+        }
     best = search["best"]
     return DesignResult(
-        problem=problem.title, problem_sha256=problem.sha256,
-        nominal=nom.as_dict(), spec={"choose": spec.choose, "kind": spec.kind,
-                                     "weights": spec.weights,
-                                     "constraints": spec.constraints,
-                                     "margin_samples": spec.margin_samples,
-                                     "twin_duration": spec.twin_duration},
+        problem=problem.title,
+        problem_sha256=problem.sha256,
+        nominal=nom.as_dict(),
+        spec={
+            "choose": spec.choose,
+            "kind": spec.kind,
+            "weights": spec.weights,
+            "constraints": spec.constraints,
+            "margin_samples": spec.margin_samples,
+            "twin_duration": spec.twin_duration,
+        },
         search={k: v for k, v in search.items() if k not in ("candidates", "best")},
-        candidates=search["candidates"], best=best,
+        candidates=search["candidates"],
+        best=best,
         status=DesignStatus.OK if best is not None else DesignStatus.NO_FEASIBLE_CANDIDATE,
-        computed=executor.computed, reused=executor.reused,
+        computed=executor.computed,
+        reused=executor.reused,
         seconds=time.perf_counter() - t0,
     )
 
@@ -71,23 +85,47 @@ def _run_mode(problem, executor, spec, nom, t0) -> DesignResult:
     if spec.kind == "abscissa":
         res = abscissa_search(problem, K, spec, workers).to_dict()
         ok = res["status"] == "ok"
-        best = {"label": f"abscissa, start {res['best_start']}", "K": res["K"],
-                "points": res["points"], "re_sdom": res["re_sdom"],
-                "active_bounds": res["active_bounds"], "on_bound": res["on_bound"],
-                "verification": res["verification"]} if ok else None
+        best = (
+            {
+                "label": f"abscissa, start {res['best_start']}",
+                "K": res["K"],
+                "points": res["points"],
+                "re_sdom": res["re_sdom"],
+                "active_bounds": res["active_bounds"],
+                "on_bound": res["on_bound"],
+                "verification": res["verification"],
+            }
+            if ok
+            else None
+        )
     else:
         res = joint_search(problem, K, spec, workers).to_dict()
         ok = res["status"] == "ok"
         win = next((r for r in res["routes"] if r["route"] == res["winner"]), None)
-        best = dict(win, label=f"joint, route {res['winner']}",
-                    verification=res["verification"]) if ok and win else None
+        best = (
+            dict(win, label=f"joint, route {res['winner']}", verification=res["verification"])
+            if ok and win
+            else None
+        )
     return DesignResult(
-        problem=problem.title, problem_sha256=problem.sha256,
+        problem=problem.title,
+        problem_sha256=problem.sha256,
         nominal=nom.as_dict(),
-        spec={"choose": spec.choose, "kind": spec.kind, "constraints": spec.constraints,
-              "margin_samples": spec.margin_samples, "twin_duration": spec.twin_duration,
-              "starts": spec.starts, "seed": spec.seed, "spread": spec.spread},
-        search=res, candidates=[], best=best,
+        spec={
+            "choose": spec.choose,
+            "kind": spec.kind,
+            "constraints": spec.constraints,
+            "margin_samples": spec.margin_samples,
+            "twin_duration": spec.twin_duration,
+            "starts": spec.starts,
+            "seed": spec.seed,
+            "spread": spec.spread,
+        },
+        search=res,
+        candidates=[],
+        best=best,
         status=DesignStatus.OK if ok else DesignStatus(res["status"]),
-        computed=0, reused=0, seconds=time.perf_counter() - t0,
+        computed=0,
+        reused=0,
+        seconds=time.perf_counter() - t0,
     )

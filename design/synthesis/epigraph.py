@@ -97,10 +97,7 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
     k = ca.SX.sym("k", d)
     dk = k - ca.DM(k0)
     A0 = ca.DM(base.A0) + sum(dk[e] * ca.DM(G0[e]) for e in range(d))
-    Am = [
-        ca.DM(base.A[m]) + sum(dk[e] * ca.DM(Gm[e][m]) for e in range(d))
-        for m in range(base.m)
-    ]
+    Am = [ca.DM(base.A[m]) + sum(dk[e] * ca.DM(Gm[e][m]) for e in range(d)) for m in range(base.m)]
     t = ca.SX.sym("t")
     start = max(float(s.real) for ss in seeds for s in ss)
     xs, x0, lbx, ubx = [k, t], [*k0, start], [*lo, -np.inf], [*hi, np.inf]
@@ -168,9 +165,7 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
             "ipopt.sb": "yes",
         },
     )
-    sol = solver(
-        x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg), ubg=ca.DM(ubg)
-    )
+    sol = solver(x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg), ubg=ca.DM(ubg))
     ok = solver.stats()["return_status"] in (
         "Solve_Succeeded",
         "Solved_To_Acceptable_Level",
@@ -179,9 +174,7 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
     per = 2 + 2 * n
     roots, pos = [], d + 1
     for ss in seeds:
-        roots.append(
-            [complex(x[pos + per * q], x[pos + per * q + 1]) for q in range(len(ss))]
-        )
+        roots.append([complex(x[pos + per * q], x[pos + per * q + 1]) for q in range(len(ss))])
         pos += per * len(ss)
     return x[:d], float(x[d]), ok, roots
 
@@ -204,9 +197,7 @@ def _stall_limit(rs, val, max_stalls):
     (two or more within 1e-3 relative: a nonsmooth point, where the epigraph NLP is degenerate
     and IPOPT's failures are expected), else ``2 * max_stalls + 1`` (a smooth point: a failure
     there is a trust region too large for the model, worth shrinking further)."""
-    tops = sorted(
-        (float(z.real) for r in rs for z in r.roots if z.imag >= 0), reverse=True
-    )
+    tops = sorted((float(z.real) for r in rs for z in r.roots if z.imag >= 0), reverse=True)
     tied = len(tops) > 1 and tops[0] - tops[1] <= 1e-3 * (1 + abs(val))
     return max_stalls if tied else 2 * max_stalls + 1
 

@@ -33,12 +33,18 @@ __all__ = ["grade", "candidate_key", "score", "choose_best"]
 def candidate_key(problem, K, settings: dict) -> str:
     """A content hash of everything the grade depends on."""
     payload = {
-        "A": np.round(problem.plant_A, 15).tolist(), "B": np.round(problem.plant_B, 15).tolist(),
-        "lines": [list(g) for g in problem.lines], "kind": problem.line_kind,
-        "box": problem.box_list, "inherent": list(problem.inherent or ()),
-        "Ts": problem.sample_period, "simulation": problem.simulation,
+        "A": np.round(problem.plant_A, 15).tolist(),
+        "B": np.round(problem.plant_B, 15).tolist(),
+        "lines": [list(g) for g in problem.lines],
+        "kind": problem.line_kind,
+        "box": problem.box_list,
+        "inherent": list(problem.inherent or ()),
+        "Ts": problem.sample_period,
+        "simulation": problem.simulation,
         "parameters": problem.parameters.as_dict() if problem.parameters else None,
-        "K": np.asarray(K, float).round(14).tolist(), "settings": settings, "version": 3,
+        "K": np.asarray(K, float).round(14).tolist(),
+        "settings": settings,
+        "version": 3,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -46,6 +52,7 @@ def candidate_key(problem, K, settings: dict) -> str:
 def grade(problem, K, settings: dict, label: str = "") -> Grade:
     """The grade of gain ``K`` on ``problem`` (see the module docstring)."""
     from ..schedule import schedule_delays
+
     t0 = time.perf_counter()
     K = np.asarray(K, dtype=float)
     cand = problem.with_gain(K, 1.0)
@@ -61,15 +68,26 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
     Ts = problem.sample_period or 1e-3
     # A lighter search than the schedule command's (fewer lattice points and descents): the
     # grade ranks candidates; the chosen design is rescheduled in full by the pipeline.
-    sched = schedule_delays(R, system, inherent, Ts, margin_samples=settings["margin_samples"],
-                            coarse=48 if system.m <= 2 else 24, starts=2,
-                            delay_weight=settings.get("delay_weight"))
+    sched = schedule_delays(
+        R,
+        system,
+        inherent,
+        Ts,
+        margin_samples=settings["margin_samples"],
+        coarse=48 if system.m <= 2 else 24,
+        starts=2,
+        delay_weight=settings.get("delay_weight"),
+    )
     tracking = None
     if sched.feasible and problem.model == "cart_pendulum":
         from ..twin.cart_pendulum import simulate
+
         r = simulate(cand, sched.tau, "tracking", duration=settings["twin_duration"])
-        tracking = {"status": r.status, "verdict": r.verdict,
-                    **(r.tracking.as_dict() if r.tracking else {})}
+        tracking = {
+            "status": r.status,
+            "verdict": r.verdict,
+            **(r.tracking.as_dict() if r.tracking else {}),
+        }
     cons = settings["constraints"]
     performance = None
     if sched.feasible and any(k in cons for k in GENERIC_KEYS):
@@ -77,33 +95,63 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
     violations = _violations(tracking, sched.re_sdom, cons)
     if any(k in cons for k in GENERIC_KEYS):
         violations += performance_violations(performance, cons)
-    g = Grade(label=label, status=GradeStatus.GRADED, K=K.tolist(),
-              gain_norm=float(np.linalg.norm(K)), pockets=R.count, stable_area=R.measure,
-              measure_unit=R.measure_unit, pocket_areas=list(R.pocket_measures),
-              unstable_roots_at_origin=int(np.sum(poles.real > 0)),
-              delay_free_poles=[[float(z.real), float(z.imag)] for z in poles],
-              remarks=list(R.remarks), schedule=sched.as_dict(),
-              inherent_verdict=sched.inherent_verdict, inherent_re_sdom=sched.inherent_re_sdom,
-              schedulable=sched.feasible, scheduled_re_sdom=sched.re_sdom,
-              boundary_distance=sched.boundary_distance, tracking=tracking,
-              performance=performance, violations=violations,
-              feasible=sched.feasible and not violations, score=0.0, seconds=0.0)
+    g = Grade(
+        label=label,
+        status=GradeStatus.GRADED,
+        K=K.tolist(),
+        gain_norm=float(np.linalg.norm(K)),
+        pockets=R.count,
+        stable_area=R.measure,
+        measure_unit=R.measure_unit,
+        pocket_areas=list(R.pocket_measures),
+        unstable_roots_at_origin=int(np.sum(poles.real > 0)),
+        delay_free_poles=[[float(z.real), float(z.imag)] for z in poles],
+        remarks=list(R.remarks),
+        schedule=sched.as_dict(),
+        inherent_verdict=sched.inherent_verdict,
+        inherent_re_sdom=sched.inherent_re_sdom,
+        schedulable=sched.feasible,
+        scheduled_re_sdom=sched.re_sdom,
+        boundary_distance=sched.boundary_distance,
+        tracking=tracking,
+        performance=performance,
+        violations=violations,
+        feasible=sched.feasible and not violations,
+        score=0.0,
+        seconds=0.0,
+    )
     return replace(g, score=score(g, settings["weights"]), seconds=time.perf_counter() - t0)
 
 
 def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
     """The grade of a gain whose map two independent routes computed differently."""
     why = f"inconclusive: {reason}"
-    return Grade(label=label, status=GradeStatus.INCONCLUSIVE, reason=reason, K=K.tolist(),
-                 gain_norm=float(np.linalg.norm(K)), pockets=0, stable_area=0.0,
-                 pocket_areas=[], unstable_roots_at_origin=None,
-                 delay_free_poles=[[float(z.real), float(z.imag)] for z in
-                                   np.linalg.eigvals(system.delay_free)],
-                 remarks=[why], schedule={"tau": None, "safe_margin_samples": None,
-                                          "feasible": False, "reason": why},
-                 inherent_verdict="inconclusive", inherent_re_sdom=None,
-                 schedulable=False, scheduled_re_sdom=None, boundary_distance=None,
-                 tracking=None, violations=[why], feasible=False, score=0.0, seconds=seconds)
+    return Grade(
+        label=label,
+        status=GradeStatus.INCONCLUSIVE,
+        reason=reason,
+        K=K.tolist(),
+        gain_norm=float(np.linalg.norm(K)),
+        pockets=0,
+        stable_area=0.0,
+        pocket_areas=[],
+        unstable_roots_at_origin=None,
+        delay_free_poles=[
+            [float(z.real), float(z.imag)] for z in np.linalg.eigvals(system.delay_free)
+        ],
+        remarks=[why],
+        schedule={"tau": None, "safe_margin_samples": None, "feasible": False, "reason": why},
+        inherent_verdict="inconclusive",
+        inherent_re_sdom=None,
+        schedulable=False,
+        scheduled_re_sdom=None,
+        boundary_distance=None,
+        tracking=None,
+        violations=[why],
+        feasible=False,
+        score=0.0,
+        seconds=seconds,
+    )
 
 
 def _violations(tracking, scheduled_re_sdom, cons) -> list:
@@ -124,9 +172,11 @@ def _violations(tracking, scheduled_re_sdom, cons) -> list:
 
 def score(g: Grade, weights: dict) -> float:
     """The weighted objective (maximised): area, pocket count and schedulability."""
-    return float(weights.get("area", 1.0) * (g.stable_area or 0.0)
-                 + weights.get("pockets", 0.0) * g.pockets
-                 + weights.get("schedulable", 0.0) * (1.0 if g.schedulable else 0.0))
+    return float(
+        weights.get("area", 1.0) * (g.stable_area or 0.0)
+        + weights.get("pockets", 0.0) * g.pockets
+        + weights.get("schedulable", 0.0) * (1.0 if g.schedulable else 0.0)
+    )
 
 
 def choose_best(grades: list[Grade], rule: str) -> Grade | None:

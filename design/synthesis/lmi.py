@@ -19,8 +19,14 @@ from ctcr.system import check_number as _num
 
 from .nominal import NominalDesign, poles_of
 
-__all__ = ["lmi_design", "in_region", "check_region", "uncontrollable_modes", "region_blocks",
-           "real_axis_stretch"]
+__all__ = [
+    "lmi_design",
+    "in_region",
+    "check_region",
+    "uncontrollable_modes",
+    "region_blocks",
+    "real_axis_stretch",
+]
 
 
 def in_region(poles, region: dict, tol: float = 1e-7) -> bool:
@@ -40,8 +46,9 @@ def in_region(poles, region: dict, tol: float = 1e-7) -> bool:
 
 def check_region(region) -> dict:
     if not isinstance(region, dict) or not region:
-        raise InputError("design.nominal.region", region,
-                         "must be a table with decay, cone and/or disk")
+        raise InputError(
+            "design.nominal.region", region, "must be a table with decay, cone and/or disk"
+        )
     out = {}
     for k, v in region.items():
         if k == "decay":
@@ -51,23 +58,29 @@ def check_region(region) -> dict:
         elif k == "cone":
             out[k] = _num(v, "design.nominal.region.cone")
             if not 0 < out[k] < 90:
-                raise InputError("design.nominal.region.cone", v,
-                                 "half-angle must be between 0 and 90 degrees")
+                raise InputError(
+                    "design.nominal.region.cone", v, "half-angle must be between 0 and 90 degrees"
+                )
         elif k == "disk":
             if not isinstance(v, dict) or set(v) != {"center", "radius"}:
-                raise InputError("design.nominal.region.disk", v,
-                                 "must be { center = ..., radius = ... }")
+                raise InputError(
+                    "design.nominal.region.disk", v, "must be { center = ..., radius = ... }"
+                )
             c = _num(v["center"], "design.nominal.region.disk.center")
             r = _num(v["radius"], "design.nominal.region.disk.radius")
             if r <= 0:
                 raise InputError("design.nominal.region.disk.radius", r, "must be positive")
             if c + r >= 0:
-                raise InputError("design.nominal.region.disk", v,
-                                 "must lie in the open left half-plane (center + radius < 0)")
+                raise InputError(
+                    "design.nominal.region.disk",
+                    v,
+                    "must lie in the open left half-plane (center + radius < 0)",
+                )
             out[k] = {"center": c, "radius": r}
         else:
-            raise InputError(f"design.nominal.region.{k}", v,
-                             "unknown region; known: decay, cone, disk")
+            raise InputError(
+                f"design.nominal.region.{k}", v, "unknown region; known: decay, cone, disk"
+            )
     return out
 
 
@@ -84,8 +97,9 @@ def region_blocks(M, X, region, eps, bmat):
     if "cone" in region:
         th = np.deg2rad(region["cone"])
         s, c = np.sin(th), np.cos(th)
-        out["cone"] = bmat([[s * (M + M.T) + eps * X, c * (M - M.T)],
-                            [c * (M.T - M), s * (M + M.T) + eps * X]])
+        out["cone"] = bmat(
+            [[s * (M + M.T) + eps * X, c * (M - M.T)], [c * (M.T - M), s * (M + M.T) + eps * X]]
+        )
     if "disk" in region:
         q, r = region["disk"]["center"], region["disk"]["radius"]
         out["disk"] = bmat([[(eps - r) * X, M - q * X], [(M - q * X).T, (eps - r) * X]])
@@ -103,20 +117,24 @@ def uncontrollable_modes(A, B, rtol: float = 1e-9) -> np.ndarray:
     A, B = np.asarray(A, float), np.asarray(B, float)
     n = A.shape[0]
     scale = max(np.linalg.norm(np.hstack([A, B]), 2), 1e-300)
-    out = [lam for lam in np.linalg.eigvals(A)
-           if np.linalg.svd(np.hstack([A - lam * np.eye(n), B.astype(complex)]),
-                            compute_uv=False)[-1] <= rtol * scale]
+    out = [
+        lam
+        for lam in np.linalg.eigvals(A)
+        if np.linalg.svd(np.hstack([A - lam * np.eye(n), B.astype(complex)]), compute_uv=False)[-1]
+        <= rtol * scale
+    ]
     return np.array(out, dtype=complex)
 
 
 def _solve(prob, cp):
     """Clarabel solve; the status, never an exception for a numerical breakdown."""
     import warnings
+
     try:
-        with warnings.catch_warnings():     # "may be inaccurate": read from the status instead
+        with warnings.catch_warnings():  # "may be inaccurate": read from the status instead
             warnings.simplefilter("ignore", UserWarning)
             prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError:          # Clarabel's NumericalError/InsufficientProgress
+    except cp.error.SolverError:  # Clarabel's NumericalError/InsufficientProgress
         return "solver_error"
     return prob.status
 
@@ -138,10 +156,12 @@ def _coordinates(A, B, region):
        balancing is not enough (plants whose poles span many decades).
     """
     from scipy.linalg import matrix_balance
+
     _, (d, _) = matrix_balance(A, permute=False, separate=True)
     T = np.diag(np.asarray(d, dtype=float))
     yield "balanced", T, np.zeros((B.shape[1], A.shape[0])), _input_scale(B / d[:, None])
     import control
+
     try:
         Kw = np.asarray(control.place(A, B, _interior_poles(region, A.shape[0])), dtype=float)
     except (ValueError, TypeError, np.linalg.LinAlgError):
@@ -152,8 +172,10 @@ def _coordinates(A, B, region):
         if i in done:
             continue
         if abs(z.imag) > 0:
-            j = min((k for k in range(len(lam)) if k not in done and k != i),
-                    key=lambda k: abs(lam[k] - np.conj(z)))
+            j = min(
+                (k for k in range(len(lam)) if k not in done and k != i),
+                key=lambda k: abs(lam[k] - np.conj(z)),
+            )
             done.add(j)
             cols += [V[:, i].real, V[:, i].imag]
         else:
@@ -161,7 +183,7 @@ def _coordinates(A, B, region):
         done.add(i)
     T = np.column_stack(cols)
     T = T / np.linalg.norm(T, axis=0)
-    if np.linalg.cond(T) < 1e12:        # invertible to ~4 digits in double precision
+    if np.linalg.cond(T) < 1e12:  # invertible to ~4 digits in double precision
         yield "witness", T, Kw, _input_scale(np.linalg.solve(T, B))
 
 
@@ -214,10 +236,13 @@ def _stage(cp, Ac, Bc, Kws, S, region, eps, stage, N=None, cap=None, max_gain=No
     if stage == 1:
         cons += [X >> np.eye(n), X << v * np.eye(n)]
     else:
-        cons += [X >> 0.5 * (N + N.T), X << cap * np.eye(n),
-                 cp.bmat([[v * np.eye(p), Y], [Y.T, X]]) >> 0]
+        cons += [
+            X >> 0.5 * (N + N.T),
+            X << cap * np.eye(n),
+            cp.bmat([[v * np.eye(p), Y], [Y.T, X]]) >> 0,
+        ]
         if max_gain is not None:
-            cons.append(v <= max_gain ** 2)
+            cons.append(v <= max_gain**2)
     st = _solve(cp.Problem(cp.Minimize(v), cons), cp)
     val = None if v.value is None else float(v.value)
     return st, X.value, (None if X.value is None or Z.value is None else Y.value), val
@@ -230,23 +255,31 @@ def _accept(A, B, region, T, Xs, Ys):
         return None
     Xs = 0.5 * (Xs + Xs.T)
     try:
-        K = Ys @ np.linalg.solve(Xs, np.linalg.inv(T))   # K = K_s T^-1, K_s = Y_s X_s^-1
+        K = Ys @ np.linalg.solve(Xs, np.linalg.inv(T))  # K = K_s T^-1, K_s = Y_s X_s^-1
     except np.linalg.LinAlgError:
         return None
     X = T @ Xs @ T.T
     X = 0.5 * (X + X.T)
     X_min = float(np.linalg.eigvalsh(X).min())
     Mv = (A - B @ K) @ X
-    lmi = {k: float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
-           for k, L in region_blocks(Mv, X, region, 0.0, np.block).items()}
+    lmi = {
+        k: float(np.linalg.eigvalsh(0.5 * (L + L.T)).max())
+        for k, L in region_blocks(Mv, X, region, 0.0, np.block).items()
+    }
     poles = poles_of(A, B, K)
     if X_min <= 0 or max(lmi.values()) >= 0 or not in_region(poles, region, tol=0.0):
         return None
     return {"K": K, "X": X, "poles": poles, "X_min_eig": X_min, "lmi_max_eig": lmi}
 
 
-def lmi_design(A, B, region: dict, max_gain: float | None = None, margin: float = 1e-3,
-               kappa_factor: float = 100.0) -> NominalDesign:
+def lmi_design(
+    A,
+    B,
+    region: dict,
+    max_gain: float | None = None,
+    margin: float = 1e-3,
+    kappa_factor: float = 100.0,
+) -> NominalDesign:
     """Minimum-gain K placing eig(A - B K) in an LMI region; cvxpy with Clarabel.
 
     Parameters
@@ -317,22 +350,31 @@ def lmi_design(A, B, region: dict, max_gain: float | None = None, margin: float 
     Matrix Inequalities in System and Control Theory", SIAM, 1994, sec. 7.2 (bounds on the gain).
     """
     import cvxpy as cp
+
     region = check_region(region)
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     for name, v in (("margin", margin), ("kappa_factor", kappa_factor)):
         if not np.isfinite(v) or v <= 0 or (name == "kappa_factor" and v < 1):
-            raise InputError(f"design.nominal.{name}", v,
-                             "must be positive" + (" and >= 1" if name == "kappa_factor" else ""))
+            raise InputError(
+                f"design.nominal.{name}",
+                v,
+                "must be positive" + (" and >= 1" if name == "kappa_factor" else ""),
+            )
     # Structural feasibility, independent of any solver (PBH).
     fixed = uncontrollable_modes(A, B)
     bad = [z for z in fixed if not in_region([z], region, tol=0.0)]
     if bad:
-        raise InputError("design.nominal.region", region,
-                         "LMI problem is infeasible: uncontrollable mode(s) "
-                         + ", ".join(f"{z:.4g}" for z in bad) + " lie outside the region")
-    scales = ([region["decay"]] if "decay" in region else []) + \
-        ([region["disk"]["radius"]] if "disk" in region else [])
+        raise InputError(
+            "design.nominal.region",
+            region,
+            "LMI problem is infeasible: uncontrollable mode(s) "
+            + ", ".join(f"{z:.4g}" for z in bad)
+            + " lie outside the region",
+        )
+    scales = ([region["decay"]] if "decay" in region else []) + (
+        [region["disk"]["radius"]] if "disk" in region else []
+    )
     w = min(scales) if scales else 1.0
     eps = margin * w
     attempts, found = [], []
@@ -340,8 +382,9 @@ def lmi_design(A, B, region: dict, max_gain: float | None = None, margin: float 
         Ti = np.linalg.inv(T)
         Ac, Bc, Kws = Ti @ (A - B @ Kw) @ T, Ti @ B @ S, Kw @ T
         st1, Xs, Ys, kappa_star = _stage(cp, Ac, Bc, Kws, S, region, eps, 1)
-        got1 = (_accept(A, B, region, T, Xs, Ys)
-                if st1 in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) else None)
+        got1 = (
+            _accept(A, B, region, T, Xs, Ys) if st1 in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) else None
+        )
         attempts.append(f"{coords}: stage 1 {st1}" + ("" if got1 else ", check failed"))
         if got1 is None:
             continue
@@ -352,51 +395,78 @@ def lmi_design(A, B, region: dict, max_gain: float | None = None, margin: float 
             cap = factor * kappa_star * float(np.linalg.eigvalsh(N).max())
             st2, Xs, Ys, _ = _stage(cp, Ac, Bc, Kws, S, region, eps, 2, N, cap, max_gain)
             if st2 in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) and max_gain is not None:
-                raise InputError("design.nominal.region", region,
-                                 f"LMI problem is {st2} with max_gain {max_gain}: no certificate "
-                                 f"gives ||K||_2 <= {max_gain} (Clarabel; the certified bound "
-                                 "is sufficient, not necessary)")
+                raise InputError(
+                    "design.nominal.region",
+                    region,
+                    f"LMI problem is {st2} with max_gain {max_gain}: no certificate "
+                    f"gives ||K||_2 <= {max_gain} (Clarabel; the certified bound "
+                    "is sufficient, not necessary)",
+                )
             if st2 in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
                 got = _accept(A, B, region, T, Xs, Ys)
             if got is not None:
-                got |= {"status_stage2": st2, "kappa_cap": factor,
-                        "kappa_cap_active": bool(np.linalg.eigvalsh(Xs).max() >= 0.99 * cap)}
+                got |= {
+                    "status_stage2": st2,
+                    "kappa_cap": factor,
+                    "kappa_cap_active": bool(np.linalg.eigvalsh(Xs).max() >= 0.99 * cap),
+                }
             factor = factor / 10 if factor > 1 else 0
         if got is None:
             if max_gain is not None:
-                raise InputError("design.nominal.region", region,
-                                 f"LMI solve with max_gain {max_gain} failed numerically "
-                                 f"(Clarabel status {st2})")
+                raise InputError(
+                    "design.nominal.region",
+                    region,
+                    f"LMI solve with max_gain {max_gain} failed numerically "
+                    f"(Clarabel status {st2})",
+                )
             # stage 1's certificate is a verified design too; the cap is not what limits it
-            got = got1 | {"status_stage2": f"{st2}; stage 1 certificate used",
-                          "kappa_cap": None, "kappa_cap_active": None}
+            got = got1 | {
+                "status_stage2": f"{st2}; stage 1 certificate used",
+                "kappa_cap": None,
+                "kappa_cap_active": None,
+            }
         got |= {"coordinates": coords, "status_stage1": st1, "kappa_star": kappa_star}
         found.append(got)
     if not found:
         # The region is reachable (PBH above), so the LMIs are feasible: a failure here is the
         # solver's, and is said to be one.
-        raise InputError("design.nominal.region", region,
-                         f"LMI solve failed numerically ({'; '.join(attempts)}; Clarabel) "
-                         "although the region is reachable (every uncontrollable mode lies in it)")
-    for g in found:                      # the certified bound on the returned numbers
+        raise InputError(
+            "design.nominal.region",
+            region,
+            f"LMI solve failed numerically ({'; '.join(attempts)}; Clarabel) "
+            "although the region is reachable (every uncontrollable mode lies in it)",
+        )
+    for g in found:  # the certified bound on the returned numbers
         lamX = np.linalg.eigvalsh(g["X"])
-        g["bound"] = float(np.sqrt(np.linalg.eigvalsh(g["K"] @ g["X"] @ g["K"].T).max()
-                                   / lamX.min()))
+        g["bound"] = float(
+            np.sqrt(np.linalg.eigvalsh(g["K"] @ g["X"] @ g["K"].T).max() / lamX.min())
+        )
         g["cond"] = float(lamX.max() / lamX.min())
     got = min(found, key=lambda g: g["bound"])
     K = got["K"]
     checks = {
-        "X_min_eig": got["X_min_eig"], "lmi_max_eig": max(got["lmi_max_eig"].values()),
-        "lmi_max_eig_by_region": got["lmi_max_eig"], "poles_in_region": True,
-        "gain_norm": float(np.linalg.norm(K, 2)), "gain_bound": got["bound"],
-        "X_condition": got["cond"], "kappa_star": got["kappa_star"],
-        "kappa_cap": got["kappa_cap"], "kappa_cap_active": got["kappa_cap_active"],
-        "coordinates": got["coordinates"], "tried": attempts, "margin_eps": eps,
-        "status_stage1": got["status_stage1"], "status_stage2": got["status_stage2"],
+        "X_min_eig": got["X_min_eig"],
+        "lmi_max_eig": max(got["lmi_max_eig"].values()),
+        "lmi_max_eig_by_region": got["lmi_max_eig"],
+        "poles_in_region": True,
+        "gain_norm": float(np.linalg.norm(K, 2)),
+        "gain_bound": got["bound"],
+        "X_condition": got["cond"],
+        "kappa_star": got["kappa_star"],
+        "kappa_cap": got["kappa_cap"],
+        "kappa_cap_active": got["kappa_cap_active"],
+        "coordinates": got["coordinates"],
+        "tried": attempts,
+        "margin_eps": eps,
+        "status_stage1": got["status_stage1"],
+        "status_stage2": got["status_stage2"],
         "uncontrollable_modes": [[float(z.real), float(z.imag)] for z in fixed],
-        "solver": "CLARABEL"}
+        "solver": "CLARABEL",
+    }
     if max_gain is not None and checks["gain_bound"] > max_gain * (1 + 1e-6):
-        raise InputError("design.nominal.region", region,
-                         f"LMI solution's gain bound {checks['gain_bound']:.6g} exceeds "
-                         f"max_gain {max_gain}")
+        raise InputError(
+            "design.nominal.region",
+            region,
+            f"LMI solution's gain bound {checks['gain_bound']:.6g} exceeds max_gain {max_gain}",
+        )
     return NominalDesign("lmi", K, got["poles"], checks)

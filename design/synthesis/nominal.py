@@ -25,8 +25,15 @@ from ctcr.errors import InputError
 from ctcr.system import check_number as _num
 from problems.schema import NOMINAL_KEYS
 
-__all__ = ["NominalDesign", "nominal_design", "lqr_design", "place_design", "lmi_design",
-           "in_region", "poles_of"]
+__all__ = [
+    "NominalDesign",
+    "nominal_design",
+    "lqr_design",
+    "place_design",
+    "lmi_design",
+    "in_region",
+    "poles_of",
+]
 
 
 @dataclass(frozen=True)
@@ -37,9 +44,12 @@ class NominalDesign:
     checks: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        return {"method": self.method, "K": self.K.tolist(),
-                "poles": [[float(p.real), float(p.imag)] for p in self.poles],
-                "checks": self.checks}
+        return {
+            "method": self.method,
+            "K": self.K.tolist(),
+            "poles": [[float(p.real), float(p.imag)] for p in self.poles],
+            "checks": self.checks,
+        }
 
 
 def poles_of(A, B, K):
@@ -58,13 +68,17 @@ def _psd(M, field, tol=1e-10):
 def lqr_design(A, B, Q, R) -> NominalDesign:
     """LQR by python-control; Q must be PSD, R positive definite; (A, B) stabilisable."""
     import control
+
     n, p = B.shape
     Q = _square(Q, n, "design.nominal.Q")
     R = _square(R, p, "design.nominal.R")
     lamQ, okQ = _psd(Q, "design.nominal.Q")
     if not okQ:
-        raise InputError("design.nominal.Q", Q.tolist(), f"must be positive semidefinite "
-                         f"(smallest eigenvalue {lamQ.min():.3g})")
+        raise InputError(
+            "design.nominal.Q",
+            Q.tolist(),
+            f"must be positive semidefinite (smallest eigenvalue {lamQ.min():.3g})",
+        )
     lamR, _ = _psd(R, "design.nominal.R")
     if lamR.min() <= 0:
         raise InputError("design.nominal.R", R.tolist(), "must be positive definite")
@@ -81,25 +95,34 @@ def lqr_design(A, B, Q, R) -> NominalDesign:
     res = A.T @ S + S @ A - S @ B @ np.linalg.solve(R, B.T @ S) + Q
     rel = float(np.linalg.norm(res) / max(1.0, np.linalg.norm(Q) + np.linalg.norm(A.T @ S)))
     if rel > 1e-8 or not np.all(poles.real < 0):
-        raise InputError("design.nominal", "lqr", f"solution failed its check (Riccati "
-                         f"residual {rel:.2e}, max Re pole {poles.real.max():.3g})")
+        raise InputError(
+            "design.nominal",
+            "lqr",
+            f"solution failed its check (Riccati "
+            f"residual {rel:.2e}, max Re pole {poles.real.max():.3g})",
+        )
     return NominalDesign("lqr", K, poles, {"riccati_residual": rel, "stable": True})
 
 
 def place_design(A, B, poles) -> NominalDesign:
     """Pole placement by python-control; the placed poles are checked to 1e-6 relative."""
     import control
+
     want = _pole_list(poles, A.shape[0])
     try:
         K = np.asarray(control.place(A, B, want), dtype=float)
-    except (ValueError, TypeError, np.linalg.LinAlgError) as exc:   # from the placement
-        raise InputError("design.nominal.poles", [str(p) for p in want],
-                         f"pole placement failed: {exc}") from None
+    except (ValueError, TypeError, np.linalg.LinAlgError) as exc:  # from the placement
+        raise InputError(
+            "design.nominal.poles", [str(p) for p in want], f"pole placement failed: {exc}"
+        ) from None
     got = poles_of(A, B, K)
     err = _match_error(got, want)
     if err > 1e-6:
-        raise InputError("design.nominal.poles", [str(p) for p in want],
-                         f"placed poles miss the request by {err:.2e} (relative)")
+        raise InputError(
+            "design.nominal.poles",
+            [str(p) for p in want],
+            f"placed poles miss the request by {err:.2e} (relative)",
+        )
     return NominalDesign("place", K, got, {"pole_error": err})
 
 
@@ -111,13 +134,12 @@ def nominal_design(problem, spec: dict) -> NominalDesign:
     method = spec.get("method", "given")
     allowed = NOMINAL_KEYS
     if method not in allowed:
-        raise InputError("design.nominal.method", method,
-                         "must be one of given, lqr, place, lmi")
+        raise InputError("design.nominal.method", method, "must be one of given, lqr, place, lmi")
     for k in spec:
         if k not in allowed[method]:
             raise InputError(f"design.nominal.{k}", spec[k], f"not a setting of method {method}")
     if method == "given":
-        K = np.asarray(problem.K, dtype=float)        # the gain in use, alpha K0
+        K = np.asarray(problem.K, dtype=float)  # the gain in use, alpha K0
         return NominalDesign("given", K, poles_of(A, B, K), {"alpha": float(problem.alpha)})
     if method == "lqr":
         if "Q" not in spec or "R" not in spec:
@@ -137,6 +159,7 @@ def nominal_design(problem, spec: dict) -> NominalDesign:
 
 # ----------------------------------------------------------------------------- helpers
 
+
 def _square(M, n, field):
     arr = np.array(M, dtype=float) if not np.isscalar(M) else np.array([[M]], dtype=float)
     if arr.ndim == 1:
@@ -152,8 +175,9 @@ def _pole_list(poles, n):
         raise InputError("design.nominal.poles", poles, f"must be a list of {n} poles")
     for p in poles:
         if isinstance(p, (list, tuple)) and len(p) == 2:
-            out.append(complex(_num(p[0], "design.nominal.poles"),
-                               _num(p[1], "design.nominal.poles")))
+            out.append(
+                complex(_num(p[0], "design.nominal.poles"), _num(p[1], "design.nominal.poles"))
+            )
         else:
             out.append(complex(_num(p, "design.nominal.poles")))
     if len(out) != n:
@@ -161,8 +185,7 @@ def _pole_list(poles, n):
     arr = np.array(out)
     for z in arr[arr.imag != 0]:
         if np.min(np.abs(arr - np.conj(z))) > 1e-12 * max(1, abs(z)):
-            raise InputError("design.nominal.poles", poles,
-                             f"complex pole {z} needs its conjugate")
+            raise InputError("design.nominal.poles", poles, f"complex pole {z} needs its conjugate")
     if np.any(arr.real >= 0):
         raise InputError("design.nominal.poles", poles, "must lie in the open left half-plane")
     return arr

@@ -39,9 +39,7 @@ def non_dominated(xy) -> list:
     xy = np.asarray(xy, float)
     out = []
     for i, (x, y) in enumerate(xy):
-        dom = np.any(
-            (xy[:, 0] <= x) & (xy[:, 1] <= y) & ((xy[:, 0] < x) | (xy[:, 1] < y))
-        )
+        dom = np.any((xy[:, 0] <= x) & (xy[:, 1] <= y) & ((xy[:, 0] < x) | (xy[:, 1] < y)))
         if not dom:
             out.append(i)
     return sorted(out, key=lambda i: xy[i, 0])
@@ -188,12 +186,7 @@ def pareto_front(
         if c["certified"] and c["rms_x_m"] is not None and c["re_sdom"] < 0
     ]
     front = (
-        [
-            ok[j]
-            for j in non_dominated(
-                [(cands[i]["re_sdom"], cands[i]["rms_x_m"]) for i in ok]
-            )
-        ]
+        [ok[j] for j in non_dominated([(cands[i]["re_sdom"], cands[i]["rms_x_m"]) for i in ok])]
         if ok
         else []
     )
@@ -201,6 +194,4 @@ def pareto_front(
     if bound_x is not None:
         meet = [i for i in ok if cands[i]["rms_x_m"] <= bound_x]
         best = min(meet, key=lambda i: cands[i]["re_sdom"]) if meet else None
-    return ParetoResult(
-        tau, tuple(cands), tuple(front), bound_x, best, time.perf_counter() - t0
-    )
+    return ParetoResult(tau, tuple(cands), tuple(front), bound_x, best, time.perf_counter() - t0)

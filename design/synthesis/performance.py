@@ -30,14 +30,19 @@ def problem_hinf(problem, tau) -> HinfResult:
 def _tracking(problem, tau, duration):
     if problem.model == "cart_pendulum":
         from ..twin.cart_pendulum import simulate
+
         r = simulate(problem, tau, "tracking", duration=duration)
         if r.tracking is None:
             return {"status": r.status, "verdict": r.verdict}
         t = r.tracking.as_dict()
-        return {"status": r.status, "verdict": r.verdict,
-                "rms": {k: t[v[0]] for k, v in _CART_NAMES.items()},
-                "peak": {k: t[v[1]] for k, v in _CART_NAMES.items()}}
+        return {
+            "status": r.status,
+            "verdict": r.verdict,
+            "rms": {k: t[v[0]] for k, v in _CART_NAMES.items()},
+            "peak": {k: t[v[1]] for k, v in _CART_NAMES.items()},
+        }
     from ..twin.linear import simulate_linear
+
     r = simulate_linear(problem, tau, "tracking", duration=duration)
     out = {"status": r.status, "verdict": r.verdict, "feedforward": r.feedforward}
     if r.tracking is not None:
@@ -48,14 +53,19 @@ def _tracking(problem, tau, duration):
 def _impulse(problem, tau, duration):
     if problem.model == "cart_pendulum":
         from ..twin.cart_pendulum import simulate
+
         r = simulate(problem, tau, "impulse", duration=duration)
     else:
         from ..twin.linear import simulate_linear
+
         r = simulate_linear(problem, tau, "impulse", duration=duration)
     d = r.disturbance
-    return {"status": r.status, "verdict": r.verdict,
-            "settling_time_s": None if d is None else d.settling_time,
-            "decay_rate_per_s": None if d is None else d.decay_rate}
+    return {
+        "status": r.status,
+        "verdict": r.verdict,
+        "settling_time_s": None if d is None else d.settling_time,
+        "decay_rate_per_s": None if d is None else d.decay_rate,
+    }
 
 
 def evaluate_performance(problem, tau, constraints: dict, duration: float) -> dict:

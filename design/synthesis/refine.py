@@ -31,25 +31,41 @@ class RefineResult:
     K: np.ndarray
     re_sdom_before: float
     re_sdom_after: float
-    status: str               # IPOPT's return status of the last solve
+    status: str  # IPOPT's return status of the last solve
     rounds: int
     tracked: int
-    verified: bool            # certified engine agrees that nothing lies right of the tracked
+    verified: bool  # certified engine agrees that nothing lies right of the tracked
 
     def as_dict(self):
-        return {"K": self.K.tolist(), "re_sdom_before": self.re_sdom_before,
-                "re_sdom_after": self.re_sdom_after, "status": self.status,
-                "rounds": self.rounds, "tracked": self.tracked, "verified": self.verified}
+        return {
+            "K": self.K.tolist(),
+            "re_sdom_before": self.re_sdom_before,
+            "re_sdom_after": self.re_sdom_after,
+            "status": self.status,
+            "rounds": self.rounds,
+            "tracked": self.tracked,
+            "verified": self.verified,
+        }
 
 
 def _system_of(problem, K):
     return problem.with_gain(K, 1.0).system
 
 
-def refine_gain(problem, K0, entries, bounds, tau, trust: float = 0.1, mu: float = 1e-3,
-                track: int = 2, rounds: int = 8) -> RefineResult:
+def refine_gain(
+    problem,
+    K0,
+    entries,
+    bounds,
+    tau,
+    trust: float = 0.1,
+    mu: float = 1e-3,
+    track: int = 2,
+    rounds: int = 8,
+) -> RefineResult:
     """Minimise the rightmost root at ``tau`` over the free ``entries`` of K (see module doc)."""
     import casadi as ca
+
     K0 = np.asarray(K0, dtype=float)
     tau = np.asarray(tau, dtype=float)
     A, B = problem.plant_A, problem.plant_B
@@ -102,19 +118,19 @@ def refine_gain(problem, K0, entries, bounds, tau, trust: float = 0.1, mu: float
             D0 = _system_of(problem, K0).delta(s0, tau)
             _, _, Vh = np.linalg.svd(D0)
             v0 = Vh[-1].conj()
-            c = v0 / np.vdot(v0, v0)            # c^H v0 = 1
+            c = v0 / np.vdot(v0, v0)  # c^H v0 = 1
             # Delta(s) v, real and imaginary parts: s v - A0 v - sum e^{-s tau} A_m v.
             re = sig * a - om * b - ca.mtimes(A0s, a)
             im = sig * b + om * a - ca.mtimes(A0s, b)
             for Am, tm in zip(Ams, tau):
                 e = ca.exp(-sig * tm)
-                cr, ci = e * ca.cos(om * tm), -e * ca.sin(om * tm)   # e^{-s tau} = cr + i ci
+                cr, ci = e * ca.cos(om * tm), -e * ca.sin(om * tm)  # e^{-s tau} = cr + i ci
                 Aa, Ab = ca.mtimes(Am, a), ca.mtimes(Am, b)
                 re -= cr * Aa - ci * Ab
                 im -= cr * Ab + ci * Aa
             cre, cim = c.real, c.imag
-            nre = ca.dot(ca.DM(cre), a) + ca.dot(ca.DM(cim), b) - 1.0    # Re(c^H v) = 1
-            nim = ca.dot(ca.DM(cre), b) - ca.dot(ca.DM(cim), a)          # Im(c^H v) = 0
+            nre = ca.dot(ca.DM(cre), a) + ca.dot(ca.DM(cim), b) - 1.0  # Re(c^H v) = 1
+            nim = ca.dot(ca.DM(cre), b) - ca.dot(ca.DM(cim), a)  # Im(c^H v) = 0
             g += [re, im, nre, nim, t - sig]
             xs += [sig, om, a, b]
             x0 += [s0.real, s0.imag, *v0.real, *v0.imag]
@@ -122,7 +138,7 @@ def refine_gain(problem, K0, entries, bounds, tau, trust: float = 0.1, mu: float
             ubx += [ca.inf] * (2 + 2 * n)
             others = [abs(z - s0) for z in allr if abs(z - s0) > 1e-9 * max(1, abs(s0))]
             rho = min(1.0, 0.5 * min(others)) if others else 1.0
-            g += [(sig - s0.real) ** 2 + (om - s0.imag) ** 2 - rho ** 2]
+            g += [(sig - s0.real) ** 2 + (om - s0.imag) ** 2 - rho**2]
             sigmas.append(sig)
         x = ca.vertcat(*xs)
         gg = ca.vertcat(*g)
@@ -131,11 +147,19 @@ def refine_gain(problem, K0, entries, bounds, tau, trust: float = 0.1, mu: float
         for _ in seeds:
             lbg += [0.0] * (2 * n + 2) + [0.0] + [-ca.inf]
             ubg += [0.0] * (2 * n + 2) + [ca.inf] + [0.0]
-        solver = ca.nlpsol("refine", "ipopt", {"x": x, "f": obj, "g": gg},
-                           {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-                            "ipopt.max_iter": 300, "ipopt.tol": 1e-10})
-        sol = solver(x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg),
-                     ubg=ca.DM(ubg))
+        solver = ca.nlpsol(
+            "refine",
+            "ipopt",
+            {"x": x, "f": obj, "g": gg},
+            {
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "print_time": False,
+                "ipopt.max_iter": 300,
+                "ipopt.tol": 1e-10,
+            },
+        )
+        sol = solver(x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg), ubg=ca.DM(ubg))
         status = solver.stats()["return_status"]
         kv = np.array(sol["x"][: len(entries)]).ravel()
         tv = float(sol["x"][len(entries)])

@@ -170,21 +170,32 @@ class Grade:
         d: dict[str, Any] = {"label": self.label, "status": self.status.value}
         if self.reason is not None:
             d["reason"] = self.reason
-        d.update(K=self.K, gain_norm=self.gain_norm, pockets=self.pockets,
-                 stable_area=self.stable_area)
+        d.update(
+            K=self.K, gain_norm=self.gain_norm, pockets=self.pockets, stable_area=self.stable_area
+        )
         if not self.inconclusive:
             d["measure_unit"] = self.measure_unit
-        d.update(pocket_areas=self.pocket_areas,
-                 unstable_roots_at_origin=self.unstable_roots_at_origin,
-                 delay_free_poles=self.delay_free_poles, remarks=self.remarks,
-                 schedule=self.schedule, inherent_verdict=self.inherent_verdict,
-                 inherent_re_sdom=self.inherent_re_sdom, schedulable=self.schedulable,
-                 scheduled_re_sdom=self.scheduled_re_sdom,
-                 boundary_distance=self.boundary_distance, tracking=self.tracking)
+        d.update(
+            pocket_areas=self.pocket_areas,
+            unstable_roots_at_origin=self.unstable_roots_at_origin,
+            delay_free_poles=self.delay_free_poles,
+            remarks=self.remarks,
+            schedule=self.schedule,
+            inherent_verdict=self.inherent_verdict,
+            inherent_re_sdom=self.inherent_re_sdom,
+            schedulable=self.schedulable,
+            scheduled_re_sdom=self.scheduled_re_sdom,
+            boundary_distance=self.boundary_distance,
+            tracking=self.tracking,
+        )
         if not self.inconclusive:
             d["performance"] = self.performance
-        d.update(violations=self.violations, feasible=self.feasible, score=self.score,
-                 seconds=self.seconds)
+        d.update(
+            violations=self.violations,
+            feasible=self.feasible,
+            score=self.score,
+            seconds=self.seconds,
+        )
         if self.key is not None:
             d["key"] = self.key
         if self.alpha is not None:
@@ -200,21 +211,35 @@ class Grade:
         """The grade of plain data ``d`` (as :meth:`to_dict` writes; keys an older stored grade
         lacks take their defaults: no measure unit, no tracking or performance, no remarks)."""
         return cls(
-            label=d.get("label", ""), status=GradeStatus(d.get("status", "graded")),
-            K=copy.deepcopy(d["K"]), gain_norm=d.get("gain_norm"), pockets=d["pockets"],
-            stable_area=d["stable_area"], pocket_areas=list(d.get("pocket_areas", [])),
+            label=d.get("label", ""),
+            status=GradeStatus(d.get("status", "graded")),
+            K=copy.deepcopy(d["K"]),
+            gain_norm=d.get("gain_norm"),
+            pockets=d["pockets"],
+            stable_area=d["stable_area"],
+            pocket_areas=list(d.get("pocket_areas", [])),
             unstable_roots_at_origin=d.get("unstable_roots_at_origin"),
             delay_free_poles=copy.deepcopy(d.get("delay_free_poles", [])),
-            remarks=list(d.get("remarks", [])), schedule=copy.deepcopy(d.get("schedule") or {}),
+            remarks=list(d.get("remarks", [])),
+            schedule=copy.deepcopy(d.get("schedule") or {}),
             inherent_verdict=d.get("inherent_verdict"),
-            inherent_re_sdom=d.get("inherent_re_sdom"), schedulable=d["schedulable"],
+            inherent_re_sdom=d.get("inherent_re_sdom"),
+            schedulable=d["schedulable"],
             scheduled_re_sdom=d.get("scheduled_re_sdom"),
-            boundary_distance=d.get("boundary_distance"), violations=list(d["violations"]),
-            feasible=d["feasible"], score=d["score"], seconds=d.get("seconds", 0.0),
-            measure_unit=d.get("measure_unit"), tracking=copy.deepcopy(d.get("tracking")),
-            performance=copy.deepcopy(d.get("performance")), reason=d.get("reason"),
-            key=d.get("key"), alpha=d.get("alpha"), ascent=copy.deepcopy(d.get("ascent")),
-            casadi=bool(d.get("casadi", False)))
+            boundary_distance=d.get("boundary_distance"),
+            violations=list(d["violations"]),
+            feasible=d["feasible"],
+            score=d["score"],
+            seconds=d.get("seconds", 0.0),
+            measure_unit=d.get("measure_unit"),
+            tracking=copy.deepcopy(d.get("tracking")),
+            performance=copy.deepcopy(d.get("performance")),
+            reason=d.get("reason"),
+            key=d.get("key"),
+            alpha=d.get("alpha"),
+            ascent=copy.deepcopy(d.get("ascent")),
+            casadi=bool(d.get("casadi", False)),
+        )
 
 
 @dataclass(frozen=True)
@@ -281,12 +306,19 @@ class DesignResult:
     def to_dict(self) -> dict:
         """The design as plain data (what ``delaysched design --json`` writes)."""
         best = self.best.to_dict() if isinstance(self.best, Grade) else _plain(self.best)
-        return {"problem": self.problem, "problem_sha256": self.problem_sha256,
-                "nominal": _plain(self.nominal), "spec": _plain(self.spec),
-                "search": _plain(self.search),
-                "candidates": [g.to_dict() for g in self.candidates], "best": best,
-                "status": self.status.value, "computed": self.computed, "reused": self.reused,
-                "seconds": self.seconds}
+        return {
+            "problem": self.problem,
+            "problem_sha256": self.problem_sha256,
+            "nominal": _plain(self.nominal),
+            "spec": _plain(self.spec),
+            "search": _plain(self.search),
+            "candidates": [g.to_dict() for g in self.candidates],
+            "best": best,
+            "status": self.status.value,
+            "computed": self.computed,
+            "reused": self.reused,
+            "seconds": self.seconds,
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> DesignResult:
@@ -295,10 +327,16 @@ class DesignResult:
         best = d.get("best")
         if best is not None:
             best = copy.deepcopy(best) if mode else Grade.from_dict(best)
-        return cls(problem=d["problem"], problem_sha256=d["problem_sha256"],
-                   nominal=copy.deepcopy(d["nominal"]), spec=copy.deepcopy(d["spec"]),
-                   search=copy.deepcopy(d["search"]),
-                   candidates=[Grade.from_dict(g) for g in d.get("candidates", [])],
-                   best=best, status=DesignStatus(d["status"]),
-                   computed=d.get("computed", 0), reused=d.get("reused", 0),
-                   seconds=d.get("seconds", 0.0))
+        return cls(
+            problem=d["problem"],
+            problem_sha256=d["problem_sha256"],
+            nominal=copy.deepcopy(d["nominal"]),
+            spec=copy.deepcopy(d["spec"]),
+            search=copy.deepcopy(d["search"]),
+            candidates=[Grade.from_dict(g) for g in d.get("candidates", [])],
+            best=best,
+            status=DesignStatus(d["status"]),
+            computed=d.get("computed", 0),
+            reused=d.get("reused", 0),
+            seconds=d.get("seconds", 0.0),
+        )

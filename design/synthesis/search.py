@@ -51,8 +51,9 @@ def alpha_search(problem, K, spec, executor) -> dict:
     settings = spec.grading_settings()
     a0, a1 = spec.alpha_range
     grid = np.linspace(a0, a1, spec.alpha_grid)
-    grades = evaluate_gains(executor, problem, [a * K for a in grid], settings,
-                       [f"alpha={a:.4g}" for a in grid])
+    grades = evaluate_gains(
+        executor, problem, [a * K for a in grid], settings, [f"alpha={a:.4g}" for a in grid]
+    )
     grades = [replace(g, alpha=float(a)) for g, a in zip(grades, grid)]
     losses = [loss(g) for g in grades]
     i = int(np.argmin(losses))
@@ -62,8 +63,9 @@ def alpha_search(problem, K, spec, executor) -> dict:
         if hi - lo <= 1e-4 * max(1.0, hi):
             break
         pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
-        gs = evaluate_gains(executor, problem, [a * K for a in pts], settings,
-                       [f"alpha={a:.5g}" for a in pts])
+        gs = evaluate_gains(
+            executor, problem, [a * K for a in pts], settings, [f"alpha={a:.5g}" for a in pts]
+        )
         gs = [replace(g, alpha=float(a)) for g, a in zip(gs, pts)]
         grades += gs
         l1, l2 = loss(gs[0]), loss(gs[1])
@@ -78,9 +80,14 @@ def alpha_search(problem, K, spec, executor) -> dict:
         else:
             lo, hi = pts
     best = choose_best(grades, spec.choose)
-    return {"kind": "alpha", "candidates": grades, "best": best,
-            "best_alpha": None if best is None else best.alpha,
-            "evaluations": len(grades), "seconds": time.perf_counter() - t0}
+    return {
+        "kind": "alpha",
+        "candidates": grades,
+        "best": best,
+        "best_alpha": None if best is None else best.alpha,
+        "evaluations": len(grades),
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 def _with_entries(K, entries, x):
@@ -107,12 +114,17 @@ def structured_search(problem, K, spec, executor, refine: bool = True) -> dict:
     if spec.method == "two_stage":
         return _two_stage_structured(problem, K, spec, executor, refine)
     from .structured import default_bounds
+
     t0 = time.perf_counter()
     entries = spec.entries
     bounds = tuple(spec.bounds) if spec.bounds else default_bounds(K, entries)
     grades = _evolution(problem, K, spec, executor, entries, bounds, spec.budget, polish=True)
-    result = {"kind": "structured", "method": "evolution", "entries": [list(e) for e in entries],
-              "bounds": [list(b) for b in bounds]}
+    result = {
+        "kind": "structured",
+        "method": "evolution",
+        "entries": [list(e) for e in entries],
+        "bounds": [list(b) for b in bounds],
+    }
     return _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0)
 
 
@@ -132,30 +144,48 @@ def _de_shape(budget, dim, min_iter=1):
 def _evolution(problem, K, spec, executor, entries, bounds, budget, polish, min_iter=1):
     """Differential evolution (then Nelder-Mead when ``polish`` and budget >= 8); the grades."""
     from scipy.optimize import differential_evolution, minimize
+
     settings = spec.grading_settings()
     grades: list = []
     popsize, maxiter = _de_shape(budget, len(entries), min_iter)
 
     def batch(xs):
         Ks = [_with_entries(K, entries, x) for x in xs]
-        gs = evaluate_gains(executor, problem, Ks, settings,
-                       ["K[" + ", ".join(f"{v:.4g}" for v in x) + "]" for x in xs])
+        gs = evaluate_gains(
+            executor,
+            problem,
+            Ks,
+            settings,
+            ["K[" + ", ".join(f"{v:.4g}" for v in x) + "]" for x in xs],
+        )
         grades.extend(gs)
         return [loss(g) for g in gs]
 
-    def mapper(func, xs):           # differential_evolution's `workers`: map-like callable
+    def mapper(func, xs):  # differential_evolution's `workers`: map-like callable
         return batch(list(xs))
 
-    de = differential_evolution(lambda x: batch([x])[0], bounds=list(bounds), seed=spec.seed,
-                                popsize=popsize, maxiter=maxiter, tol=0, polish=False,
-                                init="sobol",
-                                updating="deferred", workers=mapper)
+    de = differential_evolution(
+        lambda x: batch([x])[0],
+        bounds=list(bounds),
+        seed=spec.seed,
+        popsize=popsize,
+        maxiter=maxiter,
+        tol=0,
+        polish=False,
+        init="sobol",
+        updating="deferred",
+        workers=mapper,
+    )
     # Local refinement: Nelder-Mead from the best point, within the bounds (its evaluations
     # join the candidates; the choice below looks at all of them).
     if polish and budget >= 8:
-        minimize(lambda x: batch([np.clip(x, *np.array(bounds).T)])[0], de.x,
-                 method="Nelder-Mead", bounds=list(bounds),
-                 options={"maxfev": max(4, budget // 4), "xatol": 1e-3, "fatol": 1e-7})
+        minimize(
+            lambda x: batch([np.clip(x, *np.array(bounds).T)])[0],
+            de.x,
+            method="Nelder-Mead",
+            bounds=list(bounds),
+            options={"maxfev": max(4, budget // 4), "xatol": 1e-3, "fatol": 1e-7},
+        )
     return grades
 
 
@@ -178,14 +208,16 @@ def _distinct_best(grades, entries, bounds, n, sep=0.05):
 def _two_stage_structured(problem, K, spec, executor, refine):
     from .structured import default_bounds
     from .two_stage import constrained_ascent
+
     t0 = time.perf_counter()
     settings = spec.grading_settings()
     entries = spec.entries
     bounds = tuple(spec.bounds) if spec.bounds else default_bounds(K, entries)
     g_budget = spec.global_budget if spec.global_budget is not None else spec.budget // 2
-    g_budget = max(g_budget, 2 * len(entries))        # one DE population at the least
-    grades = _evolution(problem, K, spec, executor, entries, bounds, g_budget, polish=False,
-                        min_iter=0)
+    g_budget = max(g_budget, 2 * len(entries))  # one DE population at the least
+    grades = _evolution(
+        problem, K, spec, executor, entries, bounds, g_budget, polish=False, min_iter=0
+    )
     stage1 = len(grades)
     first = choose_best(grades, "area")
     seeds = _distinct_best(grades, entries, bounds, spec.ascents)
@@ -197,24 +229,49 @@ def _two_stage_structured(problem, K, spec, executor, refine):
 
     for q, g0 in enumerate(seeds):
         share = left // (len(seeds) - q)
-        r = constrained_ascent(problem, K, entries, bounds, g0, grade_batch, spec.constraints,
-                               budget=share, workers=executor.workers, label=f"ascent {q}")
+        r = constrained_ascent(
+            problem,
+            K,
+            entries,
+            bounds,
+            g0,
+            grade_batch,
+            spec.constraints,
+            budget=share,
+            workers=executor.workers,
+            label=f"ascent {q}",
+        )
         left -= r["evaluations"]
         maps += r["map_evaluations"]
         grades += r.pop("grades")
         best = r.pop("best")
-        ascents.append({"seed": q, "start_area": g0.stable_area,
-                        "start_x": [float(g0.K[i][j]) for i, j in entries],
-                        "area": r["area"], "x": r["x"], "feasible": bool(best.feasible),
-                        "stopped_by": r["stopped_by"], "active_bounds": r["active_bounds"],
-                        "on_bound": r["on_bound"], "iterations": r["iterations"],
-                        "evaluations": r["evaluations"], "map_evaluations": r["map_evaluations"]})
-    result = {"kind": "structured", "method": "two_stage", "entries": [list(e) for e in entries],
-              "bounds": [list(b) for b in bounds], "global_evaluations": stage1,
-              "global_best_area": None if first is None else first.stable_area,
-              "ascents": ascents, "map_evaluations": maps,
-              "note": (None if seeds else "no feasible gain in the global stage: "
-                       "nothing to ascend from")}
+        ascents.append(
+            {
+                "seed": q,
+                "start_area": g0.stable_area,
+                "start_x": [float(g0.K[i][j]) for i, j in entries],
+                "area": r["area"],
+                "x": r["x"],
+                "feasible": bool(best.feasible),
+                "stopped_by": r["stopped_by"],
+                "active_bounds": r["active_bounds"],
+                "on_bound": r["on_bound"],
+                "iterations": r["iterations"],
+                "evaluations": r["evaluations"],
+                "map_evaluations": r["map_evaluations"],
+            }
+        )
+    result = {
+        "kind": "structured",
+        "method": "two_stage",
+        "entries": [list(e) for e in entries],
+        "bounds": [list(b) for b in bounds],
+        "global_evaluations": stage1,
+        "global_best_area": None if first is None else first.stable_area,
+        "ascents": ascents,
+        "map_evaluations": maps,
+        "note": (None if seeds else "no feasible gain in the global stage: nothing to ascend from"),
+    }
     return _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0)
 
 
@@ -224,6 +281,7 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
     best_so_far = min(grades, key=loss)
     if refine and spec.casadi and best_so_far.schedulable:
         from .refine import refine_gain
+
         tau = best_so_far.schedule["tau"]
         r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
         result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far.key}
@@ -231,20 +289,35 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
             g = evaluate_gains(executor, problem, [r.K], settings, ["casadi refinement"])[0]
             grades.append(replace(g, casadi=True))
     best = choose_best(grades, spec.choose)
-    result.update({"candidates": grades, "best": best, "evaluations": len(grades),
-                   "seconds": time.perf_counter() - t0})
+    result.update(
+        {
+            "candidates": grades,
+            "best": best,
+            "evaluations": len(grades),
+            "seconds": time.perf_counter() - t0,
+        }
+    )
     return result
 
 
 def _gradient_structured(problem, K, spec, executor, refine):
     from .structured import gradient_structured_search
+
     t0 = time.perf_counter()
     settings = spec.grading_settings()
 
     def grade_batch(Ks, labels):
         return evaluate_gains(executor, problem, Ks, settings, labels)
 
-    r = gradient_structured_search(problem, K, spec.entries, spec.bounds, grade_batch,
-                                   starts=spec.starts, seed=spec.seed, grade_budget=spec.budget)
+    r = gradient_structured_search(
+        problem,
+        K,
+        spec.entries,
+        spec.bounds,
+        grade_batch,
+        starts=spec.starts,
+        seed=spec.seed,
+        grade_budget=spec.budget,
+    )
     grades = r.pop("candidates")
     return _finish(problem, spec, executor, r, grades, spec.entries, r["bounds"], refine, t0)

@@ -64,7 +64,7 @@ from problems.schema import DESIGN_KEYS
 
 __all__ = ["DesignSpec", "parse_design"]
 
-_KEYS = DESIGN_KEYS                  # one schema for the problem file: problems.schema
+_KEYS = DESIGN_KEYS  # one schema for the problem file: problems.schema
 
 
 @dataclass(frozen=True)
@@ -80,17 +80,16 @@ class DesignSpec:
     budget: int = 48
     seed: int = 0
     casadi: bool = True
-    method: str = "two_stage"         # structured: two_stage | evolution (DE + NM) | gradient
-    starts: int = 8                   # structured, gradient: multistart count
+    method: str = "two_stage"  # structured: two_stage | evolution (DE + NM) | gradient
+    starts: int = 8  # structured, gradient: multistart count
     global_budget: int | None = None  # structured, two_stage: grades of the evolution stage
-    ascents: int = 2                  # structured, two_stage: feasible ascents
-    weights: dict = field(default_factory=lambda: {"area": 1.0, "pockets": 0.0,
-                                                   "schedulable": 0.0})
+    ascents: int = 2  # structured, two_stage: feasible ascents
+    weights: dict = field(default_factory=lambda: {"area": 1.0, "pockets": 0.0, "schedulable": 0.0})
     constraints: dict = field(default_factory=dict)
     margin_samples: int = 2
     twin_duration: float = 6.0
     delay_weight: float | None = None
-    points: tuple = ()                # ((name, (tau1, tau2)), ...); empty: the inherent delays
+    points: tuple = ()  # ((name, (tau1, tau2)), ...); empty: the inherent delays
     spread: float = 2.0
     track: int = 4
     alternations: int = 4
@@ -100,16 +99,22 @@ class DesignSpec:
         if self.points:
             return [(n, tuple(t)) for n, t in self.points]
         if problem.inherent is None:
-            raise InputError("design.search.points", None,
-                             "no points given and the problem has no inherent delays")
+            raise InputError(
+                "design.search.points",
+                None,
+                "no points given and the problem has no inherent delays",
+            )
         return [("inherent", tuple(problem.inherent))]
 
     def grading_settings(self) -> dict:
         """What a candidate's grade depends on besides the gain (part of its cache key)."""
-        return {"weights": self.weights, "constraints": self.constraints,
-                "margin_samples": self.margin_samples, "twin_duration": self.twin_duration,
-                "delay_weight": self.delay_weight}
-
+        return {
+            "weights": self.weights,
+            "constraints": self.constraints,
+            "margin_samples": self.margin_samples,
+            "twin_duration": self.twin_duration,
+            "delay_weight": self.delay_weight,
+        }
 
 
 def _int(v, f, lo=0):
@@ -124,8 +129,11 @@ def _table(d, name):
         raise InputError(f"design.{name}", t, "must be a table")
     for k in t:
         if name in _KEYS and k not in _KEYS[name]:
-            raise InputError(f"design.{name}.{k}", t[k], f"unknown key; allowed: "
-                             f"{', '.join(sorted(_KEYS[name]))}")
+            raise InputError(
+                f"design.{name}.{k}",
+                t[k],
+                f"unknown key; allowed: {', '.join(sorted(_KEYS[name]))}",
+            )
     return t
 
 
@@ -134,8 +142,9 @@ def parse_design(problem) -> DesignSpec:
     d = problem.design or {}
     for k in d:
         if k not in _KEYS[""]:
-            raise InputError(f"design.{k}", d[k], f"unknown key; allowed: "
-                             f"{', '.join(sorted(_KEYS['']))}")
+            raise InputError(
+                f"design.{k}", d[k], f"unknown key; allowed: {', '.join(sorted(_KEYS['']))}"
+            )
     choose = d.get("choose", "objective")
     if choose not in ("objective", "re_sdom", "area"):
         raise InputError("design.choose", choose, "must be objective, re_sdom or area")
@@ -143,8 +152,9 @@ def parse_design(problem) -> DesignSpec:
     s = _table(d, "search")
     kind = s.get("kind", "none")
     if kind not in ("alpha", "structured", "abscissa", "joint", "none"):
-        raise InputError("design.search.kind", kind,
-                         "must be alpha, structured, abscissa, joint or none")
+        raise InputError(
+            "design.search.kind", kind, "must be alpha, structured, abscissa, joint or none"
+        )
     ar = s.get("alpha_range", [0.02, 1.0])
     if not (isinstance(ar, list) and len(ar) == 2):
         raise InputError("design.search.alpha_range", ar, "must be [min, max]")
@@ -156,8 +166,7 @@ def parse_design(problem) -> DesignSpec:
         raise InputError("design.search.alpha_range", ar, "alpha must lie in (0, 1]")
     method = s.get("method", "two_stage")
     if method not in ("evolution", "gradient", "two_stage"):
-        raise InputError("design.search.method", method,
-                         "must be evolution, gradient or two_stage")
+        raise InputError("design.search.method", method, "must be evolution, gradient or two_stage")
     entries, bounds = _entries_bounds(problem, s, kind)
     points = _points(problem, s.get("points"))
     spread = _num(s.get("spread", 2.0), "design.search.spread", positive=True)
@@ -168,32 +177,52 @@ def parse_design(problem) -> DesignSpec:
     c = _table(d, "constraints")
     cons = {}
     for k, v in c.items():
-        if k in ("tracking_rms", "tracking_peak"):       # per state name, see problems.performance
+        if k in ("tracking_rms", "tracking_peak"):  # per state name, see problems.performance
             from problems.performance import parse_state_table
+
             cons[k] = parse_state_table(v, problem.state_names, f"design.constraints.{k}")
         else:
             cons[k] = _num(v, f"design.constraints.{k}", positive=(k != "max_re_sdom"))
     sc = _table(d, "schedule")
     tw = _table(d, "twin")
     return DesignSpec(
-        choose=choose, nominal=nominal, kind=kind, alpha_range=(a0, a1),
+        choose=choose,
+        nominal=nominal,
+        kind=kind,
+        alpha_range=(a0, a1),
         alpha_grid=_int(s.get("alpha_grid", 20), "design.search.alpha_grid", 2),
-        refine=_int(s.get("refine", 6), "design.search.refine", 0), entries=entries,
-        bounds=bounds, budget=_int(s.get("budget", 48), "design.search.budget", 1),
+        refine=_int(s.get("refine", 6), "design.search.refine", 0),
+        entries=entries,
+        bounds=bounds,
+        budget=_int(s.get("budget", 48), "design.search.budget", 1),
         seed=_int(s.get("seed", 0), "design.search.seed"),
-        casadi=bool(s.get("casadi", True)), method=method,
-        starts=_int(s.get("starts", 8), "design.search.starts", 1), weights=weights,
-        global_budget=(None if "global_budget" not in s else
-                       _int(s["global_budget"], "design.search.global_budget", 1)),
+        casadi=bool(s.get("casadi", True)),
+        method=method,
+        starts=_int(s.get("starts", 8), "design.search.starts", 1),
+        weights=weights,
+        global_budget=(
+            None
+            if "global_budget" not in s
+            else _int(s["global_budget"], "design.search.global_budget", 1)
+        ),
         ascents=_int(s.get("ascents", 2), "design.search.ascents", 1),
         constraints=cons,
         margin_samples=_int(sc.get("margin_samples", 2), "design.schedule.margin_samples"),
-        twin_duration=_num(tw.get("duration", _default_twin_duration(problem)),
-                           "design.twin.duration", positive=True),
-        delay_weight=(None if "delay_weight" not in sc else
-                      _num(sc["delay_weight"], "design.schedule.delay_weight", nonneg=True)),
-        points=points, spread=spread, track=_int(s.get("track", 4), "design.search.track", 1),
-        alternations=_int(s.get("alternations", 4), "design.search.alternations", 1))
+        twin_duration=_num(
+            tw.get("duration", _default_twin_duration(problem)),
+            "design.twin.duration",
+            positive=True,
+        ),
+        delay_weight=(
+            None
+            if "delay_weight" not in sc
+            else _num(sc["delay_weight"], "design.schedule.delay_weight", nonneg=True)
+        ),
+        points=points,
+        spread=spread,
+        track=_int(s.get("track", 4), "design.search.track", 1),
+        alternations=_int(s.get("alternations", 4), "design.search.alternations", 1),
+    )
 
 
 def _default_twin_duration(problem) -> float:
@@ -205,6 +234,7 @@ def _default_twin_duration(problem) -> float:
     if problem.model == "cart_pendulum" or getattr(problem, "form", None) != "feedback":
         return 6.0
     from ..twin.linear import default_duration
+
     return default_duration(problem)
 
 
@@ -214,18 +244,27 @@ def _entries_bounds(problem, s, kind):
     if not (needs or "entries" in s):
         return (), ()
     if problem.K0 is None:
-        raise InputError("design.search.entries", s.get("entries"),
-                         f"a {kind} search needs a gain K in the problem")
+        raise InputError(
+            "design.search.entries",
+            s.get("entries"),
+            f"a {kind} search needs a gain K in the problem",
+        )
     p, n = problem.K0.shape
     ent = s.get("entries")
     if not isinstance(ent, list) or not ent:
         raise InputError("design.search.entries", ent, "must list [row, col] pairs of K")
     for q, e in enumerate(ent):
-        if (not isinstance(e, list) or len(e) != 2 or not all(
-                isinstance(i, int) and not isinstance(i, bool) for i in e)
-                or not (0 <= e[0] < p and 0 <= e[1] < n)):
-            raise InputError(f"design.search.entries[{q}]", e,
-                             f"each entry must be [row, col] inside K ({p}x{n})")
+        if (
+            not isinstance(e, list)
+            or len(e) != 2
+            or not all(isinstance(i, int) and not isinstance(i, bool) for i in e)
+            or not (0 <= e[0] < p and 0 <= e[1] < n)
+        ):
+            raise InputError(
+                f"design.search.entries[{q}]",
+                e,
+                f"each entry must be [row, col] inside K ({p}x{n})",
+            )
     if len({tuple(e) for e in ent}) != len(ent):
         raise InputError("design.search.entries", ent, "lists an entry twice")
     entries = tuple(tuple(e) for e in ent)
@@ -253,16 +292,20 @@ def _points(problem, pts):
     if pts is None:
         return ()
     if not isinstance(pts, list) or not pts:
-        raise InputError("design.search.points", pts,
-                         "must list point names of [analysis.points] or [tau1, tau2] pairs")
+        raise InputError(
+            "design.search.points",
+            pts,
+            "must list point names of [analysis.points] or [tau1, tau2] pairs",
+        )
     lo, hi = problem.box
     out = []
     for q, v in enumerate(pts):
         f = f"design.search.points[{q}]"
         if isinstance(v, str):
             if v not in problem.points:
-                raise InputError(f, v, "unknown point; known: "
-                                 + (", ".join(sorted(problem.points)) or "none"))
+                raise InputError(
+                    f, v, "unknown point; known: " + (", ".join(sorted(problem.points)) or "none")
+                )
             name, tau = v, tuple(problem.points[v])
         elif isinstance(v, list) and len(v) == len(lo):
             name, tau = f"p{q}", tuple(_num(x, f, nonneg=True) for x in v)

@@ -66,8 +66,11 @@ def default_bounds(K, entries, c: float = _DEFAULT_C) -> tuple:
         row = np.abs(K[i]).max()
         w = c * max(abs(K[i, j]), _DEFAULT_FLOOR * row)
         if w == 0:
-            raise InputError("design.search.bounds", None, f"entry {q} ([{i}, {j}]) has a zero "
-                             "row in K: give bounds explicitly")
+            raise InputError(
+                "design.search.bounds",
+                None,
+                f"entry {q} ([{i}, {j}]) has a zero row in K: give bounds explicitly",
+            )
         out.append((float(K[i, j] - w), float(K[i, j] + w)))
     return tuple(out)
 
@@ -92,6 +95,7 @@ def area_and_gradient(problem, K, entries, params=None):
     from ctcr.errors import ConsistencyError
     from ctcr.sensitivity import gain_derivatives
     from ctcr.stability_map import stability_map
+
     if params is None:
         params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     try:
@@ -105,17 +109,26 @@ def area_and_gradient(problem, K, entries, params=None):
         return area, np.zeros(len(entries)), {"pockets": 0, "method": "no pocket"}
     try:
         g = area_gradient(m, params)
-        return area, np.asarray(g.gradient, float), {
-            "pockets": len(m.pockets), "method": "boundary flux",
-            "sign_mismatches": g.sign_mismatches, "area_correction": g.area_correction}
+        return (
+            area,
+            np.asarray(g.gradient, float),
+            {
+                "pockets": len(m.pockets),
+                "method": "boundary flux",
+                "sign_mismatches": g.sign_mismatches,
+                "area_correction": g.area_correction,
+            },
+        )
     except ConsistencyError as exc:
         grad = np.zeros(len(entries))
         for q, (i, j) in enumerate(entries):
             h = 1e-6 * (1 + abs(K[i, j]))
             Kh = np.array(K, float)
             Kh[i, j] += h
-            grad[q] = (stability_map(problem.with_gain(Kh, 1.0).system,
-                                     problem.box_list).stable_area - area) / h
+            grad[q] = (
+                stability_map(problem.with_gain(Kh, 1.0).system, problem.box_list).stable_area
+                - area
+            ) / h
         return area, grad, {"pockets": len(m.pockets), "method": f"forward difference ({exc})"}
 
 
@@ -134,9 +147,11 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
         bounds are active at the end.
     """
     from scipy.optimize import minimize
+
     lo, hi = np.array(bounds, dtype=float).T
     span = np.where(hi > lo, hi - lo, 1.0)
     from ctcr.sensitivity import gain_derivatives
+
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     seen = []
 
@@ -147,30 +162,60 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
         return -a, -g * span
 
     u0 = (np.asarray(x0, float) - lo) / span
-    r = minimize(f, u0, jac=True, method="L-BFGS-B", bounds=[(0, 1)] * len(lo),
-                 options={"maxfun": maxfun, "gtol": pgtol, "ftol": 1e-9})
+    r = minimize(
+        f,
+        u0,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(0, 1)] * len(lo),
+        options={"maxfun": maxfun, "gtol": pgtol, "ftol": 1e-9},
+    )
     path, best = [], -np.inf
     for x, a, _ in seen:
         if a == -np.inf:
-            continue                 # the record of improvements, in order
+            continue  # the record of improvements, in order
         if a > best:
             path.append((x, a))
             best = a
-    if not path:                          # every map failed its check: nothing to ascend
+    if not path:  # every map failed its check: nothing to ascend
         path = [(np.asarray(x0, float), 0.0)]
     x_end, a_end = path[-1]
     tol = 1e-9
-    active = [("lower" if x_end[q] <= lo[q] + tol * span[q] else
-               "upper" if x_end[q] >= hi[q] - tol * span[q] else None) for q in range(len(lo))]
-    return {"x": x_end, "area": a_end, "path": path, "evaluations": len(seen),
-            "message": str(r.message), "active_bounds": active,
-            "fallbacks": sum(1 for *_, m in seen if m.startswith("forward")),
-            "map_failures": sum(1 for *_, m in seen if m.startswith("map failed"))}
+    active = [
+        (
+            "lower"
+            if x_end[q] <= lo[q] + tol * span[q]
+            else "upper"
+            if x_end[q] >= hi[q] - tol * span[q]
+            else None
+        )
+        for q in range(len(lo))
+    ]
+    return {
+        "x": x_end,
+        "area": a_end,
+        "path": path,
+        "evaluations": len(seen),
+        "message": str(r.message),
+        "active_bounds": active,
+        "fallbacks": sum(1 for *_, m in seen if m.startswith("forward")),
+        "map_failures": sum(1 for *_, m in seen if m.startswith("map failed")),
+    }
 
 
-def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, starts: int = 8,
-                               seed: int = 0, grade_budget: int = 24, maxfun: int = 30,
-                               include_nominal: bool = True) -> dict:
+def gradient_structured_search(
+    problem,
+    K,
+    entries,
+    bounds,
+    grade_batch,
+    *,
+    starts: int = 8,
+    seed: int = 0,
+    grade_budget: int = 24,
+    maxfun: int = 30,
+    include_nominal: bool = True,
+) -> dict:
     """Multistart area ascent, then the constraint filter on the ascent paths.
 
     Parameters
@@ -198,6 +243,7 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         ``evaluations`` (grades) and ``map_evaluations``.
     """
     from scipy.stats import qmc
+
     t0 = time.perf_counter()
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise InputError("design.search.starts", starts, "must be a whole number >= 1")
@@ -222,16 +268,20 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         runs.append(r)
     maps = sum(r["evaluations"] for r in runs)
     if all(r["area"] <= 0 for r in runs):
-        raise InputError("design.search", [list(map(float, r["start"])) for r in runs],
-                         "no start reaches a stable pocket in the box (area 0 along every "
-                         "ascent): widen the bounds or give another nominal gain")
+        raise InputError(
+            "design.search",
+            [list(map(float, r["start"])) for r in runs],
+            "no start reaches a stable pocket in the box (area 0 along every "
+            "ascent): widen the bounds or give another nominal gain",
+        )
     grades, used = [], 0
 
     def grade_at(run, k):
         nonlocal used
         x, a = run["path"][k]
-        g = grade_batch([_with_entries(K, entries, x)],
-                        [f"ascent {run['index']} step {k}: area {a:.4g}"])[0]
+        g = grade_batch(
+            [_with_entries(K, entries, x)], [f"ascent {run['index']} step {k}: area {a:.4g}"]
+        )[0]
         g = replace(g, ascent={"start": run["index"], "step": k})
         used += 1
         grades.append(g)
@@ -249,13 +299,17 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         g = grade_at(run, n - 1)
         if g.feasible:
             run["feasible_area"] = g.stable_area
-            run["stopped_by"] = ("bound " + ", ".join(f"{e}:{b}" for e, b in
-                                                      zip(map(list, entries), run["active_bounds"])
-                                                      if b) if any(run["active_bounds"])
-                                 else f"area optimum ({run['message']})")
+            run["stopped_by"] = (
+                "bound "
+                + ", ".join(
+                    f"{e}:{b}" for e, b in zip(map(list, entries), run["active_bounds"]) if b
+                )
+                if any(run["active_bounds"])
+                else f"area optimum ({run['message']})"
+            )
             continue
         first_bad, bad_g, good = n - 1, g, None
-        lo_k, hi_k = 0, n - 1            # invariant: hi_k infeasible; below lo_k unknown
+        lo_k, hi_k = 0, n - 1  # invariant: hi_k infeasible; below lo_k unknown
         while lo_k < hi_k and used < grade_budget:
             mid = (lo_k + hi_k) // 2
             gm = grade_at(run, mid)
@@ -266,13 +320,29 @@ def gradient_structured_search(problem, K, entries, bounds, grade_batch, *, star
         run["feasible_area"] = None if good is None else good.stable_area
         reasons = bad_g.violations or (["not schedulable"] if not bad_g.schedulable else [])
         run["stopped_by"] = f"step {first_bad}: " + "; ".join(reasons)
-    study = [{"start": [float(v) for v in r["start"]], "area_reached": r["area"],
-              "x_reached": [float(v) for v in r["x"]], "maps": r["evaluations"],
-              "active_bounds": r["active_bounds"], "message": r["message"],
-              "feasible_area": r.get("feasible_area"), "stopped_by": r.get("stopped_by"),
-              "gradient_fallbacks": r["fallbacks"], "map_failures": r["map_failures"]}
-             for r in runs]
-    return {"kind": "structured", "method": "gradient", "entries": [list(e) for e in entries],
-            "bounds": [list(b) for b in bounds], "candidates": grades, "starts": study,
-            "evaluations": used, "map_evaluations": maps,
-            "seconds": time.perf_counter() - t0}
+    study = [
+        {
+            "start": [float(v) for v in r["start"]],
+            "area_reached": r["area"],
+            "x_reached": [float(v) for v in r["x"]],
+            "maps": r["evaluations"],
+            "active_bounds": r["active_bounds"],
+            "message": r["message"],
+            "feasible_area": r.get("feasible_area"),
+            "stopped_by": r.get("stopped_by"),
+            "gradient_fallbacks": r["fallbacks"],
+            "map_failures": r["map_failures"],
+        }
+        for r in runs
+    ]
+    return {
+        "kind": "structured",
+        "method": "gradient",
+        "entries": [list(e) for e in entries],
+        "bounds": [list(b) for b in bounds],
+        "candidates": grades,
+        "starts": study,
+        "evaluations": used,
+        "map_evaluations": maps,
+        "seconds": time.perf_counter() - t0,
+    }

@@ -39,6 +39,7 @@ UPPER_BAND = (0.75, 1.25)
 
 def _variant(problem, kind, entry, value):
     from .whatif import _variant as variant
+
     prob, K = variant(problem, [(kind, entry, float(value))])
     return prob.with_gain(K, 1.0)
 
@@ -46,6 +47,7 @@ def _variant(problem, kind, entry, value):
 def upper_state(m, inherent, band):
     """'separate', 'merged' or 'absent' (see the module docstring) and the upper pocket's area."""
     import shapely
+
     pt = shapely.Point(*inherent)
     state, area = "absent", 0.0
     for p in m.pockets:
@@ -63,33 +65,60 @@ def upper_state(m, inherent, band):
 def _evaluate(problem, kind, entry, value, points, upper_band) -> dict:
     from ctcr.roots import rightmost_roots
     from ctcr.stability_map import stability_map
+
     prob = _variant(problem, kind, entry, value)
     row = {"value": float(value), "status": "mapped"}
     try:
         m = stability_map(prob.system, prob.box_list)
     except ConsistencyError as exc:
-        row.update(status="inconclusive", reason=str(exc), pockets=None, stable_area=None,
-                   pocket_areas=[], upper=None, upper_area=None, points={})
+        row.update(
+            status="inconclusive",
+            reason=str(exc),
+            pockets=None,
+            stable_area=None,
+            pocket_areas=[],
+            upper=None,
+            upper_area=None,
+            points={},
+        )
         return row
     import shapely
+
     inh = tuple(prob.inherent)
-    own = [shapely.Polygon(p.polygon, [np.asarray(h) for h in p.holes])
-           .covers(shapely.Point(*inh)) for p in m.pockets]
+    own = [
+        shapely.Polygon(p.polygon, [np.asarray(h) for h in p.holes]).covers(shapely.Point(*inh))
+        for p in m.pockets
+    ]
     state, upper_area = upper_state(m, inh, upper_band)
-    row.update(pockets=len(m.pockets), stable_area=float(m.stable_area),
-               pocket_areas=[float(p.area) for p in m.pockets],
-               inherent_pocket_area=float(sum(p.area for p, o in zip(m.pockets, own) if o)),
-               upper=state, upper_area=upper_area, points={})
+    row.update(
+        pockets=len(m.pockets),
+        stable_area=float(m.stable_area),
+        pocket_areas=[float(p.area) for p in m.pockets],
+        inherent_pocket_area=float(sum(p.area for p, o in zip(m.pockets, own) if o)),
+        upper=state,
+        upper_area=upper_area,
+        points={},
+    )
     for name in points:
         r = rightmost_roots(prob.system, prob.points[name], 4)
         q = m.query(prob.points[name])
-        row["points"][name] = {"re_sdom": float(r.dominant.real), "certified": bool(r.certified),
-                               "verdict": q.verdict}
+        row["points"][name] = {
+            "re_sdom": float(r.dominant.real),
+            "certified": bool(r.certified),
+            "verdict": q.verdict,
+        }
     return row
 
 
-def transitions(problem, name: str, values, points=("P3", "P4", "P5"),
-                upper_band=UPPER_BAND, xtol: float = 1e-4, extend: int = 4) -> dict:
+def transitions(
+    problem,
+    name: str,
+    values,
+    points=("P3", "P4", "P5"),
+    upper_band=UPPER_BAND,
+    xtol: float = 1e-4,
+    extend: int = 4,
+) -> dict:
     """Scan ``name`` over ``values`` and locate where the named points and the upper pocket change.
 
     Parameters
@@ -124,10 +153,12 @@ def transitions(problem, name: str, values, points=("P3", "P4", "P5"),
     from ctcr.roots import rightmost_roots
 
     from .whatif import _current, parse_name
+
     kind, entry = parse_name(name, problem)
     values = [float(v) for v in values]
     if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])):
         from ctcr.errors import InputError
+
         raise InputError("values", values, "must be at least two increasing values")
     t0 = time.perf_counter()
     ev = lambda v: _evaluate(problem, kind, entry, v, points, upper_band)  # noqa: E731
@@ -154,6 +185,7 @@ def transitions(problem, name: str, values, points=("P3", "P4", "P5"),
                 if not r.certified:
                     raise ConsistencyError(f"the roots at {pt} are not certified at {v}")
                 return float(r.dominant.real)
+
             try:
                 at = brentq(f, a["value"], b["value"], xtol=1e-7)
                 lo = hi = at
@@ -161,12 +193,19 @@ def transitions(problem, name: str, values, points=("P3", "P4", "P5"),
             except ConsistencyError:
                 at, lo, hi = None, a["value"], b["value"]
                 method = "bracket only: the roots inside it could not be certified"
-            found.append({"what": f"{pt} turns {'stable' if rb < 0 else 'unstable'}",
-                          "point": pt, "lo": lo, "hi": hi, "at": at, "method": method,
-                          "evaluations": n[0],
-                          "grid_bracket": [a["value"], b["value"]],
-                          "inside_range": values[0] <= (at if at is not None else lo)
-                          <= values[-1]})
+            found.append(
+                {
+                    "what": f"{pt} turns {'stable' if rb < 0 else 'unstable'}",
+                    "point": pt,
+                    "lo": lo,
+                    "hi": hi,
+                    "at": at,
+                    "method": method,
+                    "evaluations": n[0],
+                    "grid_bracket": [a["value"], b["value"]],
+                    "inside_range": values[0] <= (at if at is not None else lo) <= values[-1],
+                }
+            )
         if a["upper"] != b["upper"]:
             lo, hi, sa, n, method = a["value"], b["value"], a["upper"], 0, None
             while hi - lo > xtol:
@@ -177,26 +216,45 @@ def transitions(problem, name: str, values, points=("P3", "P4", "P5"),
                     method = "bisection stopped: a map inside the bracket was inconclusive"
                     break
                 lo, hi = (mid, hi) if r["upper"] == sa else (lo, mid)
-            found.append({"what": _upper_words(a["upper"], b["upper"]), "point": None,
-                          "lo": lo, "hi": hi, "at": 0.5 * (lo + hi) if method is None else None,
-                          "method": method or f"bisection on the map's upper-pocket state "
-                                              f"(xtol {xtol:g})",
-                          "evaluations": n, "from": a["upper"], "to": b["upper"],
-                          "grid_bracket": [a["value"], b["value"]],
-                          "inside_range": values[0] <= lo <= values[-1]})
-    return {"name": "".join(name.split()), "kind": kind, "entry": entry if isinstance(entry, str)
-            else list(entry or []), "current": _current(problem, kind, entry),
-            "values": values, "rows": rows, "extended": extended, "transitions": found,
-            "points": list(points), "upper_band": list(upper_band), "xtol": xtol,
-            "seconds": time.perf_counter() - t0}
+            found.append(
+                {
+                    "what": _upper_words(a["upper"], b["upper"]),
+                    "point": None,
+                    "lo": lo,
+                    "hi": hi,
+                    "at": 0.5 * (lo + hi) if method is None else None,
+                    "method": method
+                    or f"bisection on the map's upper-pocket state (xtol {xtol:g})",
+                    "evaluations": n,
+                    "from": a["upper"],
+                    "to": b["upper"],
+                    "grid_bracket": [a["value"], b["value"]],
+                    "inside_range": values[0] <= lo <= values[-1],
+                }
+            )
+    return {
+        "name": "".join(name.split()),
+        "kind": kind,
+        "entry": entry if isinstance(entry, str) else list(entry or []),
+        "current": _current(problem, kind, entry),
+        "values": values,
+        "rows": rows,
+        "extended": extended,
+        "transitions": found,
+        "points": list(points),
+        "upper_band": list(upper_band),
+        "xtol": xtol,
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 def _upper_words(a, b) -> str:
-    words = {("merged", "separate"): "the upper pocket separates from the inherent delays' "
-                                     "pocket",
-             ("separate", "merged"): "the upper pocket joins the inherent delays' pocket",
-             ("separate", "absent"): "the upper pocket disappears",
-             ("absent", "separate"): "the upper pocket appears",
-             ("merged", "absent"): "the stable set no longer reaches the upper tau2",
-             ("absent", "merged"): "the inherent delays' pocket reaches the upper tau2"}
+    words = {
+        ("merged", "separate"): "the upper pocket separates from the inherent delays' pocket",
+        ("separate", "merged"): "the upper pocket joins the inherent delays' pocket",
+        ("separate", "absent"): "the upper pocket disappears",
+        ("absent", "separate"): "the upper pocket appears",
+        ("merged", "absent"): "the stable set no longer reaches the upper tau2",
+        ("absent", "merged"): "the inherent delays' pocket reaches the upper tau2",
+    }
     return words.get((a, b), f"upper pocket: {a} -> {b}")

@@ -70,8 +70,9 @@ def constraint_measures(g: Grade, constraints: dict) -> dict:
             val = (((perf.get("tracking") or {}).get(what)) or {}).get(name)
             out[f"{key}.{name}"] = _ratio(val, bound)
     if "settling_time" in constraints:
-        out["settling_time"] = _ratio((perf.get("impulse") or {}).get("settling_time_s"),
-                                      constraints["settling_time"])
+        out["settling_time"] = _ratio(
+            (perf.get("impulse") or {}).get("settling_time_s"), constraints["settling_time"]
+        )
     if "hinf" in constraints:
         out["hinf"] = _ratio((perf.get("hinf") or {}).get("value"), constraints["hinf"])
     return out
@@ -87,9 +88,9 @@ def _area(problem, K) -> float:
     """The exact stable area at gain K (0 where the map's self-check fails: never a step)."""
     from ctcr.errors import ConsistencyError
     from ctcr.stability_map import stability_map
+
     try:
-        return float(stability_map(problem.with_gain(K, 1.0).system, problem.box_list)
-                     .stable_area)
+        return float(stability_map(problem.with_gain(K, 1.0).system, problem.box_list).stable_area)
     except ConsistencyError:
         return 0.0
 
@@ -126,9 +127,22 @@ def _ray_max(u, d):
     return float(np.min(t))
 
 
-def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constraints, *,
-                       budget: int, workers: int = 2, scan: int = 5, rounds: int = 2,
-                       trust: float = 0.5, label: str = "ascent") -> dict:
+def constrained_ascent(
+    problem,
+    K,
+    entries,
+    bounds,
+    grade0,
+    grade_batch,
+    constraints,
+    *,
+    budget: int,
+    workers: int = 2,
+    scan: int = 5,
+    rounds: int = 2,
+    trust: float = 0.5,
+    label: str = "ascent",
+) -> dict:
     """Feasible ascent of the stable area from the feasible grade ``grade0``.
 
     Parameters
@@ -162,6 +176,7 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
     """
     from ctcr.errors import InputError
     from ctcr.sensitivity import gain_derivatives
+
     if not grade0.feasible:
         raise InputError("design.search", grade0.label, "the ascent needs a feasible start")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
@@ -169,7 +184,7 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     lo, hi = np.array(bounds, dtype=float).T
     span = np.where(hi > lo, hi - lo, 1.0)
-    to_x = lambda u: lo + np.clip(u, 0, 1) * span          # noqa: E731
+    to_x = lambda u: lo + np.clip(u, 0, 1) * span  # noqa: E731
     K0 = np.asarray(grade0.K, float)
     cur = grade0
     u = np.clip((np.array([K0[i, j] for i, j in entries]) - lo) / span, 0, 1)
@@ -191,8 +206,9 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
         if used >= budget:
             stopped = "grade budget"
             break
-        a_map, g, info = area_and_gradient(problem, _with_entries(K, entries, to_x(u)),
-                                           entries, params)
+        a_map, g, info = area_and_gradient(
+            problem, _with_entries(K, entries, to_x(u)), entries, params
+        )
         maps += 1
         d = project_step(np.asarray(g, float) * span, u, list(normals.values()))
         if np.linalg.norm(d) < _PGTOL:
@@ -201,15 +217,17 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
         d = d / np.linalg.norm(d)
         tmax = min(_ray_max(u, d), trust)
         # 2. cheap area scan along the ray (maps only): the longest step still gaining area
-        ts = [tmax * 2.0 ** -k for k in range(scan)]
+        ts = [tmax * 2.0**-k for k in range(scan)]
         areas = []
         for t in ts:
             areas.append(_area(problem, _with_entries(K, entries, to_x(u + t * d))))
             maps += 1
         k = int(np.argmax(areas))
         if areas[k] <= area + _AREA_TOL:
-            stopped = ("area optimum along the projected gradient (no gain at steps down to "
-                       f"{ts[-1]:.3g} box widths)")
+            stopped = (
+                "area optimum along the projected gradient (no gain at steps down to "
+                f"{ts[-1]:.3g} box widths)"
+            )
             break
         t_hi, t_lo = ts[k], 0.0
         # 3. parallel bisection of feasibility on (t_lo, t_hi]
@@ -218,28 +236,40 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
             n = min(workers, budget - used)
             if n <= 0:
                 break
-            pts = [t_lo + (t_hi - t_lo) * (q + 1) / n for q in range(n)] if first else \
-                [t_lo + (t_hi - t_lo) * (q + 1) / (n + 1) for q in range(n)]
+            pts = (
+                [t_lo + (t_hi - t_lo) * (q + 1) / n for q in range(n)]
+                if first
+                else [t_lo + (t_hi - t_lo) * (q + 1) / (n + 1) for q in range(n)]
+            )
             first = False
             gs = run([u + t * d for t in pts], f"step {len(iters)}")
             for t, gg in zip(pts, gs):
-                if gg.feasible and (gg.stable_area or 0.0) > area + _AREA_TOL and \
-                        (best_g is None or gg.stable_area > best_g.stable_area):
+                if (
+                    gg.feasible
+                    and (gg.stable_area or 0.0) > area + _AREA_TOL
+                    and (best_g is None or gg.stable_area > best_g.stable_area)
+                ):
                     best_t, best_g = t, gg
             feas = [t for t, gg in zip(pts, gs) if gg.feasible]
             if gs[-1].feasible and pts[-1] == t_hi:
-                bad_g = None               # the longest step is feasible: not blocked
+                bad_g = None  # the longest step is feasible: not blocked
                 break
             t_lo = max([t_lo] + feas)
             above = [(t, gg) for t, gg in zip(pts, gs) if not gg.feasible and t > t_lo]
             if above:
                 t_hi, bad_g = above[0]
             if t_hi - t_lo <= 0.05 * t_hi:
-                break                      # bracketed closely enough
+                break  # bracketed closely enough
         blocked = None if bad_g is None else _names(bad_g)
-        iters.append({"area": area if best_g is None else float(best_g.stable_area),
-                      "step": best_t, "ray_length": ts[k], "blocked_by": blocked,
-                      "normals": sorted(normals)})
+        iters.append(
+            {
+                "area": area if best_g is None else float(best_g.stable_area),
+                "step": best_t,
+                "ray_length": ts[k],
+                "blocked_by": blocked,
+                "normals": sorted(normals),
+            }
+        )
         if best_g is not None:
             u = u + best_t * d
             cur, area = best_g, float(best_g.stable_area)
@@ -266,21 +296,33 @@ def constrained_ascent(problem, K, entries, bounds, grade0, grade_batch, constra
             if any(v is None for v in vals):
                 continue
             normals[c] = np.array([(v - meas0[c]) / s for v, s in zip(vals, steps)])
-        for gg, q in zip(gs, range(len(d))):        # a difference point may itself be better
+        for gg, q in zip(gs, range(len(d))):  # a difference point may itself be better
             if gg.feasible and (gg.stable_area or 0.0) > area + _AREA_TOL:
                 u = u + steps[q] * np.eye(len(d))[q]
                 cur, area = gg, float(gg.stable_area)
     tol = 1e-9
     active = [("lower" if v <= tol else "upper" if v >= 1 - tol else None) for v in u]
-    return {"best": cur, "area": area, "x": [float(v) for v in to_x(u)], "grades": grades,
-            "iterations": iters, "stopped_by": stopped, "active_bounds": active,
-            "on_bound": any(active), "evaluations": used, "map_evaluations": maps}
+    return {
+        "best": cur,
+        "area": area,
+        "x": [float(v) for v in to_x(u)],
+        "grades": grades,
+        "iterations": iters,
+        "stopped_by": stopped,
+        "active_bounds": active,
+        "on_bound": any(active),
+        "evaluations": used,
+        "map_evaluations": maps,
+    }
 
 
 def _optimum_reason(u, normals, entries):
     tol = 1e-9
-    at = [f"K[{i}, {j}] {'lower' if v <= tol else 'upper'}" for (i, j), v in zip(entries, u)
-          if v <= tol or v >= 1 - tol]
+    at = [
+        f"K[{i}, {j}] {'lower' if v <= tol else 'upper'}"
+        for (i, j), v in zip(entries, u)
+        if v <= tol or v >= 1 - tol
+    ]
     parts = []
     if normals:
         parts.append("constraint " + ", ".join(sorted(normals)))
@@ -289,8 +331,19 @@ def _optimum_reason(u, normals, entries):
     return "area optimum" + (" on " + " and ".join(parts) if parts else " (projected gradient 0)")
 
 
-def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, starts: int = 32,
-                     seed: int = 0, per_start_budget: int = 6, workers: int = 2) -> dict:
+def multistart_study(
+    problem,
+    K,
+    entries,
+    bounds,
+    grade_batch,
+    constraints,
+    *,
+    starts: int = 32,
+    seed: int = 0,
+    per_start_budget: int = 6,
+    workers: int = 2,
+) -> dict:
     """The feasible ascent from many starts: the best found and what stops each start.
 
     Starts: the nominal entries (when inside ``bounds``) and scrambled Sobol points (seeded),
@@ -311,6 +364,7 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
     from scipy.stats import qmc
 
     from .structured import area_ascent
+
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise InputError("design.search.starts", starts, "must be a whole number >= 1")
     lo, hi = np.array(bounds, dtype=float).T
@@ -320,12 +374,18 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
     if n_sob > 0:
         m = int(np.ceil(np.log2(n_sob)))
         pts += list(qmc.scale(qmc.Sobol(len(lo), seed=seed).random_base2(m)[:n_sob], lo, hi))
-    g_start = grade_batch([_with_entries(K, entries, x) for x in pts],
-                          [f"study start {q}" for q in range(len(pts))])
+    g_start = grade_batch(
+        [_with_entries(K, entries, x) for x in pts], [f"study start {q}" for q in range(len(pts))]
+    )
     grades, rows, maps = list(g_start), [], 0
     for q, (x0, g0) in enumerate(zip(pts, g_start)):
-        row = {"start": [float(v) for v in x0], "start_area": g0.stable_area,
-               "start_feasible": bool(g0.feasible), "grades": 1, "maps": 0}
+        row = {
+            "start": [float(v) for v in x0],
+            "start_area": g0.stable_area,
+            "start_feasible": bool(g0.feasible),
+            "grades": 1,
+            "maps": 0,
+        }
         used = 0
         if not g0.feasible:
             run = area_ascent(problem, K, entries, bounds, x0, maxfun=15)
@@ -336,9 +396,11 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
             feas, bad = None, g0
             order = _spread(len(path) - 1)
             while order and used < per_start_budget and feas is None:
-                ks, order = order[:min(workers, per_start_budget - used)], order[workers:]
-                gs = grade_batch([_with_entries(K, entries, path[k][0]) for k in ks],
-                                 [f"study {q} path step {k}" for k in ks])
+                ks, order = order[: min(workers, per_start_budget - used)], order[workers:]
+                gs = grade_batch(
+                    [_with_entries(K, entries, path[k][0]) for k in ks],
+                    [f"study {q} path step {k}" for k in ks],
+                )
                 used += len(gs)
                 grades += gs
                 for gg in gs:
@@ -347,27 +409,51 @@ def multistart_study(problem, K, entries, bounds, grade_batch, constraints, *, s
                     elif not gg.feasible:
                         bad = gg
             if feas is None:
-                row.update(area=0.0, feasible=False, active_bounds=run["active_bounds"],
-                           stopped_by="no feasible iterate on the ascent path: "
-                           + "; ".join(bad.violations or ["not schedulable"]))
+                row.update(
+                    area=0.0,
+                    feasible=False,
+                    active_bounds=run["active_bounds"],
+                    stopped_by="no feasible iterate on the ascent path: "
+                    + "; ".join(bad.violations or ["not schedulable"]),
+                )
                 row["grades"] += used
                 rows.append(row)
                 continue
             g0 = feas
-        r = constrained_ascent(problem, K, entries, bounds, g0, grade_batch, constraints,
-                               budget=max(0, per_start_budget - used), workers=workers,
-                               label=f"study {q}")
+        r = constrained_ascent(
+            problem,
+            K,
+            entries,
+            bounds,
+            g0,
+            grade_batch,
+            constraints,
+            budget=max(0, per_start_budget - used),
+            workers=workers,
+            label=f"study {q}",
+        )
         grades += r["grades"]
         maps += r["map_evaluations"]
-        row.update(area=r["area"], x=r["x"], feasible=True, stopped_by=r["stopped_by"],
-                   active_bounds=r["active_bounds"], on_bound=r["on_bound"])
+        row.update(
+            area=r["area"],
+            x=r["x"],
+            feasible=True,
+            stopped_by=r["stopped_by"],
+            active_bounds=r["active_bounds"],
+            on_bound=r["on_bound"],
+        )
         row["grades"] += used + r["evaluations"]
         row["maps"] += r["map_evaluations"]
         rows.append(row)
     feas = [g for g in grades if g.feasible]
     best = max(feas, key=lambda g: g.stable_area or 0.0) if feas else None
-    return {"starts": rows, "best": best, "grades": grades, "evaluations": len(grades),
-            "map_evaluations": maps}
+    return {
+        "starts": rows,
+        "best": best,
+        "grades": grades,
+        "evaluations": len(grades),
+        "map_evaluations": maps,
+    }
 
 
 def _spread(n: int) -> list:

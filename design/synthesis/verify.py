@@ -25,8 +25,7 @@ def json_safe(obj, path: str = "", nulls: list | None = None):
         nulls = []
     if isinstance(obj, dict):
         return {
-            str(k): json_safe(v, f"{path}.{k}" if path else str(k), nulls)
-            for k, v in obj.items()
+            str(k): json_safe(v, f"{path}.{k}" if path else str(k), nulls) for k, v in obj.items()
         }
     if isinstance(obj, (list, tuple)):
         return [json_safe(v, f"{path}[{i}]", nulls) for i, v in enumerate(obj)]

@@ -31,14 +31,39 @@ from .grading import candidate_key
 from .results import Grade, GradeStatus
 from .whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
-__all__ = ["whatif", "whatif_grid", "parse_name", "parse_vary", "ROW_KEYS", "WhatIfResult",
-           "WhatIfRow"]
+__all__ = [
+    "whatif",
+    "whatif_grid",
+    "parse_name",
+    "parse_vary",
+    "ROW_KEYS",
+    "WhatIfResult",
+    "WhatIfRow",
+]
 
 #: The keys of each row of :func:`whatif`'s result, in order.
-ROW_KEYS = ("value", "K", "status", "pockets", "stable_area", "pocket_areas", "schedulable",
-            "scheduled_tau", "scheduled_re_sdom", "boundary_distance", "inherent_verdict",
-            "inherent_re_sdom", "tracking_rms_x_m", "tracking_rms_theta_rad", "gain_norm",
-            "violations", "feasible", "score", "key", "points")
+ROW_KEYS = (
+    "value",
+    "K",
+    "status",
+    "pockets",
+    "stable_area",
+    "pocket_areas",
+    "schedulable",
+    "scheduled_tau",
+    "scheduled_re_sdom",
+    "boundary_distance",
+    "inherent_verdict",
+    "inherent_re_sdom",
+    "tracking_rms_x_m",
+    "tracking_rms_theta_rad",
+    "gain_norm",
+    "violations",
+    "feasible",
+    "score",
+    "key",
+    "points",
+)
 
 _ENTRY = re.compile(r"^\s*K\s*\[\s*([+-]?\d+)\s*,\s*([+-]?\d+)\s*\]\s*$")
 _PLANT_PARAMETER = re.compile(r"^plant\.([A-Za-z_]\w*)$")
@@ -69,11 +94,18 @@ def parse_name(name: str, problem, field: str = "name") -> tuple:
         name of neither form, or an entry outside K's shape.
     """
     if problem.form != "feedback" or problem.K0 is None:
-        raise InputError(field, name, "a raw-form problem has no gain K to vary; give a "
-                         "problem with [plant] and [controller]")
+        raise InputError(
+            field,
+            name,
+            "a raw-form problem has no gain K to vary; give a "
+            "problem with [plant] and [controller]",
+        )
     if problem.system.m != 2:
-        raise InputError("delays", problem.system.m, "grading schedules two delays; this "
-                         "problem has another number")
+        raise InputError(
+            "delays",
+            problem.system.m,
+            "grading schedules two delays; this problem has another number",
+        )
     if not isinstance(name, str):
         raise InputError(field, name, "the name must be alpha or K[row,col], or plant.NAME")
     if name.strip() == "alpha":
@@ -83,13 +115,20 @@ def parse_name(name: str, problem, field: str = "name") -> tuple:
         return _parse_plant_name(compact, problem, field)
     mt = _ENTRY.match(name)
     if mt is None:
-        raise InputError(field, name, "the name must be alpha or K[row,col] (0-based), or a "
-                         "plant parameter plant.NAME (plant.K_T2, plant.A[i,j], ...)")
+        raise InputError(
+            field,
+            name,
+            "the name must be alpha or K[row,col] (0-based), or a "
+            "plant parameter plant.NAME (plant.K_T2, plant.A[i,j], ...)",
+        )
     i, j = int(mt.group(1)), int(mt.group(2))
     p, n = problem.K0.shape
     if not (0 <= i < p and 0 <= j < n):
-        raise InputError(field, name, f"entry [{i},{j}] is outside K ({p}x{n}; rows 0..{p - 1}, "
-                         f"columns 0..{n - 1})")
+        raise InputError(
+            field,
+            name,
+            f"entry [{i},{j}] is outside K ({p}x{n}; rows 0..{p - 1}, columns 0..{n - 1})",
+        )
     return "entry", (i, j)
 
 
@@ -98,8 +137,11 @@ def _parse_plant_name(name: str, problem, field: str):
     if mt is not None:
         which, i, j = mt.group(1), int(mt.group(2)), int(mt.group(3))
         if problem.parameters is not None:
-            raise InputError(field, name, "this plant is a model: vary its parameters "
-                             "(plant.NAME), not its matrices")
+            raise InputError(
+                field,
+                name,
+                "this plant is a model: vary its parameters (plant.NAME), not its matrices",
+            )
         M = problem.plant_A if which == "A" else problem.plant_B
         r, c = M.shape
         if not (0 <= i < r and 0 <= j < c):
@@ -107,11 +149,13 @@ def _parse_plant_name(name: str, problem, field: str):
         return f"plant_{which}", (i, j)
     mt = _PLANT_PARAMETER.match(name)
     if mt is None:
-        raise InputError(field, name, "a plant parameter is plant.NAME or plant.A[i,j] / "
-                         "plant.B[i,j]")
+        raise InputError(
+            field, name, "a plant parameter is plant.NAME or plant.A[i,j] / plant.B[i,j]"
+        )
     if problem.parameters is None:
-        raise InputError(field, name, "this plant is given by matrices: vary plant.A[i,j] or "
-                         "plant.B[i,j]")
+        raise InputError(
+            field, name, "this plant is given by matrices: vary plant.A[i,j] or plant.B[i,j]"
+        )
     known = sorted(problem.parameters.as_dict())
     if mt.group(1) not in known:
         raise InputError(field, name, f"unknown plant parameter; known: {', '.join(known)}")
@@ -173,13 +217,16 @@ def _check_values(name, values, problem, field="values"):
     if len(values) == 0:
         raise InputError(field, values, "needs at least one value")
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(v):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float, np.floating, np.integer))
+            or not math.isfinite(v)
+        ):
             raise InputError(field, v, "values must be finite numbers")
         if kind == "alpha" and v <= 0:
             raise InputError(field, v, "alpha must be positive (K' = alpha K0)")
     if kind == "parameter":
-        for v in values:                  # the model's own checks (positive masses, ...)
+        for v in values:  # the model's own checks (positive masses, ...)
             problem.with_plant(parameters={entry: float(v)})
 
 
@@ -195,8 +242,11 @@ def _variant(problem, changes):
         elif kind == "parameter":
             pars[entry] = value
         else:
-            M = np.array(problem.plant_A if kind == "plant_A" else problem.plant_B, float) \
-                if (A if kind == "plant_A" else B) is None else (A if kind == "plant_A" else B)
+            M = (
+                np.array(problem.plant_A if kind == "plant_A" else problem.plant_B, float)
+                if (A if kind == "plant_A" else B) is None
+                else (A if kind == "plant_A" else B)
+            )
             M[entry] = value
             A, B = (M, B) if kind == "plant_A" else (A, M)
     if pars or A is not None or B is not None:
@@ -207,14 +257,18 @@ def _variant(problem, changes):
 def _points(problem, K) -> dict:
     """Certified Re s_dom and the verdict at every named point of the problem, for gain K."""
     from ctcr.roots import rightmost_roots
+
     system = problem.with_gain(K, 1.0).system
     out = {}
     for name, tau in problem.points.items():
         r = rightmost_roots(system, tau)
         re = float(r.dominant.real)
-        out[name] = {"tau": list(tau), "re_sdom": re, "certified": bool(r.certified),
-                     "verdict": ("stable" if re < 0 else "unstable") if r.certified
-                     else "inconclusive"}
+        out[name] = {
+            "tau": list(tau),
+            "re_sdom": re,
+            "certified": bool(r.certified),
+            "verdict": ("stable" if re < 0 else "unstable") if r.certified else "inconclusive",
+        }
     return out
 
 
@@ -230,18 +284,20 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
     """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
     tr = g.tracking or {}
     if g.status is GradeStatus.INCONCLUSIVE:
-        status = WhatIfStatus.INCONCLUSIVE   # the map's two counting routes disagreed
+        status = WhatIfStatus.INCONCLUSIVE  # the map's two counting routes disagreed
     elif g.feasible:
         status = WhatIfStatus.FEASIBLE
     elif g.schedulable:
-        status = WhatIfStatus.INFEASIBLE     # schedulable, but a constraint of [design] fails
+        status = WhatIfStatus.INFEASIBLE  # schedulable, but a constraint of [design] fails
     else:
         status = WhatIfStatus.UNSCHEDULABLE  # no safe scheduled point in any pocket
     sched = g.schedule or {}
     return WhatIfRow(
         value=[float(v) for v in value] if isinstance(value, list) else float(value),
-        K=np.asarray(K, float).tolist(), status=status,
-        pockets=int(g.pockets), stable_area=float(g.stable_area),
+        K=np.asarray(K, float).tolist(),
+        status=status,
+        pockets=int(g.pockets),
+        stable_area=float(g.stable_area),
         pocket_areas=[float(a) for a in g.pocket_areas],
         schedulable=bool(g.schedulable),
         scheduled_tau=None if sched.get("tau") is None else [float(t) for t in sched["tau"]],
@@ -251,8 +307,11 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
         inherent_re_sdom=_finite(g.inherent_re_sdom),
         tracking_rms_x_m=_finite(tr.get("rms_x_m")),
         tracking_rms_theta_rad=_finite(tr.get("rms_theta_rad")),
-        gain_norm=float(g.gain_norm), violations=list(g.violations),
-        feasible=bool(g.feasible), score=float(g.score), key=key,
+        gain_norm=float(g.gain_norm),
+        violations=list(g.violations),
+        feasible=bool(g.feasible),
+        score=float(g.score),
+        key=key,
         points=points or {},
     )
 
@@ -301,20 +360,28 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
     values = [float(v) for v in values]
     t0 = time.perf_counter()
     computed0, reused0 = executor.computed, executor.reused
-    rows = _grade_all(problem, [[(kind, entry, v)] for v in values], values, name, executor,
-                      settings)
+    rows = _grade_all(
+        problem, [[(kind, entry, v)] for v in values], values, name, executor, settings
+    )
     return WhatIfResult(
-        problem=problem.title, problem_sha256=problem.sha256, name=name,
-        kind=kind, entry=_entry_out(entry), current=_current(problem, kind, entry),
-        values=values, settings=rows[0][1],
+        problem=problem.title,
+        problem_sha256=problem.sha256,
+        name=name,
+        kind=kind,
+        entry=_entry_out(entry),
+        current=_current(problem, kind, entry),
+        values=values,
+        settings=rows[0][1],
         rows=[r for r, _ in rows],
-        computed=executor.computed - computed0, reused=executor.reused - reused0,
+        computed=executor.computed - computed0,
+        reused=executor.reused - reused0,
         seconds=time.perf_counter() - t0,
     )
 
 
-def whatif_grid(problem, first: tuple, second: tuple, executor,
-                settings: dict | None = None) -> WhatIfResult:
+def whatif_grid(
+    problem, first: tuple, second: tuple, executor, settings: dict | None = None
+) -> WhatIfResult:
     """Grade the problem's gain on the grid of two parameters (``first``, ``second``).
 
     Each of ``first`` and ``second`` is ``(name, values)`` as for :func:`whatif`. The rows run
@@ -335,14 +402,26 @@ def whatif_grid(problem, first: tuple, second: tuple, executor,
     computed0, reused0 = executor.computed, executor.reused
     (a, ka, ea, va), (b, kb, eb, vb) = specs
     pairs = [(x, y) for x in va for y in vb]
-    rows = _grade_all(problem, [[(ka, ea, x), (kb, eb, y)] for x, y in pairs],
-                      [list(p) for p in pairs], f"{a},{b}", executor, settings)
+    rows = _grade_all(
+        problem,
+        [[(ka, ea, x), (kb, eb, y)] for x, y in pairs],
+        [list(p) for p in pairs],
+        f"{a},{b}",
+        executor,
+        settings,
+    )
     return WhatIfResult(
-        problem=problem.title, problem_sha256=problem.sha256, names=[a, b],
-        kinds=[ka, kb], entries=[_entry_out(ea), _entry_out(eb)],
-        current=[_current(problem, ka, ea), _current(problem, kb, eb)], grid=[va, vb],
-        settings=rows[0][1], rows=[r for r, _ in rows],
-        computed=executor.computed - computed0, reused=executor.reused - reused0,
+        problem=problem.title,
+        problem_sha256=problem.sha256,
+        names=[a, b],
+        kinds=[ka, kb],
+        entries=[_entry_out(ea), _entry_out(eb)],
+        current=[_current(problem, ka, ea), _current(problem, kb, eb)],
+        grid=[va, vb],
+        settings=rows[0][1],
+        rows=[r for r, _ in rows],
+        computed=executor.computed - computed0,
+        reused=executor.reused - reused0,
         seconds=time.perf_counter() - t0,
     )
 
@@ -367,6 +446,7 @@ def _grade_all(problem, changes, values, name, executor, settings):
     """One row per change set: the variant problem's grade (through the executor) and the
     certified roots at its named points."""
     from .spec import parse_design
+
     variants = [_variant(problem, c) for c in changes]
     out = []
     settings_used = None
@@ -374,8 +454,9 @@ def _grade_all(problem, changes, values, name, executor, settings):
     for (prob, K), v in zip(variants, values):
         st = settings if settings is not None else parse_design(prob).grading_settings()
         settings_used = settings_used or st
-        label = f"{name}=" + (",".join(f"{x:.6g}" for x in v) if isinstance(v, list)
-                              else f"{v:.6g}")
+        label = f"{name}=" + (
+            ",".join(f"{x:.6g}" for x in v) if isinstance(v, list) else f"{v:.6g}"
+        )
         tasks.append((prob, K, st, label))
         keys.append(candidate_key(prob, K, st))
     grades = executor.map(tasks, keys)

@@ -173,14 +173,29 @@ class WhatIfResult:
         """The study as plain data (what ``delaysched whatif --json`` writes)."""
         d: dict[str, Any] = {"problem": self.problem, "problem_sha256": self.problem_sha256}
         if self.is_grid:
-            d.update(names=self.names, kinds=self.kinds, entries=self.entries,
-                     current=self.current, grid=self.grid)
+            d.update(
+                names=self.names,
+                kinds=self.kinds,
+                entries=self.entries,
+                current=self.current,
+                grid=self.grid,
+            )
         else:
-            d.update(name=self.name, kind=self.kind, entry=self.entry, current=self.current,
-                     values=self.values)
+            d.update(
+                name=self.name,
+                kind=self.kind,
+                entry=self.entry,
+                current=self.current,
+                values=self.values,
+            )
         d = _plain(d)
-        d.update(settings=_plain(self.settings), rows=[r.to_dict() for r in self.rows],
-                 computed=self.computed, reused=self.reused, seconds=self.seconds)
+        d.update(
+            settings=_plain(self.settings),
+            rows=[r.to_dict() for r in self.rows],
+            computed=self.computed,
+            reused=self.reused,
+            seconds=self.seconds,
+        )
         return d
 
     @classmethod
@@ -188,9 +203,14 @@ class WhatIfResult:
         """The study of plain data ``d``."""
         g = "grid" in d
         opt = ("names", "kinds", "entries", "grid") if g else ("name", "kind", "entry", "values")
-        return cls(problem=d["problem"], problem_sha256=d["problem_sha256"],
-                   current=copy.deepcopy(d["current"]), settings=copy.deepcopy(d["settings"]),
-                   rows=[WhatIfRow.from_dict(r) for r in d["rows"]],
-                   computed=d.get("computed", 0), reused=d.get("reused", 0),
-                   seconds=d.get("seconds", 0.0),
-                   **{k: copy.deepcopy(d.get(k)) for k in opt})
+        return cls(
+            problem=d["problem"],
+            problem_sha256=d["problem_sha256"],
+            current=copy.deepcopy(d["current"]),
+            settings=copy.deepcopy(d["settings"]),
+            rows=[WhatIfRow.from_dict(r) for r in d["rows"]],
+            computed=d.get("computed", 0),
+            reused=d.get("reused", 0),
+            seconds=d.get("seconds", 0.0),
+            **{k: copy.deepcopy(d.get(k)) for k in opt},
+        )

@@ -10,6 +10,16 @@ from .linear_settings import LinearTwinSettings
 from .settings import TwinSettings, settings_from_problem
 from .scenarios import SCENARIOS, make_scenario
 
-__all__ = ["simulate", "settings_from_problem", "TwinSettings", "TwinResult", "DelayRealisation",
-           "realise_delays", "simulate_linear", "LinearTwinResult", "LinearTwinSettings",
-           "SCENARIOS", "make_scenario"]
+__all__ = [
+    "simulate",
+    "settings_from_problem",
+    "TwinSettings",
+    "TwinResult",
+    "DelayRealisation",
+    "realise_delays",
+    "simulate_linear",
+    "LinearTwinResult",
+    "LinearTwinSettings",
+    "SCENARIOS",
+    "make_scenario",
+]

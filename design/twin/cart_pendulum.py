@@ -53,7 +53,6 @@ N. Olgac, ..., "Full-state feedback control design with 'delay scheduling' for c
 dynamics" (the seed paper): eqs. (1)-(2), (5), (7), (9), (10), (14), (15) and section V.
 """
 
-
 from __future__ import annotations
 
 import io
@@ -78,11 +77,23 @@ from .metrics import (
 from .scenarios import Impulse, Reference, Scenario, make_scenario
 from .settings import TwinSettings, settings_from_problem
 
-__all__ = ["TwinResult", "simulate", "run_twin", "feedforward", "STATUS_COMPLETED",
-           "STATUS_DIVERGED", "RunStatus",
-           # re-exported for callers of the twin
-           "TwinSettings", "settings_from_problem", "DelayRealisation", "realise_delays",
-           "TrackingMetrics", "DisturbanceMetrics", "envelope_decay"]
+__all__ = [
+    "TwinResult",
+    "simulate",
+    "run_twin",
+    "feedforward",
+    "STATUS_COMPLETED",
+    "STATUS_DIVERGED",
+    "RunStatus",
+    # re-exported for callers of the twin
+    "TwinSettings",
+    "settings_from_problem",
+    "DelayRealisation",
+    "realise_delays",
+    "TrackingMetrics",
+    "DisturbanceMetrics",
+    "envelope_decay",
+]
 
 STATUS_COMPLETED = RunStatus.COMPLETED
 STATUS_DIVERGED = RunStatus.DIVERGED
@@ -128,25 +139,42 @@ class TwinResult:
 
     def as_dict(self) -> dict:
         """Plain data for JSON (no time series)."""
-        return {"problem": self.problem, "scenario": self.scenario.as_dict(),
-                "duration_s": self.duration, "status": self.status, "verdict": self.verdict,
-                "diverged_at_s": self.diverged_at, "delays": self.delays.as_dict(),
-                "settings": self.settings.as_dict(),
-                "tracking": None if self.tracking is None else self.tracking.as_dict(),
-                "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
-                "samples": int(self.t.size)}
+        return {
+            "problem": self.problem,
+            "scenario": self.scenario.as_dict(),
+            "duration_s": self.duration,
+            "status": self.status,
+            "verdict": self.verdict,
+            "diverged_at_s": self.diverged_at,
+            "delays": self.delays.as_dict(),
+            "settings": self.settings.as_dict(),
+            "tracking": None if self.tracking is None else self.tracking.as_dict(),
+            "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
+            "samples": int(self.t.size),
+        }
 
     def csv_text(self) -> str:
         """The time series as CSV with a header naming each column and its unit."""
-        cols = [("t_s", self.t), ("x_m", self.state[:, 0]), ("theta_rad", self.state[:, 1]),
-                ("x_dot_m_s", self.state[:, 2]), ("theta_dot_rad_s", self.state[:, 3]),
-                ("x_d_m", self.reference[:, 0]), ("theta_d_rad", self.reference[:, 1]),
-                ("e_x_m", self.error[:, 0]), ("e_theta_rad", self.error[:, 1]),
-                ("x_meas_m", self.measured[:, 0]), ("theta_meas_rad", self.measured[:, 1]),
-                ("I1_A", self.current[:, 0]), ("I2_A", self.current[:, 1])]
+        cols = [
+            ("t_s", self.t),
+            ("x_m", self.state[:, 0]),
+            ("theta_rad", self.state[:, 1]),
+            ("x_dot_m_s", self.state[:, 2]),
+            ("theta_dot_rad_s", self.state[:, 3]),
+            ("x_d_m", self.reference[:, 0]),
+            ("theta_d_rad", self.reference[:, 1]),
+            ("e_x_m", self.error[:, 0]),
+            ("e_theta_rad", self.error[:, 1]),
+            ("x_meas_m", self.measured[:, 0]),
+            ("theta_meas_rad", self.measured[:, 1]),
+            ("I1_A", self.current[:, 0]),
+            ("I2_A", self.current[:, 1]),
+        ]
         if self.response is not None:
-            cols += [("response_x_m", self.response[:, 0]),
-                     ("response_theta_rad", self.response[:, 1])]
+            cols += [
+                ("response_x_m", self.response[:, 0]),
+                ("response_theta_rad", self.response[:, 1]),
+            ]
         buf = io.StringIO()
         buf.write(",".join(c for c, _ in cols) + "\n")
         np.savetxt(buf, np.column_stack([v for _, v in cols]), delimiter=",", fmt="%.10g")
@@ -190,12 +218,20 @@ def _delay_terms(problem, delays: DelayRealisation):
                 nd[:, i] = delays.samples[k]
             else:
                 nd[i, :] = delays.samples[k]
-    return [(r, i, float(K[r, i]), int(nd[r, i]))
-            for r in range(p) for i in range(n) if K[r, i] != 0.0]
+    return [
+        (r, i, float(K[r, i]), int(nd[r, i])) for r in range(p) for i in range(n) if K[r, i] != 0.0
+    ]
 
 
-def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: float,
-             settings: TwinSettings, impulse: Impulse | None = None, initial=None) -> _Run:
+def run_twin(
+    problem,
+    delays: DelayRealisation,
+    reference: Reference,
+    duration: float,
+    settings: TwinSettings,
+    impulse: Impulse | None = None,
+    initial=None,
+) -> _Run:
     """One closed-loop run of the sampled-data rig; see the module docstring for the model."""
     params = problem.parameters
     ts = delays.sample_period
@@ -207,10 +243,11 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
     if impulse is not None:
         k0 = int(round(impulse.time / ts))
         kw = max(1, int(round(impulse.width / ts)))
-        dist[k0:k0 + kw] = impulse.amplitude / params.K_T1       # extra current on I1
+        dist[k0 : k0 + kw] = impulse.amplitude / params.K_T1  # extra current on I1
     Id[:, 0] += dist
-    f = nonlinear_dynamics(params, coulomb=settings.friction,
-                           velocity_scale=settings.friction_velocity_scale)
+    f = nonlinear_dynamics(
+        params, coulomb=settings.friction, velocity_scale=settings.friction_velocity_scale
+    )
     terms = _delay_terms(problem, delays)
     if initial is None:
         X0 = Xd[0] if settings.start == "reference" else np.zeros(4)
@@ -218,8 +255,9 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
         try:
             X0 = np.asarray(initial, dtype=float).reshape(4)
         except (TypeError, ValueError):
-            raise InputError("initial", initial,
-                             "must be 4 numbers [x, theta, x', theta']") from None
+            raise InputError(
+                "initial", initial, "must be 4 numbers [x, theta, x', theta']"
+            ) from None
         if not np.all(np.isfinite(X0)):
             raise InputError("initial", initial, "has NaN or infinite entries")
     x, th, v, w = (float(c) for c in X0)
@@ -257,8 +295,9 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
         ex, et = d0 - x, d1 - th
         if not (abs(ex) <= lim_x and abs(et) <= lim_t and math.isfinite(v) and math.isfinite(w)):
             status, t_div = STATUS_DIVERGED, k * ts
-            if not (math.isfinite(ex) and math.isfinite(et) and math.isfinite(v)
-                    and math.isfinite(w)):
+            if not (
+                math.isfinite(ex) and math.isfinite(et) and math.isfinite(v) and math.isfinite(w)
+            ):
                 why = "a state is no longer finite"
             elif abs(ex) > lim_x:
                 why = f"|x_d - x| = {abs(ex):.3g} m exceeds the limit {lim_x:g} m"
@@ -289,22 +328,42 @@ def run_twin(problem, delays: DelayRealisation, reference: Reference, duration: 
             v += h6 * (c1 + 2.0 * (c2 + c3) + c4)
             w += h6 * (d1_ + 2.0 * (d2_ + d3_) + d4_)
     nrec = len(states)
-    return _Run(status, verdict, t_div, _frozen(tgrid[:nrec]), _frozen(states), _frozen(meas),
-                _frozen(Xd[:nrec]), _frozen(cur), (k0, kw))
+    return _Run(
+        status,
+        verdict,
+        t_div,
+        _frozen(tgrid[:nrec]),
+        _frozen(states),
+        _frozen(meas),
+        _frozen(Xd[:nrec]),
+        _frozen(cur),
+        (k0, kw),
+    )
 
 
 def _check_problem(problem):
     if getattr(problem, "form", None) != "feedback" or problem.parameters is None:
-        raise InputError("plant.model", getattr(problem, "model", None),
-                         "the digital twin needs the cart_pendulum plant model")
+        raise InputError(
+            "plant.model",
+            getattr(problem, "model", None),
+            "the digital twin needs the cart_pendulum plant model",
+        )
     if problem.K.shape != (2, 4):
         raise InputError("controller.K", problem.K.shape, "must be 2x4 for the cart-pendulum")
 
 
-def simulate(problem, tau, scenario="tracking", duration: float | None = None, *,
-             settings: TwinSettings | None = None, impulse: Impulse | dict | None = None,
-             reference: Reference | None = None, initial=None,
-             tau_field: str = "tau") -> TwinResult:
+def simulate(
+    problem,
+    tau,
+    scenario="tracking",
+    duration: float | None = None,
+    *,
+    settings: TwinSettings | None = None,
+    impulse: Impulse | dict | None = None,
+    reference: Reference | None = None,
+    initial=None,
+    tau_field: str = "tau",
+) -> TwinResult:
     """Simulate the paper's experiment on the twin at the delay point ``tau``.
 
     Parameters
@@ -352,16 +411,18 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
     if isinstance(scenario, Scenario):
         scen = scenario
         if reference is not None or impulse is not None:
-            raise InputError("scenario", scenario.name,
-                             "give a Scenario or reference/impulse, not both")
+            raise InputError(
+                "scenario", scenario.name, "give a Scenario or reference/impulse, not both"
+            )
     else:
         if scenario == "impulse" and impulse is None:
             impulse = file_impulse
         scen = make_scenario(scenario, reference=reference, impulse=impulse)
     delays = realise_delays(problem, tau, tau_field)
     if scen.impulse is not None and scen.impulse.time >= duration:
-        raise InputError("impulse.time", scen.impulse.time,
-                         f"must be before the end of the run ({duration:g} s)")
+        raise InputError(
+            "impulse.time", scen.impulse.time, f"must be before the end of the run ({duration:g} s)"
+        )
     base = run_twin(problem, delays, scen.reference, duration, settings, None, initial)
     run, response, dist = base, None, None
     status, verdict, t_div = base.status, base.verdict, base.diverged_at
@@ -378,8 +439,9 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
         # a run shorter than the transient is measured over its second half (window reported)
         t_from = min(settings.transient, 0.5 * duration)
         st = tracking_metrics(base.t, e[:, :2], ("x", "theta"), t_from)
-        tracking = TrackingMetrics(st.window, st.peak["x"], st.rms["x"], st.peak["theta"],
-                                   st.rms["theta"])
+        tracking = TrackingMetrics(
+            st.window, st.peak["x"], st.rms["x"], st.peak["theta"], st.rms["theta"]
+        )
     if scen.impulse is not None:
         nrec = min(run.t.size, base.t.size)
         response = _frozen(error[:nrec] - (base.reference - base.state)[:nrec])
@@ -390,13 +452,29 @@ def simulate(problem, tau, scenario="tracking", duration: float | None = None, *
             t = run.t
             px, sx = settling(t, response[:, 0], t0, settings.settle_band)
             pt, st = settling(t, response[:, 1], t0, settings.settle_band)
-            fx = envelope_decay(t, response[:, 0], t1 + settings.fit_start,
-                                floor=settings.fit_floor)
-            ft = envelope_decay(t, response[:, 1], t1 + settings.fit_start,
-                                floor=settings.fit_floor)
+            fx = envelope_decay(
+                t, response[:, 0], t1 + settings.fit_start, floor=settings.fit_floor
+            )
+            ft = envelope_decay(
+                t, response[:, 1], t1 + settings.fit_start, floor=settings.fit_floor
+            )
             dist = DisturbanceMetrics(t0, kw * ts, settings.settle_band, px, pt, sx, st, fx, ft)
-    return TwinResult(problem=problem.title, scenario=scen, settings=settings, delays=delays,
-                      duration=duration, status=status, verdict=verdict, diverged_at=t_div,
-                      t=run.t, state=run.state, measured=run.measured,
-                      reference=run.reference, current=run.current, error=_frozen(error),
-                      response=response, tracking=tracking, disturbance=dist)
+    return TwinResult(
+        problem=problem.title,
+        scenario=scen,
+        settings=settings,
+        delays=delays,
+        duration=duration,
+        status=status,
+        verdict=verdict,
+        diverged_at=t_div,
+        t=run.t,
+        state=run.state,
+        measured=run.measured,
+        reference=run.reference,
+        current=run.current,
+        error=_frozen(error),
+        response=response,
+        tracking=tracking,
+        disturbance=dist,
+    )

@@ -66,9 +66,19 @@ def pulse_forcing(vector, t_start: float, width: float):
     return f, (float(t_start), t1)
 
 
-def simulate_delay_system(system: DelaySystem, tau, t_end: float, *, history=None,
-                          forcing=None, forcing_breaks=(), t_eval=None, rtol: float = 1e-10,
-                          atol: float = 1e-13, breakpoint_order: int = 3) -> DelayedResponse:
+def simulate_delay_system(
+    system: DelaySystem,
+    tau,
+    t_end: float,
+    *,
+    history=None,
+    forcing=None,
+    forcing_breaks=(),
+    t_eval=None,
+    rtol: float = 1e-10,
+    atol: float = 1e-13,
+    breakpoint_order: int = 3,
+) -> DelayedResponse:
     """Solve ``e' = A0 e + sum A_k e(t - tau_k) + f(t)`` on ``[0, t_end]`` by the method of steps.
 
     Parameters
@@ -116,7 +126,7 @@ def simulate_delay_system(system: DelaySystem, tau, t_end: float, *, history=Non
         h0 = np.zeros(n) if history is None else np.asarray(history, dtype=float).reshape(-1)
         if h0.size != n or not np.all(np.isfinite(h0)):
             raise InputError("history", history, f"must be {n} finite numbers or a function")
-        phi = (lambda t, h0=h0: h0)
+        phi = lambda t, h0=h0: h0
         scale = float(np.max(np.abs(h0))) if h0.size else 0.0
     f = forcing if forcing is not None else (lambda t, z=np.zeros(n): z)
     if forcing is not None:
@@ -153,7 +163,7 @@ def simulate_delay_system(system: DelaySystem, tau, t_end: float, *, history=Non
         i = bisect.bisect_right(starts, s) - 1
         return sols[i](s)
 
-    window = [0.0, 0.0]       # the segment being solved: the forcing is read strictly inside it
+    window = [0.0, 0.0]  # the segment being solved: the forcing is read strictly inside it
 
     def rhs(t, y):
         d = A0 @ y + f(min(max(t, window[0]), window[1]))
@@ -168,8 +178,9 @@ def simulate_delay_system(system: DelaySystem, tau, t_end: float, *, history=Non
         # a jump of the forcing at a segment end must not leak into it (RK stages touch both ends)
         delta = 1e-9 * (b - a)
         window[0], window[1] = a + delta, b - delta
-        sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=rtol, atol=atol_abs,
-                        dense_output=True)
+        sol = solve_ivp(
+            rhs, (a, b), y, method="DOP853", rtol=rtol, atol=atol_abs, dense_output=True
+        )
         if sol.status != 0:
             raise RuntimeError(f"segment [{a:g}, {b:g}] failed: {sol.message}")
         nfev += sol.nfev
@@ -179,5 +190,12 @@ def simulate_delay_system(system: DelaySystem, tau, t_end: float, *, history=Non
         sel = (t_eval >= a) & (t_eval <= b)
         if sel.any():
             out[sel] = sol.sol(t_eval[sel]).T
-    return DelayedResponse(t=t_eval, e=out, tau=tuple(float(t) for t in tau),
-                           segments=len(sols), nfev=nfev, rtol=rtol, atol=atol_abs)
+    return DelayedResponse(
+        t=t_eval,
+        e=out,
+        tau=tuple(float(t) for t in tau),
+        segments=len(sols),
+        nfev=nfev,
+        rtol=rtol,
+        atol=atol_abs,
+    )

@@ -36,10 +36,16 @@ class DelayRealisation:
         return any(abs(r) > 1e-12 for r in self.rounding)
 
     def as_dict(self) -> dict:
-        return {"requested_s": list(self.requested), "realised_s": list(self.realised),
-                "samples": list(self.samples), "inherent_samples": list(self.inherent_samples),
-                "hold_samples": list(self.hold_samples), "rounding_s": list(self.rounding),
-                "rounded": self.rounded, "sample_period_s": self.sample_period}
+        return {
+            "requested_s": list(self.requested),
+            "realised_s": list(self.realised),
+            "samples": list(self.samples),
+            "inherent_samples": list(self.inherent_samples),
+            "hold_samples": list(self.hold_samples),
+            "rounding_s": list(self.rounding),
+            "rounded": self.rounded,
+            "sample_period_s": self.sample_period,
+        }
 
 
 def realise_delays(problem, tau, field_name: str = "tau") -> DelayRealisation:
@@ -55,14 +61,21 @@ def realise_delays(problem, tau, field_name: str = "tau") -> DelayRealisation:
     for k, (t, i) in enumerate(zip(arr, inherent)):
         if t < i - 1e-12:
             name = problem.system.names[k]
-            raise InputError(field_name, tau.tolist() if isinstance(tau, np.ndarray) else tau,
-                             f"{name} = {t:g} s is shorter than the inherent delay {i:g} s of "
-                             "its line; a hold buffer can only prolong a delay")
+            raise InputError(
+                field_name,
+                tau.tolist() if isinstance(tau, np.ndarray) else tau,
+                f"{name} = {t:g} s is shorter than the inherent delay {i:g} s of "
+                "its line; a hold buffer can only prolong a delay",
+            )
     samples = tuple(int(round(t / ts)) for t in arr)
     inh = tuple(int(round(i / ts)) for i in inherent)
     realised = tuple(n * ts for n in samples)
-    return DelayRealisation(requested=tuple(float(t) for t in arr), realised=realised,
-                            samples=samples, inherent_samples=inh,
-                            hold_samples=tuple(n - i for n, i in zip(samples, inh)),
-                            rounding=tuple(r - t for r, t in zip(realised, arr)),
-                            sample_period=float(ts))
+    return DelayRealisation(
+        requested=tuple(float(t) for t in arr),
+        realised=realised,
+        samples=samples,
+        inherent_samples=inh,
+        hold_samples=tuple(n - i for n, i in zip(samples, inh)),
+        rounding=tuple(r - t for r, t in zip(realised, arr)),
+        sample_period=float(ts),
+    )

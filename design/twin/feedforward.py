@@ -65,8 +65,10 @@ def feedforward_plan(A, B, state_names, reference: SineReference) -> FeedForward
     omegas = tuple(sorted(set(w_of.values())))
     Xs, Us, worst = [], [], 0.0
     for w in omegas:
-        xf = np.array([-1j * a if w_of[k] == w else 0.0
-                       for k, (a, _) in reference.targets.items()], dtype=complex)
+        xf = np.array(
+            [-1j * a if w_of[k] == w else 0.0 for k, (a, _) in reference.targets.items()],
+            dtype=complex,
+        )
         M = 1j * w * np.eye(n) - A
         lhs = np.hstack([M[:, free], -B.astype(complex)])
         rhs = -M[:, fixed] @ xf
@@ -75,20 +77,26 @@ def feedforward_plan(A, B, state_names, reference: SineReference) -> FeedForward
         scale = np.linalg.norm(lhs, 2) * np.linalg.norm(z) + np.linalg.norm(rhs)
         worst = max(worst, float(res / scale) if scale > 0 else 0.0)
         xh = np.zeros(n, dtype=complex)
-        xh[fixed], xh[free] = xf, z[:len(free)]
+        xh[fixed], xh[free] = xf, z[: len(free)]
         Xs.append(xh)
-        Us.append(z[len(free):])
+        Us.append(z[len(free) :])
     if worst <= _RESIDUAL_TOL:
-        return FeedForward(omegas, tuple(Xs), tuple(Us), "model-inverting", worst,
-                           "the reference is a trajectory of the plant: model-inverting "
-                           "feed-forward (eq. (7) generalised)")
+        return FeedForward(
+            omegas,
+            tuple(Xs),
+            tuple(Us),
+            "model-inverting",
+            worst,
+            "the reference is a trajectory of the plant: model-inverting "
+            "feed-forward (eq. (7) generalised)",
+        )
     # feedback only: referenced states and the derivatives the kinematic rows of A demand
     kin = {}
     for i in range(n):
         row = A[i]
         nz = np.nonzero(row)[0]
         if nz.size == 1 and row[nz[0]] == 1.0 and not np.any(B[i]):
-            kin[i] = int(nz[0])                       # x_i' = x_j
+            kin[i] = int(nz[0])  # x_i' = x_j
     Xs = []
     for w in omegas:
         xh = np.zeros(n, dtype=complex)
@@ -102,7 +110,12 @@ def feedforward_plan(A, B, state_names, reference: SineReference) -> FeedForward
                     xh[j] = 1j * w * xh[i]
                     known.add(j)
         Xs.append(xh)
-    return FeedForward(omegas, tuple(Xs), tuple(np.zeros(p, complex) for _ in omegas),
-                       "feedback-only", worst,
-                       f"the reference is not a trajectory of the plant (relative residual "
-                       f"{worst:.2g} of the model inversion): feedback-only tracking")
+    return FeedForward(
+        omegas,
+        tuple(Xs),
+        tuple(np.zeros(p, complex) for _ in omegas),
+        "feedback-only",
+        worst,
+        f"the reference is not a trajectory of the plant (relative residual "
+        f"{worst:.2g} of the model inversion): feedback-only tracking",
+    )

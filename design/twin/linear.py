@@ -78,8 +78,16 @@ from .linear_settings import (
     make_impulse,
 )
 
-__all__ = ["DEFAULT_DURATION", "FeedForward", "LinearTwinResult", "default_duration",
-           "feedforward_plan", "gain_terms", "simulate_linear", "zoh"]
+__all__ = [
+    "DEFAULT_DURATION",
+    "FeedForward",
+    "LinearTwinResult",
+    "default_duration",
+    "feedforward_plan",
+    "gain_terms",
+    "simulate_linear",
+    "zoh",
+]
 
 STATUS_COMPLETED = RunStatus.COMPLETED
 STATUS_DIVERGED = RunStatus.DIVERGED
@@ -151,14 +159,17 @@ def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
             y = np.where(qmask, qres * np.round(y / qres), y)
         E[k] = Xd[k] - y
         if k % _CHECK_EVERY == 0 or k == N:
-            blk = np.abs(Xd[max(0, k - _CHECK_EVERY):k + 1] - X[max(0, k - _CHECK_EVERY):k + 1])
+            blk = np.abs(Xd[max(0, k - _CHECK_EVERY) : k + 1] - X[max(0, k - _CHECK_EVERY) : k + 1])
             bad = ~np.isfinite(blk) | (blk > lim)
             if bad.any():
                 r, c = np.argwhere(bad)[0]
                 last = max(0, k - _CHECK_EVERY) + int(r)
                 status, t_div = STATUS_DIVERGED, last * ts
-                why = ("a state is no longer finite" if not np.isfinite(blk[r, c]) else
-                       f"|error of {names[c]}| = {blk[r, c]:.3g} exceeds the limit {lim[c]:.3g}")
+                why = (
+                    "a state is no longer finite"
+                    if not np.isfinite(blk[r, c])
+                    else f"|error of {names[c]}| = {blk[r, c]:.3g} exceeds the limit {lim[c]:.3g}"
+                )
                 verdict = f"diverged at t = {t_div:.4g} s: {why}"
                 break
         if k == N:
@@ -167,13 +178,20 @@ def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
         for Fm, d in F:
             xn += Fm @ E[k - d if k >= d else 0]
         x = xn
-    X, E = X[:last + 1], E[:last + 1]
-    U = Ud[:last + 1].copy()
+    X, E = X[: last + 1], E[: last + 1]
+    U = Ud[: last + 1].copy()
     idx = np.arange(last + 1)
     for G, d in terms:
         U += E[np.maximum(idx - d, 0)] @ G.T
-    return _Run(status, verdict, t_div, _frozen(X), _frozen(Xd[:last + 1] - E), _frozen(U),
-                _frozen(Xd[:last + 1] - X))
+    return _Run(
+        status,
+        verdict,
+        t_div,
+        _frozen(X),
+        _frozen(Xd[: last + 1] - E),
+        _frozen(U),
+        _frozen(Xd[: last + 1] - X),
+    )
 
 
 @dataclass(frozen=True)
@@ -216,25 +234,35 @@ class LinearTwinResult:
 
     def to_dict(self) -> dict:
         """Plain data for JSON (no time series)."""
-        return {"problem": self.problem, "twin": "linear", "scenario": self.scenario,
-                "duration_s": self.duration, "status": self.status, "verdict": self.verdict,
-                "diverged_at_s": self.diverged_at, "delays": self.delays.as_dict(),
-                "settings": self.settings.as_dict(), "state_names": list(self.state_names),
-                "input_names": list(self.input_names),
-                "reference": self.reference_spec.as_dict(),
-                "feedforward": {"mode": self.feedforward, "note": self.feedforward_note},
-                "impulse": None if self.impulse is None else self.impulse.as_dict(),
-                "tracking": None if self.tracking is None else self.tracking.as_dict(),
-                "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
-                "samples": int(self.t.size)}
+        return {
+            "problem": self.problem,
+            "twin": "linear",
+            "scenario": self.scenario,
+            "duration_s": self.duration,
+            "status": self.status,
+            "verdict": self.verdict,
+            "diverged_at_s": self.diverged_at,
+            "delays": self.delays.as_dict(),
+            "settings": self.settings.as_dict(),
+            "state_names": list(self.state_names),
+            "input_names": list(self.input_names),
+            "reference": self.reference_spec.as_dict(),
+            "feedforward": {"mode": self.feedforward, "note": self.feedforward_note},
+            "impulse": None if self.impulse is None else self.impulse.as_dict(),
+            "tracking": None if self.tracking is None else self.tracking.as_dict(),
+            "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
+            "samples": int(self.t.size),
+        }
 
     as_dict = to_dict
 
     def __repr__(self) -> str:
         d = self.disturbance
         extra = f", decay {d.decay_rate:.4g} 1/s" if d is not None and d.decay_rate else ""
-        return (f"LinearTwinResult({self.problem!r}, {self.scenario}, {self.status}, "
-                f"{self.t.size} samples{extra})")
+        return (
+            f"LinearTwinResult({self.problem!r}, {self.scenario}, {self.status}, "
+            f"{self.t.size} samples{extra})"
+        )
 
     def csv_text(self) -> str:
         """The time series as CSV, one named column per signal."""
@@ -245,8 +273,7 @@ class LinearTwinResult:
         cols += [(f"{n}_meas", self.measured[:, i]) for i, n in enumerate(self.state_names)]
         cols += [(n, self.inputs[:, j]) for j, n in enumerate(self.input_names)]
         if self.response is not None:
-            cols += [(f"response_{n}", self.response[:, i])
-                     for i, n in enumerate(self.state_names)]
+            cols += [(f"response_{n}", self.response[:, i]) for i, n in enumerate(self.state_names)]
         buf = io.StringIO()
         buf.write(",".join(c for c, _ in cols) + "\n")
         np.savetxt(buf, np.column_stack([v for _, v in cols]), delimiter=",", fmt="%.10g")
@@ -265,10 +292,18 @@ def default_duration(problem) -> float:
     return fdur if fdur is not None else DEFAULT_DURATION
 
 
-def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | None = None, *,
-                    settings: LinearTwinSettings | None = None, impulse=None,
-                    reference: SineReference | None = None, initial=None,
-                    tau_field: str = "tau") -> LinearTwinResult:
+def simulate_linear(
+    problem,
+    tau,
+    scenario: str = "tracking",
+    duration: float | None = None,
+    *,
+    settings: LinearTwinSettings | None = None,
+    impulse=None,
+    reference: SineReference | None = None,
+    initial=None,
+    tau_field: str = "tau",
+) -> LinearTwinResult:
     """Simulate the linear twin of a feedback-form ``problem`` at the total delays ``tau``.
 
     Parameters
@@ -294,8 +329,11 @@ def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | 
     LinearTwinResult
     """
     if getattr(problem, "form", None) != "feedback":
-        raise InputError("problem", getattr(problem, "title", problem),
-                         "the linear twin needs a feedback-form problem (plant, K, lines)")
+        raise InputError(
+            "problem",
+            getattr(problem, "title", problem),
+            "the linear twin needs a feedback-form problem (plant, K, lines)",
+        )
     if scenario not in ("tracking", "impulse"):
         raise InputError("scenario", scenario, "unknown scenario; known: tracking, impulse")
     fs, fdur, fimp, fref = linear_settings_from_problem(problem)
@@ -309,11 +347,13 @@ def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | 
     duration = _num(duration, "duration", positive=True)
     imp = None
     if scenario == "impulse":
-        imp = make_impulse(impulse if impulse is not None else (fimp or {}), problem.input_names,
-                           "impulse")
+        imp = make_impulse(
+            impulse if impulse is not None else (fimp or {}), problem.input_names, "impulse"
+        )
         if imp.time >= duration:
-            raise InputError("impulse.time", imp.time,
-                             f"must be before the end of the run ({duration:g} s)")
+            raise InputError(
+                "impulse.time", imp.time, f"must be before the end of the run ({duration:g} s)"
+            )
     elif impulse is not None:
         raise InputError("impulse", impulse, "the tracking scenario has no impulse")
     names, inames = tuple(problem.state_names), tuple(problem.input_names)
@@ -340,7 +380,7 @@ def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | 
         k0 = round(imp.time / ts)
         kw = max(1, round(imp.width / ts))
         j = inames.index(imp.input)
-        dist[k0:k0 + kw, j] = imp.amplitude
+        dist[k0 : k0 + kw, j] = imp.amplitude
         # the pulse's effect on an integrator chain over the run: a generous size of the response
         drift = abs(imp.amplitude) * kw * ts * float(np.abs(B[:, j]).max()) * max(1.0, duration)
         scale = max(scale, drift)
@@ -364,13 +404,39 @@ def simulate_linear(problem, tau, scenario: str = "tracking", duration: float | 
         m = min(nrec, base.state.shape[0])
         response = _frozen(run.error[:m] - base.error[:m])
         if status != STATUS_DIVERGED:
-            dist_m = impulse_metrics(tt, response, names, k0 * ts, kw * ts,
-                                     settings.settle_band, settings.fit_start, settings.fit_floor,
-                                     noisy=bool(settings.quantisation))
+            dist_m = impulse_metrics(
+                tt,
+                response,
+                names,
+                k0 * ts,
+                kw * ts,
+                settings.settle_band,
+                settings.fit_start,
+                settings.fit_floor,
+                noisy=bool(settings.quantisation),
+            )
     return LinearTwinResult(
-        problem=problem.title, scenario=scenario, settings=settings, delays=delays,
-        duration=duration, status=status, verdict=verdict, diverged_at=t_div, state_names=names,
-        input_names=inames, reference_spec=ref, feedforward=ff.mode, feedforward_note=ff.note,
-        impulse=imp, t=_frozen(tt), state=run.state, measured=run.measured,
-        reference=_frozen(Xd[:nrec]), inputs=run.inputs, error=run.error, response=response,
-        tracking=tracking, disturbance=dist_m)
+        problem=problem.title,
+        scenario=scenario,
+        settings=settings,
+        delays=delays,
+        duration=duration,
+        status=status,
+        verdict=verdict,
+        diverged_at=t_div,
+        state_names=names,
+        input_names=inames,
+        reference_spec=ref,
+        feedforward=ff.mode,
+        feedforward_note=ff.note,
+        impulse=imp,
+        t=_frozen(tt),
+        state=run.state,
+        measured=run.measured,
+        reference=_frozen(Xd[:nrec]),
+        inputs=run.inputs,
+        error=run.error,
+        response=response,
+        tracking=tracking,
+        disturbance=dist_m,
+    )

@@ -49,22 +49,37 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
     a = int(change[-1]) + 1 if change.size else 0
     tt, rr = tt[a:], np.abs(rr[a:])
     if rr.size < 3 or rr.max() == 0.0:
-        return EnvelopeFit(False, None, None, None, 0, window, "no response after the last "
-                           "zero crossing")
+        return EnvelopeFit(
+            False, None, None, None, 0, window, "no response after the last zero crossing"
+        )
     j0 = int(np.argmax(rr))
     below = np.nonzero(rr[j0:] < max(floor * rr[j0], abs_floor))[0]
     j1 = j0 + (int(below[0]) if below.size else rr.size - j0)
     tt, rr = tt[j0:j1], rr[j0:j1]
     if rr.size < 10:
-        return EnvelopeFit(False, None, None, None, int(rr.size), window,
-                           "fewer than ten samples above the floor after the last zero crossing")
+        return EnvelopeFit(
+            False,
+            None,
+            None,
+            None,
+            int(rr.size),
+            window,
+            "fewer than ten samples above the floor after the last zero crossing",
+        )
     y = np.log(rr)
     slope, icpt = np.polyfit(tt, y, 1)
     resid = y - (icpt + slope * tt)
     ss = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - float(np.sum(resid ** 2)) / ss if ss > 0 else 1.0
-    return EnvelopeFit(True, float(-slope), float(icpt), r2, int(rr.size),
-                       (float(tt[0]), float(tt[-1])), "monotone tail")
+    r2 = 1.0 - float(np.sum(resid**2)) / ss if ss > 0 else 1.0
+    return EnvelopeFit(
+        True,
+        float(-slope),
+        float(icpt),
+        r2,
+        int(rr.size),
+        (float(tt[0]), float(tt[-1])),
+        "monotone tail",
+    )
 
 
 @dataclass(frozen=True)
@@ -93,8 +108,11 @@ class ImpulseMetrics:
     @property
     def decay_rate(self) -> float | None:
         """The smallest rate over the states whose fit explains the decay (r^2 >= R2_MIN)."""
-        rates = [f.rate for f in self.decay.values()
-                 if f.ok and f.r_squared is not None and f.r_squared >= R2_MIN]
+        rates = [
+            f.rate
+            for f in self.decay.values()
+            if f.ok and f.r_squared is not None and f.r_squared >= R2_MIN
+        ]
         return min(rates) if rates else None
 
     def rate_of(self, name: str) -> float | None:
@@ -109,15 +127,30 @@ class ImpulseMetrics:
         return 1.0 / r if r is not None and r > 0 else None
 
     def as_dict(self) -> dict:
-        return {"impulse_time_s": self.impulse_time, "impulse_width_s": self.impulse_width,
-                "settle_band": self.band, "peak": dict(self.peak),
-                "settling_s": dict(self.settling), "settling_time_s": self.settling_time,
-                "decay_rate_per_s": self.decay_rate, "time_constant_s": self.time_constant,
-                "decay": {k: f.as_dict() for k, f in self.decay.items()}}
+        return {
+            "impulse_time_s": self.impulse_time,
+            "impulse_width_s": self.impulse_width,
+            "settle_band": self.band,
+            "peak": dict(self.peak),
+            "settling_s": dict(self.settling),
+            "settling_time_s": self.settling_time,
+            "decay_rate_per_s": self.decay_rate,
+            "time_constant_s": self.time_constant,
+            "decay": {k: f.as_dict() for k, f in self.decay.items()},
+        }
 
 
-def impulse_metrics(t, response, state_names, t0: float, width: float, band: float,
-                    fit_start: float, floor: float, noisy: bool = False) -> ImpulseMetrics:
+def impulse_metrics(
+    t,
+    response,
+    state_names,
+    t0: float,
+    width: float,
+    band: float,
+    fit_start: float,
+    floor: float,
+    noisy: bool = False,
+) -> ImpulseMetrics:
     """Metrics of the impulse response; see :class:`ImpulseMetrics`.
 
     ``noisy``: the run has a quantiser, so the response (a difference of two runs) no longer

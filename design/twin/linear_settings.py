@@ -93,8 +93,14 @@ class LinearTwinSettings:
             parse_state_table(getattr(self, name), state_names, f"simulation.{name}")
 
     def as_dict(self) -> dict:
-        return {f.name: (dict(getattr(self, f.name)) if isinstance(getattr(self, f.name), dict)
-                         else getattr(self, f.name)) for f in fields(self)}
+        return {
+            f.name: (
+                dict(getattr(self, f.name))
+                if isinstance(getattr(self, f.name), dict)
+                else getattr(self, f.name)
+            )
+            for f in fields(self)
+        }
 
 
 @dataclass(frozen=True)
@@ -108,8 +114,11 @@ class SineReference:
     targets: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        object.__setattr__(self, "targets", {str(k): (float(a), float(f))
-                                             for k, (a, f) in dict(self.targets).items()})
+        object.__setattr__(
+            self,
+            "targets",
+            {str(k): (float(a), float(f)) for k, (a, f) in dict(self.targets).items()},
+        )
 
     @property
     def names(self) -> tuple:
@@ -136,29 +145,34 @@ class InputImpulse:
         _num(self.time, "impulse.time", nonneg=True)
 
     def as_dict(self) -> dict:
-        return {"input": self.input, "amplitude": self.amplitude, "width_s": self.width,
-                "time_s": self.time}
+        return {
+            "input": self.input,
+            "amplitude": self.amplitude,
+            "width_s": self.width,
+            "time_s": self.time,
+        }
 
 
-_SIM_KEYS = SIMULATION_KEYS["linear"]    # the schema (problems.schema); test_schema checks
+_SIM_KEYS = SIMULATION_KEYS["linear"]  # the schema (problems.schema); test_schema checks
 
 
 def make_impulse(raw, input_names, field_name: str = "simulation.impulse") -> InputImpulse:
     """An :class:`InputImpulse` from a dict (``input`` defaults to the first input)."""
     if isinstance(raw, InputImpulse):
-        raw = {"input": raw.input, "amplitude": raw.amplitude, "width": raw.width,
-               "time": raw.time}
+        raw = {"input": raw.input, "amplitude": raw.amplitude, "width": raw.width, "time": raw.time}
     if not isinstance(raw, dict):
         raise InputError(field_name, raw, "must be a table of input, amplitude, width, time")
     for k in raw:
         if k not in ("input", "amplitude", "width", "time"):
-            raise InputError(f"{field_name}.{k}", raw[k],
-                             "unknown key; known: amplitude, input, time, width")
+            raise InputError(
+                f"{field_name}.{k}", raw[k], "unknown key; known: amplitude, input, time, width"
+            )
     d = dict(raw)
     name = d.pop("input", input_names[0])
     if name not in tuple(input_names):
-        raise InputError(f"{field_name}.input", name,
-                         f"no input of that name; inputs: {', '.join(input_names)}")
+        raise InputError(
+            f"{field_name}.input", name, f"no input of that name; inputs: {', '.join(input_names)}"
+        )
     try:
         return InputImpulse(name, **d)
     except InputError as exc:
@@ -173,8 +187,9 @@ def linear_settings_from_problem(problem, **overrides):
     raw = dict(getattr(problem, "simulation", {}) or {})
     for key, value in raw.items():
         if key not in _SIM_KEYS:
-            raise InputError(f"simulation.{key}", value,
-                             f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}")
+            raise InputError(
+                f"simulation.{key}", value, f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}"
+            )
     duration = raw.pop("duration", None)
     if duration is not None:
         duration = _num(duration, "simulation.duration", positive=True)

@@ -9,8 +9,16 @@ from enum import StrEnum
 
 import numpy as np
 
-__all__ = ["RunStatus", "StateTracking", "tracking_metrics", "TrackingMetrics", "EnvelopeFit",
-           "envelope_decay", "DisturbanceMetrics", "settling"]
+__all__ = [
+    "RunStatus",
+    "StateTracking",
+    "tracking_metrics",
+    "TrackingMetrics",
+    "EnvelopeFit",
+    "envelope_decay",
+    "DisturbanceMetrics",
+    "settling",
+]
 
 
 class RunStatus(StrEnum):
@@ -52,10 +60,15 @@ class TrackingMetrics:
     rms_theta: float
 
     def as_dict(self) -> dict:
-        return {"window_s": list(self.window), "peak_x_m": self.peak_x, "rms_x_m": self.rms_x,
-                "peak_theta_rad": self.peak_theta, "rms_theta_rad": self.rms_theta,
-                "peak_theta_deg": math.degrees(self.peak_theta),
-                "rms_theta_deg": math.degrees(self.rms_theta)}
+        return {
+            "window_s": list(self.window),
+            "peak_x_m": self.peak_x,
+            "rms_x_m": self.rms_x,
+            "peak_theta_rad": self.peak_theta,
+            "rms_theta_rad": self.rms_theta,
+            "peak_theta_deg": math.degrees(self.peak_theta),
+            "rms_theta_deg": math.degrees(self.rms_theta),
+        }
 
 
 @dataclass(frozen=True)
@@ -82,13 +95,21 @@ class EnvelopeFit:
         return 1.0 / self.rate
 
     def as_dict(self) -> dict:
-        return {"ok": self.ok, "rate_per_s": self.rate, "time_constant_s": self.time_constant,
-                "intercept": self.intercept, "r_squared": self.r_squared,
-                "n_peaks": self.n_peaks, "window_s": list(self.window), "reason": self.reason}
+        return {
+            "ok": self.ok,
+            "rate_per_s": self.rate,
+            "time_constant_s": self.time_constant,
+            "intercept": self.intercept,
+            "r_squared": self.r_squared,
+            "n_peaks": self.n_peaks,
+            "window_s": list(self.window),
+            "reason": self.reason,
+        }
 
 
-def envelope_decay(t, r, t_start: float, t_end: float | None = None, floor: float = 0.02,
-                   abs_floor: float = 0.0) -> EnvelopeFit:
+def envelope_decay(
+    t, r, t_start: float, t_end: float | None = None, floor: float = 0.02, abs_floor: float = 0.0
+) -> EnvelopeFit:
     """Fit the decay rate of the envelope of an oscillating signal ``r(t)``.
 
     The envelope is sampled by the largest ``|r|`` of every half-cycle (the stretch between two
@@ -119,25 +140,40 @@ def envelope_decay(t, r, t_start: float, t_end: float | None = None, floor: floa
         pk_t.append(tt[j])
         pk_v.append(abs(rr[j]))
     if len(pk_v) < 3:
-        return EnvelopeFit(False, None, None, None, len(pk_v), window,
-                           "fewer than three half-cycles in the fit window")
+        return EnvelopeFit(
+            False,
+            None,
+            None,
+            None,
+            len(pk_v),
+            window,
+            "fewer than three half-cycles in the fit window",
+        )
     pk_t, pk_v = np.array(pk_t), np.array(pk_v)
     keep = pk_v >= max(floor * pk_v.max(), abs_floor)
     # past the last peak above the floor the envelope is noise; peaks under the floor before it
     # are the troughs of a beat between two modes and are left out too
     if keep.any():
-        keep[int(np.nonzero(keep)[0][-1]) + 1:] = False
+        keep[int(np.nonzero(keep)[0][-1]) + 1 :] = False
     pk_t, pk_v = pk_t[keep], pk_v[keep]
     if pk_v.size < 3:
-        return EnvelopeFit(False, None, None, None, int(pk_v.size), window,
-                           "fewer than three envelope peaks above the noise floor")
+        return EnvelopeFit(
+            False,
+            None,
+            None,
+            None,
+            int(pk_v.size),
+            window,
+            "fewer than three envelope peaks above the noise floor",
+        )
     y = np.log(pk_v)
     slope, icpt = np.polyfit(pk_t, y, 1)
     resid = y - (icpt + slope * pk_t)
     ss = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - float(np.sum(resid ** 2)) / ss if ss > 0 else 1.0
-    return EnvelopeFit(True, float(-slope), float(icpt), r2, int(pk_v.size),
-                       (float(pk_t[0]), float(pk_t[-1])))
+    r2 = 1.0 - float(np.sum(resid**2)) / ss if ss > 0 else 1.0
+    return EnvelopeFit(
+        True, float(-slope), float(icpt), r2, int(pk_v.size), (float(pk_t[0]), float(pk_t[-1]))
+    )
 
 
 @dataclass(frozen=True)
@@ -181,13 +217,20 @@ class DisturbanceMetrics:
         return 1.0 / rate if rate is not None and rate > 0 else None
 
     def as_dict(self) -> dict:
-        return {"impulse_time_s": self.impulse_time, "impulse_width_s": self.impulse_width,
-                "settle_band": self.band, "peak_x_m": self.peak_x,
-                "peak_theta_rad": self.peak_theta, "settling_x_s": self.settling_x,
-                "settling_theta_s": self.settling_theta, "settling_time_s": self.settling_time,
-                "decay_rate_per_s": self.decay_rate,
-                "time_constant_s": self.time_constant,
-                "decay_x": self.decay_x.as_dict(), "decay_theta": self.decay_theta.as_dict()}
+        return {
+            "impulse_time_s": self.impulse_time,
+            "impulse_width_s": self.impulse_width,
+            "settle_band": self.band,
+            "peak_x_m": self.peak_x,
+            "peak_theta_rad": self.peak_theta,
+            "settling_x_s": self.settling_x,
+            "settling_theta_s": self.settling_theta,
+            "settling_time_s": self.settling_time,
+            "decay_rate_per_s": self.decay_rate,
+            "time_constant_s": self.time_constant,
+            "decay_x": self.decay_x.as_dict(),
+            "decay_theta": self.decay_theta.as_dict(),
+        }
 
 
 def settling(t, r, t0, band):

@@ -22,7 +22,6 @@ __all__ = ["Reference", "Impulse", "Scenario", "make_scenario", "SCENARIOS", "PA
 SCENARIOS = ("tracking", "impulse")
 
 
-
 @dataclass(frozen=True)
 class Reference:
     """Sinusoidal references ``x_d = a_x sin(w_x t)``, ``theta_d = a_theta sin(w_theta t)``.
@@ -49,13 +48,16 @@ class Reference:
         sx, cx = np.sin(wx * t), np.cos(wx * t)
         st, ct = np.sin(wt * t), np.cos(wt * t)
         X = np.stack([ax * sx, at * st, ax * wx * cx, at * wt * ct], axis=-1)
-        acc = np.stack([-ax * wx ** 2 * sx, -at * wt ** 2 * st], axis=-1)
+        acc = np.stack([-ax * wx**2 * sx, -at * wt**2 * st], axis=-1)
         return X, acc
 
     def as_dict(self) -> dict:
-        return {"x_amplitude_m": self.x_amplitude, "x_omega_rad_s": self.x_omega,
-                "theta_amplitude_rad": self.theta_amplitude,
-                "theta_omega_rad_s": self.theta_omega}
+        return {
+            "x_amplitude_m": self.x_amplitude,
+            "x_omega_rad_s": self.x_omega,
+            "theta_amplitude_rad": self.theta_amplitude,
+            "theta_omega_rad_s": self.theta_omega,
+        }
 
 
 PAPER_REFERENCE = Reference()
@@ -100,8 +102,9 @@ class Scenario:
 
     def __post_init__(self):
         if self.name not in SCENARIOS:
-            raise InputError("scenario", self.name,
-                             f"unknown scenario; known: {', '.join(SCENARIOS)}")
+            raise InputError(
+                "scenario", self.name, f"unknown scenario; known: {', '.join(SCENARIOS)}"
+            )
         if self.name == "impulse" and self.impulse is None:
             raise InputError("impulse", None, "the impulse scenario needs an impulse")
         if self.name == "tracking" and self.impulse is not None:
@@ -114,8 +117,9 @@ class Scenario:
         return d
 
 
-def make_scenario(name, *, reference: Reference | None = None, impulse: Impulse | dict | None = None
-                  ) -> Scenario:
+def make_scenario(
+    name, *, reference: Reference | None = None, impulse: Impulse | dict | None = None
+) -> Scenario:
     """The scenario ``name`` ('tracking' or 'impulse'); an impulse may be given as a dict of
     ``amplitude``, ``width``, ``time`` (the impulse scenario defaults to :class:`Impulse()`)."""
     if not isinstance(name, str) or name not in SCENARIOS:
@@ -131,8 +135,9 @@ def make_scenario(name, *, reference: Reference | None = None, impulse: Impulse 
         unknown = set(impulse) - {"amplitude", "width", "time"}
         if unknown:
             key = sorted(unknown)[0]
-            raise InputError(f"impulse.{key}", impulse[key],
-                             "unknown key; known: amplitude, time, width")
+            raise InputError(
+                f"impulse.{key}", impulse[key], "unknown key; known: amplitude, time, width"
+            )
         impulse = Impulse(**impulse)
     elif not isinstance(impulse, Impulse):
         raise InputError("impulse", impulse, "must be an Impulse or a dict")

@@ -96,9 +96,11 @@ class TwinSettings:
         vs = self.friction_velocity_scale
         if not isinstance(vs, (tuple, list)) or len(vs) != 2:
             raise InputError(pre + "friction_velocity_scale", vs, "must be two positive numbers")
-        object.__setattr__(self, "friction_velocity_scale",
-                           tuple(_num(v, pre + "friction_velocity_scale", positive=True)
-                                 for v in vs))
+        object.__setattr__(
+            self,
+            "friction_velocity_scale",
+            tuple(_num(v, pre + "friction_velocity_scale", positive=True) for v in vs),
+        )
         ss = self.substeps
         if isinstance(ss, bool) or not isinstance(ss, int) or not 1 <= ss <= 1000:
             raise InputError(pre + "substeps", ss, "must be an integer in 1..1000")
@@ -131,8 +133,9 @@ def settings_from_problem(problem, **overrides):
     raw = dict(getattr(problem, "simulation", {}) or {})
     for key in raw:
         if key not in _SIM_KEYS:
-            raise InputError(f"simulation.{key}", raw[key],
-                             f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}")
+            raise InputError(
+                f"simulation.{key}", raw[key], f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}"
+            )
     duration = raw.pop("duration", None)
     if duration is not None:
         duration = _num(duration, "simulation.duration", positive=True)

@@ -38,11 +38,27 @@ def literature_plants() -> list:
 def run(path: Path, tmp: Path) -> dict:
     js = tmp / f"{path.stem}.json"
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "design.cli", "design", str(path), "--workers",
-                        "2", "--store", str(tmp / path.stem), "--json", str(js)], cwd=ROOT,
-                       capture_output=True, text=True, check=False)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "design.cli",
+            "design",
+            str(path),
+            "--workers",
+            "2",
+            "--store",
+            str(tmp / path.stem),
+            "--json",
+            str(js),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     wall = time.perf_counter() - t0
-    if p.returncode not in (0, 1):              # 1: no feasible design, still a result
+    if p.returncode not in (0, 1):  # 1: no feasible design, still a result
         return {"error": (p.stderr.strip().splitlines() or ["?"])[-1], "wall": wall}
     return {"result": json.loads(js.read_text()), "wall": wall}
 
@@ -57,21 +73,47 @@ def row(path: Path, r: dict) -> list:
     n_ok = sum(g["feasible"] for g in cands)
     best = res["best"]
     if best is None:
-        return [path.stem, lines, f"0/{len(cands)}", "no feasible design", "", "", "", "",
-                f"{r['wall']:.1f}"]
+        return [
+            path.stem,
+            lines,
+            f"0/{len(cands)}",
+            "no feasible design",
+            "",
+            "",
+            "",
+            "",
+            f"{r['wall']:.1f}",
+        ]
     bound = (prob.design.get("constraints") or {}).get("tracking_rms") or {}
     rms = ((best.get("performance") or {}).get("tracking") or {}).get("rms") or {}
     err = ", ".join(f"{k} {rms.get(k, float('nan')):.3g} <= {b:.3g}" for k, b in bound.items())
     tau = ", ".join(f"{t:.4g}" for t in best["schedule"]["tau"])
-    return [path.stem, lines, f"{n_ok}/{len(cands)}", best["label"],
-            f"{best['stable_area']:.4g} {best['measure_unit']}", f"({tau})",
-            f"{best['scheduled_re_sdom']:.4g}", err or "(no tracking bound)", f"{r['wall']:.1f}"]
+    return [
+        path.stem,
+        lines,
+        f"{n_ok}/{len(cands)}",
+        best["label"],
+        f"{best['stable_area']:.4g} {best['measure_unit']}",
+        f"({tau})",
+        f"{best['scheduled_re_sdom']:.4g}",
+        err or "(no tracking bound)",
+        f"{r['wall']:.1f}",
+    ]
 
 
 def main(argv) -> int:
     paths = [Path(a).resolve() for a in argv] or literature_plants()
-    head = ["plant", "delays", "feasible", "best", "stable measure", "scheduled (s)",
-            "Re s_dom", "tracking rms (recorded) vs bound", "wall s"]
+    head = [
+        "plant",
+        "delays",
+        "feasible",
+        "best",
+        "stable measure",
+        "scheduled (s)",
+        "Re s_dom",
+        "tracking rms (recorded) vs bound",
+        "wall s",
+    ]
     rows, failed = [], 0
     with tempfile.TemporaryDirectory() as d:
         for path in paths:

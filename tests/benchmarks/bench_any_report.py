@@ -27,9 +27,23 @@ def main(argv):
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "out"
         t0 = time.perf_counter()
-        p = subprocess.run([sys.executable, "-m", "design.cli", "report", problem, "--out",
-                            str(out), "--workers", "2"], cwd=ROOT, capture_output=True,
-                           text=True, check=False)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "design.cli",
+                "report",
+                problem,
+                "--out",
+                str(out),
+                "--workers",
+                "2",
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         wall = time.perf_counter() - t0
         if p.returncode != 0:
             print(p.stderr[-2000:])
@@ -37,8 +51,10 @@ def main(argv):
         res = json.loads((out / "result.json").read_text())
         timings = res["provenance"]["timings"]
         last = p.stderr.strip().splitlines()[-1]
-    print(f"report of {Path(problem).name}: {wall:.1f} s wall on {os.cpu_count()} cores "
-          f"({last.split('(')[1].split(')')[0]})")
+    print(
+        f"report of {Path(problem).name}: {wall:.1f} s wall on {os.cpu_count()} cores "
+        f"({last.split('(')[1].split(')')[0]})"
+    )
     for k, v in timings.items():
         print(f"  {k:24s} {v:6.1f} s")
     ok = wall <= 60.0

@@ -47,7 +47,7 @@ def boundary_error(system, curves):
             try:
                 Dinv = np.linalg.inv(D)
             except np.linalg.LinAlgError:
-                continue        # Delta singular to working precision: the vertex is on the curve
+                continue  # Delta singular to working precision: the vertex is on the curve
             dD_dw = 1j * (np.eye(n) + t1 * A1 * e1 + t2 * A2 * e2)
             fw = f * np.trace(Dinv @ dD_dw)
             best = np.inf
@@ -67,7 +67,7 @@ def boundary_error(system, curves):
 def main():
     prob = load_problem("case_ii")
     box = prob.box_list
-    stability_map(prob.system, box)                  # warm-up (imports, caches)
+    stability_map(prob.system, box)  # warm-up (imports, caches)
     times = []
     for _ in range(7):
         t0 = time.perf_counter()
@@ -81,9 +81,11 @@ def main():
     pts = np.column_stack([rng.uniform(0, 0.3, 40), rng.uniform(0, 1.5, 40)])
     N = 24
     while True:
-        ok = all(np.sum(generator_eigenvalues(prob.system.A0, prob.system.A, p, N).real > 0) ==
-                 np.sum(generator_eigenvalues(prob.system.A0, prob.system.A, p, 2 * N).real > 0)
-                 for p in pts[:10])
+        ok = all(
+            np.sum(generator_eigenvalues(prob.system.A0, prob.system.A, p, N).real > 0)
+            == np.sum(generator_eigenvalues(prob.system.A0, prob.system.A, p, 2 * N).real > 0)
+            for p in pts[:10]
+        )
         if ok:
             break
         N *= 2
@@ -95,17 +97,24 @@ def main():
     grid_points = (round(0.3 / 1e-3) + 1) * (round(1.5 / 1e-3) + 1)
     t_grid = per_point * grid_points
     ratio = t_grid / t_map
-    print(f"exact CTCR map, case II, box {box}: best {t_map * 1e3:.1f} ms, "
-          f"median {statistics.median(times) * 1e3:.1f} ms over {len(times)} runs")
-    print(f"  {len(m.pockets)} pockets, stable area {m.stable_area:.6f} s^2, "
-          f"{sum(len(c.tau) for c in m.curves)} boundary points, kernel grid {m.kernel_grid}")
+    print(
+        f"exact CTCR map, case II, box {box}: best {t_map * 1e3:.1f} ms, "
+        f"median {statistics.median(times) * 1e3:.1f} ms over {len(times)} runs"
+    )
+    print(
+        f"  {len(m.pockets)} pockets, stable area {m.stable_area:.6f} s^2, "
+        f"{sum(len(c.tau) for c in m.curves)} boundary points, kernel grid {m.kernel_grid}"
+    )
     print(f"  boundary accuracy (independent Newton check): max |d tau| = {err:.2e} s")
-    print(f"brute-force spectral count: N = {N}, {per_point * 1e3:.2f} ms per point; a grid "
-          f"locating the boundary to 1e-3 s has {grid_points} points = {t_grid:.0f} s")
+    print(
+        f"brute-force spectral count: N = {N}, {per_point * 1e3:.2f} ms per point; a grid "
+        f"locating the boundary to 1e-3 s has {grid_points} points = {t_grid:.0f} s"
+    )
     print(f"ratio brute-force grid / exact map = {ratio:.0f}")
     ok = t_map <= 0.25 and err <= 1e-9 and ratio >= 100
-    print(f"targets (map <= 0.25 s, boundary <= 1e-9 s, ratio >= 100): "
-          f"{'met' if ok else 'NOT met'}")
+    print(
+        f"targets (map <= 0.25 s, boundary <= 1e-9 s, ratio >= 100): {'met' if ok else 'NOT met'}"
+    )
     return 0 if ok else 1
 
 

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")     # before numpy: small eigenproblems on a
-os.environ.setdefault("OMP_NUM_THREADS", "1")          # shared 2-core machine
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small eigenproblems on a
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # shared 2-core machine
 
 import sys
 import time
@@ -59,19 +59,22 @@ def regions(m):
 
 
 def main():
-    stability_map(lqr_plant(4), BOX)                       # warm-up (imports)
+    stability_map(lqr_plant(4), BOX)  # warm-up (imports)
     sizes = (4, 8, 16, 32)
     new, old = {}, {}
-    print(f"{'n':>3} {'curves':>6} {'regions':>7} {'map (rank route)':>17} "
-          f"{'map (Kronecker)':>16} {'ratio':>7} {'growth':>7}")
+    print(
+        f"{'n':>3} {'curves':>6} {'regions':>7} {'map (rank route)':>17} "
+        f"{'map (Kronecker)':>16} {'ratio':>7} {'growth':>7}"
+    )
     for n in sizes:
         sysn = lqr_plant(n)
         reps = 3 if n <= 16 else 1
         new[n], m = best_time(lambda s=sysn: stability_map(s, BOX), reps)
         cells = [f"{n:>3}", f"{len(m.curves):>6}", f"{len(m.regions):>7}", f"{new[n]:>15.3f} s"]
         if n <= 8:
-            old[n], mo = best_time(lambda s=sysn: stability_map(s, BOX, kernel_method="kronecker"),
-                                   reps)
+            old[n], mo = best_time(
+                lambda s=sysn: stability_map(s, BOX, kernel_method="kronecker"), reps
+            )
             same = regions(mo) == regions(m)
             cells += [f"{old[n]:>14.3f} s", f"{old[n] / new[n]:>6.1f}x"]
             if not same:
@@ -86,15 +89,21 @@ def main():
     stability_map(prob.system, prob.box_list)
     t_ii, _ = best_time(lambda: stability_map(prob.system, prob.box_list), 7)
     print(f"case II map, box {prob.box_list}: {t_ii * 1e3:.1f} ms (best of 7)")
-    damped = DelaySystem(-3 * np.eye(2) + np.array([[0.0, 1.0], [-1.0, 0.0]]),
-                         (np.array([[0.5, 0.2], [0.0, 0.3]]), np.array([[0.4, 0.0], [0.1, 0.2]])))
+    damped = DelaySystem(
+        -3 * np.eye(2) + np.array([[0.0, 1.0], [-1.0, 0.0]]),
+        (np.array([[0.5, 0.2], [0.0, 0.3]]), np.array([[0.4, 0.0], [0.1, 0.2]])),
+    )
     t_none, mn = best_time(lambda: stability_map(damped, [[0.0, 5.0], [0.0, 5.0]]), 7)
-    print(f"2 x 2 system with no curve (certified by the frequency bound): {t_none * 1e3:.1f} ms, "
-          f"{len(mn.curves)} curves")
+    print(
+        f"2 x 2 system with no curve (certified by the frequency bound): {t_none * 1e3:.1f} ms, "
+        f"{len(mn.curves)} curves"
+    )
     growth = max(np.log(new[b] / new[a]) / np.log(b / a) for a, b in pairwise(sizes))
     ok = new[16] <= 2.0 and new[32] <= 15.0 and growth <= 3.0 and t_ii <= 0.25
-    print(f"targets (n=16 <= 2 s, n=32 <= 15 s, growth <= n^3, case II <= 0.25 s): "
-          f"{'met' if ok else 'NOT met'} (worst growth exponent {growth:.2f})")
+    print(
+        f"targets (n=16 <= 2 s, n=32 <= 15 s, growth <= n^3, case II <= 0.25 s): "
+        f"{'met' if ok else 'NOT met'} (worst growth exponent {growth:.2f})"
+    )
     return 0 if ok else 1
 
 

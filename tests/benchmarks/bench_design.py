@@ -40,12 +40,15 @@ def main():
         r = alpha_search(prob, prob.K0, spec, ex)
         t_alpha = time.perf_counter() - t0
     b = r["best"]
-    print(f"alpha scan, 20 candidates, 2 workers: {t_alpha:.2f} s "
-          f"({20 / t_alpha:.2f} candidates/s); best alpha {b['alpha']:.4g}, "
-          f"{b['pockets']} pockets, area {b['stable_area']:.5f} s^2")
+    print(
+        f"alpha scan, 20 candidates, 2 workers: {t_alpha:.2f} s "
+        f"({20 / t_alpha:.2f} candidates/s); best alpha {b['alpha']:.4g}, "
+        f"{b['pockets']} pockets, area {b['stable_area']:.5f} s^2"
+    )
     sprob = load_problem(ROOT / "problems" / "paper_structured.toml")
     sspec = parse_design(sprob)
     from scipy.stats import qmc
+
     lo, hi = np.array(sspec.bounds).T
     xs = qmc.scale(qmc.Sobol(len(lo), seed=3).random(8), lo, hi)
     Ks = []
@@ -60,7 +63,7 @@ def main():
     rates = {}
     for w in (1, 2):
         with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=w) as ex:
-            if w > 1:       # start the pool (and its imports) outside the timing
+            if w > 1:  # start the pool (and its imports) outside the timing
                 ex.map(tasks[:2], ["warm-up-0", "warm-up-1"])
             t0 = time.perf_counter()
             ex.map(tasks, keys)

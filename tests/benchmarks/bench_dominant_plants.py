@@ -40,6 +40,7 @@ def plant(name):
     """(system, box as [[lo, hi], [lo, hi]])."""
     if name == "case_ii":
         from problems.load import load_problem
+
         prob = load_problem("case_ii")
         return prob.system, [list(map(float, b)) for b in prob.box_list]
     sysm, (h1, h2) = PLANTS[name]()
@@ -54,24 +55,28 @@ def bench(name, n, check, profile=False):
     if profile:
         import cProfile
         import pstats
+
         pr = cProfile.Profile()
         dm = pr.runcall(dominant_map, sysm, t1, t2, stability=stab, workers=0)
     else:
         dm = dominant_map(sysm, t1, t2, stability=stab)
     wall = time.perf_counter() - w0
     c1 = os.times()
-    cpu = sum(b - a for a, b in zip(c0[:4], c1[:4]))     # user + sys, self and children
+    cpu = sum(b - a for a, b in zip(c0[:4], c1[:4]))  # user + sys, self and children
     st = dict(dm.stats)
     reasons = ", ".join(f"{k[5:]} {v}" for k, v in st.items() if k.startswith("full_") and v)
     rng = np.random.default_rng(1)
     worst = 0.0
     for i, j in zip(rng.integers(0, n, check), rng.integers(0, n, check)):
         r = rightmost_roots(sysm, (t1[i], t2[j]), 2)
-        worst = max(worst, abs(dm.real[i, j] - r.roots[0].real),
-                    abs(dm.imag[i, j] - abs(r.roots[0].imag)))
+        worst = max(
+            worst, abs(dm.real[i, j] - r.roots[0].real), abs(dm.imag[i, j] - abs(r.roots[0].imag))
+        )
     by_count = st.get("verified_by_count", 0)
-    row = (f"{name:>15} {n:>3} x {n:<3} {wall:7.2f} s {cpu:7.2f} s  {st['full']:>4} = "
-           f"{100 * st['full'] / (n * n):5.2f} %  {by_count:>5}   {worst:8.1e}   {reasons}")
+    row = (
+        f"{name:>15} {n:>3} x {n:<3} {wall:7.2f} s {cpu:7.2f} s  {st['full']:>4} = "
+        f"{100 * st['full'] / (n * n):5.2f} %  {by_count:>5}   {worst:8.1e}   {reasons}"
+    )
     if profile:
         pstats.Stats(pr).sort_stats("cumulative").print_stats(20)
     return wall, row
@@ -88,19 +93,25 @@ def main(argv=None):
     load0 = os.getloadavg()
     res = {p: bench(p, a.n, a.check, a.profile) for p in names}
     load1 = os.getloadavg()
-    print(f"{'plant':>15} {'grid':^9} {'wall':>9} {'cpu':>9}  {'full recomputations':<19}"
-          f" {'count':>5}   {'max err':>8}   reasons of full")
+    print(
+        f"{'plant':>15} {'grid':^9} {'wall':>9} {'cpu':>9}  {'full recomputations':<19}"
+        f" {'count':>5}   {'max err':>8}   reasons of full"
+    )
     for p in names:
         print(res[p][1])
-    print(f"load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
-          f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on {os.cpu_count()} cores; "
-          f"'count': switch points certified by one argument-principle count; 'max err': "
-          f"max |map - per-point rightmost_roots| over {a.check} random points")
+    print(
+        f"load average (1, 5, 15 min) before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on {os.cpu_count()} cores; "
+        f"'count': switch points certified by one argument-principle count; 'max err': "
+        f"max |map - per-point rightmost_roots| over {a.check} random points"
+    )
     three = [res[p][0] for p in names if p in PLANTS]
     if a.n == 200 and len(three) == 3 and not a.profile:
         ok = all(t <= 5.0 for t in three)
-        print(f"target (200 x 200 in <= 5 s wall on each of the three plants): "
-              f"{'met' if ok else 'NOT met'} at this load")
+        print(
+            f"target (200 x 200 in <= 5 s wall on each of the three plants): "
+            f"{'met' if ok else 'NOT met'} at this load"
+        )
         return 0 if ok else 1
     return 0
 

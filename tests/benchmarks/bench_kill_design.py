@@ -41,10 +41,28 @@ def strip(x):
 
 
 def design(problem, store, out, **kw):
-    argv = [sys.executable, "-m", "design.cli", "design", str(problem), "--workers", "2",
-            "--store", str(store), "--json", str(out)]
-    return subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, **kw)
+    argv = [
+        sys.executable,
+        "-m",
+        "design.cli",
+        "design",
+        str(problem),
+        "--workers",
+        "2",
+        "--store",
+        str(store),
+        "--json",
+        str(out),
+    ]
+    return subprocess.Popen(
+        argv,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        **kw,
+    )
 
 
 def group_members(pgid: int) -> list:
@@ -57,7 +75,7 @@ def group_members(pgid: int) -> list:
             stat = Path(f"/proc/{d}/stat").read_text()
         except OSError:
             continue
-        fields = stat[stat.rindex(")") + 2:].split()
+        fields = stat[stat.rindex(")") + 2 :].split()
         state, pgrp = fields[0], int(fields[2])
         if pgrp == pgid and state != "Z":
             found.append(int(d))
@@ -109,7 +127,7 @@ def main():
             if not finished:
                 os.kill(p.pid, signal.SIGKILL)
             p.wait()
-            time.sleep(1.0)                 # PR_SET_PDEATHSIG: workers get SIGKILL/SIGTERM
+            time.sleep(1.0)  # PR_SET_PDEATHSIG: workers get SIGKILL/SIGTERM
             orphans = group_members(p.pid)
             half = out.exists() and not _parses(out)
             stored = len(list(store.glob("*.json"))) if store.exists() else 0
@@ -121,27 +139,35 @@ def main():
             left = temp_files(store, out.parent)
             ok = same and not left and not orphans and not half
             ok_all &= ok
-            for pid in orphans:             # never leave them running, whatever the verdict
+            for pid in orphans:  # never leave them running, whatever the verdict
                 try:
                     os.kill(pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
             rows.append((i, at, finished, stored, t_rerun, same, len(left), len(orphans), ok))
-            print(f"trial {i:2d}: killed at {at:5.2f} s{' (had finished)' if finished else ''}"
-                  f", {stored} candidates stored, rerun {t_rerun:5.1f} s, same result {same}, "
-                  f"temp files {len(left)}, orphans {len(orphans)}"
-                  f"{'' if ok else '  FAIL ' + (err.strip().splitlines() or [''])[-1]}",
-                  flush=True)
+            print(
+                f"trial {i:2d}: killed at {at:5.2f} s{' (had finished)' if finished else ''}"
+                f", {stored} candidates stored, rerun {t_rerun:5.1f} s, same result {same}, "
+                f"temp files {len(left)}, orphans {len(orphans)}"
+                f"{'' if ok else '  FAIL ' + (err.strip().splitlines() or [''])[-1]}",
+                flush=True,
+            )
     print()
-    print("| trial | killed at (s) | candidates kept | rerun (s) | same result | temp files | "
-          "orphans |")
+    print(
+        "| trial | killed at (s) | candidates kept | rerun (s) | same result | temp files | "
+        "orphans |"
+    )
     print("|---|---|---|---|---|---|---|")
     for i, at, fin, st, tr, same, nl, no, ok in rows:
-        print(f"| {i} | {at:.2f}{' (done)' if fin else ''} | {st} | {tr:.1f} | "
-              f"{'yes' if same else 'NO'} | {nl} | {no} |")
+        print(
+            f"| {i} | {at:.2f}{' (done)' if fin else ''} | {st} | {tr:.1f} | "
+            f"{'yes' if same else 'NO'} | {nl} | {no} |"
+        )
     kills = sum(not r[2] for r in rows)
-    print(f"\nreference {t_ref:.1f} s; {kills} runs killed mid-way; "
-          f"{sum(r[-1] for r in rows)} of {len(rows)} trials pass")
+    print(
+        f"\nreference {t_ref:.1f} s; {kills} runs killed mid-way; "
+        f"{sum(r[-1] for r in rows)} of {len(rows)} trials pass"
+    )
     return 0 if ok_all else 1
 
 

@@ -44,7 +44,7 @@ def chain(n: int):
         L[i + 1, i + 1] += 1
         L[i, i + 1] -= 1
         L[i + 1, i] -= 1
-    L[0, 0] += 1                                  # first mass tied to the wall
+    L[0, 0] += 1  # first mass tied to the wall
     A = np.block([[np.zeros((m, m)), np.eye(m)], [-L, -0.05 * np.eye(m)]])
     B = np.zeros((n, 1))
     B[m, 0] = 1.0
@@ -71,7 +71,7 @@ reference = {{ p{m} = [0.1, 0.2] }}
 
 
 def timed(fn, repeats=5):
-    fn()                                           # warm-up
+    fn()  # warm-up
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -87,14 +87,16 @@ def main():
         p = parse_problem(chain(n))
         tau = [0.005, 0.008]
         names = p.state_names
-        noisy = LinearTwinSettings(noise=dict.fromkeys(names, 1e-4),
-                                   quantisation=dict.fromkeys(names, 1e-5))
-        runs = [("tracking, ideal sensors", ("tracking", None)),
-                ("tracking, noise + quantiser", ("tracking", noisy)),
-                ("impulse (two runs), ideal", ("impulse", None))]
+        noisy = LinearTwinSettings(
+            noise=dict.fromkeys(names, 1e-4), quantisation=dict.fromkeys(names, 1e-5)
+        )
+        runs = [
+            ("tracking, ideal sensors", ("tracking", None)),
+            ("tracking, noise + quantiser", ("tracking", noisy)),
+            ("impulse (two runs), ideal", ("impulse", None)),
+        ]
         for label, (scen, settings) in runs:
-            best, med = timed(partial(simulate_linear, p, tau, scen, SIMULATED,
-                                      settings=settings))
+            best, med = timed(partial(simulate_linear, p, tau, scen, SIMULATED, settings=settings))
             print(f"{n:>3} {label:<28} {best:8.3f} {med:9.3f} {SIMULATED / med:9.1f}")
     print("target: a tracking run of 10 s in <= 1 s (sim/wall >= 10) for n <= 10")
 

@@ -23,8 +23,12 @@ def main():
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "out"
         t0 = time.perf_counter()
-        p = subprocess.run([sys.executable, "-m", "design.cli", "report", "--out", str(out)],
-                           cwd=ROOT, capture_output=True, text=True)
+        p = subprocess.run(
+            [sys.executable, "-m", "design.cli", "report", "--out", str(out)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        )
         wall = time.perf_counter() - t0
         if p.returncode != 0:
             print(p.stderr[-2000:])

@@ -37,9 +37,11 @@ def system(n: int, seed: int = 0):
 
 def problem_file(folder: Path, n: int) -> Path:
     A0, A1, A2 = system(n)
-    fmt = lambda M: json.dumps(M.round(12).tolist())        # noqa: E731
-    text = (f"[system]\nA0 = {fmt(A0)}\nA = [{fmt(A1)}, {fmt(A2)}]\n"
-            f"[analysis]\nbox = [[0.0, 2.0], [0.0, 2.0]]\n")
+    fmt = lambda M: json.dumps(M.round(12).tolist())  # noqa: E731
+    text = (
+        f"[system]\nA0 = {fmt(A0)}\nA = [{fmt(A1)}, {fmt(A2)}]\n"
+        f"[analysis]\nbox = [[0.0, 2.0], [0.0, 2.0]]\n"
+    )
     f = folder / f"random_{n}.toml"
     f.write_text(text)
     return f
@@ -48,6 +50,7 @@ def problem_file(folder: Path, n: int) -> Path:
 def estimate(cmd, n):
     from ctcr import cost
     from ctcr.system import DelaySystem
+
     A0, A1, A2 = system(n)
     s = DelaySystem(A0, (A1, A2))
     if cmd == "roots":
@@ -65,7 +68,8 @@ def main():
     a = ap.parse_args()
     bounds = ["--max-seconds", a.max_seconds, "--max-memory", a.max_memory]
     from design.execution.budget import parse_size
-    hard = parse_size(a.max_memory) + 2e9          # the child's own cap, above the bound
+
+    hard = parse_size(a.max_memory) + 2e9  # the child's own cap, above the bound
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(v) for v in a.states.split(",")):
@@ -73,45 +77,58 @@ def main():
             out = os.path.join(tmp, f"map{n}.json")
             # start-up and reading the problem file: a bad --at is refused right after loading
             base = _isolated(["stability", f, "--at", "x"], hard)[1]
-            for cmd, argv in (("stability", ["stability", f, "--at", "0.5,0.5"]),
-                              ("roots", ["roots", f, "--at", "0.5,0.5", "--count", "4"]),
-                              ("map", ["map", f, "--json", out])):
+            for cmd, argv in (
+                ("stability", ["stability", f, "--at", "0.5,0.5"]),
+                ("roots", ["roots", f, "--at", "0.5,0.5", "--count", "4"]),
+                ("map", ["map", f, "--json", out]),
+            ):
                 # ru_maxrss of RUSAGE_CHILDREN is the largest child so far: one process each
                 code, dt, peak, err = _isolated(argv + bounds, hard)
                 e = estimate(cmd, n)
                 kind = {0: "answered", 2: "refused"}.get(code, f"exit {code}")
-                ok = ((code == 0 and dt <= float(a.max_seconds) + 5)
-                      or (code == 2 and dt - base < 1.0))
+                ok = (code == 0 and dt <= float(a.max_seconds) + 5) or (
+                    code == 2 and dt - base < 1.0
+                )
                 rows.append((n, cmd, kind, dt, base, peak, e.seconds, e.bytes / 1e6, ok, err))
-                print(f"n={n:4d} {cmd:10s} {kind:9s} {dt:8.2f} s (load {base:.2f} s) "
-                      f"{peak:8.0f} MB   "
-                      f"est {e.seconds:10.3g} s {e.bytes / 1e6:9.0f} MB  "
-                      f"{'ok' if ok else 'FAIL'}  {err[:90] if code else ''}", flush=True)
+                print(
+                    f"n={n:4d} {cmd:10s} {kind:9s} {dt:8.2f} s (load {base:.2f} s) "
+                    f"{peak:8.0f} MB   "
+                    f"est {e.seconds:10.3g} s {e.bytes / 1e6:9.0f} MB  "
+                    f"{'ok' if ok else 'FAIL'}  {err[:90] if code else ''}",
+                    flush=True,
+                )
     print()
-    print("| n | command | outcome | time (s) | start-up + load (s) | peak (MB) | estimate (s) "
-          "| estimate (MB) | ok |")
+    print(
+        "| n | command | outcome | time (s) | start-up + load (s) | peak (MB) | estimate (s) "
+        "| estimate (MB) | ok |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for n, cmd, kind, dt, base, peak, es, em, ok, _ in rows:
-        print(f"| {n} | {cmd} | {kind} | {dt:.2f} | {base:.2f} | {peak:.0f} | {es:.3g} | "
-              f"{em:.0f} | {'yes' if ok else 'NO'} |")
+        print(
+            f"| {n} | {cmd} | {kind} | {dt:.2f} | {base:.2f} | {peak:.0f} | {es:.3g} | "
+            f"{em:.0f} | {'yes' if ok else 'NO'} |"
+        )
     return 0 if all(r[8] for r in rows) else 1
 
 
 def _isolated(argv, hard):
     """Run in a fresh grandchild so that ru_maxrss is this command's own peak."""
-    code = ("import resource, subprocess, sys, time, json\n"
-            f"argv = {argv!r}\n"
-            "def cap():\n"
-            f"    resource.setrlimit(resource.RLIMIT_AS, ({int(hard)}, {int(hard)}))\n"
-            "t = time.monotonic()\n"
-            "p = subprocess.run([sys.executable, '-m', 'design.cli', *argv], capture_output=True,"
-            " text=True, preexec_fn=cap)\n"
-            "dt = time.monotonic() - t\n"
-            "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e3\n"
-            "err = (p.stderr.strip().splitlines() or [''])[-1]\n"
-            "print(json.dumps([p.returncode, dt, peak, err]))\n")
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                       timeout=3600)
+    code = (
+        "import resource, subprocess, sys, time, json\n"
+        f"argv = {argv!r}\n"
+        "def cap():\n"
+        f"    resource.setrlimit(resource.RLIMIT_AS, ({int(hard)}, {int(hard)}))\n"
+        "t = time.monotonic()\n"
+        "p = subprocess.run([sys.executable, '-m', 'design.cli', *argv], capture_output=True,"
+        " text=True, preexec_fn=cap)\n"
+        "dt = time.monotonic() - t\n"
+        "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e3\n"
+        "err = (p.stderr.strip().splitlines() or [''])[-1]\n"
+        "print(json.dumps([p.returncode, dt, peak, err]))\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=3600
+    )
     return tuple(json.loads(p.stdout.strip().splitlines()[-1]))
 
 

@@ -51,8 +51,10 @@ def bench_map(case: str, n: int, check: int, strict: bool, workers):
             err, worst = e, (float(t1[i]), float(t2[j]))
     t_pt = (time.perf_counter() - t0) / max(check, 1)
     print(f"{case} dominant map {n}x{n} (strict={strict}): {t_map:.2f} s; stats {dict(dm.stats)}")
-    print(f"  per-point certified computation: {t_pt * 1e3:.2f} ms/point -> {n * n} points "
-          f"~ {t_pt * n * n:.1f} s; ratio per-point / map = {t_pt * n * n / t_map:.1f}")
+    print(
+        f"  per-point certified computation: {t_pt * 1e3:.2f} ms/point -> {n * n} points "
+        f"~ {t_pt * n * n:.1f} s; ratio per-point / map = {t_pt * n * n / t_map:.1f}"
+    )
     print(f"  max |map - per-point| over {check} random grid points: {err:.2e} (at {worst})")
     for note in dm.notes:
         print(f"  note: {note}")
@@ -61,6 +63,7 @@ def bench_map(case: str, n: int, check: int, strict: bool, workers):
 def pade_rightmost(sysm, tau, order):
     """What a python-control user does: replace each delay by a Pade approximant, take poles."""
     import control
+
     n = sysm.n
     # closed loop: x' = A0 x + sum_k A_k (delayed x); each delayed channel through pade(tau_k)
     blocks = []
@@ -103,6 +106,7 @@ def bench_peers():
             print(line)
             try:
                 import control  # noqa: F401
+
                 errs = []
                 for order in range(1, 11):
                     t0 = time.perf_counter()
@@ -135,7 +139,7 @@ def qpmr_rightmost(sysm, tau, ref):
     t0 = time.perf_counter()
     try:
         roots, _info = qpmr.qpmr(coefs, delays, region=[ref.real - 5, ref.real + 5, 0, 50])
-    except Exception as exc:          # a peer's failure is reported, not fatal  # noqa: BLE001
+    except Exception as exc:  # a peer's failure is reported, not fatal  # noqa: BLE001
         return f"qpmr failed: {type(exc).__name__}: {exc}"
     dt = time.perf_counter() - t0
     if roots is None or len(roots) == 0:
@@ -149,10 +153,17 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=200)
     ap.add_argument("--check", type=int, default=300)
-    ap.add_argument("--strict", action="store_true",
-                    help="strict=True (argument-principle recounts as well; much slower)")
-    ap.add_argument("--workers", type=int, default=None,
-                    help="0: no worker process for the switch verifications (default: one)")
+    ap.add_argument(
+        "--strict",
+        action="store_true",
+        help="strict=True (argument-principle recounts as well; much slower)",
+    )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="0: no worker process for the switch verifications (default: one)",
+    )
     ap.add_argument("--cases", default="case_ii,case_i", help="comma-separated problems to map")
     ap.add_argument("--no-map", action="store_true")
     ap.add_argument("--no-peers", action="store_true")

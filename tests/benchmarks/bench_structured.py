@@ -39,7 +39,7 @@ from design.synthesis.structured import default_bounds
 from design.synthesis.two_stage import multistart_study
 from problems.load import load_problem
 
-TODAY = 0.291          # s^2, the structured search's best before this work (issue 9's table)
+TODAY = 0.291  # s^2, the structured search's best before this work (issue 9's table)
 
 
 def _run(prob, spec):
@@ -62,64 +62,92 @@ def main():
     de, t_de = _run(prob, spec)
     budget = de["evaluations"]
     ts, t_ts = _run(prob, dataclasses.replace(spec, method="two_stage", budget=budget))
-    gr, t_gr = _run(prob, dataclasses.replace(spec, method="gradient", bounds=(), starts=32,
-                                              budget=budget))
-    runs = [("evolution (today)", de, t_de), ("two-stage", ts, t_ts),
-            ("gradient only", gr, t_gr)]
+    gr, t_gr = _run(
+        prob, dataclasses.replace(spec, method="gradient", bounds=(), starts=32, budget=budget)
+    )
+    runs = [("evolution (today)", de, t_de), ("two-stage", ts, t_ts), ("gradient only", gr, t_gr)]
     print(f"equal budget: {budget} full grades (what the evolution used)\n")
     print(f"{'':34s}" + "".join(f"{n:>20s}" for n, _, _ in runs))
     area = [None if r["best"] is None else r["best"]["stable_area"] for _, r, _ in runs]
     print(f"{'best feasible stable area':34s}" + "".join(f"{_fmt(a):>20s}" for a in area))
-    print(f"{'  vs today 0.291 s^2':34s}" + "".join(
-        f"{'-' if a is None else f'{100 * (a / TODAY - 1):+.1f} %':>20s}" for a in area))
-    print(f"{'full grades (map+schedule+twin)':34s}"
-          + "".join(f"{r['evaluations']:>20d}" for _, r, _ in runs))
-    print(f"{'maps (area, area gradient)':34s}"
-          + "".join(f"{r.get('map_evaluations', 0):>20d}" for _, r, _ in runs))
+    print(
+        f"{'  vs today 0.291 s^2':34s}"
+        + "".join(f"{'-' if a is None else f'{100 * (a / TODAY - 1):+.1f} %':>20s}" for a in area)
+    )
+    print(
+        f"{'full grades (map+schedule+twin)':34s}"
+        + "".join(f"{r['evaluations']:>20d}" for _, r, _ in runs)
+    )
+    print(
+        f"{'maps (area, area gradient)':34s}"
+        + "".join(f"{r.get('map_evaluations', 0):>20d}" for _, r, _ in runs)
+    )
     print(f"{'seconds (2 workers)':34s}" + "".join(f"{t:>20.1f}" for _, _, t in runs))
     for n, r, _ in runs:
         b = r["best"]
         if b is not None:
             tr = b["tracking"] or {}
-            print(f"best K {n}: {[[round(v, 4) for v in row] for row in b['K']]}  rms x "
-                  f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
-                  f"{tr.get('rms_theta_rad', float('nan')):.4f} rad, Re s_dom "
-                  f"{b['scheduled_re_sdom']:.3f} at {b['schedule']['tau']}")
+            print(
+                f"best K {n}: {[[round(v, 4) for v in row] for row in b['K']]}  rms x "
+                f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
+                f"{tr.get('rms_theta_rad', float('nan')):.4f} rad, Re s_dom "
+                f"{b['scheduled_re_sdom']:.3f} at {b['schedule']['tau']}"
+            )
     print(f"bounds (evolution, two-stage): {[list(b) for b in spec.bounds]}")
-    print(f"two-stage: global stage {ts['global_evaluations']} grades, best feasible "
-          f"{_fmt(ts['global_best_area'])}")
+    print(
+        f"two-stage: global stage {ts['global_evaluations']} grades, best feasible "
+        f"{_fmt(ts['global_best_area'])}"
+    )
     for a in ts["ascents"]:
-        print(f"  ascent {a['seed']}: {a['start_area']:.4f} -> {a['area']:.4f} s^2 in "
-              f"{a['evaluations']} grades, {a['map_evaluations']} maps; stopped by "
-              f"{a['stopped_by']}; on a bound: {a['active_bounds']}")
+        print(
+            f"  ascent {a['seed']}: {a['start_area']:.4f} -> {a['area']:.4f} s^2 in "
+            f"{a['evaluations']} grades, {a['map_evaluations']} maps; stopped by "
+            f"{a['stopped_by']}; on a bound: {a['active_bounds']}"
+        )
 
     bounds = default_bounds(prob.K, spec.entries)
     settings = spec.grading_settings()
     with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=2) as ex:
         t0 = time.perf_counter()
         st = multistart_study(
-            prob, prob.K, spec.entries, bounds,
-            lambda Ks, labels: evaluate_gains(ex, prob, Ks, settings, labels), spec.constraints,
-            starts=starts, seed=spec.seed, per_start_budget=per_start, workers=ex.workers)
+            prob,
+            prob.K,
+            spec.entries,
+            bounds,
+            lambda Ks, labels: evaluate_gains(ex, prob, Ks, settings, labels),
+            spec.constraints,
+            starts=starts,
+            seed=spec.seed,
+            per_start_budget=per_start,
+            workers=ex.workers,
+        )
         t_st = time.perf_counter() - t0
-    print(f"\nmultistart study: {len(st['starts'])} starts in the default bounds "
-          f"{[[round(v, 4) for v in b] for b in bounds]}, {per_start} grades per start; "
-          f"{st['evaluations']} grades, {st['map_evaluations']} maps, {t_st:.1f} s")
-    print(f"{'#':>3s} {'start area':>10s} {'start ok':>8s} {'area':>8s} {'feasible':>8s} "
-          f"{'grades':>6s} {'maps':>5s}  stopped by")
+    print(
+        f"\nmultistart study: {len(st['starts'])} starts in the default bounds "
+        f"{[[round(v, 4) for v in b] for b in bounds]}, {per_start} grades per start; "
+        f"{st['evaluations']} grades, {st['map_evaluations']} maps, {t_st:.1f} s"
+    )
+    print(
+        f"{'#':>3s} {'start area':>10s} {'start ok':>8s} {'area':>8s} {'feasible':>8s} "
+        f"{'grades':>6s} {'maps':>5s}  stopped by"
+    )
     for q, s in enumerate(st["starts"]):
-        print(f"{q:3d} {s['start_area']:10.4f} {str(s['start_feasible']):>8s} {s['area']:8.4f} "
-              f"{str(s['feasible']):>8s} {s['grades']:6d} {s['maps']:5d}  {s['stopped_by']}"
-              + (f"; bounds {s['active_bounds']}" if any(s.get("active_bounds") or []) else ""))
+        print(
+            f"{q:3d} {s['start_area']:10.4f} {str(s['start_feasible']):>8s} {s['area']:8.4f} "
+            f"{str(s['feasible']):>8s} {s['grades']:6d} {s['maps']:5d}  {s['stopped_by']}"
+            + (f"; bounds {s['active_bounds']}" if any(s.get("active_bounds") or []) else "")
+        )
     b = st["best"]
     if b is None:
         print("best found: none feasible")
     else:
         tr = b["tracking"] or {}
-        print(f"best found: {b['stable_area']:.4f} s^2 ({100 * (b['stable_area'] / TODAY - 1):+.1f}"
-              f" % vs today), K = {[[round(v, 4) for v in row] for row in b['K']]}, rms x "
-              f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
-              f"{tr.get('rms_theta_rad', float('nan')):.4f} rad")
+        print(
+            f"best found: {b['stable_area']:.4f} s^2 ({100 * (b['stable_area'] / TODAY - 1):+.1f}"
+            f" % vs today), K = {[[round(v, 4) for v in row] for row in b['K']]}, rms x "
+            f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
+            f"{tr.get('rms_theta_rad', float('nan')):.4f} rad"
+        )
     stops = {}
     for s in st["starts"]:
         key = s["stopped_by"].split(" (")[0].split(":")[0]

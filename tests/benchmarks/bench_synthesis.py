@@ -70,9 +70,7 @@ def bench_abscissa(prob, spec):
         f"  best (start {r.best_start}) K entries {_fmt(kb)}, on a bound: {r.on_bound} "
         f"{r.active_bounds}"
     )
-    print(
-        f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in r.bounds]}"
-    )
+    print(f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in r.bounds]}")
     v = r.verification[0]
     tw = v["twin"] or {}
     print(
@@ -87,9 +85,7 @@ def bench_abscissa(prob, spec):
 def bench_refine(prob):
     bounds = [(-10, 20), (-2, 2), (-10, 30), (-2, 2)]
     t0 = time.perf_counter()
-    r = refine_gain(
-        prob, prob.K, ENTRIES, bounds, (0.010, 0.80), trust=0.05, rounds=60, track=3
-    )
+    r = refine_gain(prob, prob.K, ENTRIES, bounds, (0.010, 0.80), trust=0.05, rounds=60, track=3)
     t = time.perf_counter() - t0
     print("side by side at P5 (Re s_dom reached, wall s, starts):")
     print(
@@ -104,20 +100,15 @@ def bench_joint(prob, spec):
     res = joint_search(prob, prob.K, spec, workers=2)
     t = time.perf_counter() - t0
     print(
-        f"joint from P6 = {prob.inherent} ({t:.1f} s, 2 workers): winner {res.winner}, "
-        f"{res.status}"
+        f"joint from P6 = {prob.inherent} ({t:.1f} s, 2 workers): winner {res.winner}, {res.status}"
     )
-    print(
-        f"  {'route':>10} {'tau':>16} {'samples':>10} {'Re s_dom':>10} {'area':>8}  note"
-    )
+    print(f"  {'route':>10} {'tau':>16} {'samples':>10} {'Re s_dom':>10} {'area':>8}  note")
     for r in res.routes:
         tau = "-" if r.get("tau") is None else _fmt(r["tau"])
         sa = "-" if r.get("samples_added") is None else str(tuple(r["samples_added"]))
         re = "-" if r.get("re_sdom") is None else f"{r['re_sdom']:.4f}"
         ar = "-" if r.get("stable_area") is None else f"{r['stable_area']:.4f}"
-        print(
-            f"  {r['route']:>10} {tau:>16} {sa:>10} {re:>10} {ar:>8}  {r.get('reason', '')}"
-        )
+        print(f"  {r['route']:>10} {tau:>16} {sa:>10} {re:>10} {ar:>8}  {r.get('reason', '')}")
     v = res.verification
     if v:
         print(
@@ -131,16 +122,12 @@ def bench_pareto(prob, ab):
     for i, s in enumerate(ab.starts):
         if s["certified"] and not any(abs(s["value"] - v) < 1e-4 for v in seen):
             seen.append(s["value"])
-            extra.append(
-                (f"multistart optimum {i}", np.array(s["K"]), ab.start_roots[i][0])
-            )
+            extra.append((f"multistart optimum {i}", np.array(s["K"]), ab.start_roots[i][0]))
     t0 = time.perf_counter()
     res = pareto_front(prob, prob.K, ENTRIES, (0.010, 0.80), extra=extra, bound_x=0.011)
     t = time.perf_counter() - t0
     d = res.to_dict()
-    print(
-        f"Pareto front at P5 ({t:.1f} s): Re s_dom against RMS cart error, bound 11 mm"
-    )
+    print(f"Pareto front at P5 ({t:.1f} s): Re s_dom against RMS cart error, bound 11 mm")
     print(
         f"  {'#':>3} {'source':>22} {'radius':>7} {'Re s_dom':>10} {'RMS x mm':>9} "
         f"{'RMS th rad':>10}  front"

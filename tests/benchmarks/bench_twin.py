@@ -29,7 +29,7 @@ SIMULATED = 10.0
 
 
 def time_twin(problem, tau, repeats=5):
-    simulate(problem, tau, "tracking", 1.0)                     # warm-up
+    simulate(problem, tau, "tracking", 1.0)  # warm-up
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -48,27 +48,33 @@ def time_solve_ivp_per_sample(problem, res, seconds=1.0):
     t0 = time.perf_counter()
     for k in range(n):
         I1, I2 = res.current[k]
-        y = solve_ivp(lambda t, z: f(*z, I1, I2), (0.0, ts), y, method="DOP853",
-                      rtol=1e-9, atol=1e-12).y[:, -1]
+        y = solve_ivp(
+            lambda t, z: f(*z, I1, I2), (0.0, ts), y, method="DOP853", rtol=1e-9, atol=1e-12
+        ).y[:, -1]
     return (time.perf_counter() - t0) * SIMULATED / seconds
 
 
 def main():
     cases = [("case_i", "P1"), ("case_ii", "P1"), ("case_ii", "P4")]
     print(f"digital twin: {SIMULATED:g} s simulated at 1 kHz, tracking scenario (eq. 14)")
-    print(f"{'case':8} {'point':5} {'best s':>8} {'median s':>9} {'x real time':>12} "
-          f"{'solve_ivp/sample s':>19} {'ratio':>6}")
+    print(
+        f"{'case':8} {'point':5} {'best s':>8} {'median s':>9} {'x real time':>12} "
+        f"{'solve_ivp/sample s':>19} {'ratio':>6}"
+    )
     worst = 0.0
     for case, point in cases:
         prob = load_problem(case)
         best, med, res = time_twin(prob, prob.points[point])
         ivp = time_solve_ivp_per_sample(prob, res)
         worst = max(worst, best)
-        print(f"{case:8} {point:5} {best:8.3f} {med:9.3f} {SIMULATED / best:12.1f} "
-              f"{ivp:19.2f} {ivp / best:6.1f}")
+        print(
+            f"{case:8} {point:5} {best:8.3f} {med:9.3f} {SIMULATED / best:12.1f} "
+            f"{ivp:19.2f} {ivp / best:6.1f}"
+        )
     verdict = "meets" if worst <= 1.0 else "MISSES"
-    print(f"slowest best time {worst:.3f} s for {SIMULATED:g} s simulated: {verdict} the 1 s "
-          "target")
+    print(
+        f"slowest best time {worst:.3f} s for {SIMULATED:g} s simulated: {verdict} the 1 s target"
+    )
 
 
 if __name__ == "__main__":
