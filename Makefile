@@ -25,6 +25,7 @@ check: lint docs
 
 lint: setup
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 docs: setup
 	$(BIN)/python -m sphinx -E -W --keep-going -q -b html docs docs/_build/html
