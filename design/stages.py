@@ -14,7 +14,7 @@ from ctcr.roots import check_against_ctcr, rhp_roots, rightmost_roots
 from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
 
-__all__ = ["stage", "shown_path", "schedule_entry", "rightmost_table"]
+__all__ = ["stage", "shown_path", "schedule_entry", "rightmost_table", "dominant_points"]
 
 
 def stage(progress, timings, name):
@@ -131,3 +131,24 @@ def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
             )
         rows.append(row)
     return rows
+
+
+def dominant_points(system: DelaySystem, points: dict) -> dict:
+    """The report's dominant-root entry of each named point, from :func:`rightmost_table`.
+
+    ``agree`` says whether the sign of Re s_dom (roots) matches the CTCR verdict (map):
+    Re s_dom < 0 exactly where the map says "stable".
+    """
+    pts = {}
+    for r in rightmost_table(system, points):
+        pts[r["name"]] = {
+            "tau": r["tau"],
+            "real": r["dominant"][0],
+            "imag": abs(r["dominant"][1]),
+            "time_constant": r["time_constant"],
+            "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
+            "ctcr_unstable_roots": r["unstable_roots"],
+            "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
+            "status": r["status"],
+        }
+    return pts

@@ -33,7 +33,7 @@ from ctcr.point import point_stability
 from ctcr.roots import rightmost_roots
 from ctcr.serialize import map_to_dict
 
-from .stages import rightmost_table
+from .stages import dominant_points
 from .stages import schedule_entry as _schedule_entry
 from .stages import shown_path as _shown_path
 from .stages import stage as _stage
@@ -111,20 +111,7 @@ def _map_stage(p, regions, fig_dir, figures) -> dict:
 
 
 def _roots_rows(p, regions) -> dict:
-    rows = rightmost_table(p.system, p.points) if p.points else []
-    out = {}
-    for r in rows:
-        out[r["name"]] = {
-            "tau": r["tau"],
-            "real": r["dominant"][0],
-            "imag": abs(r["dominant"][1]),
-            "time_constant": r["time_constant"],
-            "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
-            "ctcr_unstable_roots": r["unstable_roots"],
-            "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
-            "status": r["status"],
-        }
-    return out
+    return dominant_points(p.system, p.points) if p.points else {}
 
 
 def _dominant_stage(p, regions, grid, fig_dir, figures) -> dict:

@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from ctcr.dominant import dominant_map
-from ..stages import rightmost_table
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 from problems.load import HERE as PROBLEMS, load_problem
 
+from ..stages import dominant_points
 from ..stages import schedule_entry as _schedule_entry
 from ..stages import shown_path as _shown_path
 from ..stages import stage as _stage
@@ -110,19 +110,7 @@ def _dominant_section(prob, m, t0, grid):
     t1 = np.linspace(prob.box[0][0], prob.box[1][0], grid)
     t2 = np.linspace(prob.box[0][1], prob.box[1][1], grid)
     dm = dominant_map(prob.system, t1, t2, stability=m)
-    rows = rightmost_table(prob.system, prob.points)
-    pts = {}
-    for r in rows:
-        pts[r["name"]] = {
-            "tau": r["tau"],
-            "real": r["dominant"][0],
-            "imag": abs(r["dominant"][1]),
-            "time_constant": r["time_constant"],
-            "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
-            "ctcr_unstable_roots": r["unstable_roots"],
-            "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
-            "status": r["status"],
-        }
+    pts = dominant_points(prob.system, prob.points)
     # The fastest grid point reachable from the inherent delays (tau >= inherent).
     inh = np.array(prob.inherent)
     mask = (
