@@ -55,14 +55,7 @@ def run_design(problem, executor, spec=None) -> DesignResult:
         problem=problem.title,
         problem_sha256=problem.sha256,
         nominal=nom.as_dict(),
-        spec={
-            "choose": spec.choose,
-            "kind": spec.kind,
-            "weights": spec.weights,
-            "constraints": spec.constraints,
-            "margin_samples": spec.margin_samples,
-            "twin_duration": spec.twin_duration,
-        },
+        spec=_spec_summary(spec, _RECORDED),
         search={k: v for k, v in search.items() if k not in ("candidates", "best")},
         candidates=search["candidates"],
         best=best,
@@ -111,16 +104,7 @@ def _run_mode(problem, executor, spec, nom, t0) -> DesignResult:
         problem=problem.title,
         problem_sha256=problem.sha256,
         nominal=nom.as_dict(),
-        spec={
-            "choose": spec.choose,
-            "kind": spec.kind,
-            "constraints": spec.constraints,
-            "margin_samples": spec.margin_samples,
-            "twin_duration": spec.twin_duration,
-            "starts": spec.starts,
-            "seed": spec.seed,
-            "spread": spec.spread,
-        },
+        spec=_spec_summary(spec, _RECORDED_MODES),
         search=res,
         candidates=[],
         best=best,
@@ -129,3 +113,22 @@ def _run_mode(problem, executor, spec, nom, t0) -> DesignResult:
         reused=0,
         seconds=time.perf_counter() - t0,
     )
+
+
+#: The settings a design result records (alpha/structured/none; abscissa/joint), in order.
+_RECORDED = ("choose", "kind", "weights", "constraints", "margin_samples", "twin_duration")
+_RECORDED_MODES = (
+    "choose",
+    "kind",
+    "constraints",
+    "margin_samples",
+    "twin_duration",
+    "starts",
+    "seed",
+    "spread",
+)
+
+
+def _spec_summary(spec, names) -> dict:
+    """The settings of ``spec`` that a design result records, in the order given."""
+    return {n: getattr(spec, n) for n in names}
