@@ -88,10 +88,8 @@ class Schedule:
     boundary_note: str = ""
     regions: str = ""  # plane | intervals | grid
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
-
-    to_dict = as_dict
 
     def __repr__(self) -> str:
         if not self.feasible:

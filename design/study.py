@@ -75,7 +75,7 @@ def _problem_section(p) -> dict:
             "groups": [[] for _ in p.system.A],
         }
     if p.parameters is not None:
-        d["parameters"] = dict(p.parameters.as_dict())
+        d["parameters"] = dict(p.parameters.to_dict())
     if p.inherent is not None:
         d["inherent"] = list(p.inherent)
     if p.sample_period is not None:

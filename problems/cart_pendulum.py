@@ -99,7 +99,7 @@ class CartPendulumParameters:
             [[self.M + self.m, self.m * self.l], [self.m * self.l, I + self.m * self.l**2]]
         )
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return asdict(self)
 
 

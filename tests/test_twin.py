@@ -316,7 +316,7 @@ def test_unstable_point_is_detected_and_stops(case_ii):
     assert np.all(np.isfinite(res.state)) and np.all(np.isfinite(res.current))
     assert abs(res.error[-1, 1]) > res.settings.limit_theta
     assert res.tracking is None
-    assert json.dumps(res.as_dict(), allow_nan=False)
+    assert json.dumps(res.to_dict(), allow_nan=False)
 
 
 def test_unstable_growth_rate_is_the_rightmost_root(case_ii):
@@ -402,7 +402,7 @@ def test_section_v_runs_and_figures(case_i, case_ii, tmp_path):
     runs = section_v(case_i, case_ii, tracking_duration=3.0, impulse_duration=4.0)
     assert set(runs.tracking) == {"case I", "case II"} and set(runs.disturbance) == {"P3", "P4"}
     assert runs.disturbance["P4"].delays.hold_samples == (20, 1055)
-    assert json.dumps(runs.as_dict(), allow_nan=False)
+    assert json.dumps(runs.to_dict(), allow_nan=False)
     paths = section_v_figures(runs, tmp_path)
     assert all(p.stat().st_size > 10_000 for p in paths.values())
     with pytest.raises(InputError):

@@ -76,5 +76,5 @@ def run(args) -> int:
     except InputError as exc:
         field = "--inherent" if exc.field == "inherent" else exc.field
         raise InputError(field, exc.value, exc.reason) from None
-    emit_json(s.as_dict())
+    emit_json(s.to_dict())
     return 0

@@ -179,7 +179,7 @@ def run(args) -> int:
     tau = parse_floats(args.at, "--at", prob.system.m)
     cart = prob.model == "cart_pendulum"
     res = (_run_cart if cart else _run_linear)(args, prob, tau, duration, impulse)
-    data = res.as_dict()
+    data = res.to_dict()
     data["problem_file"] = prob.source
     if res.disturbance is not None:
         from ctcr.roots import rightmost_roots

@@ -50,7 +50,7 @@ def _problem_section(p) -> dict:
 
     pars = {
         k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
-        for k, v in (p.parameters.as_dict().items() if p.parameters else [])
+        for k, v in (p.parameters.to_dict().items() if p.parameters else [])
     }
     return {
         "title": "Fully actuated cart-pendulum (seed paper, section II)",

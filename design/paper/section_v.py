@@ -21,10 +21,10 @@ class SectionV:
     tracking: dict
     disturbance: dict
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
-            "tracking": {k: r.as_dict() for k, r in self.tracking.items()},
-            "disturbance": {k: r.as_dict() for k, r in self.disturbance.items()},
+            "tracking": {k: r.to_dict() for k, r in self.tracking.items()},
+            "disturbance": {k: r.to_dict() for k, r in self.disturbance.items()},
         }
 
 

@@ -54,7 +54,7 @@ def run_design(problem, executor, spec=None) -> DesignResult:
     return DesignResult(
         problem=problem.title,
         problem_sha256=problem.sha256,
-        nominal=nom.as_dict(),
+        nominal=nom.to_dict(),
         spec=_spec_summary(spec, _RECORDED),
         search={k: v for k, v in search.items() if k not in ("candidates", "best")},
         candidates=search["candidates"],
@@ -103,7 +103,7 @@ def _run_mode(problem, executor, spec, nom, t0) -> DesignResult:
     return DesignResult(
         problem=problem.title,
         problem_sha256=problem.sha256,
-        nominal=nom.as_dict(),
+        nominal=nom.to_dict(),
         spec=_spec_summary(spec, _RECORDED_MODES),
         search=res,
         candidates=[],

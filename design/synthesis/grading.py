@@ -41,7 +41,7 @@ def candidate_key(problem, K, settings: dict) -> str:
         "inherent": list(problem.inherent or ()),
         "Ts": problem.sample_period,
         "simulation": problem.simulation,
-        "parameters": problem.parameters.as_dict() if problem.parameters else None,
+        "parameters": problem.parameters.to_dict() if problem.parameters else None,
         "K": np.asarray(K, float).round(14).tolist(),
         "settings": settings,
         "version": 3,
@@ -86,7 +86,7 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
         tracking = {
             "status": r.status,
             "verdict": r.verdict,
-            **(r.tracking.as_dict() if r.tracking else {}),
+            **(r.tracking.to_dict() if r.tracking else {}),
         }
     cons = settings["constraints"]
     performance = None
@@ -107,7 +107,7 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
         unstable_roots_at_origin=int(np.sum(poles.real > 0)),
         delay_free_poles=[[float(z.real), float(z.imag)] for z in poles],
         remarks=list(R.remarks),
-        schedule=sched.as_dict(),
+        schedule=sched.to_dict(),
         inherent_verdict=sched.inherent_verdict,
         inherent_re_sdom=sched.inherent_re_sdom,
         schedulable=sched.feasible,

@@ -43,7 +43,7 @@ class NominalDesign:
     poles: np.ndarray
     checks: dict = field(default_factory=dict)
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "method": self.method,
             "K": self.K.tolist(),

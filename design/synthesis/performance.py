@@ -34,7 +34,7 @@ def _tracking(problem, tau, duration):
         r = simulate(problem, tau, "tracking", duration=duration)
         if r.tracking is None:
             return {"status": r.status, "verdict": r.verdict}
-        t = r.tracking.as_dict()
+        t = r.tracking.to_dict()
         return {
             "status": r.status,
             "verdict": r.verdict,

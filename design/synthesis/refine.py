@@ -36,7 +36,7 @@ class RefineResult:
     tracked: int
     verified: bool  # certified engine agrees that nothing lies right of the tracked
 
-    def as_dict(self):
+    def to_dict(self):
         return {
             "K": self.K.tolist(),
             "re_sdom_before": self.re_sdom_before,

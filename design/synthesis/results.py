@@ -88,7 +88,7 @@ class Grade:
     remarks : list of str
         Notes of the map (and the reason of an inconclusive grade).
     schedule : dict
-        The delay schedule (:meth:`design.schedule.Schedule.as_dict`): scheduled ``tau`` (s),
+        The delay schedule (:meth:`design.schedule.Schedule.to_dict`): scheduled ``tau`` (s),
         ``safe_margin_samples``, ``sample_period`` (s), ``feasible``, ``reason``, ...
     inherent_verdict : str
         The verdict at the inherent delays ("stable", "unstable", "inconclusive", ...).
@@ -253,7 +253,7 @@ class DesignResult:
     problem_sha256 : str
         The content hash of the problem file.
     nominal : dict
-        The nominal design (:meth:`design.synthesis.nominal.NominalDesign.as_dict`).
+        The nominal design (:meth:`design.synthesis.nominal.NominalDesign.to_dict`).
     spec : dict
         The ``[design]`` settings used: ``choose``, ``kind``, ``constraints``,
         ``margin_samples``, ``twin_duration`` (s), and ``weights`` (alpha, structured and no

@@ -284,7 +284,7 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
 
         tau = best_so_far.schedule["tau"]
         r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
-        result["casadi"] = r.as_dict() | {"tau": list(tau), "from_key": best_so_far.key}
+        result["casadi"] = r.to_dict() | {"tau": list(tau), "from_key": best_so_far.key}
         if r.K is not None and not np.allclose(r.K, best_so_far.K):
             g = evaluate_gains(executor, problem, [r.K], settings, ["casadi refinement"])[0]
             grades.append(replace(g, casadi=True))

@@ -135,7 +135,7 @@ def verify_gain(
         tw = {
             "status": r.status,
             "verdict": r.verdict,
-            **(r.tracking.as_dict() if r.tracking else {}),
+            **(r.tracking.to_dict() if r.tracking else {}),
         }
         cons = constraints or {}
         viol = []

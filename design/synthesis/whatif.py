@@ -156,7 +156,7 @@ def _parse_plant_name(name: str, problem, field: str):
         raise InputError(
             field, name, "this plant is given by matrices: vary plant.A[i,j] or plant.B[i,j]"
         )
-    known = sorted(problem.parameters.as_dict())
+    known = sorted(problem.parameters.to_dict())
     if mt.group(1) not in known:
         raise InputError(field, name, f"unknown plant parameter; known: {', '.join(known)}")
     return "parameter", mt.group(1)
@@ -438,7 +438,7 @@ def _current(problem, kind, entry) -> float:
     if kind == "entry":
         return float(problem.K[entry])
     if kind == "parameter":
-        return float(problem.parameters.as_dict()[entry])
+        return float(problem.parameters.to_dict()[entry])
     return float((problem.plant_A if kind == "plant_A" else problem.plant_B)[entry])
 
 

@@ -137,19 +137,19 @@ class TwinResult:
     def diverged(self) -> bool:
         return self.status == STATUS_DIVERGED
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         """Plain data for JSON (no time series)."""
         return {
             "problem": self.problem,
-            "scenario": self.scenario.as_dict(),
+            "scenario": self.scenario.to_dict(),
             "duration_s": self.duration,
             "status": self.status,
             "verdict": self.verdict,
             "diverged_at_s": self.diverged_at,
-            "delays": self.delays.as_dict(),
-            "settings": self.settings.as_dict(),
-            "tracking": None if self.tracking is None else self.tracking.as_dict(),
-            "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
+            "delays": self.delays.to_dict(),
+            "settings": self.settings.to_dict(),
+            "tracking": None if self.tracking is None else self.tracking.to_dict(),
+            "disturbance": None if self.disturbance is None else self.disturbance.to_dict(),
             "samples": int(self.t.size),
         }
 

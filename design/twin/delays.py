@@ -35,7 +35,7 @@ class DelayRealisation:
         """True when some requested delay was not a whole number of samples."""
         return any(abs(r) > 1e-12 for r in self.rounding)
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "requested_s": list(self.requested),
             "realised_s": list(self.realised),

@@ -242,19 +242,17 @@ class LinearTwinResult:
             "status": self.status,
             "verdict": self.verdict,
             "diverged_at_s": self.diverged_at,
-            "delays": self.delays.as_dict(),
-            "settings": self.settings.as_dict(),
+            "delays": self.delays.to_dict(),
+            "settings": self.settings.to_dict(),
             "state_names": list(self.state_names),
             "input_names": list(self.input_names),
-            "reference": self.reference_spec.as_dict(),
+            "reference": self.reference_spec.to_dict(),
             "feedforward": {"mode": self.feedforward, "note": self.feedforward_note},
-            "impulse": None if self.impulse is None else self.impulse.as_dict(),
-            "tracking": None if self.tracking is None else self.tracking.as_dict(),
-            "disturbance": None if self.disturbance is None else self.disturbance.as_dict(),
+            "impulse": None if self.impulse is None else self.impulse.to_dict(),
+            "tracking": None if self.tracking is None else self.tracking.to_dict(),
+            "disturbance": None if self.disturbance is None else self.disturbance.to_dict(),
             "samples": int(self.t.size),
         }
-
-    as_dict = to_dict
 
     def __repr__(self) -> str:
         d = self.disturbance

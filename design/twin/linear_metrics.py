@@ -126,7 +126,7 @@ class ImpulseMetrics:
         r = self.decay_rate
         return 1.0 / r if r is not None and r > 0 else None
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "impulse_time_s": self.impulse_time,
             "impulse_width_s": self.impulse_width,
@@ -136,7 +136,7 @@ class ImpulseMetrics:
             "settling_time_s": self.settling_time,
             "decay_rate_per_s": self.decay_rate,
             "time_constant_s": self.time_constant,
-            "decay": {k: f.as_dict() for k, f in self.decay.items()},
+            "decay": {k: f.to_dict() for k, f in self.decay.items()},
         }
 
 

@@ -92,7 +92,7 @@ class LinearTwinSettings:
         for name in ("quantisation", "noise", "limits"):
             parse_state_table(getattr(self, name), state_names, f"simulation.{name}")
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             f.name: (
                 dict(getattr(self, f.name))
@@ -124,7 +124,7 @@ class SineReference:
     def names(self) -> tuple:
         return tuple(self.targets)
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {k: {"amplitude": a, "frequency_hz": f} for k, (a, f) in self.targets.items()}
 
 
@@ -144,7 +144,7 @@ class InputImpulse:
         _num(self.width, "impulse.width", positive=True)
         _num(self.time, "impulse.time", nonneg=True)
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "input": self.input,
             "amplitude": self.amplitude,

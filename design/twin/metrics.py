@@ -36,7 +36,7 @@ class StateTracking:
     peak: dict
     rms: dict
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {"window_s": list(self.window), "peak": dict(self.peak), "rms": dict(self.rms)}
 
 
@@ -59,7 +59,7 @@ class TrackingMetrics:
     peak_theta: float
     rms_theta: float
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "window_s": list(self.window),
             "peak_x_m": self.peak_x,
@@ -94,7 +94,7 @@ class EnvelopeFit:
             return None
         return 1.0 / self.rate
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "ok": self.ok,
             "rate_per_s": self.rate,
@@ -216,7 +216,7 @@ class DisturbanceMetrics:
         rate = self.decay_rate
         return 1.0 / rate if rate is not None and rate > 0 else None
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "impulse_time_s": self.impulse_time,
             "impulse_width_s": self.impulse_width,
@@ -228,8 +228,8 @@ class DisturbanceMetrics:
             "settling_time_s": self.settling_time,
             "decay_rate_per_s": self.decay_rate,
             "time_constant_s": self.time_constant,
-            "decay_x": self.decay_x.as_dict(),
-            "decay_theta": self.decay_theta.as_dict(),
+            "decay_x": self.decay_x.to_dict(),
+            "decay_theta": self.decay_theta.to_dict(),
         }
 
 

@@ -51,7 +51,7 @@ class Reference:
         acc = np.stack([-ax * wx**2 * sx, -at * wt**2 * st], axis=-1)
         return X, acc
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {
             "x_amplitude_m": self.x_amplitude,
             "x_omega_rad_s": self.x_omega,
@@ -88,7 +88,7 @@ class Impulse:
         _finite(self.width, "impulse.width", positive=True)
         _finite(self.time, "impulse.time", nonneg=True)
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         return {"amplitude_Nm": self.amplitude, "width_s": self.width, "time_s": self.time}
 
 
@@ -110,10 +110,10 @@ class Scenario:
         if self.name == "tracking" and self.impulse is not None:
             raise InputError("impulse", self.impulse, "the tracking scenario has no impulse")
 
-    def as_dict(self) -> dict:
-        d = {"name": self.name, "reference": self.reference.as_dict()}
+    def to_dict(self) -> dict:
+        d = {"name": self.name, "reference": self.reference.to_dict()}
         if self.impulse is not None:
-            d["impulse"] = self.impulse.as_dict()
+            d["impulse"] = self.impulse.to_dict()
         return d
 
 

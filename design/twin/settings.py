@@ -114,7 +114,7 @@ class TwinSettings:
     def theta_resolution(self) -> float:
         return 2.0 * math.pi / self.theta_counts
 
-    def as_dict(self) -> dict:
+    def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["friction_velocity_scale"] = list(self.friction_velocity_scale)
         return d
