@@ -13,7 +13,8 @@
 """
 
 from .cart_pendulum import CartPendulumParameters, linear_model
-from .load import BUILTIN, Problem, builtin_problem, load_problem, parse_problem
+from .load import BUILTIN, builtin_problem, load_problem, parse_problem
+from .problem import Problem
 
 __all__ = [
     "Problem",

@@ -1,7 +1,7 @@
 """The ``[readings]`` table of a problem file: named alternative readings of the paper.
 
 A reading changes some physical parameters of a model-based plant, or the delay lines, and says
-why it is defensible (``why = "..."``); :meth:`problems.load.Problem.with_reading` applies one.
+why it is defensible (``why = "..."``); :meth:`problems.problem.Problem.with_reading` applies one.
 Every key is checked here, at load; the field named in an error is ``readings.NAME.KEY``.
 """
 

@@ -106,7 +106,7 @@ def reading_inputs(case_i, case_ii) -> ReadingInputs:
 
     Parameters
     ----------
-    case_i, case_ii : problems.load.Problem
+    case_i, case_ii : problems.problem.Problem
         The paper's two gain cases under the reading (e.g. ``load_problem("case_ii")
         .with_reading("hub_constant")``), or as printed.
 

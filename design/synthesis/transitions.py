@@ -123,7 +123,7 @@ def transitions(
 
     Parameters
     ----------
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         A feedback-form problem with two delays.
     name : str
         As :func:`design.synthesis.whatif.whatif` takes it, e.g. ``"plant.K_T2"``.

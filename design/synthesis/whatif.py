@@ -77,7 +77,7 @@ def parse_name(name: str, problem, field: str = "name") -> tuple:
     ----------
     name : str
         ``"alpha"`` or ``"K[i,j]"`` (0-based row ``i`` and column ``j`` of K).
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         A feedback-form problem (it has a gain K).
     field : str
         The field named in errors.
@@ -169,7 +169,7 @@ def parse_vary(text: str, problem, field: str = "text") -> tuple:
     ----------
     text : str
         The specification, e.g. ``"K[1,1]=70:100:4"`` or ``"alpha=0.05:0.2:4"``.
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         The problem whose gain is varied (checked by :func:`parse_name`).
     field : str
         The field named in errors.
@@ -321,7 +321,7 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
 
     Parameters
     ----------
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         A feedback-form problem.
     name : str
         ``"alpha"`` (K' = alpha K0), ``"K[i,j]"``: entry (i, j), 0-based, of the gain in use

@@ -368,7 +368,7 @@ def simulate(
 
     Parameters
     ----------
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         A feedback-form cart-pendulum problem (``case_i``, ``case_ii`` or a file); its
         ``[simulation]`` table, if any, supplies defaults (see :func:`settings_from_problem`).
     tau : sequence of float

@@ -306,7 +306,7 @@ def simulate_linear(
 
     Parameters
     ----------
-    problem : problems.load.Problem
+    problem : problems.problem.Problem
         Feedback form (plant A, B, gain K, delay lines); ``[simulation]`` supplies defaults.
     tau : sequence of float
         Total delay per line (s), at least the inherent delay; rounded to whole samples.
