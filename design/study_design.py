@@ -38,10 +38,35 @@ PAPER_CLAIMS = {
 }
 
 
-def _gain_text(K, entries) -> str:
+def gain_text(K, entries) -> str:
+    """The free entries of K (or all nonzero ones), e.g. 'K00 = 4.543, K02 = 0.2611'."""
     K = np.asarray(K)
     idx = entries or [tuple(ij) for ij in np.argwhere(K != 0)]
     return ", ".join(f"K{i}{j} = {K[i, j]:.4g}" for i, j in idx)
+
+
+def candidate_row(g, entries, chosen: bool) -> dict:
+    """One row of the report's candidate table for the grade ``g``."""
+    if g.alpha is not None:
+        name = f"alpha = {g.alpha:.5g}"
+    elif g.casadi:
+        name = "CasADi refinement: " + gain_text(g.K, entries)
+    else:
+        name = gain_text(g.K, entries)
+    sched = g.schedule
+    return {
+        "name": name,
+        "pockets": g.pockets,
+        "stable_area": g.stable_area,
+        "best_tau": sched["tau"],
+        "best_real": g.scheduled_re_sdom,
+        "margin": (
+            sched["safe_margin_samples"] * sched["sample_period"] if g.schedulable else None
+        ),
+        "grade": g.score,
+        "status": "feasible" if g.feasible else ("; ".join(g.violations) or "not schedulable"),
+        "chosen": chosen,
+    }
 
 
 def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
@@ -54,30 +79,7 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     best_key = r.best.key if r.best is not None else None
     rows = []
     for g in ranked[:SHOWN]:
-        if g.alpha is not None:
-            name = f"alpha = {g.alpha:.5g}"
-        elif g.casadi:
-            name = "CasADi refinement: " + _gain_text(g.K, entries)
-        else:
-            name = _gain_text(g.K, entries)
-        sched = g.schedule
-        rows.append(
-            {
-                "name": name,
-                "pockets": g.pockets,
-                "stable_area": g.stable_area,
-                "best_tau": sched["tau"],
-                "best_real": g.scheduled_re_sdom,
-                "margin": (
-                    sched["safe_margin_samples"] * sched["sample_period"] if g.schedulable else None
-                ),
-                "grade": g.score,
-                "status": "feasible"
-                if g.feasible
-                else ("; ".join(g.violations) or "not schedulable"),
-                "chosen": g.key == best_key,
-            }
-        )
+        rows.append(candidate_row(g, entries, g.key == best_key))
     measure = unit.get(
         ranked[0].measure_unit if ranked else None, "stable measure (none: no exact map)"
     )

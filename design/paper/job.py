@@ -37,6 +37,7 @@ from ..stages import schedule_entry as _schedule_entry
 from ..stages import shown_path as _shown_path
 from ..stages import stage as _stage
 from .reproduction import reproduction_rows
+from .sections import design_section, summary
 
 __all__ = ["run_paper"]
 
@@ -344,7 +345,7 @@ def run_paper(
                     f"  {prob.title}: {designs[key][1].search['evaluations']} "
                     f"candidates, best area " + (f"{b.stable_area:.4g} s^2" if b else "none")
                 )
-        result["design"] = _design_section(designs, figures, fig_dir, alpha_scan_figure)
+        result["design"] = design_section(designs, figures, fig_dir, alpha_scan_figure)
     with _stage(progress, timings, "schedule or re-tune"):
         # Issue 9: for case II from P5 and from P6, scheduling only, re-tuning only and both.
         from design.synthesis.compare import schedule_or_retune
@@ -397,147 +398,9 @@ def run_paper(
         "platform": platform.platform(),
         "timings": timings,
     }
-    result["summary"] = _summary(result, maps, designs)
+    result["summary"] = summary(result, maps, designs)
     if result.get("readings"):
         result["summary"] += " " + result["readings"]["closest"]["text"]
     if quick:
         result["summary"] += " (Quick run: reduced design searches, not the full main job.)"
     return result, figures
-
-
-def spec_entries(prob):
-    from design.synthesis.spec import parse_design
-
-    return parse_design(prob).entries
-
-
-def _gain_text(K, entries) -> str:
-    """The free entries of K (or all nonzero ones), e.g. 'K00 = 4.543, K02 = 0.2611'."""
-    K = np.asarray(K)
-    idx = entries or [tuple(ij) for ij in np.argwhere(K != 0)]
-    return ", ".join(f"K{i}{j} = {K[i, j]:.4g}" for i, j in idx)
-
-
-def _design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
-    cands = []
-    chosen = None
-    best_overall = None
-    shown = 10
-    for key, (prob, r) in designs.items():
-        ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
-        keep = ranked[:shown] + [g for g in ranked[shown:] if g.casadi]
-        for g in keep:
-            if g.alpha is not None:
-                name = f"alpha = {g.alpha:.5g}"
-            elif g.casadi:
-                name = "CasADi refinement: " + _gain_text(g.K, spec_entries(prob))
-            else:
-                name = _gain_text(g.K, spec_entries(prob))
-            row = {
-                "name": name,
-                "pockets": g.pockets,
-                "stable_area": g.stable_area,
-                "best_tau": g.schedule["tau"],
-                "best_real": g.scheduled_re_sdom,
-                "margin": (
-                    g.schedule["safe_margin_samples"] * prob.sample_period
-                    if g.schedulable
-                    else None
-                ),
-                "grade": g.score,
-                "status": "feasible"
-                if g.feasible
-                else ("; ".join(g.violations) or "not schedulable"),
-                "chosen": False,
-            }
-            cands.append(row)
-            if r.best is not None and g.key == r.best.key:
-                row["note"] = f"best of the {r.search['kind']} search"
-                if best_overall is None or g.score > best_overall[0].score:
-                    best_overall = (g, row)
-    if best_overall is not None:
-        best_overall[1]["chosen"] = True
-        chosen = best_overall[1]["name"]
-    pa, ra = designs["paper_alpha"]
-    al = [g for g in ra.candidates if g.alpha is not None]
-    alpha_scan_figure(
-        [g.alpha for g in al],
-        [g.stable_area for g in al],
-        [g.pockets for g in al],
-        [g.feasible for g in al],
-        fig_dir / "design_alpha_scan.png",
-        chosen=ra.best.alpha if ra.best else None,
-        paper=0.1,
-        title="Alpha search on the paper's K",
-    )
-    figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
-    ps, rs = designs["paper_structured"]
-    total = sum(len(r.candidates) for _, r in designs.values())
-    notes = [
-        f"The table shows the {shown} best candidates of each search (and the CasADi "
-        f"refinement); all {total} graded candidates are in result.json under "
-        f"design.all_candidates.",
-        f"Constraints (both searches): {ra.spec['constraints']} (RMS tracking errors on "
-        f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
-        f"weights {ra.spec['weights']}; choice rule '{ra.spec['choose']}'.",
-        f"Alpha search: {ra.search['evaluations']} candidates; best alpha {ra.best.alpha:.5g}"
-        if ra.best
-        else "Alpha search: no feasible alpha.",
-    ]
-    if "casadi" in rs.search:
-        c = rs.search["casadi"]
-        notes.append(
-            f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
-            f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
-            f"({c['status']}, verified by the certified engine: {c['verified']}); "
-            f"re-graded as the candidate 'structured: casadi refinement'."
-        )
-    notes.append(
-        "Gains: alpha candidates are alpha K with the paper's K (eq. 12); structured "
-        "candidates list the four free entries of K (row, column from 0), the others "
-        "being zero as in the paper's block-diagonal K."
-    )
-    return {
-        "method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
-        "(grid + bracket refinement) and a structured search over the four "
-        "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
-        "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
-        "and simulated on the twin.",
-        "candidates": cands,
-        "chosen": chosen,
-        "notes": notes,
-        "all_candidates": {k: [g.to_dict() for g in r.candidates] for k, (_, r) in designs.items()},
-        "figures": [
-            {
-                "file": "design_alpha_scan.png",
-                "caption": "Stable area and pocket count along the alpha search",
-            }
-        ],
-    }
-
-
-def _summary(result, maps, designs) -> str:
-    m1, m2 = maps
-    rep = result["reproduction"]
-    agree = sum(1 for r in rep if r["agree"] is True)
-    ra = designs["paper_alpha"][1]
-    rs = designs["paper_structured"][1]
-    s = (
-        f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
-        f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
-        f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
-        f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
-        f"point classifications do not come out of the printed model (see the reproduction "
-        f"table)."
-    )
-    if ra.best:
-        s += (
-            f" The alpha search picks alpha = {ra.best.alpha:.4g} "
-            f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)"
-        )
-    if rs.best:
-        s += (
-            f"; the structured search finds a gain with area "
-            f"{rs.best.stable_area:.4f} s^2 under the same tracking bound."
-        )
-    return s
