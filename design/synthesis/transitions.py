@@ -38,7 +38,7 @@ UPPER_BAND = (0.75, 1.25)
 
 
 def _variant(problem, kind, entry, value):
-    from .whatif import _variant as variant
+    from .parameters import variant
 
     prob, K = variant(problem, [(kind, entry, float(value))])
     return prob.with_gain(K, 1.0)
@@ -152,7 +152,7 @@ def transitions(
 
     from ctcr.roots import rightmost_roots
 
-    from .whatif import _current, parse_name
+    from .parameters import current_value, parse_name
 
     kind, entry = parse_name(name, problem)
     values = [float(v) for v in values]
@@ -236,7 +236,7 @@ def transitions(
         "name": "".join(name.split()),
         "kind": kind,
         "entry": entry if isinstance(entry, str) else list(entry or []),
-        "current": _current(problem, kind, entry),
+        "current": current_value(problem, kind, entry),
         "values": values,
         "rows": rows,
         "extended": extended,
