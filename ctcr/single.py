@@ -1,5 +1,8 @@
 """One delay: the crossing delays, their frequencies and directions, and the stable intervals.
 
+(About 450 lines, above the project's usual 400: the kernel crossings, the decision of
+their direction at degenerate points and the map built on them read the same zero clusters.)
+
 For x' = A0 x + A1 x(t - tau) the roots on the imaginary axis are found exactly from the
 quadratic eigenvalue problem in z = exp(-i omega tau) (:mod:`ctcr.torus`); each kernel crossing
 (omega, nu) with nu in [0, 2 pi) repeats at tau_j = (nu + 2 pi j) / omega with the same root

@@ -1,5 +1,8 @@
 """Figures made for reading: labelled axes with units, legends, greyscale-safe colours.
 
+(About 450 lines, above the project's usual 400: the five figures of the delay plane share
+the pocket drawing, the inset and the labelling helpers, kept beside them.)
+
 Every function takes a computed result and draws it; nothing here computes a number that is
 not already in the result. The map figures draw into a given matplotlib ``Axes`` (``ax=``) and
 return it, or make their own figure and write it to ``path``. Importing this module does not

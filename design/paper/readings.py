@@ -1,5 +1,8 @@
 """The paper's claims under other readings of its model, scored side by side with the printed one.
 
+(About 440 lines, above the project's usual 400: scoring a reading and building its report
+section read the same per-reading numbers, so they stay in one module.)
+
 A reading (the ``[readings]`` table of ``problems/case_i.toml`` and ``case_ii.toml``) changes
 some parameters or the delay lines of both cases. :func:`reading_inputs` computes, for the two
 problems of a reading, everything the reproduction rules

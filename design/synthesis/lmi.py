@@ -3,6 +3,9 @@ an LMI region (decay rate, damping cone, disk and their intersections; M. Chilal
 "H-infinity design with pole placement constraints: an LMI approach", IEEE TAC 41(3), 1996),
 solved by cvxpy with Clarabel.
 
+(About 470 lines, above the project's usual 400: the region blocks, the solver's coordinates and
+the two Clarabel stages with their acceptance checks are one solve and are kept together.)
+
 With Y = K X the region conditions are linear in (X, Y) and exactly as permissive as the region
 itself (a common X for intersections), so "infeasible" is said only with a certificate: a mode
 that feedback cannot move (PBH test) lies outside the region. What is minimised is the certified

@@ -1,5 +1,9 @@
 """The digital twin of the seed paper's rig (section V): a sampled-data simulation.
 
+(About 480 lines in the project's format, above its usual 400: the result type, the
+fixed-step integration loop with friction, quantisation and delay lines, and the scenario runs
+that measure it share the twin's state layout and are kept together so that it is one place.)
+
 Plant
     The nonlinear cart-pendulum of eqs. (1)-(2) with viscous and Coulomb friction on the cart and
     the hub, driven in current mode (eq. (5): F = K_T1 I1 / r, T = K_T2 I2); see

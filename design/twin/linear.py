@@ -1,5 +1,8 @@
 """The sampled-data linear twin of any feedback-form plant.
 
+(About 440 lines, above the project's usual 400: the discretisation, the delayed-gain
+terms, the run loop and the scenarios share the twin's sample grid and are one concept.)
+
 Plant
     ``X' = A X + B (u + d)`` with the zero-order hold on the sample grid ``t_k = k Ts``, discretised
     exactly: ``X_{k+1} = Ad X_k + Bd (u_k + d_k)`` with
