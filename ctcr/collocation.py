@@ -32,6 +32,7 @@ __all__ = [
     "delta_batch",
     "expand_pairs",
     "newton_roots",
+    "polish_bordered",
     "relative_residuals",
     "residual_ok",
     "select_rightmost",
@@ -205,6 +206,49 @@ def newton_roots(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
         done[active[conv]] = True
         active = active[~(bad | conv)]
     return s, done & ~failed
+
+
+def polish_bordered(A0, mats, taus, s0, maxit: int = 30) -> tuple[complex, bool]:
+    """Newton on the bordered system Delta(s) v = 0, c^H v = 1 from ``s0``.
+
+    ``c`` is the null vector of Delta(s0). The Jacobian [[Delta, Delta' v], [c^H, 0]] is regular
+    at a simple root however close its neighbours are, so the iteration converges quadratically
+    inside a cluster of nearly coincident roots, where Newton on det Delta (whose step is the
+    reciprocal of a trace that nearly cancels there) stalls or jumps to a neighbour
+    (Michiels & Niculescu 2014, section 2.2). Returns (iterate, converged): converged when a step
+    fell below :data:`STEP_TOL`, or when the steps settled below :data:`DUPLICATE_TOL` (both
+    relative to 1 + |s|) -- inside a tight cluster the roots are ill-conditioned and the steps
+    level off at the rounding noise (~1e-9 for the triple ties of an abscissa optimum met in
+    design), which is then the accuracy of the iterate returned (the one after the smallest
+    step). Near a cluster a small residual alone does not make a root (the backward error of a
+    point at distance d from k close roots is ~d^k), so a caller keeps converged iterates only.
+    """
+    n = A0.shape[0]
+    Astack = np.array(mats, dtype=float).reshape(len(mats), n, n)
+    taus = np.asarray(taus, dtype=float)
+    s = complex(s0)
+    D, _ = delta_batch(A0, Astack, taus, np.array([s]))
+    v = np.linalg.svd(D[0])[2][-1].conj()
+    c = v / np.vdot(v, v)
+    best, smallest = s, np.inf
+    for _ in range(maxit):
+        D, Dp = delta_batch(A0, Astack, taus, np.array([s]))
+        J = np.zeros((n + 1, n + 1), complex)
+        J[:n, :n], J[:n, n], J[n, :n] = D[0], Dp[0] @ v, c.conj()
+        F = np.concatenate([D[0] @ v, [np.vdot(c, v) - 1.0]])
+        try:
+            step = np.linalg.solve(J, -F)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(step)) or -(s + step[n]).real * taus.max(initial=0) > EXP_MAX:
+            break
+        v, s = v + step[:n], s + step[n]
+        rel = abs(step[n]) / (1 + abs(s))
+        if rel <= STEP_TOL:
+            return s, True
+        if rel < smallest:
+            best, smallest = s, rel
+    return best, bool(smallest <= DUPLICATE_TOL)
 
 
 def solve_batched(D, B):

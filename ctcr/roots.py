@@ -43,6 +43,7 @@ from .collocation import (
     cut_below,
     expand_pairs,
     newton_roots,
+    polish_bordered,
     relative_residuals,
     select_rightmost,
     upper_unique,
@@ -156,8 +157,16 @@ class RootsResult:
 
 def _same(a, b) -> bool:
     # polished roots of two discretisations are the same roots to Newton accuracy; 1e-9
-    # relative is far above that (DUPLICATE_TOL reasoning) and far below any real movement
-    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-9 * (1.0 + np.abs(a))))
+    # relative is far above that (DUPLICATE_TOL reasoning) and far below any real movement.
+    # Compared as sets: members of a cluster of tied roots may swap places in the order by real
+    # part from one discretisation to the next.
+    if a.shape != b.shape:
+        return False
+    d = np.abs(a[:, None] - b[None, :])
+    return bool(
+        np.all(d.min(axis=1) <= 1e-9 * (1.0 + np.abs(a)))
+        and np.all(d.min(axis=0) <= 1e-9 * (1.0 + np.abs(b)))
+    )
 
 
 def rightmost_roots(
@@ -255,6 +264,7 @@ def rightmost_roots(
         if conv.any():
             res[conv] = relative_residuals(A0, mats, taus, s[conv])
         ok = conv & (res <= RESIDUAL_TOL)
+        _repolish(A0, mats, taus, cand, s, res, ok)
         up, ur = upper_unique(s, res, ok)
         if up.size == 0:
             notes.append(f"N={Nc}: no candidate converged")
@@ -328,6 +338,29 @@ def rightmost_roots(
         cut = cut_below(float(sel[-1].real), nxt)
     roots, rr = expand_pairs(sel, sel_r)
     return RootsResult(tpl, _ro(roots), _ro(rr), Nused, status, float(cut), counted, tuple(notes))
+
+
+def _repolish(A0, mats, taus, cand, s, res, ok) -> None:
+    """Candidates Newton on det Delta left unconverged, polished by bordered Newton (in place).
+
+    Inside a cluster of nearly coincident roots (at a nonsmooth minimiser of the spectral
+    abscissa several roots tie, Burke, Lewis & Overton 2005) the det-Newton step stalls or sends
+    several candidates to one member of the cluster; the bordered iteration
+    (:func:`ctcr.collocation.polish_bordered`) is quadratic at each member. Only iterates that
+    converged and whose relative residual passes :data:`RESIDUAL_TOL` are kept.
+    """
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:
+        return
+    cand = np.asarray(cand, dtype=complex).reshape(-1)
+    polished = [polish_bordered(A0, mats, taus, z) for z in cand[bad]]
+    sb = np.array([z for z, _ in polished], dtype=complex)
+    conv = np.array([c for _, c in polished], dtype=bool)
+    rb = relative_residuals(A0, mats, taus, sb)
+    good = conv & np.isfinite(rb) & (rb <= RESIDUAL_TOL)
+    s[bad[good]] = sb[good]
+    res[bad[good]] = rb[good]
+    ok[bad[good]] = True
 
 
 def _ro(a):

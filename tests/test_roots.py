@@ -233,3 +233,43 @@ def test_count_with_a_root_close_to_the_line_on_case_ii():
     M = sW * np.eye(4) - sysm.delta(sW, tau)
     tail = 4 * (np.pi / 2 - np.angle(sW)) - np.angle(np.linalg.det(np.eye(4) - M / sW))
     assert round(4 / 2 - (total + tail) / np.pi) == 2
+
+
+# Gains re-tuned by the abscissa design at the paper's P5 and P6 (case II plant): at these
+# minimisers of the spectral abscissa three root pairs tie for the rightmost place (within
+# ~1e-8 of each other in real part, ~3e-3 apart in frequency), where Newton on det Delta stalls.
+TIED = [
+    (
+        [
+            [6.459023884160884, 0.0, 0.4346097822304744, 0.0],
+            [0.0, 0.5568396358918902, 0.0, -0.6058695352347284],
+        ],
+        (0.01, 0.8),
+    ),
+    (
+        [
+            [9.529942026970039, 0.0, 1.2834118156593042, 0.0],
+            [0.0, -5.752708651283094, 0.0, -0.9705484609158812],
+        ],
+        (0.03, 0.5),
+    ),
+]
+
+
+@pytest.mark.parametrize("K, tau", TIED)
+@pytest.mark.parametrize("count", [2, 6])
+def test_tied_rightmost_roots_are_all_found_and_certified(case_ii, K, tau, count):
+    """Every member of the tied cluster is listed, and the argument principle agrees."""
+    sysK = case_ii.with_gain(np.array(K), 1.0).system
+    r = rightmost_roots(sysK, tau, count=count)
+    assert r.certified, r.notes
+    top = r.roots[np.abs(r.roots.real - r.dominant.real) <= 1e-6 * (1 + abs(r.dominant.real))]
+    # independent of every root finder: no root right of alpha + eps, six right of alpha - eps
+    a, eps = r.dominant.real, 1e-6 * (1 + abs(r.dominant.real))
+    A0, mats = sysK.A0, sysK.A
+    assert count_right_of(A0, mats, np.array(tau), a + eps, hints=r.roots) == 0
+    assert count_right_of(A0, mats, np.array(tau), a - eps, hints=r.roots) == top.size == 6
+    # distinct members, each a root to the relative-residual tolerance
+    freqs = np.sort(top[top.imag > 0].imag)
+    assert freqs.size == 3 and np.all(np.diff(freqs) > 1e-4)
+    assert np.all(r.residuals <= RESIDUAL_TOL)

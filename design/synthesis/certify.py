@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ctcr.collocation import DUPLICATE_TOL
+from ctcr.collocation import DUPLICATE_TOL, active_terms
+from ctcr.collocation import polish_bordered as polish
 from ctcr.roots import (
     RESIDUAL_TOL,
     RootsResult,
@@ -64,43 +65,12 @@ def certified_abscissa(
     return last
 
 
-def _active(system, tau):
-    A0, mats, taus = np.array(system.A0, float), [], []
-    for Ak, tk in zip(system.A, tau):
-        if tk == 0.0:
-            A0 = A0 + Ak
-        elif np.any(Ak):
-            mats.append(np.asarray(Ak, float))
-            taus.append(float(tk))
-    return A0, tuple(mats), np.array(taus)
-
-
-def polish_bordered(system, tau, s0, maxit: int = 30):
-    """Newton on the bordered system Delta(s) v = 0, c^H v = 1 from ``s0`` (c the start's null
-    vector); its Jacobian [[Delta, Delta' v], [c^H, 0]] is regular at a simple root, so the
-    convergence is quadratic even inside a cluster of close roots (Michiels & Niculescu 2014,
-    section 2.2)."""
-    n = system.n
-    tau = np.asarray(tau, float)
-    s = complex(s0)
-    v = null_vector(system.delta(s, tau))
-    c = v / np.vdot(v, v)
-    for _ in range(maxit):
-        D = system.delta(s, tau)
-        Dp = np.eye(n, dtype=complex)
-        for Ak, tk in zip(system.A, tau):
-            Dp = Dp + tk * Ak * np.exp(-s * tk)
-        J = np.zeros((n + 1, n + 1), complex)
-        J[:n, :n], J[:n, n], J[n, :n] = D, Dp @ v, c.conj()
-        F = np.concatenate([D @ v, [np.vdot(c, v) - 1.0]])
-        try:
-            step = np.linalg.solve(J, -F)
-        except np.linalg.LinAlgError:
-            break
-        v, s = v + step[:n], s + step[n]
-        if not np.isfinite(s) or abs(step[n]) <= 1e-14 * (1 + abs(s)):
-            break
-    return s
+def polish_bordered(system, tau, s0, maxit: int = 30) -> complex:
+    """The bordered Newton polish of ``s0`` (:func:`ctcr.collocation.polish_bordered`) at the
+    delay point ``tau`` of ``system``: quadratic at a simple root inside a cluster of close
+    roots. Returns the iterate; callers judge it by its residual."""
+    A0, mats, taus = active_terms(system, tau)
+    return polish(A0, mats, taus, s0, maxit)[0]
 
 
 def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
@@ -116,7 +86,7 @@ def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
     certifies the roots to its right (a RootsResult with status ``"certified"``).
     """
     system = problem.with_gain(K, 1.0).system
-    A0, mats, taus = _active(system, tau)
+    A0, mats, taus = active_terms(system, tau)
     cand = np.concatenate([np.asarray(found.roots, complex), np.asarray(extra, complex)])
     s, ok = newton_roots(A0, mats, taus, cand)
     res = np.full(s.size, np.inf)
