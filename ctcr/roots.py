@@ -1,5 +1,8 @@
 """Rightmost characteristic roots of a delay system at one delay point, certified.
 
+(About 450 lines, above the project's usual 400: the engine, its re-polish of tied clusters and
+the cross-check against CTCR share the result type and the certification rule.)
+
 For x'(t) = A0 x(t) + sum_k A_k x(t - tau_k) the characteristic roots are the zeros of
 f(s) = det Delta(s), Delta(s) = s I - A0 - sum_k A_k exp(-s tau_k). They are found in three steps:
 
