@@ -174,9 +174,54 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
     tip = pair & (np.abs(seg.tb[idx[:-1], c] - p) <= 1e-10 * (1 + abs(p)))
     for i in np.nonzero(tip)[0]:
         change[i] = change[i + 1] = 0.0
+    _merge_zigzags(seg, idx, tau[:, o], w, change)
     order = np.argsort(tau[:, o])
     pos, w, ds, change = tau[order, o], w[order], ds[order], change[order]
     return LineCrossings(pos, w, ds, converged, change)
+
+
+def _merge_zigzags(seg: Segments, idx, pos, w, change) -> None:
+    """One true crossing seen through a polyline that doubles back across the line (in place).
+
+    Where continuation left a curve's vertices locally out of order (a chord it could not
+    follow, reported in the map's remarks), the polyline crosses the line k > 1 times near a
+    point where the curve itself crosses it once; every hit is polished onto the same crossing:
+    the same delay point, the same frequency, the same branch. They are one event, a root
+    reaching i omega there (two roots at once would be one curve carrying multiplicity 2, see
+    :func:`ctcr.degenerate.curve_multiplicity`), so counting each would count it k times. By the
+    parity of the polyline's hits, k odd is one crossing (the chain's ends lie on opposite sides
+    of the line) and k even none (the curve touches the line, net zero, as at a fold's tip); the
+    kept hit carries the change its root tendency gives. Coincidence is 1e-9 relative in position
+    and frequency: three orders above the polished crossings' accuracy (~1e-12), far below the
+    spacing of distinct crossings.
+    """
+    k = len(idx)
+    if k < 2:
+        return
+    J = seg.jk[idx]
+    order = np.lexsort((w, pos))
+    used = np.zeros(k, bool)
+    for a in range(k):
+        i = order[a]
+        if used[i] or np.isnan(change[i]):
+            continue
+        group = [i]
+        for b in range(a + 1, k):
+            j = order[b]
+            if abs(pos[j] - pos[i]) > 1e-9 * (1 + abs(pos[i])):
+                break
+            if (
+                not used[j]
+                and abs(w[j] - w[i]) <= 1e-9 * (1 + abs(w[i]))
+                and np.all(J[j] == J[i])
+                and not np.isnan(change[j])
+            ):
+                group.append(j)
+        used[group] = True
+        if len(group) > 1:
+            keep = change[i] if len(group) % 2 == 1 else 0.0
+            change[group] = 0.0
+            change[i] = keep
 
 
 def _bisect(A0, A, seg: Segments, idx, c, p, scale, iters=60):

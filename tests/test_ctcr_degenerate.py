@@ -141,3 +141,22 @@ def test_crossing_curves_counted_on_both_sides():
     ]
     pts = [np.clip(p, 0.0, [0.3, 4.0]) for p in pts]
     assert _reference_agrees(DENSE3, m, pts) >= 0.8 * len(pts)
+
+
+@pytest.mark.parametrize("change", [{"K_T2": 0.04}, {"c": 0.011}], ids=["K_T2=0.04", "hub c x10"])
+def test_polyline_doubling_back_counts_one_crossing(case_ii, change):
+    """Where continuation leaves a curve's vertices out of order, the polyline crosses a counting
+    line three times at one crossing (same point, frequency and branch); it is one crossing.
+
+    Before: the two counting paths disagreed (8 vs 4 roots; 2 vs -2) and the map raised. Now
+    every region's count equals the argument principle's at its representative point.
+    """
+    prob = case_ii.with_plant(parameters=change)
+    m = stability_map(prob.system, prob.box_list)
+    s = prob.system
+    counted = [r for r in m.regions if r.unstable_roots is not None]
+    assert len(counted) >= 8 and len(m.pockets) >= 1
+    for r in counted:
+        assert r.unstable_roots == count_right_of(s.A0, s.A, np.array(r.point), 0.0), r
+    pts = [tuple(r.point) for r in counted]
+    assert _reference_agrees(s, m, pts) == len(pts)
