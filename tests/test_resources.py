@@ -10,7 +10,7 @@ from ctcr.cost import CostError, Limits
 from ctcr.point import point_stability
 from ctcr.roots import rhp_roots
 from ctcr.system import DelaySystem
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 AXIS = """
 [system]
@@ -103,6 +103,24 @@ def test_time_bound_stops_with_one_line():
     )
     assert code == 1 and one_line(err) and "time bound" in err and "0 of 2 points" in err
     assert out == ""
+
+
+def test_report_time_bound_leaves_nothing_behind(tmp_path):
+    """The report under a time bound: one line, exit 1, and no output folder or temporary
+    figure folder left (the folder did not exist before the run)."""
+    out = tmp_path / "rep"
+    code, _, err = run_cli(
+        "report",
+        str(ROOT / "problems" / "two_mass_spring.toml"),
+        "--quick",
+        "--out",
+        str(out),
+        "--max-seconds",
+        "2",
+    )
+    last = err.strip().splitlines()[-1]
+    assert code == 1 and last.startswith("delaysched: time bound:") and "Traceback" not in err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
 def test_time_up_is_not_swallowed_by_except_exception():

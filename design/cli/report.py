@@ -60,8 +60,6 @@ def _clean_leftovers(out: Path):
 
 def run(args) -> int:
     from ctcr.errors import InputError
-    from design.execution.atomic import write_json
-    from reports.render import write_report
 
     out = Path(args.out)
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
@@ -77,6 +75,21 @@ def run(args) -> int:
         sys.stderr.flush()
 
     _clean_leftovers(out)
+    existed = out.exists()
+    try:
+        return _run(args, out, grid, progress)
+    except BaseException:
+        # a time or memory bound, an interrupt or an error: no figure folder left behind, and
+        # no empty output folder this run created
+        shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
+
+
+def _run(args, out: Path, grid: int, progress) -> int:
+    from design.execution.atomic import write_json
+    from reports.render import write_report
 
     if args.problem is None:
         from design.paper.job import run_paper

@@ -52,7 +52,7 @@ DEFAULT_MEMORY = min(4e9, 0.25 * _physical_memory())
 #: ``design`` and ``whatif`` have no default time bound: they run many maps, keep every finished
 #: candidate in their store and resume after an interruption.
 DEFAULT_SECONDS = 900.0
-UNBOUNDED_TIME = ("design", "whatif")
+UNBOUNDED_TIME = ("design", "whatif", "report")
 #: The hard time limit fires this much after the soft one if the process is stuck in one long
 #: LAPACK call (the soft timer is only seen between Python bytecodes): 10 % and at least 5 s.
 GRACE = (0.1, 5.0)
@@ -103,7 +103,8 @@ def add_arguments(p):
     p.add_argument(
         "--max-seconds",
         metavar="S",
-        help=f"time bound in seconds (default {DEFAULT_SECONDS:g}; none for design and whatif)",
+        help=f"time bound in seconds (default {DEFAULT_SECONDS:g}; none for design, whatif "
+        "and report)",
     )
 
 
