@@ -40,11 +40,13 @@ class Segments:
     mult: np.ndarray  # (S,) roots on the axis along the chord's curve
     fixed: np.ndarray  # (S,) count change decided for the whole curve (NaN: from the tendency)
     undecided: np.ndarray  # (S,) bool: the curve's crossing effect is undecided
+    curve: np.ndarray | None = None  # (S,) index of the chord's curve in the list given
 
 
 def segments_of(curves) -> Segments:
     parts = [[] for _ in range(10)]
-    for c in curves:
+    owner = []
+    for i, c in enumerate(curves):
         s = len(c.tau) - 1
         if s < 1:
             continue
@@ -58,12 +60,13 @@ def segments_of(curves) -> Segments:
         parts[7].append(np.full(s, float(getattr(c, "mult", 1))))
         parts[8].append(np.full(s, float(getattr(c, "fixed_change", np.nan))))
         parts[9].append(np.full(s, float(getattr(c, "undecided", False))))
+        owner.append(np.full(s, i))
     if not parts[0]:
         z2, z1 = np.zeros((0, 2)), np.zeros(0)
-        return Segments(z2, z2, z2, z2, z1, z1, z2, z1, z1, z1.astype(bool))
+        return Segments(z2, z2, z2, z2, z1, z1, z2, z1, z1, z1.astype(bool), np.zeros(0, int))
     cat = [np.concatenate(p) if p[0].ndim == 1 else np.vstack(p) for p in parts]
     cat[9] = cat[9].astype(bool)
-    return Segments(*cat)
+    return Segments(*cat, np.concatenate(owner))
 
 
 @dataclass(frozen=True)
@@ -186,9 +189,11 @@ def _merge_zigzags(seg: Segments, idx, pos, w, change) -> None:
     Where continuation left a curve's vertices locally out of order (a chord it could not
     follow, reported in the map's remarks), the polyline crosses the line k > 1 times near a
     point where the curve itself crosses it once; every hit is polished onto the same crossing:
-    the same delay point, the same frequency, the same branch. They are one event, a root
-    reaching i omega there (two roots at once would be one curve carrying multiplicity 2, see
-    :func:`ctcr.degenerate.curve_multiplicity`), so counting each would count it k times. By the
+    the same delay point, the same frequency, the same branch, from chords of the same curve.
+    They are one event, a root reaching i omega there (two roots at once would be one curve
+    carrying multiplicity 2, see :func:`ctcr.degenerate.curve_multiplicity`; hits of two
+    distinct curves that polish onto one point are never merged), so counting each would count
+    it k times. By the
     parity of the polyline's hits, k odd is one crossing (the chain's ends lie on opposite sides
     of the line) and k even none (the curve touches the line, net zero, as at a fold's tip); the
     kept hit carries the change its root tendency gives. Coincidence is 1e-9 relative in position
@@ -199,6 +204,7 @@ def _merge_zigzags(seg: Segments, idx, pos, w, change) -> None:
     if k < 2:
         return
     J = seg.jk[idx]
+    owner = seg.curve[idx] if seg.curve is not None else np.arange(k)
     order = np.lexsort((w, pos))
     used = np.zeros(k, bool)
     for a in range(k):
@@ -214,12 +220,16 @@ def _merge_zigzags(seg: Segments, idx, pos, w, change) -> None:
                 not used[j]
                 and abs(w[j] - w[i]) <= 1e-9 * (1 + abs(w[i]))
                 and np.all(J[j] == J[i])
+                and owner[j] == owner[i]
                 and not np.isnan(change[j])
             ):
                 group.append(j)
         used[group] = True
         if len(group) > 1:
-            keep = change[i] if len(group) % 2 == 1 else 0.0
+            # a fold tip's pair inside the group was already set to 0: the kept change is the
+            # root tendency of a member that still carries one
+            carried = change[group][change[group] != 0]
+            keep = carried[0] if len(group) % 2 == 1 and carried.size else 0.0
             change[group] = 0.0
             change[i] = keep
 

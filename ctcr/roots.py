@@ -388,8 +388,9 @@ def check_against_ctcr(
     dict
         {"tau", "ctcr": count, "roots": count, "verdict"}; the verdict is "boundary" when either
         route puts a root on the axis (then the counts are not compared). When the map leaves
-        the count undecided (:class:`ctcr.protocol.Verdict` INCONCLUSIVE), "ctcr" is None and
-        the certified roots alone give the verdict ("inconclusive" if they are not certified).
+        the count undecided (INCONCLUSIVE, or a boundary point past an undecided crossing),
+        "ctcr" is None and the certified roots alone give the verdict ("boundary" when either
+        route puts a root on the axis; "inconclusive" if the roots are not certified).
 
     Raises
     ------
@@ -408,10 +409,10 @@ def check_against_ctcr(
         stability = stability_map(system, [[0.0, float(h)] for h in hi])
     v = stability.query(tau)
     mine = result.unstable_count()
-    if v.verdict == Verdict.INCONCLUSIVE:  # nothing to compare against: roots alone
+    if v.unstable_roots is None:  # the map's count undecided: nothing to compare, roots alone
         alone = (
             Verdict.BOUNDARY
-            if result.on_axis()
+            if result.on_axis() or v.verdict == Verdict.BOUNDARY
             else Verdict.of_count(mine)
             if result.certified and result.cut < 0
             else Verdict.INCONCLUSIVE

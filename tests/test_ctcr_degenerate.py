@@ -160,3 +160,26 @@ def test_polyline_doubling_back_counts_one_crossing(case_ii, change):
         assert r.unstable_roots == count_right_of(s.A0, s.A, np.array(r.point), 0.0), r
     pts = [tuple(r.point) for r in counted]
     assert _reference_agrees(s, m, pts) == len(pts)
+
+
+def test_untraceable_kernel_is_refused_not_mapped():
+    """Two copies of a block, one perturbed by 1e-9: the kernel curves are ~1e-9 apart and the
+    tracer cannot pair them. The map must refuse (ConsistencyError), never return counts from
+    the curves it could close (it returned no curve and one region, whose count was wrong)."""
+    from ctcr.errors import ConsistencyError
+
+    rng = np.random.default_rng(8)
+    a0 = rng.normal(size=(2, 2)) - 2.0 * np.eye(2)
+    a1, a2 = rng.normal(size=(2, 2)) * 1.5, rng.normal(size=(2, 2)) * 1.5
+    Z, E = np.zeros((2, 2)), rng.normal(size=(2, 2))
+    sysm = DelaySystem(
+        np.block([[a0, Z], [Z, a0 + 1e-9 * E]]),
+        (np.block([[a1, Z], [Z, a1]]), np.block([[a2, Z], [Z, a2]])),
+    )
+    with pytest.raises(ConsistencyError, match="could not be traced completely"):
+        stability_map(sysm, [[0.0, 5.0], [0.0, 5.0]])
+    # the exact copies (no perturbation) are one curve of multiplicity 2, mapped exactly
+    exact = DelaySystem(sysm.A0 - np.block([[Z, Z], [Z, 1e-9 * E]]), sysm.A)
+    m = stability_map(exact, [[0.0, 5.0], [0.0, 5.0]])
+    for r in m.regions:
+        assert r.unstable_roots == count_right_of(exact.A0, exact.A, np.array(r.point), 0.0)

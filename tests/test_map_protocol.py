@@ -211,3 +211,17 @@ def test_no_remark_of_a_degenerate_crossing_far_beyond_the_box():
     assert all(c.tau <= 30.0 for c in m.crossings) and m.remarks == ()
     for a, b, n in m.intervals:
         assert n == independent_count(A0, A1, 0.5 * (a + b))
+
+
+def test_check_against_ctcr_on_a_crossing_past_an_undecided_one():
+    """On the second crossing, above the undecided first: boundary, count None, no exception."""
+    from ctcr.roots import check_against_ctcr
+
+    system = DelaySystem([[-1.0]], ([[-2.0]],))
+    tau_star, omega = hayes_star(1.0, 2.0)
+    second = tau_star + 2 * np.pi / omega
+    m = _undecided_hayes()
+    v = m.query(second)
+    assert v.verdict == "boundary" and v.unstable_roots is None
+    out = check_against_ctcr(system, [second], stability=m)
+    assert out["ctcr"] is None and out["verdict"] == "boundary"

@@ -65,12 +65,12 @@ def certified_abscissa(
     return last
 
 
-def polish_bordered(system, tau, s0, maxit: int = 30) -> complex:
+def polish_bordered(system, tau, s0, maxit: int = 30) -> tuple[complex, bool]:
     """The bordered Newton polish of ``s0`` (:func:`ctcr.collocation.polish_bordered`) at the
     delay point ``tau`` of ``system``: quadratic at a simple root inside a cluster of close
-    roots. Returns the iterate; callers judge it by its residual."""
+    roots. Returns (iterate, converged); only a converged iterate is a root candidate."""
     A0, mats, taus = active_terms(system, tau)
-    return polish(A0, mats, taus, s0, maxit)[0]
+    return polish(A0, mats, taus, s0, maxit)
 
 
 def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
@@ -97,9 +97,12 @@ def augmented_roots(problem, K, tau, found, extra, gaps: int = 3):
     # root however close its neighbours, polishes the approximation instead.
     bad = ~(ok & (res <= RESIDUAL_TOL))
     if bad.any():
-        sb = np.array([polish_bordered(system, tau, z) for z in cand[bad]])
+        polished = [polish_bordered(system, tau, z) for z in cand[bad]]
+        sb = np.array([z for z, _ in polished], dtype=complex)
         s[bad] = sb
-        res[bad] = relative_residuals(A0, mats, taus, sb)
+        res[bad] = np.where(
+            [c for _, c in polished], relative_residuals(A0, mats, taus, sb), np.inf
+        )
     good = res <= RESIDUAL_TOL
     keep = []
     for z in s[good]:

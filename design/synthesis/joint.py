@@ -100,8 +100,8 @@ def _roots_at(problem, K, hint=None):
         if hint is not None:
             for z in hint.roots[:8]:
                 if z.imag >= 0:
-                    zz = polish_bordered(system, tau, z)
-                    if np.isfinite(zz) and abs(zz - z) < 1.0:
+                    zz, converged = polish_bordered(system, tau, z)
+                    if converged and np.isfinite(zz) and abs(zz - z) < 1.0:
                         best = max(best, float(zz.real))
         return best
 
