@@ -62,8 +62,9 @@ class KernelCurve:
 class Kernel:
     curves: tuple
     grid: int
-    ambiguous_cells: int
+    ambiguous_cells: int  # cells left ambiguous or odd at the finest grid (both kinds)
     remarks: tuple
+    odd_cells: int = 0  # of those, cells with an odd number of points: a curve left unclosed
 
 
 def _line_points(A0, A1, A2, fixed, values, scale, solver):
@@ -314,7 +315,7 @@ def trace_kernel(A0, A1, A2, grid: int = 48, max_grid: int = 384, method: str = 
     out = []
     for nu, w, a, wind in curves:
         out.append(KernelCurve(nu, w, a, wind))
-    return Kernel(tuple(out), N, int(amb + odd), tuple(remarks))
+    return Kernel(tuple(out), N, int(amb + odd), tuple(remarks), int(odd))
 
 
 def refine(A0, A, curve: KernelCurve, max_step, scale) -> KernelCurve:

@@ -300,10 +300,11 @@ def stability_map(
         grid = 0
     else:
         kernel = trace_kernel(A0, A1, A2, method=kernel_method)
-        if kernel.ambiguous_cells:
-            # Unpaired or ambiguous points left at the finest grid mean curves the tracer could
-            # not close (nearly coincident curves, ~1e-9 apart, are one way): a map built from
-            # the rest would carry counts that are not exact, so there is none.
+        if kernel.odd_cells:
+            # Unpaired points left at the finest grid mean curves the tracer could not close
+            # (nearly coincident curves, ~1e-9 apart, are one way): a map built from the rest
+            # would carry counts that are not exact, so there is none. (An ambiguous matching
+            # alone is a choice between pairings that the two counting paths then check.)
             raise ConsistencyError(
                 f"the kernel curves could not be traced completely ({kernel.remarks[-1]}; "
                 f"nearly coincident curves or tangencies): no exact map"

@@ -105,9 +105,12 @@ def test_time_bound_stops_with_one_line():
     assert out == ""
 
 
-def test_report_time_bound_leaves_nothing_behind(tmp_path):
-    """The report under a time bound: one line, exit 1, and no output folder or temporary
-    figure folder left (the folder did not exist before the run)."""
+def test_report_time_bound_leaves_nothing_half_written(tmp_path):
+    """The report under a time bound: one line, exit 1; no report, figure or temporary file is
+    left, only the candidate store's finished grades (complete JSON files a rerun reuses), and
+    no output folder at all when nothing was finished."""
+    import json
+
     out = tmp_path / "rep"
     code, _, err = run_cli(
         "report",
@@ -120,7 +123,15 @@ def test_report_time_bound_leaves_nothing_behind(tmp_path):
     )
     last = err.strip().splitlines()[-1]
     assert code == 1 and last.startswith("delaysched: time bound:") and "Traceback" not in err
-    assert not out.exists() and list(tmp_path.iterdir()) == []
+    left = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
+    for name in left:
+        assert name in ("rep", "rep/.candidates") or (
+            name.startswith("rep/.candidates/") and name.endswith(".json")
+        ), left
+        if name.endswith(".json"):
+            json.loads((tmp_path / name).read_text())
+    if out.exists():
+        assert (out / ".candidates").is_dir()
 
 
 def test_time_up_is_not_swallowed_by_except_exception():
