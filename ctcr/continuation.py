@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .kernel import KernelCurve
-from .torus import project_to_curve
+from .torus import branch_vectors, chord_reference, project_to_curve
 
 __all__ = ["MAX_TURN", "bad_chords", "extend_low_frequency", "orientation", "repair_curve"]
 
@@ -83,6 +83,8 @@ def _continue(A0, A, p, wp, ap, q, wq, aq, sign, scale):
     h = L / 8.0
     h_min = L * 1e-6
     nu, w, a = p.copy(), float(wp), ap.copy()
+    # the branch is kept by eigenvector continuity from step to step (ctcr.torus.BRANCH_WINDOW)
+    vec = branch_vectors(A0, A, nu[None, :], w)
     out_nu, out_w, out_a = [], [], []
     for _ in range(_MAX_STEPS):
         t, gw = _tangents(a[None, :])
@@ -94,7 +96,9 @@ def _continue(A0, A, p, wp, ap, q, wq, aq, sign, scale):
             if len(chk) == 0:
                 return np.array(out_nu), np.array(out_w), np.array(out_a)
         pred = nu + h * t
-        pn, pl, pa, ok = project_to_curve(A0, A, pred[None, :], [1j * (w + h * gw @ t)], scale)
+        pn, pl, pa, ok = project_to_curve(
+            A0, A, pred[None, :], [1j * (w + h * gw @ t)], scale, ref=vec
+        )
         step_ok = bool(ok[0]) and pl[0].imag * w > 0
         if step_ok:
             tn, _ = _tangents(pa)
@@ -102,6 +106,7 @@ def _continue(A0, A, p, wp, ap, q, wq, aq, sign, scale):
             step_ok = moved <= 0.3 * h and sign * tn[0] @ t >= np.cos(0.5 * MAX_TURN)
         if step_ok:
             nu, w, a = pn[0], float(pl[0].imag), pa[0]
+            vec = branch_vectors(A0, A, nu[None, :], w)
             out_nu.append(nu)
             out_w.append(w)
             out_a.append(a)
@@ -179,6 +184,7 @@ def extend_low_frequency(A0, A, curve: KernelCurve, scale, H, margin) -> KernelC
             continue
         stop = _omega_stop(nu[p], H, margin)
         e_nu, e_w = nu[p], w[p]
+        vec = branch_vectors(A0, A, e_nu[None, :], e_w)
         new_nu, new_w, new_a = [], [], []
         for _ in range(60):
             if e_w < 0.5 * stop:
@@ -186,10 +192,11 @@ def extend_low_frequency(A0, A, curve: KernelCurve, scale, H, margin) -> KernelC
             target = 0.5 * e_w
             t = (e_w - target) / (e_w - w[q]) if e_w != w[q] else 0.5
             guess = e_nu + t * (nu[q] - e_nu)
-            pn, pl, pa, ok = project_to_curve(A0, A, guess[None, :], [1j * target], scale)
+            pn, pl, pa, ok = project_to_curve(A0, A, guess[None, :], [1j * target], scale, ref=vec)
             if not ok[0] or not (0 < pl[0].imag < e_w):
                 break
             e_nu, e_w = pn[0], float(pl[0].imag)
+            vec = branch_vectors(A0, A, e_nu[None, :], e_w)
             new_nu.append(e_nu)
             new_w.append(e_w)
             new_a.append(pa[0])
@@ -281,6 +288,8 @@ def insert_turning_points(A0, A, curves, scale, iters: int = 30) -> list:
             for k, t in enumerate(tips)
         ]
     )
+    v_lo = branch_vectors(A0, A, nu_lo, w_lo)
+    v_hi = branch_vectors(A0, A, nu_hi, w_hi)
     t0, t1 = np.zeros(T), np.ones(T)
     good = f0 * f1 < 0
     side = np.zeros(T)
@@ -290,7 +299,9 @@ def insert_turning_points(A0, A, curves, scale, iters: int = 30) -> list:
         tm = np.where(good, (t0 * f1 - t1 * f0) / np.where(f1 != f0, f1 - f0, 1.0), 0.5)
         tm = np.clip(tm, t0 + 1e-3 * (t1 - t0), t1 - 1e-3 * (t1 - t0))
         g = nu_lo + tm[:, None] * (nu_hi - nu_lo)
-        pn, pl, pa, ok = project_to_curve(A0, A, g, 1j * (w_lo + tm * (w_hi - w_lo)), scale)
+        pn, pl, pa, ok = project_to_curve(
+            A0, A, g, 1j * (w_lo + tm * (w_hi - w_lo)), scale, ref=chord_reference(v_lo, v_hi, tm)
+        )
         good &= ok & (pl.imag > 0)
         fm = np.array(
             [

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .tendency import root_tendency
-from .torus import branch_data, project_to_curve
+from .torus import branch_data, branch_vectors, chord_reference, project_to_curve
 
 __all__ = ["LineCrossings", "Segments", "line_crossings", "segments_of"]
 
@@ -107,8 +107,13 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
     w = seg.wa[idx] + t[:, 0] * (seg.wb[idx] - seg.wa[idx])
     J = seg.jk[idx]
     target = 1j * w
+    # the chord's branch, kept by eigenvector continuity (ctcr.torus.BRANCH_WINDOW): a crossing
+    # must not be polished onto a close curve of another branch
+    va = branch_vectors(A0, A, seg.nua[idx], seg.wa[idx])
+    vb = branch_vectors(A0, A, seg.nub[idx], seg.wb[idx])
+    ref = chord_reference(va, vb, t[:, 0])
     for _ in range(10):
-        lam, a = branch_data(A0, A, nu, target)
+        lam, a, ref = branch_data(A0, A, nu, target, ref, True)
         F1 = lam.real
         F2 = nu[:, c] + TWO_PI * J[:, c] - p * lam.imag
         j11, j12 = a[:, 0].imag, a[:, 1].imag
@@ -124,7 +129,7 @@ def line_crossings(A0, A, seg: Segments, c: int, p: float, scale: float) -> Line
             np.abs(F2) <= 1e-13 * (1 + TWO_PI * np.abs(J[:, c]))
         ):
             break
-    lam, a = branch_data(A0, A, nu, target)
+    lam, a = branch_data(A0, A, nu, target, ref)
     bad = ~(
         (np.abs(lam.real) <= 1e-10 * scale)
         & (lam.imag > 0)
@@ -240,11 +245,14 @@ def _bisect(A0, A, seg: Segments, idx, c, p, scale, iters=60):
     lo_t = np.zeros(len(idx))
     hi_t = np.ones(len(idx))
     sign_lo = np.sign(seg.ta[idx, c] - p)
+    va = branch_vectors(A0, A, seg.nua[idx], seg.wa[idx])
+    vb = branch_vectors(A0, A, seg.nub[idx], seg.wb[idx])
 
     def at(t):
         nu = seg.nua[idx] + t[:, None] * (seg.nub[idx] - seg.nua[idx])
         w = seg.wa[idx] + t * (seg.wb[idx] - seg.wa[idx])
-        nu, lam, a, _ = project_to_curve(A0, A, nu, 1j * w, scale)
+        ref = chord_reference(va, vb, t)
+        nu, lam, a, _ = project_to_curve(A0, A, nu, 1j * w, scale, ref=ref)
         return nu, lam, a, (nu[:, c] + TWO_PI * J[:, c]) / lam.imag - p
 
     for _ in range(iters):

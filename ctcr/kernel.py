@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .pencil import line_solver, no_crossing_certificate
-from .torus import branch_data, m_matrix, project_to_curve
+from .torus import branch_data, branch_vectors, chord_reference, m_matrix, project_to_curve
 
 __all__ = ["Kernel", "KernelCurve", "trace_kernel"]
 
@@ -326,14 +326,23 @@ def refine(A0, A, curve: KernelCurve, max_step, scale) -> KernelCurve:
     pieces = np.maximum(1, np.asarray(max_step(nu[:-1], nu[1:], w[:-1], w[1:]), int))
     if np.all(pieces == 1):
         return curve
-    new_nu, new_target, seg_of = [], [], []
+    new_nu, new_target, seg_of, new_t = [], [], [], []
     for s in np.nonzero(pieces > 1)[0]:
         t = np.arange(1, pieces[s]) / pieces[s]
         new_nu.append(nu[s] + t[:, None] * (nu[s + 1] - nu[s]))
         new_target.append(1j * (w[s] + t * (w[s + 1] - w[s])))
         seg_of.append(np.full(len(t), s))
-    pn, pl, pa, _ok = project_to_curve(A0, A, np.vstack(new_nu), np.concatenate(new_target), scale)
+        new_t.append(t)
     seg_of = np.concatenate(seg_of)
+    # The branch of the chord's ends, kept by eigenvector continuity (ctcr.torus.BRANCH_WINDOW):
+    # a curve close to another one must not be refined onto it.
+    ends = np.unique(np.concatenate([seg_of, seg_of + 1]))
+    vec = np.zeros((len(nu), A0.shape[0]), complex)
+    vec[ends] = branch_vectors(A0, A, nu[ends], w[ends])
+    ref = chord_reference(vec[seg_of], vec[seg_of + 1], np.concatenate(new_t))
+    pn, pl, pa, _ok = project_to_curve(
+        A0, A, np.vstack(new_nu), np.concatenate(new_target), scale, ref=ref
+    )
     # Keep the projected points (unwrapped: the projection moves them a fraction of a cell).
     all_nu = np.vstack([nu, pn])
     all_w = np.concatenate([w, pl.imag])

@@ -270,6 +270,46 @@ def _components(zeros):
     return list(groups.values())
 
 
+# Raw zeros this close (radians in phase; relative to max(1, omega) in frequency) are one zero
+# found twice (several pencil solutions, or several eigenvalues near the axis, polish onto it):
+# Newton leaves a simple zero exact to ~1e-13, four orders below.
+DUPLICATE_NU = 1e-9
+
+
+def _split_resolved(A0, A1, zeros, group, scale):
+    """A cluster of distinct simple zeros of simple eigenvalues, as one group per zero.
+
+    Two nearly equal subsystems (two almost equal motors) give zeros of two eigenvalue branches
+    closer than CLUSTER_NU. Once duplicates are merged (DUPLICATE_NU), a cluster whose zeros all
+    cross transversally (|Im a| > 1e-6 |a|, the threshold of :func:`_analyse`) with the
+    eigenvalue i omega simple (no other eigenvalue of M within MULTIPLE_TOL * scale of it) holds
+    only simple crossings, each decided by its own sensitivity: they are kept apart, at their
+    own delays. Any other cluster (a tangency, a multiple root, a higher-order zero) stays whole
+    and is analysed together.
+    """
+    if len(group) < 2:
+        return [group]
+    distinct = []
+    for i in group:
+        nu_i, w_i, _ = zeros[i]
+        if not any(
+            abs(np.angle(np.exp(1j * (nu_i - zeros[j][0])))) <= DUPLICATE_NU
+            and abs(w_i - zeros[j][1]) <= DUPLICATE_NU * max(1.0, w_i)
+            for j in distinct
+        ):
+            distinct.append(i)
+    if len(distinct) < 2:
+        return [group]
+    for i in distinct:
+        nu_i, w_i, a_i = zeros[i]
+        if abs(a_i.imag) <= 1e-6 * abs(a_i):
+            return [group]
+        lam = np.linalg.eigvals(A0 + A1 * np.exp(-1j * nu_i))
+        if np.sum(np.abs(lam - 1j * w_i) <= MULTIPLE_TOL * scale) != 1:
+            return [group]
+    return [[i] for i in distinct]
+
+
 def _disk(A0, A1, nu, center, radius):
     lam = np.linalg.eigvals(A0 + A1 * np.exp(-1j * nu))
     return lam[np.abs(lam - center) < radius]
@@ -357,7 +397,8 @@ def kernel_crossings(A0, A1, scale=None):
     scale = max(scale, 1e-300)
     zeros = _raw_zeros(A0, A1, scale)
     out = []
-    for g in _components(zeros):
+    groups = [h for g in _components(zeros) for h in _split_resolved(A0, A1, zeros, g, scale)]
+    for g in groups:
         others = [(zeros[i][0], zeros[i][1]) for i in range(len(zeros)) if i not in g]
         out.append(_analyse(A0, A1, zeros, g, others, scale))
     out.sort(key=lambda k: (k.omega, k.nu))
