@@ -31,17 +31,44 @@ from .torus import m_matrix
 __all__ = ["curve_crossings", "curve_multiplicity", "direction_changes"]
 
 
-def curve_multiplicity(A0, A, curve, scale, samples: int = 12) -> int:
+def _alongside(curve, idx, other) -> bool:
+    """Whether ``other`` runs next to ``curve`` at all of its vertices ``idx``, on the torus.
+
+    Next to: a vertex of ``other`` within its longest chord in phase (mod 2 pi) and frequency of
+    each; a curve near the vertex passes within half a chord of one of its vertices.
+    """
+    if len(other.nu) < 2:
+        return False
+    reach_nu = float(np.max(np.linalg.norm(np.diff(other.nu, axis=0), axis=1)))
+    reach_w = float(np.max(np.abs(np.diff(other.omega))))
+    for i in idx:
+        dnu = np.angle(np.exp(1j * (other.nu - curve.nu[i])))
+        near = (np.linalg.norm(dnu, axis=1) <= reach_nu) & (
+            np.abs(other.omega - curve.omega[i]) <= reach_w
+        )
+        if not near.any():
+            return False
+    return True
+
+
+def curve_multiplicity(A0, A, curve, scale, samples: int = 12, others=()) -> int:
     """Number of eigenvalues of M(nu) at i omega all along a kernel curve (1 for a simple curve).
 
     Counted at up to ``samples`` vertices spread over the curve, within MULTIPLE_TOL * scale of
     i omega (see :data:`ctcr.single.MULTIPLE_TOL`); the minimum is taken, since two different
-    curves that meet in the torus raise the count at isolated points only.
+    curves that meet in the torus raise the count at isolated points only. Of that count, the
+    curves of ``others`` (the other traced curves) that run alongside this one all over it are
+    branches the tracer resolved as curves of their own: two nearly equal subsystems give two
+    curves closer than the tolerance (down to ~1e-9, where the tracer merges them into one),
+    each carrying its own root, and counting the neighbour's root on both would count it twice.
     """
     idx = np.unique(np.linspace(0, len(curve.nu) - 1, samples).round().astype(int))
     lam = np.linalg.eigvals(m_matrix(A0, A, curve.nu[idx]))
     d = np.abs(lam - 1j * curve.omega[idx, None])
-    return max(1, int(np.min(np.sum(d <= MULTIPLE_TOL * scale, axis=1))))
+    k = int(np.min(np.sum(d <= MULTIPLE_TOL * scale, axis=1)))
+    if k > 1:
+        k -= sum(_alongside(curve, idx, o) for o in others if o is not curve)
+    return max(1, k)
 
 
 def _omega_at(curve, point):

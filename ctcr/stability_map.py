@@ -320,7 +320,7 @@ def stability_map(
                 f"{failed} chord(s) of the kernel curves could not be followed by "
                 f"continuation: counts near them may be inconsistent"
             )
-        mult = [curve_multiplicity(A0, system.A, cv, sc) for cv in refined]
+        mult = [curve_multiplicity(A0, system.A, cv, sc, others=refined) for cv in refined]
         if any(m > 1 for m in mult):
             remarks.append(
                 f"coincident curves: {sum(m > 1 for m in mult)} kernel curve(s) carry "

@@ -162,24 +162,47 @@ def test_polyline_doubling_back_counts_one_crossing(case_ii, change):
     assert _reference_agrees(s, m, pts) == len(pts)
 
 
-def test_untraceable_kernel_is_refused_not_mapped():
-    """Two copies of a block, one perturbed by 1e-9: the kernel curves are ~1e-9 apart and the
-    tracer cannot pair them. The map must refuse (ConsistencyError), never return counts from
-    the curves it could close (it returned no curve and one region, whose count was wrong)."""
-    from ctcr.errors import ConsistencyError
-
+def _near_copies(eps):
+    """Two copies of a dense 2 x 2 block, the second's A0 perturbed by eps (two nearly equal
+    subsystems): two kernel curves ~eps apart."""
     rng = np.random.default_rng(8)
     a0 = rng.normal(size=(2, 2)) - 2.0 * np.eye(2)
     a1, a2 = rng.normal(size=(2, 2)) * 1.5, rng.normal(size=(2, 2)) * 1.5
     Z, E = np.zeros((2, 2)), rng.normal(size=(2, 2))
-    sysm = DelaySystem(
-        np.block([[a0, Z], [Z, a0 + 1e-9 * E]]),
+    return DelaySystem(
+        np.block([[a0, Z], [Z, a0 + eps * E]]),
         (np.block([[a1, Z], [Z, a1]]), np.block([[a2, Z], [Z, a2]])),
     )
+
+
+@pytest.mark.parametrize("eps", [1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 1e-1])
+def test_nearly_equal_subsystems_mapped_exactly(eps):
+    """Before: from 1e-8 to 1e-2 the counting paths disagreed or a count went negative
+    (refinement and crossing polish jumped between the two close curves; the two curves were
+    both counted with multiplicity 2 below ~1e-5; the axis maps left the two close crossings
+    undecided near 1e-4). Now every region's count is the argument principle's."""
+    sysm = _near_copies(eps)
+    m = stability_map(sysm, [[0.0, 5.0], [0.0, 5.0]])
+    assert len(m.regions) >= 19 and len(m.pockets) == 1
+    for r in m.regions:
+        assert r.unstable_roots is not None, r
+        assert r.unstable_roots == count_right_of(sysm.A0, sysm.A, np.array(r.point), 0.0), r
+
+
+@pytest.mark.parametrize("eps", [1e-9, 3e-9])
+def test_untraceable_kernel_is_refused_not_mapped(eps):
+    """Two copies of a block, one perturbed by 1e-9 or 3e-9: the kernel curves are that far
+    apart, and the tracer merges some of their sweep-line points as duplicates (1e-9) but not
+    others, leaving cells with an odd number of points. The map must refuse
+    (ConsistencyError), never return counts from the curves it could close (it returned no
+    curve and one region, whose count was wrong)."""
+    from ctcr.errors import ConsistencyError
+
+    sysm = _near_copies(eps)
     with pytest.raises(ConsistencyError, match="could not be traced completely"):
         stability_map(sysm, [[0.0, 5.0], [0.0, 5.0]])
     # the exact copies (no perturbation) are one curve of multiplicity 2, mapped exactly
-    exact = DelaySystem(sysm.A0 - np.block([[Z, Z], [Z, 1e-9 * E]]), sysm.A)
+    exact = _near_copies(0.0)
     m = stability_map(exact, [[0.0, 5.0], [0.0, 5.0]])
     for r in m.regions:
         assert r.unstable_roots == count_right_of(exact.A0, exact.A, np.array(r.point), 0.0)
