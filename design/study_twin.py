@@ -22,51 +22,34 @@ def simulation_stage(p, s, fig_dir, figures):
     from design.twin.cart_pendulum import simulate
     from reports.sim_figures import disturbance_figure, tracking_figure
 
-    out = []
     tr = simulate(p, s.tau, "tracking", 10.0)
     tracking_figure([tr], fig_dir / "tracking.png", labels=[p.title])
     figures["tracking.png"] = fig_dir / "tracking.png"
     tm = tr.tracking
-    out.append(
-        {
-            "kind": "tracking",
-            "title": "Tracking at the scheduled point",
-            "case": "problem",
-            "tau": list(tr.delays.realised),
-            "figures": ["tracking.png"],
-            "metrics": []
-            if tm is None
-            else [
-                {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
-                {
-                    "name": "RMS theta error",
-                    "value": float(np.degrees(tm.rms_theta)),
-                    "unit": "deg",
-                },
-            ],
-            "notes": [tr.verdict],
-        }
+    track_metrics = (
+        []
+        if tm is None
+        else [
+            {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
+            {"name": "RMS theta error", "value": float(np.degrees(tm.rms_theta)), "unit": "deg"},
+        ]
     )
     im = simulate(p, s.tau, "impulse", 20.0)
     disturbance_figure([im], fig_dir / "impulse.png", labels=[p.title])
     figures["impulse.png"] = fig_dir / "impulse.png"
     dm = im.disturbance
-    out.append(
-        {
-            "kind": "disturbance",
-            "title": "Impulse at the scheduled point",
-            "case": "problem",
-            "tau": list(im.delays.realised),
-            "figures": ["impulse.png"],
-            "metrics": []
-            if dm is None
-            else [
-                {"name": "decay rate of the error envelope", "value": dm.decay_rate, "unit": "1/s"},
-                {"name": "-Re s_dom at the point", "value": -s.re_sdom, "unit": "1/s"},
-            ],
-            "notes": [im.verdict],
-        }
+    impulse_metrics = (
+        []
+        if dm is None
+        else [
+            {"name": "decay rate of the error envelope", "value": dm.decay_rate, "unit": "1/s"},
+            {"name": "-Re s_dom at the point", "value": -s.re_sdom, "unit": "1/s"},
+        ]
     )
+    out = [
+        _entry("tracking", "Tracking at the scheduled point", tr, "tracking.png", track_metrics),
+        _entry("disturbance", "Impulse at the scheduled point", im, "impulse.png", impulse_metrics),
+    ]
     return out, ""
 
 
@@ -131,3 +114,16 @@ def linear_simulations(p, s, fig_dir, figures) -> list:
         }
     )
     return out
+
+
+def _entry(kind: str, title: str, run, figure: str, metrics: list) -> dict:
+    """The report's entry of one cart-pendulum twin run."""
+    return {
+        "kind": kind,
+        "title": title,
+        "case": "problem",
+        "tau": list(run.delays.realised),
+        "figures": [figure],
+        "metrics": metrics,
+        "notes": [run.verdict],
+    }
