@@ -11,6 +11,7 @@ from .metrics import (
     EnvelopeFit,
     StateTracking,
     envelope_decay,
+    log_linear_fit,
     settling,
     tracking_metrics,
 )
@@ -66,20 +67,7 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
             window,
             "fewer than ten samples above the floor after the last zero crossing",
         )
-    y = np.log(rr)
-    slope, icpt = np.polyfit(tt, y, 1)
-    resid = y - (icpt + slope * tt)
-    ss = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - float(np.sum(resid**2)) / ss if ss > 0 else 1.0
-    return EnvelopeFit(
-        True,
-        float(-slope),
-        float(icpt),
-        r2,
-        int(rr.size),
-        (float(tt[0]), float(tt[-1])),
-        "monotone tail",
-    )
+    return log_linear_fit(tt, rr, "monotone tail")
 
 
 @dataclass(frozen=True)

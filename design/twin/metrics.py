@@ -16,6 +16,7 @@ __all__ = [
     "TrackingMetrics",
     "EnvelopeFit",
     "envelope_decay",
+    "log_linear_fit",
     "DisturbanceMetrics",
     "settling",
 ]
@@ -166,13 +167,19 @@ def envelope_decay(
             window,
             "fewer than three envelope peaks above the noise floor",
         )
-    y = np.log(pk_v)
-    slope, icpt = np.polyfit(pk_t, y, 1)
-    resid = y - (icpt + slope * pk_t)
+    return log_linear_fit(pk_t, pk_v)
+
+
+def log_linear_fit(t, v, reason: str = "") -> EnvelopeFit:
+    """The least-squares fit ``log v = intercept - rate t`` over the samples (all v > 0), with
+    its coefficient of determination."""
+    y = np.log(v)
+    slope, icpt = np.polyfit(t, y, 1)
+    resid = y - (icpt + slope * t)
     ss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(resid**2)) / ss if ss > 0 else 1.0
     return EnvelopeFit(
-        True, float(-slope), float(icpt), r2, int(pk_v.size), (float(pk_t[0]), float(pk_t[-1]))
+        True, float(-slope), float(icpt), r2, int(v.size), (float(t[0]), float(t[-1])), reason
     )
 
 
