@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test check lint docs bench clean
+.PHONY: setup run test check lint layers docs bench clean
 
 setup: $(STAMP)
 
@@ -21,11 +21,15 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 # The habits CI keeps besides the tests: the linter and a docs build without warnings.
-check: lint docs
+check: lint layers docs
 
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+
+# The import contracts of pyproject.toml: the layers and no import cycle (import-linter).
+layers: setup
+	$(BIN)/lint-imports --no-cache
 
 docs: setup
 	$(BIN)/python -m sphinx -E -W --keep-going -q -b html docs docs/_build/html

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .single import SingleDelayMap
 from .tendency import root_tendency
 
 __all__ = ["map_to_dict"]
@@ -31,19 +30,8 @@ def _curves_in_box(m):
 
 def map_to_dict(m) -> dict:
     """The documented JSON of ``delaysched map``."""
-    if isinstance(m, SingleDelayMap):
-        return {
-            "delays": 1,
-            "box": [[m.lo, m.hi]],
-            "unstable_roots_at_origin": m.unstable_roots_at_origin,
-            "crossings": [
-                {"tau": c.tau, "omega": c.omega, "direction": c.direction} for c in m.crossings
-            ],
-            "intervals": [{"start": a, "end": b, "unstable_roots": n} for a, b, n in m.intervals],
-            "stable_intervals": [[a, b] for a, b in m.stable_intervals],
-            "stable_length": float(sum(b - a for a, b in m.stable_intervals)),
-            "remarks": list(m.remarks),
-        }
+    if m.delays == 1:  # a SingleDelayMap writes its own plain data
+        return m.to_dict()
     return {
         "delays": 2,
         "box": [[float(a), float(b)] for a, b in zip(m.lo, m.hi)],

@@ -155,10 +155,21 @@ class SingleDelayMap:
         return "s"
 
     def to_dict(self) -> dict:
-        """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""
-        from .serialize import map_to_dict
-
-        return map_to_dict(self)
+        """Plain data (JSON-ready), the documented JSON of ``delaysched map`` for one delay."""
+        return {
+            "delays": 1,
+            "box": [[self.lo, self.hi]],
+            "unstable_roots_at_origin": self.unstable_roots_at_origin,
+            "crossings": [
+                {"tau": c.tau, "omega": c.omega, "direction": c.direction} for c in self.crossings
+            ],
+            "intervals": [
+                {"start": a, "end": b, "unstable_roots": n} for a, b, n in self.intervals
+            ],
+            "stable_intervals": [[a, b] for a, b in self.stable_intervals],
+            "stable_length": float(sum(b - a for a, b in self.stable_intervals)),
+            "remarks": list(self.remarks),
+        }
 
     def __repr__(self) -> str:
         iv = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_intervals) or "none"

@@ -3,7 +3,7 @@
 The loader (:func:`problems.load.parse_problem`) checks every key of every table when the file is
 read, so a misspelt key anywhere (``[simulation] frictoin = false``, ``nominal = { QQ = 1 }``)
 is refused at once with a one-line error naming the dotted key, before any work. The values are
-checked where they are used (:mod:`design.synthesis.spec`, :mod:`design.synthesis.nominal`, the
+checked where they are used (:mod:`design.search.spec`, :mod:`design.nominal.gains`, the
 twins' settings), which take their key sets from here; the test suite checks that the twins'
 key sets equal the fields of their settings classes, so the two cannot drift apart.
 """

@@ -148,9 +148,7 @@ def stability_map_figure(
     names : the delays' names for the axes (default: the system's names).
     counts : label unstable regions with their number of unstable roots.
     """
-    from ctcr.single import SingleDelayMap
-
-    single = isinstance(m, SingleDelayMap)
+    single = m.delays == 1  # a one-delay map (ctcr.single.SingleDelayMap)
     if names is None:
         names = ("tau",) if single else tuple(m.system.names)
     with mpl.rc_context(STYLE):

@@ -1,6 +1,6 @@
 """The speed-against-tracking figure: Re s_dom against the twin's RMS cart error.
 
-Draws the plain data of :meth:`design.synthesis.pareto.ParetoResult.to_dict` into a given
+Draws the plain data of :meth:`design.search.front.ParetoResult.to_dict` into a given
 matplotlib Axes; computes nothing and leaves the backend alone.
 """
 

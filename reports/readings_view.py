@@ -1,6 +1,6 @@
 """The readings part of the report's reproduction section, as the template shows it.
 
-Reads ``result["readings"]`` (built by :func:`design.paper.readings.readings_section` and the
+Reads ``result["readings"]`` (built by :func:`design.jobs.paper.readings.readings_section` and the
 main job's readings stage) and lays it out: the side-by-side table of the paper's claims under
 the model as printed and under each reading, the count of agreeing claims per column, the study
 table of the readings tried and the K_T2 what-if with its figure. It computes no number; it
@@ -19,7 +19,7 @@ Schema of ``result["readings"]``::
                "cells": [{"computed": text, "agree": true | false | null, "note": text}]}],
      "closest": {"key": text, "label": text, "agree": int, "total": int, "text": text},
      "whatif": {"problem": text, "method": text, "sentences": [text], "figures": [figref],
-                "scan": the result of design.synthesis.transitions.transitions}}
+                "scan": the result of design.studies.transitions.transitions}}
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The "schedule the delays or re-tune the gain?" and "speed against tracking" sections.
 
 Reads ``result["schedule_or_retune"]`` (built by
-:func:`design.synthesis.compare.schedule_or_retune`) and ``result["pareto"]``
-(:meth:`design.synthesis.pareto.ParetoResult.to_dict` plus the main job's notes) and lays them
+:func:`design.studies.compare.schedule_or_retune`) and ``result["pareto"]``
+(:meth:`design.search.front.ParetoResult.to_dict` plus the main job's notes) and lays them
 out for the template. It computes no number: it only picks fields,
 checks their shape (a :class:`reports.checks.ReportError` names the field at fault) and resolves
 the figures.

@@ -172,7 +172,7 @@ class CaseSection(Record):
     K: Matrix | None = None
     problem_sha256: str | None = None  #: hex
     map: dict | None = None  #: ctcr.serialize.map_to_dict + points, seconds
-    dominant: dict | None = None  #: the dict above (design.study builds it)
+    dominant: dict | None = None  #: the dict above (design.jobs.study builds it)
     figures: dict | None = None  #: {"map": figref, "dominant": figref}
 
     @classmethod

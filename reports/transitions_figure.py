@@ -1,4 +1,4 @@
-"""The figure of a transitions scan (:func:`design.synthesis.transitions.transitions`).
+"""The figure of a transitions scan (:func:`design.studies.transitions.transitions`).
 
 Two panels share the varied parameter as x axis: the stable-pocket areas (s^2; the pocket of the
 inherent delays, the upper pocket, and all pockets together) and the certified Re s_dom at the
@@ -24,7 +24,7 @@ def transitions_figure(result, path, title: str = "", marks=None):
     Parameters
     ----------
     result : dict
-        :func:`design.synthesis.transitions.transitions` (or its JSON).
+        :func:`design.studies.transitions.transitions` (or its JSON).
     path : str or pathlib.Path
         PNG or SVG file (written atomically).
     title : str, optional

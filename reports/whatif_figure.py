@@ -1,4 +1,4 @@
-"""The figure of a what-if study (:func:`design.synthesis.whatif.whatif`), drawn from its result.
+"""The figure of a what-if study (:func:`design.studies.whatif.whatif`), drawn from its result.
 
 Three panels share the varied parameter as x axis: the stable-pocket area in the delay box
 (s^2), the pocket count, and Re s_dom at the scheduled point (1/s). A point's status is told by
@@ -65,7 +65,7 @@ def whatif_figure(result, path, title: str = ""):
     Parameters
     ----------
     result : dict
-        The result of :func:`design.synthesis.whatif.whatif` (or its JSON): ``kind``, ``entry``,
+        The result of :func:`design.studies.whatif.whatif` (or its JSON): ``kind``, ``entry``,
         ``name``, ``current`` and ``rows`` with ``value``, ``status``, ``stable_area``,
         ``pockets`` and ``scheduled_re_sdom`` (None where nothing was scheduled).
     path : str or pathlib.Path
@@ -179,7 +179,7 @@ def whatif_figure(result, path, title: str = ""):
 
 
 def whatif_grid_figure(result, path, title: str = ""):
-    """Heat maps of a two-parameter what-if (:func:`design.synthesis.whatif.whatif_grid`).
+    """Heat maps of a two-parameter what-if (:func:`design.studies.whatif.whatif_grid`).
 
     Two panels over the grid of the two parameters: the stable-pocket area (s^2) with the pocket
     count written in each cell, and Re s_dom at the scheduled point (1/s; blank where nothing

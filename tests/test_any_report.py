@@ -23,7 +23,7 @@ import pytest
 from ctcr.point import point_stability
 from ctcr.roots import rightmost_roots
 from problems.load import load_problem
-from design.synthesis.spec import parse_design
+from design.search.spec import parse_design
 from design.twin.linear import simulate_linear
 from tests.conftest import ROOT, run_cli
 from tests.test_report import CHROMIUM, Chromium, _blank
@@ -115,7 +115,7 @@ def test_a_tighter_tracking_bound_excludes_the_candidates_above_it(tmp_path):
     from dataclasses import replace
 
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.driver import run_design
+    from design.engine import run_design
 
     prob = load_problem(ROOT / "problems" / "dc_servo.toml")
     spec = parse_design(prob)
@@ -222,7 +222,7 @@ def test_report_as_pdf(reports, plant):
 
 def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.driver import run_design
+    from design.engine import run_design
 
     prob = load_problem(ROOT / "problems" / "dc_servo.toml")
     with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
@@ -281,8 +281,8 @@ def test_three_delays_stability_roots_schedule_and_a_clear_map_message(tmp_path)
 
 
 def test_delay_cost_keeps_a_slow_plant_from_adding_seconds_for_nothing():
-    from design.regions import map_regions
-    from design.schedule import schedule_delays
+    from design.scheduling.regions import map_regions
+    from design.scheduling.schedule import schedule_delays
 
     prob = load_problem(ROOT / "problems" / "quadruple_tank.toml")
     R = map_regions(prob.system, prob.box_list)
@@ -305,8 +305,8 @@ def test_delay_cost_keeps_a_slow_plant_from_adding_seconds_for_nothing():
 
 
 def test_design_result_has_no_infinite_numbers_when_the_box_has_no_boundary():
-    from design.synthesis.grading import grade
-    from design.synthesis.spec import parse_design
+    from design.grading.grader import grade
+    from design.search.spec import parse_design
 
     prob = load_problem(ROOT / "problems" / "quadruple_tank.toml")
     from problems.load import Problem
@@ -332,7 +332,7 @@ def test_design_result_has_no_infinite_numbers_when_the_box_has_no_boundary():
 
 
 def test_paper_problem_report_has_its_reproduction_rows(tmp_path):
-    from design.study import run_study
+    from design.jobs.study import run_study
 
     result, _figures = run_study(load_problem("case_ii"), tmp_path / "out", lambda m: None, grid=12)
     rows = result["reproduction"]

@@ -76,7 +76,7 @@ def test_results_have_to_dict_and_short_reprs():
     r = rightmost_roots(p.system, [0.001, 0.002], count=2)
     assert len(repr(r)) < 200 and "certified" in repr(r)
     json.dumps(r.to_dict())
-    from design.schedule import schedule_delays
+    from design.scheduling.schedule import schedule_delays
 
     s = schedule_delays(m, p.system, [0.001, 0.001], 5e-4, 1)
     json.dumps(s.to_dict(), allow_nan=False)

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from ctcr.stability_map import stability_map
+from design.grading.grader import grade_all
 from design.execution.pool import CandidateStore, Executor
-from design.synthesis.grading import grade
-from design.synthesis.driver import run_design
-from design.synthesis.spec import parse_design
+from design.grading.grader import grade
+from design.engine import run_design
+from design.search.spec import parse_design
 from problems.load import load_problem
 from tests.conftest import ROOT, run_cli
 
@@ -97,16 +98,16 @@ def test_store_makes_a_rerun_free(tmp_path):
     prob = load_problem("case_ii")
     spec = parse_design(prob)
     st = spec.grading_settings()
-    from design.synthesis.grading import candidate_key
+    from design.grading.grader import candidate_key
 
     Ks = [a * prob.K0 for a in (0.08, 0.1)]
     tasks = [(prob, K, st, "x") for K in Ks]
     keys = [candidate_key(prob, K, st) for K in Ks]
     with Executor(CandidateStore(tmp_path), workers=1) as ex:
-        first = ex.map(tasks, keys)
+        first = grade_all(ex, tasks, keys)
         assert ex.computed == 2
     with Executor(CandidateStore(tmp_path), workers=1) as ex:
-        again = ex.map(tasks, keys)
+        again = grade_all(ex, tasks, keys)
         assert ex.computed == 0 and ex.reused == 2
     assert again == first  # Grades read back from the store
     assert [g.to_dict() for g in again] == json.loads(json.dumps([g.to_dict() for g in first]))
@@ -161,7 +162,7 @@ def test_dask_local_cluster_gives_the_same_grades(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     prob = load_problem("case_ii")
     st = parse_design(prob).grading_settings()
-    from design.synthesis.grading import candidate_key
+    from design.grading.grader import candidate_key
 
     Ks = [a * prob.K0 for a in (0.1, 0.12)]
     tasks = [(prob, K, st, "x") for K in Ks]
@@ -170,9 +171,9 @@ def test_dask_local_cluster_gives_the_same_grades(tmp_path):
         n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None, processes=True
     ) as cluster:
         with Executor(None, dask=cluster.scheduler_address) as ex:
-            remote = ex.map(tasks, keys)
+            remote = grade_all(ex, tasks, keys)
     with Executor(None, workers=1) as ex:
-        local = ex.map(tasks, keys)
+        local = grade_all(ex, tasks, keys)
     for a, b in zip(remote, local):
         for k in ("pockets", "stable_area", "scheduled_re_sdom", "feasible"):
             assert getattr(a, k) == getattr(b, k)

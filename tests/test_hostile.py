@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from design.grading.grader import grade_all
 import os
 
 import pytest
@@ -138,7 +139,7 @@ def test_dask_cluster_without_workers_stops_with_a_message(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     from ctcr.errors import InputError
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.spec import parse_design
+    from design.search.spec import parse_design
     from problems.load import load_problem
 
     prob = load_problem("case_ii")
@@ -147,7 +148,7 @@ def test_dask_cluster_without_workers_stops_with_a_message(tmp_path):
         ex = Executor(CandidateStore(tmp_path / "store"), dask=cl.scheduler_address)
         ex.DASK_NO_WORKER_GRACE, ex.DASK_POLL = 1.0, 0.25
         with ex, pytest.raises(InputError, match="no worker"):
-            ex.map([(prob, prob.K, st, "K")], ["k"])
+            grade_all(ex, [(prob, prob.K, st, "K")], ["k"])
 
 
 def test_report_cleans_what_a_killed_run_left(tmp_path, monkeypatch):

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ctcr.errors import ConsistencyError
-from design.synthesis import grading
-from design.synthesis.spec import parse_design
-from design.synthesis.whatif import whatif_row
+from design.grading import grader as grading
+from design.search.spec import parse_design
+from design.studies.whatif import whatif_row
 from problems.load import load_problem
 
 
@@ -25,7 +25,7 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
     row = whatif_row(1.0, prob.K, g, "key")
     assert row.status == "inconclusive" and row.scheduled_tau is None
     # ranks below every feasible candidate, like any infeasible one
-    from design.synthesis.search import loss
+    from design.search.area import loss
 
     assert loss(g) > 0
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from ctcr.errors import InputError
-from design.synthesis.nominal import in_region, lmi_design, lqr_design, place_design
-from design.synthesis.lmi import real_axis_stretch
+from design.nominal.gains import in_region, lmi_design, lqr_design, place_design
+from design.nominal.lmi import real_axis_stretch
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +144,7 @@ def _best_bound_for(A, B, K, region, eps):
     the LMI design's optimum can be no larger when this certificate is inside its cap."""
     import cvxpy as cp
 
-    from design.synthesis.lmi import region_blocks
+    from design.nominal.lmi import region_blocks
 
     n = A.shape[0]
     X = cp.Variable((n, n), symmetric=True)

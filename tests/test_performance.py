@@ -1,4 +1,4 @@
-"""Generic performance constraints (design.synthesis.performance, spec): tracking bounds named
+"""Generic performance constraints (design.grading.performance, spec): tracking bounds named
 by state names, settling time after an impulse, the H-infinity norm, for any plant."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from ctcr.errors import InputError
-from design.synthesis.performance import evaluate_performance, performance_violations
-from design.synthesis.spec import parse_design
+from design.grading.performance import evaluate_performance, performance_violations
+from design.search.spec import parse_design
 from problems.load import load_problem, parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,7 +12,7 @@ import pytest
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from ctcr.stability_map import stability_map
-from design.paper.readings import readings_section, score_reading
+from design.jobs.paper.readings import readings_section, score_reading
 from problems.load import BUILTIN, load_problem, parse_problem
 from tests.conftest import run_cli
 
@@ -173,7 +173,7 @@ def test_side_by_side_section_and_its_rendering(scored):
 
 
 def test_p5_transition_is_where_the_certified_root_crosses():
-    from design.synthesis.transitions import transitions
+    from design.studies.transitions import transitions
 
     tr = transitions(
         load_problem("case_ii"), "plant.K_T2", [0.03, 0.0325], points=("P5",), extend=0
@@ -190,7 +190,7 @@ def test_p5_transition_is_where_the_certified_root_crosses():
 def test_upper_pocket_split_is_bracketed_by_direct_maps():
     """The bisection's bracket: below it the upper stable region is part of the inherent delays'
     pocket, above it a pocket of its own (direct maps of the file with K_T2 changed)."""
-    from design.synthesis.transitions import UPPER_BAND, upper_state, transitions
+    from design.studies.transitions import UPPER_BAND, upper_state, transitions
 
     tr = transitions(load_problem("case_ii"), "plant.K_T2", [0.02, 0.0225], points=(), extend=0)
     (t,) = tr["transitions"]

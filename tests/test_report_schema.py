@@ -115,7 +115,7 @@ def _full() -> dict:
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     """(result, figures) of the quick study of the two-mass spring, as the command makes it."""
-    from design.study import run_study
+    from design.jobs.study import run_study
     from problems.load import load_problem
 
     out = tmp_path_factory.mktemp("study") / "out"

@@ -5,13 +5,14 @@ import json
 import numpy as np
 import pytest
 
+from design.grading.grader import GRADES, grade_all
 from design.execution.pool import CandidateStore, Executor
-from design.synthesis import grading
-from design.synthesis.grading import candidate_key, grade
-from design.synthesis.results import DesignResult, DesignStatus, Grade, GradeStatus
-from design.synthesis.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
-from design.synthesis.spec import parse_design
-from design.synthesis.whatif import ROW_KEYS, whatif, whatif_grid
+from design.grading import grader as grading
+from design.grading.grader import candidate_key, grade
+from design.grading.results import DesignResult, DesignStatus, Grade, GradeStatus
+from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
+from design.search.spec import parse_design
+from design.studies.whatif import ROW_KEYS, whatif, whatif_grid
 from problems.load import load_problem
 
 #: The keys grade() has always written, in order (a graded and an inconclusive grade).
@@ -152,16 +153,16 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
     store = CandidateStore(tmp_path)
     store.put(key, g)
     assert json.loads(store.path(key).read_text()) == json.loads(json.dumps(g.to_dict()))
-    assert store.get(key) == g
+    assert store.get(key, GRADES) == g
     with Executor(store, workers=1) as ex:
-        (got,) = ex.map([(prob, prob.K, st, "case II")], [key])
+        (got,) = grade_all(ex, [(prob, prob.K, st, "case II")], [key])
         assert ex.reused == 1 and ex.computed == 0
     assert got == g
 
 
 def test_design_and_whatif_results_round_trip(tmp_path):
     from dataclasses import replace
-    from design.synthesis.driver import run_design
+    from design.engine import run_design
 
     prob = load_problem("case_ii")
     spec = replace(parse_design(prob), kind="none")

@@ -19,7 +19,7 @@ from ctcr.roots import (
 )
 from ctcr.single import single_delay_map
 from ctcr.stability_map import stability_map
-from design.stages import rightmost_table
+from design.jobs.stages import rightmost_table
 from ctcr.system import DelaySystem
 from tests.conftest import run_cli
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from design.schedule import pocket_polygons, schedule_delays
+from design.scheduling.schedule import pocket_polygons, schedule_delays
 
 TS = 1e-3
 MARGIN = 2

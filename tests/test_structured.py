@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ctcr.errors import InputError
-from design.synthesis.structured import (
+from design.search.area_ascent import (
     area_and_gradient,
     area_ascent,
     default_bounds,
@@ -90,8 +90,8 @@ def two_stage(paper, tmp_path_factory):
     import dataclasses
 
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.search import structured_search
-    from design.synthesis.spec import parse_design
+    from design.search.area import structured_search
+    from design.search.spec import parse_design
 
     spec = dataclasses.replace(
         parse_design(paper), method="two_stage", budget=14, global_budget=8, ascents=1
@@ -138,7 +138,7 @@ def test_two_stage_candidates_recheck(paper, two_stage):
 
 
 def test_project_keeps_box_and_constraint_tangent():
-    from design.synthesis.two_stage import project_step
+    from design.search.two_stage import project_step
 
     u = np.array([0.0, 0.5, 1.0])
     c = np.array([0.0, 1.0, 1.0])
@@ -150,7 +150,7 @@ def test_project_keeps_box_and_constraint_tangent():
 
 
 def test_constrained_ascent_needs_a_feasible_start(paper):
-    from design.synthesis.two_stage import constrained_ascent
+    from design.search.two_stage import constrained_ascent
 
     with pytest.raises(InputError, match="feasible start"):
         constrained_ascent(
@@ -179,7 +179,7 @@ def test_constrained_ascent_needs_a_feasible_start(paper):
 def test_spec_two_stage_keys(paper):
     import dataclasses
 
-    from design.synthesis.spec import parse_design
+    from design.search.spec import parse_design
 
     d = dict(paper.design)
     d["search"] = dict(d["search"], method="two_stage", ascents=0)

@@ -24,8 +24,8 @@ JOINT = ROOT / "problems" / "paper_joint.toml"
 
 @pytest.fixture(scope="module")
 def abscissa_result():
-    from design.synthesis.abscissa import abscissa_search
-    from design.synthesis.spec import parse_design
+    from design.search.abscissa import abscissa_search
+    from design.search.spec import parse_design
     from problems.load import load_problem
 
     p = load_problem(str(ABSCISSA))
@@ -73,8 +73,8 @@ def test_abscissa_reaches_target_at_p5(abscissa_result):
 
 
 def test_joint_from_p6():
-    from design.synthesis.joint import joint_search
-    from design.synthesis.spec import parse_design
+    from design.search.joint import joint_search
+    from design.search.spec import parse_design
     from problems.load import load_problem
 
     p = load_problem(str(JOINT))

@@ -396,7 +396,7 @@ def test_cli_simulate_bad_input(tmp_path, args, needle):
 
 def test_section_v_runs_and_figures(case_i, case_ii, tmp_path):
     """The set the main job draws: tracking at P1 (both cases), the impulse at P3 and P4."""
-    from design.paper.section_v import section_v
+    from design.jobs.paper.section_v import section_v
     from reports.sim_figures import section_v_figures
 
     runs = section_v(case_i, case_ii, tracking_duration=3.0, impulse_duration=4.0)

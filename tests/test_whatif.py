@@ -89,8 +89,8 @@ def test_json_has_one_row_per_value_with_the_documented_keys(alpha_study, case_i
 
 
 def test_row_at_the_problems_own_alpha_equals_a_direct_grade(alpha_study, case_ii):
-    from design.synthesis.grading import grade
-    from design.synthesis.spec import parse_design
+    from design.grading.grader import grade
+    from design.search.spec import parse_design
 
     rows = alpha_study["data"]["rows"]
     row = min(rows, key=lambda r: abs(r["value"] - case_ii.alpha))
@@ -246,7 +246,7 @@ def test_raw_form_problem_has_no_gain_to_vary(tmp_path):
 
 def test_library_entry_checks_its_values(case_ii):
     from ctcr.errors import InputError
-    from design.synthesis.whatif import whatif
+    from design.studies.whatif import whatif
 
     class NoWork:  # whatif must refuse before grading
         computed = reused = 0

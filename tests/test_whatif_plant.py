@@ -12,7 +12,7 @@ import pytest
 from ctcr.roots import rightmost_roots
 from ctcr.stability_map import stability_map
 from design.execution.pool import CandidateStore, Executor
-from design.synthesis.whatif import whatif, whatif_grid
+from design.studies.whatif import whatif, whatif_grid
 from problems.load import BUILTIN, load_problem, parse_problem
 from tests.conftest import run_cli
 

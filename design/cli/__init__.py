@@ -17,9 +17,9 @@ from pathlib import Path
 
 from ctcr.errors import ConsistencyError, InputError
 
-from ..execution import budget
-from ..execution.threads import limit_blas_threads
-from . import design, map, report, roots, schedule, simulate, stability, whatif
+from design.execution import budget
+from design.execution.threads import limit_blas_threads
+from design.cli import design, map, report, roots, schedule, simulate, stability, whatif
 
 #: The sub-commands, in the order of ``delaysched --help``.
 #:

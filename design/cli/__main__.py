@@ -1,5 +1,5 @@
 """``python -m design.cli``: the same as the ``delaysched`` command."""
 
-from . import main
+from design.cli import main
 
 raise SystemExit(main())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .common import emit_json, flags, load
+from design.cli.common import emit_json, flags, load
 
 NAME = "design"
 HELP = "run the problem's [design]: nominal gain, search, grading, schedule"
@@ -26,8 +26,8 @@ def add_arguments(p):
 def run(args) -> int:
     from ctcr.errors import InputError
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.driver import run_design
-    from design.synthesis.spec import parse_design
+    from design.engine import run_design
+    from design.search.spec import parse_design
 
     prob = load(args.problem)
     spec = parse_design(prob)  # validate before any work

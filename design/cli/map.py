@@ -6,8 +6,8 @@ from ctcr.cost import map_check
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 
-from ..execution import budget
-from .common import emit_json, load, parse_box
+from design.execution import budget
+from design.cli.common import emit_json, load, parse_box
 
 NAME = "map"
 HELP = "exact CTCR stability map over the delay box (one or two delays)"

@@ -1,7 +1,7 @@
 """``delaysched report``: the whole pipeline as HTML, PDF, figures and result.json.
 
 Without a problem: the paper's main job (both gain cases, design searches, the reproduction of
-the paper's claims). With a problem file: the study of that problem (:mod:`design.study`), with
+the paper's claims). With a problem file: the study of that problem (:mod:`design.jobs.study`), with
 the sections that apply to it.
 """
 
@@ -92,13 +92,13 @@ def _run(args, out: Path, grid: int, progress) -> int:
     from reports.render import write_report
 
     if args.problem is None:
-        from design.paper.job import run_paper
+        from design.jobs.paper.job import run_paper
 
         result, figures = run_paper(
             out, progress, workers=args.workers, grid=grid, quick=args.quick
         )
     else:
-        from design.study import run_study
+        from design.jobs.study import run_study
         from problems.load import load_problem
 
         prob = load_problem(args.problem)  # bad input: exit 2 before any work

@@ -6,8 +6,8 @@ from ctcr.errors import InputError
 from ctcr.point import reach_check
 from ctcr.roots import rightmost_roots
 
-from ..execution import budget
-from .common import add_points_argument, emit_json, flags, load, parse_points
+from design.execution import budget
+from design.cli.common import add_points_argument, emit_json, flags, load, parse_points
 
 NAME = "roots"
 HELP = "rightmost characteristic roots at delay points (certified, rightmost first)"

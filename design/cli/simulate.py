@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from ctcr.errors import InputError
 
-from ..execution import budget
-from .common import emit_json, load, parse_floats
+from design.execution import budget
+from design.cli.common import emit_json, load, parse_floats
 
 NAME = "simulate"
 HELP = "sampled-data simulation of the plant's twin (tracking or impulse) at a delay point"

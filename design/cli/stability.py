@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from ctcr.point import point_stability
 
-from ..execution import budget
-from .common import add_points_argument, emit_json, flags, load, parse_points
+from design.execution import budget
+from design.cli.common import add_points_argument, emit_json, flags, load, parse_points
 
 NAME = "stability"
 HELP = "unstable-root count and verdict at delay points"

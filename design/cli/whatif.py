@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import emit_json, flags, load
+from design.cli.common import emit_json, flags, load
 
 NAME = "whatif"
 HELP = "grade the gain as one entry of K (or alpha) moves along a range"
@@ -39,8 +39,8 @@ def run(args) -> int:
     """Validate everything, grade the values, then write the figure and the JSON (atomically)."""
     from ctcr.errors import InputError
     from design.execution.pool import CandidateStore, Executor
-    from design.synthesis.spec import parse_design
-    from design.synthesis.whatif import parse_vary, whatif, whatif_grid
+    from design.search.spec import parse_design
+    from design.studies.whatif import parse_vary, whatif, whatif_grid
 
     prob = load(args.problem)
     if len(args.vary) > 2:

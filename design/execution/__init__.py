@@ -1,14 +1,15 @@
-"""Execution of candidate sweeps: a local process pool or a Dask cluster, a content-keyed store
-of finished candidates, atomic file writes and the one-BLAS-thread rule."""
+"""Execution: the only place that starts processes (a local pool or a Dask cluster), the
+content-keyed store of finished results, atomic file writes and the one-BLAS-thread rule."""
 
-from .atomic import atomic_path, write_json, write_text
-from .pool import CandidateStore, Executor, evaluate_one
-from .threads import limit_blas_threads
+from design.execution.atomic import atomic_path, write_json, write_text
+from design.execution.pool import PLAIN, CandidateStore, Codec, Executor
+from design.execution.threads import limit_blas_threads
 
 __all__ = [
     "CandidateStore",
     "Executor",
-    "evaluate_one",
+    "Codec",
+    "PLAIN",
     "atomic_path",
     "write_json",
     "write_text",

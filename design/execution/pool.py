@@ -1,12 +1,13 @@
-"""Evaluation of candidate sweeps: a local process pool by default, a Dask cluster on request.
+"""The only place that starts processes: a local process pool by default, a Dask cluster on
+request, and the content-keyed store of finished results.
 
-Finished candidates are stored as they finish, one JSON file each in a content-keyed store
-(:func:`design.synthesis.grading.candidate_key`), so a sweep that is killed and restarted recomputes
-nothing already done and loses nothing (each file is written atomically).
-
-The store is an edge of the design layer: it holds each grade as plain data
-(:meth:`design.synthesis.results.Grade.to_dict`) and gives back
-:class:`~design.synthesis.results.Grade` objects; the workers return Grades (they pickle).
+:meth:`Executor.map` runs a top-level (picklable) function over tasks; results with a content
+key are stored as they finish, one JSON file each, so a sweep that is killed and restarted
+recomputes nothing already done and loses nothing (each file is written atomically). What is
+stored is plain data: a :class:`Codec` given with the map turns a result into a dict and back,
+and refuses (raises) on a dict that does not have the shape of its results. The executor knows
+nothing of what it runs: grades, descent starts and what-if rows all come through the same
+:meth:`~Executor.map` (:mod:`design.grading.grader` hands it the grading function and codec).
 """
 
 from __future__ import annotations
@@ -15,18 +16,33 @@ import json
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable
 
 from ctcr.errors import InputError
 
-from .atomic import write_json
+from design.execution.atomic import write_json
 
-__all__ = ["CandidateStore", "Executor", "evaluate_one", "init_worker"]
+__all__ = ["CandidateStore", "Codec", "Executor", "init_worker"]
 
 
-#: Keys every stored grade has (:func:`design.synthesis.grading.grade`); an entry without them
-#: is damaged, whatever else it holds.
-GRADE_KEYS = ("K", "feasible", "score", "violations", "schedulable", "stable_area", "pockets")
+@dataclass(frozen=True)
+class Codec:
+    """How results of one kind are stored: ``encode(result) -> dict`` (plain JSON data) and
+    ``decode(dict) -> result``, which raises KeyError, TypeError or ValueError on data that is not
+    such a result (the store then sets the entry aside and the result is recomputed)."""
+
+    encode: Callable[[Any], dict]
+    decode: Callable[[dict], Any]
+
+
+#: Results that are plain data already: stored as they are (a dict is required).
+PLAIN = Codec(encode=lambda r: r, decode=lambda d: d if isinstance(d, dict) else _not_a_dict(d))
+
+
+def _not_a_dict(d):
+    raise TypeError(f"a stored result must be a JSON object, not {type(d).__name__}")
 
 
 class CandidateStore:
@@ -50,22 +66,20 @@ class CandidateStore:
     def path(self, key):
         return self.root / f"{key}.json"
 
-    def get(self, key: str):
-        """The stored grade of ``key`` (a :class:`~design.synthesis.results.Grade`), or None
-        when there is none (or it was damaged and set aside)."""
-        from ..synthesis.results import Grade
-
+    def get(self, key: str, codec: Codec = PLAIN):
+        """The stored result of ``key``, decoded by ``codec``, or None when there is none (or it
+        was damaged and set aside)."""
         p = self.path(key)
         if not p.exists():
             return None
         try:
-            g = json.loads(p.read_text(encoding="utf-8"))
+            d = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            g = None
-        if isinstance(g, dict) and all(k in g for k in GRADE_KEYS):
+            d = None
+        if isinstance(d, dict):
             try:
-                return Grade.from_dict(g)
-            except (KeyError, TypeError, ValueError):
+                return codec.decode(d)
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError):
                 pass
         self._set_aside(p)
         return None
@@ -81,9 +95,9 @@ class CandidateStore:
         except OSError:
             self.warn(f"delaysched: warning: damaged store entry {p} ignored; recomputing it")
 
-    def put(self, key: str, grade) -> None:
-        """Store ``grade`` (a Grade, or its plain data) under ``key``."""
-        write_json(self.path(key), grade if isinstance(grade, dict) else grade.to_dict())
+    def put(self, key: str, result, codec: Codec = PLAIN) -> None:
+        """Store ``result`` under ``key`` as ``codec.encode`` writes it."""
+        write_json(self.path(key), result if isinstance(result, dict) else codec.encode(result))
 
     def __len__(self):
         return len(list(self.root.glob("*.json")))
@@ -91,7 +105,7 @@ class CandidateStore:
 
 def init_worker():
     """Initialise a worker process: one BLAS thread, and it ends when its parent does."""
-    from .threads import limit_blas_threads
+    from design.execution.threads import limit_blas_threads
 
     limit_blas_threads()
     _die_with_parent()
@@ -110,16 +124,8 @@ def _die_with_parent():
         pass
 
 
-def evaluate_one(task):
-    """Grade one candidate: ``task`` = (problem, K, settings, label). Top level: picklable."""
-    from ..synthesis.grading import grade
-
-    problem, K, settings, label = task
-    return grade(problem, K, settings, label)
-
-
 class Executor:
-    """Maps grading tasks over workers, with the store consulted first and filled as results come.
+    """Maps tasks over workers, with the store consulted first and filled as results come.
 
     ``dask`` is a scheduler address (``tcp://host:port``); otherwise ``workers`` local processes
     (1 evaluates in this process).
@@ -161,13 +167,28 @@ class Executor:
     def __exit__(self, *exc):
         self.close()
 
-    def map(self, tasks: list, keys: list[str]) -> list:
-        """Grades (:class:`~design.synthesis.results.Grade`) for ``tasks`` (in order); ``keys``
-        their content keys."""
+    def map(
+        self,
+        fn: Callable,
+        tasks: list,
+        keys: list | None = None,
+        *,
+        codec: Codec = PLAIN,
+        desc: str = "candidates graded",
+    ) -> list:
+        """``[fn(t) for t in tasks]``, in order, over the workers.
+
+        ``fn`` is a top-level function (it is pickled to the workers). ``keys`` (one per task,
+        or None for no storing) are the tasks' content keys: a result already in the store is
+        taken from it, and every new result is stored as it finishes, encoded by ``codec``.
+        """
+        keys = list(keys) if keys is not None else [None] * len(tasks)
+        if len(keys) != len(tasks):
+            raise ValueError(f"{len(keys)} keys for {len(tasks)} tasks")
         results = [None] * len(tasks)
         todo = []
         for i, k in enumerate(keys):
-            got = self.store.get(k) if self.store is not None else None
+            got = self.store.get(k, codec) if self.store is not None and k else None
             if got is not None:
                 results[i] = got
                 self.reused += 1
@@ -176,27 +197,27 @@ class Executor:
         if self.progress and todo and self._bar is None:
             from tqdm import tqdm
 
-            self._bar = tqdm(desc="candidates graded", unit="cand", leave=False)
+            self._bar = tqdm(desc=desc, unit="task", leave=False)
         bar = self._bar
 
         def finish(i, g):
             results[i] = g
             self.computed += 1
-            if self.store is not None:
-                self.store.put(keys[i], g)
+            if self.store is not None and keys[i]:
+                self.store.put(keys[i], g, codec)
             if bar is not None:
                 bar.update(1)
 
         try:
             if self._client is not None:
-                self._dask_map(tasks, todo, finish)
+                self._dask_map(fn, tasks, todo, finish)
             elif self.workers == 1 or len(todo) <= 1:
                 for i in todo:
-                    finish(i, evaluate_one(tasks[i]))
+                    finish(i, fn(tasks[i]))
             else:
                 if self._pool is None:
                     self._pool = ProcessPoolExecutor(self.workers, initializer=init_worker)
-                futs = {self._pool.submit(evaluate_one, tasks[i]): i for i in todo}
+                futs = {self._pool.submit(fn, tasks[i]): i for i in todo}
                 for f in as_completed(futs):
                     finish(futs[f], f.result())
         finally:
@@ -209,10 +230,10 @@ class Executor:
     DASK_NO_WORKER_GRACE = 30.0
     DASK_POLL = 2.0
 
-    def _dask_map(self, tasks, todo, finish):
+    def _dask_map(self, fn, tasks, todo, finish):
         from dask.distributed import wait
 
-        futs = {self._client.submit(evaluate_one, tasks[i], pure=False): i for i in todo}
+        futs = {self._client.submit(fn, tasks[i], pure=False): i for i in todo}
         pending = set(futs)
         idle = 0.0
         while pending:

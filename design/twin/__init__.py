@@ -3,12 +3,12 @@
 section V), its reference and disturbance scenarios, and a continuous-time simulation of the
 linear delay equation used to cross-check the twins."""
 
-from .cart_pendulum import TwinResult, simulate
-from .delays import DelayRealisation, realise_delays
-from .linear import LinearTwinResult, simulate_linear
-from .linear_settings import LinearTwinSettings
-from .settings import TwinSettings, settings_from_problem
-from .scenarios import SCENARIOS, make_scenario
+from design.twin.cart_pendulum import TwinResult, simulate
+from design.twin.delays import DelayRealisation, realise_delays
+from design.twin.linear import LinearTwinResult, simulate_linear
+from design.twin.linear_settings import LinearTwinSettings
+from design.twin.settings import TwinSettings, settings_from_problem
+from design.twin.scenarios import SCENARIOS, make_scenario
 
 __all__ = [
     "simulate",

@@ -69,8 +69,8 @@ from ctcr.errors import InputError
 from ctcr.system import check_number as _num
 from problems.cart_pendulum import nonlinear_dynamics
 
-from .delays import DelayRealisation, realise_delays
-from .metrics import (
+from design.twin.delays import DelayRealisation, realise_delays
+from design.twin.metrics import (
     RunStatus,
     DisturbanceMetrics,
     TrackingMetrics,
@@ -78,8 +78,8 @@ from .metrics import (
     settling,
     tracking_metrics,
 )
-from .scenarios import Impulse, Reference, Scenario, make_scenario
-from .settings import TwinSettings, settings_from_problem
+from design.twin.scenarios import Impulse, Reference, Scenario, make_scenario
+from design.twin.settings import TwinSettings, settings_from_problem
 
 __all__ = [
     "TwinResult",

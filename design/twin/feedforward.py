@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linear_settings import SineReference, omega
+from design.twin.linear_settings import SineReference, omega
 
 __all__ = ["FeedForward", "feedforward_plan"]
 

@@ -63,16 +63,16 @@ from scipy.linalg import expm
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
 
-from .delays import DelayRealisation, realise_delays
-from .feedforward import FeedForward, feedforward_plan
-from .metrics import RunStatus
-from .linear_metrics import (
+from design.twin.delays import DelayRealisation, realise_delays
+from design.twin.feedforward import FeedForward, feedforward_plan
+from design.twin.metrics import RunStatus
+from design.twin.linear_metrics import (
     ImpulseMetrics,
     StateTracking,
     impulse_metrics,
     tracking_metrics,
 )
-from .linear_settings import (
+from design.twin.linear_settings import (
     InputImpulse,
     LinearTwinSettings,
     SineReference,

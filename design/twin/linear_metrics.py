@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .metrics import (
+from design.twin.metrics import (
     EnvelopeFit,
     StateTracking,
     envelope_decay,

@@ -28,7 +28,7 @@ from ctcr.system import check_number as _num
 from problems.schema import SIMULATION_KEYS
 from problems.performance import parse_reference, parse_state_table
 
-from .settings import check_metric_settings
+from design.twin.settings import check_metric_settings
 
 __all__ = ["InputImpulse", "LinearTwinSettings", "SineReference", "linear_settings_from_problem"]
 

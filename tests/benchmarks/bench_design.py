@@ -22,11 +22,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
+from design.grading.grader import grade_all
 from design.cli import limit_blas_threads  # noqa: E402
 from design.execution.pool import CandidateStore, Executor  # noqa: E402
-from design.synthesis.grading import candidate_key  # noqa: E402
-from design.synthesis.search import alpha_search  # noqa: E402
-from design.synthesis.spec import parse_design  # noqa: E402
+from design.grading.grader import candidate_key  # noqa: E402
+from design.search.area import alpha_search  # noqa: E402
+from design.search.spec import parse_design  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 
 
@@ -35,7 +36,7 @@ def main():
     prob = load_problem(ROOT / "problems" / "paper_alpha.toml")
     spec = dataclasses.replace(parse_design(prob), alpha_grid=20, refine=0)
     with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=2) as ex:
-        ex.map([], [])
+        grade_all(ex, [], [])
         t0 = time.perf_counter()
         r = alpha_search(prob, prob.K0, spec, ex)
         t_alpha = time.perf_counter() - t0
@@ -64,9 +65,9 @@ def main():
     for w in (1, 2):
         with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=w) as ex:
             if w > 1:  # start the pool (and its imports) outside the timing
-                ex.map(tasks[:2], ["warm-up-0", "warm-up-1"])
+                grade_all(ex, tasks[:2], ["warm-up-0", "warm-up-1"])
             t0 = time.perf_counter()
-            ex.map(tasks, keys)
+            grade_all(ex, tasks, keys)
             rates[w] = len(tasks) / (time.perf_counter() - t0)
         print(f"structured search throughput, {w} worker(s): {rates[w]:.2f} candidates/s")
     print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f} x")

@@ -33,10 +33,10 @@ sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
 from design.execution.pool import CandidateStore, Executor
-from design.synthesis.search import evaluate_gains, structured_search
-from design.synthesis.spec import parse_design
-from design.synthesis.structured import default_bounds
-from design.synthesis.two_stage import multistart_study
+from design.search.area import evaluate_gains, structured_search
+from design.search.spec import parse_design
+from design.search.area_ascent import default_bounds
+from design.search.two_stage import multistart_study
 from problems.load import load_problem
 
 TODAY = 0.291  # s^2, the structured search's best before this work (issue 9's table)

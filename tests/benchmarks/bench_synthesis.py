@@ -30,11 +30,11 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
-from design.synthesis.abscissa import abscissa_search
-from design.synthesis.joint import joint_search
-from design.synthesis.pareto import pareto_front
-from design.synthesis.refine import refine_gain
-from design.synthesis.spec import parse_design
+from design.search.abscissa import abscissa_search
+from design.search.joint import joint_search
+from design.search.front import pareto_front
+from design.search.refine import refine_gain
+from design.search.spec import parse_design
 from problems.load import load_problem
 
 ENTRIES = ((0, 0), (0, 2), (1, 1), (1, 3))

@@ -1,0 +1,116 @@
+"""The main job's design section and summary, from the paper's two design searches."""
+
+from __future__ import annotations
+
+from design.search.spec import parse_design
+
+from design.jobs.study_design import candidate_row
+
+__all__ = ["design_section", "summary"]
+
+
+def design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
+    """The report's design section: the best candidates of the paper's two searches, the
+    alpha-scan figure and the notes (plain data for the report)."""
+    cands = []
+    chosen = None
+    best_overall = None
+    shown = 10
+    for key, (prob, r) in designs.items():
+        ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
+        keep = ranked[:shown] + [g for g in ranked[shown:] if g.casadi]
+        entries = parse_design(prob).entries
+        for g in keep:
+            row = candidate_row(g, entries, False)
+            cands.append(row)
+            if r.best is not None and g.key == r.best.key:
+                row["note"] = f"best of the {r.search['kind']} search"
+                if best_overall is None or g.score > best_overall[0].score:
+                    best_overall = (g, row)
+    if best_overall is not None:
+        best_overall[1]["chosen"] = True
+        chosen = best_overall[1]["name"]
+    pa, ra = designs["paper_alpha"]
+    al = [g for g in ra.candidates if g.alpha is not None]
+    alpha_scan_figure(
+        [g.alpha for g in al],
+        [g.stable_area for g in al],
+        [g.pockets for g in al],
+        [g.feasible for g in al],
+        fig_dir / "design_alpha_scan.png",
+        chosen=ra.best.alpha if ra.best else None,
+        paper=0.1,
+        title="Alpha search on the paper's K",
+    )
+    figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
+    ps, rs = designs["paper_structured"]
+    total = sum(len(r.candidates) for _, r in designs.values())
+    notes = [
+        f"The table shows the {shown} best candidates of each search (and the CasADi "
+        f"refinement); all {total} graded candidates are in result.json under "
+        f"design.all_candidates.",
+        f"Constraints (both searches): {ra.spec['constraints']} (RMS tracking errors on "
+        f"the twin at the scheduled point in m and rad; Re s_dom in 1/s); objective "
+        f"weights {ra.spec['weights']}; choice rule '{ra.spec['choose']}'.",
+        f"Alpha search: {ra.search['evaluations']} candidates; best alpha {ra.best.alpha:.5g}"
+        if ra.best
+        else "Alpha search: no feasible alpha.",
+    ]
+    if "casadi" in rs.search:
+        c = rs.search["casadi"]
+        notes.append(
+            f"CasADi refinement (IPOPT, roots as variables) at {c['tau']}: Re s_dom "
+            f"{c['re_sdom_before']:.4g} -> {c['re_sdom_after']:.4g} 1/s "
+            f"({c['status']}, verified by the certified engine: {c['verified']}); "
+            f"re-graded as the candidate 'structured: casadi refinement'."
+        )
+    notes.append(
+        "Gains: alpha candidates are alpha K with the paper's K (eq. 12); structured "
+        "candidates list the four free entries of K (row, column from 0), the others "
+        "being zero as in the paper's block-diagonal K."
+    )
+    return {
+        "method": "Nominal gain as given (the paper's K and 0.1 K), then an alpha search "
+        "(grid + bracket refinement) and a structured search over the four "
+        "nonzero entries of K (differential evolution + Nelder-Mead + CasADi); "
+        "every candidate mapped by CTCR, scheduled, graded by its rightmost root "
+        "and simulated on the twin.",
+        "candidates": cands,
+        "chosen": chosen,
+        "notes": notes,
+        "all_candidates": {k: [g.to_dict() for g in r.candidates] for k, (_, r) in designs.items()},
+        "figures": [
+            {
+                "file": "design_alpha_scan.png",
+                "caption": "Stable area and pocket count along the alpha search",
+            }
+        ],
+    }
+
+
+def summary(result, maps, designs) -> str:
+    """The report's opening paragraph, every number read from the computed results."""
+    m1, m2 = maps
+    rep = result["reproduction"]
+    agree = sum(1 for r in rep if r["agree"] is True)
+    ra = designs["paper_alpha"][1]
+    rs = designs["paper_structured"][1]
+    s = (
+        f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
+        f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
+        f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
+        f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
+        f"point classifications do not come out of the printed model (see the reproduction "
+        f"table)."
+    )
+    if ra.best:
+        s += (
+            f" The alpha search picks alpha = {ra.best.alpha:.4g} "
+            f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)"
+        )
+    if rs.best:
+        s += (
+            f"; the structured search finds a gain with area "
+            f"{rs.best.stable_area:.4f} s^2 under the same tracking bound."
+        )
+    return s

@@ -1,5 +1,0 @@
-"""The main job: the seed paper's cart-pendulum analysed, designed and reproduced end to end."""
-
-from .job import run_paper
-
-__all__ = ["run_paper"]

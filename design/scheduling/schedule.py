@@ -1,0 +1,356 @@
+"""Delay scheduling: prolong the inherent delays into the best place of a stable region.
+
+Given the inherent delays tau_0 and the sample period Ts, the admissible scheduled points are
+tau = tau_0 + Ts k (k a vector of non-negative whole numbers of samples, so the hold buffers can
+realise them exactly) inside the mapped box. A point is *safe with margin q* when a jitter of up
+to q samples in every delay cannot leave its stable region (:mod:`design.scheduling.regions`: the
+square of
+half-width q Ts inside a pocket of the exact CTCR map for two delays, the interval for one delay,
+the grid points of the jitter cube for three or more). Among the safe points the schedule
+minimises the rightmost characteristic root Re s_dom (Olgac, Ergenc & Sipahi, J. Vib. Control
+11, 2005; the seed paper, section V-ii) plus the cost of the added delay:
+
+    J(k) = Re s_dom(tau_0 + Ts k) + w * D(k),    D(k) = Ts * sum(k)  (s of delay added),
+
+so a prolongation must buy at least ``w`` (1/s) of Re s_dom per second of added delay. Delay is
+not free: a longer hold is more dead time for references and disturbances, more buffer and, on a
+real loop, more exposure to delay uncertainty. The default weight is scale-free,
+
+    w = DELAY_COST * |Re lambda_ref|^2,
+
+with lambda_ref the rightmost eigenvalue of the delay-free closed loop (time constant
+T_ref = 1 / |Re lambda_ref|): each T_ref of added delay must improve Re s_dom by at least
+DELAY_COST = 5 % of |Re lambda_ref|. On a slow plant (T_ref ~ 60 s) ten seconds of added delay
+then need ~0.8 % better Re s_dom, not 0.2 %. ``delay_weight=0`` gives the pure Re s_dom search.
+
+Search: a lattice of admissible points over each region (stride chosen so that about
+``coarse`` points are graded), then a discrete descent on the sample grid from the best few, with
+steps halving down to one sample. The rightmost roots of the final point are recomputed with the
+certified engine and the point is re-checked (CTCR for one and two delays, the certified
+unstable-root count for more). The search is local after the coarse stage: it finds the best
+point of the lattice's best basins.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ctcr.errors import ConsistencyError, InputError
+from ctcr.roots import rightmost_roots
+from ctcr.system import check_number
+
+from design.scheduling.regions import regions_of
+
+__all__ = [
+    "DELAY_COST",
+    "Schedule",
+    "boundary_distance",
+    "default_delay_weight",
+    "pocket_polygons",
+    "schedule_delays",
+]
+
+#: Default cost of delay: the fraction of |Re lambda_ref| that each delay-free closed-loop time
+#: constant of added delay must buy (see the module docstring).
+DELAY_COST = 0.05
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """The scheduling recommendation; ``feasible`` False when no safe point exists.
+
+    ``boundary_distance`` is None when the box holds no stability boundary (or, for three or
+    more delays, when no exact map exists); ``boundary_note`` then says which.
+    """
+
+    inherent: tuple
+    sample_period: float
+    margin_samples: int
+    feasible: bool
+    tau: tuple | None = None  # the scheduled delays
+    samples_added: tuple | None = None  # hold-buffer lengths, whole samples per line
+    re_sdom: float | None = None
+    s_dom: tuple | None = None  # (re, im)
+    time_constant: float | None = None
+    pocket: int | None = None
+    boundary_distance: float | None = None  # to the nearest stability boundary, s
+    safe_margin_samples: int | None = None  # largest q for which the point is safe
+    inherent_verdict: str = ""
+    inherent_re_sdom: float | None = None
+    graded_points: int = 0
+    reason: str = ""
+    delay_weight: float = 0.0  # w, 1/s per s of added delay
+    delay_weight_rule: str = ""
+    objective: float | None = None  # Re s_dom + w * added delay at the chosen point
+    fastest: dict | None = None  # best Re s_dom graded, ignoring the delay cost
+    boundary_note: str = ""
+    regions: str = ""  # plane | intervals | grid
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+    def __repr__(self) -> str:
+        if not self.feasible:
+            return f"Schedule(infeasible from {list(self.inherent)}: {self.reason})"
+        return (
+            f"Schedule({list(self.inherent)} -> {[round(t, 6) for t in self.tau]} s, "
+            f"+{list(self.samples_added)} samples, Re s_dom {self.re_sdom:.4g} 1/s, "
+            f"margin {self.safe_margin_samples} samples)"
+        )
+
+
+def pocket_polygons(m):
+    """The pockets of a two-delay CTCR map as shapely polygons."""
+    return regions_of(m).polys
+
+
+def boundary_distance(m, tau):
+    """Distance (s) from ``tau`` to the nearest stability boundary of the map; None if none."""
+    return regions_of(m).boundary_distance(tau)
+
+
+def default_delay_weight(system) -> tuple:
+    """(w, rule): the default delay weight of ``system`` and the sentence that explains it."""
+    lam = np.linalg.eigvals(system.delay_free)
+    re = float(np.max(lam.real))
+    if re < 0:
+        rate = abs(re)
+        src = f"|Re lambda_ref| = {rate:.3g} 1/s, the delay-free closed loop's rightmost eigenvalue"
+    else:
+        # Delay-free loop not stable: use the size of its fastest mode as the time scale.
+        rate = float(np.max(np.abs(lam))) or 1.0
+        src = f"|lambda|max = {rate:.3g} 1/s (the delay-free closed loop is not stable)"
+    w = DELAY_COST * rate**2
+    return w, (
+        f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/s per s of added delay "
+        f"({src}): each {1 / rate:.3g} s of added delay must improve Re s_dom by "
+        f"{DELAY_COST * rate:.3g} 1/s"
+    )
+
+
+def _re_sdom(system, tau, certify=False, N=None):
+    r = rightmost_roots(system, tau, count=2, certify=certify, N=N)
+    return float(r.dominant.real), r
+
+
+def _directions(m):
+    """Descent moves on the sample grid: all of {-1, 0, 1}^m for m <= 3, the axes beyond."""
+    if m <= 3:
+        return [np.array(d) for d in itertools.product((0, 1, -1), repeat=m) if any(d)]
+    eye = np.eye(m, dtype=int)
+    return [s * e for e in eye for s in (1, -1)]
+
+
+def schedule_delays(
+    m,
+    system,
+    inherent,
+    Ts,
+    margin_samples: int = 1,
+    coarse: int = 120,
+    starts: int = 3,
+    sdom=None,
+    delay_weight: float | None = None,
+    box=None,
+    final=None,
+) -> Schedule:
+    """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc).
+
+    Parameters
+    ----------
+    m : StabilityMap, SingleDelayMap, regions (:mod:`design.scheduling.regions`) or None
+        The exact map (one or two delays); None for three or more delays, with ``box``.
+    system : DelaySystem
+    inherent : sequence of float
+        One inherent delay per line (s).
+    Ts : float
+        Sample period (s); delays are prolonged in whole samples.
+    margin_samples : int
+        Required jitter margin in samples.
+    coarse, starts : int
+        Lattice points graded, descents started from the best.
+    sdom : callable, optional
+        tau -> Re s_dom used by the search (default: rightmost roots at a fixed size).
+    delay_weight : float, optional
+        w in 1/s per second of added delay; default :func:`default_delay_weight`.
+    box : [[min, max], ...], optional
+        The box for three or more delays (with ``m=None``).
+    final : callable, optional
+        tau -> (Re s_dom, RootsResult): the certified roots of the chosen point, for a caller
+        with better root approximations near ties (default: certified rightmost roots).
+    """
+    R = regions_of(m, system, box)
+    k_m = R.m
+    inherent = np.asarray(inherent, dtype=float).reshape(-1)
+    if inherent.shape != (k_m,) or np.any(~np.isfinite(inherent)) or np.any(inherent < 0):
+        raise InputError("inherent", inherent.tolist(), f"must be {k_m} non-negative delay(s)")
+    if not (np.isfinite(Ts) and Ts > 0):
+        raise InputError("sample_period", Ts, "must be positive")
+    if not isinstance(margin_samples, (int, np.integer)) or margin_samples < 0:
+        raise InputError("margin_samples", margin_samples, "must be a whole number >= 0")
+    if delay_weight is None:
+        w, rule = default_delay_weight(system)
+    else:
+        w = check_number(delay_weight, "delay_weight", nonneg=True)
+        rule = f"w = {w:.3g} 1/s per s of added delay (given)"
+    lo, hi = R.lo, R.hi
+    if np.any(inherent > hi) or np.any(inherent < lo - 1e-12):
+        raise InputError(
+            "inherent",
+            inherent.tolist(),
+            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(lo, hi)]}",
+        )
+    v0, _ = R.verdict(inherent)
+    re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
+    base = {
+        "inherent": tuple(inherent.tolist()),
+        "sample_period": float(Ts),
+        "margin_samples": int(margin_samples),
+        "inherent_verdict": v0,
+        "inherent_re_sdom": re0,
+        "delay_weight": float(w),
+        "delay_weight_rule": rule,
+        "regions": R.kind,
+    }
+    half = margin_samples * Ts
+    kmax = np.floor((hi - inherent) / Ts + 1e-9).astype(int)
+    cheap = R.kind != "grid"  # pocket geometry: safety is cheap to test
+    cand = {}
+    target = max(coarse / max(R.count, 1), 1)
+    for i in range(R.count):
+        blo, bhi = R.bounds(i)
+        k_lo = np.maximum(np.ceil((blo - inherent) / Ts - 1e-9), 0).astype(int)
+        k_hi = np.minimum(np.floor((bhi - inherent) / Ts + 1e-9), kmax).astype(int)
+        if np.any(k_hi < k_lo):
+            continue
+        n_total = float(np.prod((k_hi - k_lo + 1).astype(float)))
+        stride = max(1, int(np.ceil((n_total * R.fill(i) / target) ** (1.0 / k_m))))
+        axes = [np.arange(k_lo[d], k_hi[d] + 1, stride) for d in range(k_m)]
+        ks = np.array(list(itertools.product(*axes)), dtype=int).reshape(-1, k_m)
+        if cheap:
+            ks = ks[R.pocket_of(inherent + ks * Ts, half) >= 0]
+        for k in ks:
+            cand.setdefault(tuple(int(x) for x in k), stride)
+    zero = (0,) * k_m
+    if zero not in cand and R.pocket_of(inherent[None, :], half)[0] >= 0:
+        cand[zero] = 1  # staying put is always a candidate when it is safe
+    if not cand:
+        return Schedule(
+            **base,
+            feasible=False,
+            reason=f"no point reachable by prolonging the inherent delays lies in a "
+            f"stable region with a margin of {margin_samples} sample(s)",
+        )
+    if sdom is None:
+        # The search grades points at a fixed discretisation size: the one the certified engine
+        # settles at on the lattice's far corner (largest delays, hardest to resolve); the final
+        # point is recomputed certified.
+        far = max(cand, key=sum)
+        N_search = _re_sdom(system, inherent + np.array(far) * Ts, certify=True)[1].N
+        sdom = lambda tau: _re_sdom(system, tau, N=N_search or None)[0]
+    cache: dict = {}
+    safe_cache: dict = {}
+
+    def re_of(k):
+        k = tuple(int(x) for x in k)
+        if k not in cache:
+            cache[k] = sdom(inherent + np.array(k) * Ts)
+        return cache[k]
+
+    def f(k):
+        return re_of(k) + w * Ts * float(np.sum(k))
+
+    def safe_k(k):
+        k = tuple(int(x) for x in k)
+        if k not in safe_cache:
+            ka = np.asarray(k)
+            safe_cache[k] = bool(
+                np.all(ka >= 0)
+                and np.all(ka <= kmax)
+                and R.pocket_of((inherent + ka * Ts)[None, :], half)[0] >= 0
+            )
+        return safe_cache[k]
+
+    scored = sorted(cand, key=f)
+    seeds = [k for k in scored if cheap or safe_k(k)][:starts]
+    if not seeds:
+        return Schedule(
+            **base,
+            feasible=False,
+            graded_points=len(cache),
+            reason=f"no lattice point reachable by prolonging the inherent delays is "
+            f"stable with a margin of {margin_samples} sample(s)",
+        )
+    moves = _directions(k_m)
+    best_k, best_v = None, np.inf
+    for k in seeds:
+        k = np.array(k)
+        step = max(cand[tuple(k)] // 2, 1)
+        while True:
+            improved = False
+            for d in moves:
+                kn = k + step * d
+                if safe_k(kn) and f(kn) < f(k) - 1e-12:
+                    k, improved = kn, True
+                    break
+            if not improved:
+                if step == 1:
+                    break
+                step = max(step // 2, 1)
+        if f(k) < best_v:
+            best_k, best_v = k, f(k)
+    tau = inherent + best_k * Ts
+    verdict, _ = R.verdict(tau)
+    if verdict != "stable":
+        raise ConsistencyError(
+            f"scheduled point {tau.tolist()} is {verdict} "
+            f"({'CTCR' if cheap else 'certified roots'})"
+        )
+    re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
+    if re >= 0:
+        raise ConsistencyError(
+            f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
+            f"it is stable by {'CTCR' if cheap else 'the root count'}"
+        )
+    q = margin_samples
+    q_cap = 10_000 if cheap else margin_samples + 4
+    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
+        q += 1
+    pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
+    fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
+    fastest = {
+        "tau": (inherent + np.array(fk) * Ts).tolist(),
+        "samples_added": list(fk),
+        "re_sdom": float(cache[fk]),
+        "note": "fastest safe point graded, ignoring the delay cost",
+    }
+    dist = R.boundary_distance(tau)
+    note = (
+        ""
+        if dist is not None
+        else (
+            "no stability boundary inside the box"
+            if cheap
+            else "not computed: no exact map for three or more delays"
+        )
+    )
+    s = roots.dominant
+    return Schedule(
+        **base,
+        feasible=True,
+        tau=tuple(tau.tolist()),
+        samples_added=tuple(int(x) for x in best_k),
+        re_sdom=re,
+        s_dom=(float(s.real), float(s.imag)),
+        time_constant=1.0 / abs(re),
+        pocket=pocket,
+        boundary_distance=dist,
+        safe_margin_samples=int(q),
+        graded_points=len(cache),
+        objective=float(re + w * Ts * np.sum(best_k)),
+        fastest=fastest,
+        boundary_note=note,
+    )

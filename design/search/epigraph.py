@@ -1,0 +1,344 @@
+"""Certified spectral-abscissa descent at fixed delays: the epigraph NLP over the active roots.
+
+The spectral abscissa alpha(k) = max Re s over the characteristic roots of
+``Delta(s; k) = s I - A0(k) - sum_m A_m(k) exp(-s tau_m)`` is nonsmooth wherever two roots tie
+for the rightmost place, which is where its minimisers usually sit (Burke, Lewis & Overton 2005).
+A smooth reformulation lifts it: with the tracked roots s_j = sigma_j + i omega_j and their null
+vectors v_j as variables::
+
+    min  t + mu ||(k - k_c) / w||^2
+    s.t. Delta(s_j; k) v_j = 0,  c_j^H v_j = 1,  sigma_j <= t     (every point, every tracked root)
+         |s_j - s_j^0| <= rho_j,  lo <= k <= hi,  |k - k_c| <= Delta_tr w,
+
+a smooth NLP whose active set at a nonsmooth minimiser is exactly the set of tied roots (the
+epigraph form of Michiels & Niculescu 2014, ch. 10; Vanbiervliet et al. 2009 smooth the same
+max by other means). IPOPT solves it with CasADi's exact derivatives. The NLP sees only the
+tracked roots, so it is one model step: :func:`descend` accepts a step only when the certified
+rightmost-root engine (:func:`ctcr.roots.rightmost_roots`) confirms the improvement, re-seeds the
+roots from the engine every round, tracks more roots when an untracked one overtook, and adapts
+the trust radius Delta_tr like any trust-region method.
+
+The closed-loop matrices are affine in the free entries, ``A_m(k) = A_m(K) + sum_e dk_e G_me``,
+with ``G_me`` taken from :meth:`ctcr.system.DelaySystem.from_feedback` (exact: the map is linear),
+so measurement and actuation delays are handled alike.
+
+References
+----------
+J. V. Burke, A. S. Lewis, M. L. Overton, SIAM J. Optim. 15(3), 2005.
+W. Michiels, S.-I. Niculescu, Stability, Control, and Computation for Time-Delay Systems, 2nd ed.,
+SIAM, 2014, ch. 10.
+J. Vanbiervliet, B. Vandereycken, W. Michiels, S. Vandewalle, M. Diehl, SIAM J. Optim. 20(1), 2009.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ctcr.roots import rightmost_roots
+
+from design.grading.certify import augmented_roots, certified_abscissa, null_vector
+
+__all__ = ["Descent", "certified_abscissa", "descend", "with_entries"]
+
+# A step counts as an improvement when the certified abscissa drops by more than this (relative
+# to 1 + |alpha|): polished roots are accurate to ~1e-12 relative (ctcr.roots.DUPLICATE_TOL), so
+# 1e-9 is three orders above the noise and far below any step worth taking.
+IMPROVE_TOL = 1e-9
+# The NLP's prediction is trusted when the certified value is within this of it (same reasoning:
+# both are polished roots of the same equations when no untracked root interferes).
+MODEL_TOL = 1e-7
+
+
+def with_entries(K, entries, k):
+    """A copy of ``K`` with ``entries`` set to ``k``."""
+    K = np.array(K, dtype=float)
+    for (i, j), v in zip(entries, k):
+        K[i, j] = v
+    return K
+
+
+@dataclass(frozen=True)
+class Descent:
+    """One certified descent: the gain reached and how it got there."""
+
+    K: np.ndarray
+    value: float  # certified max over the points of Re s_dom
+    start_value: float
+    roots: tuple  # RootsResult per point at K
+    certified: bool
+    rounds: int
+    evaluations: int  # certified rightmost-root evaluations (one per point each)
+    solves: int  # NLP solves
+    status: str  # converged | trust region collapsed | rounds exhausted
+    tracked: int
+
+
+def _affine(problem, K, entries):
+    base = problem.with_gain(K, 1.0).system
+    G0, Gm = [], []
+    for i, j in entries:
+        E = np.zeros_like(K)
+        E[i, j] = 1.0
+        s = problem.with_gain(K + E, 1.0).system
+        G0.append(s.A0 - base.A0)
+        Gm.append([a - b for a, b in zip(s.A, base.A)])
+    return base, G0, Gm
+
+
+def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
+    """One epigraph NLP around ``K``; returns (k, t_predicted, ok)."""
+    import casadi as ca
+
+    base, G0, Gm = _affine(problem, K, entries)
+    n, d = base.n, len(entries)
+    k0 = np.array([K[i, j] for i, j in entries])
+    k = ca.SX.sym("k", d)
+    dk = k - ca.DM(k0)
+    A0 = ca.DM(base.A0) + sum(dk[e] * ca.DM(G0[e]) for e in range(d))
+    Am = [ca.DM(base.A[m]) + sum(dk[e] * ca.DM(Gm[e][m]) for e in range(d)) for m in range(base.m)]
+    t = ca.SX.sym("t")
+    start = max(float(s.real) for ss in seeds for s in ss)
+    xs, x0, lbx, ubx = [k, t], [*k0, start], [*lo, -np.inf], [*hi, np.inf]
+    g, lbg, ubg = [], [], []
+    for tau, ss in zip(points, seeds):
+        sysK = base
+        roots = list(ss)
+        placed = []
+        for jj, s0 in enumerate(roots):
+            sig, om = ca.SX.sym("sig"), ca.SX.sym("om")
+            a, b = ca.SX.sym("a", n), ca.SX.sym("b", n)
+            v0 = null_vector(sysK.delta(s0, tau))
+            c = v0 / np.vdot(v0, v0)
+            re = sig * a - om * b - ca.mtimes(A0, a)
+            im = sig * b + om * a - ca.mtimes(A0, b)
+            for M, tm in zip(Am, tau):
+                e = ca.exp(-sig * tm)
+                cr, ci = e * ca.cos(om * tm), -e * ca.sin(om * tm)
+                Ma, Mb = ca.mtimes(M, a), ca.mtimes(M, b)
+                re -= cr * Ma - ci * Mb
+                im -= cr * Mb + ci * Ma
+            nre = ca.dot(ca.DM(c.real), a) + ca.dot(ca.DM(c.imag), b) - 1.0
+            nim = ca.dot(ca.DM(c.real), b) - ca.dot(ca.DM(c.imag), a)
+            # Locality: half-way to the nearest root not tracked (so the variable cannot jump
+            # to it), and at least a quarter of the start separation from every other tracked
+            # root (so two variables cannot collapse onto one root; ties are approached
+            # geometrically over the rounds).
+            untracked = [
+                abs(z - s0)
+                for z in ss.all
+                if min(abs(z - r) for r in [*roots, *np.conj(roots)]) > 0
+            ]
+            rho = 0.5 * min(untracked) if untracked else 1e3 * (1 + abs(s0))
+            g += [re, im, nre, nim, t - sig, (sig - s0.real) ** 2 + (om - s0.imag) ** 2]
+            lbg += [0.0] * (2 * n + 2) + [0.0, -np.inf]
+            ubg += [0.0] * (2 * n + 2) + [np.inf, rho**2]
+            for si, oi, z in placed:
+                g.append((sig - si) ** 2 + (om - oi) ** 2)
+                lbg.append((0.25 * abs(s0 - z)) ** 2)
+                ubg.append(np.inf)
+            placed.append((sig, om, s0))
+            xs += [sig, om, a, b]
+            x0 += [s0.real, s0.imag, *v0.real, *v0.imag]
+            lbx += [-np.inf, 0.0] + [-np.inf] * (2 * n)
+            ubx += [np.inf] * (2 + 2 * n)
+    if ball is not None:
+        center, scale, radius = ball
+        g.append(ca.sumsqr((k - ca.DM(center)) / ca.DM(scale)))
+        lbg.append(-np.inf)
+        ubg.append(radius**2)
+    obj = t + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
+    solver = ca.nlpsol(
+        "epi",
+        "ipopt",
+        {"x": ca.vertcat(*xs), "f": obj, "g": ca.vertcat(*g)},
+        {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            # The start is the previous round's solution: a small initial barrier parameter
+            # suits a warm start; 60 iterations suffice away from ties, and an unfinished
+            # solve is still a candidate step (accepted only if certified better).
+            "ipopt.max_iter": 60,
+            "ipopt.tol": 1e-10,
+            "ipopt.mu_init": 1e-3,
+            "ipopt.sb": "yes",
+        },
+    )
+    sol = solver(x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg), ubg=ca.DM(ubg))
+    ok = solver.stats()["return_status"] in (
+        "Solve_Succeeded",
+        "Solved_To_Acceptable_Level",
+    )
+    x = np.array(sol["x"]).ravel()
+    per = 2 + 2 * n
+    roots, pos = [], d + 1
+    for ss in seeds:
+        roots.append([complex(x[pos + per * q], x[pos + per * q + 1]) for q in range(len(ss))])
+        pos += per * len(ss)
+    return x[:d], float(x[d]), ok, roots
+
+
+def _start_roots(problem, K, tau, count, hint=None):
+    """Certified roots at the start: the engine at the size where its roots settle, then with
+    ``hint``'s roots merged in (a RootsResult at the same point), the engine's growth last."""
+    system = problem.with_gain(K, 1.0).system
+    N = rightmost_roots(system, tau, count=count, certify=False).N or None
+    r = certified_abscissa(problem, K, tau, count, N, thorough=False)
+    if not r.certified and hint is not None:
+        r = augmented_roots(problem, K, tau, r, hint.roots)
+    if not r.certified:
+        r = certified_abscissa(problem, K, tau, count, N, thorough=True)
+    return r
+
+
+def _stall_limit(rs, val, max_stalls):
+    """Failed trust-region reductions tolerated: ``max_stalls`` at a tie of the rightmost roots
+    (two or more within 1e-3 relative: a nonsmooth point, where the epigraph NLP is degenerate
+    and IPOPT's failures are expected), else ``2 * max_stalls + 1`` (a smooth point: a failure
+    there is a trust region too large for the model, worth shrinking further)."""
+    tops = sorted((float(z.real) for r in rs for z in r.roots if z.imag >= 0), reverse=True)
+    tied = len(tops) > 1 and tops[0] - tops[1] <= 1e-3 * (1 + abs(val))
+    return max_stalls if tied else 2 * max_stalls + 1
+
+
+def _stall_status(rs, val, max_stalls, stalls, trust, ok) -> str:
+    """Why the descent stops after ``stalls`` failed reductions ("" while it goes on)."""
+    if stalls >= _stall_limit(rs, val, max_stalls) or trust < 1e-6:
+        word = "converged" if ok else "stalled"
+        return f"{word} (no certified progress in {stalls} trust-region reductions)"
+    return ""
+
+
+class _Seeds(list):
+    """Tracked upper-half-plane roots of one point, with the full root list for the radii."""
+
+    all: np.ndarray
+
+
+def _seeds(r, track):
+    up = [z for z in r.roots if z.imag >= 0][:track]
+    s = _Seeds(up)
+    s.all = np.asarray(r.roots)
+    return s
+
+
+def descend(
+    problem,
+    K,
+    entries,
+    points,
+    lo,
+    hi,
+    w,
+    *,
+    track: int = 4,
+    max_track: int = 8,
+    trust: float = 0.3,
+    rounds: int = 80,
+    mu: float = 1e-6,
+    ball=None,
+    max_stalls: int = 2,
+    start_roots=None,
+) -> Descent:
+    """Minimise max over ``points`` of Re s_dom over ``entries`` of K, certified (module doc).
+
+    Parameters
+    ----------
+    problem : Problem
+        A feedback-form problem (its plant, delay lines and kind).
+    K : array
+        The start gain; entries outside ``entries`` stay fixed.
+    points : list of delay vectors
+        The fixed delay points; the objective is the largest Re s_dom over them.
+    lo, hi, w : arrays
+        Bounds on the free entries and their scale (the trust region is ``trust * w``).
+    track : int
+        Upper-half-plane roots tracked per point at first; grows up to ``max_track`` whenever a
+        root the NLP did not see overtakes the tracked ones.
+    ball : (center, scale, radius), optional
+        The constraint ``||(k - center) / scale|| <= radius`` (Pareto sweeps).
+    """
+    K = np.asarray(K, dtype=float)
+    lo, hi, w = (np.asarray(v, float) for v in (lo, hi, w))
+    kc = np.clip([K[i, j] for i, j in entries], lo, hi)
+    if ball is not None:  # start inside the ball: shrink towards its centre if needed
+        c, sc, rad = ball
+        dist = np.linalg.norm((kc - c) / sc)
+        if dist > rad:
+            kc = c + (kc - c) * rad / dist
+    K = with_entries(K, entries, kc)
+    rs = [
+        _start_roots(problem, K, tau, 2 * track, h)
+        for tau, h in zip(points, start_roots or [None] * len(points))
+    ]
+    Ns = [r.N or None for r in rs]
+    val = max(float(r.dominant.real) for r in rs)
+    start_value, evals, solves, status, rnd = val, len(points), 0, "rounds exhausted", 0
+    stalls = 0
+    for rnd in range(1, rounds + 1):
+        seeds = [_seeds(r, track) for r in rs]
+        k0 = np.array([K[i, j] for i, j in entries])
+        rlo = np.maximum(lo, k0 - trust * w)
+        rhi = np.minimum(hi, k0 + trust * w)
+        kn, pred, ok, nlp_roots = _solve_round(
+            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball
+        )
+        solves += 1
+        usable = bool(np.all(np.isfinite(kn)) and np.isfinite(pred))
+        if not usable or pred >= val - IMPROVE_TOL * (1 + abs(val)):
+            interior = usable and np.all((kn > rlo + 1e-9 * w) & (kn < rhi - 1e-9 * w))
+            if ok and interior:
+                status = "converged"  # the model has no descent within the region
+                break
+            stalls += 1
+            trust *= 0.3
+            stop = _stall_status(rs, val, max_stalls, stalls, trust, ok)
+            if stop:
+                status = stop
+                break
+            continue
+        Kn = with_entries(K, entries, kn)
+        rn = [
+            certified_abscissa(problem, Kn, tau, 2 * track, N, thorough=False)
+            for tau, N in zip(points, Ns)
+        ]
+        rn = [
+            r if r.certified else augmented_roots(problem, Kn, tau, r, extra)
+            for r, tau, extra in zip(rn, points, nlp_roots)
+        ]
+        evals += len(points)
+        vn = max(float(r.dominant.real) for r in rn)
+        good = all(r.certified for r in rn)
+        overtaken = vn > pred + MODEL_TOL * (1 + abs(pred))
+        if overtaken and track < max_track:
+            track += 1
+        if good and vn < val - IMPROVE_TOL * (1 + abs(val)):
+            stalls = 0
+            ratio = (val - vn) / max(val - pred, 1e-300)
+            at_edge = np.any(np.isclose(kn, rlo) | np.isclose(kn, rhi))
+            K, rs, val = Kn, rn, vn
+            Ns = [r.N or None for r in rs]
+            if ratio > 0.75 and at_edge:
+                trust = min(2.0 * trust, 1.0)
+            elif ratio < 0.25:
+                trust *= 0.5
+        else:
+            stalls += 1
+            trust *= 0.3
+        stop = _stall_status(rs, val, max_stalls, stalls, trust, ok)
+        if stop:
+            status = stop
+            break
+    return Descent(
+        K,
+        val,
+        start_value,
+        tuple(rs),
+        all(r.certified for r in rs),
+        rnd,
+        evals,
+        solves,
+        status,
+        track,
+    )

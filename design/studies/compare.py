@@ -1,0 +1,209 @@
+""" "Schedule the delays or re-tune the gain?": the three answers side by side.
+
+For each starting delay point (taken as the rig's inherent delays) the joint mode
+(:mod:`.joint`) yields scheduling only (the given gain, delays prolonged into a pocket; Olgac,
+Ergenc & Sipahi 2005), re-tuning only (Re s_dom minimised at the point itself over the free
+entries: Michiels & Niculescu 2014, ch. 10), re-tuning then scheduling, and the alternation of
+the two. Each row gives the delays, the gain's free entries, Re s_dom (certified), the stable
+pocket area of the gain's exact map, the twin's tracking error there and the time taken.
+
+The joint mode's own answer is the feasible route with the lowest certified Re s_dom at its
+operating point (``joint_winner`` marks that row); ``answer`` is one sentence, built from the
+rows, that answers the question for every start.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from design.scheduling.regions import regions_of
+from design.search.joint import joint_search
+from design.grading.verify import json_safe
+
+__all__ = ["schedule_or_retune"]
+
+
+def _twin(problem, K, tau, duration):
+    if problem.model != "cart_pendulum" or tau is None:
+        return None, None
+    from design.twin.cart_pendulum import simulate
+
+    r = simulate(problem.with_gain(K, 1.0), tuple(tau), "tracking", duration=duration)
+    if r.tracking is None:
+        return None, None
+    return r.tracking.rms_x, r.tracking.rms_theta
+
+
+def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> dict:
+    """Rows of the comparison for each ``(name, tau)`` in ``points`` (plain data).
+
+    ``problem`` is a feedback-form problem whose gain ``problem.K`` is the one to schedule;
+    ``spec`` a DesignSpec with the free ``entries`` (bounds default from the gain), ``starts``,
+    ``margin_samples`` and ``twin_duration``. ``optima``, a dict if given, receives for each
+    start name the re-tuning's distinct certified multistart optima, best first, as
+    ``(label, K, RootsResult)`` (not JSON; for instance as extra candidates of a Pareto front).
+    """
+    out = []
+    for name, tau in points:
+        t0 = time.perf_counter()
+        p = replace(problem, inherent=tuple(float(t) for t in tau))
+        res = joint_search(p, p.K, spec, workers)
+        ab = res.retune
+        if optima is not None and res.abscissa is not None:
+            optima[name] = _optima(res.abscissa)
+        rows = []
+        # Re-tuning only: the multistart optimum at the point itself, no scheduling.
+        at = ab["verification"] or []
+        rows.append(
+            {
+                "route": "retune only",
+                "tau": list(tau),
+                "K": ab["K"],
+                "re_sdom": ab["re_sdom"],
+                "stable_area": None,
+                "pocket_area": None,
+                "pockets": None,
+                "samples_added": [0] * len(tau),
+                "seconds": ab["seconds"],
+                "feasible": ab["status"] == "ok" or not at,
+            }
+        )
+        for r in res.routes:
+            rows.append(
+                {
+                    "route": ROUTES[r["route"]],
+                    "joint_winner": r["route"] == res.winner,
+                    "tau": r.get("tau"),
+                    "K": r.get("K"),
+                    "re_sdom": r.get("re_sdom"),
+                    "stable_area": r.get("stable_area"),
+                    "pocket_area": r.get("pocket_area"),
+                    "pockets": r.get("pockets"),
+                    "samples_added": r.get("samples_added"),
+                    "safe_margin_samples": r.get("safe_margin_samples"),
+                    "seconds": r.get("seconds"),
+                    "feasible": r.get("feasible"),
+                    "reason": r.get("reason", ""),
+                }
+            )
+        from ctcr.stability_map import stability_map
+
+        for row in rows:
+            if row["K"] is None or row["tau"] is None:
+                row["rms_x_m"] = row["rms_theta_rad"] = None
+                continue
+            K = np.array(row["K"])
+            if row["stable_area"] is None or row["pocket_area"] is None:
+                m = stability_map(p.with_gain(K, 1.0).system, p.box_list)
+                R = regions_of(m)
+                k = int(R.pocket_of(np.array([row["tau"]]), 0.0)[0])
+                row["stable_area"] = m.stable_area
+                row["pockets"] = len(m.pockets)
+                row["pocket_area"] = R.pocket_measures[k] if k >= 0 else None
+            row["rms_x_m"], row["rms_theta_rad"] = _twin(p, K, row["tau"], spec.twin_duration)
+            row["free_entries"] = [float(K[i, j]) for i, j in spec.entries]
+        out.append(
+            {
+                "start": name,
+                "inherent": list(tau),
+                "winner": ROUTES.get(res.winner, res.winner),
+                "joint_status": res.status,
+                "joint_seconds": res.seconds,
+                "rows": rows,
+                "seconds": time.perf_counter() - t0,
+            }
+        )
+    return json_safe(
+        {
+            "points": out,
+            "entries": [list(e) for e in spec.entries],
+            "answer": answer(out),
+            "seconds_meaning": SECONDS,
+        }
+    )
+
+
+def _optima(ab) -> list:
+    """Distinct certified per-start optima of an AbscissaResult, best first, with roots."""
+    got = []
+    for i, s in enumerate(ab.starts):
+        roots = ab.start_roots[i][0] if i < len(ab.start_roots) and ab.start_roots[i] else None
+        if s.get("certified") and roots is not None and s.get("value") is not None:
+            got.append((float(s["value"]), i, np.array(s["K"], float), roots))
+    got.sort(key=lambda g: g[0])
+    out, seen = [], []
+    for v, i, K, roots in got:
+        if not any(abs(v - u) < 1e-3 for u in seen):
+            seen.append(v)
+            label = (
+                "re-tuned: best multistart optimum"
+                if not out
+                else f"re-tuned: multistart optimum of start {i}"
+            )
+            out.append((label, K, roots))
+    return out
+
+
+#: Route keys of :func:`.joint.joint_search` as the comparison names them.
+ROUTES = {
+    "schedule": "schedule only",
+    "retune": "joint: retune, then schedule",
+    "alternate": "joint: alternate",
+}
+
+SECONDS = (
+    "time taken: retune only, the multistart search at the point; schedule only, the map "
+    "and the schedule of the given gain; retune then schedule, the search plus the map and "
+    "schedule of the retuned gain; alternate, the alternation after that; the whole joint "
+    "mode (all routes and the winner's verification) is given per start"
+)
+
+
+def _best(rows, pick):
+    ok = [r for r in rows if pick(r) and r.get("feasible") and r.get("re_sdom") is not None]
+    return min(ok, key=lambda r: r["re_sdom"]) if ok else None
+
+
+def answer(points) -> str:
+    """One sentence answering "schedule the delays or re-tune the gain?" from the rows."""
+    parts, verdicts = [], set()
+    for pt in points:
+        rows = pt["rows"]
+        sch = _best(rows, lambda r: r["route"] == "schedule only")
+        ret = _best(rows, lambda r: r["route"] == "retune only")
+        joint = _best(rows, lambda r: r.get("joint_winner"))
+        best = _best(rows, lambda r: True)
+        if best is None:
+            parts.append(f"from {pt['start']} no route gives a stable design")
+            continue
+        moved = any(abs(a - b) > 1e-12 for a, b in zip(best["tau"], pt["inherent"]))
+        if best["route"] == "schedule only":
+            word = "scheduling the delays"
+        elif best["route"] == "retune only" or not moved:
+            word = "re-tuning the gain"
+        else:
+            word = "re-tuning the gain and then scheduling the delays"
+        verdicts.add(word)
+        txt = f"from {pt['start']} {word} wins, Re s_dom {best['re_sdom']:.4g} 1/s" + (
+            f" against {sch['re_sdom']:.4g} 1/s by scheduling only"
+            if sch
+            else " (scheduling only finds no safe point)"
+        )
+        if sch and best is not sch and sch["re_sdom"] < 0:
+            txt += f" ({best['re_sdom'] / sch['re_sdom']:.3g} times the decay rate)"
+        if joint is not None and ret is not None and joint["re_sdom"] >= ret["re_sdom"] - 1e-9:
+            txt += ", and the joint mode adds nothing to re-tuning at the point"
+        parts.append(txt)
+    lead = (
+        {
+            "scheduling the delays": "Schedule the delays",
+            "re-tuning the gain": "Re-tune the gain",
+            "re-tuning the gain and then scheduling the delays": "Re-tune the gain, then schedule",
+        }.get(verdicts.pop(), "")
+        if len(verdicts) == 1
+        else "It depends on the start"
+    )
+    return f"{lead}: " + "; ".join(parts) + "."

@@ -1,0 +1,216 @@
+"""The typed result of a what-if study: one row per value of the varied parameter(s).
+
+Like the grades and designs of :mod:`.results`, read by attribute inside :mod:`design`;
+``to_dict()`` is the plain data the command line writes and the report and figure read, and
+``from_dict(d)`` its inverse.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+from design.grading.results import _plain
+
+__all__ = ["WhatIfStatus", "WhatIfRow", "WhatIfResult"]
+
+
+class WhatIfStatus(enum.StrEnum):
+    """The status of one what-if row: ``FEASIBLE``; ``INFEASIBLE`` (schedulable but violating a
+    constraint of ``[design]``); ``UNSCHEDULABLE`` (no safe scheduled point in any pocket);
+    ``INCONCLUSIVE`` (the exact map could not be decided)."""
+
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    UNSCHEDULABLE = "unschedulable"
+    INCONCLUSIVE = "inconclusive"
+
+
+@dataclass(frozen=True)
+class WhatIfRow:
+    """One value of a what-if study (keys :data:`design.studies.whatif.ROW_KEYS`).
+
+    Attributes
+    ----------
+    value : float or list of float
+        The parameter's value (a pair on a grid), in the parameter's own unit.
+    K : list of list of float
+        The gain graded at that value.
+    status : WhatIfStatus
+        ``FEASIBLE``, ``INFEASIBLE``, ``UNSCHEDULABLE`` or ``INCONCLUSIVE``.
+    pockets : int
+        Number of stable regions in the box.
+    stable_area : float
+        Their measure (s^2 for two delays).
+    pocket_areas : list of float
+        The measure of each region.
+    schedulable : bool
+        Whether a safe scheduled point exists.
+    scheduled_tau : list of float or None
+        The scheduled delays (s).
+    scheduled_re_sdom : float or None
+        Re s_dom (1/s) there (None also when not finite).
+    boundary_distance : float or None
+        Distance (s) from the scheduled point to the nearest boundary (None: none, or not
+        finite).
+    inherent_verdict : str
+        The verdict at the inherent delays.
+    inherent_re_sdom : float or None
+        Re s_dom (1/s) at the inherent delays.
+    tracking_rms_x_m, tracking_rms_theta_rad : float or None
+        The twin's RMS tracking errors (m, rad) at the scheduled point.
+    gain_norm : float
+        The norm of K.
+    violations : list of str
+        The constraints violated.
+    feasible : bool
+        Whether the grade is feasible.
+    score : float
+        The grade's objective.
+    key : str
+        The grade's content key in the candidate store.
+    points : dict
+        Per named point of the problem: ``tau`` (s), ``re_sdom`` (1/s), ``certified`` and
+        ``verdict``.
+    """
+
+    value: Any
+    K: list
+    status: WhatIfStatus
+    pockets: int
+    stable_area: float
+    pocket_areas: list
+    schedulable: bool
+    scheduled_tau: list | None
+    scheduled_re_sdom: float | None
+    boundary_distance: float | None
+    inherent_verdict: str | None
+    inherent_re_sdom: float | None
+    tracking_rms_x_m: float | None
+    tracking_rms_theta_rad: float | None
+    gain_norm: float
+    violations: list
+    feasible: bool
+    score: float
+    key: str
+    points: dict
+
+    def __post_init__(self):
+        if not isinstance(self.status, WhatIfStatus):
+            object.__setattr__(self, "status", WhatIfStatus(self.status))
+
+    def to_dict(self) -> dict:
+        """The row as plain data, keys in the order of ``ROW_KEYS``."""
+        return _plain({k: getattr(self, k) for k in _ROW_FIELDS})
+
+    @classmethod
+    def from_dict(cls, d: dict) -> WhatIfRow:
+        """The row of plain data ``d``."""
+        return cls(**{k: copy.deepcopy(d[k]) for k in _ROW_FIELDS})
+
+
+_ROW_FIELDS = tuple(WhatIfRow.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class WhatIfResult:
+    """A what-if study (:func:`design.studies.whatif.whatif` or, with two parameters,
+    :func:`design.studies.whatif.whatif_grid`).
+
+    Attributes
+    ----------
+    problem, problem_sha256 : str
+        The problem's title and content hash.
+    name : str or None
+        The parameter varied (one parameter; None on a grid).
+    kind : str or None
+        Its kind: "alpha", "entry", "parameter", "plant_A" or "plant_B" (None on a grid).
+    entry : list, str or None
+        ``[i, j]`` (0-based) of an entry, a plant parameter's name, or None.
+    names, kinds, entries : list or None
+        The same for the two parameters of a grid (None for one parameter).
+    current : float or list of float
+        The problem's own value of the parameter (a pair on a grid).
+    values : list of float or None
+        The values graded (one parameter).
+    grid : list of list of float or None
+        The two value lists (grid; the second runs fastest in ``rows``).
+    settings : dict
+        The grading settings used.
+    rows : list of WhatIfRow
+        One per value (per pair on a grid).
+    computed, reused : int
+        Grades computed now and taken from the store.
+    seconds : float
+        Wall time (s).
+    """
+
+    problem: str
+    problem_sha256: str
+    current: Any
+    settings: dict
+    rows: list
+    computed: int = 0
+    reused: int = 0
+    seconds: float = 0.0
+    name: str | None = None
+    kind: str | None = None
+    entry: Any = None
+    values: list | None = None
+    names: list | None = None
+    kinds: list | None = None
+    entries: list | None = None
+    grid: list | None = None
+
+    @property
+    def is_grid(self) -> bool:
+        """Whether two parameters were varied together."""
+        return self.grid is not None
+
+    def to_dict(self) -> dict:
+        """The study as plain data (what ``delaysched whatif --json`` writes)."""
+        d: dict[str, Any] = {"problem": self.problem, "problem_sha256": self.problem_sha256}
+        if self.is_grid:
+            d.update(
+                names=self.names,
+                kinds=self.kinds,
+                entries=self.entries,
+                current=self.current,
+                grid=self.grid,
+            )
+        else:
+            d.update(
+                name=self.name,
+                kind=self.kind,
+                entry=self.entry,
+                current=self.current,
+                values=self.values,
+            )
+        d = _plain(d)
+        d.update(
+            settings=_plain(self.settings),
+            rows=[r.to_dict() for r in self.rows],
+            computed=self.computed,
+            reused=self.reused,
+            seconds=self.seconds,
+        )
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> WhatIfResult:
+        """The study of plain data ``d``."""
+        g = "grid" in d
+        opt = ("names", "kinds", "entries", "grid") if g else ("name", "kind", "entry", "values")
+        return cls(
+            problem=d["problem"],
+            problem_sha256=d["problem_sha256"],
+            current=copy.deepcopy(d["current"]),
+            settings=copy.deepcopy(d["settings"]),
+            rows=[WhatIfRow.from_dict(r) for r in d["rows"]],
+            computed=d.get("computed", 0),
+            reused=d.get("reused", 0),
+            seconds=d.get("seconds", 0.0),
+            **{k: copy.deepcopy(d.get(k)) for k in opt},
+        )
