@@ -157,6 +157,20 @@ class RootsResult:
             "notes": list(self.notes),
         }
 
+    @classmethod
+    def from_dict(cls, d: dict) -> RootsResult:
+        """The result of plain data ``d`` (as :meth:`to_dict` writes)."""
+        return cls(
+            tau=tuple(float(x) for x in d["tau"]),
+            roots=np.array([complex(a, b) for a, b in d["roots"]], dtype=complex),
+            residuals=np.array(d["residuals"], dtype=float),
+            N=int(d["N"]),
+            status=RootsStatus(d["status"]),
+            cut=float(d["cut"]),
+            counted=None if d.get("counted") is None else int(d["counted"]),
+            notes=tuple(d.get("notes", ())),
+        )
+
 
 def _same(a, b) -> bool:
     # polished roots of two discretisations are the same roots to Newton accuracy; 1e-9

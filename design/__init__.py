@@ -13,28 +13,44 @@ Sub-packages, one step of the method each:
 - :mod:`design.cli` the ``delaysched`` command line, one module per command.
 """
 
-from design.engine import run_design
+from design.engine import design, run_design
 from design.grading.grader import grade
-from design.grading.results import DesignResult, DesignStatus, Grade, GradeStatus
+from design.grading.results import (
+    Candidate,
+    CandidateStatus,
+    DesignResult,
+    DesignStatus,
+    StatusGroup,
+)
 from design.nominal.gains import nominal_design
 from design.scheduling.schedule import Schedule, schedule_delays
+from design.search import SEARCHES, Abscissa, Alpha, Area, Front, Given, Joint
 from design.search.spec import DesignSpec, parse_design
 from design.studies.whatif import whatif
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
 __all__ = [
-    "Schedule",
-    "schedule_delays",
+    "design",
+    "run_design",
+    "Alpha",
+    "Area",
+    "Abscissa",
+    "Joint",
+    "Front",
+    "Given",
+    "SEARCHES",
     "DesignSpec",
     "parse_design",
-    "nominal_design",
-    "grade",
-    "run_design",
-    "whatif",
-    "Grade",
-    "GradeStatus",
+    "Candidate",
+    "CandidateStatus",
+    "StatusGroup",
     "DesignResult",
     "DesignStatus",
+    "Schedule",
+    "schedule_delays",
+    "nominal_design",
+    "grade",
+    "whatif",
     "WhatIfResult",
     "WhatIfRow",
     "WhatIfStatus",

@@ -67,6 +67,9 @@ DESIGN_KEYS = {
             "spread",
             "track",
             "alternations",
+            "point",
+            "radii",
+            "state",
         }
     ),
     "objective": frozenset({"area", "pockets", "schedulable"}),

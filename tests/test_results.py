@@ -9,13 +9,13 @@ from design.grading.grader import GRADES, grade_all
 from design.execution.pool import CandidateStore, Executor
 from design.grading import grader as grading
 from design.grading.grader import candidate_key, grade
-from design.grading.results import DesignResult, DesignStatus, Grade, GradeStatus
+from design.grading.results import DesignResult, DesignStatus, Candidate, CandidateStatus
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 from design.search.spec import parse_design
 from design.studies.whatif import ROW_KEYS, whatif, whatif_grid
 from problems.load import load_problem
 
-#: The keys grade() has always written, in order (a graded and an inconclusive grade).
+#: The keys of a candidate's plain data, in order (a feasible and an inconclusive one).
 GRADED_KEYS = [
     "label",
     "status",
@@ -34,37 +34,17 @@ GRADED_KEYS = [
     "schedulable",
     "scheduled_re_sdom",
     "boundary_distance",
+    "roots",
     "tracking",
     "performance",
+    "constraints",
     "violations",
     "feasible",
     "score",
     "seconds",
+    "provenance",
 ]
-INCONCLUSIVE_KEYS = [
-    "label",
-    "status",
-    "reason",
-    "K",
-    "gain_norm",
-    "pockets",
-    "stable_area",
-    "pocket_areas",
-    "unstable_roots_at_origin",
-    "delay_free_poles",
-    "remarks",
-    "schedule",
-    "inherent_verdict",
-    "inherent_re_sdom",
-    "schedulable",
-    "scheduled_re_sdom",
-    "boundary_distance",
-    "tracking",
-    "violations",
-    "feasible",
-    "score",
-    "seconds",
-]
+INCONCLUSIVE_KEYS = GRADED_KEYS[:2] + ["reason"] + GRADED_KEYS[2:]
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +54,13 @@ def case_ii_grade():
 
 
 def test_enums_are_todays_strings():
-    assert [s.value for s in GradeStatus] == ["graded", "inconclusive"]
+    assert [s.value for s in CandidateStatus] == [
+        "feasible",
+        "infeasible",
+        "unschedulable",
+        "inconclusive",
+        "uncertified",
+    ]
     assert {s.value for s in DesignStatus} == {
         "ok",
         "no feasible candidate",
@@ -88,19 +74,19 @@ def test_enums_are_todays_strings():
         "unschedulable",
         "inconclusive",
     }
-    assert json.dumps([GradeStatus.GRADED, DesignStatus.OK]) == '["graded", "ok"]'
+    assert json.dumps([CandidateStatus.FEASIBLE, DesignStatus.OK]) == '["feasible", "ok"]'
     assert f"{DesignStatus.NO_FEASIBLE_CANDIDATE}" == "no feasible candidate"
-    assert GradeStatus("inconclusive") is GradeStatus.INCONCLUSIVE
+    assert CandidateStatus("inconclusive") is CandidateStatus.INCONCLUSIVE
 
 
 def test_a_real_grade_round_trips(case_ii_grade):
     prob, g = case_ii_grade
-    assert isinstance(g, Grade) and g.status is GradeStatus.GRADED and g.pockets == 2
+    assert isinstance(g, Candidate) and g.status is CandidateStatus.FEASIBLE and g.pockets == 2
     d = g.to_dict()
-    assert list(d) == GRADED_KEYS and d["status"] == "graded" and type(d["status"]) is str
-    assert Grade.from_dict(d) == g
+    assert list(d) == GRADED_KEYS and d["status"] == "feasible" and type(d["status"]) is str
+    assert Candidate.from_dict(d) == g
     # through JSON (what the candidate store holds) too
-    back = Grade.from_dict(json.loads(json.dumps(d, allow_nan=False)))
+    back = Candidate.from_dict(json.loads(json.dumps(d, allow_nan=False)))
     assert back == g and back.to_dict() == d
 
 
@@ -111,7 +97,7 @@ def test_keys_added_by_the_searches_round_trip(case_ii_grade):
     h = replace(g, key="abc", alpha=0.1, ascent={"start": 0, "step": 2}, casadi=True)
     d = h.to_dict()
     assert list(d)[-4:] == ["key", "alpha", "ascent", "casadi"]
-    assert Grade.from_dict(d) == h
+    assert Candidate.from_dict(d) == h
     assert "key" not in g.to_dict() and "casadi" not in g.to_dict()
 
 
@@ -125,25 +111,50 @@ def test_an_inconclusive_grade_round_trips(monkeypatch):
 
     monkeypatch.setattr(grading, "map_regions", refuse)
     g = grade(prob, prob.K, parse_design(prob).grading_settings(), "K")
-    assert g.status is GradeStatus.INCONCLUSIVE and g.inconclusive and not g.feasible
+    assert g.status is CandidateStatus.INCONCLUSIVE and g.inconclusive and not g.feasible
     d = g.to_dict()
     assert list(d) == INCONCLUSIVE_KEYS and d["status"] == "inconclusive"
-    assert Grade.from_dict(json.loads(json.dumps(d))) == g
+    assert Candidate.from_dict(json.loads(json.dumps(d))) == g
 
 
-def test_an_older_stored_grade_without_the_newer_keys_loads():
-    old = {
-        "K": [[1.0, 0.0]],
-        "feasible": False,
-        "score": 0.0,
-        "violations": ["x"],
-        "schedulable": False,
-        "stable_area": 0.1,
-        "pockets": 1,
+def test_status_groups_carry_their_message():
+    from design.grading.results import StatusGroup
+
+    groups = {s: s.group for s in CandidateStatus}
+    assert groups[CandidateStatus.FEASIBLE] is StatusGroup.FOUND
+    assert {s for s, g in groups.items() if g is StatusGroup.NOT_FOUND} == {
+        CandidateStatus.INFEASIBLE,
+        CandidateStatus.UNSCHEDULABLE,
     }
-    g = Grade.from_dict(old)
-    assert g.status is GradeStatus.GRADED and g.tracking is None and g.performance is None
-    assert g.stable_area == 0.1 and g.remarks == []
+    assert {s for s, g in groups.items() if g is StatusGroup.UNVERIFIED} == {
+        CandidateStatus.INCONCLUSIVE,
+        CandidateStatus.UNCERTIFIED,
+    }
+    assert all(s.message for s in CandidateStatus) and all(s.message for s in DesignStatus)
+    assert DesignStatus.OK.group is StatusGroup.FOUND
+    assert DesignStatus.VERIFICATION_FAILED.group is StatusGroup.UNVERIFIED
+
+
+def test_a_store_entry_without_the_keys_of_a_candidate_is_refused(tmp_path):
+    store = CandidateStore(tmp_path, warn=lambda m: None)
+    (tmp_path / "k.json").write_text(json.dumps({"K": [[1.0]], "score": 5.0}))
+    assert store.get("k", GRADES) is None and (tmp_path / "k.json.damaged").exists()
+
+
+def test_every_constraint_has_a_value_and_a_verdict(case_ii_grade):
+    prob, g0 = case_ii_grade
+    cons = {"tracking_rms_x": 0.011, "max_re_sdom": -0.05, "hinf": 1e-3}
+    st = dict(parse_design(prob).grading_settings(), constraints=cons)
+    g = grade(prob, prob.K, st, "case II")
+    assert [c["name"] for c in g.constraints] == ["tracking_rms_x", "max_re_sdom", "hinf"]
+    for c in g.constraints:
+        assert c["value"] is not None and c["holds"] is (c["value"] <= c["bound"])
+    # the verdicts are the violations: the H-infinity bound of 1e-3 cannot hold
+    assert [c["name"] for c in g.constraints if not c["holds"]] == [
+        v.split(":")[0] for v in g.violations
+    ] and not g.feasible
+    assert g.roots["certified"] and g.roots["re_sdom"] == g.scheduled_re_sdom
+    assert g.scheduled_re_sdom == g0.scheduled_re_sdom  # the constraints do not move the point
 
 
 def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
@@ -151,7 +162,7 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
     st = parse_design(prob).grading_settings()
     key = candidate_key(prob, prob.K, st)
     store = CandidateStore(tmp_path)
-    store.put(key, g)
+    store.put(key, g, GRADES)
     assert json.loads(store.path(key).read_text()) == json.loads(json.dumps(g.to_dict()))
     assert store.get(key, GRADES) == g
     with Executor(store, workers=1) as ex:
@@ -163,9 +174,10 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
 def test_design_and_whatif_results_round_trip(tmp_path):
     from dataclasses import replace
     from design.engine import run_design
+    from design.search import Given
 
     prob = load_problem("case_ii")
-    spec = replace(parse_design(prob), kind="none")
+    spec = replace(parse_design(prob), search=Given())
     with Executor(CandidateStore(tmp_path / "s"), workers=1) as ex:
         r = run_design(prob, ex, spec)
         w = whatif(prob, "alpha", [0.08, 0.1], ex)
@@ -174,7 +186,7 @@ def test_design_and_whatif_results_round_trip(tmp_path):
         DesignStatus.OK,
         DesignStatus.NO_FEASIBLE_CANDIDATE,
     )
-    assert isinstance(r.candidates[0], Grade) and r.candidates[0].key is not None
+    assert isinstance(r.candidates[0], Candidate) and r.candidates[0].key is not None
     d = r.to_dict()
     assert json.loads(json.dumps(d)) == d and d["status"] == r.status.value
     assert DesignResult.from_dict(d) == r

@@ -24,12 +24,13 @@ JOINT = ROOT / "problems" / "paper_joint.toml"
 
 @pytest.fixture(scope="module")
 def abscissa_result():
-    from design.search.abscissa import abscissa_search
-    from design.search.spec import parse_design
+    from design import design
+    from design.execution import Executor
     from problems.load import load_problem
 
     p = load_problem(str(ABSCISSA))
-    return p, abscissa_search(p, p.K, parse_design(p), workers=1)
+    with Executor(workers=1) as ex:
+        return p, design(p, executor=ex)
 
 
 def test_abscissa_reaches_target_at_p5(abscissa_result):
@@ -37,60 +38,64 @@ def test_abscissa_reaches_target_at_p5(abscissa_result):
     from ctcr.stability_map import stability_map
 
     p, r = abscissa_result
-    assert r.status == "ok" and r.bounds_source == "default"
-    assert len(r.starts) == 8
-    assert r.re_sdom <= -1.79
-    # Re-check independently: the engine's certified roots and the exact map of the gain.
-    tau = r.points[0][1]
-    assert tau == (0.010, 0.80)
-    sysK = p.with_gain(r.K, 1.0).system
-    # The argument-principle count brackets the abscissa without trusting any root finder: no
-    # root right of Re s = alpha + eps, at least one pair right of alpha - eps. The line passes
-    # within eps of the (nearly tied) rightmost roots, so their frequencies are given as hints
+    s, best = r.search, r.best
+    assert r.status == "ok" and s["bounds_source"] == "default" and best.feasible
+    assert len(s["starts"]) == 8
+    assert s["re_sdom"] <= -1.79
+    # The candidate is graded at the fixed point it was designed for.
+    assert best.tau == (0.010, 0.80) and best.schedule["rule"] == "fixed"
+    assert abs(best.scheduled_re_sdom - s["re_sdom"]) <= 1e-8 * (1 + abs(s["re_sdom"]))
+    # Re-check independently: the argument-principle count and the exact map of the gain.
+    tau = best.tau
+    K = np.array(best.K)
+    sysK = p.with_gain(K, 1.0).system
+    # The count brackets the abscissa without trusting any root finder: no root right of
+    # Re s = alpha + eps, at least one pair right of alpha - eps. The line passes within eps of
+    # the (nearly tied) rightmost roots, so the engine's roots are given as hints
     # (count_right_of's docstring: a root at distance d needs samples within ~d of it).
-    # eps = 1e-6 (1 + |alpha|): far above the polished roots' error (~1e-12), far below any
-    # difference between designs.
-    a = r.re_sdom
+    # eps = 1e-6 (1 + |alpha|): far above the polished roots' error (~1e-9 in a tied cluster),
+    # far below any difference between designs.
+    a = best.scheduled_re_sdom
     eps = 1e-6 * (1 + abs(a))
-    hints = np.concatenate([r.roots[0].roots, np.conj(r.roots[0].roots)])
+    eng = rightmost_roots(sysK, tau, count=8)
+    hints = np.concatenate([eng.roots, np.conj(eng.roots)])
     A0, mats = sysK.A0, sysK.A
     assert count_right_of(A0, mats, np.array(tau), a + eps, hints=hints) == 0
     assert count_right_of(A0, mats, np.array(tau), a - eps, hints=hints) >= 2
-    # The engine alone may not certify here (nearly tied rightmost roots); it must then say so.
-    eng = rightmost_roots(sysK, tau, count=2)
-    if eng.certified:
-        assert abs(eng.dominant.real - a) <= 1e-8 * (1 + abs(a))
     m = stability_map(sysK, p.box_list)
     assert m.query(tau).verdict == "stable"
-    v = r.verification[0]
-    assert v["ok"] and v["agree"] and v["ctcr"]["pocket"] is not None
-    assert v["twin"] is not None and "rms_x_m" in v["twin"]
+    assert best.roots["certified"] and best.roots["unstable"] == 0
+    assert best.tracking is not None and "rms_x_m" in best.tracking
+    assert {c["name"] for c in best.constraints} == {"tracking_rms_x", "tracking_rms_theta"}
+    assert all(c["holds"] for c in best.constraints)
     # Free entries stay in the default box; activity is reported consistently.
-    k = [r.K[i, j] for i, j in r.entries]
-    assert all(lo <= x <= hi for x, (lo, hi) in zip(k, r.bounds))
-    assert r.on_bound == bool(r.active_bounds)
+    k = [K[i, j] for i, j in s["entries"]]
+    assert all(lo <= x <= hi for x, (lo, hi) in zip(k, s["bounds"]))
+    assert s["on_bound"] == bool(s["active_bounds"])
     json.dumps(r.to_dict(), allow_nan=False)
 
 
 def test_joint_from_p6():
-    from design.search.joint import joint_search
-    from design.search.spec import parse_design
+    from design import design
+    from design.execution import Executor
     from problems.load import load_problem
 
     p = load_problem(str(JOINT))
-    res = joint_search(p, p.K, parse_design(p), workers=1)
-    assert res.status == "ok"
-    win = next(r for r in res.routes if r["route"] == res.winner)
-    assert win["re_sdom"] <= -2.9
-    tau, inh, Ts = np.array(win["tau"]), np.array(p.inherent), p.sample_period
+    with Executor(workers=1) as ex:
+        r = design(p, executor=ex)
+    assert r.status == "ok"
+    best = r.best
+    assert best.provenance["route"] == r.search["winner"]
+    assert best.scheduled_re_sdom <= -2.9
+    tau, inh, Ts = np.array(best.tau), np.array(p.inherent), p.sample_period
     k = (tau - inh) / Ts
     # on the sample grid (to rounding of the sums tau0 + k Ts) and never shorter than tau0
     assert np.allclose(k, np.round(k), atol=1e-6) and np.all(k > -1e-6)
-    v = res.verification
-    assert v["ok"] and v["ctcr"]["margin_ok"] and v["ctcr"]["margin_samples"] == 2
-    assert v["ctcr"]["verdict"] == "stable" and v["roots"]["certified"]
-    assert {r["route"] for r in res.routes} == {"schedule", "retune", "alternate"}
-    json.dumps(res.to_dict(), allow_nan=False)
+    sch = best.schedule
+    assert sch["safe_margin_samples"] >= 2 and sch["margin_samples"] == 2 and best.schedulable
+    assert best.roots["certified"] and best.feasible
+    assert {x["route"] for x in r.search["routes"]} == {"schedule", "retune", "alternate"}
+    json.dumps(r.to_dict(), allow_nan=False)
 
 
 def _variant(tmp_path, src, old, new):

@@ -42,22 +42,21 @@ def run(args) -> int:
     emit_json(result.to_dict(), args.json)  # the edge: plain data
     best = result.best
     if best is None:
-        sys.stderr.write("delaysched: no feasible candidate: nothing is presented as a design\n")
-        return 1
-    if args.json not in (None, "-") and result.mode:
-        # the abscissa and joint modes' best is plain data (see DesignResult.best)
-        where = best.get("tau") or [p["tau"] for p in best.get("points", [])]
-        print(f"best: {best['label']}  Re s_dom {best['re_sdom']:.4f} at {where}, K = {best['K']}")
-    elif args.json not in (None, "-"):
-        meas = (
-            "no exact map"
-            if best.stable_area is None
-            else f"{'length' if best.measure_unit == 's' else 'area'} "
-            f"{best.stable_area:.4g} {best.measure_unit or 's^2'}"
+        sys.stderr.write(
+            f"delaysched: {result.status.value} ({result.status.message}): "
+            "nothing is presented as a design\n"
         )
-        tau = [round(t, 6) for t in best.schedule["tau"]]
+        return 1
+    if args.json not in (None, "-"):
+        meas = (
+            ""
+            if best.stable_area is None
+            else f", {'length' if best.measure_unit == 's' else 'area'} "
+            f"{best.stable_area:.4g} {best.measure_unit}, {best.pockets} stable region(s)"
+        )
+        tau = [round(t, 6) for t in best.tau]
         print(
-            f"best: {best.label}  {meas}, {best.pockets} stable region(s), "
-            f"scheduled {tau}, Re s_dom {best.scheduled_re_sdom:.4g}"
+            f"best: {best.label}  at {tau} s ({best.schedule.get('rule', 'scheduled')}), "
+            f"Re s_dom {best.scheduled_re_sdom:.4g} 1/s{meas}"
         )
     return 0

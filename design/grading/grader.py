@@ -8,8 +8,8 @@ schedule (:mod:`design.scheduling.schedule`) with Re s_dom, margin and distance 
 boundary at
 the scheduled point, the tracking error on the digital twin there, and the gain size. It then
 says whether the constraints hold and what the objective is. The grade is a
-:class:`design.grading.results.Grade`, keyed by the content of its inputs; its plain data
-(:meth:`~design.grading.results.Grade.to_dict`) is what the candidate store caches.
+:class:`design.grading.results.Candidate`, keyed by the content of its inputs; its plain data
+(:meth:`~design.grading.results.Candidate.to_dict`) is what the candidate store caches.
 """
 
 from __future__ import annotations
@@ -24,31 +24,33 @@ import numpy as np
 from ctcr.errors import ConsistencyError
 
 from design.scheduling.regions import map_regions
+from design.scheduling.schedule import fixed_point, schedule_delays
 
 from design.execution.pool import Codec
 from design.grading.performance import GENERIC_KEYS, evaluate_performance, performance_violations
-from design.grading.results import Grade, GradeStatus
+from design.grading.results import Candidate, CandidateStatus
 
 __all__ = ["GRADES", "grade", "grade_all", "grade_task", "candidate_key", "score", "choose_best"]
 
 #: How grades are kept in the candidate store (:class:`design.execution.Codec`).
-GRADES = Codec(encode=Grade.to_dict, decode=Grade.from_stored)
+GRADES = Codec(encode=Candidate.to_dict, decode=Candidate.from_stored)
 
 
-def grade_task(task) -> Grade:
-    """:func:`grade` of ``task = (problem, K, settings, label)``; top level, so picklable."""
-    problem, K, settings, label = task
-    return grade(problem, K, settings, label)
+def grade_task(task) -> Candidate:
+    """:func:`grade` of ``task = (problem, K, settings, label[, at])``; top level, so picklable."""
+    problem, K, settings, label, *at = task
+    return grade(problem, K, settings, label, at[0] if at else None)
 
 
 def grade_all(executor, tasks: list, keys: list) -> list:
-    """The grades of ``tasks`` (each ``(problem, K, settings, label)``) over ``executor``, the
-    candidate store consulted first and filled as grades finish."""
+    """The candidates of ``tasks`` (each ``(problem, K, settings, label[, at])``) over
+    ``executor``, the candidate store consulted first and filled as they finish."""
     return executor.map(grade_task, tasks, keys, codec=GRADES)
 
 
-def candidate_key(problem, K, settings: dict) -> str:
-    """A content hash of everything the grade depends on."""
+def candidate_key(problem, K, settings: dict, at=None) -> str:
+    """A content hash of everything the candidate depends on (``at``: its fixed operating point,
+    None when it is scheduled from the inherent delays)."""
     payload = {
         "A": np.round(problem.plant_A, 15).tolist(),
         "B": np.round(problem.plant_B, 15).tolist(),
@@ -61,15 +63,18 @@ def candidate_key(problem, K, settings: dict) -> str:
         "parameters": problem.parameters.to_dict() if problem.parameters else None,
         "K": np.asarray(K, float).round(14).tolist(),
         "settings": settings,
-        "version": 3,
+        "at": None if at is None else [float(x) for x in at],
+        "version": 4,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
 
-def grade(problem, K, settings: dict, label: str = "") -> Grade:
-    """The grade of gain ``K`` on ``problem`` (see the module docstring)."""
-    from design.scheduling.schedule import schedule_delays
+def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
+    """The candidate of gain ``K`` on ``problem`` (see the module docstring).
 
+    ``at`` holds the operating point fixed (a delay per line, s); by default it is scheduled
+    from the inherent delays (:func:`design.scheduling.schedule.schedule_delays`).
+    """
     t0 = time.perf_counter()
     K = np.asarray(K, dtype=float)
     cand = problem.with_gain(K, 1.0)
@@ -79,22 +84,35 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
     except ConsistencyError as exc:
         # One inconclusive candidate must not stop a search or a what-if: it is graded
         # "inconclusive" (never feasible) with the reason, and the sweep goes on.
-        return _inconclusive(label, K, system, str(exc), time.perf_counter() - t0)
+        return _unverified(
+            CandidateStatus.INCONCLUSIVE, label, K, system, str(exc), time.perf_counter() - t0
+        )
     poles = np.linalg.eigvals(system.delay_free)
     inherent = problem.inherent or (0.0,) * system.m
     Ts = problem.sample_period or 1e-3
-    # A lighter search than the schedule command's (fewer lattice points and descents): the
-    # grade ranks candidates; the chosen design is rescheduled in full by the pipeline.
-    sched = schedule_delays(
-        R,
-        system,
-        inherent,
-        Ts,
-        margin_samples=settings["margin_samples"],
-        coarse=48 if system.m <= 2 else 24,
-        starts=2,
-        delay_weight=settings.get("delay_weight"),
-    )
+    try:
+        if at is not None:
+            sched = fixed_point(
+                R, system, at, inherent, Ts, margin_samples=settings["margin_samples"]
+            )
+        else:
+            # A lighter search than the schedule command's (fewer lattice points and descents):
+            # the grade ranks candidates; the chosen design is rescheduled in full by the jobs.
+            sched = schedule_delays(
+                R,
+                system,
+                inherent,
+                Ts,
+                margin_samples=settings["margin_samples"],
+                coarse=48 if system.m <= 2 else 24,
+                starts=2,
+                delay_weight=settings.get("delay_weight"),
+            )
+    except ConsistencyError as exc:
+        # the map's verdict and the certified roots at the operating point disagree
+        return _unverified(
+            CandidateStatus.UNCERTIFIED, label, K, system, str(exc), time.perf_counter() - t0
+        )
     tracking = None
     if sched.feasible and problem.model == "cart_pendulum":
         from design.twin.cart_pendulum import simulate
@@ -106,15 +124,30 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
             **(r.tracking.to_dict() if r.tracking else {}),
         }
     cons = settings["constraints"]
+    # what is measured: every constraint, and the measures a search asks for without a bound
+    want = dict(cons)
+    for k, names in (settings.get("measures") or {}).items():
+        want[k] = {n: None for n in names} | dict(cons.get(k) or {})
     performance = None
-    if sched.feasible and any(k in cons for k in GENERIC_KEYS):
-        performance = evaluate_performance(cand, sched.tau, cons, settings["twin_duration"])
+    if sched.feasible and any(k in want for k in GENERIC_KEYS):
+        performance = evaluate_performance(cand, sched.tau, want, settings["twin_duration"])
     violations = _violations(tracking, sched.re_sdom, cons)
     if any(k in cons for k in GENERIC_KEYS):
         violations += performance_violations(performance, cons)
-    g = Grade(
+    roots = sched.roots
+    if not sched.feasible:
+        status, reason = CandidateStatus.UNSCHEDULABLE, sched.reason or None
+    elif roots is not None and not roots["certified"]:
+        status = CandidateStatus.UNCERTIFIED
+        reason = f"rightmost roots at the operating point not certified ({roots['status']})"
+    elif violations:
+        status, reason = CandidateStatus.INFEASIBLE, "; ".join(violations)
+    else:
+        status, reason = CandidateStatus.FEASIBLE, None
+    g = Candidate(
         label=label,
-        status=GradeStatus.GRADED,
+        status=status,
+        reason=reason,
         K=K.tolist(),
         gain_norm=float(np.linalg.norm(K)),
         pockets=R.count,
@@ -130,22 +163,24 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
         schedulable=sched.feasible,
         scheduled_re_sdom=sched.re_sdom,
         boundary_distance=sched.boundary_distance,
+        roots=roots,
         tracking=tracking,
         performance=performance,
+        constraints=constraint_records(cons, tracking, performance, sched),
         violations=violations,
-        feasible=sched.feasible and not violations,
         score=0.0,
         seconds=0.0,
     )
     return replace(g, score=score(g, settings["weights"]), seconds=time.perf_counter() - t0)
 
 
-def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
-    """The grade of a gain whose map two independent routes computed differently."""
-    why = f"inconclusive: {reason}"
-    return Grade(
+def _unverified(status, label, K, system, reason: str, seconds: float) -> Candidate:
+    """The candidate of a gain whose map (INCONCLUSIVE) or operating point (UNCERTIFIED) two
+    independent routes computed differently: never feasible."""
+    why = f"{status.value}: {reason}"
+    return Candidate(
         label=label,
-        status=GradeStatus.INCONCLUSIVE,
+        status=status,
         reason=reason,
         K=K.tolist(),
         gain_norm=float(np.linalg.norm(K)),
@@ -165,10 +200,59 @@ def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
         boundary_distance=None,
         tracking=None,
         violations=[why],
-        feasible=False,
         score=0.0,
         seconds=seconds,
     )
+
+
+#: Units of the constraints that have a fixed one (the tracking bounds are in the states' units).
+_UNITS = {
+    "max_re_sdom": "1/s",
+    "settling_time": "s",
+    "tracking_rms_x": "m",
+    "tracking_rms_theta": "rad",
+    "hinf": "",
+}
+
+
+def constraint_records(cons: dict, tracking, performance, sched) -> list:
+    """Every constraint of ``cons`` with its value at the operating point, its bound and
+    whether it holds (None: it could not be evaluated, e.g. no operating point)."""
+    out = []
+    perf = performance or {}
+
+    def rec(name, value, bound, unit):
+        holds = None if value is None else bool(value <= bound)
+        out.append(
+            {
+                "name": name,
+                "value": value,
+                "bound": bound,
+                "sense": "<=",
+                "holds": holds,
+                "unit": unit,
+            }
+        )
+
+    for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
+        if key in cons:
+            rec(key, None if tracking is None else tracking.get(field), cons[key], _UNITS[key])
+    if "max_re_sdom" in cons:
+        rec("max_re_sdom", sched.re_sdom if sched.feasible else None, cons["max_re_sdom"], "1/s")
+    for key, what in (("tracking_rms", "rms"), ("tracking_peak", "peak")):
+        for name, bound in (cons.get(key) or {}).items():
+            val = ((perf.get("tracking") or {}).get(what) or {}).get(name)
+            rec(f"{key}.{name}", val, bound, "")
+    if "settling_time" in cons:
+        rec(
+            "settling_time",
+            (perf.get("impulse") or {}).get("settling_time_s"),
+            cons["settling_time"],
+            "s",
+        )
+    if "hinf" in cons:
+        rec("hinf", (perf.get("hinf") or {}).get("value"), cons["hinf"], "")
+    return out
 
 
 def _violations(tracking, scheduled_re_sdom, cons) -> list:
@@ -187,7 +271,7 @@ def _violations(tracking, scheduled_re_sdom, cons) -> list:
     return v
 
 
-def score(g: Grade, weights: dict) -> float:
+def score(g: Candidate, weights: dict) -> float:
     """The weighted objective (maximised): area, pocket count and schedulability."""
     return float(
         weights.get("area", 1.0) * (g.stable_area or 0.0)
@@ -196,7 +280,7 @@ def score(g: Grade, weights: dict) -> float:
     )
 
 
-def choose_best(grades: list[Grade], rule: str) -> Grade | None:
+def choose_best(grades: list[Candidate], rule: str) -> Candidate | None:
     """The best feasible grade by ``rule`` (objective: max score; area; re_sdom: min)."""
     feas = [g for g in grades if g.feasible]
     if not feas:

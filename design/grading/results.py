@@ -1,15 +1,15 @@
-"""Typed results above :mod:`ctcr`: grades and designs (what-if studies: :mod:`.whatif_results`).
+"""Typed results above :mod:`ctcr`: candidates and designs (what-if studies:
+:mod:`design.studies.whatif_results`).
 
-Inside :mod:`design` these objects are passed around and read by attribute (``g.feasible``,
-``g.score``); plain data (JSON) exists only at the edges: the command line's ``--json``, the
-candidate store and the process pool (:mod:`design.execution.pool`), and the report input built
-by :mod:`design.jobs.study`, :mod:`design.jobs.study_design` and :mod:`design.jobs.paper.job`. Each
-class has ``to_dict()``, the plain data written there (the same keys and values as the dicts these
-results were before they were typed), and ``from_dict(d)``, its inverse; ``from_dict`` is
-tolerant of the keys an older stored grade lacks.
+Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a
+Candidate or None, whatever the mode and the number of delays. Inside :mod:`design` these are
+read by attribute; plain data (JSON) exists only at the edges: the command line's ``--json``, the
+candidate store (:mod:`design.execution.pool`) and the report input built by
+:mod:`design.jobs`. Each class has ``to_dict()`` and its inverse ``from_dict(d)``.
 
-The status enums mix in ``str``: a status compares equal to its string (``GradeStatus.GRADED
-== "graded"``) and ``to_dict()`` writes the plain string.
+The status enums mix in ``str``: a status compares equal to its string
+(``CandidateStatus.FEASIBLE == "feasible"``) and ``to_dict()`` writes the plain string; each
+member carries its group (:class:`StatusGroup`) and a message.
 """
 
 from __future__ import annotations
@@ -19,24 +19,62 @@ import enum
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["GradeStatus", "DesignStatus", "Grade", "DesignResult"]
+__all__ = ["StatusGroup", "CandidateStatus", "DesignStatus", "Candidate", "DesignResult"]
 
 
-class GradeStatus(enum.StrEnum):
-    """How a grade ended: ``GRADED`` (the exact map was computed and the candidate graded) or
-    ``INCONCLUSIVE`` (the map's two independent counting routes disagreed; never feasible)."""
+class StatusGroup(enum.StrEnum):
+    """What a status says of the answer, in the manner of cvxpy's ``SOLUTION_PRESENT`` /
+    ``INACCURATE`` groups: ``FOUND`` (an answer, checked), ``NOT_FOUND`` (a definite no: the
+    checks ran and the answer fails them), ``UNVERIFIED`` (no definite answer: two independent
+    routes disagreed or a certificate could not be had)."""
 
-    GRADED = "graded"
+    FOUND = "found"
+    NOT_FOUND = "not found"
+    UNVERIFIED = "unverified"
+
+
+class CandidateStatus(enum.StrEnum):
+    """How a candidate ended; each member has its :attr:`group` and :attr:`message`."""
+
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    UNSCHEDULABLE = "unschedulable"
     INCONCLUSIVE = "inconclusive"
+    UNCERTIFIED = "uncertified"
+
+    @property
+    def group(self) -> StatusGroup:
+        if self is CandidateStatus.FEASIBLE:
+            return StatusGroup.FOUND
+        if self in (CandidateStatus.INFEASIBLE, CandidateStatus.UNSCHEDULABLE):
+            return StatusGroup.NOT_FOUND
+        return StatusGroup.UNVERIFIED
+
+    @property
+    def message(self) -> str:
+        return _CANDIDATE_MESSAGES[self]
+
+
+_CANDIDATE_MESSAGES = {
+    CandidateStatus.FEASIBLE: "stable at its operating point with the margin asked for, the map "
+    "and the certified roots agreeing, and every constraint met",
+    CandidateStatus.INFEASIBLE: "stable at its operating point, but a constraint is violated",
+    CandidateStatus.UNSCHEDULABLE: "no operating point is stable with the margin asked for",
+    CandidateStatus.INCONCLUSIVE: "the exact map could not be decided (its two counting routes "
+    "disagreed); never feasible",
+    CandidateStatus.UNCERTIFIED: "the rightmost roots at the operating point could not be "
+    "certified, or disagree with the map's count; never feasible",
+}
 
 
 class DesignStatus(enum.StrEnum):
-    """The status of a whole design (:func:`design.engine.run_design`).
+    """The status of a whole design (:func:`design.engine.design`); each member has its
+    :attr:`group` and :attr:`message`.
 
-    ``OK``: a feasible (and, in the abscissa and joint modes, verified) design was found;
-    ``NO_FEASIBLE_CANDIDATE``: the alpha, structured or no search graded no feasible
-    candidate; ``NO_STABILISING_GAIN`` (abscissa mode), ``NO_SCHEDULABLE_DESIGN`` (joint mode)
-    and ``VERIFICATION_FAILED`` (both): the statuses of those modes' searches, kept as they are.
+    ``OK``: a feasible, verified candidate was found; ``NO_FEASIBLE_CANDIDATE``: candidates
+    were graded and none is feasible; ``NO_STABILISING_GAIN`` (abscissa, front): no start reached
+    a negative certified abscissa; ``NO_SCHEDULABLE_DESIGN`` (joint): no route ends at a safe
+    operating point; ``VERIFICATION_FAILED``: the chosen gain's independent re-check failed.
     """
 
     OK = "ok"
@@ -44,6 +82,29 @@ class DesignStatus(enum.StrEnum):
     NO_STABILISING_GAIN = "no stabilising gain found"
     NO_SCHEDULABLE_DESIGN = "no schedulable design"
     VERIFICATION_FAILED = "verification failed"
+
+    @property
+    def group(self) -> StatusGroup:
+        if self is DesignStatus.OK:
+            return StatusGroup.FOUND
+        if self is DesignStatus.VERIFICATION_FAILED:
+            return StatusGroup.UNVERIFIED
+        return StatusGroup.NOT_FOUND
+
+    @property
+    def message(self) -> str:
+        return _DESIGN_MESSAGES[self]
+
+
+_DESIGN_MESSAGES = {
+    DesignStatus.OK: "a feasible design was found and re-checked",
+    DesignStatus.NO_FEASIBLE_CANDIDATE: "no graded candidate meets the constraints",
+    DesignStatus.NO_STABILISING_GAIN: "no start reached a gain that is stable at the operating "
+    "point(s)",
+    DesignStatus.NO_SCHEDULABLE_DESIGN: "no route ends at an operating point stable with the "
+    "margin asked for",
+    DesignStatus.VERIFICATION_FAILED: "the chosen gain failed its independent re-check",
+}
 
 
 def _plain(x):
@@ -58,27 +119,31 @@ def _plain(x):
 
 
 @dataclass(frozen=True)
-class Grade:
-    """The grade of one candidate gain (:func:`design.grading.grader.grade`).
+class Candidate:
+    """One candidate design: a gain at an operating point, graded (every search's result type).
+
+    Built by :func:`design.grading.grader.grade`: the exact map of the gain where one exists, the
+    operating point (scheduled from the inherent delays, or fixed), the certified rightmost roots
+    there, the twin's run, every constraint's value against its bound, and where it came from.
 
     Attributes
     ----------
     label : str
-        What the candidate is (e.g. ``"alpha=0.1"``, ``"K[1.2, 80]"``, ``"given"``).
-    status : GradeStatus
-        ``GRADED``, or ``INCONCLUSIVE`` when the exact map could not be decided.
+        What the candidate is (e.g. ``"alpha=0.1"``, ``"K[1.2, 80]"``, ``"abscissa, start 3"``).
+    status : CandidateStatus
+        How it ended; ``status.group`` is found, not found or unverified, ``status.message``
+        says what that means, ``reason`` (when set) why this candidate ended so.
     K : list of list of float
-        The gain graded (p x n).
+        The gain (p x n).
     gain_norm : float
         The Frobenius norm of K (the gain's units).
     pockets : int
         Number of stable regions in the delay box (pockets for two delays, intervals for one).
     stable_area : float or None
         Their measure: area in s^2 (two delays), length in s (one delay); None when no exact map
-        exists (three or more delays); 0.0 for an inconclusive grade.
+        exists (three or more delays); 0.0 for an inconclusive candidate.
     measure_unit : str or None
-        ``"s^2"``, ``"s"`` or None (no exact map; also None on an inconclusive grade, whose
-        plain data has no such key).
+        ``"s^2"``, ``"s"`` or None (no exact map).
     pocket_areas : list of float
         The measure of each stable region (same unit).
     unstable_roots_at_origin : int or None
@@ -86,49 +151,59 @@ class Grade:
     delay_free_poles : list of [float, float]
         Poles of the delay-free closed loop as [real, imaginary] (1/s).
     remarks : list of str
-        Notes of the map (and the reason of an inconclusive grade).
+        Notes of the map (and the reason of an inconclusive candidate).
     schedule : dict
-        The delay schedule (:meth:`design.scheduling.schedule.Schedule.to_dict`): scheduled ``tau``
-        (s), ``safe_margin_samples``, ``sample_period`` (s), ``feasible``, ``reason``, ...
+        The operating point (:meth:`design.scheduling.schedule.Schedule.to_dict`): ``tau`` (s),
+        ``samples_added`` (whole samples per line over the inherent delays), ``rule``
+        (``"scheduled"`` from the inherent delays, or ``"fixed"``), ``safe_margin_samples``,
+        ``sample_period`` (s), ``feasible``, ``reason``, ...
     inherent_verdict : str
         The verdict at the inherent delays ("stable", "unstable", "inconclusive", ...).
     inherent_re_sdom : float or None
         Re s_dom (1/s) at the inherent delays.
     schedulable : bool
-        Whether a safe scheduled point exists.
+        Whether the operating point is stable with the margin asked for.
     scheduled_re_sdom : float or None
-        Re s_dom (1/s) at the scheduled point.
+        Re s_dom (1/s) at the operating point (certified rightmost root).
     boundary_distance : float or None
-        Distance (s) from the scheduled point to the nearest stability boundary.
+        Distance (s) from the operating point to the nearest stability boundary (the delay
+        margin of :attr:`delay_margin`); None without an exact map or a boundary in the box.
+    roots : dict or None
+        The certified rightmost roots at the operating point: ``re_sdom``, ``s_dom``
+        ([re, im], 1/s), ``certified``, ``status``, ``N``, ``unstable`` (count); None when
+        there is no operating point.
     tracking : dict or None
-        The twin's tracking run at the scheduled point (cart-pendulum problems): ``status``,
-        ``verdict``, ``rms_x_m`` (m), ``rms_theta_rad`` (rad), ...; None when not run.
+        The cart-pendulum twin's tracking run at the operating point (``rms_x_m``, ...).
     performance : dict or None
-        The generic performance measures at the scheduled point
+        The generic performance measures at the operating point
         (:func:`design.grading.performance.evaluate_performance`); None when not asked for.
+    constraints : list of dict
+        Every constraint of the design: ``name``, ``value``, ``bound``, ``sense`` (``"<="``),
+        ``holds`` (True, False, or None when it could not be evaluated) and ``unit``.
     violations : list of str
-        The constraints of ``[design]`` violated, one message each.
-    feasible : bool
-        Schedulable and no constraint violated.
+        The constraints violated, one message each.
     score : float
         The weighted objective (maximised; :func:`design.grading.grader.score`).
     seconds : float
         Wall time of the grading (s).
     reason : str or None
-        Why the grade is inconclusive (None on a graded grade).
+        Why the candidate ended as it did, when not feasible.
     key : str or None
-        The candidate's content key (:func:`design.grading.grader.candidate_key`), set by the
-        searches after grading; None (absent from the plain data) before.
+        The candidate's content key (:func:`design.grading.grader.candidate_key`).
     alpha : float or None
         The scale of K' = alpha K of an alpha-search candidate (dimensionless); None otherwise.
     ascent : dict or None
         Where a gradient-search candidate sits on its ascent: ``start`` and ``step``.
     casadi : bool
-        True for the gain of the CasADi refinement (absent from the plain data when False).
+        True for the gain of the CasADi refinement.
+    provenance : dict
+        Where it came from: ``mode`` (the search kind), and as the search knows them ``start``,
+        ``evaluations``, ``seconds`` and the search's own figures (a descent's value and
+        rounds, a route's name, a front's radius, ...).
     """
 
     label: str
-    status: GradeStatus
+    status: CandidateStatus
     K: list
     gain_norm: float
     pockets: int
@@ -144,38 +219,72 @@ class Grade:
     scheduled_re_sdom: float | None
     boundary_distance: float | None
     violations: list
-    feasible: bool
     score: float
     seconds: float
     measure_unit: str | None = None
+    roots: dict | None = None
     tracking: dict | None = None
     performance: dict | None = None
+    constraints: list = field(default_factory=list)
     reason: str | None = None
     key: str | None = None
     alpha: float | None = None
     ascent: dict | None = None
     casadi: bool = False
+    provenance: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if not isinstance(self.status, GradeStatus):
-            object.__setattr__(self, "status", GradeStatus(self.status))
+        if not isinstance(self.status, CandidateStatus):
+            object.__setattr__(self, "status", CandidateStatus(self.status))
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the candidate is a design: status FEASIBLE."""
+        return self.status is CandidateStatus.FEASIBLE
 
     @property
     def inconclusive(self) -> bool:
         """Whether the exact map could not be decided."""
-        return self.status is GradeStatus.INCONCLUSIVE
+        return self.status is CandidateStatus.INCONCLUSIVE
+
+    @property
+    def mode(self) -> str:
+        """The search kind that produced the candidate ("" when graded on its own)."""
+        return self.provenance.get("mode", "")
+
+    @property
+    def tau(self) -> tuple | None:
+        """The operating point (s), one delay per line; None when there is none."""
+        t = self.schedule.get("tau")
+        return None if t is None else tuple(t)
+
+    @property
+    def delay_margin(self) -> float | None:
+        """Distance (s) from the operating point to the nearest stability boundary."""
+        return self.boundary_distance
+
+    @property
+    def re_sdom(self) -> float | None:
+        """Re s_dom (1/s) at the operating point."""
+        return self.scheduled_re_sdom
+
+    def __repr__(self) -> str:
+        re = self.scheduled_re_sdom
+        at = "" if self.tau is None else f" at {[round(t, 6) for t in self.tau]} s"
+        rs = "" if re is None else f", Re s_dom {re:.4g} 1/s"
+        return f"Candidate({self.label!r}, {self.status.value}{at}{rs})"
 
     def to_dict(self) -> dict:
-        """The grade as plain data: the keys and order :func:`grade` has always written."""
+        """The candidate as plain data (the keys in a fixed order)."""
         d: dict[str, Any] = {"label": self.label, "status": self.status.value}
         if self.reason is not None:
             d["reason"] = self.reason
         d.update(
-            K=self.K, gain_norm=self.gain_norm, pockets=self.pockets, stable_area=self.stable_area
-        )
-        if not self.inconclusive:
-            d["measure_unit"] = self.measure_unit
-        d.update(
+            K=self.K,
+            gain_norm=self.gain_norm,
+            pockets=self.pockets,
+            stable_area=self.stable_area,
+            measure_unit=self.measure_unit,
             pocket_areas=self.pocket_areas,
             unstable_roots_at_origin=self.unstable_roots_at_origin,
             delay_free_poles=self.delay_free_poles,
@@ -186,15 +295,15 @@ class Grade:
             schedulable=self.schedulable,
             scheduled_re_sdom=self.scheduled_re_sdom,
             boundary_distance=self.boundary_distance,
+            roots=self.roots,
             tracking=self.tracking,
-        )
-        if not self.inconclusive:
-            d["performance"] = self.performance
-        d.update(
+            performance=self.performance,
+            constraints=self.constraints,
             violations=self.violations,
             feasible=self.feasible,
             score=self.score,
             seconds=self.seconds,
+            provenance=self.provenance,
         )
         if self.key is not None:
             d["key"] = self.key
@@ -206,25 +315,33 @@ class Grade:
             d["casadi"] = True
         return _plain(d)
 
-    #: Keys every stored grade has; a store entry without them is damaged, whatever else it holds.
-    STORED_KEYS = ("K", "feasible", "score", "violations", "schedulable", "stable_area", "pockets")
+    #: Keys every stored candidate has; a store entry without them is damaged.
+    STORED_KEYS = (
+        "K",
+        "status",
+        "score",
+        "violations",
+        "schedulable",
+        "stable_area",
+        "pockets",
+        "schedule",
+    )
 
     @classmethod
-    def from_stored(cls, d: dict) -> Grade:
+    def from_stored(cls, d: dict) -> Candidate:
         """:meth:`from_dict` of a candidate-store entry, refused (KeyError) when it lacks a key
-        every grade has."""
+        every candidate has."""
         missing = [k for k in cls.STORED_KEYS if k not in d]
         if missing:
-            raise KeyError(f"not a grade: no {', '.join(missing)}")
+            raise KeyError(f"not a candidate: no {', '.join(missing)}")
         return cls.from_dict(d)
 
     @classmethod
-    def from_dict(cls, d: dict) -> Grade:
-        """The grade of plain data ``d`` (as :meth:`to_dict` writes; keys an older stored grade
-        lacks take their defaults: no measure unit, no tracking or performance, no remarks)."""
+    def from_dict(cls, d: dict) -> Candidate:
+        """The candidate of plain data ``d`` (as :meth:`to_dict` writes)."""
         return cls(
             label=d.get("label", ""),
-            status=GradeStatus(d.get("status", "graded")),
+            status=CandidateStatus(d["status"]),
             K=copy.deepcopy(d["K"]),
             gain_norm=d.get("gain_norm"),
             pockets=d["pockets"],
@@ -240,23 +357,25 @@ class Grade:
             scheduled_re_sdom=d.get("scheduled_re_sdom"),
             boundary_distance=d.get("boundary_distance"),
             violations=list(d["violations"]),
-            feasible=d["feasible"],
             score=d["score"],
             seconds=d.get("seconds", 0.0),
             measure_unit=d.get("measure_unit"),
+            roots=copy.deepcopy(d.get("roots")),
             tracking=copy.deepcopy(d.get("tracking")),
             performance=copy.deepcopy(d.get("performance")),
+            constraints=copy.deepcopy(d.get("constraints", [])),
             reason=d.get("reason"),
             key=d.get("key"),
             alpha=d.get("alpha"),
             ascent=copy.deepcopy(d.get("ascent")),
             casadi=bool(d.get("casadi", False)),
+            provenance=copy.deepcopy(d.get("provenance") or {}),
         )
 
 
 @dataclass(frozen=True)
 class DesignResult:
-    """A whole design (:func:`design.engine.run_design`).
+    """A whole design (:func:`design.engine.design`).
 
     Attributes
     ----------
@@ -265,24 +384,21 @@ class DesignResult:
     problem_sha256 : str
         The content hash of the problem file.
     nominal : dict
-        The nominal design (:meth:`design.nominal.gains.NominalDesign.to_dict`).
+        The nominal design (:meth:`design.nominal.result.NominalDesign.to_dict`).
     spec : dict
-        The ``[design]`` settings used: ``choose``, ``kind``, ``constraints``,
-        ``margin_samples``, ``twin_duration`` (s), and ``weights`` (alpha, structured and no
-        search) or ``starts``, ``seed``, ``spread`` (abscissa and joint modes).
+        The settings used: ``choose``, ``kind``, ``constraints``, ``weights``,
+        ``margin_samples``, ``twin_duration`` (s), and ``search``, the search's own settings.
     search : dict
         The search's own summary (``kind``, ``evaluations``, ``seconds`` (s), method-specific
-        entries); in the abscissa and joint modes the whole search result.
-    candidates : list of Grade
-        Every candidate graded ([] in the abscissa and joint modes).
-    best : Grade, dict or None
-        The chosen candidate: a :class:`Grade`; in the abscissa and joint modes a plain dict
-        (``label``, ``K``, ``re_sdom`` (1/s), ``verification``, ...); None when nothing is
-        feasible.
+        entries: a multistart's starts, a joint design's routes, a front's members, ...).
+    candidates : list of Candidate
+        Every candidate graded, whatever the mode.
+    best : Candidate or None
+        The chosen candidate; None when nothing is feasible.
     status : DesignStatus
-        ``OK`` or why there is no design.
+        ``OK`` or why there is no design (``status.group``, ``status.message``).
     computed, reused : int
-        Grades computed now and taken from the candidate store.
+        Results computed now and taken from the candidate store.
     seconds : float
         Wall time of the design (s).
     """
@@ -293,7 +409,7 @@ class DesignResult:
     spec: dict
     search: dict
     candidates: list = field(default_factory=list)
-    best: Grade | dict | None = None
+    best: Candidate | None = None
     status: DesignStatus = DesignStatus.OK
     computed: int = 0
     reused: int = 0
@@ -304,20 +420,24 @@ class DesignResult:
             object.__setattr__(self, "status", DesignStatus(self.status))
 
     @property
-    def mode(self) -> bool:
-        """Whether this is an abscissa or joint design (``best`` is then a plain dict)."""
-        return self.spec.get("kind") in ("abscissa", "joint")
+    def kind(self) -> str:
+        """The search kind."""
+        return self.spec.get("kind", "")
 
     @property
     def best_label(self) -> str | None:
-        """The chosen candidate's label (None when there is none), whatever the mode."""
-        if self.best is None:
-            return None
-        return self.best.label if isinstance(self.best, Grade) else self.best["label"]
+        """The chosen candidate's label (None when there is none)."""
+        return None if self.best is None else self.best.label
+
+    def __repr__(self) -> str:
+        best = "none" if self.best is None else repr(self.best)
+        return (
+            f"DesignResult({self.kind}: {self.status.value}, {len(self.candidates)} candidates, "
+            f"best {best})"
+        )
 
     def to_dict(self) -> dict:
         """The design as plain data (what ``delaysched design --json`` writes)."""
-        best = self.best.to_dict() if isinstance(self.best, Grade) else _plain(self.best)
         return {
             "problem": self.problem,
             "problem_sha256": self.problem_sha256,
@@ -325,7 +445,7 @@ class DesignResult:
             "spec": _plain(self.spec),
             "search": _plain(self.search),
             "candidates": [g.to_dict() for g in self.candidates],
-            "best": best,
+            "best": None if self.best is None else self.best.to_dict(),
             "status": self.status.value,
             "computed": self.computed,
             "reused": self.reused,
@@ -335,18 +455,15 @@ class DesignResult:
     @classmethod
     def from_dict(cls, d: dict) -> DesignResult:
         """The design of plain data ``d`` (as :meth:`to_dict` writes)."""
-        mode = (d.get("spec") or {}).get("kind") in ("abscissa", "joint")
         best = d.get("best")
-        if best is not None:
-            best = copy.deepcopy(best) if mode else Grade.from_dict(best)
         return cls(
             problem=d["problem"],
             problem_sha256=d["problem_sha256"],
             nominal=copy.deepcopy(d["nominal"]),
             spec=copy.deepcopy(d["spec"]),
             search=copy.deepcopy(d["search"]),
-            candidates=[Grade.from_dict(g) for g in d.get("candidates", [])],
-            best=best,
+            candidates=[Candidate.from_dict(g) for g in d.get("candidates", [])],
+            best=None if best is None else Candidate.from_dict(best),
             status=DesignStatus(d["status"]),
             computed=d.get("computed", 0),
             reused=d.get("reused", 0),

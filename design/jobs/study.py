@@ -341,18 +341,19 @@ def run_study(
 
 
 def _run_design(p, spec, out, store, workers, quick):
-    import dataclasses
-
+    from design.search.spec import with_search_settings
     from design.execution.pool import CandidateStore, Executor
     from design.engine import run_design
 
     if quick:
-        spec = dataclasses.replace(
+        s = spec.search
+        spec = with_search_settings(
             spec,
-            alpha_grid=min(spec.alpha_grid, 3),
+            alpha_grid=min(getattr(s, "alpha_grid", 3), 3),
             refine=0,
-            budget=min(spec.budget, 4),
+            budget=min(getattr(s, "budget", 4), 4),
             casadi=False,
+            starts=min(getattr(s, "starts", 2), 2),
         )
     with Executor(
         CandidateStore(Path(store) if store else out / ".candidates"),

@@ -49,6 +49,8 @@ __all__ = [
     "Schedule",
     "boundary_distance",
     "default_delay_weight",
+    "fixed_point",
+    "roots_summary",
     "pocket_polygons",
     "schedule_delays",
 ]
@@ -88,6 +90,8 @@ class Schedule:
     fastest: dict | None = None  # best Re s_dom graded, ignoring the delay cost
     boundary_note: str = ""
     regions: str = ""  # plane | intervals | grid
+    rule: str = "scheduled"  # scheduled (from the inherent delays) | fixed (the point given)
+    roots: dict | None = None  # the certified rightmost roots at tau: roots_summary()
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
@@ -128,6 +132,115 @@ def default_delay_weight(system) -> tuple:
         f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/s per s of added delay "
         f"({src}): each {1 / rate:.3g} s of added delay must improve Re s_dom by "
         f"{DELAY_COST * rate:.3g} 1/s"
+    )
+
+
+def roots_summary(r) -> dict:
+    """Plain data of a :class:`ctcr.roots.RootsResult` at an operating point: ``re_sdom``,
+    ``s_dom`` ([re, im], 1/s), ``certified``, ``status``, ``N``, ``cut`` and ``unstable`` (the
+    count of roots right of the axis)."""
+    s = r.dominant
+    return {
+        "re_sdom": float(s.real),
+        "s_dom": [float(s.real), float(s.imag)],
+        "certified": bool(r.certified),
+        "status": str(r.status),
+        "N": int(r.N),
+        "cut": float(r.cut),
+        "unstable": int(r.unstable_count()),
+    }
+
+
+def fixed_point(
+    m,
+    system,
+    tau,
+    inherent,
+    Ts,
+    margin_samples: int = 0,
+    box=None,
+    final=None,
+) -> Schedule:
+    """The operating point ``tau`` held where it is, checked as a schedule's point is.
+
+    Its verdict (CTCR for one and two delays, the certified root count for more), the largest
+    whole-sample jitter margin it is safe with, its distance to the nearest boundary and its
+    certified rightmost roots, as a :class:`Schedule` with ``rule = "fixed"``; ``feasible`` when it
+    is stable with ``margin_samples``. ``samples_added`` is ``(tau - inherent) / Ts`` when that is
+    whole and non-negative (the hold buffers can realise the point), else None. ``final`` as in
+    :func:`schedule_delays`. Raises ConsistencyError when the map says stable and the certified
+    roots do not.
+    """
+    R = regions_of(m, system, box)
+    k_m = R.m
+    tau = np.asarray(tau, dtype=float).reshape(-1)
+    if tau.shape != (k_m,) or np.any(~np.isfinite(tau)) or np.any(tau < 0):
+        raise InputError("tau", tau.tolist(), f"must be {k_m} non-negative delay(s)")
+    inherent = tau if inherent is None else np.asarray(inherent, dtype=float).reshape(-1)
+    if not (np.isfinite(Ts) and Ts > 0):
+        raise InputError("sample_period", Ts, "must be positive")
+    if np.any(tau > R.hi + 1e-12) or np.any(tau < R.lo - 1e-12):
+        raise InputError(
+            "tau",
+            tau.tolist(),
+            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(R.lo, R.hi)]}",
+        )
+    w, rule = default_delay_weight(system)
+    v0, _ = R.verdict(inherent)
+    re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
+    k = (tau - inherent) / Ts
+    whole = bool(np.all(np.abs(k - np.round(k)) <= 1e-6) and np.all(np.round(k) >= 0))
+    base = {
+        "inherent": tuple(inherent.tolist()),
+        "sample_period": float(Ts),
+        "margin_samples": int(margin_samples),
+        "inherent_verdict": v0,
+        "inherent_re_sdom": re0,
+        "delay_weight": float(w),
+        "delay_weight_rule": rule,
+        "regions": R.kind,
+        "rule": "fixed",
+        "tau": tuple(tau.tolist()),
+        "samples_added": tuple(int(x) for x in np.round(k)) if whole else None,
+    }
+    verdict, _ = R.verdict(tau)
+    if verdict != "stable":
+        return Schedule(**base, feasible=False, reason=f"the operating point is {verdict}")
+    re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
+    if re >= 0:
+        raise ConsistencyError(
+            f"operating point {tau.tolist()} has Re s_dom = {re} >= 0 while it is stable by "
+            f"{'CTCR' if R.kind != 'grid' else 'the root count'}"
+        )
+    cheap = R.kind != "grid"
+    q_cap = 10_000 if cheap else margin_samples + 4
+    q = -1
+    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
+        q += 1
+    dist = R.boundary_distance(tau)
+    s = roots.dominant
+    safe = q >= margin_samples
+    return Schedule(
+        **base,
+        feasible=safe,
+        re_sdom=re,
+        s_dom=(float(s.real), float(s.imag)),
+        time_constant=1.0 / abs(re),
+        pocket=int(R.pocket_of(tau[None, :], 0.0)[0]),
+        boundary_distance=dist,
+        safe_margin_samples=max(int(q), 0),
+        reason=""
+        if safe
+        else f"stable, but not safe with a margin of {margin_samples} sample(s) (safe with {q})",
+        objective=float(re + w * Ts * (np.sum(k) if whole else 0.0)),
+        boundary_note=""
+        if dist is not None
+        else (
+            "no stability boundary inside the box"
+            if cheap
+            else "not computed: no exact map for three or more delays"
+        ),
+        roots=roots_summary(roots),
     )
 
 
@@ -353,4 +466,5 @@ def schedule_delays(
         objective=float(re + w * Ts * np.sum(best_k)),
         fastest=fastest,
         boundary_note=note,
+        roots=roots_summary(roots),
     )

@@ -7,11 +7,13 @@ nonsmooth and nonconvex, so its minimisers are local (Burke, Lewis & Overton 200
 multistart states every start's value and cost, not only the best. The best gain is then
 verified by the CTCR map and, on the cart-pendulum, by the twin (:mod:`.verify`).
 
-Default bounds (:func:`default_bounds`) come from the start gain K0 itself: entry (i, j) may
-move by ``spread * max(|K0_ij|, sqrt(r_i c_j))`` either way, with ``r_i`` and ``c_j`` the largest
-magnitudes in row i and column j of K0. The geometric mean is the entry's size under the
-diagonal input and state scalings (K -> E K D^-1 scales entry (i, j), r_i and c_j by
-e_i / d_j alike), so a zero entry still gets room of the right units, and any sign is allowed.
+The free entries and their default box are those of :mod:`design.search.structure`. Every
+start's descent runs through the executor (local processes or Dask) and is kept in the
+candidate store under its content key, so a killed design resumes from the starts it finished.
+The delay points may be any in the box, for any number of delays: the descent needs only the
+certified rightmost roots there; the final gain is graded at the binding point (the one with the
+largest Re s_dom) like every candidate (:func:`design.grading.grader.grade`: the CTCR map where
+one exists, the verdict and margin there, its certified roots, the twin, the constraints).
 
 References
 ----------
@@ -22,43 +24,32 @@ SIAM, 2014, ch. 10 (fixed-order stabilisation by spectral-abscissa minimisation)
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.roots import RootsResult
+from ctcr.system import check_number
 
-from design.search.epigraph import descend, with_entries
-from design.grading.verify import bound_activity, json_safe, verify_gain
+from design.execution.pool import Codec
+from design.grading.results import DesignStatus
+from design.grading.verify import bound_activity
+from design.search.alpha import evaluate_gains
+from design.search.base import SearchBase, SearchOutcome, register, whole
+from design.search.epigraph import descend
+from design.search.structure import (
+    DEFAULT_SPREAD,
+    GainStructure,
+    check_entries,
+    normalise_structure,
+    with_entries,
+)
 
-__all__ = [
-    "AbscissaResult",
-    "abscissa_search",
-    "default_bounds",
-    "run_starts",
-    "start_points",
-]
-
-
-def default_bounds(K0, entries, spread: float = 2.0):
-    """(lo, hi, w): bounds ``k0 -+ w`` with ``w = spread * max(|k0|, sqrt(r_i c_j))``.
-
-    Raises InputError (``controller.K``) when K0 is zero in every row and column involved.
-    """
-    K0 = np.asarray(K0, float)
-    r, c = np.abs(K0).max(axis=1), np.abs(K0).max(axis=0)
-    k0 = np.array([K0[i, j] for i, j in entries])
-    sc = np.array([np.sqrt(r[i] * c[j]) for i, j in entries])
-    w = spread * np.maximum(np.abs(k0), sc)
-    if np.any(w <= 0):
-        bad = [list(e) for e, x in zip(entries, w) if x <= 0]
-        raise InputError(
-            "design.search.bounds",
-            None,
-            f"no default bounds for entries {bad}: their row and column of K are zero; give bounds",
-        )
-    return k0 - w, k0 + w, w
+__all__ = ["DESCENTS", "Abscissa", "descent_key", "descent_task", "resolve_points", "start_points"]
 
 
 def start_points(k0, lo, hi, starts: int, seed: int, reach: float = 0.5):
@@ -72,59 +63,9 @@ def start_points(k0, lo, hi, starts: int, seed: int, reach: float = 0.5):
     return pts
 
 
-@dataclass(frozen=True)
-class AbscissaResult:
-    """The multistart abscissa minimisation, verified; :meth:`to_dict` is plain JSON data."""
-
-    points: tuple  # ((name, (tau1, tau2)), ...)
-    entries: tuple
-    bounds: tuple
-    bounds_source: str  # "default" (from K0) | "user"
-    starts: tuple  # per start: value reached, evaluations, status, ...
-    best_start: int
-    K: np.ndarray
-    re_sdom: float
-    active_bounds: tuple
-    verification: tuple  # verify_gain per point
-    workers: int
-    seconds: float
-    status: str
-    notes: tuple = field(default=())
-    # certified RootsResult per point at the best gain, and per start (not JSON)
-    roots: tuple = field(default=(), repr=False)
-    start_roots: tuple = field(default=(), repr=False)
-
-    @property
-    def on_bound(self) -> bool:
-        return bool(self.active_bounds)
-
-    def to_dict(self) -> dict:
-        nulls: list = []
-        d = {
-            "kind": "abscissa",
-            "status": self.status,
-            "points": [{"name": n, "tau": list(t)} for n, t in self.points],
-            "entries": [list(e) for e in self.entries],
-            "bounds": [list(b) for b in self.bounds],
-            "bounds_source": self.bounds_source,
-            "starts": list(self.starts),
-            "best_start": self.best_start,
-            "K": np.asarray(self.K).tolist(),
-            "re_sdom": self.re_sdom,
-            "free_values": [float(self.K[i, j]) for i, j in self.entries],
-            "active_bounds": list(self.active_bounds),
-            "on_bound": self.on_bound,
-            "verification": list(self.verification),
-            "workers": self.workers,
-            "seconds": self.seconds,
-            "notes": list(self.notes),
-        }
-        out = json_safe(d, "", nulls)
-        out["nulls"] = nulls
-        return out
-
-
-def _one_start(task):
+def descent_task(task) -> dict:
+    """One start's certified descent as plain data (top level: it runs in a worker);
+    ``task = (problem, K, entries, taus, lo, hi, w, k_start, opts)``."""
     problem, K, entries, taus, lo, hi, w, k_start, opts = task
     t0 = time.perf_counter()
     d = descend(problem, with_entries(K, entries, k_start), entries, taus, lo, hi, w, **opts)
@@ -140,105 +81,200 @@ def _one_start(task):
         "tracked": d.tracked,
         "seconds": time.perf_counter() - t0,
         "K": d.K.tolist(),
-        "_roots": d.roots,
+        "roots": list(d.roots),  # RootsResult objects; DESCENTS stores them as plain data
     }
 
 
-def run_starts(tasks, workers: int):
-    """Run descent tasks in this process (``workers == 1``) or in a local process pool."""
-    if workers <= 1 or len(tasks) <= 1:
-        return [_one_start(t) for t in tasks]
-    from concurrent.futures import ProcessPoolExecutor
+def _decode_descent(d: dict) -> dict:
+    for k in ("start", "value", "certified", "K", "roots", "evaluations"):
+        if k not in d:
+            raise KeyError(f"not a descent: no {k}")
+    out = dict(d)
+    out["roots"] = [RootsResult.from_dict(r) for r in d["roots"]]
+    np.asarray(out["K"], float)  # a K that is no matrix of numbers is refused here
+    float(out["value"])
+    return out
 
-    from design.execution.pool import init_worker
 
-    with ProcessPoolExecutor(min(workers, len(tasks)), initializer=init_worker) as pool:
-        return list(pool.map(_one_start, tasks))
+def _encode_descent(d: dict) -> dict:
+    return {k: ([r.to_dict() for r in v] if k == "roots" else v) for k, v in d.items()}
 
 
-def abscissa_search(
-    problem, K, spec, workers: int = 1, *, verify: bool = True, ball=None
-) -> AbscissaResult:
-    """Minimise the largest Re s_dom over ``spec.points`` from ``spec.starts`` starts.
+#: How descents are kept in the candidate store.
+DESCENTS = Codec(encode=_encode_descent, decode=_decode_descent)
 
-    Parameters
-    ----------
-    problem : Problem
-        Feedback form, with the gain's plant and delay lines.
-    K : array
-        The nominal gain (first start; fixed entries keep its values).
-    spec : DesignSpec
-        ``entries``, ``bounds`` (empty: :func:`default_bounds`), ``points``, ``starts``,
-        ``seed``, ``spread``, ``track``, ``margin_samples``, ``constraints``, ``twin_duration``.
-    workers : int
-        Local processes for the starts (1: in this process).
-    ball : (center, scale, radius), optional
-        Restricts ``||(k - center) / scale|| <= radius`` (used by the Pareto sweep).
-    """
-    t0 = time.perf_counter()
-    K = np.asarray(K, float)
-    entries = tuple(tuple(e) for e in spec.entries)
-    k0 = np.array([K[i, j] for i, j in entries])
-    if spec.bounds:
-        lo, hi = (np.array(v, float) for v in zip(*spec.bounds))
-        w = np.maximum(0.5 * (hi - lo), 1e-12)
-        source = "user"
-    else:
-        lo, hi, w = default_bounds(K, entries, spec.spread)
-        source = "default"
-    points = spec.resolve_points(problem)
-    taus = [t for _, t in points]
-    opts = {"track": spec.track}
+
+def descent_key(problem, task) -> str:
+    """Content key of a descent task: the plant, lines, gain, points, box and options."""
+    _, K, entries, taus, lo, hi, w, k_start, opts = task
+    payload = {
+        "what": "abscissa descent",
+        "A": np.round(problem.plant_A, 15).tolist(),
+        "B": np.round(problem.plant_B, 15).tolist(),
+        "lines": [list(g) for g in problem.lines],
+        "kind": problem.line_kind,
+        "K": np.asarray(K, float).round(14).tolist(),
+        "entries": [list(e) for e in entries],
+        "taus": [[float(x) for x in t] for t in taus],
+        "lo": np.asarray(lo, float).tolist(),
+        "hi": np.asarray(hi, float).tolist(),
+        "w": np.asarray(w, float).tolist(),
+        "start": np.asarray(k_start, float).round(14).tolist(),
+        "opts": {
+            k: (list(map(np.ndarray.tolist, v[:2])) + [v[2]] if k == "ball" else v)
+            for k, v in opts.items()
+        },
+        "version": 1,
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def resolve_points(points, problem) -> tuple:
+    """((name, tau), ...) of ``points`` (names of ``analysis.points`` or delay vectors) inside
+    the analysis box; the inherent delays when ``points`` is empty."""
+    if not points:
+        if problem.inherent is None:
+            raise InputError(
+                "design.search.points",
+                None,
+                "no points given and the problem has no inherent delays",
+            )
+        return (("inherent", tuple(float(x) for x in problem.inherent)),)
+    lo, hi = problem.box
+    out = []
+    for q, v in enumerate(points):
+        f = f"design.search.points[{q}]"
+        if isinstance(v, str):
+            if v not in problem.points:
+                raise InputError(
+                    f, v, "unknown point; known: " + (", ".join(sorted(problem.points)) or "none")
+                )
+            name, tau = v, tuple(float(x) for x in problem.points[v])
+        elif isinstance(v, (list, tuple)) and len(v) == len(lo):
+            name, tau = f"p{q}", tuple(check_number(x, f, nonneg=True) for x in v)
+        else:
+            raise InputError(
+                f,
+                list(v) if isinstance(v, tuple) else v,
+                f"must be a point name or {len(lo)} delays",
+            )
+        if any(t < a - 1e-12 or t > b + 1e-12 for t, a, b in zip(tau, lo, hi)):
+            raise InputError(f, list(tau), f"lies outside the analysis box {problem.box_list}")
+        out.append((name, tau))
+    return tuple(out)
+
+
+def run_descents(
+    ctx, st: GainStructure, taus, starts: int, seed: int, track: int, ball=None, start_gain=None
+):
+    """The multistart descents from ``start_gain`` (default the context's gain) through the
+    executor, stored under their content keys; the per-start plain data, in start order."""
+    K = np.asarray(ctx.K if start_gain is None else start_gain, float)
+    opts = {"track": track}
     if ball is not None:
         opts["ball"] = ball
     tasks = [
-        (problem, K, entries, taus, lo, hi, w, ks, opts)
-        for ks in start_points(k0, lo, hi, spec.starts, spec.seed)
+        (ctx.problem, K, st.entries, list(taus), st.lo, st.hi, st.w, ks, opts)
+        for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
     ]
-    runs = run_starts(tasks, workers)
-    ok = [i for i, r in enumerate(runs) if r["certified"]]
-    pool = ok or list(range(len(runs)))
-    best = min(pool, key=lambda i: runs[i]["value"])
-    Kb = np.array(runs[best]["K"])
-    roots = runs[best]["_roots"]
-    kb = np.array([Kb[i, j] for i, j in entries])
-    active = tuple(bound_activity(kb, lo, hi, entries))
-    ver = []
-    if verify:
-        for (name, tau), r in zip(points, roots):
-            v = verify_gain(
-                problem,
-                Kb,
-                tau,
-                r,
-                margin_samples=0,
-                twin_duration=spec.twin_duration,
-                constraints=spec.constraints,
+    keys = [descent_key(ctx.problem, tk) for tk in tasks]
+    return ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+
+
+@register
+@dataclass(frozen=True)
+class Abscissa(SearchBase):
+    """Minimise the largest certified Re s_dom over ``points`` (names of ``analysis.points`` or
+    delay vectors; default the inherent delays) over the free ``entries`` of K within
+    ``bounds``, from ``starts`` seeded starts; ``track`` roots tracked per point at first."""
+
+    kind = "abscissa"
+    entries: tuple = ()
+    bounds: tuple = ()
+    spread: float = DEFAULT_SPREAD
+    points: tuple = ()
+    starts: int = 8
+    seed: int = 0
+    track: int = 4
+
+    def __post_init__(self):
+        object.__setattr__(self, "starts", whole(self.starts, "design.search.starts", 1))
+        object.__setattr__(self, "seed", whole(self.seed, "design.search.seed"))
+        object.__setattr__(self, "track", whole(self.track, "design.search.track", 1))
+        pts = self.points
+        if pts is None:
+            pts = ()
+        if not isinstance(pts, (list, tuple)):
+            raise InputError(
+                "design.search.points", pts, "must list point names of [analysis.points] or delays"
             )
-            v["point"] = name
-            ver.append(v)
-    val = float(runs[best]["value"])
-    if val >= 0:
-        status = "no stabilising gain found"
-    elif verify and not all(v["ok"] for v in ver):
-        status = "verification failed"
-    else:
-        status = "ok"
-    start_roots = tuple(r.pop("_roots") for r in runs)
-    return AbscissaResult(
-        points=tuple(points),
-        entries=entries,
-        bounds=tuple(zip(lo.tolist(), hi.tolist())),
-        bounds_source=source,
-        starts=tuple(runs),
-        best_start=int(best),
-        K=Kb,
-        re_sdom=val,
-        active_bounds=active,
-        verification=tuple(ver),
-        workers=int(workers),
-        seconds=time.perf_counter() - t0,
-        status=status,
-        roots=tuple(roots),
-        start_roots=start_roots,
-    )
+        object.__setattr__(
+            self, "points", tuple(p if isinstance(p, str) else tuple(p) for p in pts)
+        )
+        normalise_structure(self)
+
+    def check(self, problem, spec=None) -> None:
+        check_entries(self, problem)
+        resolve_points(self.points, problem)
+
+    def run(self, ctx) -> SearchOutcome:
+        t0 = time.perf_counter()
+        problem = ctx.problem
+        st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
+        points = resolve_points(self.points, problem)
+        runs = run_descents(ctx, st, [t for _, t in points], self.starts, self.seed, self.track)
+        ok = [i for i, r in enumerate(runs) if r["certified"]]
+        best = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+        b = runs[best]
+        Kb = np.array(b["K"])
+        # the binding point: the one whose certified rightmost root is largest
+        at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
+        cand = evaluate_gains(
+            ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}"], points[at][1]
+        )[0]
+        active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
+        cand = replace(
+            cand,
+            provenance={
+                "mode": self.kind,
+                "start": best,
+                "point": points[at][0],
+                "descent_value": b["value"],
+                "descent_certified": b["certified"],
+                "rounds": b["rounds"],
+                "evaluations": int(sum(r["evaluations"] for r in runs)),
+                "active_bounds": active,
+                "seconds": time.perf_counter() - t0,
+            },
+        )
+        if b["value"] >= 0:
+            status = DesignStatus.NO_STABILISING_GAIN
+        elif not cand.feasible:
+            status = (
+                DesignStatus.VERIFICATION_FAILED
+                if cand.status.group == "unverified"
+                else DesignStatus.NO_FEASIBLE_CANDIDATE
+            )
+        else:
+            status = DesignStatus.OK
+        summary = {
+            "kind": self.kind,
+            "points": [{"name": n, "tau": list(t)} for n, t in points],
+            **st.to_dict(),
+            "starts": [{k: v for k, v in r.items() if k != "roots"} for r in runs],
+            "best_start": int(best),
+            "re_sdom": float(b["value"]),
+            "at_points": [float(r.dominant.real) for r in b["roots"]],
+            "active_bounds": active,
+            "on_bound": bool(active),
+            "evaluations": int(sum(r["evaluations"] for r in runs)),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=[cand],
+            best=cand if status is DesignStatus.OK else None,
+            summary=summary,
+            evaluations=len(runs),
+            status=status,
+            extra={"runs": runs, "structure": st, "points": points},
+        )

@@ -20,85 +20,89 @@ Infeasible candidates rank below every feasible one by the number of violated co
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from design.grading.grader import candidate_key, choose_best, grade_all
-from design.grading.results import Grade
+from ctcr.errors import InputError
 
-__all__ = ["alpha_search", "structured_search", "loss"]
+from design.grading.grader import choose_best
+from design.search.alpha import evaluate_gains, loss
+from design.search.area_ascent import gradient_structured_search
+from design.search.base import SearchBase, SearchOutcome, register, whole
+from design.search.two_stage import constrained_ascent
+from design.search.structure import (
+    DEFAULT_SPREAD,
+    GainStructure,
+    check_entries,
+    normalise_structure,
+    with_entries,
+)
+
+__all__ = ["Area", "structured_search"]
+
+METHODS = ("two_stage", "evolution", "gradient")
 
 
-def loss(g: Grade) -> float:
-    """Minimised by the searches: -score when feasible, else 1 + number of violations."""
-    if g.feasible:
-        return -g.score
-    return 1.0 + len(g.violations) + (0 if g.schedulable else 1)
+@register("area")
+@dataclass(frozen=True)
+class Area(SearchBase):
+    """Maximise the stable-pocket area (one delay: the stable intervals' length) over the free
+    ``entries`` of K within ``bounds`` (default: the box of :mod:`design.search.structure`), by
+    ``method``: ``two_stage`` (evolution at ``global_budget`` grades, then feasible ascents of
+    the exact area gradient from the ``ascents`` best distinct gains), ``evolution``
+    (differential evolution and Nelder-Mead) or ``gradient`` (multistart ascent from ``starts``
+    starts); ``budget`` full grades in all; ``casadi`` refines the best at its scheduled delays.
+    Problem files name it ``kind = "structured"`` (or ``"area"``)."""
 
+    kind = "structured"
+    entries: tuple = ()
+    bounds: tuple = ()
+    spread: float = DEFAULT_SPREAD
+    method: str = "two_stage"
+    budget: int = 48
+    seed: int = 0
+    casadi: bool = True
+    starts: int = 8
+    global_budget: int | None = None
+    ascents: int = 2
 
-def evaluate_gains(executor, problem, Ks, settings, labels) -> list[Grade]:
-    """The grades of the gains ``Ks`` through ``executor`` (content-keyed: reused if stored)."""
-    tasks = [(problem, K, settings, lab) for K, lab in zip(Ks, labels)]
-    keys = [candidate_key(problem, K, settings) for K in Ks]
-    grades = grade_all(executor, tasks, keys)
-    return [replace(g, key=k) for g, k in zip(grades, keys)]
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise InputError("design.search.method", self.method, "must be " + ", ".join(METHODS))
+        if not isinstance(self.casadi, bool):
+            raise InputError("design.search.casadi", self.casadi, "must be true or false")
+        object.__setattr__(self, "budget", whole(self.budget, "design.search.budget", 1))
+        object.__setattr__(self, "seed", whole(self.seed, "design.search.seed"))
+        object.__setattr__(self, "starts", whole(self.starts, "design.search.starts", 1))
+        object.__setattr__(self, "ascents", whole(self.ascents, "design.search.ascents", 1))
+        if self.global_budget is not None:
+            object.__setattr__(
+                self, "global_budget", whole(self.global_budget, "design.search.global_budget", 1)
+            )
+        normalise_structure(self)
 
+    def check(self, problem, spec=None) -> None:
+        check_entries(self, problem)
+        self.needs_exact_map(problem, "the stable area")
 
-def alpha_search(problem, K, spec, executor) -> dict:
-    """Grid over alpha, then parallel bracket refinement around the best."""
-    t0 = time.perf_counter()
-    settings = spec.grading_settings()
-    a0, a1 = spec.alpha_range
-    grid = np.linspace(a0, a1, spec.alpha_grid)
-    grades = evaluate_gains(
-        executor, problem, [a * K for a in grid], settings, [f"alpha={a:.4g}" for a in grid]
-    )
-    grades = [replace(g, alpha=float(a)) for g, a in zip(grades, grid)]
-    losses = [loss(g) for g in grades]
-    i = int(np.argmin(losses))
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-    best_a, best_l = grid[i], losses[i]
-    for _ in range(spec.refine):
-        if hi - lo <= 1e-4 * max(1.0, hi):
-            break
-        pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
-        gs = evaluate_gains(
-            executor, problem, [a * K for a in pts], settings, [f"alpha={a:.5g}" for a in pts]
+    def run(self, ctx) -> SearchOutcome:
+        st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
+        s = replace(self, entries=st.entries, bounds=st.bounds)
+        r = structured_search(ctx.problem, ctx.K, s, ctx.spec, ctx.executor)
+        cands = [
+            replace(g, provenance={"mode": self.kind, **({"ascent": g.ascent} if g.ascent else {})})
+            for g in r.pop("candidates")
+        ]
+        best = r.pop("best")
+        best = None if best is None else next(g for g in cands if g.key == best.key)
+        return SearchOutcome(
+            candidates=cands, best=best, summary=r, evaluations=r.get("evaluations", len(cands))
         )
-        gs = [replace(g, alpha=float(a)) for g, a in zip(gs, pts)]
-        grades += gs
-        l1, l2 = loss(gs[0]), loss(gs[1])
-        for a, lv in zip(pts, (l1, l2)):
-            if lv < best_l:
-                best_a, best_l = a, lv
-        # Keep the third that holds the best point seen (objective is not unimodal in general).
-        if best_a <= pts[0]:
-            hi = pts[1]
-        elif best_a >= pts[1]:
-            lo = pts[0]
-        else:
-            lo, hi = pts
-    best = choose_best(grades, spec.choose)
-    return {
-        "kind": "alpha",
-        "candidates": grades,
-        "best": best,
-        "best_alpha": None if best is None else best.alpha,
-        "evaluations": len(grades),
-        "seconds": time.perf_counter() - t0,
-    }
 
 
-def _with_entries(K, entries, x):
-    K = np.array(K, dtype=float)
-    for (i, j), v in zip(entries, x):
-        K[i, j] = v
-    return K
-
-
-def structured_search(problem, K, spec, executor, refine: bool = True) -> dict:
-    """The structured search named by ``spec.method``, then the CasADi refinement.
+def structured_search(problem, K, s, spec, executor, refine: bool = True) -> dict:
+    """The structured search named by ``s.method``, then the CasADi refinement.
 
     - ``evolution``: differential evolution over the free entries, Nelder-Mead polish;
     - ``gradient``: the multistart area ascent of :mod:`design.search.area_ascent` (the budget
@@ -109,23 +113,20 @@ def structured_search(problem, K, spec, executor, refine: bool = True) -> dict:
 
     Every grade goes through ``executor`` (parallel, content-keyed store).
     """
-    if spec.method == "gradient":
-        return _gradient_structured(problem, K, spec, executor, refine)
-    if spec.method == "two_stage":
-        return _two_stage_structured(problem, K, spec, executor, refine)
-    from design.search.area_ascent import default_bounds
-
+    if s.method == "gradient":
+        return _gradient_structured(problem, K, s, spec, executor, refine)
+    if s.method == "two_stage":
+        return _two_stage_structured(problem, K, s, spec, executor, refine)
     t0 = time.perf_counter()
-    entries = spec.entries
-    bounds = tuple(spec.bounds) if spec.bounds else default_bounds(K, entries)
-    grades = _evolution(problem, K, spec, executor, entries, bounds, spec.budget, polish=True)
+    entries, bounds = s.entries, s.bounds
+    grades = _evolution(problem, K, s, spec, executor, entries, bounds, s.budget, polish=True)
     result = {
         "kind": "structured",
         "method": "evolution",
         "entries": [list(e) for e in entries],
         "bounds": [list(b) for b in bounds],
     }
-    return _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0)
+    return _finish(problem, s, spec, executor, result, grades, entries, bounds, refine, t0)
 
 
 def _de_shape(budget, dim, min_iter=1):
@@ -141,7 +142,7 @@ def _de_shape(budget, dim, min_iter=1):
     return popsize, maxiter
 
 
-def _evolution(problem, K, spec, executor, entries, bounds, budget, polish, min_iter=1):
+def _evolution(problem, K, s, spec, executor, entries, bounds, budget, polish, min_iter=1):
     """Differential evolution (then Nelder-Mead when ``polish`` and budget >= 8); the grades."""
     from scipy.optimize import differential_evolution, minimize
 
@@ -150,7 +151,7 @@ def _evolution(problem, K, spec, executor, entries, bounds, budget, polish, min_
     popsize, maxiter = _de_shape(budget, len(entries), min_iter)
 
     def batch(xs):
-        Ks = [_with_entries(K, entries, x) for x in xs]
+        Ks = [with_entries(K, entries, x) for x in xs]
         gs = evaluate_gains(
             executor,
             problem,
@@ -167,7 +168,7 @@ def _evolution(problem, K, spec, executor, entries, bounds, budget, polish, min_
     de = differential_evolution(
         lambda x: batch([x])[0],
         bounds=list(bounds),
-        seed=spec.seed,
+        seed=s.seed,
         popsize=popsize,
         maxiter=maxiter,
         tol=0,
@@ -205,23 +206,19 @@ def _distinct_best(grades, entries, bounds, n, sep=0.05):
     return out
 
 
-def _two_stage_structured(problem, K, spec, executor, refine):
-    from design.search.area_ascent import default_bounds
-    from design.search.two_stage import constrained_ascent
-
+def _two_stage_structured(problem, K, s, spec, executor, refine):
     t0 = time.perf_counter()
     settings = spec.grading_settings()
-    entries = spec.entries
-    bounds = tuple(spec.bounds) if spec.bounds else default_bounds(K, entries)
-    g_budget = spec.global_budget if spec.global_budget is not None else spec.budget // 2
+    entries, bounds = s.entries, s.bounds
+    g_budget = s.global_budget if s.global_budget is not None else s.budget // 2
     g_budget = max(g_budget, 2 * len(entries))  # one DE population at the least
     grades = _evolution(
-        problem, K, spec, executor, entries, bounds, g_budget, polish=False, min_iter=0
+        problem, K, s, spec, executor, entries, bounds, g_budget, polish=False, min_iter=0
     )
     stage1 = len(grades)
     first = choose_best(grades, "area")
-    seeds = _distinct_best(grades, entries, bounds, spec.ascents)
-    left = max(0, spec.budget - stage1)
+    seeds = _distinct_best(grades, entries, bounds, s.ascents)
+    left = max(0, s.budget - stage1)
     ascents, maps = [], 0
 
     def grade_batch(Ks, labels):
@@ -272,15 +269,15 @@ def _two_stage_structured(problem, K, spec, executor, refine):
         "map_evaluations": maps,
         "note": (None if seeds else "no feasible gain in the global stage: nothing to ascend from"),
     }
-    return _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0)
+    return _finish(problem, s, spec, executor, result, grades, entries, bounds, refine, t0)
 
 
-def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0):
+def _finish(problem, s, spec, executor, result, grades, entries, bounds, refine, t0):
     """CasADi refinement of the best at its scheduled delays, then the choice."""
     settings = spec.grading_settings()
     best_so_far = min(grades, key=loss)
-    if refine and spec.casadi and best_so_far.schedulable:
-        from design.search.refine import refine_gain
+    if refine and s.casadi and best_so_far.schedulable:
+        from design.search.refine import refine_gain  # lazy: CasADi is slow to import
 
         tau = best_so_far.schedule["tau"]
         r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
@@ -300,9 +297,7 @@ def _finish(problem, spec, executor, result, grades, entries, bounds, refine, t0
     return result
 
 
-def _gradient_structured(problem, K, spec, executor, refine):
-    from design.search.area_ascent import gradient_structured_search
-
+def _gradient_structured(problem, K, s, spec, executor, refine):
     t0 = time.perf_counter()
     settings = spec.grading_settings()
 
@@ -312,12 +307,12 @@ def _gradient_structured(problem, K, spec, executor, refine):
     r = gradient_structured_search(
         problem,
         K,
-        spec.entries,
-        spec.bounds,
+        s.entries,
+        s.bounds,
         grade_batch,
-        starts=spec.starts,
-        seed=spec.seed,
-        grade_budget=spec.budget,
+        starts=s.starts,
+        seed=s.seed,
+        grade_budget=s.budget,
     )
     grades = r.pop("candidates")
-    return _finish(problem, spec, executor, r, grades, spec.entries, r["bounds"], refine, t0)
+    return _finish(problem, s, spec, executor, r, grades, s.entries, r["bounds"], refine, t0)

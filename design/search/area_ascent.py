@@ -34,52 +34,9 @@ import numpy as np
 
 from ctcr.errors import InputError
 
-__all__ = ["area_and_gradient", "area_ascent", "default_bounds", "gradient_structured_search"]
+from design.search.structure import GainStructure, with_entries
 
-# Default half-width of the box around the nominal entry k0: c max(|k0|, floor), c = 2 so that
-# every entry may change sign (issue 9: the best K13 found has the opposite sign of the nominal),
-# floor = 10 % of the largest |entry| in the same row of K, so that zero entries get a box too.
-_DEFAULT_C = 2.0
-_DEFAULT_FLOOR = 0.1
-
-
-def default_bounds(K, entries, c: float = _DEFAULT_C) -> tuple:
-    """Bounds k0 +- c max(|k0|, 0.1 max_j |K[i, j]|) for each free entry (i, j).
-
-    Parameters
-    ----------
-    K : (p, n) array
-        The nominal gain.
-    entries : sequence of (i, j)
-    c : float
-        Relative half-width (> 1 lets every entry change sign).
-
-    Returns
-    -------
-    tuple of (lo, hi)
-    """
-    K = np.asarray(K, dtype=float)
-    if not np.isfinite(c) or c <= 0:
-        raise InputError("design.search.bounds", c, "relative half-width must be positive")
-    out = []
-    for q, (i, j) in enumerate(entries):
-        row = np.abs(K[i]).max()
-        w = c * max(abs(K[i, j]), _DEFAULT_FLOOR * row)
-        if w == 0:
-            raise InputError(
-                "design.search.bounds",
-                None,
-                f"entry {q} ([{i}, {j}]) has a zero row in K: give bounds explicitly",
-            )
-        out.append((float(K[i, j] - w), float(K[i, j] + w)))
-    return tuple(out)
-
-
-def _with_entries(K, entries, x):
-    K = np.array(K, dtype=float)
-    for (i, j), v in zip(entries, x):
-        K[i, j] = v
-    return K
+__all__ = ["area_and_gradient", "area_ascent", "gradient_structured_search"]
 
 
 def area_and_gradient(problem, K, entries, params=None):
@@ -157,7 +114,7 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
 
     def f(u):
         x = lo + np.clip(u, 0, 1) * span
-        a, g, info = area_and_gradient(problem, _with_entries(K, entries, x), entries, params)
+        a, g, info = area_and_gradient(problem, with_entries(K, entries, x), entries, params)
         seen.append((x.copy(), a if info["pockets"] is not None else -np.inf, info["method"]))
         return -a, -g * span
 
@@ -225,7 +182,8 @@ def gradient_structured_search(
     K : (p, n) array
         The nominal gain; the free ``entries`` are replaced, the others kept.
     entries, bounds
-        Free entries and their (lo, hi); :func:`default_bounds` when ``bounds`` is empty.
+        Free entries and their (lo, hi); the default box of :mod:`design.search.structure`
+        when ``bounds`` is empty.
     grade_batch : callable
         ``grade_batch(list of K, list of labels) -> list of grades`` (the design layer's
         executor-backed grading, so grades are parallel and cached).
@@ -247,7 +205,7 @@ def gradient_structured_search(
     t0 = time.perf_counter()
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
         raise InputError("design.search.starts", starts, "must be a whole number >= 1")
-    bounds = tuple(bounds) if bounds else default_bounds(K, entries)
+    bounds = tuple(bounds) if bounds else GainStructure.resolve(K, entries).bounds
     lo, hi = np.array(bounds, dtype=float).T
     if np.any(lo > hi):
         q = int(np.argmax(lo > hi))
@@ -280,7 +238,7 @@ def gradient_structured_search(
         nonlocal used
         x, a = run["path"][k]
         g = grade_batch(
-            [_with_entries(K, entries, x)], [f"ascent {run['index']} step {k}: area {a:.4g}"]
+            [with_entries(K, entries, x)], [f"ascent {run['index']} step {k}: area {a:.4g}"]
         )[0]
         g = replace(g, ascent={"start": run["index"], "step": k})
         used += 1

@@ -39,8 +39,9 @@ import numpy as np
 from ctcr.roots import rightmost_roots
 
 from design.grading.certify import augmented_roots, certified_abscissa, null_vector
+from design.search.structure import with_entries
 
-__all__ = ["Descent", "certified_abscissa", "descend", "with_entries"]
+__all__ = ["Descent", "certified_abscissa", "descend", "initial_roots"]
 
 # A step counts as an improvement when the certified abscissa drops by more than this (relative
 # to 1 + |alpha|): polished roots are accurate to ~1e-12 relative (ctcr.roots.DUPLICATE_TOL), so
@@ -49,14 +50,6 @@ IMPROVE_TOL = 1e-9
 # The NLP's prediction is trusted when the certified value is within this of it (same reasoning:
 # both are polished roots of the same equations when no untracked root interferes).
 MODEL_TOL = 1e-7
-
-
-def with_entries(K, entries, k):
-    """A copy of ``K`` with ``entries`` set to ``k``."""
-    K = np.array(K, dtype=float)
-    for (i, j), v in zip(entries, k):
-        K[i, j] = v
-    return K
 
 
 @dataclass(frozen=True)
@@ -179,7 +172,7 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
     return x[:d], float(x[d]), ok, roots
 
 
-def _start_roots(problem, K, tau, count, hint=None):
+def initial_roots(problem, K, tau, count, hint=None):
     """Certified roots at the start: the engine at the size where its roots settle, then with
     ``hint``'s roots merged in (a RootsResult at the same point), the engine's growth last."""
     system = problem.with_gain(K, 1.0).system
@@ -269,7 +262,7 @@ def descend(
             kc = c + (kc - c) * rad / dist
     K = with_entries(K, entries, kc)
     rs = [
-        _start_roots(problem, K, tau, 2 * track, h)
+        initial_roots(problem, K, tau, 2 * track, h)
         for tau, h in zip(points, start_roots or [None] * len(points))
     ]
     Ns = [r.N or None for r in rs]

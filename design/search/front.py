@@ -23,15 +23,30 @@ SIAM, 2014, ch. 10; J. V. Burke, A. S. Lewis, M. L. Overton, SIAM J. Optim. 15(3
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from design.search.abscissa import default_bounds
-from design.search.epigraph import _start_roots, descend
-from design.grading.verify import json_safe
+from ctcr.errors import InputError
+from ctcr.system import check_number
 
-__all__ = ["ParetoResult", "non_dominated", "pareto_front"]
+from design.grading.results import DesignStatus
+from design.grading.verify import json_safe
+from design.search.abscissa import resolve_points
+from design.search.alpha import evaluate_gains
+from design.search.base import SearchBase, SearchOutcome, register
+from design.search.epigraph import descend, initial_roots
+from design.search.structure import (
+    DEFAULT_SPREAD,
+    GainStructure,
+    check_entries,
+    normalise_structure,
+)
+
+__all__ = ["Front", "ParetoResult", "ball_sweep", "non_dominated", "pareto_front"]
+
+#: The trust-ball radii of a front, in units of the box half-widths.
+RADII = (0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8)
 
 
 def non_dominated(xy) -> list:
@@ -89,27 +104,75 @@ def _twin(problem, K, tau, duration):
     }
 
 
+def ball_sweep(problem, K, st: GainStructure, tau, radii):
+    """The certified descents of the trust-ball sweep at ``tau`` (module docstring), by
+    continuation in the radius: one plain-data record per radius plus the start, each with its
+    certified roots under ``"_roots"``."""
+    K = np.asarray(K, float)
+    k0 = st.values(K)
+    tau = tuple(float(t) for t in tau)
+    r0 = initial_roots(problem, K, tau, 8)
+    out = [
+        {
+            "source": "start",
+            "radius": 0.0,
+            "K": K.tolist(),
+            "re_sdom": float(r0.dominant.real),
+            "certified": bool(r0.certified),
+            "_roots": r0,
+        }
+    ]
+    cur, cur_roots = K, r0
+    for rad in sorted(radii):
+        d = descend(
+            problem,
+            cur,
+            st.entries,
+            [tau],
+            st.lo,
+            st.hi,
+            st.w,
+            ball=(k0, st.w, float(rad)),
+            start_roots=[cur_roots],
+        )
+        out.append(
+            {
+                "source": "ball",
+                "radius": float(rad),
+                "K": d.K.tolist(),
+                "re_sdom": d.value,
+                "certified": d.certified,
+                "distance": float(np.linalg.norm((st.values(d.K) - k0) / st.w)),
+                "evaluations": d.evaluations,
+                "_roots": d.roots[0],
+            }
+        )
+        cur, cur_roots = d.K, d.roots[0]
+    return out
+
+
 def pareto_front(
     problem,
     K,
     entries,
     tau,
-    radii=(0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8),
+    radii=RADII,
     *,
     bounds=None,
-    spread: float = 2.0,
+    spread: float = DEFAULT_SPREAD,
     extra=(),
     bound_x: float | None = None,
     twin_duration: float = 6.0,
 ) -> ParetoResult:
-    """Trace the front at ``tau`` (see the module docstring).
+    """Trace the front of the cart-pendulum at ``tau`` against the twin's RMS cart error (the
+    paper's speed-against-tracking trade-off; see the module docstring).
 
     Parameters
     ----------
     radii : sequence of float
         Radii of the trust ball in units of the bound half-widths ``w``.
     bounds : list of (lo, hi), optional
-        Default: :func:`design.search.abscissa.default_bounds` with ``spread``.
+        Default: the box of :mod:`design.search.structure` with ``spread``.
     extra : sequence of tuple
         Further gains to grade and include, ``(label, K)`` or ``(label, K, roots)`` with a
         :class:`ctcr.roots.RootsResult` (they need not satisfy any ball); the roots, when
@@ -119,57 +182,16 @@ def pareto_front(
     """
     t0 = time.perf_counter()
     K = np.asarray(K, float)
-    entries = tuple(tuple(e) for e in entries)
-    if bounds:
-        lo, hi = (np.array(v, float) for v in zip(*bounds))
-        w = np.maximum(0.5 * (hi - lo), 1e-12)
-    else:
-        lo, hi, w = default_bounds(K, entries, spread)
-    k0 = np.array([K[i, j] for i, j in entries])
+    st = GainStructure.resolve(K, entries, bounds or (), spread)
     tau = tuple(float(t) for t in tau)
     cands = []
-    r0 = _start_roots(problem, K, tau, 8)
-    cands.append(
-        {
-            "source": "start",
-            "radius": 0.0,
-            "K": K.tolist(),
-            "re_sdom": float(r0.dominant.real),
-            "certified": bool(r0.certified),
-            **_twin(problem, K, tau, twin_duration),
-        }
-    )
-    cur, cur_roots = K, r0
-    for rad in sorted(radii):
-        d = descend(
-            problem,
-            cur,
-            entries,
-            [tau],
-            lo,
-            hi,
-            w,
-            ball=(k0, w, float(rad)),
-            start_roots=[cur_roots],
-        )
-        kd = np.array([d.K[i, j] for i, j in entries])
-        cands.append(
-            {
-                "source": "ball",
-                "radius": float(rad),
-                "K": d.K.tolist(),
-                "re_sdom": d.value,
-                "certified": d.certified,
-                "distance": float(np.linalg.norm((kd - k0) / w)),
-                "evaluations": d.evaluations,
-                **_twin(problem, d.K, tau, twin_duration),
-            }
-        )
-        cur, cur_roots = d.K, d.roots[0]
+    for c in ball_sweep(problem, K, st, tau, radii):
+        c.pop("_roots")
+        cands.append(c | _twin(problem, np.array(c["K"]), tau, twin_duration))
     for item in extra:
         label, Ke = item[0], np.asarray(item[1], float)
         hint = item[2] if len(item) > 2 else None
-        re = _start_roots(problem, Ke, tau, 8, hint)
+        re = initial_roots(problem, Ke, tau, 8, hint)
         cands.append(
             {
                 "source": str(label),
@@ -195,3 +217,144 @@ def pareto_front(
         meet = [i for i in ok if cands[i]["rms_x_m"] <= bound_x]
         best = min(meet, key=lambda i: cands[i]["re_sdom"]) if meet else None
     return ParetoResult(tau, tuple(cands), tuple(front), bound_x, best, time.perf_counter() - t0)
+
+
+@register
+@dataclass(frozen=True)
+class Front(SearchBase):
+    """The trade-off of speed (Re s_dom at ``point``) against tracking (the RMS error of
+    ``state``) at a fixed operating point: a sweep of trust balls of ``radii`` (in units of the
+    box half-widths) around the start gain over the free ``entries``, each solved by certified
+    descent; every solution is graded as a candidate at the point, the non-dominated ones form
+    the front, and the best is the fastest feasible one (every constraint met).
+
+    ``point`` is a name of ``analysis.points`` or a delay vector (default the inherent delays);
+    ``state`` a state name (default: the first state with a tracking bound, else the first
+    state)."""
+
+    kind = "front"
+    entries: tuple = ()
+    bounds: tuple = ()
+    spread: float = DEFAULT_SPREAD
+    point: str | tuple | None = None
+    radii: tuple = RADII
+    state: str | None = None
+
+    def __post_init__(self):
+        r = self.radii
+        if not isinstance(r, (list, tuple)) or not r:
+            raise InputError("design.search.radii", r, "must list positive radii")
+        object.__setattr__(
+            self, "radii", tuple(check_number(x, "design.search.radii", positive=True) for x in r)
+        )
+        if self.state is not None and not isinstance(self.state, str):
+            raise InputError("design.search.state", self.state, "must be a state name")
+        if self.point is not None and not isinstance(self.point, str):
+            object.__setattr__(self, "point", tuple(self.point))
+        normalise_structure(self)
+
+    def check(self, problem, spec=None) -> None:
+        check_entries(self, problem)
+        resolve_points(() if self.point is None else (self.point,), problem)
+        if self.state is not None and self.state not in problem.state_names:
+            raise InputError(
+                "design.search.state",
+                self.state,
+                "unknown state; known: " + ", ".join(problem.state_names),
+            )
+
+    def tracked_state(self, problem, spec) -> str:
+        if self.state is not None:
+            return self.state
+        for name in spec.constraints.get("tracking_rms") or {}:
+            return name
+        if "tracking_rms_x" in spec.constraints:
+            return "x"
+        return problem.state_names[0]
+
+    def run(self, ctx) -> SearchOutcome:
+        t0 = time.perf_counter()
+        problem, spec = ctx.problem, ctx.spec
+        ((name, tau),) = resolve_points(() if self.point is None else (self.point,), problem)
+        st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
+        state = self.tracked_state(problem, spec)
+        sweep = ball_sweep(problem, ctx.K, st, tau, self.radii)
+        # the tracking error of ``state`` is measured on every member (a bound is imposed only
+        # where the design's constraints set one)
+        settings = dict(ctx.settings, measures={"tracking_rms": [state]})
+        cands = evaluate_gains(
+            ctx.executor,
+            problem,
+            [np.array(c["K"]) for c in sweep],
+            settings,
+            [f"front, {c['source']} r={c['radius']:.3g}" for c in sweep],
+            tau,
+        )
+        cands = [
+            replace(
+                g,
+                provenance={
+                    "mode": self.kind,
+                    "radius": c["radius"],
+                    "point": name,
+                    "descent_value": c["re_sdom"],
+                },
+            )
+            for g, c in zip(cands, sweep)
+        ]
+        rms = [_rms_of(g, state) for g in cands]
+        ok = [
+            i
+            for i, g in enumerate(cands)
+            if g.schedulable
+            and g.scheduled_re_sdom is not None
+            and rms[i] is not None
+            and g.status.group != "unverified"
+        ]
+        front = (
+            [ok[j] for j in non_dominated([(cands[i].scheduled_re_sdom, rms[i]) for i in ok])]
+            if ok
+            else []
+        )
+        feas = [g for g in cands if g.feasible]
+        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        if best is None:
+            status = (
+                DesignStatus.NO_STABILISING_GAIN
+                if not any(g.schedulable for g in cands)
+                else DesignStatus.NO_FEASIBLE_CANDIDATE
+            )
+        else:
+            status = DesignStatus.OK
+        summary = {
+            "kind": self.kind,
+            "point": {"name": name, "tau": list(tau)},
+            "state": state,
+            **st.to_dict(),
+            "members": [
+                {
+                    "label": g.label,
+                    "radius": g.provenance["radius"],
+                    "re_sdom": g.scheduled_re_sdom,
+                    f"rms_{state}": rms[i],
+                    "feasible": g.feasible,
+                    "on_front": i in front,
+                }
+                for i, g in enumerate(cands)
+            ],
+            "front": front,
+            "evaluations": len(cands),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=cands, best=best, summary=summary, evaluations=len(cands), status=status
+        )
+
+
+def _rms_of(g, state):
+    """The RMS tracking error of ``state`` of candidate ``g`` (None when not run)."""
+    tr = (g.performance or {}).get("tracking") or {}
+    v = (tr.get("rms") or {}).get(state)
+    if v is None and g.tracking and state in ("x", "theta"):
+        v = g.tracking.get("rms_x_m" if state == "x" else "rms_theta_rad")
+    return v

@@ -31,28 +31,38 @@ import numpy as np
 
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
-from ctcr.stability_map import stability_map
 
-from design.search.abscissa import abscissa_search, default_bounds
 from design.grading.certify import augmented_roots, certified_abscissa, polish_bordered
+from design.grading.results import DesignStatus
+from design.grading.verify import json_safe
+from design.scheduling.regions import map_regions
+from design.scheduling.schedule import schedule_delays
+from design.search.abscissa import run_descents
+from design.search.alpha import evaluate_gains
+from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
-from design.grading.verify import json_safe, verify_gain
+from design.search.structure import (
+    DEFAULT_SPREAD,
+    GainStructure,
+    check_entries,
+    normalise_structure,
+)
 
-__all__ = ["JointResult", "joint_search", "schedule_route"]
+__all__ = ["Joint", "JointResult", "joint_routes", "schedule_route"]
 
 
 @dataclass(frozen=True)
 class JointResult:
-    """All routes with their operating points, the winner and its verification."""
+    """All routes with their operating points and the winner (the feasible route of lowest
+    certified Re s_dom; "" when none is feasible)."""
 
     routes: tuple  # dicts: route, K, tau, samples_added, re_sdom, area, ...
     winner: str
-    verification: dict
-    retune: dict  # the multistart abscissa result at the inherent delays
+    retune: dict  # the multistart re-tuning at the inherent delays: K, re_sdom, starts, ...
     seconds: float
     status: str
-    # the AbscissaResult behind ``retune`` (its certified roots per start; not JSON)
-    abscissa: object = field(default=None, repr=False)
+    # the per-start descents behind ``retune`` (with their certified roots; not JSON)
+    runs: tuple = field(default=(), repr=False)
 
     def to_dict(self) -> dict:
         nulls: list = []
@@ -62,7 +72,6 @@ class JointResult:
                 "status": self.status,
                 "winner": self.winner,
                 "routes": list(self.routes),
-                "verification": self.verification,
                 "retune": self.retune,
                 "seconds": self.seconds,
             },
@@ -110,22 +119,20 @@ def _roots_at(problem, K, hint=None):
 
 def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> dict:
     """Map gain ``K``, schedule from the inherent delays, certify the operating point."""
-    from design.scheduling.schedule import schedule_delays
-
     t0 = time.perf_counter() if t0 is None else t0
     sysK = problem.with_gain(K, 1.0).system
-    m = stability_map(sysK, problem.box_list)
+    R = map_regions(sysK, problem.box_list)
     out = {
         "route": label,
         "K": np.asarray(K).tolist(),
-        "stable_area": m.stable_area,
-        "pockets": len(m.pockets),
+        "stable_area": R.measure,
+        "pockets": R.count,
         "feasible": False,
         "tau": None,
         "re_sdom": None,
     }
-    if not m.pockets:
-        out["reason"] = "no stable pocket in the box"
+    if R.kind != "grid" and not R.count:
+        out["reason"] = "no stable region in the box"
     else:
         at, quick = _roots_at(problem, K, hint)
         got = {}
@@ -135,7 +142,7 @@ def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> d
             return float(got["r"].dominant.real), got["r"]
 
         s = schedule_delays(
-            m,
+            R,
             sysK,
             problem.inherent,
             problem.sample_period,
@@ -152,50 +159,63 @@ def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> d
                 samples_added=list(s.samples_added),
                 re_sdom=float(r.dominant.real),
                 certified=bool(r.certified),
-                pocket_area=m.pockets[s.pocket].area,
+                pocket_area=(
+                    R.pocket_measures[s.pocket]
+                    if R.measure_unit is not None and s.pocket is not None and s.pocket >= 0
+                    else None
+                ),
                 safe_margin_samples=s.safe_margin_samples,
                 boundary_distance=s.boundary_distance,
                 graded_points=s.graded_points,
             )
             if not r.certified:
                 out["reason"] = "rightmost roots at the scheduled point not certified"
-            out["_roots"], out["_map"] = r, m
+            out["_roots"] = r
     out["seconds"] = time.perf_counter() - t0
     return out
 
 
-def joint_search(problem, K, spec, workers: int = 1) -> JointResult:
-    """Compare scheduling only, re-tuning then scheduling, and alternating (module doc)."""
+def joint_routes(ctx, s) -> JointResult:
+    """The three routes from ``ctx.K`` at the problem's inherent delays (module docstring);
+    ``s`` the :class:`Joint` settings. The re-tuning's starts run through ``ctx.executor``."""
     t_all = time.perf_counter()
-    K = np.asarray(K, float)
-    margin = spec.margin_samples
+    problem = ctx.problem
+    K = np.asarray(ctx.K, float)
+    margin = ctx.spec.margin_samples
     base = schedule_route(problem, K, margin, "schedule")
     if base["pockets"] == 0:
         raise InputError(
             "controller.K",
             K.tolist(),
             "no point of the delay box is stable with "
-            "the start gain (its CTCR map has no pocket): nothing to start from",
+            "the start gain (its CTCR map has no stable region): nothing to start from",
         )
-    inherent = tuple(problem.inherent)
+    inherent = tuple(float(x) for x in problem.inherent)
+    st = GainStructure.resolve(K, s.entries, s.bounds, s.spread)
     t1 = time.perf_counter()
-    rspec = replace(spec, points=(("inherent", inherent),))
-    ab = abscissa_search(problem, K, rspec, workers, verify=False)
-    ret = schedule_route(problem, ab.K, margin, "retune", hint=ab.roots[0], t0=t1)
-    ret["re_sdom_at_inherent"] = ab.re_sdom
+    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track)
+    ok = [i for i, r in enumerate(runs) if r["certified"]]
+    bi = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+    Kr, roots_r = np.array(runs[bi]["K"]), runs[bi]["roots"][0]
+    retune = {
+        "K": Kr.tolist(),
+        "re_sdom": float(runs[bi]["value"]),
+        "certified": bool(runs[bi]["certified"]),
+        "best_start": int(bi),
+        "starts": [{k: v for k, v in r.items() if k != "roots"} for r in runs],
+        **st.to_dict(),
+        "status": "ok" if runs[bi]["value"] < 0 else DesignStatus.NO_STABILISING_GAIN.value,
+        "seconds": time.perf_counter() - t1,
+    }
+    ret = schedule_route(problem, Kr, margin, "retune", hint=roots_r, t0=t1)
+    ret["re_sdom_at_inherent"] = retune["re_sdom"]
     routes = [base, ret]
     # Alternate: re-tune at the operating point, reschedule; stop on a repeat or no progress.
-    entries = tuple(tuple(e) for e in spec.entries)
-    if spec.bounds:
-        lo, hi = (np.array(v, float) for v in zip(*spec.bounds))
-        w = np.maximum(0.5 * (hi - lo), 1e-12)
-    else:
-        lo, hi, w = default_bounds(K, entries, spec.spread)
     cur, seen, history = ret, {tuple(ret["tau"] or ())}, []
     t2 = time.perf_counter()
     best_alt, last_fail = None, None
     tuned_at = inherent
-    for _ in range(spec.alternations):
+    for _ in range(s.alternations):
         if not cur["feasible"]:
             break
         if np.allclose(cur["tau"], tuned_at):
@@ -210,12 +230,12 @@ def joint_search(problem, K, spec, workers: int = 1) -> JointResult:
         d = descend(
             problem,
             np.array(cur["K"]),
-            entries,
+            st.entries,
             [tuned_at],
-            lo,
-            hi,
-            w,
-            track=spec.track,
+            st.lo,
+            st.hi,
+            st.w,
+            track=s.track,
             start_roots=[cur["_roots"]],
         )
         nxt = schedule_route(problem, d.K, margin, "alternate", hint=d.roots[0], t0=t2)
@@ -240,8 +260,7 @@ def joint_search(problem, K, spec, workers: int = 1) -> JointResult:
     if best_alt is None and last_fail is not None:
         best_alt = last_fail
     if best_alt is not None:
-        best_alt = dict(best_alt, history=history, seconds=time.perf_counter() - t2)
-        routes.append(best_alt)
+        routes.append(dict(best_alt, history=history, seconds=time.perf_counter() - t2))
     else:
         routes.append(
             {
@@ -256,31 +275,102 @@ def joint_search(problem, K, spec, workers: int = 1) -> JointResult:
             }
         )
     feas = [r for r in routes if r["feasible"]]
-    if not feas:
-        status, winner, ver = "no schedulable design", "", {}
-    else:
-        win = min(feas, key=lambda r: r["re_sdom"])
-        winner = win["route"]
-        ver = verify_gain(
-            problem,
-            np.array(win["K"]),
-            win["tau"],
-            win["_roots"],
-            margin_samples=margin,
-            twin_duration=spec.twin_duration,
-            constraints=spec.constraints,
-            smap=win["_map"],
-        )
-        status = "ok" if ver["ok"] else "verification failed"
+    winner = min(feas, key=lambda r: r["re_sdom"])["route"] if feas else ""
     for r in routes:
         r.pop("_roots", None)
-        r.pop("_map", None)
     return JointResult(
         routes=tuple(routes),
         winner=winner,
-        verification=ver,
-        retune=ab.to_dict(),
+        retune=retune,
         seconds=time.perf_counter() - t_all,
-        status=status,
-        abscissa=ab,
+        status="ok" if feas else DesignStatus.NO_SCHEDULABLE_DESIGN.value,
+        runs=tuple(runs),
     )
+
+
+@register
+@dataclass(frozen=True)
+class Joint(SearchBase):
+    """The gain and the scheduled delays together: scheduling only, re-tuning at the inherent
+    delays (``starts`` seeded starts over the free ``entries`` within ``bounds``) then
+    scheduling, and up to ``alternations`` rounds of re-tuning at the operating point and
+    rescheduling. Every route's end is graded as a candidate at its operating point; the best
+    is the feasible one of lowest certified Re s_dom."""
+
+    kind = "joint"
+    entries: tuple = ()
+    bounds: tuple = ()
+    spread: float = DEFAULT_SPREAD
+    starts: int = 8
+    seed: int = 0
+    track: int = 4
+    alternations: int = 4
+
+    def __post_init__(self):
+        object.__setattr__(self, "starts", whole(self.starts, "design.search.starts", 1))
+        object.__setattr__(self, "seed", whole(self.seed, "design.search.seed"))
+        object.__setattr__(self, "track", whole(self.track, "design.search.track", 1))
+        object.__setattr__(
+            self, "alternations", whole(self.alternations, "design.search.alternations", 1)
+        )
+        normalise_structure(self)
+
+    def check(self, problem, spec=None) -> None:
+        check_entries(self, problem)
+        if problem.inherent is None or problem.sample_period is None:
+            raise InputError(
+                "delays.inherent", problem.inherent, "a joint design needs inherent delays"
+            )
+
+    def run(self, ctx) -> SearchOutcome:
+        t0 = time.perf_counter()
+        res = joint_routes(ctx, self)
+        cands = []
+        for r in res.routes:
+            if not r.get("feasible") or r.get("tau") is None:
+                continue
+            g = evaluate_gains(
+                ctx.executor,
+                ctx.problem,
+                [np.array(r["K"])],
+                ctx.settings,
+                [f"joint, route {r['route']}"],
+                r["tau"],
+            )[0]
+            cands.append(
+                replace(
+                    g,
+                    provenance={
+                        "mode": self.kind,
+                        "route": r["route"],
+                        "samples_added": r.get("samples_added"),
+                        "route_re_sdom": r.get("re_sdom"),
+                    },
+                )
+            )
+        feas = [g for g in cands if g.feasible]
+        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        if not cands:
+            status = DesignStatus.NO_SCHEDULABLE_DESIGN
+        elif best is None:
+            unverified = any(g.status.group == "unverified" for g in cands)
+            status = (
+                DesignStatus.VERIFICATION_FAILED
+                if unverified
+                else DesignStatus.NO_FEASIBLE_CANDIDATE
+            )
+        else:
+            status = DesignStatus.OK
+        summary = res.to_dict() | {
+            "winner": "" if best is None else best.provenance["route"],
+            "evaluations": len(res.runs) + len(cands),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=cands,
+            best=best,
+            summary=summary,
+            evaluations=len(res.runs) + len(cands),
+            status=status,
+            extra={"joint": res},
+        )

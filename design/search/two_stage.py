@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from design.grading.results import Grade
-from design.search.area_ascent import _with_entries, area_and_gradient
+from design.grading.results import Candidate
+from design.search.area_ascent import area_and_gradient
+from design.search.structure import with_entries
 
 __all__ = ["constraint_measures", "constrained_ascent"]
 
@@ -52,7 +53,7 @@ _FD_STEP = 0.02
 _PGTOL = 1e-5
 
 
-def constraint_measures(g: Grade, constraints: dict) -> dict:
+def constraint_measures(g: Candidate, constraints: dict) -> dict:
     """Normalised constraint values of a grade: ``(value - bound) / |bound|``, > 0 violated.
 
     Covers the bounds a grade reports with a number (tracking RMS on the twin, the ceiling on
@@ -199,7 +200,7 @@ def constrained_ascent(
 
     def run(us, tag):
         nonlocal used
-        Ks = [_with_entries(K, entries, to_x(v)) for v in us]
+        Ks = [with_entries(K, entries, to_x(v)) for v in us]
         gs = grade_batch(Ks, [f"{label} {tag} {q}" for q in range(len(us))])
         used += len(gs)
         grades.extend(gs)
@@ -210,7 +211,7 @@ def constrained_ascent(
             stopped = "grade budget"
             break
         a_map, g, info = area_and_gradient(
-            problem, _with_entries(K, entries, to_x(u)), entries, params
+            problem, with_entries(K, entries, to_x(u)), entries, params
         )
         maps += 1
         d = project_step(np.asarray(g, float) * span, u, list(normals.values()))
@@ -223,7 +224,7 @@ def constrained_ascent(
         ts = [tmax * 2.0**-k for k in range(scan)]
         areas = []
         for t in ts:
-            areas.append(_area(problem, _with_entries(K, entries, to_x(u + t * d))))
+            areas.append(_area(problem, with_entries(K, entries, to_x(u + t * d))))
             maps += 1
         k = int(np.argmax(areas))
         if areas[k] <= area + _AREA_TOL:
@@ -378,7 +379,7 @@ def multistart_study(
         m = int(np.ceil(np.log2(n_sob)))
         pts += list(qmc.scale(qmc.Sobol(len(lo), seed=seed).random_base2(m)[:n_sob], lo, hi))
     g_start = grade_batch(
-        [_with_entries(K, entries, x) for x in pts], [f"study start {q}" for q in range(len(pts))]
+        [with_entries(K, entries, x) for x in pts], [f"study start {q}" for q in range(len(pts))]
     )
     grades, rows, maps = list(g_start), [], 0
     for q, (x0, g0) in enumerate(zip(pts, g_start)):
@@ -401,7 +402,7 @@ def multistart_study(
             while order and used < per_start_budget and feas is None:
                 ks, order = order[: min(workers, per_start_budget - used)], order[workers:]
                 gs = grade_batch(
-                    [_with_entries(K, entries, path[k][0]) for k in ks],
+                    [with_entries(K, entries, path[k][0]) for k in ks],
                     [f"study {q} path step {k}" for k in ks],
                 )
                 used += len(gs)

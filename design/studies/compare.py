@@ -19,9 +19,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from design.scheduling.regions import regions_of
-from design.search.joint import joint_search
+from design.execution.pool import Executor
 from design.grading.verify import json_safe
+from design.nominal.result import NominalDesign
+from design.scheduling.regions import map_regions
+from design.search.base import SearchContext
+from design.search.joint import Joint, joint_routes
 
 __all__ = ["schedule_or_retune"]
 
@@ -37,26 +40,50 @@ def _twin(problem, K, tau, duration):
     return r.tracking.rms_x, r.tracking.rms_theta
 
 
-def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> dict:
+def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None, executor=None):
     """Rows of the comparison for each ``(name, tau)`` in ``points`` (plain data).
 
     ``problem`` is a feedback-form problem whose gain ``problem.K`` is the one to schedule;
-    ``spec`` a DesignSpec with the free ``entries`` (bounds default from the gain), ``starts``,
-    ``margin_samples`` and ``twin_duration``. ``optima``, a dict if given, receives for each
-    start name the re-tuning's distinct certified multistart optima, best first, as
-    ``(label, K, RootsResult)`` (not JSON; for instance as extra candidates of a Pareto front).
+    ``spec`` a DesignSpec whose search has the free ``entries`` (bounds default from the gain),
+    ``starts``, ``seed``, ``track`` and ``alternations`` (a :class:`~design.search.joint.Joint`,
+    or an abscissa search's settings read as one), with ``margin_samples`` and
+    ``twin_duration``. The re-tuning's starts run on ``executor`` (default: ``workers`` local
+    processes). ``optima``, a dict if given, receives for each start name the re-tuning's
+    distinct certified multistart optima, best first, as ``(label, K, RootsResult)`` (not JSON;
+    for instance as extra candidates of a Pareto front).
     """
+    if executor is None:
+        with Executor(workers=workers) as ex:
+            return schedule_or_retune(problem, spec, points, workers, optima, ex)
+    s = spec.search
+    joint = Joint(
+        entries=s.entries,
+        bounds=getattr(s, "bounds", ()),
+        spread=getattr(s, "spread", Joint.spread),
+        starts=getattr(s, "starts", Joint.starts),
+        seed=getattr(s, "seed", Joint.seed),
+        track=getattr(s, "track", Joint.track),
+        alternations=getattr(s, "alternations", Joint.alternations),
+    )
+    entries = joint.entries
     out = []
     for name, tau in points:
         t0 = time.perf_counter()
         p = replace(problem, inherent=tuple(float(t) for t in tau))
-        res = joint_search(p, p.K, spec, workers)
+        ctx = SearchContext(
+            problem=p,
+            K=p.K,
+            spec=spec,
+            nominal=NominalDesign("given", p.K, np.linalg.eigvals(p.system.delay_free)),
+            executor=executor,
+        )
+        res = joint_routes(ctx, joint)
         ab = res.retune
-        if optima is not None and res.abscissa is not None:
-            optima[name] = _optima(res.abscissa)
+        entries = tuple(tuple(e) for e in ab["entries"])
+        if optima is not None:
+            optima[name] = _optima(res.runs)
         rows = []
         # Re-tuning only: the multistart optimum at the point itself, no scheduling.
-        at = ab["verification"] or []
         rows.append(
             {
                 "route": "retune only",
@@ -68,7 +95,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
                 "pockets": None,
                 "samples_added": [0] * len(tau),
                 "seconds": ab["seconds"],
-                "feasible": ab["status"] == "ok" or not at,
+                "feasible": ab["status"] == "ok",
             }
         )
         for r in res.routes:
@@ -89,22 +116,21 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
                     "reason": r.get("reason", ""),
                 }
             )
-        from ctcr.stability_map import stability_map
-
         for row in rows:
             if row["K"] is None or row["tau"] is None:
                 row["rms_x_m"] = row["rms_theta_rad"] = None
                 continue
             K = np.array(row["K"])
             if row["stable_area"] is None or row["pocket_area"] is None:
-                m = stability_map(p.with_gain(K, 1.0).system, p.box_list)
-                R = regions_of(m)
+                R = map_regions(p.with_gain(K, 1.0).system, p.box_list)
                 k = int(R.pocket_of(np.array([row["tau"]]), 0.0)[0])
-                row["stable_area"] = m.stable_area
-                row["pockets"] = len(m.pockets)
-                row["pocket_area"] = R.pocket_measures[k] if k >= 0 else None
+                row["stable_area"] = R.measure
+                row["pockets"] = R.count
+                row["pocket_area"] = (
+                    R.pocket_measures[k] if k >= 0 and R.measure_unit is not None else None
+                )
             row["rms_x_m"], row["rms_theta_rad"] = _twin(p, K, row["tau"], spec.twin_duration)
-            row["free_entries"] = [float(K[i, j]) for i, j in spec.entries]
+            row["free_entries"] = [float(K[i, j]) for i, j in entries]
         out.append(
             {
                 "start": name,
@@ -119,18 +145,19 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
     return json_safe(
         {
             "points": out,
-            "entries": [list(e) for e in spec.entries],
+            "entries": [list(e) for e in entries],
             "answer": answer(out),
             "seconds_meaning": SECONDS,
         }
     )
 
 
-def _optima(ab) -> list:
-    """Distinct certified per-start optima of an AbscissaResult, best first, with roots."""
+def _optima(runs) -> list:
+    """Distinct certified per-start optima of the re-tuning's descents, best first, with their
+    roots."""
     got = []
-    for i, s in enumerate(ab.starts):
-        roots = ab.start_roots[i][0] if i < len(ab.start_roots) and ab.start_roots[i] else None
+    for i, s in enumerate(runs):
+        roots = s["roots"][0] if s.get("roots") else None
         if s.get("certified") and roots is not None and s.get("value") is not None:
             got.append((float(s["value"]), i, np.array(s["K"], float), roots))
     got.sort(key=lambda g: g[0])
@@ -147,7 +174,7 @@ def _optima(ab) -> list:
     return out
 
 
-#: Route keys of :func:`.joint.joint_search` as the comparison names them.
+#: Route keys of :func:`design.search.joint.joint_routes` as the comparison names them.
 ROUTES = {
     "schedule": "schedule only",
     "retune": "joint: retune, then schedule",

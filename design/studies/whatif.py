@@ -27,7 +27,7 @@ import numpy as np
 from ctcr.errors import InputError
 
 from design.grading.grader import candidate_key, grade_all
-from design.grading.results import Grade, GradeStatus
+from design.grading.results import Candidate, CandidateStatus
 from design.studies.parameters import check_values, current_value, parse_name, parse_vary, variant
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
@@ -92,10 +92,10 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
-def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
+def whatif_row(value, K, g: Candidate, key: str, points=None) -> WhatIfRow:
     """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
     tr = g.tracking or {}
-    if g.status is GradeStatus.INCONCLUSIVE:
+    if g.status is CandidateStatus.INCONCLUSIVE:
         status = WhatIfStatus.INCONCLUSIVE  # the map's two counting routes disagreed
     elif g.feasible:
         status = WhatIfStatus.FEASIBLE
@@ -129,7 +129,7 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
 
 
 def whatif(problem, name: str, values, executor, settings: dict | None = None) -> WhatIfResult:
-    """Grade the problem's gain at each value of one parameter.
+    """Candidate the problem's gain at each value of one parameter.
 
     Parameters
     ----------
@@ -194,7 +194,7 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
 def whatif_grid(
     problem, first: tuple, second: tuple, executor, settings: dict | None = None
 ) -> WhatIfResult:
-    """Grade the problem's gain on the grid of two parameters (``first``, ``second``).
+    """Candidate the problem's gain on the grid of two parameters (``first``, ``second``).
 
     Each of ``first`` and ``second`` is ``(name, values)`` as for :func:`whatif`. The rows run
     over the grid with the second parameter fastest; each row's ``value`` is the pair. The

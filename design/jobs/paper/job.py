@@ -114,8 +114,7 @@ def run_paper(
     values, a budget of 4 structured candidates, 2 re-tuning starts) for smoke tests of the
     whole pipeline.
     """
-    import dataclasses
-    from design.search.spec import parse_design
+    from design.search.spec import parse_design, with_search_settings
     from design.execution.pool import CandidateStore, Executor
     from design.engine import run_design
     from design.jobs.paper.section_v import section_v
@@ -306,7 +305,7 @@ def run_paper(
                 prob = load_problem(PROBLEMS / f"{key}.toml")
                 spec = parse_design(prob)
                 if quick:
-                    spec = dataclasses.replace(spec, alpha_grid=4, refine=0, budget=4)
+                    spec = with_search_settings(spec, alpha_grid=4, refine=0, budget=4)
                 designs[key] = (prob, run_design(prob, ex, spec))
                 b = designs[key][1].best
                 progress(
@@ -321,7 +320,7 @@ def run_paper(
         cprob = load_problem(PROBLEMS / "paper_abscissa.toml")
         cspec = parse_design(cprob)
         if quick:
-            cspec = dataclasses.replace(cspec, starts=2)
+            cspec = with_search_settings(cspec, starts=2)
         optima: dict = {}
         sor = schedule_or_retune(
             case_ii,
