@@ -17,7 +17,7 @@ from design.grading.grader import grade_all
 from design.execution.pool import CandidateStore, Executor
 from design.grading.grader import grade
 from design.engine import run_design
-from design.search.spec import parse_design
+from design.search.spec import parse_design, with_search_settings
 from problems.load import load_problem
 from tests.conftest import ROOT, run_cli
 
@@ -58,7 +58,7 @@ def test_alpha_search_finds_two_pockets_and_states_area_against_alpha_01(alpha_r
 
 def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
     prob = load_problem(STRUCT)
-    spec = dataclasses.replace(parse_design(prob), budget=16)
+    spec = with_search_settings(parse_design(prob), budget=16)
     with Executor(CandidateStore(tmp_path / "store"), workers=2) as ex:
         r = run_design(prob, ex, spec)
     best = r.best
@@ -149,11 +149,11 @@ def test_killed_sweep_restarts_without_recomputing(tmp_path):
     for text in done.values():
         json.loads(text)
     prob = load_problem(ALPHA)
-    spec = dataclasses.replace(parse_design(prob), refine=0)
+    spec = with_search_settings(parse_design(prob), refine=0)
     with Executor(CandidateStore(store), workers=2) as ex:
         run_design(prob, ex, spec)
     assert ex.reused >= len(done)
-    assert ex.computed == spec.alpha_grid - ex.reused
+    assert ex.computed == spec.search.alpha_grid - ex.reused
     for f, text in done.items():
         assert (store / f).read_text() == text
 

@@ -25,12 +25,12 @@ def test_inconclusive_map_gives_an_inconclusive_grade(monkeypatch):
     row = whatif_row(1.0, prob.K, g, "key")
     assert row.status == "inconclusive" and row.scheduled_tau is None
     # ranks below every feasible candidate, like any infeasible one
-    from design.search.area import loss
+    from design.search.alpha import loss
 
     assert loss(g) > 0
 
 
-def test_conclusive_grade_says_graded(case_ii):
+def test_conclusive_grade_says_feasible(case_ii):
     settings = parse_design(case_ii).grading_settings()
     g = grading.grade(case_ii, np.asarray(case_ii.K), settings, "case II")
-    assert g.status == "graded" and g.pockets == 2
+    assert g.status == "feasible" and g.status.group == "found" and g.pockets == 2

@@ -10,9 +10,9 @@ from ctcr.errors import InputError
 from design.search.area_ascent import (
     area_and_gradient,
     area_ascent,
-    default_bounds,
     gradient_structured_search,
 )
+from design.search.structure import default_bounds
 
 ENTRIES = ((0, 0), (0, 2), (1, 1), (1, 3))
 
@@ -58,11 +58,16 @@ def test_ascent_increases_area_within_bounds(problem):
     assert [a for _, a in r["path"]] == sorted(a for _, a in r["path"])
 
 
-def test_default_bounds_allow_either_sign():
+def test_default_bounds_allow_either_sign_and_scale_with_the_gain():
     K = np.array([[40.0, 0.0, 1.0, 0.0], [0.0, 85.0, 0.0, 1.0]])
-    b = default_bounds(K, ENTRIES)
-    assert b[0] == (-40.0, 120.0) and b[1] == (-7.0, 9.0)  # 2 max(1, 0.1 * 40) = 8
-    assert all(lo < 0 < hi for lo, hi in b)
+    lo, hi, w = default_bounds(K, ENTRIES)
+    # entry (0, 0): 2 max(40, sqrt(40 * 40)) = 80; entry (0, 2): 2 max(1, sqrt(40 * 1))
+    assert (lo[0], hi[0]) == (-40.0, 120.0)
+    assert w[1] == pytest.approx(2 * np.sqrt(40.0), rel=1e-15)
+    assert np.all(lo < 0) and np.all(hi > 0)
+    # the box scales with the gain (rounding only: 1e-14 relative)
+    _, _, w2 = default_bounds(-3.5 * K, ENTRIES)
+    np.testing.assert_allclose(w2, 3.5 * w, rtol=1e-14)
     with pytest.raises(InputError, match="design.search.bounds"):
         default_bounds(np.zeros((2, 4)), ENTRIES)
 
@@ -93,17 +98,17 @@ def two_stage(paper, tmp_path_factory):
     from design.search.area import structured_search
     from design.search.spec import parse_design
 
-    spec = dataclasses.replace(
-        parse_design(paper), method="two_stage", budget=14, global_budget=8, ascents=1
-    )
+    spec = parse_design(paper)
+    s = dataclasses.replace(spec.search, method="two_stage", budget=14, global_budget=8, ascents=1)
+    spec = dataclasses.replace(spec, search=s)
     with Executor(CandidateStore(tmp_path_factory.mktemp("store")), workers=2) as ex:
-        return spec, structured_search(paper, paper.K, spec, ex, refine=False)
+        return spec, structured_search(paper, paper.K, s, spec, ex, refine=False)
 
 
 def test_two_stage_is_feasible_and_not_below_its_first_stage(two_stage):
     spec, r = two_stage
     assert r["method"] == "two_stage"
-    assert r["global_evaluations"] == 8 and r["evaluations"] <= spec.budget
+    assert r["global_evaluations"] == 8 and r["evaluations"] <= spec.search.budget
     best = r["best"]
     assert best is not None and best.feasible and not best.violations
     assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
@@ -112,7 +117,7 @@ def test_two_stage_is_feasible_and_not_below_its_first_stage(two_stage):
     (a,) = r["ascents"]
     assert a["feasible"] and a["area"] >= a["start_area"] and a["stopped_by"]
     assert len(a["active_bounds"]) == len(spec.entries)
-    lo, hi = np.array(spec.bounds).T
+    lo, hi = np.array(spec.search.bounds).T
     assert np.all(np.array(a["x"]) >= lo) and np.all(np.array(a["x"]) <= hi)
 
 
@@ -190,4 +195,5 @@ def test_spec_two_stage_keys(paper):
         "global_budget": 8,
     }
     spec = parse_design(dataclasses.replace(paper, design=d))
-    assert spec.bounds == () and spec.ascents == 3 and spec.global_budget == 8
+    s = spec.search
+    assert s.bounds == () and s.ascents == 3 and s.global_budget == 8

@@ -38,11 +38,14 @@ class Codec:
 
 
 #: Results that are plain data already: stored as they are (a dict is required).
-PLAIN = Codec(encode=lambda r: r, decode=lambda d: d if isinstance(d, dict) else _not_a_dict(d))
+PLAIN = Codec(
+    encode=lambda r: r if isinstance(r, dict) else _not_a_dict(r),
+    decode=lambda d: d if isinstance(d, dict) else _not_a_dict(d),
+)
 
 
 def _not_a_dict(d):
-    raise TypeError(f"a stored result must be a JSON object, not {type(d).__name__}")
+    raise TypeError(f"a plain result must be a dict (a JSON object), not {type(d).__name__}")
 
 
 class CandidateStore:
@@ -97,7 +100,7 @@ class CandidateStore:
 
     def put(self, key: str, result, codec: Codec = PLAIN) -> None:
         """Store ``result`` under ``key`` as ``codec.encode`` writes it."""
-        write_json(self.path(key), result if isinstance(result, dict) else codec.encode(result))
+        write_json(self.path(key), codec.encode(result))
 
     def __len__(self):
         return len(list(self.root.glob("*.json")))

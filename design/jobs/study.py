@@ -316,7 +316,7 @@ def run_study(
             result["design"] = design_section(p, design, fig_dir, figures)
             b = design.best_label
             progress(
-                f"  {design.search['evaluations']} candidates, best: "
+                f"  {len(design.candidates)} candidates, best: "
                 + ("none feasible" if b is None else b)
             )
     else:
@@ -395,6 +395,6 @@ def _summary(p, regions, case, sched, design) -> str:
         s += (
             " Design: no feasible candidate."
             if b is None
-            else f" Design: best candidate {b} of {design.search['evaluations']}."
+            else f" Design: best candidate {b} of {len(design.candidates)}."
         )
     return s

@@ -3,11 +3,11 @@
 Every search over structured gains (area, abscissa, joint, front) takes its free entries and
 bounds from here, and one rule gives the default box where a problem file gives none: entry
 (i, j) may move by ``spread * max(|K0_ij|, sqrt(r_i c_j))`` either way, with ``r_i`` and ``c_j``
-the largest magnitudes in row i and column j of the start gain K0. The geometric mean is the
-entry's size under the diagonal input and state scalings (``K -> E K D^-1`` scales entry (i, j),
-``r_i`` and ``c_j`` by ``e_i / d_j`` alike), so the box does not depend on the units the plant is
-written in, a zero entry still gets room of the right units, and with ``spread >= 1`` every entry
-may change sign.
+the largest magnitudes in row i and column j of the start gain K0. An entry's own size sets its
+box when it is large; the geometric mean of the largest entries of its row and column (the
+input it drives, the state it reads) gives a zero or small entry room of the same order, in the
+gain's units; the box scales with the gain (K -> c K scales every half-width by |c|), and with
+``spread >= 1`` every entry may change sign.
 
 When a problem names no entries, the free entries are the nonzero entries of K0 (all of them
 when K0 is zero): the structure the given gain already has.

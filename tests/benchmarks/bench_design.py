@@ -50,12 +50,12 @@ def main():
     sspec = parse_design(sprob)
     from scipy.stats import qmc
 
-    lo, hi = np.array(sspec.bounds).T
+    lo, hi = np.array(sspec.search.bounds).T
     xs = qmc.scale(qmc.Sobol(len(lo), seed=3).random(8), lo, hi)
     Ks = []
     for x in xs:
         K = sprob.K.copy()
-        for (i, j), v in zip(sspec.entries, x):
+        for (i, j), v in zip(sspec.search.entries, x):
             K[i, j] = v
         Ks.append(K)
     st = sspec.grading_settings()

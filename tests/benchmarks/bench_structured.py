@@ -93,7 +93,7 @@ def main():
                 f"{tr.get('rms_theta_rad', float('nan')):.4f} rad, Re s_dom "
                 f"{b['scheduled_re_sdom']:.3f} at {b['schedule']['tau']}"
             )
-    print(f"bounds (evolution, two-stage): {[list(b) for b in spec.bounds]}")
+    print(f"bounds (evolution, two-stage): {[list(b) for b in spec.search.bounds]}")
     print(
         f"two-stage: global stage {ts['global_evaluations']} grades, best feasible "
         f"{_fmt(ts['global_best_area'])}"
@@ -117,7 +117,7 @@ def main():
             lambda Ks, labels: evaluate_gains(ex, prob, Ks, settings, labels),
             spec.constraints,
             starts=starts,
-            seed=spec.seed,
+            seed=spec.search.seed,
             per_start_budget=per_start,
             workers=ex.workers,
         )
