@@ -97,6 +97,18 @@ def whatif_figure(result, path, title: str = ""):
             (ax_a, ax_n, ax_r) = fig.subplots(3, 1, sharex=True)
             ax_p = None
         ax_a.plot(x, [r["stable_area"] for r in rows], color="0.55", lw=1.0, zorder=1)
+        if all(r["stable_area"] is None for r in rows):
+            ax_a.text(
+                0.5,
+                0.5,
+                "no exact map for three or more delays: no stable area\n"
+                "(the rows are graded by certified roots on the sample grid)",
+                transform=ax_a.transAxes,
+                ha="center",
+                va="center",
+                fontsize=8,
+            )
+            ax_a.set_yticks([])
         ax_n.plot(x, [r["pockets"] for r in rows], color="0.55", lw=1.0, zorder=1)
         sched = [
             (r["value"], r["scheduled_re_sdom"]) for r in rows if r["scheduled_re_sdom"] is not None

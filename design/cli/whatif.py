@@ -70,11 +70,12 @@ def run(args) -> int:
     if args.json or not args.png:
         emit_json(data, args.json)
     if not to_stdout:
-        print(f"{'value':>12} {'pockets':>7} {'area (s^2)':>11} {'Re s_dom (1/s)':>14}  status")
+        m = prob.system.m
+        measure = {1: "length (s)", 2: "area (s^2)"}.get(m, "no map")
+        print(f"{'value':>12} {'regions':>7} {measure:>11} {'Re s_dom (1/s)':>14}  status")
         for r in result.rows:
             re_s = "-" if r.scheduled_re_sdom is None else f"{r.scheduled_re_sdom:.4f}"
+            area = "-" if r.stable_area is None else f"{r.stable_area:.5f}"
             value = ",".join(f"{v:.6g}" for v in np.atleast_1d(r.value))
-            print(
-                f"{value:>12} {r.pockets:>7d} {r.stable_area:>11.5f} {re_s:>14}  {r.status.value}"
-            )
+            print(f"{value:>12} {r.pockets:>7d} {area:>11} {re_s:>14}  {r.status.value}")
     return 0

@@ -45,8 +45,8 @@ def parse_name(name: str, problem, field: str = "name") -> tuple:
     Raises
     ------
     ctcr.errors.InputError
-        On a raw-form problem (field ``field``), one without two delays (field ``delays``), a
-        name of neither form, or an entry outside K's shape.
+        On a raw-form problem (field ``field``), a name of neither form, or an entry outside
+        K's shape.
     """
     if problem.form != "feedback" or problem.K0 is None:
         raise InputError(
@@ -54,12 +54,6 @@ def parse_name(name: str, problem, field: str = "name") -> tuple:
             name,
             "a raw-form problem has no gain K to vary; give a "
             "problem with [plant] and [controller]",
-        )
-    if problem.system.m != 2:
-        raise InputError(
-            "delays",
-            problem.system.m,
-            "grading schedules two delays; this problem has another number",
         )
     if not isinstance(name, str):
         raise InputError(field, name, "the name must be alpha or K[row,col], or plant.NAME")

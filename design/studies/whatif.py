@@ -95,8 +95,9 @@ def _finite(x):
 def whatif_row(value, K, g: Candidate, key: str, points=None) -> WhatIfRow:
     """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
     tr = g.tracking or {}
-    if g.status is CandidateStatus.INCONCLUSIVE:
-        status = WhatIfStatus.INCONCLUSIVE  # the map's two counting routes disagreed
+    if g.status.group == "unverified":
+        # the map's two counting routes, or the map and the certified roots, disagreed
+        status = WhatIfStatus.INCONCLUSIVE
     elif g.feasible:
         status = WhatIfStatus.FEASIBLE
     elif g.schedulable:
@@ -109,8 +110,8 @@ def whatif_row(value, K, g: Candidate, key: str, points=None) -> WhatIfRow:
         K=np.asarray(K, float).tolist(),
         status=status,
         pockets=int(g.pockets),
-        stable_area=float(g.stable_area),
-        pocket_areas=[float(a) for a in g.pocket_areas],
+        stable_area=None if g.stable_area is None else float(g.stable_area),
+        pocket_areas=[None if a is None else float(a) for a in g.pocket_areas],
         schedulable=bool(g.schedulable),
         scheduled_tau=None if sched.get("tau") is None else [float(t) for t in sched["tau"]],
         scheduled_re_sdom=_finite(g.scheduled_re_sdom),

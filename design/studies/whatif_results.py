@@ -42,8 +42,9 @@ class WhatIfRow:
         ``FEASIBLE``, ``INFEASIBLE``, ``UNSCHEDULABLE`` or ``INCONCLUSIVE``.
     pockets : int
         Number of stable regions in the box.
-    stable_area : float
-        Their measure (s^2 for two delays).
+    stable_area : float or None
+        Their measure: area in s^2 for two delays, length in s for one, None for three or more
+        (no exact map).
     pocket_areas : list of float
         The measure of each region.
     schedulable : bool
@@ -80,7 +81,7 @@ class WhatIfRow:
     K: list
     status: WhatIfStatus
     pockets: int
-    stable_area: float
+    stable_area: float | None
     pocket_areas: list
     schedulable: bool
     scheduled_tau: list | None
