@@ -151,7 +151,7 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
     st = parse_design(prob).grading_settings()
     key = candidate_key(prob, prob.K, st)
     store = CandidateStore(tmp_path)
-    store.put(key, g)
+    store.put(key, g, GRADES)
     assert json.loads(store.path(key).read_text()) == json.loads(json.dumps(g.to_dict()))
     assert store.get(key, GRADES) == g
     with Executor(store, workers=1) as ex:
