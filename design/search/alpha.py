@@ -46,7 +46,9 @@ def evaluate_gains(executor, problem, Ks, settings, labels, at=None) -> list[Can
     tasks = [(problem, K, settings, lab, *tail) for K, lab in zip(Ks, labels)]
     keys = [candidate_key(problem, K, settings, at) for K in Ks]
     grades = grade_all(executor, tasks, keys)
-    return [replace(g, key=k) for g, k in zip(grades, keys)]
+    # the label is the search's name for the gain: a stored grade of the same gain may carry
+    # another search's (or another member's) label
+    return [replace(g, key=k, label=lab) for g, k, lab in zip(grades, keys, labels)]
 
 
 @register

@@ -1,0 +1,139 @@
+"""Every search kind on one, two and three delays, from a problem file and from the Python API.
+
+For each pair that is defined, a small design runs from the Python API (``design.design``) and
+from the command line on the same problem file, into one candidate store: the command line must
+give the same best candidate (it reuses the stored grades). The best gain is then re-checked by
+routes that share nothing with the search: the exact CTCR map where one exists (one or two
+delays) and the argument-principle count of roots right of the axis and right of the candidate's
+Re s_dom (any number of delays). Where a pair is not defined (the stable area of three delays) the
+refusal is one line naming the field.
+
+The plants are not the cart-pendulum (the paper's plant has its own tests, test_design.py and
+test_synthesis_modes.py): the DC servo (one delay), the magnetic levitation (two) and the
+quarter-car on three sensor buses (three). The searches are kept small (two starts, three alpha
+values, a budget of four); the three-delay plant is scheduled with no jitter margin, since its
+margin test grades every point of the jitter cube by certified roots.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctcr.argument import count_right_of
+from ctcr.stability_map import stability_map
+from design import Abscissa, Alpha, Area, Front, Given, Joint, design
+from design.execution import CandidateStore, Executor
+from problems.load import load_problem
+from tests.conftest import run_cli
+
+ROOT = Path(__file__).resolve().parents[1] / "problems"
+
+PLANTS = {1: "dc_servo.toml", 2: "maglev.toml", 3: "quarter_car_three_buses.toml"}
+
+#: the [design.search] table of each kind in the matrix (small budgets)
+SEARCH = {
+    "alpha": 'kind = "alpha"\nalpha_range = [0.7, 1.0]\nalpha_grid = 3\nrefine = 0',
+    "structured": 'kind = "structured"\nmethod = "evolution"\nbudget = 4\ncasadi = false',
+    "abscissa": 'kind = "abscissa"\nstarts = 2',
+    "joint": 'kind = "joint"\nstarts = 2\nalternations = 1',
+    "front": 'kind = "front"\nradii = [0.2, 0.5]',
+    "none": 'kind = "none"',
+}
+
+#: the strategy object the API passes for each kind (the same settings as SEARCH)
+API = {
+    "alpha": Alpha(alpha_range=(0.7, 1.0), alpha_grid=3, refine=0),
+    "structured": Area(method="evolution", budget=4, casadi=False),
+    "abscissa": Abscissa(starts=2),
+    "joint": Joint(starts=2, alternations=1),
+    "front": Front(radii=(0.2, 0.5)),
+    "none": Given(),
+}
+
+
+def problem_file(tmp_path, delays: int, kind: str, choose: str | None = None) -> Path:
+    """The plant's file with its [design] replaced by the matrix's: the search of ``kind``, no
+    constraints (so that every mode can succeed), margin 0 for three delays."""
+    text = (ROOT / PLANTS[delays]).read_text()
+    text = text[: text.index("[design]")]
+    if choose is None:
+        choose = "re_sdom" if delays == 3 else "objective"
+    text += f'[design]\nchoose = "{choose}"\n[design.search]\n{SEARCH[kind]}\n'
+    if delays == 3:
+        text += "[design.schedule]\nmargin_samples = 0\n"
+    f = tmp_path / f"{kind}_{delays}.toml"
+    f.write_text(text)
+    return f
+
+
+def recheck(problem, best):
+    """The best candidate re-checked by the exact map and the argument principle."""
+    K, tau = np.array(best.K), np.array(best.tau)
+    system = problem.with_gain(K, 1.0).system
+    if system.m <= 2:
+        v = stability_map(system, problem.box_list).query(tau)
+        assert v.verdict == "stable" and v.unstable_roots == 0
+    re = best.scheduled_re_sdom
+    assert re < 0 and best.roots["certified"]
+    # No root right of the axis, none right of Re s_dom + eps and some right of Re s_dom - eps:
+    # eps = 1e-6 (1 + |Re s_dom|), far above the polished roots' error (~1e-12, ~1e-9 in a tied
+    # cluster) and far below any difference that matters to a design.
+    eps = 1e-6 * (1 + abs(re))
+    s = complex(*best.roots["s_dom"])
+    hints = np.array([s, s.conjugate()])
+    assert count_right_of(system.A0, system.A, tau, 0.0, hints=hints) == 0
+    assert count_right_of(system.A0, system.A, tau, re + eps, hints=hints) == 0
+    assert count_right_of(system.A0, system.A, tau, re - eps, hints=hints) >= 1
+
+
+DEFINED = [
+    (kind, m)
+    for kind in SEARCH
+    for m in (1, 2, 3)
+    if not (kind == "structured" and m == 3)  # no stable area without an exact map
+]
+
+
+@pytest.mark.parametrize("kind,delays", DEFINED)
+def test_every_search_runs_from_a_file_and_from_the_api(tmp_path, kind, delays):
+    f = problem_file(tmp_path, delays, kind)
+    p = load_problem(str(f))
+    store = tmp_path / "store"
+    with Executor(CandidateStore(store), workers=1) as ex:
+        r = design(p, API[kind], executor=ex)
+    assert r.status == "ok", (r.status, [(c.label, c.status, c.reason) for c in r.candidates])
+    best = r.best
+    assert best.feasible and best.mode == ("given" if kind == "none" else API[kind].kind)
+    assert all(c.provenance.get("mode") == best.mode for c in r.candidates)
+    assert len(best.tau) == delays == p.system.m
+    recheck(p, best)
+    # the same design from the problem file through the command line, reusing the store
+    out = tmp_path / "d.json"
+    code, stdout, err = run_cli("design", str(f), "--store", str(store), "--json", str(out))
+    assert code == 0, err
+    d = json.loads(out.read_text())
+    assert d["status"] == "ok" and d["reused"] >= 1
+    assert d["best"]["K"] == best.K and d["best"]["schedule"]["tau"] == list(best.tau)
+    assert d["best"]["scheduled_re_sdom"] == best.scheduled_re_sdom
+    assert "best:" in stdout and best.label in stdout
+
+
+def test_three_delays_refuse_the_stable_area_in_one_line(tmp_path):
+    for kind, choose in (("structured", "re_sdom"), ("alpha", "objective")):
+        f = problem_file(tmp_path, 3, kind, choose=choose)
+        code, stdout, err = run_cli("design", str(f), "--json", str(tmp_path / "x.json"))
+        assert code == 2 and stdout == "" and err.count("\n") == 1
+        assert "design.search.kind" in err and "not defined for 3 delays" in err
+        assert not (tmp_path / "x.json").exists()
+
+
+def test_a_setting_of_another_search_is_refused_naming_it(tmp_path):
+    f = problem_file(tmp_path, 1, "abscissa")
+    f.write_text(f.read_text().replace("starts = 2", "starts = 2\nalpha_grid = 3"))
+    code, _, err = run_cli("design", str(f))
+    assert code == 2 and err.count("\n") == 1
+    assert "design.search.alpha_grid" in err and "abscissa" in err
