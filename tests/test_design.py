@@ -1,6 +1,5 @@
 """The design layer end to end: alpha and structured searches, execution, restart, bad input."""
 
-import dataclasses
 import json
 import os
 import signal

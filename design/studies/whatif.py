@@ -27,7 +27,7 @@ import numpy as np
 from ctcr.errors import InputError
 
 from design.grading.grader import candidate_key, grade_all
-from design.grading.results import Candidate, CandidateStatus
+from design.grading.results import Candidate
 from design.studies.parameters import check_values, current_value, parse_name, parse_vary, variant
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
