@@ -1,11 +1,9 @@
-"""Independent checks of a designed gain at its operating point, and JSON-safe plain data.
+"""Plain data of results and the bound activity of designed gains.
 
-Every gain the design modes return is re-checked by routes that share nothing with the search
-that produced it: the exact CTCR map of the gain (Olgac & Sipahi 2002; Fazelinia, Sipahi &
-Olgac 2007) must put the operating point strictly inside a stable pocket, with the whole-sample
-margin the schedule promises; the certified rightmost roots (argument-principle count, Michiels &
-Niculescu 2014, section 1.1) must agree with the map's unstable-root count (zero); and, for the
-cart-pendulum, the twin is run at the point and its tracking error compared with the bounds.
+A designed gain is re-checked by being graded like every candidate
+(:func:`design.grading.grader.grade` at its operating point: the exact CTCR map where one exists,
+the verdict and whole-sample margin there, the certified rightmost roots, which must agree with
+the map's count, and the twin); what is here are the two small helpers of its plain data.
 """
 
 from __future__ import annotations
@@ -14,9 +12,8 @@ import math
 
 import numpy as np
 
-from ctcr.stability_map import stability_map
 
-__all__ = ["bound_activity", "json_safe", "verify_gain"]
+__all__ = ["bound_activity", "json_safe"]
 
 
 def json_safe(obj, path: str = "", nulls: list | None = None):
@@ -70,82 +67,4 @@ def bound_activity(k, lo, hi, entries, rel: float = 1e-6) -> list:
                     "value": float(v),
                 }
             )
-    return out
-
-
-def verify_gain(
-    problem,
-    K,
-    tau,
-    roots,
-    *,
-    margin_samples: int = 0,
-    twin_duration=None,
-    constraints=None,
-    smap=None,
-) -> dict:
-    """Re-check gain ``K`` at delay point ``tau`` (see the module docstring).
-
-    ``roots`` is the certified :class:`ctcr.roots.RootsResult` at ``tau``. ``smap`` an already
-    computed CTCR map of the gain (else it is computed). Returns plain data: ``ok`` is True when
-    the roots are certified, the map says stable with the margin and both agree.
-    """
-    from design.scheduling.regions import regions_of
-
-    cand = problem.with_gain(K, 1.0)
-    m = smap if smap is not None else stability_map(cand.system, problem.box_list)
-    tau = np.asarray(tau, float)
-    v = m.query(tau)
-    R = regions_of(m)
-    Ts = problem.sample_period or 0.0
-    pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
-    half = margin_samples * Ts
-    margin_ok = bool(R.pocket_of(tau[None, :], half)[0] >= 0) if pocket >= 0 else False
-    unstable = roots.unstable_count()
-    out = {
-        "tau": tau.tolist(),
-        "roots": {
-            "certified": bool(roots.certified),
-            "status": roots.status,
-            "re_sdom": float(roots.dominant.real),
-            "s_dom": complex(roots.dominant),
-            "N": int(roots.N),
-            "cut": float(roots.cut),
-            "unstable": int(unstable),
-        },
-        "ctcr": {
-            "verdict": v.verdict,
-            "unstable_roots": int(v.unstable_roots),
-            "pocket": pocket if pocket >= 0 else None,
-            "pocket_area": float(m.pockets[pocket].area) if pocket >= 0 else None,
-            "pockets": len(m.pockets),
-            "stable_area": float(m.stable_area),
-            "boundary_distance": R.boundary_distance(tau),
-            "margin_samples": int(margin_samples),
-            "margin_ok": margin_ok,
-        },
-        "agree": bool(v.verdict != "boundary" and v.unstable_roots == unstable),
-        "twin": None,
-    }
-    ok = roots.certified and out["agree"] and v.verdict == "stable" and margin_ok
-    if problem.model == "cart_pendulum" and v.verdict == "stable":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(cand, tuple(tau), "tracking", duration=twin_duration)
-        tw = {
-            "status": r.status,
-            "verdict": r.verdict,
-            **(r.tracking.to_dict() if r.tracking else {}),
-        }
-        cons = constraints or {}
-        viol = []
-        for key, field in (
-            ("tracking_rms_x", "rms_x_m"),
-            ("tracking_rms_theta", "rms_theta_rad"),
-        ):
-            if key in cons and (field not in tw or tw[field] > cons[key]):
-                viol.append(f"{key}: {tw.get(field)} > {cons[key]}")
-        tw["violations"] = viol
-        out["twin"] = tw
-    out["ok"] = bool(ok)
     return out

@@ -12,8 +12,9 @@ whole-sample margin inside a pocket of the exact CTCR map of its gain (Olgac, Er
   until the operating point repeats or stops improving (block coordinate descent on
   (K, tau); every iterate is a complete, verified design).
 
-The result says which route won (lowest certified Re s_dom at its operating point) and verifies
-the winner (:func:`design.grading.verify.verify_gain`).
+Every route's end is graded as a candidate at its operating point (the CTCR map, the margin, the
+certified roots, the twin and the constraints, :func:`design.grading.grader.grade`); the best
+is the feasible one of lowest certified Re s_dom.
 
 References
 ----------

@@ -30,8 +30,10 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
-from design.search.abscissa import abscissa_search
-from design.search.joint import joint_search
+from design.engine import design
+from design.execution.pool import Executor
+from design.nominal.result import NominalDesign
+from design.search.base import SearchContext
 from design.search.front import pareto_front
 from design.search.refine import refine_gain
 from design.search.spec import parse_design
@@ -48,38 +50,47 @@ def bench_abscissa(prob, spec):
     rows = {}
     for workers in (2, 1):
         t0 = time.perf_counter()
-        r = abscissa_search(prob, prob.K, spec, workers)
-        rows[workers] = (time.perf_counter() - t0, r)
+        with Executor(workers=workers) as ex:
+            ctx = SearchContext(
+                problem=prob,
+                K=prob.K,
+                spec=spec,
+                nominal=NominalDesign("given", prob.K, np.linalg.eigvals(prob.system.delay_free)),
+                executor=ex,
+            )
+            out = spec.search.run(ctx)
+        rows[workers] = (time.perf_counter() - t0, out)
     print(
         "abscissa at P5, default bounds, 8 starts (load average "
         f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)"
     )
     print(f"  {'workers':>8} {'wall s':>8} {'best':>10} {'evals':>6}  status")
-    for w, (t, r) in rows.items():
-        ev = sum(s["evaluations"] for s in r.starts)
-        print(f"  {w:>8} {t:8.2f} {r.re_sdom:10.5f} {ev:6d}  {r.status}")
-    t, r = rows[2]
+    for w, (t, o) in rows.items():
+        s = o.summary
+        print(f"  {w:>8} {t:8.2f} {s['re_sdom']:10.5f} {s['evaluations']:6d}  {o.status.value}")
+    t, o = rows[2]
+    s = o.summary
     print(f"  {'start':>5} {'from':>9} {'reached':>10} {'evals':>6} {'s':>6}  status")
-    for i, s in enumerate(r.starts):
+    for i, st in enumerate(s["starts"]):
         print(
-            f"  {i:>5} {s['start_value']:9.4f} {s['value']:10.5f} {s['evaluations']:6d} "
-            f"{s['seconds']:6.2f}  {s['status']}"
+            f"  {i:>5} {st['start_value']:9.4f} {st['value']:10.5f} {st['evaluations']:6d} "
+            f"{st['seconds']:6.2f}  {st['status']}"
         )
-    kb = [r.K[i, j] for i, j in r.entries]
+    best = o.candidates[0]
+    K = np.array(best.K)
+    kb = [K[i, j] for i, j in s["entries"]]
     print(
-        f"  best (start {r.best_start}) K entries {_fmt(kb)}, on a bound: {r.on_bound} "
-        f"{r.active_bounds}"
+        f"  best (start {s['best_start']}) K entries {_fmt(kb)}, on a bound: {s['on_bound']} "
+        f"{s['active_bounds']}"
     )
-    print(f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in r.bounds]}")
-    v = r.verification[0]
-    tw = v["twin"] or {}
+    print(f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in s['bounds']]}")
+    tw = best.tracking or {}
     print(
-        f"  verified: {v['ok']} (roots {v['roots']['status']}, CTCR {v['ctcr']['verdict']}, "
-        f"pocket area {v['ctcr']['pocket_area']:.4f} s^2, twin RMS x "
-        f"{1e3 * tw.get('rms_x_m', np.nan):.2f} mm, "
+        f"  graded at P5: {best.status.value} (roots certified {best.roots['certified']}, "
+        f"{best.pockets} pocket(s), twin RMS x {1e3 * tw.get('rms_x_m', np.nan):.2f} mm, "
         f"theta {tw.get('rms_theta_rad', np.nan):.4f} rad)"
     )
-    return r
+    return t, o
 
 
 def bench_refine(prob):
@@ -95,34 +106,37 @@ def bench_refine(prob):
     return t
 
 
-def bench_joint(prob, spec):
+def bench_joint(prob):
     t0 = time.perf_counter()
-    res = joint_search(prob, prob.K, spec, workers=2)
+    with Executor(workers=2) as ex:
+        r = design(prob, executor=ex)
     t = time.perf_counter() - t0
+    s = r.search
     print(
-        f"joint from P6 = {prob.inherent} ({t:.1f} s, 2 workers): winner {res.winner}, {res.status}"
+        f"joint from P6 = {prob.inherent} ({t:.1f} s, 2 workers): winner {s['winner']}, {r.status}"
     )
     print(f"  {'route':>10} {'tau':>16} {'samples':>10} {'Re s_dom':>10} {'area':>8}  note")
-    for r in res.routes:
-        tau = "-" if r.get("tau") is None else _fmt(r["tau"])
-        sa = "-" if r.get("samples_added") is None else str(tuple(r["samples_added"]))
-        re = "-" if r.get("re_sdom") is None else f"{r['re_sdom']:.4f}"
-        ar = "-" if r.get("stable_area") is None else f"{r['stable_area']:.4f}"
-        print(f"  {r['route']:>10} {tau:>16} {sa:>10} {re:>10} {ar:>8}  {r.get('reason', '')}")
-    v = res.verification
-    if v:
+    for x in s["routes"]:
+        tau = "-" if x.get("tau") is None else _fmt(x["tau"])
+        sa = "-" if x.get("samples_added") is None else str(tuple(x["samples_added"]))
+        re = "-" if x.get("re_sdom") is None else f"{x['re_sdom']:.4f}"
+        ar = "-" if x.get("stable_area") is None else f"{x['stable_area']:.4f}"
+        print(f"  {x['route']:>10} {tau:>16} {sa:>10} {re:>10} {ar:>8}  {x.get('reason', '')}")
+    b = r.best
+    if b is not None:
         print(
-            f"  winner verified: {v['ok']}, margin {v['ctcr']['margin_samples']} samples ok: "
-            f"{v['ctcr']['margin_ok']}, twin RMS x {1e3 * v['twin']['rms_x_m']:.2f} mm"
+            f"  best graded at its point: {b.status.value}, margin "
+            f"{b.schedule['safe_margin_samples']} samples, twin RMS x "
+            f"{1e3 * b.tracking['rms_x_m']:.2f} mm"
         )
 
 
-def bench_pareto(prob, ab):
+def bench_pareto(prob, out):
     seen, extra = [], []
-    for i, s in enumerate(ab.starts):
+    for i, s in enumerate(out.extra["runs"]):
         if s["certified"] and not any(abs(s["value"] - v) < 1e-4 for v in seen):
             seen.append(s["value"])
-            extra.append((f"multistart optimum {i}", np.array(s["K"]), ab.start_roots[i][0]))
+            extra.append((f"multistart optimum {i}", np.array(s["K"]), s["roots"][0]))
     t0 = time.perf_counter()
     res = pareto_front(prob, prob.K, ENTRIES, (0.010, 0.80), extra=extra, bound_x=0.011)
     t = time.perf_counter() - t0
@@ -156,16 +170,15 @@ def main():
     limit_blas_threads()
     prob = load_problem(ROOT / "problems" / "paper_abscissa.toml")
     spec = parse_design(prob)
-    ab = bench_abscissa(prob, spec)
+    t, out = bench_abscissa(prob, spec)
     bench_refine(prob)
     print(
-        f"  abscissa mode, default bounds, 8 starts  : {ab.re_sdom:9.5f} {ab.seconds:7.2f}  8"
-        f"  ({ab.workers} workers)"
+        f"  abscissa mode, default bounds, 8 starts  : {out.summary['re_sdom']:9.5f} {t:7.2f}  8"
+        "  (2 workers)"
     )
     print("  peer (TDS-CONTROL's method), from issue 9 : -1.44400   55.00  1  (quoted)")
-    jp = load_problem(ROOT / "problems" / "paper_joint.toml")
-    bench_joint(jp, parse_design(jp))
-    bench_pareto(prob, ab)
+    bench_joint(load_problem(ROOT / "problems" / "paper_joint.toml"))
+    bench_pareto(prob, out)
 
 
 if __name__ == "__main__":
