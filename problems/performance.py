@@ -14,7 +14,10 @@
     hinf = 10.0                                 # H-infinity norm, inputs -> states
 
 A reference is a sine ``a sin(2 pi f t)`` per state, as the seed paper's eq. (14) gives one for
-x and one for theta. A tracking bound on a state needs a reference on that state. Everything
+x and one for theta. A tracking bound on a state needs a reference on that state. The
+cart-pendulum's former keys ``tracking_rms_x`` and ``tracking_rms_theta`` are read as
+``tracking_rms.x`` and ``tracking_rms.theta`` (:func:`tracking_aliases`), here and where the
+design spec is parsed, so that nothing past the loader knows them. Everything
 here is checked by name only (no numerics beyond finiteness): an :class:`InputError` names the
 dotted key, e.g. ``simulation.reference.angle`` or ``design.constraints.tracking_rms.angle``.
 """
@@ -25,17 +28,75 @@ from ctcr.errors import InputError
 from ctcr.system import check_number as _number
 
 __all__ = [
-    "CART_PENDULUM_KEYS",
+    "TRACKING_ALIASES",
     "TRACKING_KEYS",
     "check_performance",
     "parse_reference",
     "parse_state_table",
+    "tracking_aliases",
 ]
 
-#: Generic tracking bounds, tables keyed by state name.
+#: Tracking bounds, tables keyed by state name.
 TRACKING_KEYS = ("tracking_rms", "tracking_peak")
-#: The cart-pendulum's own keys (its nonlinear twin reports x and theta only).
-CART_PENDULUM_KEYS = ("tracking_rms_x", "tracking_rms_theta")
+#: The cart-pendulum's former keys, read as entries of the per-state tables: key -> (table, state).
+TRACKING_ALIASES = {
+    "tracking_rms_x": ("tracking_rms", "x"),
+    "tracking_rms_theta": ("tracking_rms", "theta"),
+}
+
+
+def tracking_aliases(constraints, state_names) -> dict:
+    """``[design.constraints]`` with the former keys folded into the per-state tables.
+
+    ``tracking_rms_x = 0.011`` reads as ``tracking_rms = { x = 0.011 }`` (the table takes the
+    place of the first key that opens it, the other keys keep their order). An alias on a state
+    the plant lacks, or one that repeats an entry of the table, is an :class:`InputError`
+    naming ``design.constraints.<alias>``. Anything but a dict is returned as it is (the design
+    spec reports the type error).
+    """
+    if not isinstance(constraints, dict) or not any(k in TRACKING_ALIASES for k in constraints):
+        return constraints
+    names = tuple(state_names)
+    out: dict = {}
+    for key, value in constraints.items():
+        if key not in TRACKING_ALIASES:
+            if key in TRACKING_KEYS and key in out:  # opened by an alias before it
+                if not isinstance(value, dict):
+                    raise InputError(
+                        f"design.constraints.{key}", value, "must be a table of state = number"
+                    )
+                for name, v in value.items():
+                    if name in out[key]:
+                        _repeated(key, name, out[key][name])
+                    out[key][name] = v
+                continue
+            out[key] = value
+            continue
+        table, name = TRACKING_ALIASES[key]
+        field = f"design.constraints.{key}"
+        if name not in names:
+            raise InputError(
+                field, value, f"reads as {table}.{name}; no state {name}: states {', '.join(names)}"
+            )
+        entries = out.setdefault(table, {})
+        if not isinstance(entries, dict):
+            raise InputError(
+                f"design.constraints.{table}", entries, "must be a table of state = number"
+            )
+        entries = out[table] = dict(entries)
+        if name in entries:
+            _repeated(table, name, value, alias=key)
+        entries[name] = value
+    return out
+
+
+def _repeated(table: str, name: str, value, alias: str | None = None):
+    key = alias or next(k for k, v in TRACKING_ALIASES.items() if v == (table, name))
+    raise InputError(
+        f"design.constraints.{key}",
+        value,
+        f"bounds the same state as design.constraints.{table}.{name}; give one of the two",
+    )
 
 
 def _state(name, names: tuple, field: str) -> int:
@@ -102,7 +163,7 @@ def check_performance(
             imp["input"],
             f"no input of that name; inputs: {', '.join(input_names)}",
         )
-    cons = (design or {}).get("constraints", {})
+    cons = tracking_aliases((design or {}).get("constraints", {}), names)
     if not isinstance(cons, dict):
         return  # the design spec reports the type error
     referenced = set(refs)

@@ -72,6 +72,7 @@ DESIGN_KEYS = {
     "objective": frozenset({"area", "pockets", "schedulable"}),
     "constraints": frozenset(
         {
+            # read as tracking_rms.x and tracking_rms.theta (problems.performance.TRACKING_ALIASES)
             "tracking_rms_x",
             "tracking_rms_theta",
             "max_re_sdom",

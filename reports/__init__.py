@@ -13,7 +13,9 @@
   :func:`~reports.figures.dominant_map_figure`, :func:`~reports.figures.dominant_line_figure`,
   :func:`~reports.figures.schedule_figure`, :func:`~reports.figures.alpha_scan_figure`,
   :func:`~reports.sim_figures.tracking_figure`, :func:`~reports.sim_figures.disturbance_figure`,
-  :func:`~reports.sim_figures.twin_figure` and :func:`~reports.sim_figures.section_v_figures`.
+  :func:`~reports.sim_figures.twin_figure`, :func:`~reports.sim_figures.twin_plot` (what
+  :meth:`design.twin.Simulation.plot` draws with) and
+  :func:`~reports.sim_figures.section_v_figures`.
   They are imported on first use, so that importing the package for the report alone does not
   import matplotlib. The figures named like their modules are imported from those modules,
   ``from reports.pareto_figure import pareto_figure`` (likewise ``transitions_figure`` and
@@ -49,6 +51,7 @@ _FIGURES = {
     "section_v_figures": "sim_figures",
     "tracking_figure": "sim_figures",
     "twin_figure": "sim_figures",
+    "twin_plot": "sim_figures",
 }
 
 __all__ = [

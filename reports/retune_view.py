@@ -11,12 +11,14 @@ Schema of ``result["schedule_or_retune"]``::
 
     {"method": text, "answer": text (required: the computed answer), "seconds_meaning": text,
      "entries": [[row, column]] (the free entries of K),
+     "tracked": [{"name": state (required), "unit": text}] (the states of tracking_rms),
      "points": [{"start": name (required), "inherent": tau, "winner": text (the joint mode's
                  route), "joint_status": text, "joint_seconds": number, "seconds": number,
                  "rows": [{"route": text (required), "tau": tau | null, "free_entries": [number],
                            "re_sdom": number, "stable_area": number, "pocket_area": number,
-                           "pockets": int, "samples_added": [int], "rms_x_m": number,
-                           "rms_theta_rad": number, "seconds": number, "feasible": bool,
+                           "pockets": int, "samples_added": [int],
+                           "tracking_rms": {state: number | null} | null, "seconds": number,
+                           "feasible": bool,
                            "joint_winner": bool, "reason": text}] (required)}] (required)}
 
 Schema of ``result["pareto"]``::
@@ -68,12 +70,17 @@ def retune_view(sec, figs) -> dict | None:
                 _fail(f"{wp}.rows[{j}].route", "is required (text)")
         points.append({**p, "rows": rows})
     entries = sec.get("entries") or []
+    tracked = sec.get("tracked") or []
+    for i, t in enumerate(tracked):
+        if not isinstance(t, dict) or not isinstance(t.get("name"), str):
+            _fail(f"{w}.tracked[{i}].name", "is required (text)")
     return {
         "method": sec.get("method", ""),
         "answer": sec["answer"],
         "seconds_meaning": sec.get("seconds_meaning", ""),
         "points": points,
         "entries": [f"K{e[0]}{e[1]}" for e in entries],
+        "tracked": [{"name": t["name"], "unit": t.get("unit") or ""} for t in tracked],
         "figures": figs.many(
             sec.get("figures"), f"{w}.figures", "Schedule the delays or re-tune the gain"
         ),

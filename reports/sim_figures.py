@@ -1,9 +1,9 @@
 """Figures of the digital twin's runs (the paper's Figs. 5, 6 and 9), drawn from results.
 
 Each function takes twin results (objects with ``t``, ``state``, ``reference``, ``response``,
-``delays``, ``disturbance``, ``verdict``) and draws them; unit changes for reading (m to cm,
-rad to degrees) are the only arithmetic. Lines are told apart by style and grey level, so the
-figures survive greyscale printing.
+``delays``, ``disturbance``, ``verdict``: :class:`design.twin.Simulation`) and draws them; unit
+changes for reading (m to cm, rad to degrees) are the only arithmetic. Lines are told apart by
+style and grey level, so the figures survive greyscale printing.
 """
 
 from __future__ import annotations
@@ -15,7 +15,14 @@ from matplotlib.figure import Figure
 
 from .figures import STYLE, save  # noqa: E402
 
-__all__ = ["tracking_figure", "disturbance_figure", "section_v_figures", "twin_axes", "twin_figure"]
+__all__ = [
+    "tracking_figure",
+    "disturbance_figure",
+    "section_v_figures",
+    "twin_axes",
+    "twin_figure",
+    "twin_plot",
+]
 
 _DEG = 180.0 / math.pi
 _STYLES = [
@@ -101,7 +108,7 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
         for k, (res, lab) in enumerate(zip(results, labels)):
             if res.response is None:
                 raise ValueError(
-                    f"result {lab!r} has no impulse response (scenario {res.scenario.name!r})"
+                    f"result {lab!r} has no impulse response (scenario {res.scenario!r})"
                 )
             st = _STYLES[k % len(_STYLES)]
             extra = ""
@@ -114,8 +121,8 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
             series = res.response if which == "response" else res.error
             ax_x.plot(res.t, series[:, 0] * 1e3, lw=0.9, label=name, **st)
             ax_t.plot(res.t, series[:, 1] * _DEG, lw=0.9, label=name, **st)
-        if results and results[0].scenario.impulse is not None:
-            t0 = results[0].scenario.impulse.time
+        if results and results[0].impulse is not None:
+            t0 = results[0].impulse.time
             for ax in (ax_x, ax_t):
                 ax.axvline(t0, color="0.7", lw=0.8, ls=":")
             ax_x.annotate(
@@ -167,8 +174,8 @@ def section_v_figures(runs, out_dir) -> dict:
 def twin_axes(result, ax, which: str = "tracking", states=None):
     """Draw one run of a twin into the given Axes and return it.
 
-    Works for any result with ``t``, ``state``, ``reference``, ``error``, ``response`` and
-    ``state_names`` (the linear twin's :class:`design.twin.linear.LinearTwinResult`).
+    Works for any result with ``t``, ``state``, ``reference``, ``error``, ``response``,
+    ``state_names`` and ``tracked`` (a :class:`design.twin.Simulation` of either twin).
     ``which``: ``"tracking"`` draws each selected state and its reference, ``"error"`` the
     tracking errors ``X_d - X``, ``"response"`` the response to the impulse (disturbed minus
     undisturbed run, with the fitted decay rate in the legend). ``states``: names to draw
@@ -179,7 +186,7 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
         raise ValueError(f"which must be 'tracking', 'error' or 'response', not {which!r}")
     names = list(result.state_names)
     if states is None:
-        refd = list(getattr(getattr(result, "reference_spec", None), "names", ()) or ())
+        refd = list(getattr(result, "tracked", ()) or ())
         states = refd if (which != "response" and refd) else names
     unknown = [s for s in states if s not in names]
     if unknown:
@@ -221,21 +228,39 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
     return ax
 
 
+def _title(result, title: str = "") -> str:
+    return (
+        (title or result.problem)
+        + "\n"
+        + "delays "
+        + _delay_label(result)
+        + ("" if not result.diverged else f"; {result.verdict}")
+    )
+
+
+def twin_plot(result, ax=None, which: str = "tracking", states=None):
+    """One panel of a run (:func:`twin_axes`): drawn into ``ax`` and ``ax`` returned, or, when
+    ``ax`` is None, into a new :class:`matplotlib.figure.Figure` (titled with the problem and
+    the delays), which is returned. No file is written; ``fig.savefig`` writes one."""
+    if ax is not None:
+        return twin_axes(result, ax, which, states)
+    with mpl.rc_context(STYLE):
+        fig = Figure(figsize=(6.8, 3.4))
+        ax = fig.subplots()
+        twin_axes(result, ax, which, states)
+        ax.set_title(_title(result), fontsize=8)
+        fig.tight_layout()
+    return fig
+
+
 def twin_figure(result, path, title: str = ""):
-    """A run of the linear twin as a PNG/SVG file: tracking and errors (tracking scenario), or
+    """A run of either twin as a PNG/SVG file: tracking and errors (tracking scenario), or
     the impulse response (impulse scenario); returns ``path``."""
     with mpl.rc_context(STYLE):
         fig = Figure(figsize=(6.8, 5.6))
         axs = fig.subplots(2, 1, sharex=True)
         twin_axes(result, axs[0], "tracking")
         twin_axes(result, axs[1], "response" if result.response is not None else "error")
-        axs[0].set_title(
-            (title or result.problem)
-            + "\n"
-            + "delays "
-            + _delay_label(result)
-            + ("" if not result.diverged else f"; {result.verdict}"),
-            fontsize=8,
-        )
+        axs[0].set_title(_title(result, title), fontsize=8)
         save(fig, path)
     return path

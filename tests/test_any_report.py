@@ -24,7 +24,7 @@ from ctcr.point import point_stability
 from ctcr.roots import rightmost_roots
 from problems.load import load_problem
 from design.search.spec import parse_design
-from design.twin.linear import simulate_linear
+from design.twin import simulate
 from tests.conftest import ROOT, run_cli
 from tests.test_report import CHROMIUM, Chromium, _blank
 
@@ -80,10 +80,11 @@ def test_design_meets_the_tracking_bound_on_a_re_simulated_twin(reports, plant):
     recorded = best["performance"]["tracking"]["rms"]
     # Re-simulate the chosen gain at its scheduled point on the twin the design used.
     spec = parse_design(prob)
-    run = simulate_linear(
-        prob.with_gain(np.array(best["K"])),
-        best["schedule"]["tau"],
-        "tracking",
+    run = simulate(
+        prob,
+        np.array(best["K"]),
+        at=best["schedule"]["tau"],
+        scenario="tracking",
         duration=spec.twin_duration,
     )
     assert run.status == "completed" and run.feedforward == "model-inverting"

@@ -46,7 +46,7 @@ def test_alpha_search_finds_two_pockets_and_states_area_against_alpha_01(alpha_r
     )
     # The tracking bound is active: a smaller alpha has a larger area but tracks too badly.
     assert best.stable_area > ref.stable_area
-    assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
+    assert best.performance["tracking"]["rms"]["x"] <= spec.constraints["tracking_rms"]["x"]
     smaller = [g for g in r.candidates if g.alpha < best.alpha and g.schedulable]
     assert smaller and all(not g.feasible or g.score <= best.score for g in smaller)
     # Re-check the chosen gain by CTCR, independently of the stored grade.
@@ -63,20 +63,19 @@ def test_structured_search_beats_case_ii_area_under_the_same_bound(tmp_path):
         r = run_design(prob, ex, spec)
     best = r.best
     case2 = grade(prob, prob.K, spec.grading_settings(), "case II")
-    bound = spec.constraints
+    bound = spec.constraints["tracking_rms"]
+    rms, rms2 = best.performance["tracking"]["rms"], case2.performance["tracking"]["rms"]
     print(
         f"\nstructured search: best {best.label} area {best.stable_area:.5f} s^2 "
         f"vs case II {case2.stable_area:.5f} s^2 under RMS bounds x <= "
-        f"{bound['tracking_rms_x']} m, theta <= {bound['tracking_rms_theta']} rad "
-        f"(best: {best.tracking['rms_x_m']:.4f} m, {best.tracking['rms_theta_rad']:.4f} "
-        f"rad; case II: {case2.tracking['rms_x_m']:.4f} m, "
-        f"{case2.tracking['rms_theta_rad']:.4f} rad)"
+        f"{bound['x']} m, theta <= {bound['theta']} rad "
+        f"(best: {rms['x']:.4f} m, {rms['theta']:.4f} "
+        f"rad; case II: {rms2['x']:.4f} m, {rms2['theta']:.4f} rad)"
     )
     assert case2.feasible  # case II meets the same bound
     assert best.feasible
     assert best.stable_area > case2.stable_area
-    assert best.tracking["rms_x_m"] <= bound["tracking_rms_x"]
-    assert best.tracking["rms_theta_rad"] <= bound["tracking_rms_theta"]
+    assert rms["x"] <= bound["x"] and rms["theta"] <= bound["theta"]
     # The CasADi refinement ran and its claim was verified by the certified engine.
     assert "casadi" in r.search
     c = r.search["casadi"]

@@ -1,5 +1,6 @@
-"""The linear sampled-data twin (design.twin.linear) on three plants from the literature, against
-the delay equation, the certified rightmost roots and the cart-pendulum's eq. (7).
+"""The linear sampled-data twin (design.twin.linear, run through the one entry
+design.twin.simulate) on three plants from the literature, against the delay equation, the
+certified rightmost roots and the cart-pendulum's eq. (7).
 
 Plants (problems/*.toml, sources in their descriptions): the two-mass-spring benchmark (one
 delay on all sensors), the quadruple-tank process (delays on its two pump lines: actuation), a
@@ -20,7 +21,8 @@ from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from design.twin.delay_equation import pulse_forcing, simulate_delay_system
 from design.twin.feedforward import feedforward_plan
-from design.twin.linear import simulate_linear, zoh
+from design.twin import simulate
+from design.twin.linear import zoh
 from design.twin.linear_settings import LinearTwinSettings, SineReference
 from problems.load import load_problem, parse_problem
 
@@ -99,7 +101,7 @@ def test_unreachable_reference_is_feedback_only(plant):
 def test_model_inverting_tracking_is_exact_up_to_the_hold(plant):
     """Ideal sensors, start on the reference: the error is the hold's alone, O((w Ts)^2) of the
     reference (mid-sample feed-forward), far below the reference amplitude."""
-    r = simulate_linear(plant, plant.points["A"], "tracking", settings=_ideal(plant))
+    r = simulate(plant, at=plant.points["A"], scenario="tracking", settings=_ideal(plant))
     assert r.feedforward == "model-inverting" and r.status == "completed"
     amp = max(a for a, _ in r.reference_spec.targets.values())
     for name in r.reference_spec.names:
@@ -114,7 +116,7 @@ def test_twin_follows_the_delay_equation_two_mass_spring():
     measured 0.6 % of the peak at Ts = 10 ms; the bound is 2 %."""
     p = load_problem(ROOT / "problems" / "two_mass_spring.toml")
     tau = p.points["B"]
-    r = simulate_linear(p, tau, "impulse", duration=12.0, settings=_ideal(p))
+    r = simulate(p, at=tau, scenario="impulse", duration=12.0, settings=_ideal(p))
     imp = r.impulse
     f, breaks = pulse_forcing(p.plant_B[:, 0] * imp.amplitude, imp.time, imp.width)
     dde = simulate_delay_system(
@@ -136,7 +138,7 @@ def test_impulse_decay_matches_the_dominant_root(plant, point):
     time constant). The rest is the fit: the subdominant modes are < 5 % of the dominant one
     from ``fit_start`` on (noted in each problem file), and the window spans 9 time constants.
     Measured: 1.0 %, 1.2 % (two-mass-spring), 0.2 %, 0.2 % (tank), 0.2 %, 0.3 % (quarter car)."""
-    r = simulate_linear(plant, plant.points[point], "impulse", settings=_ideal(plant))
+    r = simulate(plant, at=plant.points[point], scenario="impulse", settings=_ideal(plant))
     assert r.status == "completed"
     s = rightmost_roots(plant.system, r.delays.realised).dominant
     rate = r.disturbance.decay_rate
@@ -149,8 +151,8 @@ def test_impulse_decay_matches_the_dominant_root(plant, point):
 
 # -------------------------------------------------------------------------------- result, settings
 def test_result_to_dict_is_json_and_csv_names_columns(plant):
-    r = simulate_linear(
-        plant, plant.points["A"], "impulse", duration=plant.simulation["duration"] / 4
+    r = simulate(
+        plant, at=plant.points["A"], scenario="impulse", duration=plant.simulation["duration"] / 4
     )
     d = r.to_dict()
     json.dumps(d, allow_nan=False)
@@ -159,29 +161,29 @@ def test_result_to_dict_is_json_and_csv_names_columns(plant):
     n = len(plant.state_names)
     assert head[0] == "t_s" and head[1 : 1 + n] == list(plant.state_names)
     assert f"response_{plant.state_names[0]}" in head and plant.input_names[0] in head
-    assert "LinearTwinResult" in repr(r)
+    assert repr(r).startswith("Simulation(") and "linear" in repr(r)
 
 
 def test_noise_is_seeded_and_quantiser_rounds():
     p = load_problem(ROOT / "problems" / "quarter_car_sensors.toml")
-    a = simulate_linear(p, p.points["A"], "tracking", duration=0.3)
-    b = simulate_linear(p, p.points["A"], "tracking", duration=0.3)
+    a = simulate(p, at=p.points["A"], scenario="tracking", duration=0.3)
+    b = simulate(p, at=p.points["A"], scenario="tracking", duration=0.3)
     assert np.array_equal(a.measured, b.measured)
     q = p.simulation["quantisation"]["deflection"]
     counts = a.measured[:, 0] / q
     assert np.allclose(counts, np.round(counts), atol=1e-6)
     s = LinearTwinSettings(noise={"body_velocity": 1e-3}, seed=1)
-    c = simulate_linear(p, p.points["A"], "tracking", duration=0.3, settings=s)
+    c = simulate(p, at=p.points["A"], scenario="tracking", duration=0.3, settings=s)
     assert not np.array_equal(a.measured[:, 2], c.measured[:, 2])
 
 
 def test_diverged_run_is_a_result():
     """Beyond the stability boundary the run stops with a verdict naming the state."""
     p = load_problem(ROOT / "problems" / "quarter_car_sensors.toml")
-    r = simulate_linear(
+    r = simulate(
         p,
-        [0.005, 0.025],
-        "tracking",
+        at=[0.005, 0.025],
+        scenario="tracking",
         duration=5.0,
         settings=LinearTwinSettings(limits={"deflection": 0.1}),
     )

@@ -94,7 +94,7 @@ def test_schedule_or_retune_and_pareto_sections(job):
         assert {"schedule only", "retune only"} <= set(routes)
         assert any(x.startswith("joint") for x in routes)
         for row in p["rows"]:
-            for key in ("tau", "re_sdom", "pocket_area", "rms_x_m", "seconds"):
+            for key in ("tau", "re_sdom", "pocket_area", "tracking_rms", "seconds"):
                 assert key in row, (p["start"], row["route"], key)
             if row["feasible"]:
                 assert f'<td class="n">{fmt_num(row["re_sdom"])}</td>' in sec

@@ -177,8 +177,7 @@ def paper(tmp_path_factory):
                 "re_sdom": float(r.dominant.real),
                 "stable_area": maps[key].stable_area,
                 "pocket_area": maps[key].pockets[k].area if k >= 0 else None,
-                "rms_x_m": rms,
-                "rms_theta_rad": None,
+                "tracking_rms": {"x": rms, "theta": None},
                 "seconds": 0.5 + len(rows),
                 "feasible": True,
                 "joint_winner": label.startswith("joint"),
@@ -198,6 +197,7 @@ def paper(tmp_path_factory):
         "points": sor_points,
         "answer": answer(sor_points),
         "entries": [[0, 0], [0, 2]],
+        "tracked": [{"name": "x", "unit": "m"}, {"name": "theta", "unit": "rad"}],
         "seconds_meaning": "seconds per route",
     }
     cands = [
@@ -653,9 +653,11 @@ def test_retune_and_pareto_sections_show_the_result_numbers(paper):
     assert render.paragraphs(result["schedule_or_retune"]["answer"]).split("</p>")[0][3:] in sec
     for row in result["schedule_or_retune"]["points"][0]["rows"]:
         assert row["route"] in sec
-        for key in ("re_sdom", "pocket_area", "stable_area", "rms_x_m"):
+        for key in ("re_sdom", "pocket_area", "stable_area"):
             assert f'<td class="n">{render.fmt_num(row[key])}</td>' in sec, key
+        assert f'<td class="n">{render.fmt_num(row["tracking_rms"]["x"])}</td>' in sec
         assert render.fmt_num(row["seconds"], 3) in sec
+    assert "RMS x error, twin (m)" in sec and "RMS theta error, twin (rad)" in sec
     assert "(joint mode's pick)" in sec and "K (K00, K02)" in sec
     assert "&lt;script&gt;" in sec
     sec = html.split('<h2 id="pareto">')[1].split("<h2 ")[0]

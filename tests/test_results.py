@@ -15,7 +15,8 @@ from design.search.spec import parse_design
 from design.studies.whatif import ROW_KEYS, whatif, whatif_grid
 from problems.load import load_problem
 
-#: The keys grade() has always written, in order (a graded and an inconclusive grade).
+#: The keys grade() writes, in order (a graded and an inconclusive grade); the twin's measures
+#: are one record, ``performance`` (the cart-pendulum's own ``tracking`` record is gone).
 GRADED_KEYS = [
     "label",
     "status",
@@ -34,7 +35,6 @@ GRADED_KEYS = [
     "schedulable",
     "scheduled_re_sdom",
     "boundary_distance",
-    "tracking",
     "performance",
     "violations",
     "feasible",
@@ -59,7 +59,6 @@ INCONCLUSIVE_KEYS = [
     "schedulable",
     "scheduled_re_sdom",
     "boundary_distance",
-    "tracking",
     "violations",
     "feasible",
     "score",
@@ -142,7 +141,7 @@ def test_an_older_stored_grade_without_the_newer_keys_loads():
         "pockets": 1,
     }
     g = Grade.from_dict(old)
-    assert g.status is GradeStatus.GRADED and g.tracking is None and g.performance is None
+    assert g.status is GradeStatus.GRADED and g.performance is None
     assert g.stable_area == 0.1 and g.remarks == []
 
 

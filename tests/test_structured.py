@@ -106,8 +106,9 @@ def test_two_stage_is_feasible_and_not_below_its_first_stage(two_stage):
     assert r["global_evaluations"] == 8 and r["evaluations"] <= spec.budget
     best = r["best"]
     assert best is not None and best.feasible and not best.violations
-    assert best.tracking["rms_x_m"] <= spec.constraints["tracking_rms_x"]
-    assert best.tracking["rms_theta_rad"] <= spec.constraints["tracking_rms_theta"]
+    rms = best.performance["tracking"]["rms"]
+    for name, bound in spec.constraints["tracking_rms"].items():
+        assert rms[name] <= bound, name
     assert best.stable_area >= r["global_best_area"]
     (a,) = r["ascents"]
     assert a["feasible"] and a["area"] >= a["start_area"] and a["stopped_by"]

@@ -64,7 +64,7 @@ def test_abscissa_reaches_target_at_p5(abscissa_result):
     assert m.query(tau).verdict == "stable"
     v = r.verification[0]
     assert v["ok"] and v["agree"] and v["ctcr"]["pocket"] is not None
-    assert v["twin"] is not None and "rms_x_m" in v["twin"]
+    assert v["twin"] is not None and set(v["twin"]["rms"]) == {"x", "theta"}
     # Free entries stay in the default box; activity is reported consistently.
     k = [r.K[i, j] for i, j in r.entries]
     assert all(lo <= x <= hi for x, (lo, hi) in zip(k, r.bounds))

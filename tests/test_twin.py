@@ -1,5 +1,5 @@
-"""The digital twin (design.twin.cart_pendulum), its scenarios, and the linear delayed simulation
-(design.twin.delay_equation).
+"""The digital twin (design.twin.cart_pendulum, run through the one entry design.twin.simulate),
+its scenarios, and the linear delayed simulation (design.twin.delay_equation).
 
 Two independent routes meet here: the sampled-data nonlinear twin, and the continuous-time
 delay equation e' = A0 e + sum A_k e(t - tau_k) solved by the method of steps, with the
@@ -20,14 +20,9 @@ from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from design.twin.delay_equation import pulse_forcing, simulate_delay_system
 from design.twin.scenarios import STILL, Impulse, Reference, make_scenario
-from design.twin.cart_pendulum import (
-    TwinSettings,
-    envelope_decay,
-    feedforward,
-    realise_delays,
-    settings_from_problem,
-    simulate,
-)
+from design.twin import TwinSettings, realise_delays, settings_from_problem, simulate
+from design.twin.cart_pendulum import feedforward
+from design.twin.metrics import envelope_decay
 from problems.cart_pendulum import nonlinear_dynamics
 from tests.conftest import run_cli
 
@@ -68,12 +63,18 @@ def test_rk4_between_samples_matches_solve_ivp(case_ii):
     p = case_ii
     errs = {}
     for nsub in (4, 8):
-        res = simulate(p, p.points["P3"], "tracking", 1.5, settings=TwinSettings(substeps=nsub))
+        res = simulate(
+            p,
+            at=p.points["P3"],
+            scenario="tracking",
+            duration=1.5,
+            settings=TwinSettings(substeps=nsub),
+        )
         f = nonlinear_dynamics(p.parameters, coulomb=True, velocity_scale=(1e-3, 1e-3))
         y = res.state[0].copy()
         ref = [y.copy()]
         for k in range(res.t.size - 1):
-            I1, I2 = res.current[k]
+            I1, I2 = res.inputs[k]
             sol = solve_ivp(
                 lambda t, z: f(*z, I1, I2), (0.0, TS), y, method="DOP853", rtol=1e-11, atol=1e-14
             )
@@ -90,16 +91,17 @@ def test_coulomb_regularisation_scale_does_not_matter(case_ii):
     substeps for the steeper slope) changes the tracking errors by under 1 % (both are far
     below the encoders' velocity resolution, 23 um per ms)."""
     p = case_ii
-    a = simulate(p, p.points["P1"], "tracking", 6.0).tracking
+    a = simulate(p, at=p.points["P1"], scenario="tracking", duration=6.0).tracking
     b = simulate(
         p,
-        p.points["P1"],
-        "tracking",
-        6.0,
+        at=p.points["P1"],
+        scenario="tracking",
+        duration=6.0,
         settings=TwinSettings(friction_velocity_scale=(1e-4, 1e-4), substeps=8),
     ).tracking
-    for name in ("rms_x", "rms_theta", "peak_x", "peak_theta"):
-        assert getattr(b, name) == pytest.approx(getattr(a, name), rel=1e-2), name
+    for what in ("rms", "peak"):
+        for name in ("x", "theta"):
+            assert getattr(b, what)[name] == pytest.approx(getattr(a, what)[name], rel=1e-2), name
 
 
 def test_feedforward_is_the_printed_inverse_dynamics(case_ii):
@@ -129,8 +131,8 @@ def test_delays_are_rounded_to_samples_and_reported(case_ii):
 
 def test_delay_shorter_than_inherent_is_an_input_error(case_ii):
     with pytest.raises(InputError) as exc:
-        simulate(case_ii, [0.03, 0.004], "tracking", 1.0)
-    assert exc.value.field == "tau"
+        simulate(case_ii, at=[0.03, 0.004], scenario="tracking", duration=1.0)
+    assert exc.value.field == "at"
     assert "tau2" in exc.value.reason and "inherent" in exc.value.reason
 
 
@@ -146,7 +148,7 @@ def test_delay_shorter_than_inherent_is_an_input_error(case_ii):
 def test_bad_arguments_name_their_field(case_ii, kwargs, field):
     kwargs = dict(dict(scenario="tracking", duration=1.0), **kwargs)
     with pytest.raises(InputError) as exc:
-        simulate(case_ii, [0.03, 0.07], **kwargs)
+        simulate(case_ii, at=[0.03, 0.07], **kwargs)
     assert exc.value.field == field
 
 
@@ -162,9 +164,9 @@ def test_simulation_table_is_validated(case_ii):
     good = replace(
         case_ii, simulation={"duration": 2.5, "quantisation": False, "impulse": {"amplitude": 0.02}}
     )
-    res = simulate(good, [0.03, 0.07], "impulse")
+    res = simulate(good, at=[0.03, 0.07], scenario="impulse")
     assert res.duration == 2.5 and not res.settings.quantisation
-    assert res.scenario.impulse == Impulse(amplitude=0.02)
+    assert res.impulse == Impulse(amplitude=0.02)
 
 
 # ------------------------------------------------------------------------------ twin vs linear
@@ -196,7 +198,13 @@ def test_twin_agrees_with_the_linear_delay_equation(case, point, duration, reque
     p = request.getfixturevalue(case)
     X0 = np.array([-1e-3, -math.radians(0.5), 0.0, 0.0])
     res = simulate(
-        p, p.points[point], "tracking", duration, settings=LINEAR, reference=STILL, initial=X0
+        p,
+        at=p.points[point],
+        scenario="tracking",
+        duration=duration,
+        settings=LINEAR,
+        reference=STILL,
+        initial=X0,
     )
     assert res.status == "completed"
     d_lin, d_zoh, half = _zoh_checked(p, res.delays.realised, res, history=-X0)[:3]
@@ -214,9 +222,9 @@ def test_impulse_response_agrees_with_the_forced_delay_equation(case_ii):
     imp = Impulse(amplitude=0.01, width=0.02, time=0.5)
     res = simulate(
         p,
-        p.points["P4"],
-        make_scenario("impulse", reference=STILL, impulse=imp),
-        8.0,
+        at=p.points["P4"],
+        scenario=make_scenario("impulse", reference=STILL, impulse=imp),
+        duration=8.0,
         settings=LINEAR,
     )
     forcing, breaks = pulse_forcing(
@@ -234,7 +242,15 @@ def test_zero_scheduled_delay_is_the_delay_free_loop_plus_the_inherent_delay(cas
     (tau = 0) is at least four times further off (case I, whose gains feel the 5 ms most)."""
     p = case_i
     X0 = np.array([-1e-3, -math.radians(0.5), 0.0, 0.0])
-    res = simulate(p, p.inherent, "tracking", 4.0, settings=LINEAR, reference=STILL, initial=X0)
+    res = simulate(
+        p,
+        at=p.inherent,
+        scenario="tracking",
+        duration=4.0,
+        settings=LINEAR,
+        reference=STILL,
+        initial=X0,
+    )
     assert res.delays.hold_samples == (0, 0)
     d_lin, d_zoh, half, _ = _zoh_checked(p, res.delays.realised, res, history=-X0)
     assert np.all(d_zoh <= 0.25 * half), (d_zoh, half)
@@ -279,7 +295,11 @@ def test_decay_after_impulse_matches_the_rightmost_root(case_ii, point, duration
     so P3 is checked without it."""
     p = case_ii
     res = simulate(
-        p, p.points[point], "impulse", duration, settings=TwinSettings(friction=friction)
+        p,
+        at=p.points[point],
+        scenario="impulse",
+        duration=duration,
+        settings=TwinSettings(friction=friction),
     )
     assert res.status == "completed"
     s_dom = rightmost_roots(p.system, res.delays.realised, count=2).dominant
@@ -292,28 +312,30 @@ def test_case_i_tracks_better_than_case_ii_at_P1(case_i, case_ii):
     """The paper's Figs. 5 and 6: the lower gains of case II track worse. Measured with the
     printed parameters: RMS x error 1.0 mm (case I) against 10 mm (case II), RMS theta error
     0.22 against 0.80 degrees. Asserted: case I at least twice as good in both."""
-    a = simulate(case_i, case_i.points["P1"], "tracking", 10.0)
-    b = simulate(case_ii, case_ii.points["P1"], "tracking", 10.0)
+    a = simulate(case_i, at=case_i.points["P1"], scenario="tracking", duration=10.0)
+    b = simulate(case_ii, at=case_ii.points["P1"], scenario="tracking", duration=10.0)
     assert a.status == b.status == "completed"
     ta, tb = a.tracking, b.tracking
     print(
-        f"P1 RMS errors: case I x {ta.rms_x * 1e3:.2f} mm, theta {math.degrees(ta.rms_theta):.3f}"
-        f" deg; case II x {tb.rms_x * 1e3:.2f} mm, theta {math.degrees(tb.rms_theta):.3f} deg"
+        f"P1 RMS errors: case I x {ta.rms['x'] * 1e3:.2f} mm, theta "
+        f"{math.degrees(ta.rms['theta']):.3f} deg; case II x {tb.rms['x'] * 1e3:.2f} mm, "
+        f"theta {math.degrees(tb.rms['theta']):.3f} deg"
     )
-    assert 2 * ta.rms_x < tb.rms_x and 2 * ta.rms_theta < tb.rms_theta
-    assert 2 * ta.peak_x < tb.peak_x and 2 * ta.peak_theta < tb.peak_theta
+    for what in ("rms", "peak"):
+        a_, b_ = getattr(ta, what), getattr(tb, what)
+        assert 2 * a_["x"] < b_["x"] and 2 * a_["theta"] < b_["theta"], what
     # and both track: errors far below the 10 cm / 10 degree references
-    assert tb.peak_x < 0.02 and tb.peak_theta < math.radians(3)
+    assert tb.peak["x"] < 0.02 and tb.peak["theta"] < math.radians(3)
 
 
 def test_unstable_point_is_detected_and_stops(case_ii):
     """P6 of case II (two roots in the right half-plane): the run stops with a verdict at the
     time the pendulum error passes its limit, with finite data up to there."""
-    res = simulate(case_ii, case_ii.points["P6"], "tracking", 30.0)
+    res = simulate(case_ii, at=case_ii.points["P6"], scenario="tracking", duration=30.0)
     assert res.status == "diverged" and res.diverged
     assert res.verdict.startswith("diverged at t = ") and "theta" in res.verdict
     assert 0 < res.diverged_at < 30.0 and res.t[-1] == pytest.approx(res.diverged_at)
-    assert np.all(np.isfinite(res.state)) and np.all(np.isfinite(res.current))
+    assert np.all(np.isfinite(res.state)) and np.all(np.isfinite(res.inputs))
     assert abs(res.error[-1, 1]) > res.settings.limit_theta
     assert res.tracking is None
     assert json.dumps(res.to_dict(), allow_nan=False)
@@ -326,7 +348,13 @@ def test_unstable_growth_rate_is_the_rightmost_root(case_ii):
     p = case_ii
     X0 = np.array([-1e-4, -1e-3, 0.0, 0.0])
     res = simulate(
-        p, p.points["P6"], "tracking", 40.0, settings=LINEAR, reference=STILL, initial=X0
+        p,
+        at=p.points["P6"],
+        scenario="tracking",
+        duration=40.0,
+        settings=LINEAR,
+        reference=STILL,
+        initial=X0,
     )
     assert res.diverged
     t_end = res.t[np.argmax(np.abs(res.error[:, 1]) > 0.05)]  # still small-angle
@@ -362,7 +390,8 @@ def test_cli_simulate_json_csv_png(tmp_path):
     assert data["delays"]["realised_s"] == pytest.approx([0.030, 0.070])
     assert data["delays"]["hold_samples"] == [25, 65] and data["delays"]["rounded"]
     assert data["delays"]["rounding_s"][0] == pytest.approx(-0.0004)
-    assert data["tracking"]["rms_x_m"] > 0 and data["disturbance"]["peak_x_m"] > 0
+    assert data["twin"] == "cart_pendulum"
+    assert data["tracking"]["rms"]["x"] > 0 and data["disturbance"]["peak"]["x"] > 0
     assert data["disturbance"]["decay_rate_per_s"] > 0
     lines = csv.read_text().splitlines()
     assert lines[0].startswith("t_s,x_m,theta_rad") and len(lines) == 6002
@@ -373,7 +402,7 @@ def test_cli_simulate_tracking_to_stdout():
     code, out, err = run_cli("simulate", "case_i", "--at", "0.02,0.01", "--duration", "3")
     assert code == 0, err
     data = json.loads(out)
-    assert data["scenario"]["name"] == "tracking" and data["disturbance"] is None
+    assert data["scenario"] == "tracking" and data["disturbance"] is None
     assert data["delays"]["samples"] == [20, 10]
 
 

@@ -1,9 +1,9 @@
 """``delaysched simulate``: a sampled-data run of the plant's twin at one delay point.
 
-The cart-pendulum runs on its nonlinear twin (the paper's rig, section V); every other
-feedback-form plant on the linear twin (:mod:`design.twin.linear`). The impulse scenario reports
-the decay rate of the response beside ``-Re s_dom`` of the certified rightmost root at the
-realised delays. A run that diverges is a result, not an error: the JSON says
+The run goes through :func:`design.twin.simulate`: the cart-pendulum on its nonlinear twin
+(the paper's rig, section V), every other feedback-form plant on the linear twin. The impulse
+scenario reports the decay rate of the response beside ``-Re s_dom`` of the certified rightmost
+root at the realised delays. A run that diverges is a result, not an error: the JSON says
 ``"status": "diverged"`` with the time and the signal, and the exit status is 0. Bad input (a
 negative duration, an unknown scenario, a delay shorter than the inherent delay, a raw-form
 problem) is one line on stderr and exit status 2, before any output file is written.
@@ -79,84 +79,45 @@ def _impulse(args):
     return out
 
 
-def _run_cart(args, prob, tau, duration, impulse):
-    from design.twin.cart_pendulum import settings_from_problem, simulate
-
-    if args.impulse_input is not None:
-        raise InputError(
-            "--impulse-input",
-            args.impulse_input,
-            "the cart-pendulum's impulse acts on the cart motor",
-        )
-    if args.no_noise:
-        raise InputError("--no-noise", True, "the cart-pendulum twin has no sensor noise")
-    overrides = {}
-    if args.no_friction:
-        overrides["friction"] = False
-    if args.no_quantisation:
-        overrides["quantisation"] = False
-    if args.bandwidth is not None:
-        bw = parse_floats(args.bandwidth, "--bandwidth", 1)[0]
-        if bw <= 0:
-            raise InputError("--bandwidth", args.bandwidth, "must be positive")
-        overrides["differentiator_bandwidth"] = bw
-    settings, file_duration, _ = settings_from_problem(prob, **overrides)
-    budget.check_simulation(
-        prob,
-        duration or file_duration or 10.0,
-        settings,
-        budget.limits_from(args),
-        "--duration" if duration else "simulation.duration",
-    )
-    return simulate(
-        prob, tau, args.scenario, duration, settings=settings, impulse=impulse, tau_field="--at"
-    )
+#: Command-line switches that set a setting of the twin: (flag, setting, how it is read).
+_SWITCHES = (
+    ("--no-friction", "friction", "off"),
+    ("--no-quantisation", "quantisation", "off"),
+    ("--no-noise", "noise", "off"),
+    ("--bandwidth", "differentiator_bandwidth", "number"),
+)
 
 
-def _run_linear(args, prob, tau, duration, impulse):
-    from dataclasses import replace
+def _settings(args, prob, defaults):
+    """The twin's settings with the command line's switches applied. A switch the plant's twin
+    has no setting for (friction on the linear twin, noise on the cart-pendulum's) is refused
+    naming the switch; "off" is False for a switch and an empty table for a per-state one."""
+    from dataclasses import fields, replace
 
-    from design.twin.linear import simulate_linear
-    from design.twin.linear_settings import linear_settings_from_problem
+    from design.twin import TWIN_LABELS, twin_of
 
-    for opt, given in (("--no-friction", args.no_friction), ("--bandwidth", args.bandwidth)):
-        if given:
-            raise InputError(opt, given, "only for the cart-pendulum's nonlinear twin")
-    settings, file_duration, file_imp, _ = linear_settings_from_problem(prob)
-    # exact zero-order-hold discretisation: no integrator limit, only the run's size
-    budget.check_simulation(
-        prob,
-        duration or file_duration or 10.0,
-        None,
-        budget.limits_from(args),
-        "--duration" if duration else "simulation.duration",
-    )
-    if args.no_quantisation:
-        settings = replace(settings, quantisation={})
-    if args.no_noise:
-        settings = replace(settings, noise={})
-    if args.scenario == "impulse":
-        base = (
-            {}
-            if file_imp is None
-            else {
-                "input": file_imp.input,
-                "amplitude": file_imp.amplitude,
-                "width": file_imp.width,
-                "time": file_imp.time,
-            }
-        )
-        impulse = base | (impulse or {})
-        if args.impulse_input is not None:
-            impulse["input"] = args.impulse_input
-    return simulate_linear(
-        prob, tau, args.scenario, duration, settings=settings, impulse=impulse, tau_field="--at"
-    )
+    settings = defaults.settings
+    have = {f.name for f in fields(settings)}
+    changes = {}
+    for flag, name, kind in _SWITCHES:
+        given = getattr(args, flag[2:].replace("-", "_"))
+        if given is None or given is False:
+            continue
+        if name not in have:
+            raise InputError(flag, given, f"the {TWIN_LABELS[twin_of(prob)]} has no {name} setting")
+        if kind == "off":
+            changes[name] = False if isinstance(getattr(settings, name), bool) else {}
+        else:
+            value = parse_floats(given, flag, 1)[0]
+            if value <= 0:
+                raise InputError(flag, given, "must be positive")
+            changes[name] = value
+    return replace(settings, **changes) if changes else settings
 
 
 def run(args) -> int:
     from design.execution.atomic import write_text
-    from design.twin.scenarios import SCENARIOS
+    from design.twin import SCENARIOS, simulate, twin_settings
 
     if args.scenario not in SCENARIOS:
         raise InputError(
@@ -177,8 +138,30 @@ def run(args) -> int:
             "(plant, controller K and delay lines), not a raw delay system",
         )
     tau = parse_floats(args.at, "--at", prob.system.m)
-    cart = prob.model == "cart_pendulum"
-    res = (_run_cart if cart else _run_linear)(args, prob, tau, duration, impulse)
+    defaults = twin_settings(prob)
+    settings = _settings(args, prob, defaults)
+    # the cart-pendulum's RK4 is checked against the plant's fastest mode; the linear twin is
+    # discretised exactly (no substeps): only the size of the run counts
+    budget.check_simulation(
+        prob,
+        duration or defaults.duration or 10.0,
+        settings if hasattr(settings, "substeps") else None,
+        budget.limits_from(args),
+        "--duration" if duration else "simulation.duration",
+    )
+    if args.scenario == "impulse":
+        impulse = (defaults.impulse or {}) | (impulse or {})
+        if args.impulse_input is not None:
+            impulse["input"] = args.impulse_input
+    res = simulate(
+        prob,
+        at=tau,
+        scenario=args.scenario,
+        duration=duration,
+        settings=settings,
+        impulse=impulse,
+        tau_field="--at",
+    )
     data = res.to_dict()
     data["problem_file"] = prob.source
     if res.disturbance is not None:
@@ -194,17 +177,9 @@ def run(args) -> int:
         }
     # every output is computed before the first is written; each write is atomic
     if args.png:
-        if cart:
-            from reports.sim_figures import disturbance_figure, tracking_figure
+        from reports.sim_figures import twin_figure
 
-            if res.response is not None:
-                disturbance_figure([res], args.png, labels=[prob.title])
-            else:
-                tracking_figure([res], args.png, labels=[prob.title])
-        else:
-            from reports.sim_figures import twin_figure
-
-            twin_figure(res, args.png)
+        twin_figure(res, args.png)
     if args.csv:
         write_text(args.csv, res.csv_text())
     if args.json or not (args.png or args.csv):

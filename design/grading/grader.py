@@ -26,7 +26,7 @@ from ctcr.errors import ConsistencyError
 from design.scheduling.regions import map_regions
 
 from design.execution.pool import Codec
-from design.grading.performance import GENERIC_KEYS, evaluate_performance, performance_violations
+from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Grade, GradeStatus
 
 __all__ = ["GRADES", "grade", "grade_all", "grade_task", "candidate_key", "score", "choose_best"]
@@ -61,7 +61,7 @@ def candidate_key(problem, K, settings: dict) -> str:
         "parameters": problem.parameters.to_dict() if problem.parameters else None,
         "K": np.asarray(K, float).round(14).tolist(),
         "settings": settings,
-        "version": 3,
+        "version": 4,  # 4: one performance record, tracking per state
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -95,23 +95,11 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
         starts=2,
         delay_weight=settings.get("delay_weight"),
     )
-    tracking = None
-    if sched.feasible and problem.model == "cart_pendulum":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(cand, sched.tau, "tracking", duration=settings["twin_duration"])
-        tracking = {
-            "status": r.status,
-            "verdict": r.verdict,
-            **(r.tracking.to_dict() if r.tracking else {}),
-        }
     cons = settings["constraints"]
     performance = None
-    if sched.feasible and any(k in cons for k in GENERIC_KEYS):
-        performance = evaluate_performance(cand, sched.tau, cons, settings["twin_duration"])
-    violations = _violations(tracking, sched.re_sdom, cons)
-    if any(k in cons for k in GENERIC_KEYS):
-        violations += performance_violations(performance, cons)
+    if sched.feasible:
+        performance = evaluate_performance(cand, sched.tau, cons, settings["twin_duration"]) or None
+    violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
     g = Grade(
         label=label,
         status=GradeStatus.GRADED,
@@ -130,7 +118,6 @@ def grade(problem, K, settings: dict, label: str = "") -> Grade:
         schedulable=sched.feasible,
         scheduled_re_sdom=sched.re_sdom,
         boundary_distance=sched.boundary_distance,
-        tracking=tracking,
         performance=performance,
         violations=violations,
         feasible=sched.feasible and not violations,
@@ -163,7 +150,6 @@ def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
         schedulable=False,
         scheduled_re_sdom=None,
         boundary_distance=None,
-        tracking=None,
         violations=[why],
         feasible=False,
         score=0.0,
@@ -171,15 +157,10 @@ def _inconclusive(label, K, system, reason: str, seconds: float) -> Grade:
     )
 
 
-def _violations(tracking, scheduled_re_sdom, cons) -> list:
+def _violations(scheduled_re_sdom, cons) -> list:
+    """The violation of the ceiling on Re s_dom (the twin's measures:
+    :func:`design.grading.performance.performance_violations`)."""
     v = []
-    tr = tracking
-    for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
-        if key in cons:
-            if tr is None or field not in tr:
-                v.append(f"{key}: no tracking run (no schedulable point or the twin diverged)")
-            elif tr[field] > cons[key]:
-                v.append(f"{key}: {tr[field]:.4g} > {cons[key]:.4g}")
     if "max_re_sdom" in cons:
         r = scheduled_re_sdom
         if r is None or r > cons["max_re_sdom"]:

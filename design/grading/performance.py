@@ -1,6 +1,6 @@
 """Performance of a gain at its operating point, for any feedback-form plant: tracking errors
 per named state, settling after an impulse disturbance, the H-infinity norm from the inputs to
-the states. The cart-pendulum runs on its nonlinear twin, every other plant on the linear twin.
+the states. Each run goes through :func:`design.twin.simulate`, which picks the plant's twin.
 
 Constraint keys (``[design.constraints]``, checked by :mod:`problems.performance` and
 :mod:`design.search.spec`)::
@@ -9,16 +9,27 @@ Constraint keys (``[design.constraints]``, checked by :mod:`problems.performance
     tracking_peak = { angle = 0.02 }    # peak of X_d - X per state
     settling_time = 3.0                 # s after the impulse, every state within the band
     hinf = 10.0       # sup_w sigma_max((i w I - A0 - sum A_k e^{-i w tau_k})^-1 B)
+
+The plain data of :func:`evaluate_performance` is the grade's one record of these measures
+(:attr:`design.grading.results.Grade.performance`): ``tracking`` (``status``, ``verdict``,
+``feedforward``, ``window_s``, ``rms`` and ``peak`` per state), ``impulse``, ``hinf``.
 """
 
 from __future__ import annotations
 
 from ctcr.hinf import HinfResult, hinf_norm
 
-__all__ = ["GENERIC_KEYS", "evaluate_performance", "performance_violations", "problem_hinf"]
+from design.twin import simulate, tracked_states
+
+__all__ = [
+    "GENERIC_KEYS",
+    "evaluate_performance",
+    "performance_violations",
+    "problem_hinf",
+    "tracking_run",
+]
 
 GENERIC_KEYS = ("tracking_rms", "tracking_peak", "settling_time", "hinf")
-_CART_NAMES = {"x": ("rms_x_m", "peak_x_m"), "theta": ("rms_theta_rad", "peak_theta_rad")}
 
 
 def problem_hinf(problem, tau) -> HinfResult:
@@ -27,38 +38,23 @@ def problem_hinf(problem, tau) -> HinfResult:
     return hinf_norm(problem.system, problem.plant_B, tau)
 
 
-def _tracking(problem, tau, duration):
-    if problem.model == "cart_pendulum":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(problem, tau, "tracking", duration=duration)
-        if r.tracking is None:
-            return {"status": r.status, "verdict": r.verdict}
-        t = r.tracking.to_dict()
-        return {
-            "status": r.status,
-            "verdict": r.verdict,
-            "rms": {k: t[v[0]] for k, v in _CART_NAMES.items()},
-            "peak": {k: t[v[1]] for k, v in _CART_NAMES.items()},
-        }
-    from design.twin.linear import simulate_linear
-
-    r = simulate_linear(problem, tau, "tracking", duration=duration)
+def tracking_run(problem, tau, duration) -> dict:
+    """Plain data of the tracking run on the plant's twin at the delays ``tau``: ``status``,
+    ``verdict``, ``feedforward``, and (unless the run diverged) ``window_s`` with the ``rms``
+    and ``peak`` tracking error per state."""
+    r = simulate(problem, at=tau, scenario="tracking", duration=duration)
     out = {"status": r.status, "verdict": r.verdict, "feedforward": r.feedforward}
     if r.tracking is not None:
-        out |= {"rms": dict(r.tracking.rms), "peak": dict(r.tracking.peak)}
+        out |= {
+            "window_s": list(r.tracking.window),
+            "rms": dict(r.tracking.rms),
+            "peak": dict(r.tracking.peak),
+        }
     return out
 
 
 def _impulse(problem, tau, duration):
-    if problem.model == "cart_pendulum":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(problem, tau, "impulse", duration=duration)
-    else:
-        from design.twin.linear import simulate_linear
-
-        r = simulate_linear(problem, tau, "impulse", duration=duration)
+    r = simulate(problem, at=tau, scenario="impulse", duration=duration)
     d = r.disturbance
     return {
         "status": r.status,
@@ -69,11 +65,12 @@ def _impulse(problem, tau, duration):
 
 
 def evaluate_performance(problem, tau, constraints: dict, duration: float) -> dict:
-    """Plain data for the generic constraints present in ``constraints`` at the delays ``tau``:
-    ``tracking`` (when a tracking bound is set), ``impulse`` (settling_time), ``hinf``."""
+    """Plain data of the performance at the delays ``tau``: ``tracking`` (whenever the twin has
+    a reference to track, :func:`design.twin.tracked_states`, or a tracking bound is set),
+    ``impulse`` (when ``settling_time`` is bounded) and ``hinf`` (when ``hinf`` is)."""
     out = {}
-    if "tracking_rms" in constraints or "tracking_peak" in constraints:
-        out["tracking"] = _tracking(problem, tau, duration)
+    if tracked_states(problem) or any(k in constraints for k in ("tracking_rms", "tracking_peak")):
+        out["tracking"] = tracking_run(problem, tau, duration)
     if "settling_time" in constraints:
         out["impulse"] = _impulse(problem, tau, None)
     if "hinf" in constraints:

@@ -100,12 +100,11 @@ class Grade:
         Re s_dom (1/s) at the scheduled point.
     boundary_distance : float or None
         Distance (s) from the scheduled point to the nearest stability boundary.
-    tracking : dict or None
-        The twin's tracking run at the scheduled point (cart-pendulum problems): ``status``,
-        ``verdict``, ``rms_x_m`` (m), ``rms_theta_rad`` (rad), ...; None when not run.
     performance : dict or None
-        The generic performance measures at the scheduled point
-        (:func:`design.grading.performance.evaluate_performance`); None when not asked for.
+        The twin's measures at the scheduled point, per named state
+        (:func:`design.grading.performance.evaluate_performance`): ``tracking`` (``status``,
+        ``verdict``, ``rms`` and ``peak`` per state, in the states' units), ``impulse`` and
+        ``hinf`` when bounded; None when nothing was measured (no schedulable point).
     violations : list of str
         The constraints of ``[design]`` violated, one message each.
     feasible : bool
@@ -148,7 +147,6 @@ class Grade:
     score: float
     seconds: float
     measure_unit: str | None = None
-    tracking: dict | None = None
     performance: dict | None = None
     reason: str | None = None
     key: str | None = None
@@ -186,7 +184,6 @@ class Grade:
             schedulable=self.schedulable,
             scheduled_re_sdom=self.scheduled_re_sdom,
             boundary_distance=self.boundary_distance,
-            tracking=self.tracking,
         )
         if not self.inconclusive:
             d["performance"] = self.performance
@@ -221,7 +218,7 @@ class Grade:
     @classmethod
     def from_dict(cls, d: dict) -> Grade:
         """The grade of plain data ``d`` (as :meth:`to_dict` writes; keys an older stored grade
-        lacks take their defaults: no measure unit, no tracking or performance, no remarks)."""
+        lacks take their defaults: no measure unit, no performance, no remarks)."""
         return cls(
             label=d.get("label", ""),
             status=GradeStatus(d.get("status", "graded")),
@@ -244,7 +241,6 @@ class Grade:
             score=d["score"],
             seconds=d.get("seconds", 0.0),
             measure_unit=d.get("measure_unit"),
-            tracking=copy.deepcopy(d.get("tracking")),
             performance=copy.deepcopy(d.get("performance")),
             reason=d.get("reason"),
             key=d.get("key"),

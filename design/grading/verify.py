@@ -4,8 +4,9 @@ Every gain the design modes return is re-checked by routes that share nothing wi
 that produced it: the exact CTCR map of the gain (Olgac & Sipahi 2002; Fazelinia, Sipahi &
 Olgac 2007) must put the operating point strictly inside a stable pocket, with the whole-sample
 margin the schedule promises; the certified rightmost roots (argument-principle count, Michiels &
-Niculescu 2014, section 1.1) must agree with the map's unstable-root count (zero); and, for the
-cart-pendulum, the twin is run at the point and its tracking error compared with the bounds.
+Niculescu 2014, section 1.1) must agree with the map's unstable-root count (zero); and, where the
+plant's twin has a reference to track, the twin is run at the point and its tracking error per
+state compared with the bounds (``tracking_rms``, ``tracking_peak``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ import math
 import numpy as np
 
 from ctcr.stability_map import stability_map
+from problems.performance import TRACKING_KEYS
+
+from design.grading.performance import performance_violations, tracking_run
+from design.twin import tracked_states
 
 __all__ = ["bound_activity", "json_safe", "verify_gain"]
 
@@ -128,24 +133,12 @@ def verify_gain(
         "twin": None,
     }
     ok = roots.certified and out["agree"] and v.verdict == "stable" and margin_ok
-    if problem.model == "cart_pendulum" and v.verdict == "stable":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(cand, tuple(tau), "tracking", duration=twin_duration)
-        tw = {
-            "status": r.status,
-            "verdict": r.verdict,
-            **(r.tracking.to_dict() if r.tracking else {}),
-        }
+    if v.verdict == "stable" and tracked_states(cand):
+        tw = tracking_run(cand, tuple(tau), twin_duration)
         cons = constraints or {}
-        viol = []
-        for key, field in (
-            ("tracking_rms_x", "rms_x_m"),
-            ("tracking_rms_theta", "rms_theta_rad"),
-        ):
-            if key in cons and (field not in tw or tw[field] > cons[key]):
-                viol.append(f"{key}: {tw.get(field)} > {cons[key]}")
-        tw["violations"] = viol
+        tw["violations"] = performance_violations(
+            {"tracking": tw}, {k: cons[k] for k in TRACKING_KEYS if k in cons}
+        )
         out["twin"] = tw
     out["ok"] = bool(ok)
     return out

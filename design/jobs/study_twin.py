@@ -1,87 +1,53 @@
 """The study's simulation section: twin runs at the scheduled point of any problem.
 
-The cart-pendulum runs on its nonlinear twin (:mod:`design.twin.cart_pendulum`); every other
-feedback-form plant on the sampled-data linear twin (:mod:`design.twin.linear`). Each entry is
-plain data for the report: the scenario, the realised delays, the figures and the metrics.
+Each run goes through :func:`design.twin.simulate`, which puts the cart-pendulum on its
+nonlinear twin and every other feedback-form plant on the sampled-data linear twin. Each entry
+is plain data for the report: the scenario, the realised delays, the figures and the metrics.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from design.twin import TWIN_LABELS, simulate, tracked_states
 
-__all__ = ["simulation_stage", "linear_simulations"]
+__all__ = ["simulation_stage", "twin_simulations"]
 
 
 def simulation_stage(p, s, fig_dir, figures):
-    """Twin runs at the scheduled point: (entries, skip reason). The cart-pendulum runs on its
-    nonlinear twin; every other feedback-form plant on the sampled-data linear twin."""
+    """Twin runs at the scheduled point: (entries, skip reason)."""
     if s is None or not s.feasible:
         return [], "no scheduled point to simulate at"
-    if p.model != "cart_pendulum":
-        return linear_simulations(p, s, fig_dir, figures), ""
-    from design.twin.cart_pendulum import simulate
-    from reports.sim_figures import disturbance_figure, tracking_figure
-
-    tr = simulate(p, s.tau, "tracking", 10.0)
-    tracking_figure([tr], fig_dir / "tracking.png", labels=[p.title])
-    figures["tracking.png"] = fig_dir / "tracking.png"
-    tm = tr.tracking
-    track_metrics = (
-        []
-        if tm is None
-        else [
-            {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
-            {"name": "RMS theta error", "value": float(np.degrees(tm.rms_theta)), "unit": "deg"},
-        ]
-    )
-    im = simulate(p, s.tau, "impulse", 20.0)
-    disturbance_figure([im], fig_dir / "impulse.png", labels=[p.title])
-    figures["impulse.png"] = fig_dir / "impulse.png"
-    dm = im.disturbance
-    impulse_metrics = (
-        []
-        if dm is None
-        else [
-            {"name": "decay rate of the error envelope", "value": dm.decay_rate, "unit": "1/s"},
-            {"name": "-Re s_dom at the point", "value": -s.re_sdom, "unit": "1/s"},
-        ]
-    )
-    out = [
-        _entry("tracking", "Tracking at the scheduled point", tr, "tracking.png", track_metrics),
-        _entry("disturbance", "Impulse at the scheduled point", im, "impulse.png", impulse_metrics),
-    ]
-    return out, ""
+    return twin_simulations(p, s, fig_dir, figures), ""
 
 
-def linear_simulations(p, s, fig_dir, figures) -> list:
-    """Tracking (when the problem names a reference) and an input impulse on the linear twin."""
-    from design.twin.linear import simulate_linear
-    from design.twin.linear_settings import linear_settings_from_problem
+def twin_simulations(p, s, fig_dir, figures) -> list:
+    """Tracking (when the plant's twin has a reference) and an input impulse at the scheduled
+    point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 s)."""
     from reports.sim_figures import twin_figure
 
-    _, duration, _, ref = linear_settings_from_problem(p)
     out = []
-    if getattr(ref, "names", ()):
-        tr = simulate_linear(p, s.tau, "tracking", duration)
+    if tracked_states(p):
+        tr = simulate(p, at=s.tau, scenario="tracking")
         twin_figure(tr, fig_dir / "tracking.png", title=f"Tracking, {p.title}")
         figures["tracking.png"] = fig_dir / "tracking.png"
         tm = tr.tracking
+        units = dict(zip(tr.state_names, tr.state_units))
         out.append(
             {
                 "kind": "tracking",
-                "title": "Tracking at the scheduled point (linear twin)",
+                "title": f"Tracking at the scheduled point ({TWIN_LABELS[tr.twin]})",
                 "case": "problem",
                 "tau": list(tr.delays.realised),
                 "figures": ["tracking.png"],
                 "metrics": []
                 if tm is None
                 else [
-                    {"name": f"RMS {n} error", "value": tm.rms[n], "unit": ""} for n in ref.names
+                    {"name": f"RMS {n} error", "value": tm.rms[n], "unit": units[n]}
+                    for n in tr.tracked
                 ],
                 "notes": [tr.verdict, tr.feedforward_note],
             }
         )
-    im = simulate_linear(p, s.tau, "impulse", duration)
+    im = simulate(p, at=s.tau, scenario="impulse")
     twin_figure(im, fig_dir / "impulse.png", title=f"Impulse, {p.title}")
     figures["impulse.png"] = fig_dir / "impulse.png"
     dm = im.disturbance
@@ -97,7 +63,7 @@ def linear_simulations(p, s, fig_dir, figures) -> list:
     out.append(
         {
             "kind": "disturbance",
-            "title": "Input impulse at the scheduled point (linear twin)",
+            "title": f"Input impulse at the scheduled point ({TWIN_LABELS[im.twin]})",
             "case": "problem",
             "tau": list(im.delays.realised),
             "figures": ["impulse.png"],
@@ -114,16 +80,3 @@ def linear_simulations(p, s, fig_dir, figures) -> list:
         }
     )
     return out
-
-
-def _entry(kind: str, title: str, run, figure: str, metrics: list) -> dict:
-    """The report's entry of one cart-pendulum twin run."""
-    return {
-        "kind": kind,
-        "title": title,
-        "case": "problem",
-        "tau": list(run.delays.realised),
-        "figures": [figure],
-        "metrics": metrics,
-        "notes": [run.verdict],
-    }

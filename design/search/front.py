@@ -77,15 +77,15 @@ class ParetoResult:
 
 
 def _twin(problem, K, tau, duration):
-    from design.twin.cart_pendulum import simulate
+    from design.twin import simulate
 
-    r = simulate(problem.with_gain(K, 1.0), tuple(tau), "tracking", duration=duration)
+    r = simulate(problem, K, at=tuple(tau), scenario="tracking", duration=duration)
     if r.tracking is None:
         return {"twin": r.status, "rms_x_m": None, "rms_theta_rad": None}
     return {
         "twin": r.status,
-        "rms_x_m": r.tracking.rms_x,
-        "rms_theta_rad": r.tracking.rms_theta,
+        "rms_x_m": r.tracking.rms["x"],
+        "rms_theta_rad": r.tracking.rms["theta"],
     }
 
 

@@ -36,11 +36,11 @@ Every key, with an example value::
     pockets = 0.0                     # per pocket
     schedulable = 0.0                 # bonus when the inherent delays can be scheduled
     [design.constraints]
-    tracking_rms_x = 0.011            # m, on the twin at the scheduled point
-    tracking_rms_theta = 0.02         # rad
-    max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the scheduled point
-    tracking_rms = { x = 0.011 }      # any plant: per state name (design.grading.performance)
+    tracking_rms = { x = 0.011, theta = 0.02 }   # per state name, state units, on the twin at
+                                      #   the scheduled point (design.grading.performance;
+                                      #   tracking_rms_x, tracking_rms_theta: former aliases)
     tracking_peak = { x = 0.03 }
+    max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the scheduled point
     settling_time = 3.0               # s after an impulse disturbance
     hinf = 10.0                       # H-infinity norm, plant inputs -> states
     [design.schedule]
@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
+from problems.performance import tracking_aliases
 from problems.schema import DESIGN_KEYS
 
 __all__ = ["DesignSpec", "parse_design"]
@@ -174,7 +175,7 @@ def parse_design(problem) -> DesignSpec:
     weights = {"area": 1.0, "pockets": 0.0, "schedulable": 0.0}
     for k, v in o.items():
         weights[k] = _num(v, f"design.objective.{k}")
-    c = _table(d, "constraints")
+    c = tracking_aliases(_table(d, "constraints"), problem.state_names)  # former keys as tables
     cons = {}
     for k, v in c.items():
         if k in ("tracking_rms", "tracking_peak"):  # per state name, see problems.performance

@@ -55,16 +55,12 @@ _PGTOL = 1e-5
 def constraint_measures(g: Grade, constraints: dict) -> dict:
     """Normalised constraint values of a grade: ``(value - bound) / |bound|``, > 0 violated.
 
-    Covers the bounds a grade reports with a number (tracking RMS on the twin, the ceiling on
-    Re s_dom at the scheduled point, the generic tracking bounds per state, settling time,
-    H-infinity norm). A constraint that could not be evaluated (no schedulable point, the twin
-    diverged) has value ``None``: it has no gradient to slide along.
+    Covers the bounds a grade reports with a number (the ceiling on Re s_dom at the scheduled
+    point, the tracking bounds per state on the twin, settling time, H-infinity norm). A
+    constraint that could not be evaluated (no schedulable point, the twin diverged) has value
+    ``None``: it has no gradient to slide along.
     """
     out = {}
-    tr = g.tracking or {}
-    for key, fld in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
-        if key in constraints:
-            out[key] = _ratio(tr.get(fld), constraints[key])
     if "max_re_sdom" in constraints:
         out["max_re_sdom"] = _ratio(g.scheduled_re_sdom, constraints["max_re_sdom"])
     perf = g.performance or {}

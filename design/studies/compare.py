@@ -5,7 +5,8 @@ For each starting delay point (taken as the rig's inherent delays) the joint mod
 Ergenc & Sipahi 2005), re-tuning only (Re s_dom minimised at the point itself over the free
 entries: Michiels & Niculescu 2014, ch. 10), re-tuning then scheduling, and the alternation of
 the two. Each row gives the delays, the gain's free entries, Re s_dom (certified), the stable
-pocket area of the gain's exact map, the twin's tracking error there and the time taken.
+pocket area of the gain's exact map, the twin's RMS tracking error per tracked state there
+(``tracking_rms``; the states and their units under ``tracked``) and the time taken.
 
 The joint mode's own answer is the feasible route with the lowest certified Re s_dom at its
 operating point (``joint_winner`` marks that row); ``answer`` is one sentence, built from the
@@ -22,19 +23,21 @@ import numpy as np
 from design.scheduling.regions import regions_of
 from design.search.joint import joint_search
 from design.grading.verify import json_safe
+from design.twin import simulate, tracked_states
 
 __all__ = ["schedule_or_retune"]
 
 
-def _twin(problem, K, tau, duration):
-    if problem.model != "cart_pendulum" or tau is None:
-        return None, None
-    from design.twin.cart_pendulum import simulate
-
-    r = simulate(problem.with_gain(K, 1.0), tuple(tau), "tracking", duration=duration)
+def _twin(problem, K, tau, duration, units: dict):
+    """The twin's RMS tracking error per tracked state at ``tau`` (None: nothing to run or the
+    run diverged); ``units`` receives each tracked state's unit."""
+    if tau is None or not tracked_states(problem):
+        return None
+    r = simulate(problem, K, at=tuple(tau), scenario="tracking", duration=duration)
+    units.update(zip(r.state_names, r.state_units))
     if r.tracking is None:
-        return None, None
-    return r.tracking.rms_x, r.tracking.rms_theta
+        return None
+    return {n: r.tracking.rms[n] for n in r.tracked}
 
 
 def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> dict:
@@ -47,6 +50,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
     ``(label, K, RootsResult)`` (not JSON; for instance as extra candidates of a Pareto front).
     """
     out = []
+    units: dict = {}
     for name, tau in points:
         t0 = time.perf_counter()
         p = replace(problem, inherent=tuple(float(t) for t in tau))
@@ -93,7 +97,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
 
         for row in rows:
             if row["K"] is None or row["tau"] is None:
-                row["rms_x_m"] = row["rms_theta_rad"] = None
+                row["tracking_rms"] = None
                 continue
             K = np.array(row["K"])
             if row["stable_area"] is None or row["pocket_area"] is None:
@@ -103,7 +107,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
                 row["stable_area"] = m.stable_area
                 row["pockets"] = len(m.pockets)
                 row["pocket_area"] = R.pocket_measures[k] if k >= 0 else None
-            row["rms_x_m"], row["rms_theta_rad"] = _twin(p, K, row["tau"], spec.twin_duration)
+            row["tracking_rms"] = _twin(p, K, row["tau"], spec.twin_duration, units)
             row["free_entries"] = [float(K[i, j]) for i, j in spec.entries]
         out.append(
             {
@@ -120,6 +124,7 @@ def schedule_or_retune(problem, spec, points, workers: int = 1, optima=None) -> 
         {
             "points": out,
             "entries": [list(e) for e in spec.entries],
+            "tracked": [{"name": n, "unit": units.get(n, "")} for n in tracked_states(problem)],
             "answer": answer(out),
             "seconds_meaning": SECONDS,
         }

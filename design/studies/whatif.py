@@ -55,8 +55,7 @@ ROW_KEYS = (
     "boundary_distance",
     "inherent_verdict",
     "inherent_re_sdom",
-    "tracking_rms_x_m",
-    "tracking_rms_theta_rad",
+    "tracking_rms",
     "gain_norm",
     "violations",
     "feasible",
@@ -94,7 +93,7 @@ def _finite(x):
 
 def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
     """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
-    tr = g.tracking or {}
+    tr = (g.performance or {}).get("tracking") or {}
     if g.status is GradeStatus.INCONCLUSIVE:
         status = WhatIfStatus.INCONCLUSIVE  # the map's two counting routes disagreed
     elif g.feasible:
@@ -117,8 +116,7 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
         boundary_distance=_finite(g.boundary_distance),
         inherent_verdict=g.inherent_verdict,
         inherent_re_sdom=_finite(g.inherent_re_sdom),
-        tracking_rms_x_m=_finite(tr.get("rms_x_m")),
-        tracking_rms_theta_rad=_finite(tr.get("rms_theta_rad")),
+        tracking_rms={n: _finite(v) for n, v in (tr.get("rms") or {}).items()},
         gain_norm=float(g.gain_norm),
         violations=list(g.violations),
         feasible=bool(g.feasible),

@@ -59,8 +59,10 @@ class WhatIfRow:
         The verdict at the inherent delays.
     inherent_re_sdom : float or None
         Re s_dom (1/s) at the inherent delays.
-    tracking_rms_x_m, tracking_rms_theta_rad : float or None
-        The twin's RMS tracking errors (m, rad) at the scheduled point.
+    tracking_rms : dict
+        The twin's RMS tracking error per state (state units) at the scheduled point; empty
+        when the twin did not run (no schedulable point, no reference, or it diverged); a value
+        None when not finite.
     gain_norm : float
         The norm of K.
     violations : list of str
@@ -88,8 +90,7 @@ class WhatIfRow:
     boundary_distance: float | None
     inherent_verdict: str | None
     inherent_re_sdom: float | None
-    tracking_rms_x_m: float | None
-    tracking_rms_theta_rad: float | None
+    tracking_rms: dict
     gain_norm: float
     violations: list
     feasible: bool

@@ -1,25 +1,34 @@
-"""Simulation of designs: the sampled-data linear twin of any feedback-form plant
-(:mod:`.linear`), the cart-pendulum's nonlinear sampled-data twin (the seed paper's rig,
-section V), its reference and disturbance scenarios, and a continuous-time simulation of the
-linear delay equation used to cross-check the twins."""
+"""Simulation of designs on twins: one entry, :func:`simulate`, and one result,
+:class:`Simulation`, for the sampled-data linear twin of any feedback-form plant
+(:mod:`.linear`) and the cart-pendulum's nonlinear sampled-data twin (the seed paper's rig,
+section V; :mod:`.cart_pendulum`) with its reference and disturbance scenarios; and a
+continuous-time simulation of the linear delay equation used to cross-check the twins
+(:mod:`.delay_equation`)."""
 
-from design.twin.cart_pendulum import TwinResult, simulate
 from design.twin.delays import DelayRealisation, realise_delays
-from design.twin.linear import LinearTwinResult, simulate_linear
+from design.twin.entry import TwinDefaults, simulate, tracked_states, twin_of, twin_settings
 from design.twin.linear_settings import LinearTwinSettings
-from design.twin.settings import TwinSettings, settings_from_problem
+from design.twin.metrics import ImpulseMetrics, RunStatus, StateTracking
 from design.twin.scenarios import SCENARIOS, make_scenario
+from design.twin.settings import TwinSettings, settings_from_problem
+from design.twin.simulation import TWIN_LABELS, Simulation
 
 __all__ = [
     "simulate",
+    "Simulation",
+    "TWIN_LABELS",
+    "twin_of",
+    "twin_settings",
+    "tracked_states",
+    "TwinDefaults",
+    "RunStatus",
+    "StateTracking",
+    "ImpulseMetrics",
     "settings_from_problem",
     "TwinSettings",
-    "TwinResult",
+    "LinearTwinSettings",
     "DelayRealisation",
     "realise_delays",
-    "simulate_linear",
-    "LinearTwinResult",
-    "LinearTwinSettings",
     "SCENARIOS",
     "make_scenario",
 ]

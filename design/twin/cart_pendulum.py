@@ -1,8 +1,8 @@
 """The digital twin of the seed paper's rig (section V): a sampled-data simulation.
 
-(About 480 lines in the project's format, above its usual 400: the result type, the
-fixed-step integration loop with friction, quantisation and delay lines, and the scenario runs
-that measure it share the twin's state layout and are kept together so that it is one place.)
+(About 420 lines in the project's format, above its usual 400: the fixed-step integration loop
+with friction, quantisation and delay lines and the scenario runs that measure it share the
+twin's state layout and are kept together so that it is one place.)
 
 Plant
     The nonlinear cart-pendulum of eqs. (1)-(2) with viscous and Coulomb friction on the cart and
@@ -59,7 +59,6 @@ dynamics" (the seed paper): eqs. (1)-(2), (5), (7), (9), (10), (14), (15) and se
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass, field
 
@@ -67,36 +66,28 @@ import numpy as np
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
-from problems.cart_pendulum import nonlinear_dynamics
+from problems.cart_pendulum import STATE_UNITS, nonlinear_dynamics
 
 from design.twin.delays import DelayRealisation, realise_delays
 from design.twin.metrics import (
+    ImpulseMetrics,
     RunStatus,
-    DisturbanceMetrics,
-    TrackingMetrics,
     envelope_decay,
     settling,
     tracking_metrics,
 )
 from design.twin.scenarios import Impulse, Reference, Scenario, make_scenario
 from design.twin.settings import TwinSettings, settings_from_problem
+from design.twin.simulation import Simulation
 
 __all__ = [
-    "TwinResult",
-    "simulate",
+    "simulate_cart_pendulum",
     "run_twin",
     "feedforward",
     "STATUS_COMPLETED",
     "STATUS_DIVERGED",
     "RunStatus",
-    # re-exported for callers of the twin
-    "TwinSettings",
-    "settings_from_problem",
-    "DelayRealisation",
-    "realise_delays",
-    "TrackingMetrics",
-    "DisturbanceMetrics",
-    "envelope_decay",
+    "TRACKED",
 ]
 
 STATUS_COMPLETED = RunStatus.COMPLETED
@@ -109,80 +100,15 @@ def _frozen(a):
     return a
 
 
-@dataclass(frozen=True)
-class TwinResult:
-    """One run of the twin: time series (SI units), the delays realised, status and metrics.
-
-    ``state`` is the true plant state [x, theta, x', theta'] at the samples, ``measured`` what
-    the controller saw (quantised, differentiated), ``reference`` X_d, ``error = X_d - state``,
-    ``current`` [I1, I2] as held over each sample (the last row repeats the one before), and for
-    the impulse scenario ``response`` = error minus the error of the undisturbed run.
-    """
-
-    problem: str
-    scenario: Scenario
-    settings: TwinSettings
-    delays: DelayRealisation
-    duration: float
-    status: RunStatus
-    verdict: str
-    diverged_at: float | None
-    t: np.ndarray
-    state: np.ndarray
-    measured: np.ndarray
-    reference: np.ndarray
-    current: np.ndarray
-    error: np.ndarray
-    response: np.ndarray | None = None
-    tracking: TrackingMetrics | None = None
-    disturbance: DisturbanceMetrics | None = None
-
-    @property
-    def diverged(self) -> bool:
-        return self.status == STATUS_DIVERGED
-
-    def to_dict(self) -> dict:
-        """Plain data for JSON (no time series)."""
-        return {
-            "problem": self.problem,
-            "scenario": self.scenario.to_dict(),
-            "duration_s": self.duration,
-            "status": self.status,
-            "verdict": self.verdict,
-            "diverged_at_s": self.diverged_at,
-            "delays": self.delays.to_dict(),
-            "settings": self.settings.to_dict(),
-            "tracking": None if self.tracking is None else self.tracking.to_dict(),
-            "disturbance": None if self.disturbance is None else self.disturbance.to_dict(),
-            "samples": int(self.t.size),
-        }
-
-    def csv_text(self) -> str:
-        """The time series as CSV with a header naming each column and its unit."""
-        cols = [
-            ("t_s", self.t),
-            ("x_m", self.state[:, 0]),
-            ("theta_rad", self.state[:, 1]),
-            ("x_dot_m_s", self.state[:, 2]),
-            ("theta_dot_rad_s", self.state[:, 3]),
-            ("x_d_m", self.reference[:, 0]),
-            ("theta_d_rad", self.reference[:, 1]),
-            ("e_x_m", self.error[:, 0]),
-            ("e_theta_rad", self.error[:, 1]),
-            ("x_meas_m", self.measured[:, 0]),
-            ("theta_meas_rad", self.measured[:, 1]),
-            ("I1_A", self.current[:, 0]),
-            ("I2_A", self.current[:, 1]),
-        ]
-        if self.response is not None:
-            cols += [
-                ("response_x_m", self.response[:, 0]),
-                ("response_theta_rad", self.response[:, 1]),
-            ]
-        buf = io.StringIO()
-        buf.write(",".join(c for c, _ in cols) + "\n")
-        np.savetxt(buf, np.column_stack([v for _, v in cols]), delimiter=",", fmt="%.10g")
-        return buf.getvalue()
+#: The states the references of eq. (14) prescribe (the cart's position and the pendulum's
+#: angle; their velocities follow from the sines).
+TRACKED = ("x", "theta")
+#: The inputs are the motor currents I1, I2 (current mode, eq. (5)).
+INPUT_UNITS = ("A", "A")
+_FEEDFORWARD_NOTE = (
+    "model-inverting feed-forward of eq. (7): I_d = B_low^-1 (X_d'' - A_low X_d), evaluated "
+    "at the actuation instant"
+)
 
 
 @dataclass(frozen=True)
@@ -356,7 +282,7 @@ def _check_problem(problem):
         raise InputError("controller.K", problem.K.shape, "must be 2x4 for the cart-pendulum")
 
 
-def simulate(
+def simulate_cart_pendulum(
     problem,
     tau,
     scenario="tracking",
@@ -367,8 +293,11 @@ def simulate(
     reference: Reference | None = None,
     initial=None,
     tau_field: str = "tau",
-) -> TwinResult:
+) -> Simulation:
     """Simulate the paper's experiment on the twin at the delay point ``tau``.
+
+    Callers go through :func:`design.twin.simulate`, which picks this twin for the
+    cart-pendulum.
 
     Parameters
     ----------
@@ -397,12 +326,14 @@ def simulate(
 
     Returns
     -------
-    TwinResult
+    Simulation
         Time series, status (``"completed"`` or ``"diverged"``), realised delays, tracking
-        metrics over ``[settings.transient, duration]`` of the undisturbed run (over the second
-        half when the run is shorter than twice the transient), and for the
-        impulse scenario the disturbance metrics of the response (disturbed run minus the
-        undisturbed one, which isolates the impulse from the friction-driven periodic error).
+        metrics of x and theta over ``[settings.transient, duration]`` of the undisturbed run
+        (over the second half when the run is shorter than twice the transient), and for the
+        impulse scenario the disturbance metrics of the response of x and theta (disturbed
+        run minus the undisturbed one, which isolates the impulse from the friction-driven
+        periodic error). ``inputs`` are the currents [I1, I2] as held over each sample (the
+        last row repeats the one before).
     """
     _check_problem(problem)
     file_settings, file_duration, file_impulse = settings_from_problem(problem)
@@ -442,10 +373,7 @@ def simulate(
         e = base.reference - base.state
         # a run shorter than the transient is measured over its second half (window reported)
         t_from = min(settings.transient, 0.5 * duration)
-        st = tracking_metrics(base.t, e[:, :2], ("x", "theta"), t_from)
-        tracking = TrackingMetrics(
-            st.window, st.peak["x"], st.rms["x"], st.peak["theta"], st.rms["theta"]
-        )
+        tracking = tracking_metrics(base.t, e[:, :2], TRACKED, t_from)
     if scen.impulse is not None:
         nrec = min(run.t.size, base.t.size)
         response = _frozen(error[:nrec] - (base.reference - base.state)[:nrec])
@@ -454,29 +382,38 @@ def simulate(
             ts = delays.sample_period
             t0, t1 = k0 * ts, (k0 + kw) * ts
             t = run.t
-            px, sx = settling(t, response[:, 0], t0, settings.settle_band)
-            pt, st = settling(t, response[:, 1], t0, settings.settle_band)
-            fx = envelope_decay(
-                t, response[:, 0], t1 + settings.fit_start, floor=settings.fit_floor
-            )
-            ft = envelope_decay(
-                t, response[:, 1], t1 + settings.fit_start, floor=settings.fit_floor
-            )
-            dist = DisturbanceMetrics(t0, kw * ts, settings.settle_band, px, pt, sx, st, fx, ft)
-    return TwinResult(
+            peak, sett, decay = {}, {}, {}
+            for i, name in enumerate(TRACKED):
+                peak[name], sett[name] = settling(t, response[:, i], t0, settings.settle_band)
+                decay[name] = envelope_decay(
+                    t, response[:, i], t1 + settings.fit_start, floor=settings.fit_floor
+                )
+            # every envelope fit counts (r2_min 0): see ImpulseMetrics
+            dist = ImpulseMetrics(t0, kw * ts, settings.settle_band, peak, sett, decay, 0.0)
+    return Simulation(
         problem=problem.title,
-        scenario=scen,
-        settings=settings,
-        delays=delays,
+        twin="cart_pendulum",
+        scenario=scen.name,
         duration=duration,
         status=status,
         verdict=verdict,
         diverged_at=t_div,
+        delays=delays,
+        settings=settings,
+        state_names=tuple(problem.state_names),
+        input_names=tuple(problem.input_names),
+        state_units=STATE_UNITS,
+        input_units=INPUT_UNITS,
+        tracked=TRACKED,
+        reference_spec=scen.reference,
+        impulse=scen.impulse,
+        feedforward="model-inverting",
+        feedforward_note=_FEEDFORWARD_NOTE,
         t=run.t,
         state=run.state,
         measured=run.measured,
         reference=run.reference,
-        current=run.current,
+        inputs=run.current,
         error=_frozen(error),
         response=response,
         tracking=tracking,

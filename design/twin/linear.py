@@ -1,8 +1,5 @@
 """The sampled-data linear twin of any feedback-form plant.
 
-(About 440 lines, above the project's usual 400: the discretisation, the delayed-gain
-terms, the run loop and the scenarios share the twin's sample grid and are one concept.)
-
 Plant
     ``X' = A X + B (u + d)`` with the zero-order hold on the sample grid ``t_k = k Ts``, discretised
     exactly: ``X_{k+1} = Ad X_k + Bd (u_k + d_k)`` with
@@ -54,7 +51,6 @@ The seed paper: eqs. (7), (9), (10), (14), (15) and section V.
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,25 +62,19 @@ from ctcr.system import check_number as _num
 from design.twin.delays import DelayRealisation, realise_delays
 from design.twin.feedforward import FeedForward, feedforward_plan
 from design.twin.metrics import RunStatus
-from design.twin.linear_metrics import (
-    ImpulseMetrics,
-    StateTracking,
-    impulse_metrics,
-    tracking_metrics,
-)
+from design.twin.linear_metrics import impulse_metrics, tracking_metrics
 from design.twin.linear_settings import (
-    InputImpulse,
     LinearTwinSettings,
     SineReference,
     as_array,
     linear_settings_from_problem,
     make_impulse,
 )
+from design.twin.simulation import Simulation
 
 __all__ = [
     "DEFAULT_DURATION",
     "FeedForward",
-    "LinearTwinResult",
     "default_duration",
     "feedforward_plan",
     "gain_terms",
@@ -197,90 +187,6 @@ def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
     )
 
 
-@dataclass(frozen=True)
-class LinearTwinResult:
-    """One run of the linear twin: time series in the plant's units, delays, status, metrics.
-
-    ``state`` X at the samples, ``measured`` what the controller saw, ``reference`` X_d,
-    ``inputs`` u as held over each sample (feed-forward plus feedback, without the
-    disturbance), ``error = X_d - X``; for the impulse scenario ``response`` = error minus the
-    error of the undisturbed run, and ``disturbance`` its metrics.
-    """
-
-    problem: str
-    scenario: str
-    settings: LinearTwinSettings
-    delays: DelayRealisation
-    duration: float
-    status: RunStatus
-    verdict: str
-    diverged_at: float | None
-    state_names: tuple
-    input_names: tuple
-    reference_spec: SineReference
-    feedforward: str
-    feedforward_note: str
-    impulse: InputImpulse | None
-    t: np.ndarray
-    state: np.ndarray
-    measured: np.ndarray
-    reference: np.ndarray
-    inputs: np.ndarray
-    error: np.ndarray
-    response: np.ndarray | None = None
-    tracking: StateTracking | None = None
-    disturbance: ImpulseMetrics | None = None
-
-    @property
-    def diverged(self) -> bool:
-        return self.status == STATUS_DIVERGED
-
-    def to_dict(self) -> dict:
-        """Plain data for JSON (no time series)."""
-        return {
-            "problem": self.problem,
-            "twin": "linear",
-            "scenario": self.scenario,
-            "duration_s": self.duration,
-            "status": self.status,
-            "verdict": self.verdict,
-            "diverged_at_s": self.diverged_at,
-            "delays": self.delays.to_dict(),
-            "settings": self.settings.to_dict(),
-            "state_names": list(self.state_names),
-            "input_names": list(self.input_names),
-            "reference": self.reference_spec.to_dict(),
-            "feedforward": {"mode": self.feedforward, "note": self.feedforward_note},
-            "impulse": None if self.impulse is None else self.impulse.to_dict(),
-            "tracking": None if self.tracking is None else self.tracking.to_dict(),
-            "disturbance": None if self.disturbance is None else self.disturbance.to_dict(),
-            "samples": int(self.t.size),
-        }
-
-    def __repr__(self) -> str:
-        d = self.disturbance
-        extra = f", decay {d.decay_rate:.4g} 1/s" if d is not None and d.decay_rate else ""
-        return (
-            f"LinearTwinResult({self.problem!r}, {self.scenario}, {self.status}, "
-            f"{self.t.size} samples{extra})"
-        )
-
-    def csv_text(self) -> str:
-        """The time series as CSV, one named column per signal."""
-        cols = [("t_s", self.t)]
-        cols += [(n, self.state[:, i]) for i, n in enumerate(self.state_names)]
-        cols += [(f"{n}_d", self.reference[:, i]) for i, n in enumerate(self.state_names)]
-        cols += [(f"e_{n}", self.error[:, i]) for i, n in enumerate(self.state_names)]
-        cols += [(f"{n}_meas", self.measured[:, i]) for i, n in enumerate(self.state_names)]
-        cols += [(n, self.inputs[:, j]) for j, n in enumerate(self.input_names)]
-        if self.response is not None:
-            cols += [(f"response_{n}", self.response[:, i]) for i, n in enumerate(self.state_names)]
-        buf = io.StringIO()
-        buf.write(",".join(c for c, _ in cols) + "\n")
-        np.savetxt(buf, np.column_stack([v for _, v in cols]), delimiter=",", fmt="%.10g")
-        return buf.getvalue()
-
-
 #: Simulated time (s) of a run when neither the caller nor ``[simulation] duration`` gives one.
 DEFAULT_DURATION = 10.0
 
@@ -304,8 +210,11 @@ def simulate_linear(
     reference: SineReference | None = None,
     initial=None,
     tau_field: str = "tau",
-) -> LinearTwinResult:
+) -> Simulation:
     """Simulate the linear twin of a feedback-form ``problem`` at the total delays ``tau``.
+
+    Callers go through :func:`design.twin.simulate`, which picks this twin for every
+    feedback-form plant but the cart-pendulum.
 
     Parameters
     ----------
@@ -327,7 +236,11 @@ def simulate_linear(
 
     Returns
     -------
-    LinearTwinResult
+    Simulation
+        ``state`` X at the samples, ``measured`` what the controller saw, ``reference`` X_d,
+        ``inputs`` u as held over each sample (feed-forward plus feedback, without the
+        disturbance), ``error = X_d - X``; tracking metrics of every state; for the impulse
+        scenario ``response`` (error minus the error of the undisturbed run) and its metrics.
     """
     if getattr(problem, "form", None) != "feedback":
         raise InputError(
@@ -416,21 +329,25 @@ def simulate_linear(
                 settings.fit_floor,
                 noisy=bool(settings.quantisation),
             )
-    return LinearTwinResult(
+    return Simulation(
         problem=problem.title,
+        twin="linear",
         scenario=scenario,
-        settings=settings,
-        delays=delays,
         duration=duration,
         status=status,
         verdict=verdict,
         diverged_at=t_div,
+        delays=delays,
+        settings=settings,
         state_names=names,
         input_names=inames,
+        state_units=("",) * len(names),
+        input_units=("",) * len(inames),
+        tracked=ref.names,
         reference_spec=ref,
+        impulse=imp,
         feedforward=ff.mode,
         feedforward_note=ff.note,
-        impulse=imp,
         t=_frozen(tt),
         state=run.state,
         measured=run.measured,

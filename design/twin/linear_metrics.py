@@ -1,14 +1,14 @@
 """Metrics of a linear-twin run, per named state: tracking errors, and the settling and decay
-rate of the response to an impulse disturbance."""
+rate of the response to an impulse disturbance (:class:`design.twin.metrics.ImpulseMetrics`,
+with the fit's acceptance :data:`R2_MIN`)."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from design.twin.metrics import (
     EnvelopeFit,
+    ImpulseMetrics,
     StateTracking,
     envelope_decay,
     log_linear_fit,
@@ -70,64 +70,6 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
     return log_linear_fit(tt, rr, "monotone tail")
 
 
-@dataclass(frozen=True)
-class ImpulseMetrics:
-    """The response to the impulse (disturbed run minus undisturbed run), per state.
-
-    ``settling`` is the time after the impulse's start beyond which ``|r_i|`` stays within
-    ``band`` times its peak (``None``: not settled by the end). ``decay_rate`` is the smallest
-    fitted rate over the states: every mode decays at least as fast as the dominant one, so a
-    state in which faster modes still take part shows a larger apparent rate and the slowest
-    envelope is the best estimate of ``-Re s_dominant`` (eq. (15)).
-    """
-
-    impulse_time: float
-    impulse_width: float
-    band: float
-    peak: dict
-    settling: dict
-    decay: dict
-
-    @property
-    def settling_time(self) -> float | None:
-        vals = list(self.settling.values())
-        return None if any(v is None for v in vals) else max(vals)
-
-    @property
-    def decay_rate(self) -> float | None:
-        """The smallest rate over the states whose fit explains the decay (r^2 >= R2_MIN)."""
-        rates = [
-            f.rate
-            for f in self.decay.values()
-            if f.ok and f.r_squared is not None and f.r_squared >= R2_MIN
-        ]
-        return min(rates) if rates else None
-
-    def rate_of(self, name: str) -> float | None:
-        """The fitted rate of state ``name`` when its fit counts (r^2 >= R2_MIN), else None."""
-        f = self.decay.get(name)
-        ok = f is not None and f.ok and f.r_squared is not None and f.r_squared >= R2_MIN
-        return f.rate if ok else None
-
-    @property
-    def time_constant(self) -> float | None:
-        r = self.decay_rate
-        return 1.0 / r if r is not None and r > 0 else None
-
-    def to_dict(self) -> dict:
-        return {
-            "impulse_time_s": self.impulse_time,
-            "impulse_width_s": self.impulse_width,
-            "settle_band": self.band,
-            "peak": dict(self.peak),
-            "settling_s": dict(self.settling),
-            "settling_time_s": self.settling_time,
-            "decay_rate_per_s": self.decay_rate,
-            "time_constant_s": self.time_constant,
-            "decay": {k: f.to_dict() for k, f in self.decay.items()},
-        }
-
-
 def impulse_metrics(
     t,
     response,
@@ -159,4 +101,4 @@ def impulse_metrics(
             jumps = np.abs(np.diff(response[t >= t_fit, i]))
             abs_floor = 3.0 * float(np.percentile(jumps, 99)) if jumps.size else 0.0
         decay[n] = fit_decay(t, response[:, i], t_fit, floor, abs_floor)
-    return ImpulseMetrics(t0, width, band, peak, sett, decay)
+    return ImpulseMetrics(t0, width, band, peak, sett, decay, R2_MIN)

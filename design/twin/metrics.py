@@ -3,7 +3,6 @@ fit) and its settling time."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -13,11 +12,10 @@ __all__ = [
     "RunStatus",
     "StateTracking",
     "tracking_metrics",
-    "TrackingMetrics",
     "EnvelopeFit",
     "envelope_decay",
     "log_linear_fit",
-    "DisturbanceMetrics",
+    "ImpulseMetrics",
     "settling",
 ]
 
@@ -48,28 +46,6 @@ def tracking_metrics(t, error, state_names, t_from: float) -> StateTracking:
     peak = {n: float(np.abs(e[:, i]).max()) for i, n in enumerate(state_names)}
     rms = {n: float(np.sqrt(np.mean(e[:, i] ** 2))) for i, n in enumerate(state_names)}
     return StateTracking((float(t_from), float(t[-1])), peak, rms)
-
-
-@dataclass(frozen=True)
-class TrackingMetrics:
-    """Peak and RMS tracking errors over ``window`` (s), in m (x) and rad (theta)."""
-
-    window: tuple
-    peak_x: float
-    rms_x: float
-    peak_theta: float
-    rms_theta: float
-
-    def to_dict(self) -> dict:
-        return {
-            "window_s": list(self.window),
-            "peak_x_m": self.peak_x,
-            "rms_x_m": self.rms_x,
-            "peak_theta_rad": self.peak_theta,
-            "rms_theta_rad": self.rms_theta,
-            "peak_theta_deg": math.degrees(self.peak_theta),
-            "rms_theta_deg": math.degrees(self.rms_theta),
-        }
 
 
 @dataclass(frozen=True)
@@ -184,59 +160,70 @@ def log_linear_fit(t, v, reason: str = "") -> EnvelopeFit:
 
 
 @dataclass(frozen=True)
-class DisturbanceMetrics:
-    """The response to the impulse: disturbed run minus the same run without the impulse.
+class ImpulseMetrics:
+    """The response to the impulse (disturbed run minus the same run without it), per state.
 
-    Peaks in m and rad; settling times (s after the impulse's start) are the last time the
-    response exceeds ``band`` times its peak, ``None`` when it has not settled by the end of the
-    run; decay fits per signal. ``decay_rate`` is the smaller of the two fitted rates: every
-    mode decays at least as fast as the dominant one, so a signal in which faster modes still
-    take part shows a larger apparent rate, and the slower envelope is the better estimate of
-    ``-Re s_dominant`` (at P4 of case II the cart error is still mixed with the pair at
-    -0.153 +- 6.37i after 40 s, the pendulum error follows the dominant -0.093 +- 3.00i).
-    ``time_constant`` is its inverse, gamma of eq. (15).
+    ``peak`` is the largest ``|r_i|`` after the impulse's start, in the state's units;
+    ``settling`` the time (s) after the start beyond which ``|r_i|`` stays within ``band``
+    times its peak (``None``: not settled by the end of the run); ``decay`` the fit of each
+    state's decay (:class:`EnvelopeFit`). ``decay_rate`` is the smallest fitted rate over the
+    states whose fit counts (``r_squared >= r2_min``): every mode decays at least as fast as the
+    dominant one, so a state in which faster modes still take part shows a larger apparent
+    rate, and the slowest decay is the best estimate of ``-Re s_dominant`` (eq. (15)). At P4
+    of case II, for instance, the cart error is still mixed with the pair at -0.153 +- 6.37i
+    after 40 s while the pendulum error follows the dominant -0.093 +- 3.00i.
+
+    ``r2_min`` is the twin's own acceptance of a fit: the linear twin's
+    (:data:`design.twin.linear_metrics.R2_MIN`) sorts out fits into quantisation noise; the
+    cart-pendulum's twin fits half-cycle peaks above ``fit_floor``, a decade above its noise
+    floor (:class:`design.twin.settings.TwinSettings`), and accepts every fit (0).
     """
 
     impulse_time: float
     impulse_width: float
     band: float
-    peak_x: float
-    peak_theta: float
-    settling_x: float | None
-    settling_theta: float | None
-    decay_x: EnvelopeFit
-    decay_theta: EnvelopeFit
+    peak: dict
+    settling: dict
+    decay: dict
+    r2_min: float
+
+    def _counts(self, f: EnvelopeFit | None) -> bool:
+        return f is not None and f.ok and f.r_squared is not None and f.r_squared >= self.r2_min
 
     @property
     def settling_time(self) -> float | None:
-        if self.settling_x is None or self.settling_theta is None:
-            return None
-        return max(self.settling_x, self.settling_theta)
+        """The longest settling time over the states (None when one has not settled)."""
+        vals = list(self.settling.values())
+        return None if any(v is None for v in vals) else max(vals)
 
     @property
     def decay_rate(self) -> float | None:
-        rates = [f.rate for f in (self.decay_x, self.decay_theta) if f.ok]
+        """The smallest rate (1/s) over the states whose fit counts, None when none does."""
+        rates = [f.rate for f in self.decay.values() if self._counts(f)]
         return min(rates) if rates else None
+
+    def rate_of(self, name: str) -> float | None:
+        """The fitted rate of state ``name`` when its fit counts, else None."""
+        f = self.decay.get(name)
+        return f.rate if self._counts(f) else None
 
     @property
     def time_constant(self) -> float | None:
-        rate = self.decay_rate
-        return 1.0 / rate if rate is not None and rate > 0 else None
+        """``1 / decay_rate`` (s), gamma of eq. (15); None without a positive rate."""
+        r = self.decay_rate
+        return 1.0 / r if r is not None and r > 0 else None
 
     def to_dict(self) -> dict:
         return {
             "impulse_time_s": self.impulse_time,
             "impulse_width_s": self.impulse_width,
             "settle_band": self.band,
-            "peak_x_m": self.peak_x,
-            "peak_theta_rad": self.peak_theta,
-            "settling_x_s": self.settling_x,
-            "settling_theta_s": self.settling_theta,
+            "peak": dict(self.peak),
+            "settling_s": dict(self.settling),
             "settling_time_s": self.settling_time,
             "decay_rate_per_s": self.decay_rate,
             "time_constant_s": self.time_constant,
-            "decay_x": self.decay_x.to_dict(),
-            "decay_theta": self.decay_theta.to_dict(),
+            "decay": {k: f.to_dict() for k, f in self.decay.items()},
         }
 
 

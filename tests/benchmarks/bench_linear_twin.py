@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 import control
 import numpy as np
 
-from design.twin.linear import simulate_linear
+from design.twin import simulate
 from design.twin.linear_settings import LinearTwinSettings
 from problems.load import parse_problem
 
@@ -96,7 +96,8 @@ def main():
             ("impulse (two runs), ideal", ("impulse", None)),
         ]
         for label, (scen, settings) in runs:
-            best, med = timed(partial(simulate_linear, p, tau, scen, SIMULATED, settings=settings))
+            run = partial(simulate, p, at=tau, scenario=scen, duration=SIMULATED, settings=settings)
+            best, med = timed(run)
             print(f"{n:>3} {label:<28} {best:8.3f} {med:9.3f} {SIMULATED / med:9.1f}")
     print("target: a tracking run of 10 s in <= 1 s (sim/wall >= 10) for n <= 10")
 

@@ -86,11 +86,11 @@ def main():
     for n, r, _ in runs:
         b = r["best"]
         if b is not None:
-            tr = b["tracking"] or {}
+            tr = ((b["performance"] or {}).get("tracking") or {}).get("rms") or {}
             print(
                 f"best K {n}: {[[round(v, 4) for v in row] for row in b['K']]}  rms x "
-                f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
-                f"{tr.get('rms_theta_rad', float('nan')):.4f} rad, Re s_dom "
+                f"{1e3 * tr.get('x', float('nan')):.2f} mm, theta "
+                f"{tr.get('theta', float('nan')):.4f} rad, Re s_dom "
                 f"{b['scheduled_re_sdom']:.3f} at {b['schedule']['tau']}"
             )
     print(f"bounds (evolution, two-stage): {[list(b) for b in spec.bounds]}")
@@ -141,12 +141,12 @@ def main():
     if b is None:
         print("best found: none feasible")
     else:
-        tr = b["tracking"] or {}
+        tr = ((b["performance"] or {}).get("tracking") or {}).get("rms") or {}
         print(
             f"best found: {b['stable_area']:.4f} s^2 ({100 * (b['stable_area'] / TODAY - 1):+.1f}"
             f" % vs today), K = {[[round(v, 4) for v in row] for row in b['K']]}, rms x "
-            f"{1e3 * tr.get('rms_x_m', float('nan')):.2f} mm, theta "
-            f"{tr.get('rms_theta_rad', float('nan')):.4f} rad"
+            f"{1e3 * tr.get('x', float('nan')):.2f} mm, theta "
+            f"{tr.get('theta', float('nan')):.4f} rad"
         )
     stops = {}
     for s in st["starts"]:

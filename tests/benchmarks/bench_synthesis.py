@@ -72,12 +72,12 @@ def bench_abscissa(prob, spec):
     )
     print(f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in r.bounds]}")
     v = r.verification[0]
-    tw = v["twin"] or {}
+    tw = (v["twin"] or {}).get("rms") or {}
     print(
         f"  verified: {v['ok']} (roots {v['roots']['status']}, CTCR {v['ctcr']['verdict']}, "
         f"pocket area {v['ctcr']['pocket_area']:.4f} s^2, twin RMS x "
-        f"{1e3 * tw.get('rms_x_m', np.nan):.2f} mm, "
-        f"theta {tw.get('rms_theta_rad', np.nan):.4f} rad)"
+        f"{1e3 * tw.get('x', np.nan):.2f} mm, "
+        f"theta {tw.get('theta', np.nan):.4f} rad)"
     )
     return r
 
@@ -113,7 +113,7 @@ def bench_joint(prob, spec):
     if v:
         print(
             f"  winner verified: {v['ok']}, margin {v['ctcr']['margin_samples']} samples ok: "
-            f"{v['ctcr']['margin_ok']}, twin RMS x {1e3 * v['twin']['rms_x_m']:.2f} mm"
+            f"{v['ctcr']['margin_ok']}, twin RMS x {1e3 * v['twin']['rms']['x']:.2f} mm"
         )
 
 

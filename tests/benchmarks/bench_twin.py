@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from scipy.integrate import solve_ivp  # noqa: E402
 
-from design.twin.cart_pendulum import simulate  # noqa: E402
+from design.twin import simulate  # noqa: E402
 from problems.cart_pendulum import nonlinear_dynamics  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 
@@ -29,11 +29,11 @@ SIMULATED = 10.0
 
 
 def time_twin(problem, tau, repeats=5):
-    simulate(problem, tau, "tracking", 1.0)  # warm-up
+    simulate(problem, at=tau, scenario="tracking", duration=1.0)  # warm-up
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = simulate(problem, tau, "tracking", SIMULATED)
+        res = simulate(problem, at=tau, scenario="tracking", duration=SIMULATED)
         times.append(time.perf_counter() - t0)
     return min(times), statistics.median(times), res
 
@@ -47,7 +47,7 @@ def time_solve_ivp_per_sample(problem, res, seconds=1.0):
     n = int(round(seconds / ts))
     t0 = time.perf_counter()
     for k in range(n):
-        I1, I2 = res.current[k]
+        I1, I2 = res.inputs[k]
         y = solve_ivp(
             lambda t, z: f(*z, I1, I2), (0.0, ts), y, method="DOP853", rtol=1e-9, atol=1e-12
         ).y[:, -1]

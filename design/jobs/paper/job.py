@@ -250,16 +250,16 @@ def run_paper(
                         else []
                     ),
                     "metrics": [
-                        {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
-                        {"name": "peak x error", "value": tm.peak_x * 1e3, "unit": "mm"},
+                        {"name": "RMS x error", "value": tm.rms["x"] * 1e3, "unit": "mm"},
+                        {"name": "peak x error", "value": tm.peak["x"] * 1e3, "unit": "mm"},
                         {
                             "name": "RMS theta error",
-                            "value": float(np.degrees(tm.rms_theta)),
+                            "value": float(np.degrees(tm.rms["theta"])),
                             "unit": "deg",
                         },
                         {
                             "name": "peak theta error",
-                            "value": float(np.degrees(tm.peak_theta)),
+                            "value": float(np.degrees(tm.peak["theta"])),
                             "unit": "deg",
                         },
                     ],

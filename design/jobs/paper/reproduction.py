@@ -167,10 +167,10 @@ def reproduction_rows(res, runs, maps, schedules) -> list:
     rows.append(
         {
             **claim("fig56"),
-            "computed": f"RMS x error {t1.rms_x * 1e3:.2f} mm vs {t2.rms_x * 1e3:.2f} mm; "
-            f"theta {np.degrees(t1.rms_theta):.3f} deg vs "
-            f"{np.degrees(t2.rms_theta):.3f} deg (twin)",
-            "agree": t1.rms_x < t2.rms_x and t1.rms_theta < t2.rms_theta,
+            "computed": f"RMS x error {t1.rms['x'] * 1e3:.2f} mm vs {t2.rms['x'] * 1e3:.2f} mm; "
+            f"theta {np.degrees(t1.rms['theta']):.3f} deg vs "
+            f"{np.degrees(t2.rms['theta']):.3f} deg (twin)",
+            "agree": t1.rms["x"] < t2.rms["x"] and t1.rms["theta"] < t2.rms["theta"],
         }
     )
     dist = runs.disturbance

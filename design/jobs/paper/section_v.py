@@ -6,8 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ctcr.errors import InputError
-from design.twin.cart_pendulum import simulate
-from design.twin.settings import TwinSettings
+from design.twin import TwinSettings, simulate
 
 __all__ = ["SectionV", "section_v"]
 
@@ -16,7 +15,7 @@ __all__ = ["SectionV", "section_v"]
 class SectionV:
     """The paper's experiments on the twin: tracking at P1 for both gain cases (Figs. 5, 6) and
     the impulse at P3 and P4 of case II (Fig. 9). ``tracking`` and ``disturbance`` map a label
-    to its :class:`TwinResult`."""
+    to its :class:`design.twin.Simulation`."""
 
     tracking: dict
     disturbance: dict
@@ -50,19 +49,23 @@ def section_v(
         if pt not in case_ii.points:
             raise InputError("impulse_points", pt, "is not a named point of case_ii")
     tracking = {
-        "case I": simulate(
-            case_i, case_i.points[tracking_point], "tracking", tracking_duration, settings=settings
-        ),
-        "case II": simulate(
-            case_ii,
-            case_ii.points[tracking_point],
-            "tracking",
-            tracking_duration,
+        label: simulate(
+            prob,
+            at=prob.points[tracking_point],
+            scenario="tracking",
+            duration=tracking_duration,
             settings=settings,
-        ),
+        )
+        for label, prob in (("case I", case_i), ("case II", case_ii))
     }
     disturbance = {
-        pt: simulate(case_ii, case_ii.points[pt], "impulse", impulse_duration, settings=settings)
+        pt: simulate(
+            case_ii,
+            at=case_ii.points[pt],
+            scenario="impulse",
+            duration=impulse_duration,
+            settings=settings,
+        )
         for pt in impulse_points
     }
     return SectionV(tracking, disturbance)

@@ -37,7 +37,7 @@ def pareto_stage(
     from design.search.front import pareto_front
     from reports.pareto_figure import pareto_figure
 
-    bound = spec.constraints.get("tracking_rms_x")
+    bound = (spec.constraints.get("tracking_rms") or {}).get("x")
     tau = problem.points[point]
     res = pareto_front(
         problem,
