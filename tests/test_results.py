@@ -35,7 +35,6 @@ GRADED_KEYS = [
     "scheduled_re_sdom",
     "boundary_distance",
     "roots",
-    "tracking",
     "performance",
     "constraints",
     "violations",
@@ -143,10 +142,10 @@ def test_a_store_entry_without_the_keys_of_a_candidate_is_refused(tmp_path):
 
 def test_every_constraint_has_a_value_and_a_verdict(case_ii_grade):
     prob, g0 = case_ii_grade
-    cons = {"tracking_rms_x": 0.011, "max_re_sdom": -0.05, "hinf": 1e-3}
+    cons = {"tracking_rms": {"x": 0.011}, "max_re_sdom": -0.05, "hinf": 1e-3}
     st = dict(parse_design(prob).grading_settings(), constraints=cons)
     g = grade(prob, prob.K, st, "case II")
-    assert [c["name"] for c in g.constraints] == ["tracking_rms_x", "max_re_sdom", "hinf"]
+    assert [c["name"] for c in g.constraints] == ["tracking_rms.x", "max_re_sdom", "hinf"]
     for c in g.constraints:
         assert c["value"] is not None and c["holds"] is (c["value"] <= c["bound"])
     # the verdicts are the violations: the H-infinity bound of 1e-3 cannot hold

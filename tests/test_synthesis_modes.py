@@ -65,8 +65,9 @@ def test_abscissa_reaches_target_at_p5(abscissa_result):
     m = stability_map(sysK, p.box_list)
     assert m.query(tau).verdict == "stable"
     assert best.roots["certified"] and best.roots["unstable"] == 0
-    assert best.tracking is not None and "rms_x_m" in best.tracking
-    assert {c["name"] for c in best.constraints} == {"tracking_rms_x", "tracking_rms_theta"}
+    tr = best.performance["tracking"]
+    assert set(tr["rms"]) == {"x", "theta"}
+    assert {c["name"] for c in best.constraints} == {"tracking_rms.x", "tracking_rms.theta"}
     assert all(c["holds"] for c in best.constraints)
     # Free entries stay in the default box; activity is reported consistently.
     k = [K[i, j] for i, j in s["entries"]]

@@ -27,7 +27,7 @@ from design.scheduling.regions import map_regions
 from design.scheduling.schedule import fixed_point, schedule_delays
 
 from design.execution.pool import Codec
-from design.grading.performance import GENERIC_KEYS, evaluate_performance, performance_violations
+from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus
 
 __all__ = ["GRADES", "grade", "grade_all", "grade_task", "candidate_key", "score", "choose_best"]
@@ -64,7 +64,7 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "K": np.asarray(K, float).round(14).tolist(),
         "settings": settings,
         "at": None if at is None else [float(x) for x in at],
-        "version": 4,
+        "version": 5,  # 5: candidates (status groups, operating point rule, per-state tracking)
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -113,27 +113,15 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         return _unverified(
             CandidateStatus.UNCERTIFIED, label, K, system, str(exc), time.perf_counter() - t0
         )
-    tracking = None
-    if sched.feasible and problem.model == "cart_pendulum":
-        from design.twin.cart_pendulum import simulate
-
-        r = simulate(cand, sched.tau, "tracking", duration=settings["twin_duration"])
-        tracking = {
-            "status": r.status,
-            "verdict": r.verdict,
-            **(r.tracking.to_dict() if r.tracking else {}),
-        }
     cons = settings["constraints"]
     # what is measured: every constraint, and the measures a search asks for without a bound
     want = dict(cons)
     for k, names in (settings.get("measures") or {}).items():
         want[k] = {n: None for n in names} | dict(cons.get(k) or {})
     performance = None
-    if sched.feasible and any(k in want for k in GENERIC_KEYS):
-        performance = evaluate_performance(cand, sched.tau, want, settings["twin_duration"])
-    violations = _violations(tracking, sched.re_sdom, cons)
-    if any(k in cons for k in GENERIC_KEYS):
-        violations += performance_violations(performance, cons)
+    if sched.feasible:
+        performance = evaluate_performance(cand, sched.tau, want, settings["twin_duration"]) or None
+    violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
     roots = sched.roots
     if not sched.feasible:
         status, reason = CandidateStatus.UNSCHEDULABLE, sched.reason or None
@@ -164,9 +152,8 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         scheduled_re_sdom=sched.re_sdom,
         boundary_distance=sched.boundary_distance,
         roots=roots,
-        tracking=tracking,
         performance=performance,
-        constraints=constraint_records(cons, tracking, performance, sched),
+        constraints=constraint_records(cons, performance, sched),
         violations=violations,
         score=0.0,
         seconds=0.0,
@@ -198,26 +185,17 @@ def _unverified(status, label, K, system, reason: str, seconds: float) -> Candid
         schedulable=False,
         scheduled_re_sdom=None,
         boundary_distance=None,
-        tracking=None,
         violations=[why],
         score=0.0,
         seconds=seconds,
     )
 
 
-#: Units of the constraints that have a fixed one (the tracking bounds are in the states' units).
-_UNITS = {
-    "max_re_sdom": "1/s",
-    "settling_time": "s",
-    "tracking_rms_x": "m",
-    "tracking_rms_theta": "rad",
-    "hinf": "",
-}
-
-
-def constraint_records(cons: dict, tracking, performance, sched) -> list:
+def constraint_records(cons: dict, performance, sched) -> list:
     """Every constraint of ``cons`` with its value at the operating point, its bound and
-    whether it holds (None: it could not be evaluated, e.g. no operating point)."""
+    whether it holds (None: it could not be evaluated, e.g. no operating point or no run). The
+    tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``), s
+    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states)."""
     out = []
     perf = performance or {}
 
@@ -234,36 +212,24 @@ def constraint_records(cons: dict, tracking, performance, sched) -> list:
             }
         )
 
-    for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
-        if key in cons:
-            rec(key, None if tracking is None else tracking.get(field), cons[key], _UNITS[key])
-    if "max_re_sdom" in cons:
-        rec("max_re_sdom", sched.re_sdom if sched.feasible else None, cons["max_re_sdom"], "1/s")
     for key, what in (("tracking_rms", "rms"), ("tracking_peak", "peak")):
         for name, bound in (cons.get(key) or {}).items():
             val = ((perf.get("tracking") or {}).get(what) or {}).get(name)
-            rec(f"{key}.{name}", val, bound, "")
+            rec(f"{key}.{name}", val, bound, "state")
+    if "max_re_sdom" in cons:
+        rec("max_re_sdom", sched.re_sdom if sched.feasible else None, cons["max_re_sdom"], "1/s")
     if "settling_time" in cons:
-        rec(
-            "settling_time",
-            (perf.get("impulse") or {}).get("settling_time_s"),
-            cons["settling_time"],
-            "s",
-        )
+        st = (perf.get("impulse") or {}).get("settling_time_s")
+        rec("settling_time", st, cons["settling_time"], "s")
     if "hinf" in cons:
         rec("hinf", (perf.get("hinf") or {}).get("value"), cons["hinf"], "")
     return out
 
 
-def _violations(tracking, scheduled_re_sdom, cons) -> list:
+def _violations(scheduled_re_sdom, cons) -> list:
+    """The violation of the ceiling on Re s_dom (the twin's measures:
+    :func:`design.grading.performance.performance_violations`)."""
     v = []
-    tr = tracking
-    for key, field in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
-        if key in cons:
-            if tr is None or field not in tr:
-                v.append(f"{key}: no tracking run (no schedulable point or the twin diverged)")
-            elif tr[field] > cons[key]:
-                v.append(f"{key}: {tr[field]:.4g} > {cons[key]:.4g}")
     if "max_re_sdom" in cons:
         r = scheduled_re_sdom
         if r is None or r > cons["max_re_sdom"]:

@@ -172,11 +172,11 @@ class Candidate:
         The certified rightmost roots at the operating point: ``re_sdom``, ``s_dom``
         ([re, im], 1/s), ``certified``, ``status``, ``N``, ``unstable`` (count); None when
         there is no operating point.
-    tracking : dict or None
-        The cart-pendulum twin's tracking run at the operating point (``rms_x_m``, ...).
     performance : dict or None
-        The generic performance measures at the operating point
-        (:func:`design.grading.performance.evaluate_performance`); None when not asked for.
+        The twin's measures at the operating point, per named state
+        (:func:`design.grading.performance.evaluate_performance`): ``tracking`` (``status``,
+        ``verdict``, ``rms`` and ``peak`` per state, in the states' units), ``impulse`` and
+        ``hinf`` when bounded; None when nothing was measured (no operating point).
     constraints : list of dict
         Every constraint of the design: ``name``, ``value``, ``bound``, ``sense`` (``"<="``),
         ``holds`` (True, False, or None when it could not be evaluated) and ``unit``.
@@ -223,7 +223,6 @@ class Candidate:
     seconds: float
     measure_unit: str | None = None
     roots: dict | None = None
-    tracking: dict | None = None
     performance: dict | None = None
     constraints: list = field(default_factory=list)
     reason: str | None = None
@@ -296,7 +295,6 @@ class Candidate:
             scheduled_re_sdom=self.scheduled_re_sdom,
             boundary_distance=self.boundary_distance,
             roots=self.roots,
-            tracking=self.tracking,
             performance=self.performance,
             constraints=self.constraints,
             violations=self.violations,
@@ -361,7 +359,6 @@ class Candidate:
             seconds=d.get("seconds", 0.0),
             measure_unit=d.get("measure_unit"),
             roots=copy.deepcopy(d.get("roots")),
-            tracking=copy.deepcopy(d.get("tracking")),
             performance=copy.deepcopy(d.get("performance")),
             constraints=copy.deepcopy(d.get("constraints", [])),
             reason=d.get("reason"),

@@ -92,15 +92,15 @@ class ParetoResult:
 
 
 def _twin(problem, K, tau, duration):
-    from design.twin.cart_pendulum import simulate
+    from design.twin import simulate
 
-    r = simulate(problem.with_gain(K, 1.0), tuple(tau), "tracking", duration=duration)
+    r = simulate(problem, K, at=tuple(tau), scenario="tracking", duration=duration)
     if r.tracking is None:
         return {"twin": r.status, "rms_x_m": None, "rms_theta_rad": None}
     return {
         "twin": r.status,
-        "rms_x_m": r.tracking.rms_x,
-        "rms_theta_rad": r.tracking.rms_theta,
+        "rms_x_m": r.tracking.rms["x"],
+        "rms_theta_rad": r.tracking.rms["theta"],
     }
 
 
@@ -354,7 +354,4 @@ class Front(SearchBase):
 def _rms_of(g, state):
     """The RMS tracking error of ``state`` of candidate ``g`` (None when not run)."""
     tr = (g.performance or {}).get("tracking") or {}
-    v = (tr.get("rms") or {}).get(state)
-    if v is None and g.tracking and state in ("x", "theta"):
-        v = g.tracking.get("rms_x_m" if state == "x" else "rms_theta_rad")
-    return v
+    return (tr.get("rms") or {}).get(state)

@@ -84,11 +84,11 @@ def bench_abscissa(prob, spec):
         f"{s['active_bounds']}"
     )
     print(f"  bounds (default, from K0): {[tuple(round(x, 4) for x in b) for b in s['bounds']]}")
-    tw = best.tracking or {}
+    tw = ((best.performance or {}).get("tracking") or {}).get("rms") or {}
     print(
         f"  graded at P5: {best.status.value} (roots certified {best.roots['certified']}, "
-        f"{best.pockets} pocket(s), twin RMS x {1e3 * tw.get('rms_x_m', np.nan):.2f} mm, "
-        f"theta {tw.get('rms_theta_rad', np.nan):.4f} rad)"
+        f"{best.pockets} pocket(s), twin RMS x {1e3 * tw.get('x', np.nan):.2f} mm, "
+        f"theta {tw.get('theta', np.nan):.4f} rad)"
     )
     return t, o
 
@@ -127,7 +127,7 @@ def bench_joint(prob):
         print(
             f"  best graded at its point: {b.status.value}, margin "
             f"{b.schedule['safe_margin_samples']} samples, twin RMS x "
-            f"{1e3 * b.tracking['rms_x_m']:.2f} mm"
+            f"{1e3 * b.performance['tracking']['rms']['x']:.2f} mm"
         )
 
 
