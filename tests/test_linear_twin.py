@@ -19,7 +19,7 @@ from scipy.signal import cont2discrete
 
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
-from design.twin.delay_equation import pulse_forcing, simulate_delay_system
+from tests.reference.delay_equation import pulse_forcing, simulate_delay_system
 from design.twin.feedforward import feedforward_plan
 from design.twin import simulate
 from design.twin.linear import zoh

@@ -34,7 +34,7 @@ from ctcr.serialize import map_to_dict  # noqa: E402
 from ctcr.spectral import generator_eigenvalues  # noqa: E402
 from design.scheduling.schedule import boundary_distance  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
-from design.twin.delay_equation import pulse_forcing, simulate_delay_system  # noqa: E402
+from tests.reference.delay_equation import pulse_forcing, simulate_delay_system  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 from reports import render  # noqa: E402
 from reports.figures import dominant_map_figure, save, stability_map_figure  # noqa: E402

@@ -1,5 +1,5 @@
 """The digital twin (design.twin.cart_pendulum, run through the one entry design.twin.simulate),
-its scenarios, and the linear delayed simulation (design.twin.delay_equation).
+its scenarios, and the linear delayed simulation (tests.reference.delay_equation).
 
 Two independent routes meet here: the sampled-data nonlinear twin, and the continuous-time
 delay equation e' = A0 e + sum A_k e(t - tau_k) solved by the method of steps, with the
@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
-from design.twin.delay_equation import pulse_forcing, simulate_delay_system
+from tests.reference.delay_equation import pulse_forcing, simulate_delay_system
 from design.twin.scenarios import STILL, Impulse, Reference, make_scenario
 from design.twin import TwinSettings, realise_delays, settings_from_problem, simulate
 from design.twin.cart_pendulum import feedforward

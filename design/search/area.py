@@ -29,6 +29,7 @@ from ctcr.errors import InputError
 from design.grading.grader import choose_best
 from design.search.alpha import evaluate_gains, loss
 from design.search.area_ascent import gradient_structured_search
+from design.search.refine import refine_gain
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.two_stage import constrained_ascent
 from design.search.structure import (
@@ -277,8 +278,6 @@ def _finish(problem, s, spec, executor, result, grades, entries, bounds, refine,
     settings = spec.grading_settings()
     best_so_far = min(grades, key=loss)
     if refine and s.casadi and best_so_far.schedulable:
-        from design.search.refine import refine_gain  # lazy: CasADi is slow to import
-
         tau = best_so_far.schedule["tau"]
         r = refine_gain(problem, np.array(best_so_far.K), entries, bounds, tau)
         result["casadi"] = r.to_dict() | {"tau": list(tau), "from_key": best_so_far.key}

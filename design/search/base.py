@@ -36,7 +36,6 @@ __all__ = [
     "Search",
     "SearchContext",
     "SearchOutcome",
-    "check_keys",
     "register",
     "search_class",
     "whole",
@@ -115,18 +114,6 @@ class SearchOutcome:
     status: Any = None
     #: what a caller composing searches may reuse (not plain data: certified roots, maps)
     extra: dict = field(default_factory=dict, repr=False)
-
-
-def check_keys(table, allowed, where: str = "design.search") -> dict:
-    """``table`` as a dict whose keys are all in ``allowed``; InputError naming the key."""
-    if not isinstance(table, dict):
-        raise InputError(where, table, "must be a table")
-    for k in table:
-        if k not in allowed:
-            raise InputError(
-                f"{where}.{k}", table[k], f"unknown key; allowed: {', '.join(sorted(allowed))}"
-            )
-    return table
 
 
 def whole(v, name: str, lo: int = 0) -> int:

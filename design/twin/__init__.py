@@ -1,9 +1,9 @@
 """Simulation of designs on twins: one entry, :func:`simulate`, and one result,
 :class:`Simulation`, for the sampled-data linear twin of any feedback-form plant
 (:mod:`.linear`) and the cart-pendulum's nonlinear sampled-data twin (the seed paper's rig,
-section V; :mod:`.cart_pendulum`) with its reference and disturbance scenarios; and a
-continuous-time simulation of the linear delay equation used to cross-check the twins
-(:mod:`.delay_equation`)."""
+section V; :mod:`.cart_pendulum`) with its reference and disturbance scenarios. (The
+continuous-time simulation of the linear delay equation that cross-checks the twins is a
+reference solver of the tests.)"""
 
 from design.twin.delays import DelayRealisation, realise_delays
 from design.twin.entry import TwinDefaults, simulate, tracked_states, twin_of, twin_settings

@@ -22,7 +22,6 @@ feasible, the constraint or bound that stops it; and the best found.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import tempfile
 import time
@@ -33,10 +32,11 @@ sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
 from design.execution.pool import CandidateStore, Executor
-from design.search.area import evaluate_gains, structured_search
-from design.search.spec import parse_design
-from design.search.area_ascent import default_bounds
-from design.search.two_stage import multistart_study
+from design.search.alpha import evaluate_gains
+from design.search.area import structured_search
+from design.search.spec import parse_design, with_search_settings
+from design.search.structure import GainStructure
+from tests.benchmarks.structured_study import multistart_study
 from problems.load import load_problem
 
 TODAY = 0.291  # s^2, the structured search's best before this work (issue 9's table)
@@ -45,7 +45,7 @@ TODAY = 0.291  # s^2, the structured search's best before this work (issue 9's t
 def _run(prob, spec):
     with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=2) as ex:
         t0 = time.perf_counter()
-        r = structured_search(prob, prob.K, spec, ex, refine=False)
+        r = structured_search(prob, prob.K, spec.search, spec, ex, refine=False)
         return r, time.perf_counter() - t0
 
 
@@ -58,17 +58,17 @@ def main():
     starts = int(sys.argv[1]) if len(sys.argv) > 1 else 32
     per_start = int(sys.argv[2]) if len(sys.argv) > 2 else 6
     prob = load_problem(ROOT / "problems" / "paper_structured.toml")
-    spec = dataclasses.replace(parse_design(prob), method="evolution")
+    spec = with_search_settings(parse_design(prob), method="evolution")
     de, t_de = _run(prob, spec)
     budget = de["evaluations"]
-    ts, t_ts = _run(prob, dataclasses.replace(spec, method="two_stage", budget=budget))
+    ts, t_ts = _run(prob, with_search_settings(spec, method="two_stage", budget=budget))
     gr, t_gr = _run(
-        prob, dataclasses.replace(spec, method="gradient", bounds=(), starts=32, budget=budget)
+        prob, with_search_settings(spec, method="gradient", bounds=(), starts=32, budget=budget)
     )
     runs = [("evolution (today)", de, t_de), ("two-stage", ts, t_ts), ("gradient only", gr, t_gr)]
     print(f"equal budget: {budget} full grades (what the evolution used)\n")
     print(f"{'':34s}" + "".join(f"{n:>20s}" for n, _, _ in runs))
-    area = [None if r["best"] is None else r["best"]["stable_area"] for _, r, _ in runs]
+    area = [None if r["best"] is None else r["best"].stable_area for _, r, _ in runs]
     print(f"{'best feasible stable area':34s}" + "".join(f"{_fmt(a):>20s}" for a in area))
     print(
         f"{'  vs today 0.291 s^2':34s}"
@@ -105,7 +105,7 @@ def main():
             f"{a['stopped_by']}; on a bound: {a['active_bounds']}"
         )
 
-    bounds = default_bounds(prob.K, spec.entries)
+    bounds = GainStructure.resolve(prob.K, spec.entries).bounds
     settings = spec.grading_settings()
     with tempfile.TemporaryDirectory() as d, Executor(CandidateStore(d), workers=2) as ex:
         t0 = time.perf_counter()

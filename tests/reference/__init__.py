@@ -1,0 +1,1 @@
+"""Reference solvers the tests compare the workbench against (not shipped)."""
