@@ -198,3 +198,11 @@ def test_design_and_whatif_results_round_trip(tmp_path):
     assert wg.is_grid and wg.to_dict()["names"] == ["alpha", "K[0,0]"]
     assert [x.value for x in wg.rows] == [[0.1, 4.0], [0.1, 4.2]]
     assert np.allclose(w.rows[1].K, prob.K)
+
+
+def test_results_read_by_a_person_have_a_short_repr_and_a_table(case_ii_grade):
+    _, g = case_ii_grade
+    r = repr(g)
+    assert r.startswith("Candidate('case II', feasible at [") and "\n" not in r and len(r) < 120
+    html = g._repr_html_()
+    assert html.startswith("<table>") and "feasible (found)" in html and "Re s_dom" in html

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import enum
+from html import escape
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -273,6 +274,29 @@ class Candidate:
         rs = "" if re is None else f", Re s_dom {re:.4g} 1/s"
         return f"Candidate({self.label!r}, {self.status.value}{at}{rs})"
 
+    def _repr_html_(self) -> str:
+        """A short table for notebooks: what a person reads first."""
+        return _html_table(
+            f"Candidate {self.label}",
+            [
+                (
+                    "status",
+                    f"{self.status.value} ({self.status.group.value}): {self.status.message}",
+                ),
+                ("operating point (s)", self.tau),
+                ("rule", self.schedule.get("rule", "scheduled")),
+                ("Re s_dom (1/s)", self.scheduled_re_sdom),
+                ("stable regions", self.pockets),
+                (f"stable measure ({self.measure_unit or 'no map'})", self.stable_area),
+                ("distance to the boundary (s)", self.boundary_distance),
+                *[
+                    (f"{c['name']} <= {c['bound']:.4g}", f"{c['value']} ({c['holds']})")
+                    for c in self.constraints
+                ],
+                ("reason", self.reason),
+            ],
+        )
+
     def to_dict(self) -> dict:
         """The candidate as plain data (the keys in a fixed order)."""
         d: dict[str, Any] = {"label": self.label, "status": self.status.value}
@@ -433,6 +457,25 @@ class DesignResult:
             f"best {best})"
         )
 
+    def _repr_html_(self) -> str:
+        """A short table for notebooks: the status and the best candidate."""
+        b = self.best
+        return _html_table(
+            f"Design ({self.kind}) of {self.problem}",
+            [
+                (
+                    "status",
+                    f"{self.status.value} ({self.status.group.value}): {self.status.message}",
+                ),
+                ("candidates", len(self.candidates)),
+                ("best", None if b is None else b.label),
+                ("K", None if b is None else b.K),
+                ("operating point (s)", None if b is None else b.tau),
+                ("Re s_dom (1/s)", None if b is None else b.scheduled_re_sdom),
+                ("seconds", round(self.seconds, 3)),
+            ],
+        )
+
     def to_dict(self) -> dict:
         """The design as plain data (what ``delaysched design --json`` writes)."""
         return {
@@ -466,3 +509,12 @@ class DesignResult:
             reused=d.get("reused", 0),
             seconds=d.get("seconds", 0.0),
         )
+
+
+def _html_table(title: str, rows) -> str:
+    """A two-column HTML table (escaped) for the notebooks' ``_repr_html_``."""
+    body = "".join(
+        f"<tr><th style='text-align:left'>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>"
+        for k, v in rows
+    )
+    return f"<table><caption>{escape(title)}</caption>{body}</table>"
