@@ -334,7 +334,7 @@ def run_paper(
             f"gain (0.1 K) and prolongs the delays on the {case_ii.sample_period:g} s sample grid "
             f"into a pocket with a +-{cspec.margin_samples}-sample jitter margin; re-tuning only "
             f"minimises Re s_dom at the point itself over {len(cspec.entries)} entries of K "
-            f"({cspec.starts} starts, bounds from the gain: {_shown_path(cprob.source)}); the "
+            f"({cspec.search.starts} starts, bounds from the gain: {_shown_path(cprob.source)}); the "
             f"joint mode re-tunes, then schedules, then alternates, and picks its fastest "
             f"certified route. Tracking errors are the twin's RMS errors at the delays shown."
         )
