@@ -32,7 +32,7 @@ from PIL import Image  # noqa: E402
 from ctcr.roots import rightmost_roots  # noqa: E402
 from ctcr.serialize import map_to_dict  # noqa: E402
 from ctcr.spectral import generator_eigenvalues  # noqa: E402
-from design.scheduling.schedule import boundary_distance  # noqa: E402
+from design.scheduling.regions import regions_of  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
 from design.twin.delay_equation import pulse_forcing, simulate_delay_system  # noqa: E402
 from problems.load import load_problem  # noqa: E402
@@ -154,7 +154,6 @@ def paper(tmp_path_factory):
     # Schedule or re-tune, and speed against tracking: rows of the same shape as the main job's,
     # from the numbers computed above (each case's gain at two of its points; RMS of the linear
     # simulation's first error as the tracking error), the answer by the design layer's rule.
-    from design.scheduling.regions import regions_of
     from design.studies.compare import answer
     from design.search.front import non_dominated
     from reports.pareto_figure import pareto_figure
@@ -274,7 +273,7 @@ def paper(tmp_path_factory):
             "scheduled": best["tau"],
             "real": best["real"],
             "imag": best["imag"],
-            "margin": boundary_distance(maps["case_ii"], best["tau"]),
+            "margin": regions_of(maps["case_ii"]).boundary_distance(best["tau"]),
             "margin_definition": "distance to the nearest stability boundary",
             "rationale": "The best point tested.",
         },

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from design.scheduling.schedule import pocket_polygons, schedule_delays
+from design.scheduling.regions import regions_of
+from design.scheduling.schedule import schedule_delays
 
 TS = 1e-3
 MARGIN = 2
@@ -38,7 +39,7 @@ def test_p6_is_brought_into_a_stable_pocket(schedules, map_case_ii, case_ii):
         np.array(s.tau), np.array(case_ii.points["P6"]) + np.array(s.samples_added) * TS, atol=1e-12
     )
     # In the pocket of P7 (the paper's recovery point).
-    polys = pocket_polygons(map_case_ii)
+    polys = regions_of(map_case_ii).polys
     from shapely.geometry import Point
 
     assert polys[s.pocket].contains(Point(case_ii.points["P7"]))
@@ -51,7 +52,7 @@ def test_p5_is_rescheduled_into_the_pocket_of_p4_and_beats_it(schedules, map_cas
 
     s = schedules["P5"]
     assert s.feasible
-    polys = pocket_polygons(map_case_ii)
+    polys = regions_of(map_case_ii).polys
     from shapely.geometry import Point
 
     assert polys[s.pocket].contains(Point(case_ii.points["P4"]))

@@ -47,9 +47,7 @@ from design.scheduling.regions import regions_of
 __all__ = [
     "DELAY_COST",
     "Schedule",
-    "boundary_distance",
     "default_delay_weight",
-    "pocket_polygons",
     "schedule_delays",
 ]
 
@@ -100,16 +98,6 @@ class Schedule:
             f"+{list(self.samples_added)} samples, Re s_dom {self.re_sdom:.4g} 1/s, "
             f"margin {self.safe_margin_samples} samples)"
         )
-
-
-def pocket_polygons(m):
-    """The pockets of a two-delay CTCR map as shapely polygons."""
-    return regions_of(m).polys
-
-
-def boundary_distance(m, tau):
-    """Distance (s) from ``tau`` to the nearest stability boundary of the map; None if none."""
-    return regions_of(m).boundary_distance(tau)
 
 
 def default_delay_weight(system) -> tuple:
