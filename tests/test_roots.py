@@ -19,7 +19,7 @@ from ctcr.roots import (
 )
 from ctcr.single import single_delay_map
 from ctcr.stability_map import stability_map
-from design.jobs.stages import rightmost_table
+from design.jobs.stages import point_roots
 from ctcr.system import DelaySystem
 from tests.conftest import run_cli
 
@@ -170,13 +170,15 @@ def test_paper_points_agree_with_ctcr(case_ii, map_case_ii):
         check_against_ctcr(case_ii.system, tau, None, map_case_ii)
 
 
-def test_rightmost_table_plain_data(case_ii):
-    rows = rightmost_table(case_ii.system, {"P4": case_ii.points["P4"], "P6": case_ii.points["P6"]})
-    json.dumps(rows)
-    by = {r["name"]: r for r in rows}
-    assert by["P4"]["verdict"] == "stable" and by["P4"]["dominant"][0] < 0
-    assert by["P6"]["verdict"] == "unstable" and by["P6"]["dominant"][0] > 0
-    assert by["P4"]["time_constant"] == pytest.approx(1 / abs(by["P4"]["dominant"][0]))
+def test_point_roots_typed_and_plain_data(case_ii):
+    by = point_roots(case_ii.system, {"P4": case_ii.points["P4"], "P6": case_ii.points["P6"]})
+    json.dumps({n: r.entry() for n, r in by.items()})
+    p4, p6 = by["P4"], by["P6"]
+    # the sign of Re s_dom agrees with the exact map's count at both points
+    assert p4.real < 0 and p4.ctcr_unstable_roots == 0 and p4.unstable_roots == 0 and p4.agree
+    assert p6.real > 0 and p6.ctcr_unstable_roots > 0 and p6.agree
+    assert p4.time_constant == pytest.approx(1 / abs(p4.real))
+    assert p4.entry()["tau"] == list(case_ii.points["P4"])
 
 
 def test_cli_roots_json():

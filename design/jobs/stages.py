@@ -1,20 +1,41 @@
 """Pieces shared by the jobs that end in a report (the paper's main job, the study of any
-problem): stage timing with progress lines, how a problem file is shown, a schedule's entry,
-the table of rightmost roots at the problem's named points."""
+problem): stage timing with progress lines, how a problem file is shown, the problem and
+provenance sections, a schedule's entry and its move on a map figure, the certified rightmost
+roots at the named points and the fastest point of a dominant-root grid reachable from the
+inherent delays."""
 
 from __future__ import annotations
 
+import dataclasses
+import platform
 import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
+from ctcr.dominant import dominant_map
 from ctcr.protocol import Verdict
 from ctcr.roots import check_against_ctcr, rhp_roots, rightmost_roots
+from ctcr.stability_map import stability_map
 from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
+from reports.render import package_versions
 
-__all__ = ["stage", "shown_path", "schedule_entry", "rightmost_table", "dominant_points"]
+__all__ = [
+    "stage",
+    "shown_path",
+    "problem_section",
+    "provenance",
+    "schedule_entry",
+    "schedule_move",
+    "PointRoot",
+    "point_roots",
+    "FastestPoint",
+    "fastest_reachable",
+    "plane_dominant",
+]
 
 
 def stage(progress, timings, name):
@@ -42,9 +63,67 @@ def shown_path(source: str) -> str:
         return path.name
 
 
-def schedule_entry(key, title, s, m) -> dict:
+def problem_section(p) -> dict:
+    """The report's problem section of a problem (plain data): its file, lines, box and points,
+    and for the feedback form the plant, its states and inputs; parameters, inherent delays and
+    sample period when the problem gives them."""
+    d = {
+        "title": p.title,
+        "description": p.description,
+        "source": shown_path(p.source),
+        "sha256": p.sha256,
+        "model": p.model or "",
+        "lines": {
+            "kind": p.line_kind,
+            "names": list(p.system.names),
+            "groups": [list(g) for g in p.lines],
+        },
+        "box": p.box_list,
+        "points": {k: list(v) for k, v in p.points.items()},
+    }
+    if p.form == "feedback":
+        d.update(
+            {
+                "state_names": list(p.state_names),
+                "input_names": list(p.input_names),
+                "A": p.plant_A.tolist(),
+                "B": p.plant_B.tolist(),
+            }
+        )
+    else:
+        d["lines"] = {
+            "kind": "raw",
+            "names": list(p.system.names),
+            "groups": [[] for _ in p.system.A],
+        }
+    if p.parameters is not None:
+        d["parameters"] = dict(p.parameters.to_dict())
+    if p.inherent is not None:
+        d["inherent"] = list(p.inherent)
+    if p.sample_period is not None:
+        d["sample_period"] = p.sample_period
+    return d
+
+
+def provenance(command: str, problems, timings: dict) -> dict:
+    """The report's provenance section: the command, package versions, the problem files (name,
+    shown path, SHA-256), when and where it ran, and the stage timings."""
+    return {
+        "command": command,
+        "versions": package_versions(),
+        "problems": [
+            {"name": p.title, "source": shown_path(p.source), "sha256": p.sha256} for p in problems
+        ],
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "timings": timings,
+    }
+
+
+def schedule_entry(key: str, title: str, s) -> dict:
     """The report's entry for one schedule ``s`` (a
-    :class:`design.scheduling.schedule.Schedule`)."""
+    :class:`design.scheduling.schedule.Schedule`) of the case ``key``."""
     d = {
         "case": key,
         "title": title,
@@ -83,73 +162,127 @@ def schedule_entry(key, title, s, m) -> dict:
     return d
 
 
-def rightmost_table(system: DelaySystem, points, count: int = 4) -> list:
-    """Plain data for a table of rightmost roots at named points.
+def schedule_move(s, label: str) -> dict:
+    """A feasible schedule's move as :func:`reports.figures.schedule_figure` draws it: from the
+    inherent delays to the scheduled ones, with the square of the jitter margin."""
+    return {
+        "inherent": list(s.inherent),
+        "scheduled": list(s.tau),
+        "label": label,
+        "margin": s.margin_samples * s.sample_period,
+    }
 
-    Parameters
+
+@dataclass(frozen=True)
+class PointRoot:
+    """The certified rightmost root at one named point, counted against CTCR.
+
+    Attributes
     ----------
-    points : dict name -> delay vector, or a sequence of delay vectors (named by index).
-
-    Returns
-    -------
-    list of dict
-        One row per point: name, tau, dominant [re, im], time_constant 1 / |Re s_dom| (None when
-        Re s_dom = 0), roots and residuals (``count`` rightmost), N, status, and for one or two
-        delays the CTCR count and verdict (:func:`ctcr.roots.check_against_ctcr`; a
-        disagreement raises).
+    tau : list of float
+        The point's delays.
+    real, imag : float
+        Re s_dom and |Im s_dom| of the dominant root (1/s, rad/s).
+    time_constant : float or None
+        1 / |Re s_dom| (None when Re s_dom = 0).
+    unstable_roots : int
+        Roots with Re s > 0 among the four rightmost.
+    ctcr_unstable_roots : int
+        The exact map's count (or the argument principle's, for three or more delays).
+    agree : bool
+        Whether Re s_dom < 0 exactly where the count says "stable".
+    status : str
+        The root computation's status.
     """
-    items = points.items() if isinstance(points, dict) else enumerate(points)
-    items = [(str(k), check_delays(v, system.m, f"points[{k}]")) for k, v in items]
+
+    tau: list
+    real: float
+    imag: float
+    time_constant: float | None
+    unstable_roots: int
+    ctcr_unstable_roots: int
+    agree: bool
+    status: str
+
+    def entry(self) -> dict:
+        """The report's dominant-root entry of the point (plain data, the fields in order)."""
+        return dataclasses.asdict(self)
+
+
+def point_roots(system: DelaySystem, points: dict) -> dict:
+    """{name: :class:`PointRoot`} at the named points: the four rightmost roots at each, and for
+    one or two delays the count of an exact map over a box from the origin that holds every
+    point (:func:`ctcr.roots.check_against_ctcr`; a disagreement raises), for more delays the
+    argument-principle count."""
+    items = [(str(k), check_delays(v, system.m, f"points[{k}]")) for k, v in points.items()]
     stab = None
     if system.m <= 2 and items:
-        from ctcr.stability_map import stability_map
-
         hi = np.max(np.vstack([t for _, t in items]), axis=0)
         stab = stability_map(system, [[0.0, float(max(h, 1e-6))] for h in hi])
-    rows = []
+    out = {}
     for name, t in items:
-        r = rightmost_roots(system, t, count)
-        d = r.dominant
-        row = {
-            "name": name,
-            "tau": t.tolist(),
-            "dominant": [d.real, d.imag],
-            "time_constant": None if d.real == 0 else 1.0 / abs(d.real),
-            "roots": [[z.real, z.imag] for z in r.roots],
-            "residuals": r.residuals.tolist(),
-            "N": r.N,
-            "status": r.status,
-        }
+        r = rightmost_roots(system, t, 4)
         if stab is not None:
             chk = check_against_ctcr(system, t, None, stab)
-            row["unstable_roots"] = chk["ctcr"]
-            row["verdict"] = chk["verdict"]
+            unstable, verdict = chk["ctcr"], chk["verdict"]
         else:
             rr = rhp_roots(system, t)
-            row["unstable_roots"] = rr.unstable_count()
-            row["verdict"] = (
-                Verdict.BOUNDARY if rr.on_axis() else Verdict.of_count(rr.unstable_count())
-            )
-        rows.append(row)
-    return rows
+            unstable = rr.unstable_count()
+            verdict = Verdict.BOUNDARY if rr.on_axis() else Verdict.of_count(unstable)
+        d = r.dominant
+        out[name] = PointRoot(
+            tau=t.tolist(),
+            real=d.real,
+            imag=abs(d.imag),
+            time_constant=None if d.real == 0 else 1.0 / abs(d.real),
+            unstable_roots=int(sum(1 for z in r.roots if z.real > 0)),
+            ctcr_unstable_roots=unstable,
+            agree=(d.real < 0) == (verdict == "stable"),
+            status=r.status,
+        )
+    return out
 
 
-def dominant_points(system: DelaySystem, points: dict) -> dict:
-    """The report's dominant-root entry of each named point, from :func:`rightmost_table`.
+@dataclass(frozen=True)
+class FastestPoint:
+    """The fastest stable point found where the inherent delays can reach (tau >= inherent).
 
-    ``agree`` says whether the sign of Re s_dom (roots) matches the CTCR verdict (map):
-    Re s_dom < 0 exactly where the map says "stable".
+    ``tau`` is None (and ``real`` infinite) when no such point was found; ``source`` says
+    where it was searched, in words.
     """
-    pts = {}
-    for r in rightmost_table(system, points):
-        pts[r["name"]] = {
-            "tau": r["tau"],
-            "real": r["dominant"][0],
-            "imag": abs(r["dominant"][1]),
-            "time_constant": r["time_constant"],
-            "unstable_roots": int(sum(1 for z in r["roots"] if z[0] > 0)),
-            "ctcr_unstable_roots": r["unstable_roots"],
-            "agree": (r["dominant"][0] < 0) == (r["verdict"] == "stable"),
-            "status": r["status"],
-        }
-    return pts
+
+    tau: tuple | None
+    real: float
+    imag: float | None = None
+    source: str = ""
+
+    def entry(self) -> dict:
+        """The report's ``best`` entry: tau, real and imag."""
+        return {"tau": list(self.tau), "real": self.real, "imag": self.imag}
+
+
+def fastest_reachable(taus, real, imag, stable, inherent, source: str = "") -> FastestPoint:
+    """The grid point of least Re s_dom among the stable ones at or beyond ``inherent``.
+
+    ``taus`` has the grid's shape plus one axis of delays; ``real``, ``imag`` and ``stable``
+    have the grid's shape. A point counts as reachable within 1e-12 s of the inherent delays.
+    """
+    reach = np.all(taus >= np.asarray(inherent, float) - 1e-12, axis=-1) & stable
+    if not reach.any():
+        return FastestPoint(None, float("inf"), None, source)
+    idx = np.unravel_index(np.argmin(np.where(reach, real, np.inf)), real.shape)
+    return FastestPoint(
+        tuple(float(x) for x in taus[idx]), float(real[idx]), float(imag[idx]), source
+    )
+
+
+def plane_dominant(system: DelaySystem, lo, hi, grid: int, stability, inherent) -> tuple:
+    """The dominant-root map over a ``grid`` x ``grid`` grid of the box [lo, hi] of two delays
+    (:func:`ctcr.dominant.dominant_map`, checked against the exact map ``stability``) and its
+    :func:`fastest_reachable` point from ``inherent``: (DominantMap, FastestPoint)."""
+    t1, t2 = np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid)
+    dm = dominant_map(system, t1, t2, stability=stability)
+    stable = (dm.unstable_roots == 0) & ~dm.boundary
+    taus = np.stack(np.meshgrid(t1, t2, indexing="ij"), axis=-1)
+    source = f"the {grid} x {grid} dominant-root map (tau >= inherent delays)"
+    return dm, fastest_reachable(taus, dm.real, dm.imag, stable, inherent, source)

@@ -22,9 +22,8 @@ Figures go to ``out/.figures-tmp``; the caller renders and moves them (as for th
 
 from __future__ import annotations
 
-import platform
+import dataclasses
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -33,107 +32,81 @@ from ctcr.point import point_stability
 from ctcr.roots import rightmost_roots
 from ctcr.serialize import map_to_dict
 
-from design.jobs.stages import dominant_points
-from design.jobs.stages import schedule_entry as _schedule_entry
-from design.jobs.stages import shown_path as _shown_path
-from design.jobs.stages import stage as _stage
-from design.scheduling.regions import map_regions
+from design.engine import run_design
+from design.execution.pool import CandidateStore, Executor
+from design.jobs.paper.reproduction import case_rows
+from design.jobs.stages import (
+    fastest_reachable,
+    plane_dominant,
+    point_roots,
+    problem_section,
+    provenance,
+    schedule_entry,
+    schedule_move,
+    shown_path,
+    stage,
+)
+from design.jobs.study_design import design_section
 from design.jobs.study_twin import simulation_stage
+from design.scheduling.regions import map_regions
+from design.scheduling.schedule import schedule_delays
+from design.search.spec import parse_design
 
 __all__ = ["GRID", "run_study"]
 
 GRID = 40  # dominant-root map points per axis (a report, not the paper's 200 x 200)
 
 
-def _problem_section(p) -> dict:
-    d = {
-        "title": p.title,
-        "description": p.description,
-        "source": _shown_path(p.source),
-        "sha256": p.sha256,
-        "model": p.model or "",
-        "lines": {
-            "kind": p.line_kind,
-            "names": list(p.system.names),
-            "groups": [list(g) for g in p.lines],
-        },
-        "box": p.box_list,
-        "points": {k: list(v) for k, v in p.points.items()},
-    }
-    if p.form == "feedback":
-        d.update(
-            {
-                "state_names": list(p.state_names),
-                "input_names": list(p.input_names),
-                "A": p.plant_A.tolist(),
-                "B": p.plant_B.tolist(),
-            }
-        )
-    else:
-        d["lines"] = {
-            "kind": "raw",
-            "names": list(p.system.names),
-            "groups": [[] for _ in p.system.A],
-        }
-    if p.parameters is not None:
-        d["parameters"] = dict(p.parameters.to_dict())
-    if p.inherent is not None:
-        d["inherent"] = list(p.inherent)
-    if p.sample_period is not None:
-        d["sample_period"] = p.sample_period
-    return d
-
-
-def _map_stage(p, regions, fig_dir, figures) -> dict:
+def _map_stage(p, regions, fig_dir, figures) -> tuple:
+    """The map section and the verdict at each named point: (section, {name: (verdict,
+    unstable-root count)})."""
+    # reports.figures imports matplotlib: loaded when the first figure is drawn
     from reports.figures import stability_map_figure
 
     t0 = time.perf_counter()
     if regions.kind == "grid":
         pts = point_stability(p.system, list(p.points.values())) if p.points else []
-        return {
+        rows = dict(zip(p.points, pts))
+        d = {
             "delays": p.system.m,
             "box": p.box_list,
             "remarks": list(regions.remarks),
-            "points": {n: r for n, r in zip(p.points, pts)},
+            "points": rows,
             "seconds": time.perf_counter() - t0,
         }
+        return d, {n: (r["verdict"], r["unstable_roots"]) for n, r in rows.items()}
     m = regions.map
     d = map_to_dict(m)
-    d["points"] = {}
-    for n, t in p.points.items():
-        verdict, count = regions.verdict(t)
-        d["points"][n] = {"tau": list(t), "unstable_roots": count, "verdict": verdict}
+    verdicts = {n: regions.verdict(t) for n, t in p.points.items()}
+    d["points"] = {
+        n: {"tau": list(t), "unstable_roots": verdicts[n][1], "verdict": verdicts[n][0]}
+        for n, t in p.points.items()
+    }
     d["seconds"] = time.perf_counter() - t0
     stability_map_figure(
         m, fig_dir / "map.png", title=p.title, points=p.points, names=p.system.names
     )
     figures["map.png"] = fig_dir / "map.png"
-    return d
+    return d, verdicts
 
 
-def _roots_rows(p, regions) -> dict:
-    return dominant_points(p.system, p.points) if p.points else {}
-
-
-def _dominant_stage(p, regions, grid, fig_dir, figures) -> dict:
+def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
+    """The rightmost-roots section and the typed roots at the named points: (section,
+    {name: PointRoot})."""
+    # reports.figures imports matplotlib: loaded when the first figure is drawn
     from reports.figures import dominant_line_figure, dominant_map_figure
 
     t0 = time.perf_counter()
-    data = {"points": _roots_rows(p, regions)}
+    roots = point_roots(p.system, p.points) if p.points else {}
+    data = {"points": {n: r.entry() for n, r in roots.items()}}
     lo, hi = regions.lo, regions.hi
-    inh = np.asarray(p.inherent if p.inherent is not None else lo, float)
+    inh = p.inherent if p.inherent is not None else lo
     if regions.kind == "plane":
-        from ctcr.dominant import dominant_map
-
-        t1, t2 = np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid)
-        dm = dominant_map(p.system, t1, t2, stability=regions.map)
-        real, imag = dm.real, dm.imag
-        stable = (dm.unstable_roots == 0) & ~dm.boundary
-        taus = np.stack(np.meshgrid(t1, t2, indexing="ij"), axis=-1)
+        dm, best = plane_dominant(p.system, lo, hi, grid, regions.map, inh)
         dominant_map_figure(
-            t1,
-            t2,
-            real.T,
+            dm.tau1,
+            dm.tau2,
+            dm.real.T,
             fig_dir / "dominant.png",
             title=f"Re s_dom, {p.title}",
             points=p.points,
@@ -150,7 +123,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> dict:
         real = np.array([r.dominant.real for r in rs])
         imag = np.array([abs(r.dominant.imag) for r in rs])
         stable = np.array([regions.verdict([x])[0] == "stable" for x in t])
-        taus = t[:, None]
+        best = fastest_reachable(t[:, None], real, imag, stable, inh)
         dominant_line_figure(
             t,
             real,
@@ -172,22 +145,16 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> dict:
                 "seconds": time.perf_counter() - t0,
             }
         )
-        return data
+        return data, roots
     figures["dominant.png"] = fig_dir / "dominant.png"
-    reach = np.all(taus >= inh - 1e-12, axis=-1) & stable
-    if reach.any():
-        idx = np.unravel_index(np.argmin(np.where(reach, real, np.inf)), real.shape)
-        data["best"] = {
-            "tau": [float(x) for x in taus[idx]],
-            "real": float(real[idx]),
-            "imag": float(imag[idx]),
-        }
+    if best.tau is not None:
+        data["best"] = best.entry()
     data.update({"method": method, "seconds": time.perf_counter() - t0})
-    return data
+    return data, roots
 
 
 def _schedule_stage(p, regions, spec, fig_dir, figures):
-    from design.scheduling.schedule import schedule_delays
+    # reports.figures imports matplotlib: loaded when the first figure is drawn
     from reports.figures import schedule_figure
 
     s = schedule_delays(
@@ -199,8 +166,8 @@ def _schedule_stage(p, regions, spec, fig_dir, figures):
         delay_weight=spec.delay_weight,
         coarse=120 if p.system.m <= 2 else 30,
     )
-    e = _schedule_entry(
-        "problem", f"From the inherent delays {[round(t, 6) for t in p.inherent]}", s, None
+    e = schedule_entry(
+        "problem", f"From the inherent delays {[round(t, 6) for t in p.inherent]}", s
     )
     if s.feasible:
         e["delay_cost"] = s.delay_weight_rule
@@ -222,14 +189,7 @@ def _schedule_stage(p, regions, spec, fig_dir, figures):
         if regions.kind == "plane":
             schedule_figure(
                 regions.map,
-                [
-                    {
-                        "inherent": list(s.inherent),
-                        "scheduled": list(s.tau),
-                        "label": "scheduled",
-                        "margin": s.margin_samples * s.sample_period,
-                    }
-                ],
+                [schedule_move(s, "scheduled")],
                 fig_dir / "schedule.png",
                 title=f"Delay scheduling, {p.title}",
                 points=p.points,
@@ -261,9 +221,6 @@ def run_study(
     ``grid`` is the dominant-root map resolution per axis; ``quick`` shrinks the design search
     (smoke tests). See the module docstring for the sections.
     """
-    from design.jobs.study_design import design_section, reproduction_rows
-    from design.search.spec import parse_design
-
     p = problem
     spec = parse_design(p)  # validate before any work
     out = Path(out)
@@ -277,12 +234,12 @@ def run_study(
         case.update({"K": p.K.tolist(), "alpha": p.alpha})
     result = {
         "title": f"Delay-scheduling design report: {p.title}",
-        "problem": _problem_section(p),
+        "problem": problem_section(p),
         "cases": {"problem": case},
     }
-    with _stage(progress, timings, "stability map"):
+    with stage(progress, timings, "stability map"):
         regions = map_regions(p.system, p.box_list)
-        case["map"] = _map_stage(p, regions, fig_dir, figures)
+        case["map"], verdicts = _map_stage(p, regions, fig_dir, figures)
         if "map.png" in figures:
             case["figures"]["map"] = {"file": "map.png"}
         meas = (
@@ -292,18 +249,18 @@ def run_study(
             f"{regions.measure_unit}"
         )
         progress(f"  {regions.count} stable region(s), {meas}")
-    with _stage(progress, timings, "rightmost roots"):
-        case["dominant"] = _dominant_stage(p, regions, grid, fig_dir, figures)
+    with stage(progress, timings, "rightmost roots"):
+        case["dominant"], roots = _dominant_stage(p, regions, grid, fig_dir, figures)
         if "dominant.png" in figures:
             case["figures"]["dominant"] = {"file": "dominant.png"}
     sched = None
     if p.inherent is not None and p.sample_period is not None:
-        with _stage(progress, timings, "delay scheduling"):
+        with stage(progress, timings, "delay scheduling"):
             sched, entry = _schedule_stage(p, regions, spec, fig_dir, figures)
             result["schedule"] = [entry]
     else:
         skipped["schedule"] = "the problem gives no inherent delays and sample period"
-    with _stage(progress, timings, "simulation"):
+    with stage(progress, timings, "simulation"):
         sims, why = simulation_stage(p, sched, fig_dir, figures)
         if sims:
             result["simulations"] = sims
@@ -311,7 +268,7 @@ def run_study(
             skipped["tracking"] = skipped["disturbance"] = why
     design = None
     if p.design:
-        with _stage(progress, timings, "design search"):
+        with stage(progress, timings, "design search"):
             design = _run_design(p, spec, out, store, workers, quick)
             result["design"] = design_section(p, design, fig_dir, figures)
             b = design.best_label
@@ -321,31 +278,18 @@ def run_study(
             )
     else:
         skipped["design"] = "the problem has no [design] table"
-    rows = reproduction_rows(p, case)
+    rows = case_rows(p, verdicts, roots)
     if rows:
         result["reproduction"] = rows
     result["skipped"] = skipped
-    from reports.render import package_versions
-
-    result["provenance"] = {
-        "command": command or f"delaysched report {_shown_path(p.source)} --out {out}",
-        "versions": package_versions(),
-        "problems": [{"name": p.title, "source": _shown_path(p.source), "sha256": p.sha256}],
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "timings": timings,
-    }
-    result["summary"] = _summary(p, regions, case, sched, design)
+    result["provenance"] = provenance(
+        command or f"delaysched report {shown_path(p.source)} --out {out}", [p], timings
+    )
+    result["summary"] = _summary(p, regions, sched, design)
     return result, figures
 
 
 def _run_design(p, spec, out, store, workers, quick):
-    import dataclasses
-
-    from design.execution.pool import CandidateStore, Executor
-    from design.engine import run_design
-
     if quick:
         spec = dataclasses.replace(
             spec,
@@ -362,7 +306,7 @@ def _run_design(p, spec, out, store, workers, quick):
         return run_design(p, ex, spec)
 
 
-def _summary(p, regions, case, sched, design) -> str:
+def _summary(p, regions, sched, design) -> str:
     m = p.system.m
     if regions.kind == "grid":
         s = (

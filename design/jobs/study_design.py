@@ -1,11 +1,10 @@
-"""Report pieces of a study (:mod:`design.jobs.study`): the design section and the paper's rows.
+"""The design section of a report: candidate rows, the ranking, the alpha-scan figure.
 
 :func:`design_section` turns the result of :func:`design.engine.run_design` (a
-:class:`~design.grading.results.DesignResult`) into the report's design section, plain data
-(candidates ranked, the chosen one marked, an alpha-scan figure for an alpha search).
-:func:`reproduction_rows` gives, for the paper's own problems only, one row per claim of the
-paper about that case's named points; agreement is decided by the stated rule in each row, never
-by copying the paper's numbers.
+:class:`~design.grading.results.DesignResult`) into the study's design section, plain data
+(candidates ranked, the chosen one marked, an alpha-scan figure for an alpha search). The
+pieces it is built from (:func:`ranked`, :func:`candidate_row`, :func:`alpha_scan`) also build
+the main job's design section (:mod:`design.jobs.paper.sections`).
 """
 
 from __future__ import annotations
@@ -13,29 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from design.grading.results import DesignResult
+from design.search.spec import parse_design
 
-__all__ = ["PAPER_CLAIMS", "design_section", "reproduction_rows"]
+__all__ = ["gain_text", "candidate_row", "ranked", "alpha_scan", "design_section"]
 
 SHOWN = 12  # candidates listed in the table; all are in result.json
-
-# The seed paper's claims about named points, per case (DOMAIN section 5, P4 as printed first):
-# (point, verdict the paper gives, Re s_dom the paper prints or None, where it says so).
-PAPER_CLAIMS = {
-    "case_i": [
-        ("P1", "stable", None, "Figs. 3, 5"),
-        ("P2", "stable", -0.38, "section V"),
-        ("Q", "unstable", None, "section IV"),
-    ],
-    "case_ii": [
-        ("P1", "stable", None, "Figs. 4, 6"),
-        ("P3", "stable", -1.02, "section V"),
-        ("P4", "stable", -0.8, "section V"),
-        ("P5", "stable", None, "section V"),
-        ("P6", "unstable", None, "section IV"),
-        ("P7", "stable", None, "section IV"),
-        ("Q", "stable", None, "section IV"),
-    ],
-}
 
 
 def gain_text(K, entries) -> str:
@@ -69,23 +50,52 @@ def candidate_row(g, entries, chosen: bool) -> dict:
     }
 
 
+def ranked(r: DesignResult) -> list:
+    """The graded candidates of a search, the feasible ones first, each part by falling
+    score."""
+    return sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
+
+
+def alpha_scan(r: DesignResult, fig_dir, figures, title: str, *, measure=None, paper=None) -> bool:
+    """Draw the alpha-scan figure (``design_alpha_scan.png``) of a search's alpha candidates
+    with a stable measure, the chosen alpha and (``paper``) the paper's alpha marked; False,
+    and no figure, with fewer than two such candidates. ``measure`` labels the measure's axis
+    (the figure's default: stable area)."""
+    al = [g for g in r.candidates if g.alpha is not None and g.stable_area is not None]
+    if len(al) < 2:
+        return False
+    # reports.figures imports matplotlib: loaded when the first figure is drawn
+    from reports.figures import alpha_scan_figure
+
+    path = fig_dir / "design_alpha_scan.png"
+    alpha_scan_figure(
+        [g.alpha for g in al],
+        [max(g.stable_area, 1e-300) for g in al],  # a log axis
+        [g.pockets for g in al],
+        [g.feasible for g in al],
+        path,
+        chosen=r.best.alpha if r.best else None,
+        paper=paper,
+        title=title,
+        **({} if measure is None else {"measure": measure}),
+    )
+    figures[path.name] = path
+    return True
+
+
 def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     """The report's design section of one ``run_design`` result (plain data for the report)."""
-    from design.search.spec import parse_design
-
     entries = parse_design(problem).entries
     unit = {"s": "stable length (s)", "s^2": "stable area (s^2)"}
-    ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
+    order = ranked(r)
     best_key = r.best.key if r.best is not None else None
-    rows = []
-    for g in ranked[:SHOWN]:
-        rows.append(candidate_row(g, entries, g.key == best_key))
+    rows = [candidate_row(g, entries, g.key == best_key) for g in order[:SHOWN]]
     measure = unit.get(
-        ranked[0].measure_unit if ranked else None, "stable measure (none: no exact map)"
+        order[0].measure_unit if order else None, "stable measure (none: no exact map)"
     )
     notes = [
         (
-            f"The table lists the {min(SHOWN, len(ranked))} best of {len(ranked)} graded "
+            f"The table lists the {min(SHOWN, len(order))} best of {len(order)} graded "
             f"candidates; all are in result.json under design.all_candidates."
         ),
         (
@@ -107,21 +117,7 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
         "notes": notes,
         "all_candidates": [g.to_dict() for g in r.candidates],
     }
-    al = [g for g in r.candidates if g.alpha is not None and g.stable_area is not None]
-    if len(al) >= 2:
-        from reports.figures import alpha_scan_figure
-
-        alpha_scan_figure(
-            [g.alpha for g in al],
-            [max(g.stable_area, 1e-300) for g in al],
-            [g.pockets for g in al],
-            [g.feasible for g in al],
-            fig_dir / "design_alpha_scan.png",
-            chosen=r.best.alpha if r.best else None,
-            title=f"Alpha search, {problem.title}",
-            measure=measure,
-        )
-        figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
+    if alpha_scan(r, fig_dir, figures, f"Alpha search, {problem.title}", measure=measure):
         out["figures"] = [
             {
                 "file": "design_alpha_scan.png",
@@ -129,48 +125,3 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
             }
         ]
     return out
-
-
-def _paper_case(problem):
-    from problems.load import load_problem
-
-    for key in PAPER_CLAIMS:
-        if load_problem(key).sha256 == problem.sha256:
-            return key
-    return None
-
-
-def reproduction_rows(problem, case) -> list:
-    """The paper's claims about this case's named points; [] for any other problem."""
-    key = _paper_case(problem)
-    if key is None:
-        return []
-    verdicts = case["map"]["points"]
-    roots = case["dominant"]["points"]
-    rows = []
-    for point, says, re_paper, where in PAPER_CLAIMS[key]:
-        if point not in verdicts:
-            continue
-        got = verdicts[point]
-        re = roots.get(point, {}).get("real")
-        row = {
-            "claim": f"{point} is {says}" + (f", Re s_dom = {re_paper}" if re_paper else ""),
-            "point": point,
-            "case": "problem",
-            "tau": got["tau"],
-            "paper": f"{says}"
-            + (f", Re s_dom = {re_paper} 1/s" if re_paper else "")
-            + f" ({where})",
-            "computed": f"{got['verdict']} ({got['unstable_roots']} unstable roots)"
-            + (f", Re s_dom = {re:.3f} 1/s" if re is not None else ""),
-        }
-        agree = got["verdict"] == says
-        if re_paper is not None:
-            digits = 2 if abs(re_paper * 10 - round(re_paper * 10)) > 1e-9 else 1
-            agree = agree and re is not None and round(re, digits) == re_paper
-            row["note"] = f"agree = same verdict and Re s_dom equal at {digits} decimal(s)"
-        else:
-            row["note"] = "agree = same verdict"
-        row["agree"] = bool(agree)
-        rows.append(row)
-    return rows

@@ -7,26 +7,28 @@ import time
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 
+from design.scheduling.schedule import schedule_delays
+
 __all__ = ["case_map", "case_schedules"]
 
 
 def case_map(prob) -> tuple:
-    """The exact CTCR map of a case and its data: the map's dict with the verdict at every named
-    point and the seconds it took (stage 1)."""
+    """The exact CTCR map of a case (stage 1): (map, {point name:
+    :class:`ctcr.protocol.PointVerdict`} at every named point, the map's report data with those
+    verdicts and the seconds it took)."""
     t0 = time.perf_counter()
     m = stability_map(prob.system, prob.box_list)
+    verdicts = {n: m.query(p) for n, p in prob.points.items()}
     d = map_to_dict(m)
-    d["points"] = {n: m.query(p).__dict__ for n, p in prob.points.items()}
+    d["points"] = {n: v.__dict__ for n, v in verdicts.items()}
     d["seconds"] = time.perf_counter() - t0
-    return m, d
+    return m, verdicts, d
 
 
 def case_schedules(case_i, case_ii, m1, m2) -> dict:
     """The schedules the reproduction reads (stage 3): case II from its inherent delays, from P5
     and from P6, case I from its inherent delays; +-2 samples of jitter margin, on case II's
     sample grid."""
-    from design.scheduling.schedule import schedule_delays
-
     Ts = case_ii.sample_period
     schedules = {}
     for name, start in (

@@ -9,11 +9,55 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Claim", "CLAIMS", "PAPER_RE_SDOM", "claim"]
+__all__ = [
+    "Claim",
+    "CLAIMS",
+    "PAPER_RE_SDOM",
+    "PAPER_VERDICTS",
+    "claim",
+    "says",
+    "printed_decimals",
+    "matches_printed",
+]
 
-#: Re s_dom (1/s) as printed in the paper's section V (rule "two_digits" compares at two
-#: decimals, P4 at the one decimal it is printed with).
+#: Re s_dom (1/s) as printed in the paper's section V (compared at the decimals printed:
+#: two, P4 one; :func:`matches_printed`).
 PAPER_RE_SDOM = {("case_i", "P2"): -0.38, ("case_ii", "P3"): -1.02, ("case_ii", "P4"): -0.8}
+
+#: What the paper says of each named point, per case: (verdict, where it says so).
+PAPER_VERDICTS = {
+    "case_i": {
+        "P1": ("stable", "Figs. 3, 5"),
+        "P2": ("stable", "section V"),
+        "Q": ("unstable", "section IV"),
+    },
+    "case_ii": {
+        "P1": ("stable", "Figs. 4, 6"),
+        "P3": ("stable", "section V"),
+        "P4": ("stable", "section V"),
+        "P5": ("stable", "section V"),
+        "P6": ("unstable", "section IV"),
+        "P7": ("stable", "section IV"),
+        "Q": ("stable", "section IV"),
+    },
+}
+
+
+def says(case: str, point: str) -> str:
+    """The paper's verdict at a named point of a case ("stable" or "unstable")."""
+    return PAPER_VERDICTS[case][point][0]
+
+
+def printed_decimals(value: float) -> int:
+    """The decimals a printed value has: one when it is a whole number of tenths, else two."""
+    return 2 if abs(value * 10 - round(value * 10)) > 1e-9 else 1
+
+
+def matches_printed(case: str, point: str, re) -> bool | None:
+    """Whether Re s_dom ``re`` (1/s) rounds to the paper's printed value at the decimals it is
+    printed with; None when there is no computed value."""
+    paper = PAPER_RE_SDOM[case, point]
+    return None if re is None else round(re, printed_decimals(paper)) == paper
 
 
 @dataclass(frozen=True)

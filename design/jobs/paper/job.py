@@ -16,27 +16,42 @@ Stages (each adds plain data to one result dictionary, which the report presents
    (:mod:`.tradeoff`);
 6. the reproduction table: one row per claim of the paper (docs/theory.md, section 5), agreement
    decided by stated rules (:mod:`.reproduction`), never by copying the paper's numbers.
+
+The rules read typed values the stages computed (:class:`.reproduction.ClaimNumbers`: the maps'
+verdicts, the certified roots, the fastest grid points, the schedules and the twin runs), never
+the result dictionary; the report's sections are written from the same values.
 """
 
 from __future__ import annotations
 
-import platform
+import dataclasses
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
-
-from ctcr.dominant import dominant_map
+from problems.cart_pendulum import PARAMETER_MEANINGS, PARAMETER_UNITS, STATE_UNITS
 from problems.load import HERE as PROBLEMS, load_problem
 
-from design.jobs.stages import dominant_points
-from design.jobs.stages import schedule_entry as _schedule_entry
-from design.jobs.stages import shown_path as _shown_path
-from design.jobs.stages import stage as _stage
+from design.engine import run_design
+from design.execution.pool import CandidateStore, Executor
 from design.jobs.paper.cases import case_map, case_schedules
-from design.jobs.paper.reproduction import reproduction_rows
+from design.jobs.paper.readings import readings_stage
+from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
+from design.jobs.paper.section_v import section_v
 from design.jobs.paper.sections import design_section, summary
+from design.jobs.paper.tradeoff import RADII, pareto_stage
+from design.jobs.stages import (
+    plane_dominant,
+    point_roots,
+    problem_section,
+    provenance,
+    schedule_entry,
+    schedule_move,
+    shown_path,
+    stage,
+)
+from design.jobs.study_twin import cart_impulse_metrics, cart_tracking_metrics, twin_entry
+from design.search.spec import parse_design
+from design.studies.compare import schedule_or_retune
 
 __all__ = ["run_paper"]
 
@@ -44,65 +59,40 @@ GRID = 200  # dominant-root map resolution per axis (the paper's Figs. 7 and 8)
 
 
 def _problem_section(p) -> dict:
-    from problems.cart_pendulum import PARAMETER_MEANINGS as meaning
-    from problems.cart_pendulum import PARAMETER_UNITS as units
-    from problems.cart_pendulum import STATE_UNITS
-
-    pars = {
-        k: {"value": v, "unit": units.get(k, ""), "meaning": meaning.get(k, "")}
+    """The problem section of :func:`design.jobs.stages.problem_section`, with the paper's
+    title and the cart-pendulum's parameters and states given their units and meanings."""
+    d = problem_section(p)
+    d["title"] = "Fully actuated cart-pendulum (seed paper, section II)"
+    d["parameters"] = {
+        k: {
+            "value": v,
+            "unit": PARAMETER_UNITS.get(k, ""),
+            "meaning": PARAMETER_MEANINGS.get(k, ""),
+        }
         for k, v in (p.parameters.to_dict().items() if p.parameters else [])
     }
-    return {
-        "title": "Fully actuated cart-pendulum (seed paper, section II)",
-        "description": p.description,
-        "source": _shown_path(p.source),
-        "sha256": p.sha256,
-        "model": p.model or "",
-        "parameters": pars,
-        "state_names": [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)],
-        "input_names": list(p.input_names),
-        "A": p.plant_A.tolist(),
-        "B": p.plant_B.tolist(),
-        "lines": {
-            "kind": p.line_kind,
-            "names": list(p.system.names),
-            "groups": [list(g) for g in p.lines],
-        },
-        "box": p.box_list,
-        "inherent": list(p.inherent),
-        "sample_period": p.sample_period,
-        "points": {k: list(v) for k, v in p.points.items()},
-    }
+    d["state_names"] = [f"{s} ({u})" for s, u in zip(p.state_names, STATE_UNITS)]
+    return d
 
 
-def _dominant_section(prob, m, t0, grid):
-    t1 = np.linspace(prob.box[0][0], prob.box[1][0], grid)
-    t2 = np.linspace(prob.box[0][1], prob.box[1][1], grid)
-    dm = dominant_map(prob.system, t1, t2, stability=m)
-    pts = dominant_points(prob.system, prob.points)
-    # The fastest grid point reachable from the inherent delays (tau >= inherent).
-    inh = np.array(prob.inherent)
-    mask = (
-        (t1[:, None] >= inh[0]) & (t2[None, :] >= inh[1]) & (dm.unstable_roots == 0) & ~dm.boundary
-    )
-    re = np.where(mask, dm.real, np.inf)
-    i, j = np.unravel_index(np.argmin(re), re.shape)
-    best = {
-        "tau": [float(t1[i]), float(t2[j])],
-        "real": float(dm.real[i, j]),
-        "imag": float(dm.imag[i, j]),
-    }
+def _dominant_section(prob, m, grid) -> tuple:
+    """The dominant-root map of a case (Figs. 7, 8), the certified roots at its points and the
+    fastest grid point reachable from the inherent delays: (map, {name: PointRoot},
+    FastestPoint, report data)."""
+    t0 = time.perf_counter()
+    dm, best = plane_dominant(prob.system, prob.box[0], prob.box[1], grid, m, prob.inherent)
+    roots = point_roots(prob.system, prob.points)
     stats = dict(dm.stats)
     data = {
         "method": f"Chebyshev collocation of the infinitesimal generator with Newton "
         f"polishing and argument-principle certification, warm-started over a "
         f"{grid} x {grid} grid and checked against the CTCR counts "
         f"({stats.get('full', 0)} full computations)",
-        "points": pts,
-        "best": best,
+        "points": {n: r.entry() for n, r in roots.items()},
+        **({"best": best.entry()} if best.tau is not None else {}),
         "seconds": time.perf_counter() - t0,
     }
-    return dm, data
+    return dm, roots, best, data
 
 
 def run_paper(
@@ -114,17 +104,8 @@ def run_paper(
     values, a budget of 4 structured candidates, 2 re-tuning starts) for smoke tests of the
     whole pipeline.
     """
-    import dataclasses
-    from design.search.spec import parse_design
-    from design.execution.pool import CandidateStore, Executor
-    from design.engine import run_design
-    from design.jobs.paper.section_v import section_v
-    from reports.figures import (
-        alpha_scan_figure,
-        dominant_map_figure,
-        schedule_figure,
-        stability_map_figure,
-    )
+    # reports.figures and reports.sim_figures import matplotlib: loaded when the job draws
+    from reports.figures import dominant_map_figure, schedule_figure, stability_map_figure
     from reports.sim_figures import section_v_figures
 
     out = Path(out)
@@ -138,13 +119,13 @@ def run_paper(
         "problem": _problem_section(case_i),
         "cases": {},
     }
-    maps = []
-    with _stage(progress, timings, "CTCR maps"):
-        for key, prob, fig in (
-            ("case_i", case_i, "fig3_map_case_i.png"),
-            ("case_ii", case_ii, "fig4_map_case_ii.png"),
+    cases = {"case_i": case_i, "case_ii": case_ii}
+    maps, verdicts, roots, fastest = [], {}, {}, {}
+    with stage(progress, timings, "CTCR maps"):
+        for (key, prob), fig, pf in zip(
+            cases.items(), ("fig3_map_case_i.png", "fig4_map_case_ii.png"), ("3", "4")
         ):
-            m, d = case_map(prob)
+            m, verdicts[key], d = case_map(prob)
             maps.append(m)
             stability_map_figure(m, fig_dir / fig, title=prob.title, points=prob.points)
             figures[fig] = fig_dir / fig
@@ -154,20 +135,14 @@ def run_paper(
                 "K": prob.K.tolist(),
                 "problem_sha256": prob.sha256,
                 "map": d,
-                "figures": {
-                    "map": {"file": fig, "paper": "Fig. " + ("3" if key == "case_i" else "4")}
-                },
+                "figures": {"map": {"file": fig, "paper": f"Fig. {pf}"}},
             }
             progress(f"  {prob.title}: {len(m.pockets)} pocket(s), area {m.stable_area:.5f} s^2")
-    with _stage(progress, timings, "dominant-root maps"):
-        for (key, prob, fig, pf), m in zip(
-            (
-                ("case_i", case_i, "fig7_dominant_case_i.png", "7"),
-                ("case_ii", case_ii, "fig8_dominant_case_ii.png", "8"),
-            ),
-            maps,
+    with stage(progress, timings, "dominant-root maps"):
+        for (key, prob), m, fig, pf in zip(
+            cases.items(), maps, ("fig7_dominant_case_i.png", "fig8_dominant_case_ii.png"), "78"
         ):
-            dm, data = _dominant_section(prob, m, time.perf_counter(), grid)
+            dm, roots[key], fastest[key], data = _dominant_section(prob, m, grid)
             dominant_map_figure(
                 dm.tau1,
                 dm.tau2,
@@ -179,43 +154,27 @@ def run_paper(
             figures[fig] = fig_dir / fig
             result["cases"][key]["dominant"] = data
             result["cases"][key]["figures"]["dominant"] = {"file": fig, "paper": f"Fig. {pf}"}
-    schedules = {}
-    with _stage(progress, timings, "delay scheduling"):
+    with stage(progress, timings, "delay scheduling"):
         m1, m2 = maps
-        Ts = case_ii.sample_period
         schedules = case_schedules(case_i, case_ii, m1, m2)
-        entries = []
-        for name, start in (
-            ("inherent", case_ii.inherent),
-            ("P5", case_ii.points["P5"]),
-            ("P6", case_ii.points["P6"]),
-        ):
-            entries.append(
-                _schedule_entry(
-                    "case_ii",
-                    f"Case II from {name} {[round(t, 4) for t in start]}",
-                    schedules[name],
-                    m2,
-                )
+        starts = {n: case_ii.points[n] for n in ("P5", "P6")}
+        starts = {"inherent": case_ii.inherent, **starts}
+        entries = [
+            schedule_entry(
+                "case_ii",
+                f"Case II from {name} {[round(t, 4) for t in start]}",
+                schedules[name],
             )
+            for name, start in starts.items()
+        ]
         entries.append(
-            _schedule_entry(
-                "case_i", "Case I from the inherent delays", schedules["case_i inherent"], m1
+            schedule_entry(
+                "case_i", "Case I from the inherent delays", schedules["case_i inherent"]
             )
         )
-        moves = [
-            {
-                "inherent": list(schedules[n].inherent),
-                "scheduled": list(schedules[n].tau),
-                "label": n,
-                "margin": 2 * Ts,
-            }
-            for n in ("inherent", "P5", "P6")
-            if schedules[n].feasible
-        ]
         schedule_figure(
             m2,
-            moves,
+            [schedule_move(schedules[n], n) for n in starts if schedules[n].feasible],
             fig_dir / "schedule_case_ii.png",
             title="Delay scheduling on the case II map",
             points=case_ii.points,
@@ -229,76 +188,43 @@ def run_paper(
             }
         ]
         result["schedule"] = entries
-    with _stage(progress, timings, "digital twin"):
+    with stage(progress, timings, "digital twin"):
         runs = section_v(case_i, case_ii)
         paths = section_v_figures(runs, fig_dir)
         for p in paths.values():
             figures[Path(p).name] = Path(p)
         sims = []
         for label, r in runs.tracking.items():
-            tm = r.tracking
+            first = label == "case I"
             sims.append(
-                {
-                    "kind": "tracking",
-                    "title": f"Tracking at P1, {label}",
-                    "point": "P1",
-                    "case": "case_i" if label == "case I" else "case_ii",
-                    "tau": list(r.delays.realised),
-                    "figures": (
-                        [{"file": Path(paths["tracking"]).name, "paper": "Figs. 5, 6"}]
-                        if label == "case I"
-                        else []
-                    ),
-                    "metrics": [
-                        {"name": "RMS x error", "value": tm.rms_x * 1e3, "unit": "mm"},
-                        {"name": "peak x error", "value": tm.peak_x * 1e3, "unit": "mm"},
-                        {
-                            "name": "RMS theta error",
-                            "value": float(np.degrees(tm.rms_theta)),
-                            "unit": "deg",
-                        },
-                        {
-                            "name": "peak theta error",
-                            "value": float(np.degrees(tm.peak_theta)),
-                            "unit": "deg",
-                        },
-                    ],
-                    "notes": [r.verdict],
-                }
+                twin_entry(
+                    "tracking",
+                    f"Tracking at P1, {label}",
+                    r,
+                    [{"file": Path(paths["tracking"]).name, "paper": "Figs. 5, 6"}]
+                    if first
+                    else [],
+                    cart_tracking_metrics(r.tracking, peaks=True),
+                    case="case_i" if first else "case_ii",
+                    point="P1",
+                )
             )
         for pt, r in runs.disturbance.items():
-            dmet = r.disturbance
-            re = result["cases"]["case_ii"]["dominant"]["points"][pt]["real"]
             sims.append(
-                {
-                    "kind": "disturbance",
-                    "title": f"Impulse at {pt}, case II",
-                    "point": pt,
-                    "case": "case_ii",
-                    "tau": list(r.delays.realised),
-                    "figures": (
-                        [{"file": Path(paths["disturbance"]).name, "paper": "Fig. 9"}]
-                        if pt == "P3"
-                        else []
-                    ),
-                    "metrics": [
-                        {
-                            "name": "decay rate of the error envelope",
-                            "value": dmet.decay_rate,
-                            "unit": "1/s",
-                        },
-                        {
-                            "name": "-Re s_dom at the point (rightmost root)",
-                            "value": -re,
-                            "unit": "1/s",
-                        },
-                        {"name": "settling time", "value": dmet.settling_time, "unit": "s"},
-                    ],
-                    "notes": [r.verdict],
-                }
+                twin_entry(
+                    "disturbance",
+                    f"Impulse at {pt}, case II",
+                    r,
+                    [{"file": Path(paths["disturbance"]).name, "paper": "Fig. 9"}]
+                    if pt == "P3"
+                    else [],
+                    cart_impulse_metrics(r.disturbance, roots["case_ii"][pt].real, settling=True),
+                    case="case_ii",
+                    point=pt,
+                )
             )
         result["simulations"] = sims
-    with _stage(progress, timings, "design search"):
+    with stage(progress, timings, "design search"):
         store = Path(store) if store else out / ".candidates"
         designs = {}
         with Executor(CandidateStore(store), workers=workers, progress=True) as ex:
@@ -313,11 +239,9 @@ def run_paper(
                     f"  {prob.title}: {designs[key][1].search['evaluations']} "
                     f"candidates, best area " + (f"{b.stable_area:.4g} s^2" if b else "none")
                 )
-        result["design"] = design_section(designs, figures, fig_dir, alpha_scan_figure)
-    with _stage(progress, timings, "schedule or re-tune"):
+        result["design"] = design_section(designs, fig_dir, figures)
+    with stage(progress, timings, "schedule or re-tune"):
         # Issue 9: for case II from P5 and from P6, scheduling only, re-tuning only and both.
-        from design.studies.compare import schedule_or_retune
-
         cprob = load_problem(PROBLEMS / "paper_abscissa.toml")
         cspec = parse_design(cprob)
         if quick:
@@ -335,40 +259,37 @@ def run_paper(
             f"gain (0.1 K) and prolongs the delays on the {case_ii.sample_period:g} s sample grid "
             f"into a pocket with a +-{cspec.margin_samples}-sample jitter margin; re-tuning only "
             f"minimises Re s_dom at the point itself over {len(cspec.entries)} entries of K "
-            f"({cspec.starts} starts, bounds from the gain: {_shown_path(cprob.source)}); the "
+            f"({cspec.starts} starts, bounds from the gain: {shown_path(cprob.source)}); the "
             f"joint mode re-tunes, then schedules, then alternates, and picks its fastest "
             f"certified route. Tracking errors are the twin's RMS errors at the delays shown."
         )
         result["schedule_or_retune"] = sor
-    with _stage(progress, timings, "Pareto front at P5"):
-        from design.jobs.paper.tradeoff import RADII, pareto_stage
-
+    with stage(progress, timings, "Pareto front at P5"):
         result["pareto"] = pareto_stage(
             cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII
         )
-    with _stage(progress, timings, "reproduction table"):
-        result["reproduction"] = reproduction_rows(result, runs, maps, schedules)
-    with _stage(progress, timings, "readings and K_T2 what-if"):
-        from design.jobs.paper.readings import readings_stage
-
-        readings_stage(case_i, case_ii, result, maps, fig_dir, figures, workers)
-    from reports.render import package_versions
-
-    result["provenance"] = {
-        "command": "delaysched report --out " + str(out),
-        "versions": package_versions(),
-        "problems": [
-            {"name": p.title, "source": _shown_path(p.source), "sha256": p.sha256}
-            for p in (case_i, case_ii, *(v[0] for v in designs.values()))
-        ],
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "timings": timings,
-    }
-    result["summary"] = summary(result, maps, designs)
-    if result.get("readings"):
-        result["summary"] += " " + result["readings"]["closest"]["text"]
+    with stage(progress, timings, "reproduction table"):
+        numbers = ClaimNumbers(
+            verdicts={k: {n: q.verdict for n, q in v.items()} for k, v in verdicts.items()},
+            re_sdom={k: {n: r.real for n, r in v.items()} for k, v in roots.items()},
+            fastest=fastest,
+            maps=tuple(maps),
+            schedules=schedules,
+            runs=runs,
+        )
+        rows = reproduction_rows(numbers)
+        result["reproduction"] = rows
+    with stage(progress, timings, "readings and K_T2 what-if"):
+        readings = readings_stage(case_i, case_ii, rows, numbers, fig_dir, figures, workers)
+        result["readings"] = readings
+    result["provenance"] = provenance(
+        "delaysched report --out " + str(out),
+        (case_i, case_ii, *(v[0] for v in designs.values())),
+        timings,
+    )
+    result["summary"] = summary(rows, maps, designs)
+    if readings:
+        result["summary"] += " " + readings["closest"]["text"]
     if quick:
         result["summary"] += " (Quick run: reduced design searches, not the full main job.)"
     return result, figures

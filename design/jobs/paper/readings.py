@@ -32,6 +32,8 @@ from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 
 from design.jobs.paper.claims import CLAIMS, PAPER_RE_SDOM
+from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
+from design.jobs.stages import FastestPoint
 
 __all__ = [
     "ReadingInputs",
@@ -39,7 +41,6 @@ __all__ = [
     "score_reading",
     "common_readings",
     "readings_section",
-    "numbers_of",
     "readings_stage",
     "ROOT_POINTS",
     "WHATIF",
@@ -51,19 +52,11 @@ ROOT_POINTS = {"case_i": ("P2",), "case_ii": ("P3", "P4", "P5")}
 
 @dataclass(frozen=True)
 class ReadingInputs:
-    """What the reproduction rules read, for one reading.
+    """What the reproduction rules read, for one reading: ``numbers`` (the verdicts, the
+    certified roots at :data:`ROOT_POINTS`, the fastest of those points, the maps, schedules
+    and twin runs) and the ``seconds`` they took."""
 
-    ``res`` has the shape of the main job's result where the rules look (``cases.<key>.map.points``
-    and ``cases.<key>.dominant.points`` / ``best``); ``maps`` is (case I, case II) as
-    :class:`ctcr.stability_map.StabilityMap`; ``schedules`` the four
-    :class:`design.scheduling.schedule.Schedule`; ``runs`` the
-    :class:`design.jobs.paper.section_v.SectionV`.
-    """
-
-    res: dict
-    maps: tuple
-    schedules: dict
-    runs: object
+    numbers: ClaimNumbers
     seconds: float
 
 
@@ -73,7 +66,7 @@ def _point_roots(prob, m, names) -> dict:
     out = {}
     for name in names:
         tau = prob.points[name]
-        r = rightmost_roots(prob.system, tau, 4)  # as ctcr.roots.rightmost_table does
+        r = rightmost_roots(prob.system, tau, 4)  # as design.jobs.stages.point_roots does
         d = r.dominant
         q = m.query(tau)
         out[name] = {
@@ -123,19 +116,19 @@ def reading_inputs(case_i, case_ii) -> ReadingInputs:
     from design.jobs.paper.section_v import section_v
 
     t0 = time.perf_counter()
-    res = {"cases": {}}
+    verdicts, re_sdom, fastest = {}, {}, {}
     maps = []
     for key, prob in (("case_i", case_i), ("case_ii", case_ii)):
-        m, d = case_map(prob)
+        m, points, _ = case_map(prob)
         maps.append(m)
         pts = _point_roots(prob, m, ROOT_POINTS[key])
-        res["cases"][key] = {
-            "map": d,
-            "dominant": {"points": pts, "best": _best_of_points(prob, pts)},
-        }
+        verdicts[key] = {n: v.verdict for n, v in points.items()}
+        re_sdom[key] = {n: p["real"] for n, p in pts.items()}
+        fastest[key] = FastestPoint(**_best_of_points(prob, pts))
     schedules = case_schedules(case_i, case_ii, *maps)
     runs = section_v(case_i, case_ii)
-    return ReadingInputs(res, tuple(maps), schedules, runs, time.perf_counter() - t0)
+    numbers = ClaimNumbers(verdicts, re_sdom, fastest, tuple(maps), schedules, runs)
+    return ReadingInputs(numbers, time.perf_counter() - t0)
 
 
 def score_reading(case_i, case_ii, name: str = "") -> dict:
@@ -143,37 +136,15 @@ def score_reading(case_i, case_ii, name: str = "") -> dict:
 
     Top level and picklable: the main job maps it over worker processes.
     """
-    from design.jobs.paper.reproduction import reproduction_rows
-
     inp = reading_inputs(case_i, case_ii)
-    rows = reproduction_rows(inp.res, inp.runs, inp.maps, inp.schedules)
+    rows = reproduction_rows(inp.numbers)
     return {
         "name": name,
         "rows": rows,
         "agree": sum(1 for r in rows if r["agree"] is True),
         "total": len(rows),
-        "numbers": _numbers(inp),
+        "numbers": inp.numbers.table(),
         "seconds": inp.seconds,
-    }
-
-
-def _numbers(inp) -> dict:
-    """The numbers the study table shows for a reading (all from ``inp``)."""
-    return numbers_of(inp.res, inp.maps)
-
-
-def numbers_of(res, maps) -> dict:
-    """Re s_dom at P2 (case I), P3, P4, P5 (case II), pocket counts and stable areas, read from
-    a result of the main job's shape (``res``) and the two maps."""
-    c1, c2 = res["cases"]["case_i"], res["cases"]["case_ii"]
-    m1, m2 = maps
-    return {
-        "re_sdom": {
-            "case_i P2": c1["dominant"]["points"]["P2"]["real"],
-            **{f"case_ii {p}": c2["dominant"]["points"][p]["real"] for p in ("P3", "P4", "P5")},
-        },
-        "pockets": {"case_i": len(m1.pockets), "case_ii": len(m2.pockets)},
-        "stable_area": {"case_i": float(m1.stable_area), "case_ii": float(m2.stable_area)},
     }
 
 
@@ -215,7 +186,7 @@ def readings_section(printed_rows, printed_numbers, scored, readings_meta) -> di
     printed_rows : list of dict
         The main job's reproduction rows (model as printed, its own rules and numbers).
     printed_numbers : dict
-        The printed model's key numbers, as :func:`_numbers` gives them.
+        The printed model's key numbers, as :meth:`ClaimNumbers.table` gives them.
     scored : list of dict
         :func:`score_reading` of each reading, in display order.
     readings_meta : dict
@@ -380,12 +351,16 @@ def _sentences(tr) -> list:
     return out
 
 
-def readings_stage(case_i, case_ii, result, maps, fig_dir, figures, workers=None) -> None:
+def readings_stage(
+    case_i, case_ii, printed_rows, printed_numbers, fig_dir, figures, workers=None
+) -> dict:
     """The main job's readings stage: score every reading both case files name, scan K_T2.
 
-    Writes ``result["readings"]`` (:func:`readings_section`, plus ``whatif``: the K_T2 scan of
-    case II with its transitions, sentences and figure) and the figure into ``figures``. The
-    readings and the scan run in worker processes (``workers``, default the CPU count).
+    Returns the report's readings section (:func:`readings_section` beside the printed model's
+    ``printed_rows`` and :class:`ClaimNumbers` ``printed_numbers``, plus ``whatif``: the K_T2
+    scan of case II with its transitions, sentences and figure) and draws the figure into
+    ``figures``. The readings and the scan run in worker processes (``workers``, default the
+    CPU count).
     """
     import os
     from concurrent.futures import ProcessPoolExecutor
@@ -403,9 +378,7 @@ def readings_stage(case_i, case_ii, result, maps, fig_dir, figures, workers=None
         ]
         scored = [f.result() for f in futs]
         tr = scan.result()
-    sec = readings_section(
-        result["reproduction"], numbers_of(result, maps), scored, case_ii.readings
-    )
+    sec = readings_section(printed_rows, printed_numbers.table(), scored, case_ii.readings)
     fig = "whatif_kt2_case_ii.png"
     marks = {
         f"reading '{r}'": case_ii.readings[r]["changes"]["K_T2"]
@@ -442,4 +415,4 @@ def readings_stage(case_i, case_ii, result, maps, fig_dir, figures, workers=None
         f"{tr['upper_band'][0]:g}-{tr['upper_band'][1]:g} s (the band of "
         f"the paper's points P5, P7, Q, P4 in it).",
     }
-    result["readings"] = sec
+    return sec

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from design.search.spec import parse_design
 
-from design.jobs.study_design import candidate_row
+from design.jobs.study_design import alpha_scan, candidate_row, ranked
 
 __all__ = ["design_section", "summary"]
 
 
-def design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
+def design_section(designs, fig_dir, figures) -> dict:
     """The report's design section: the best candidates of the paper's two searches, the
     alpha-scan figure and the notes (plain data for the report)."""
     cands = []
@@ -17,8 +17,8 @@ def design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
     best_overall = None
     shown = 10
     for key, (prob, r) in designs.items():
-        ranked = sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
-        keep = ranked[:shown] + [g for g in ranked[shown:] if g.casadi]
+        order = ranked(r)
+        keep = order[:shown] + [g for g in order[shown:] if g.casadi]
         entries = parse_design(prob).entries
         for g in keep:
             row = candidate_row(g, entries, False)
@@ -30,20 +30,9 @@ def design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
     if best_overall is not None:
         best_overall[1]["chosen"] = True
         chosen = best_overall[1]["name"]
-    pa, ra = designs["paper_alpha"]
-    al = [g for g in ra.candidates if g.alpha is not None]
-    alpha_scan_figure(
-        [g.alpha for g in al],
-        [g.stable_area for g in al],
-        [g.pockets for g in al],
-        [g.feasible for g in al],
-        fig_dir / "design_alpha_scan.png",
-        chosen=ra.best.alpha if ra.best else None,
-        paper=0.1,
-        title="Alpha search on the paper's K",
-    )
-    figures["design_alpha_scan.png"] = fig_dir / "design_alpha_scan.png"
-    ps, rs = designs["paper_structured"]
+    ra = designs["paper_alpha"][1]
+    drawn = alpha_scan(ra, fig_dir, figures, "Alpha search on the paper's K", paper=0.1)
+    rs = designs["paper_structured"][1]
     total = sum(len(r.candidates) for _, r in designs.values())
     notes = [
         f"The table shows the {shown} best candidates of each search (and the CasADi "
@@ -84,22 +73,24 @@ def design_section(designs, figures, fig_dir, alpha_scan_figure) -> dict:
                 "file": "design_alpha_scan.png",
                 "caption": "Stable area and pocket count along the alpha search",
             }
-        ],
+        ]
+        if drawn
+        else [],
     }
 
 
-def summary(result, maps, designs) -> str:
-    """The report's opening paragraph, every number read from the computed results."""
+def summary(rows, maps, designs) -> str:
+    """The report's opening paragraph, every number read from the computed results (``rows``:
+    the reproduction table's rows)."""
     m1, m2 = maps
-    rep = result["reproduction"]
-    agree = sum(1 for r in rep if r["agree"] is True)
+    agree = sum(1 for r in rows if r["agree"] is True)
     ra = designs["paper_alpha"][1]
     rs = designs["paper_structured"][1]
     s = (
         f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
         f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
         f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
-        f"{agree} of {len(rep)} reproduced claims agree; the printed Re s_dom values and some "
+        f"{agree} of {len(rows)} reproduced claims agree; the printed Re s_dom values and some "
         f"point classifications do not come out of the printed model (see the reproduction "
         f"table)."
     )

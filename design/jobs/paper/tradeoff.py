@@ -13,6 +13,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from reports.pareto_figure import pareto_figure
+
+from design.jobs.stages import shown_path
+from design.search.front import pareto_front
+
 __all__ = ["RADII", "pareto_stage"]
 
 #: Ball radii of the main job's front, in units of the default bound half-widths. One radius: a
@@ -34,9 +39,6 @@ def pareto_stage(
     ``(label, K, RootsResult)`` list of :func:`design.studies.compare.schedule_or_retune` at
     ``point``, best first.
     """
-    from design.search.front import pareto_front
-    from reports.pareto_figure import pareto_figure
-
     bound = spec.constraints.get("tracking_rms_x")
     tau = problem.points[point]
     res = pareto_front(
@@ -57,7 +59,7 @@ def pareto_stage(
     d.update(
         {
             "point": point,
-            "problem": _shown(problem.source),
+            "problem": shown_path(problem.source),
             "radii": list(radii),
             "chosen": chosen,
             "chosen_label": "the re-tuned gain of the schedule-or-retune comparison from "
@@ -110,13 +112,3 @@ def pareto_stage(
     pareto_figure(d, path, chosen)
     figures[path.name] = path
     return d
-
-
-def _shown(source) -> str:
-    from problems.load import HERE as PROBLEMS
-
-    path = Path(source)
-    try:
-        return str(path.resolve().relative_to(PROBLEMS.parent))
-    except ValueError:
-        return path.name
