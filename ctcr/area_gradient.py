@@ -47,6 +47,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .errors import ConsistencyError, InputError
 from .roots import newton_roots
@@ -154,8 +155,6 @@ def _nearest_chords(pts, ta, tb, k: int = 16):
     sample within (best distance + h / 2) of the point, so the answer is exact whenever the k-th
     sample is farther than that; the few points for which it is not are searched exhaustively.
     """
-    from scipy.spatial import cKDTree
-
     S = len(ta)
     if S <= 4 * k:
         return _nearest_brute(pts, ta, tb)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .kernel import KernelCurve
+from .offspring import DelayCurve
 from .torus import branch_vectors, chord_reference, project_to_curve
 
 __all__ = ["MAX_TURN", "bad_chords", "extend_low_frequency", "orientation", "repair_curve"]
@@ -232,8 +233,6 @@ def insert_turning_points(A0, A, curves, scale, iters: int = 30) -> list:
     sensitivities) between the vertices where the polyline turns, each trial point a Newton
     projection onto the curve, all tips at once.
     """
-    from .offspring import DelayCurve
-
     tips = []  # (curve index, c, lo, hi, orientation sign)
     for ci, cv in enumerate(curves):
         if len(cv.tau) < 3:

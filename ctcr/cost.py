@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .pencil import numerical_rank
+from .single import kernel_crossings
 from .system import DelaySystem
 
 __all__ = [
@@ -227,8 +229,6 @@ def roots_cost(n: int, calls: int = 1) -> Cost:
 
 
 def _line_size(A: np.ndarray) -> tuple:
-    from .pencil import numerical_rank
-
     n = A.shape[0]
     r = numerical_rank(A)
     return (2 * n * max(r, 1), "low-rank") if r < n else (2 * n * n, "Kronecker")
@@ -262,8 +262,6 @@ def axis_crossings(system: DelaySystem, hi, omega=None) -> tuple:
     n = system.A0.shape[0]
     with np.errstate(over="ignore", invalid="ignore"):
         if kernel_cost(system).seconds / KERNEL_LINES * system.m < 1.0:
-            from .single import kernel_crossings
-
             total, top = 0.0, 0.0
             for k in range(system.m):
                 rest = system.A0 + sum(A for j, A in enumerate(system.A) if j != k)

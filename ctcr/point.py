@@ -24,6 +24,7 @@ from .cost import (
 )
 from .errors import ConsistencyError, InputError
 from .protocol import DelayMap, Verdict
+from .roots import rhp_roots
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
@@ -46,8 +47,6 @@ class _TooCostly(Exception):
 
 
 def _by_roots(system: DelaySystem, p) -> dict:
-    from .roots import rhp_roots
-
     r = rhp_roots(system, p)
     n = r.unstable_count()
     if r.on_axis():

@@ -54,6 +54,7 @@ from .collocation import (
 from .errors import ConsistencyError, InputError
 from .protocol import Verdict
 from .spectral import generator_matrix
+from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
 __all__ = [
@@ -411,8 +412,6 @@ def check_against_ctcr(
     ConsistencyError
         When the counts differ at a point that neither route calls a boundary.
     """
-    from .stability_map import stability_map
-
     if system.m > 2:
         raise InputError("delays", system.m, "CTCR counts exist for one or two delays")
     tau = check_delays(tau, system.m)

@@ -12,15 +12,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 
 from .continuation import extend_low_frequency, insert_turning_points, repair_curve
 from .counting import Segments, line_crossings, segments_of
 from .degenerate import curve_crossings, curve_multiplicity, direction_changes
 from .errors import ConsistencyError, InputError
 from .kernel import refine, trace_kernel
-from .offspring import offspring_curves
+from .offspring import DelayCurve, offspring_curves
 from .pockets import faces_of
 from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
+from .serialize import map_to_dict
 from .single import count_rhp, single_delay_map
 from .system import DelaySystem, check_delays
 
@@ -105,8 +107,6 @@ class StabilityMap:
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready): :func:`ctcr.serialize.map_to_dict`."""
-        from .serialize import map_to_dict
-
         return map_to_dict(self)
 
     def __repr__(self) -> str:
@@ -348,8 +348,6 @@ def stability_map(
             stable.append(f)
     pockets = []
     if stable:
-        import shapely
-
         merged = shapely.get_parts(shapely.union_all(stable))
         for g in sorted(merged, key=lambda g: -g.area):
             rp = g.representative_point()
@@ -395,8 +393,6 @@ def stability_map(
 
 def _straight_curves(system, axis, hi, margin):
     """Curves of a system in which one delay does not appear: straight lines."""
-    from .offspring import DelayCurve
-
     curves = []
     for k in range(2):
         if np.linalg.norm(system.A[1 - k]) != 0:
