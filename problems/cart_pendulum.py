@@ -12,9 +12,12 @@ test suite checks them against the printed closed forms of eq. (6).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
+from ctcr.errors import InputError
 
 __all__ = [
     "CartPendulumParameters",
@@ -77,8 +80,6 @@ class CartPendulumParameters:
     g: float = 9.8  # gravity, m/s^2
 
     def __post_init__(self):
-        from ctcr.errors import InputError
-
         for f in fields(self):
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not np.isfinite(v):
@@ -164,12 +165,8 @@ def nonlinear_dynamics(
         ``f(x, theta, x_dot, theta_dot, I1, I2) -> (x_dot, theta_dot, x_ddot, theta_ddot)``,
         plain floats in and out.
     """
-    import math
-
     vs1, vs2 = (float(v) for v in velocity_scale)
     if not (vs1 > 0 and vs2 > 0 and math.isfinite(vs1) and math.isfinite(vs2)):
-        from ctcr.errors import InputError
-
         raise InputError("velocity_scale", velocity_scale, "must be two positive numbers")
     M11 = p.M + p.m
     M22 = p.inertia + p.m * p.l**2

@@ -37,7 +37,7 @@ from ctcr.stability_map import check_box
 from ctcr.system import DelaySystem, as_matrix
 from ctcr.system import check_number as _number
 
-from .cart_pendulum import CartPendulumParameters, linear_model
+from .cart_pendulum import INPUT_NAMES, STATE_NAMES, CartPendulumParameters, linear_model
 from .performance import check_performance
 from .problem import Problem, delays_vector
 from .readings import parse_readings
@@ -141,8 +141,6 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
                 )
         params = CartPendulumParameters(**pars)
         pA, pB = linear_model(params)
-        from .cart_pendulum import INPUT_NAMES, STATE_NAMES
-
         snames, inames = STATE_NAMES, INPUT_NAMES
     else:
         if "A" not in plant or "B" not in plant:
