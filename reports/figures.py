@@ -12,10 +12,14 @@ the Agg canvas on saving), so a notebook's inline plots keep working.
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
+
 import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import PathPatch
+from matplotlib.patches import PathPatch, Rectangle
 from matplotlib.patches import Polygon as MplPolygon
 from matplotlib.path import Path as MplPath
 
@@ -37,10 +41,6 @@ TINY = 0.06
 
 def save(fig, path):
     """Save atomically (PNG or SVG by extension) and close the figure."""
-    import os
-    import tempfile
-    from pathlib import Path
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     # ``.<name>.tmp<pid>.*``: the name the command line's cleaner recognises after a kill -9
@@ -56,7 +56,7 @@ def save(fig, path):
         os.replace(tmp, path)
     finally:
         if getattr(fig, "number", None) is not None:  # a pyplot figure: release it
-            import matplotlib.pyplot as plt
+            import matplotlib.pyplot as plt  # lazy: pyplot is slow; a pyplot figure has it
 
             plt.close(fig)
         if os.path.exists(tmp):
@@ -416,8 +416,6 @@ def schedule_figure(
     ``moves``: list of dicts with "inherent", "scheduled", "label" and "margin" (s, half-width
     of the jitter square drawn around the scheduled point).
     """
-    from matplotlib.patches import Rectangle
-
     with mpl.rc_context(STYLE):
         fig, ax, own = _axes(ax, (6.2, 4.8))
         stability_map_figure(m, None, title=title, points=points, ax=ax, names=names, counts=False)

@@ -6,6 +6,11 @@ matplotlib Axes; computes nothing and leaves the backend alone.
 
 from __future__ import annotations
 
+import matplotlib as mpl
+from matplotlib.figure import Figure
+
+from .figures import STYLE, save
+
 __all__ = ["draw_pareto", "pareto_figure"]
 
 
@@ -75,11 +80,6 @@ def draw_pareto(ax, data: dict, chosen: int | None = None):
 
 def pareto_figure(data: dict, path, chosen: int | None = None, title: str = ""):
     """The figure of :func:`draw_pareto` saved to ``path`` (PNG or SVG by extension)."""
-    import matplotlib as mpl
-    from matplotlib.figure import Figure
-
-    from .figures import STYLE, save
-
     with mpl.rc_context(STYLE):
         fig = Figure(figsize=(6.2, 4.2))
         ax = fig.subplots()

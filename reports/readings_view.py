@@ -24,12 +24,12 @@ Schema of ``result["readings"]``::
 
 from __future__ import annotations
 
+from .checks import ReportError
+
 __all__ = ["readings_view"]
 
 
 def _fail(where, reason):
-    from .checks import ReportError
-
     raise ReportError(f"{where}: {reason}")
 
 

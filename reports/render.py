@@ -18,6 +18,7 @@ place only when both succeeded; on failure nothing in ``out_dir`` changes and a
 from __future__ import annotations
 
 import importlib.metadata
+import logging
 import os
 import shutil
 import tempfile
@@ -117,7 +118,7 @@ def render_html(result: ReportInput | dict, figures=None, out_dir=None) -> tuple
 
 def _data_only_fetcher(refused: list):
     """A WeasyPrint URL fetcher that serves ``data:`` URLs and refuses (and records) any other."""
-    import weasyprint
+    import weasyprint  # lazy: WeasyPrint takes about a second to import; only the PDF needs it
 
     if hasattr(weasyprint, "URLFetcher"):  # WeasyPrint >= 68: a fetcher class
 
@@ -145,9 +146,7 @@ def _write_pdf(html: str, path: Path) -> int:
     Only ``data:`` URLs are served; an attempt to fetch anything else, or an error logged by
     WeasyPrint, is a :class:`~reports.checks.ReportError`.
     """
-    import logging
-
-    import weasyprint
+    import weasyprint  # lazy: WeasyPrint takes about a second to import; only the PDF needs it
 
     fatal = getattr(getattr(weasyprint, "urls", None), "FatalURLFetchingError", None)
     refused: list[str] = []

@@ -34,12 +34,12 @@ Schema of ``result["pareto"]``::
 
 from __future__ import annotations
 
+from .checks import ReportError
+
 __all__ = ["pareto_view", "retune_view"]
 
 
 def _fail(where, reason):
-    from .checks import ReportError
-
     raise ReportError(f"{where}: {reason}")
 
 

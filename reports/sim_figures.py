@@ -9,6 +9,7 @@ style and grey level, so the figures survive greyscale printing.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import matplotlib as mpl
 from matplotlib.figure import Figure
@@ -152,8 +153,6 @@ def disturbance_figure(results, path, labels=None, title: str = "", which: str =
 def section_v_figures(runs, out_dir) -> dict:
     """The tracking figure (both cases at P1) and the disturbance figure (P3, P4 of case II) of
     a :class:`design.twin.SectionV`, as PNG files in ``out_dir``; returns {name: path}."""
-    from pathlib import Path
-
     out = Path(out_dir)
     paths = {"tracking": out / "twin_tracking_P1.png", "disturbance": out / "twin_disturbance.png"}
     tracking_figure(

@@ -10,6 +10,7 @@ the parameter is a vertical dash-dot line. Nothing here computes a number not in
 from __future__ import annotations
 
 import matplotlib as mpl
+import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
@@ -197,8 +198,6 @@ def whatif_grid_figure(result, path, title: str = ""):
     count written in each cell, and Re s_dom at the scheduled point (1/s; blank where nothing
     was scheduled). The problem's own values are marked with a cross.
     """
-    import numpy as np
-
     va, vb = result["grid"]
     rows = result["rows"]
     if not rows:
