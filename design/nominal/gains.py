@@ -46,7 +46,7 @@ def _psd(M, field, tol=1e-10):
 
 def lqr_design(A, B, Q, R) -> NominalDesign:
     """LQR by python-control; Q must be PSD, R positive definite; (A, B) stabilisable."""
-    import control
+    import control  # lazy: python-control takes about 2 s to import (it loads matplotlib)
 
     n, p = B.shape
     Q = _square(Q, n, "design.nominal.Q")
@@ -85,7 +85,7 @@ def lqr_design(A, B, Q, R) -> NominalDesign:
 
 def place_design(A, B, poles) -> NominalDesign:
     """Pole placement by python-control; the placed poles are checked to 1e-6 relative."""
-    import control
+    import control  # lazy: python-control takes about 2 s to import (it loads matplotlib)
 
     want = _pole_list(poles, A.shape[0])
     try:

@@ -15,7 +15,10 @@ re-checked on the returned numbers.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
@@ -131,8 +134,6 @@ def uncontrollable_modes(A, B, rtol: float = 1e-9) -> np.ndarray:
 
 def _solve(prob, cp):
     """Clarabel solve; the status, never an exception for a numerical breakdown."""
-    import warnings
-
     try:
         with warnings.catch_warnings():  # "may be inaccurate": read from the status instead
             warnings.simplefilter("ignore", UserWarning)
@@ -158,12 +159,10 @@ def _coordinates(A, B, region):
        blocks f_D(lambda_i) < 0), so stage 1 starts from a perfectly conditioned point. Used when
        balancing is not enough (plants whose poles span many decades).
     """
-    from scipy.linalg import matrix_balance
-
     _, (d, _) = matrix_balance(A, permute=False, separate=True)
     T = np.diag(np.asarray(d, dtype=float))
     yield "balanced", T, np.zeros((B.shape[1], A.shape[0])), _input_scale(B / d[:, None])
-    import control
+    import control  # lazy: python-control takes about 2 s to import (it loads matplotlib)
 
     try:
         Kw = np.asarray(control.place(A, B, _interior_poles(region, A.shape[0])), dtype=float)
@@ -352,7 +351,7 @@ def lmi_design(
     approach", IEEE TAC 41(3), 1996. S. Boyd, L. El Ghaoui, E. Feron, V. Balakrishnan, "Linear
     Matrix Inequalities in System and Control Theory", SIAM, 1994, sec. 7.2 (bounds on the gain).
     """
-    import cvxpy as cp
+    import cvxpy as cp  # lazy: CVXPY is slow to import; only the LMI design needs it
 
     region = check_region(region)
     A = np.asarray(A, dtype=float)

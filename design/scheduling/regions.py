@@ -30,6 +30,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 
 from ctcr.errors import InputError
+from ctcr.point import point_stability
 from ctcr.protocol import DelayMap
 from ctcr.single import SingleDelayMap
 from ctcr.stability_map import StabilityMap, check_box, stability_map
@@ -200,8 +201,6 @@ class GridRegions(_Regions):
         return 1.0
 
     def verdict(self, tau) -> tuple:
-        from ctcr.point import point_stability
-
         key = tuple(np.round(np.asarray(tau, float), 12))
         if key not in self._cache:
             r = point_stability(self.system, [list(key)])[0]

@@ -13,6 +13,10 @@ from typing import NamedTuple
 
 from ctcr.errors import InputError
 
+from design.twin.cart_pendulum import TRACKED, simulate_cart_pendulum
+from design.twin.linear import simulate_linear
+from design.twin.linear_settings import linear_settings_from_problem
+from design.twin.settings import settings_from_problem
 from design.twin.simulation import Simulation
 
 __all__ = ["TwinDefaults", "simulate", "tracked_states", "twin_of", "twin_settings"]
@@ -53,12 +57,8 @@ def twin_settings(problem) -> TwinDefaults:
     _check_feedback(problem)
     raw_impulse = (getattr(problem, "simulation", None) or {}).get("impulse")
     if twin_of(problem) == "cart_pendulum":
-        from design.twin.settings import settings_from_problem
-
         settings, duration, _ = settings_from_problem(problem)
     else:
-        from design.twin.linear_settings import linear_settings_from_problem
-
         settings, duration, _, _ = linear_settings_from_problem(problem)
     return TwinDefaults(settings, duration, None if raw_impulse is None else dict(raw_impulse))
 
@@ -69,11 +69,7 @@ def tracked_states(problem) -> tuple:
     (empty: the linear twin regulates to the origin)."""
     _check_feedback(problem)
     if twin_of(problem) == "cart_pendulum":
-        from design.twin.cart_pendulum import TRACKED
-
         return TRACKED
-    from design.twin.linear_settings import linear_settings_from_problem
-
     return linear_settings_from_problem(problem)[3].names
 
 
@@ -146,9 +142,5 @@ def simulate(
         tau_field=tau_field,
     )
     if twin_of(problem) == "cart_pendulum":
-        from design.twin.cart_pendulum import simulate_cart_pendulum
-
         return simulate_cart_pendulum(problem, at, scenario, duration, **opts)
-    from design.twin.linear import simulate_linear
-
     return simulate_linear(problem, at, scenario, duration, **opts)

@@ -217,7 +217,7 @@ class Simulation:
         of the module: :mod:`reports` presents results and never imports :mod:`design`, and
         the twin needs matplotlib only when it draws.
         """
-        from reports.sim_figures import twin_plot
+        from reports.sim_figures import twin_plot  # lazy: matplotlib, only when a run is drawn
 
         if which is None:
             which = "response" if self.response is not None else "tracking"
