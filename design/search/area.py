@@ -23,6 +23,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.optimize import differential_evolution, minimize
 
 from ctcr.errors import InputError
 
@@ -145,8 +146,6 @@ def _de_shape(budget, dim, min_iter=1):
 
 def _evolution(problem, K, s, spec, executor, entries, bounds, budget, polish, min_iter=1):
     """Differential evolution (then Nelder-Mead when ``polish`` and budget >= 8); the grades."""
-    from scipy.optimize import differential_evolution, minimize
-
     settings = spec.grading_settings()
     grades: list = []
     popsize, maxiter = _de_shape(budget, len(entries), min_iter)

@@ -31,8 +31,12 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from scipy.optimize import minimize
 
-from ctcr.errors import InputError
+from ctcr.area_gradient import area_gradient
+from ctcr.errors import ConsistencyError, InputError
+from ctcr.sensitivity import gain_derivatives
+from ctcr.stability_map import stability_map
 
 from design.search.structure import GainStructure, with_entries
 
@@ -48,11 +52,6 @@ def area_and_gradient(problem, K, entries, params=None):
     the step balances the O(h) truncation against the area's own accuracy (~1e-8 s^2 at the
     default curve resolution, ctcr.area_gradient Notes).
     """
-    from ctcr.area_gradient import area_gradient
-    from ctcr.errors import ConsistencyError
-    from ctcr.sensitivity import gain_derivatives
-    from ctcr.stability_map import stability_map
-
     if params is None:
         params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     try:
@@ -103,11 +102,8 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
         area, ``evaluations`` (maps with their gradient), the optimiser's message and which
         bounds are active at the end.
     """
-    from scipy.optimize import minimize
-
     lo, hi = np.array(bounds, dtype=float).T
     span = np.where(hi > lo, hi - lo, 1.0)
-    from ctcr.sensitivity import gain_derivatives
 
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     seen = []
@@ -200,7 +196,7 @@ def gradient_structured_search(
         active bounds, the feasible area after the filter and the constraint that stopped it),
         ``evaluations`` (grades) and ``map_evaluations``.
     """
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # lazy: scipy.stats takes most of a second to import
 
     t0 = time.perf_counter()
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:

@@ -82,7 +82,7 @@ def _affine(problem, K, entries):
 
 def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
     """One epigraph NLP around ``K``; returns (k, t_predicted, ok)."""
-    import casadi as ca
+    import casadi as ca  # lazy: CasADi's native library, loaded only for the refinement
 
     base, G0, Gm = _affine(problem, K, entries)
     n, d = base.n, len(entries)

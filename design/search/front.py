@@ -42,6 +42,7 @@ from design.search.structure import (
     check_entries,
     normalise_structure,
 )
+from design.twin import simulate
 
 __all__ = ["Front", "ParetoResult", "ball_sweep", "non_dominated", "pareto_front"]
 
@@ -92,8 +93,6 @@ class ParetoResult:
 
 
 def _twin(problem, K, tau, duration):
-    from design.twin import simulate
-
     r = simulate(problem, K, at=tuple(tau), scenario="tracking", duration=duration)
     if r.tracking is None:
         return {"twin": r.status, "rms_x_m": None, "rms_theta_rad": None}

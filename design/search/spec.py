@@ -64,7 +64,7 @@ Every key, with an example value::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
@@ -177,9 +177,7 @@ def with_search_settings(spec: DesignSpec, **values) -> DesignSpec:
 
 
 def _fields(obj) -> set:
-    import dataclasses
-
-    return {f.name for f in dataclasses.fields(obj)}
+    return {f.name for f in fields(obj)}
 
 
 def _table(d, name):

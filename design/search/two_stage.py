@@ -34,6 +34,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ctcr.errors import ConsistencyError, InputError
+from ctcr.sensitivity import gain_derivatives
+from ctcr.stability_map import stability_map
+
 from design.grading.results import Candidate
 from design.search.area_ascent import area_and_gradient
 from design.search.structure import with_entries
@@ -86,9 +90,6 @@ def _ratio(value, bound):
 
 def _area(problem, K) -> float:
     """The exact stable area at gain K (0 where the map's self-check fails: never a step)."""
-    from ctcr.errors import ConsistencyError
-    from ctcr.stability_map import stability_map
-
     try:
         return float(stability_map(problem.with_gain(K, 1.0).system, problem.box_list).stable_area)
     except ConsistencyError:
@@ -174,9 +175,6 @@ def constrained_ascent(
         ``iterations`` (per step: area, step length, what blocked it), ``stopped_by``,
         ``active_bounds`` at the end, ``evaluations`` (grades) and ``map_evaluations``.
     """
-    from ctcr.errors import InputError
-    from ctcr.sensitivity import gain_derivatives
-
     if not grade0.feasible:
         raise InputError("design.search", grade0.label, "the ascent needs a feasible start")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:

@@ -27,8 +27,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import shapely
+from scipy.optimize import brentq
 
-from ctcr.errors import ConsistencyError
+from ctcr.errors import ConsistencyError, InputError
+from ctcr.roots import rightmost_roots
+from ctcr.stability_map import stability_map
+
+from design.studies.parameters import current_value, parse_name, variant
 
 __all__ = ["transitions", "UPPER_BAND"]
 
@@ -38,16 +44,12 @@ UPPER_BAND = (0.75, 1.25)
 
 
 def _variant(problem, kind, entry, value):
-    from design.studies.parameters import variant
-
     prob, K = variant(problem, [(kind, entry, float(value))])
     return prob.with_gain(K, 1.0)
 
 
 def upper_state(m, inherent, band):
     """'separate', 'merged' or 'absent' (see the module docstring) and the upper pocket's area."""
-    import shapely
-
     pt = shapely.Point(*inherent)
     state, area = "absent", 0.0
     for p in m.pockets:
@@ -63,9 +65,6 @@ def upper_state(m, inherent, band):
 
 
 def _evaluate(problem, kind, entry, value, points, upper_band) -> dict:
-    from ctcr.roots import rightmost_roots
-    from ctcr.stability_map import stability_map
-
     prob = _variant(problem, kind, entry, value)
     row = {"value": float(value), "status": "mapped"}
     try:
@@ -82,7 +81,6 @@ def _evaluate(problem, kind, entry, value, points, upper_band) -> dict:
             points={},
         )
         return row
-    import shapely
 
     inh = tuple(prob.inherent)
     own = [
@@ -148,17 +146,9 @@ def transitions(
         range), ``transitions`` (what, lo, hi, at, method, evaluations, inside_range),
         ``upper_band``, ``xtol``, ``seconds``.
     """
-    from scipy.optimize import brentq
-
-    from ctcr.roots import rightmost_roots
-
-    from design.studies.parameters import current_value, parse_name
-
     kind, entry = parse_name(name, problem)
     values = [float(v) for v in values]
     if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])):
-        from ctcr.errors import InputError
-
         raise InputError("values", values, "must be at least two increasing values")
     t0 = time.perf_counter()
     ev = lambda v: _evaluate(problem, kind, entry, v, points, upper_band)  # noqa: E731

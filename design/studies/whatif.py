@@ -25,9 +25,11 @@ import time
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.roots import rightmost_roots
 
 from design.grading.grader import candidate_key, grade_all
 from design.grading.results import Candidate
+from design.search.spec import parse_design
 from design.studies.parameters import check_values, current_value, parse_name, parse_vary, variant
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
@@ -67,8 +69,6 @@ ROW_KEYS = (
 
 def _points(problem, K) -> dict:
     """Certified Re s_dom and the verdict at every named point of the problem, for gain K."""
-    from ctcr.roots import rightmost_roots
-
     system = problem.with_gain(K, 1.0).system
     out = {}
     for name, tau in problem.points.items():
@@ -246,8 +246,6 @@ def _entry_out(entry):
 def _grade_all(problem, changes, values, name, executor, settings):
     """One row per change set: the variant problem's grade (through the executor) and the
     certified roots at its named points."""
-    from design.search.spec import parse_design
-
     variants = [variant(problem, c) for c in changes]
     out = []
     settings_used = None
