@@ -7,6 +7,10 @@ import sys
 from contextlib import contextmanager
 
 from ctcr.errors import InputError
+from ctcr.system import check_delays
+from problems.load import load_problem
+
+from design.execution.atomic import write_json
 
 __all__ = ["parse_floats", "parse_box", "emit_json", "load", "add_points_argument", "parse_points"]
 
@@ -50,14 +54,10 @@ def emit_json(data, path=None):
     if path in (None, "-"):
         sys.stdout.write(json.dumps(data, indent=1, allow_nan=False) + "\n")
     else:
-        from design.execution.atomic import write_json
-
         write_json(path, data)
 
 
 def load(problem):
-    from problems.load import load_problem
-
     return load_problem(problem)
 
 
@@ -74,6 +74,4 @@ def add_points_argument(p):
 
 def parse_points(values, m: int) -> list:
     """The ``--at`` values as validated delay vectors of length ``m``."""
-    from ctcr.system import check_delays
-
     return [check_delays(parse_floats(a, "--at", m), m, "--at") for a in values]

@@ -5,7 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ctcr.errors import InputError
+
 from design.cli.common import emit_json, flags, load
+from design.engine import run_design
+from design.execution.pool import CandidateStore, Executor
+from design.search.spec import parse_design
 
 NAME = "design"
 HELP = "run the problem's [design]: nominal gain, search, grading, schedule"
@@ -24,11 +29,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from ctcr.errors import InputError
-    from design.execution.pool import CandidateStore, Executor
-    from design.engine import run_design
-    from design.search.spec import parse_design
-
     prob = load(args.problem)
     spec = parse_design(prob)  # validate before any work
     if args.workers is not None and args.workers < 1:

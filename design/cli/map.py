@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ctcr.cost import map_check
+from ctcr.errors import InputError
 from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 
@@ -24,8 +25,6 @@ def run(args) -> int:
     prob = load(args.problem)
     box = parse_box(args.box, prob.system.m) if args.box else prob.box_list
     if prob.system.m > 2:
-        from ctcr.errors import InputError
-
         raise InputError(
             "delays",
             prob.system.m,
@@ -39,7 +38,7 @@ def run(args) -> int:
     data = map_to_dict(m)
     data["problem"] = prob.title
     if args.png:
-        from reports.figures import stability_map_figure
+        from reports.figures import stability_map_figure  # lazy: matplotlib, for --png only
 
         stability_map_figure(m, args.png, title=prob.title, points=prob.points)
     if args.json or not args.png:

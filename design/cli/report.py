@@ -12,6 +12,11 @@ import shutil
 import sys
 from pathlib import Path
 
+from ctcr.errors import InputError
+from problems.load import load_problem
+
+from design.execution.atomic import clean_stale, process_alive, write_json
+
 NAME = "report"
 HELP = (
     "run the pipeline (the paper's problem, or the given problem file) and write "
@@ -45,8 +50,6 @@ def _clean_leftovers(out: Path):
     """What a killed run into ``out`` left behind: its figure folder and the report's temporary
     folders (``.<out>.report-<pid>-*`` beside ``out``) whose process is gone, and temporary
     figure files of dead writers."""
-    from design.execution.atomic import clean_stale, process_alive
-
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
     if out.is_dir():
         clean_stale(out)
@@ -59,8 +62,6 @@ def _clean_leftovers(out: Path):
 
 
 def run(args) -> int:
-    from ctcr.errors import InputError
-
     out = Path(args.out)
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
     if grid < 10:
@@ -88,18 +89,16 @@ def run(args) -> int:
 
 
 def _run(args, out: Path, grid: int, progress) -> int:
-    from design.execution.atomic import write_json
-    from reports.render import write_report
+    from reports.render import write_report  # lazy: jinja2 and the templates, not for --help
 
     if args.problem is None:
-        from design.jobs.paper.job import run_paper
+        from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
 
         result, figures = run_paper(
             out, progress, workers=args.workers, grid=grid, quick=args.quick
         )
     else:
-        from design.jobs.study import run_study
-        from problems.load import load_problem
+        from design.jobs.study import run_study  # lazy: the pipeline, not for --help
 
         prob = load_problem(args.problem)  # bad input: exit 2 before any work
         command = (

@@ -6,7 +6,12 @@ CTCR map; three or more: points graded on the sample grid by certified rightmost
 
 from __future__ import annotations
 
+from ctcr.errors import InputError
+
 from design.cli.common import emit_json, load, parse_floats
+from design.scheduling.regions import map_regions
+from design.scheduling.schedule import schedule_delays
+from design.search.spec import parse_design
 
 NAME = "schedule"
 HELP = "delay scheduling for the problem's gain from given inherent delays"
@@ -37,11 +42,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from ctcr.errors import InputError
-    from design.scheduling.regions import map_regions
-    from design.scheduling.schedule import schedule_delays
-    from design.search.spec import parse_design
-
     prob = load(args.problem)
     m = prob.system.m
     if args.inherent is not None:

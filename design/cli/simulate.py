@@ -11,10 +11,15 @@ problem) is one line on stderr and exit status 2, before any output file is writ
 
 from __future__ import annotations
 
+from dataclasses import fields, replace
+
 from ctcr.errors import InputError
+from ctcr.roots import rightmost_roots
 
 from design.execution import budget
+from design.execution.atomic import write_text
 from design.cli.common import emit_json, load, parse_floats
+from design.twin import SCENARIOS, TWIN_LABELS, simulate, twin_of, twin_settings
 
 NAME = "simulate"
 HELP = "sampled-data simulation of the plant's twin (tracking or impulse) at a delay point"
@@ -92,10 +97,6 @@ def _settings(args, prob, defaults):
     """The twin's settings with the command line's switches applied. A switch the plant's twin
     has no setting for (friction on the linear twin, noise on the cart-pendulum's) is refused
     naming the switch; "off" is False for a switch and an empty table for a per-state one."""
-    from dataclasses import fields, replace
-
-    from design.twin import TWIN_LABELS, twin_of
-
     settings = defaults.settings
     have = {f.name for f in fields(settings)}
     changes = {}
@@ -116,9 +117,6 @@ def _settings(args, prob, defaults):
 
 
 def run(args) -> int:
-    from design.execution.atomic import write_text
-    from design.twin import SCENARIOS, simulate, twin_settings
-
     if args.scenario not in SCENARIOS:
         raise InputError(
             "--scenario", args.scenario, f"unknown scenario; known: {', '.join(SCENARIOS)}"
@@ -165,8 +163,6 @@ def run(args) -> int:
     data = res.to_dict()
     data["problem_file"] = prob.source
     if res.disturbance is not None:
-        from ctcr.roots import rightmost_roots
-
         dom = rightmost_roots(prob.system, res.delays.realised)
         data["decay"] = {
             "rate_per_s": res.disturbance.decay_rate,
@@ -177,7 +173,7 @@ def run(args) -> int:
         }
     # every output is computed before the first is written; each write is atomic
     if args.png:
-        from reports.sim_figures import twin_figure
+        from reports.sim_figures import twin_figure  # lazy: matplotlib, for --png only
 
         twin_figure(res, args.png)
     if args.csv:

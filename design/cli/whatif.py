@@ -7,7 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ctcr.errors import InputError
+
 from design.cli.common import emit_json, flags, load
+from design.execution.pool import CandidateStore, Executor
+from design.search.spec import parse_design
+from design.studies.whatif import parse_vary, whatif, whatif_grid
 
 NAME = "whatif"
 HELP = "grade the gain as one entry of K (or alpha) moves along a range"
@@ -37,11 +42,6 @@ def add_arguments(p):
 
 def run(args) -> int:
     """Validate everything, grade the values, then write the figure and the JSON (atomically)."""
-    from ctcr.errors import InputError
-    from design.execution.pool import CandidateStore, Executor
-    from design.search.spec import parse_design
-    from design.studies.whatif import parse_vary, whatif, whatif_grid
-
     prob = load(args.problem)
     if len(args.vary) > 2:
         raise InputError("--vary", args.vary, "give one parameter, or two for a grid")
@@ -61,7 +61,7 @@ def run(args) -> int:
             result = whatif_grid(prob, varied[0], varied[1], ex, settings)
     data = result.to_dict()  # the edge: plain data for the figure and the JSON
     if args.png:
-        from reports.whatif_figure import whatif_figure, whatif_grid_figure
+        from reports.whatif_figure import whatif_figure, whatif_grid_figure  # lazy: matplotlib
 
         names = " and ".join(n for n, _ in varied)
         draw = whatif_figure if len(varied) == 1 else whatif_grid_figure

@@ -13,7 +13,6 @@ from typing import NamedTuple
 
 from ctcr.errors import InputError
 
-from design.twin.cart_pendulum import TRACKED, simulate_cart_pendulum
 from design.twin.linear import simulate_linear
 from design.twin.linear_settings import linear_settings_from_problem
 from design.twin.settings import settings_from_problem
@@ -69,6 +68,8 @@ def tracked_states(problem) -> tuple:
     (empty: the linear twin regulates to the origin)."""
     _check_feedback(problem)
     if twin_of(problem) == "cart_pendulum":
+        from design.twin.cart_pendulum import TRACKED  # lazy: the nonlinear twin, see simulate
+
         return TRACKED
     return linear_settings_from_problem(problem)[3].names
 
@@ -142,5 +143,8 @@ def simulate(
         tau_field=tau_field,
     )
     if twin_of(problem) == "cart_pendulum":
+        # the nonlinear twin (about 10 ms to import) stays out of start-up until it runs
+        from design.twin.cart_pendulum import simulate_cart_pendulum  # lazy: start-up
+
         return simulate_cart_pendulum(problem, at, scenario, duration, **opts)
     return simulate_linear(problem, at, scenario, duration, **opts)
