@@ -51,7 +51,7 @@ from scipy.spatial import cKDTree
 
 from .errors import ConsistencyError, InputError
 from .roots import newton_roots
-from .sensitivity import _sensitivities, _stack, check_parameters
+from .sensitivity import batched_sensitivities, check_parameters, stacked_matrices
 from .stability_map import StabilityMap
 
 __all__ = ["AreaGradient", "area_gradient"]
@@ -228,7 +228,7 @@ class _Corners:
     def track(self, tau, s0):
         """Roots near s0 at the points tau, and their ds/dtau."""
         s, ok = newton_roots(self.A0, tuple(self.Astack), tau, s0)
-        _, d_tau, _, _, _ = _sensitivities(self.A0, self.Astack, tau, s, ())
+        _, d_tau, _, _, _ = batched_sensitivities(self.A0, self.Astack, tau, s, ())
         return s, ok, d_tau
 
     def correct(self, ring, lo, hi):
@@ -385,7 +385,7 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
     tg, wg = np.polynomial.legendre.leggauss(int(gauss))
     tg, wg = 0.5 * (tg + 1.0), 0.5 * wg
 
-    A0, Astack = _stack(system)
+    A0, Astack = stacked_matrices(system)
     mats = tuple(Astack)
     corner = _Corners(A0, Astack, smap, tol)
     # curve edges of every ring, with outward normals
@@ -440,7 +440,7 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
         tau = X + delta[:, None] * Nn
         s, ok_s = newton_roots(A0, mats, tau, s)
         ok &= ok_s
-        _, d_tau, _, _, _ = _sensitivities(A0, Astack, tau, s, ())
+        _, d_tau, _, _, _ = batched_sensitivities(A0, Astack, tau, s, ())
         slope = np.einsum("ck,ck->c", d_tau.real, Nn)
         done = np.abs(s.real) <= _PROJ_TOL * (1.0 + np.abs(s))
         if np.all(done | ~ok):
@@ -457,7 +457,7 @@ def area_gradient(smap: StabilityMap, params, *, gauss: int = 2) -> AreaGradient
             f"~ {omega0[i]:.6g}, root {complex(s[i]):.6g})"
         )
     tau = X + delta[:, None] * Nn
-    d_par, d_tau, _, _, _ = _sensitivities(A0, Astack, tau, s, params)
+    d_par, d_tau, _, _, _ = batched_sensitivities(A0, Astack, tau, s, params)
     slope = np.einsum("ck,ck->c", d_tau.real, Nn)
     mismatch = int(np.sum(slope <= 0))
     if mismatch:

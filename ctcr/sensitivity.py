@@ -55,11 +55,13 @@ __all__ = [
     "AbscissaGradient",
     "RootSensitivity",
     "abscissa_gradient",
+    "batched_sensitivities",
     "check_parameters",
     "gain_derivatives",
     "null_triplets",
     "root_sensitivities",
     "root_sensitivity",
+    "stacked_matrices",
 ]
 
 _EPS = np.finfo(float).eps
@@ -281,8 +283,30 @@ def null_triplets(D):
     return v, w, S
 
 
-def _sensitivities(A0, Astack, taus, s, params):
-    """Batched ds/dp (c, P), ds/dtau (c, m), condition, sigma ratio and residual (c,)."""
+def batched_sensitivities(A0, Astack, taus, s, params):
+    """First-order sensitivities of a batch of simple characteristic roots, no checks.
+
+    The kernel of :func:`root_sensitivities`, for callers that hold checked arrays already
+    (:mod:`ctcr.area_gradient` calls it once per batch of curve points).
+
+    Parameters
+    ----------
+    A0 : (n, n) float array
+    Astack : (m, n, n) float array
+        The delayed matrices, stacked (:func:`stacked_matrices`).
+    taus : (c, m) array
+        The delay point of each root.
+    s : (c,) complex array
+        The roots.
+    params : sequence of (dA0, (dA_1, ..., dA_m))
+        Parameter derivatives (:func:`check_parameters`); may be empty.
+
+    Returns
+    -------
+    tuple
+        ``(ds/dp (c, P), ds/dtau (c, m), condition (c,), sigma_ratio (c,), residual (c,))``,
+        the last three as the fields of the same names of :class:`RootSensitivity`.
+    """
     D, Dp, E, size = _delta_parts(A0, Astack, taus, s)
     v, w, S = null_triplets(D)
     n = A0.shape[0]
@@ -307,7 +331,8 @@ def _sensitivities(A0, Astack, taus, s, params):
     return d_par, d_tau, condition, sigma2 / size, S[:, -1] / size
 
 
-def _stack(system: DelaySystem):
+def stacked_matrices(system: DelaySystem):
+    """``(A0, A)`` of ``system`` as float arrays, the delay matrices stacked as ``(m, n, n)``."""
     n = system.n
     return np.array(system.A0, float), np.array(system.A, float).reshape(system.m, n, n)
 
@@ -356,7 +381,7 @@ def root_sensitivities(
     if not np.all(np.isfinite(s)):
         raise InputError("roots", roots, "has NaN or infinite entries")
     params = check_parameters(params, system.n, system.m)
-    A0, Astack = _stack(system)
+    A0, Astack = stacked_matrices(system)
     taus = np.broadcast_to(tau, (s.size, system.m))
     notes_all = [[] for _ in range(s.size)]
     if polish and s.size:
@@ -366,7 +391,7 @@ def root_sensitivities(
         s = np.where(ok, s_new, s)
     if s.size == 0:
         return ()
-    d_par, d_tau, cond, ratio, resid = _sensitivities(A0, Astack, taus, s, params)
+    d_par, d_tau, cond, ratio, resid = batched_sensitivities(A0, Astack, taus, s, params)
     others = s if neighbours is None else np.array(neighbours, dtype=complex).reshape(-1)
     out = []
     for i in range(s.size):
