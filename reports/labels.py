@@ -1,4 +1,4 @@
-"""Text placement for the figures: delay names as axis labels, labels that do not overlap.
+"""Text for the figures: delay and parameter names as axis labels, labels that do not overlap.
 
 :func:`place_labels` puts each label at the first of a ring of candidate offsets around its
 point whose box (estimated from the font size and the text length, in display pixels) overlaps
@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-__all__ = ["delay_label", "place_labels", "region_labels"]
+__all__ = ["delay_label", "parameter_label", "place_labels", "region_labels"]
 
 # Candidate offsets (points) of a label's lower-left corner from its point, in preference order,
 # as functions of the label's width and height.
@@ -41,6 +41,24 @@ def delay_label(name: str) -> str:
         sub = m.group(1)
         return (rf"$\tau_{{{sub}}}$" if sub else r"$\tau$") + " (s)"
     return f"{name} (s)"
+
+
+def parameter_label(kind: str, entry) -> str:
+    """The axis label of a varied parameter of a what-if or transitions study.
+
+    ``kind`` and ``entry`` as in the study's result: ``"alpha"`` (the gain scale),
+    ``"parameter"`` (a physical parameter, ``entry`` its name), ``"plant_A"`` / ``"plant_B"``
+    (an entry of a plant matrix, ``entry`` = (row, column)), otherwise an entry of K.
+    """
+    if kind == "alpha":
+        return r"gain scale $\alpha$ ($K' = \alpha K_0$, dimensionless)"
+    if kind == "parameter":
+        return f"plant parameter {entry} (the gain held)"
+    if kind in ("plant_A", "plant_B"):
+        i, j = entry
+        return f"plant entry {kind[-1]}[{i},{j}] (0-based; the gain held)"
+    i, j = entry
+    return rf"gain entry $K_{{{i},{j}}}$ (0-based; input units per state units)"
 
 
 def _overlap(a, b) -> float:

@@ -37,6 +37,7 @@ from .view import SECTIONS, build_view
 __all__ = [
     "write_report",
     "render_html",
+    "write_pdf",
     "package_versions",
     "ReportError",
     "SECTIONS",
@@ -140,7 +141,7 @@ def _data_only_fetcher(refused: list):
     return fetch
 
 
-def _write_pdf(html: str, path: Path) -> int:
+def write_pdf(html: str, path: Path) -> int:
     """Render ``html`` with WeasyPrint into ``path``; return the page count.
 
     Only ``data:`` URLs are served; an attempt to fetch anything else, or an error logged by
@@ -213,7 +214,7 @@ def write_report(result: ReportInput | dict, out_dir, figures=None) -> dict:
     try:
         (tmp / "report.html").write_text(html, encoding="utf-8")
         try:
-            pages = _write_pdf(html, tmp / "report.pdf")
+            pages = write_pdf(html, tmp / "report.pdf")
         except ReportError:
             raise
         except Exception as exc:  # WeasyPrint raises many types; say which, keep the cause

@@ -13,7 +13,7 @@ import matplotlib as mpl
 from matplotlib.figure import Figure
 
 from .figures import STYLE, save
-from .whatif_figure import _label
+from .labels import parameter_label
 
 __all__ = ["transitions_figure"]
 
@@ -129,7 +129,7 @@ def transitions_figure(result, path, title: str = "", marks=None):
             ax_a.plot([], [], color="0.2", lw=1.0, ls=":", label=f"{name} ({v:.4g})")
         ax_a.set_ylabel("stable-pocket area (s$^2$)")
         ax_r.set_ylabel(r"Re $s_\mathrm{dom}$ (1/s)")
-        ax_r.set_xlabel(_label(result["kind"], result["entry"]))
+        ax_r.set_xlabel(parameter_label(result["kind"], result["entry"]))
         ax_a.legend(loc="best", fontsize=6, framealpha=0.9)
         ax_r.legend(loc="lower right", fontsize=6, framealpha=0.9)
         if title:

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .figures import STYLE, save
+from .labels import parameter_label
 
 __all__ = ["whatif_figure", "whatif_grid_figure"]
 
@@ -45,19 +46,7 @@ _MARK = {
 
 
 def _xlabel(result) -> str:
-    return _label(result["kind"], result["entry"])
-
-
-def _label(kind, entry) -> str:
-    if kind == "alpha":
-        return r"gain scale $\alpha$ ($K' = \alpha K_0$, dimensionless)"
-    if kind == "parameter":
-        return f"plant parameter {entry} (the gain held)"
-    if kind in ("plant_A", "plant_B"):
-        i, j = entry
-        return f"plant entry {kind[-1]}[{i},{j}] (0-based; the gain held)"
-    i, j = entry
-    return rf"gain entry $K_{{{i},{j}}}$ (0-based; input units per state units)"
+    return parameter_label(result["kind"], result["entry"])
 
 
 def whatif_figure(result, path, title: str = ""):
@@ -239,8 +228,8 @@ def whatif_grid_figure(result, path, title: str = ""):
                 ls="none",
                 label="problem's values",
             )
-            ax.set_xlabel(_label(result["kinds"][1], result["entries"][1]), fontsize=7)
-            ax.set_ylabel(_label(result["kinds"][0], result["entries"][0]), fontsize=7)
+            ax.set_xlabel(parameter_label(result["kinds"][1], result["entries"][1]), fontsize=7)
+            ax.set_ylabel(parameter_label(result["kinds"][0], result["entries"][0]), fontsize=7)
         ax_a.set_title("area (numbers: pocket count)", fontsize=8)
         ax_r.set_title("scheduled Re s_dom", fontsize=8)
         ax_a.legend(loc="best", fontsize=6)

@@ -774,7 +774,7 @@ def test_success_replaces_old_report_and_leaves_no_temporary(tmp_path):
 
 def test_pdf_engine_refuses_external_resources(tmp_path):
     with pytest.raises(ReportError, match="external resources: file:///etc/hostname"):
-        render._write_pdf(
+        render.write_pdf(
             '<html><body><img src="file:///etc/hostname"></body></html>', tmp_path / "x.pdf"
         )
 
