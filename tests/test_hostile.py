@@ -169,6 +169,6 @@ def test_report_cleans_what_a_killed_run_left(tmp_path, monkeypatch):
     stale_file.write_bytes(b"x")
     live_dir = tmp_path / f".out.report-{os.getpid()}-abc"
     live_dir.mkdir()
-    report_command._clean_leftovers(out)
+    report_command.clean_leftovers(out)
     assert not (out / ".figures-tmp").exists() and not stale_dir.exists()
     assert not stale_file.exists() and live_dir.exists()

@@ -12,7 +12,15 @@ from problems.load import load_problem
 
 from design.execution.atomic import write_json
 
-__all__ = ["parse_floats", "parse_box", "emit_json", "load", "add_points_argument", "parse_points"]
+__all__ = [
+    "add_points_argument",
+    "emit_json",
+    "flags",
+    "load",
+    "parse_box",
+    "parse_floats",
+    "parse_points",
+]
 
 
 @contextmanager

@@ -46,7 +46,7 @@ def add_arguments(p):
     )
 
 
-def _clean_leftovers(out: Path):
+def clean_leftovers(out: Path):
     """What a killed run into ``out`` left behind: its figure folder and the report's temporary
     folders (``.<out>.report-<pid>-*`` beside ``out``) whose process is gone, and temporary
     figure files of dead writers."""
@@ -75,7 +75,7 @@ def run(args) -> int:
         sys.stderr.write(msg + "\n")
         sys.stderr.flush()
 
-    _clean_leftovers(out)
+    clean_leftovers(out)
     existed = out.exists()
     try:
         return _run(args, out, grid, progress)

@@ -20,7 +20,14 @@ from html import escape
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["StatusGroup", "CandidateStatus", "DesignStatus", "Candidate", "DesignResult"]
+__all__ = [
+    "StatusGroup",
+    "CandidateStatus",
+    "DesignStatus",
+    "Candidate",
+    "DesignResult",
+    "to_plain",
+]
 
 
 class StatusGroup(enum.StrEnum):
@@ -108,14 +115,14 @@ _DESIGN_MESSAGES = {
 }
 
 
-def _plain(x):
+def to_plain(x):
     """A deep copy of ``x`` with every enum replaced by its value (plain JSON data)."""
     if isinstance(x, enum.Enum):
         return x.value
     if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
+        return {k: to_plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [to_plain(v) for v in x]
     return copy.copy(x)
 
 
@@ -335,7 +342,7 @@ class Candidate:
             d["ascent"] = self.ascent
         if self.casadi:
             d["casadi"] = True
-        return _plain(d)
+        return to_plain(d)
 
     #: Keys every stored candidate has; a store entry without them is damaged.
     STORED_KEYS = (
@@ -481,9 +488,9 @@ class DesignResult:
         return {
             "problem": self.problem,
             "problem_sha256": self.problem_sha256,
-            "nominal": _plain(self.nominal),
-            "spec": _plain(self.spec),
-            "search": _plain(self.search),
+            "nominal": to_plain(self.nominal),
+            "spec": to_plain(self.spec),
+            "search": to_plain(self.search),
             "candidates": [g.to_dict() for g in self.candidates],
             "best": None if self.best is None else self.best.to_dict(),
             "status": self.status.value,

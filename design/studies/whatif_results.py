@@ -12,7 +12,7 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
-from design.grading.results import _plain
+from design.grading.results import to_plain
 
 __all__ = ["WhatIfStatus", "WhatIfRow", "WhatIfResult"]
 
@@ -105,7 +105,7 @@ class WhatIfRow:
 
     def to_dict(self) -> dict:
         """The row as plain data, keys in the order of ``ROW_KEYS``."""
-        return _plain({k: getattr(self, k) for k in _ROW_FIELDS})
+        return to_plain({k: getattr(self, k) for k in _ROW_FIELDS})
 
     @classmethod
     def from_dict(cls, d: dict) -> WhatIfRow:
@@ -190,9 +190,9 @@ class WhatIfResult:
                 current=self.current,
                 values=self.values,
             )
-        d = _plain(d)
+        d = to_plain(d)
         d.update(
-            settings=_plain(self.settings),
+            settings=to_plain(self.settings),
             rows=[r.to_dict() for r in self.rows],
             computed=self.computed,
             reused=self.reused,
