@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import differential_evolution, minimize
+from scipy import optimize
 
 from ctcr.errors import InputError
 
@@ -165,7 +165,7 @@ def _evolution(problem, K, s, spec, executor, entries, bounds, budget, polish, m
     def mapper(func, xs):  # differential_evolution's `workers`: map-like callable
         return batch(list(xs))
 
-    de = differential_evolution(
+    de = optimize.differential_evolution(
         lambda x: batch([x])[0],
         bounds=list(bounds),
         seed=s.seed,
@@ -180,7 +180,7 @@ def _evolution(problem, K, s, spec, executor, entries, bounds, budget, polish, m
     # Local refinement: Nelder-Mead from the best point, within the bounds (its evaluations
     # join the candidates; the choice below looks at all of them).
     if polish and budget >= 8:
-        minimize(
+        optimize.minimize(
             lambda x: batch([np.clip(x, *np.array(bounds).T)])[0],
             de.x,
             method="Nelder-Mead",
