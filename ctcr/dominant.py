@@ -37,20 +37,20 @@ The scheme
       root in the right half-plane, CTCR counting more) is not a disagreement, but the point is
       verified as in (b), since an untracked unstable root could be rightmost there;
   (b) where the dominant root switches between tracked branches (verification: the certified
-      rightmost root must equal the continued dominant root; run in batches, by default in one
-      forked worker process while the sweep goes on). A verification is first one
-      argument-principle count right of a cut just below the continued dominant root
-      (:func:`ctcr.rootsets.verify_batch`): the members are distinct genuine roots, so a count
-      equal to the roots they represent right of the cut certifies the continued dominant root
-      (``stats["verified_by_count"]``; the point is ``certified``, not ``full``); only where it
-      is not, the certified computation is made. Also where a tracked root in the competitive
-      band may have jumped: a root whose gap below the dominant one is within
-      :data:`ctcr.sweep.BAND_STEPS` times the distance the two moved in the step (and within
-      1 + |s_dom|), i.e. that could reach it in a few steps; Newton failure or large residual,
-      two tracked roots merging, or Newton's correction from the prediction above a quarter of
-      the distance to the nearest other tracked root (or conjugate); the set is then replaced.
-      Far roots (below the band) that jump or merge just leave the set weaker (they are no
-      longer branches; see (c));
+      rightmost root must equal the continued dominant root; run in batches, through the
+      ``submit`` the caller hands in, e.g. in a background process while the sweep goes on). A
+      verification is first one argument-principle count right of a cut just below the continued
+      dominant root (:func:`ctcr.rootsets.verify_batch`): the members are distinct genuine
+      roots, so a count equal to the roots they represent right of the cut certifies the
+      continued dominant root (``stats["verified_by_count"]``; the point is ``certified``, not
+      ``full``); only where it is not, the certified computation is made. Also where a tracked
+      root in the competitive band may have jumped: a root whose gap below the dominant one is
+      within :data:`ctcr.sweep.BAND_STEPS` times the distance the two moved in the step (and
+      within 1 + |s_dom|), i.e. that could reach it in a few steps; Newton failure or large
+      residual, two tracked roots merging, or Newton's correction from the prediction above a
+      quarter of the distance to the nearest other tracked root (or conjugate); the set is then
+      replaced. Far roots (below the band) that jump or merge just leave the set weaker (they
+      are no longer branches; see (c));
   (c) on a coarse sub-lattice (every ``lattice``-th point in each direction, plus the last row
       and column; about 9 x 9 points by default). There the set is replaced by the certified one
       and carried along the whole lattice line by continuation (union with each point's own set,
@@ -245,7 +245,7 @@ def dominant_map(
     speed_factor: float = 4.0,
     strict: bool = False,
     lattice: int | None = None,
-    workers: int | None = None,
+    submit=None,
 ) -> DominantMap:
     """The rightmost root at every point of the grid ``tau1 x tau2`` (two delays).
 
@@ -269,10 +269,12 @@ def dominant_map(
         Spacing (in grid steps, both directions) of the sub-lattice of full computations that
         re-seed the tracked set and check the continued values; default about 8 cells per
         direction. ``lattice=1`` makes a full computation at every point.
-    workers : int, optional
-        0: everything in this process. 1 (default when the machine has two or more cores): the
-        certified computations at the switch points run in one forked worker process while the
-        sweep goes on.
+    submit : callable, optional
+        Where the certified computations at the switch points run: ``submit(fn, *args)`` starts
+        ``fn(*args)`` and returns an object whose ``result()`` gives its value (the ``submit``
+        of a one-process ``concurrent.futures`` pool, so that they run in a background process
+        while the sweep goes on). None (default): in this process, each batch when it is sent.
+        The map is the same either way.
 
     Returns
     -------
@@ -297,14 +299,14 @@ def dominant_map(
         isinstance(lattice, bool) or not isinstance(lattice, (int, np.integer)) or lattice < 1
     ):
         raise InputError("lattice", lattice, "must be an integer >= 1")
+    if submit is not None and not callable(submit):
+        raise InputError("submit", submit, "must be a callable submit(fn, *args) or None")
     if stability is None:
         from .stability_map import stability_map
 
         stability = stability_map(system, [[0.0, max(t1[-1], 1e-6)], [0.0, max(t2[-1], 1e-6)]])
     counts, bnd = ctcr_grid_counts(stability, t1, t2)
-    sweep = DominantSweep(
-        system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, workers
-    )
+    sweep = DominantSweep(system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, submit)
     dom = sweep.run()
     real = np.ascontiguousarray(dom.real)
     imag = np.abs(dom.imag)

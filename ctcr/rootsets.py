@@ -48,7 +48,6 @@ __all__ = [
     "rightmost_index",
     "saturated",
     "scaled_size",
-    "verifier_pool",
     "verify_batch",
 ]
 
@@ -127,20 +126,6 @@ class Done:
 
     def result(self):
         return self._value
-
-
-def verifier_pool(workers):
-    """A one-process pool (fork) for the switch verifications, or None (run in-process)."""
-    import multiprocessing as mp
-    import os
-
-    if workers is None:
-        workers = 1 if (os.cpu_count() or 1) >= 2 else 0
-    if not workers or "fork" not in mp.get_all_start_methods():
-        return None
-    from concurrent.futures import ProcessPoolExecutor
-
-    return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("fork"))
 
 
 # A certified computation may choose how deep its cut lies (the roots below it are tracked but

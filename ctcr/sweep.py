@@ -47,7 +47,6 @@ from .rootsets import (
     near_axis,
     rightmost_index,
     saturated,
-    verifier_pool,
     verify_batch,
 )
 
@@ -87,16 +86,16 @@ class DominantSweep:
     counts, bnd : exact CTCR counts and boundary flags on the grid.
     track : tracked upper-half-plane roots per point.
     lattice : spacing of the sub-lattice of certified computations (None: about 8 per axis).
-    strict, speed_factor, workers : as in :func:`ctcr.dominant.dominant_map`.
+    strict, speed_factor, submit : as in :func:`ctcr.dominant.dominant_map`.
     """
 
-    def __init__(self, system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, workers):
+    def __init__(self, system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, submit):
         self.system = system
         self.A0, self.mats = system.A0, system.A
         self.t1, self.t2 = t1, t2
         self.counts, self.bnd = counts, bnd
         self.L = L = int(track)
-        self.strict, self.speed_factor, self.workers = strict, speed_factor, workers
+        self.strict, self.speed_factor, self.submitter = strict, speed_factor, submit
         n1, n2 = self.n1, self.n2 = t1.size, t2.size
         S1 = int(lattice) if lattice else max(1, int(np.ceil((n1 - 1) / 8)))
         S2 = int(lattice) if lattice else max(1, int(np.ceil((n2 - 1) / 8)))
@@ -120,7 +119,6 @@ class DominantSweep:
         self.reseeded = np.zeros((n1, n2), bool)
         self.dom_idx = np.zeros((n1, n2), int)
         self.pending, self.futures = [], []
-        self.pool = None
 
     # ------------------------------------------------------------------ certified computations
     def need(self, i, j):
@@ -355,18 +353,14 @@ class DominantSweep:
         pts = [(self.t1[i], self.t2[j]) for i, j in self.pending]
         sets = [self.R[i, j].copy() for i, j in self.pending]
         args = (verify_batch, self.system, pts, sets, self.N_map or 16, self.tmax)
-        fut = self.pool.submit(*args) if self.pool is not None else Done(args[0](*args[1:]))
+        fut = self.submitter(*args) if self.submitter is not None else Done(args[0](*args[1:]))
         self.futures.append((list(self.pending), fut))
         self.pending.clear()
 
     def verify_all(self):
         """(b): a certified computation at every switch point; a miss is repaired."""
         self.submit()
-        try:
-            results = [(idx, f.result()) for idx, f in self.futures]
-        finally:
-            if self.pool is not None:
-                self.pool.shutdown()
+        results = [(idx, f.result()) for idx, f in self.futures]
         for idx, res in results:
             for (i, j), (roots, _cut, by_count) in zip(idx, res):
                 if by_count:
@@ -461,7 +455,6 @@ class DominantSweep:
     def run(self):
         """Sweep every line; returns the dominant root per point (n1, n2) complex."""
         t1, t2, R, F, dom_idx = self.t1, self.t2, self.R, self.F, self.dom_idx
-        self.pool = verifier_pool(self.workers)
         # first line (tau2 = t2[0]), sequentially along tau1
         self.put_full(0, 0, "lattice")
         for i in range(1, self.n1):

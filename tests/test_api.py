@@ -83,9 +83,7 @@ def test_results_have_to_dict_and_short_reprs():
     assert len(repr(s)) < 250
     from ctcr.dominant import dominant_map
 
-    dm = dominant_map(
-        p.system, np.linspace(0, 0.03, 5), np.linspace(0, 0.03, 5), stability=m, workers=0
-    )
+    dm = dominant_map(p.system, np.linspace(0, 0.03, 5), np.linspace(0, 0.03, 5), stability=m)
     json.dumps(dm.to_dict(), allow_nan=False)
     assert len(repr(dm)) < 200
 

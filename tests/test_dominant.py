@@ -77,15 +77,14 @@ def test_dominant_map_case_i(case_i, map_case_i):
 
 
 def test_dominant_map_modes_agree(case_ii, map_case_ii):
-    # strict (argument-principle recounts), in-process, and a full computation everywhere
+    # strict (argument-principle recounts) and a full computation everywhere
     t1 = np.linspace(0.0, 0.3, 9)
     t2 = np.linspace(0.0, 1.5, 11)
     fast = dominant_map(case_ii.system, t1, t2, stability=map_case_ii)
     strict = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, strict=True)
-    local = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, workers=0)
     every = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, lattice=1)
     assert every.full.all()
-    for other in (strict, local, every):
+    for other in (strict, every):
         assert np.max(np.abs(other.real - fast.real)) <= 1e-8
         assert np.max(np.abs(other.imag - fast.imag)) <= 1e-8
     assert strict.stat("certificates") > 0
@@ -131,3 +130,34 @@ def test_dominant_map_input_errors(case_ii):
         dominant_map(case_ii.system, [0.0, 0.1], [0.0, 1.0], track=0)
     with pytest.raises(InputError, match="two-delay"):
         dominant_map(DelaySystem([[0.0]], [[[-1.0]]]), [0.0, 1.0], [0.0, 1.0])
+
+
+def test_background_switch_verifications_give_the_same_map(case_ii, map_case_ii):
+    """The switch verifications handed to a background process (design.execution.background)
+    give the map made in this process, to the bit: the same functions on the same arrays."""
+    import os
+
+    from design.execution.background import background
+
+    t1 = np.linspace(0.0, 0.3, 12)
+    t2 = np.linspace(0.0, 1.5, 16)
+    here = dominant_map(case_ii.system, t1, t2, stability=map_case_ii)
+    sent = []
+    with background(True) as submit:
+        assert submit is not None
+        assert submit(os.getpid).result() != os.getpid()  # it is another process
+
+        def counting(fn, *args):
+            sent.append(len(args[1]))
+            return submit(fn, *args)
+
+        away = dominant_map(case_ii.system, t1, t2, stability=map_case_ii, submit=counting)
+    # every verified switch point went through the submitter
+    assert sent and sum(sent) == away.stat("verified_by_count") + away.stat("full_verify")
+    np.testing.assert_array_equal(away.real, here.real)
+    np.testing.assert_array_equal(away.imag, here.imag)
+    np.testing.assert_array_equal(away.certified, here.certified)
+    assert dict(away.stats) == dict(here.stats)
+    with pytest.raises(InputError) as exc:
+        dominant_map(case_ii.system, t1, t2, stability=map_case_ii, submit=3)
+    assert exc.value.field == "submit"

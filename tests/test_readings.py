@@ -12,7 +12,7 @@ import pytest
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from ctcr.stability_map import stability_map
-from design.jobs.paper.readings import readings_section, score_reading
+from design.jobs.paper.readings import readings_section, readings_task
 from problems.load import BUILTIN, load_problem, parse_problem
 from tests.conftest import run_cli
 
@@ -97,20 +97,21 @@ def test_the_command_line_refuses_a_bad_reading_in_one_line_exit_2(tmp_path):
 def scored():
     """The printed model and the hub_constant reading scored by the same lean route (maps,
     certified roots at the points, schedules, twin runs)."""
-    from concurrent.futures import ProcessPoolExecutor
-
-    from design.execution.pool import init_worker
+    from design.execution.pool import Executor
 
     c1, c2 = load_problem("case_i"), load_problem("case_ii")
-    with ProcessPoolExecutor(2, initializer=init_worker) as pool:  # the two run side by side
-        printed = pool.submit(score_reading, c1, c2, "printed")
-        hub = pool.submit(
-            score_reading,
+    tasks = [
+        ("reading", c1, c2, "printed"),
+        (
+            "reading",
             c1.with_reading("hub_constant"),
             c2.with_reading("hub_constant"),
             "hub_constant",
-        )
-        return {"printed": printed.result(), "hub_constant": hub.result()}
+        ),
+    ]
+    with Executor(workers=2) as ex:  # the two run side by side
+        printed, hub = ex.map(readings_task, tasks, desc="readings")
+    return {"printed": printed, "hub_constant": hub}
 
 
 def _row(s, cid):

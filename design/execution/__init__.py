@@ -2,12 +2,14 @@
 content-keyed store of finished results, atomic file writes and the one-BLAS-thread rule."""
 
 from design.execution.atomic import atomic_path, write_json, write_text
+from design.execution.background import background
 from design.execution.pool import PLAIN, CandidateStore, Codec, Executor
 from design.execution.threads import limit_blas_threads
 
 __all__ = [
     "CandidateStore",
     "Executor",
+    "background",
     "Codec",
     "PLAIN",
     "atomic_path",

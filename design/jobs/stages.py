@@ -23,6 +23,8 @@ from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
 from reports.render import package_versions
 
+from design.execution.background import background
+
 __all__ = [
     "stage",
     "shown_path",
@@ -281,7 +283,8 @@ def plane_dominant(system: DelaySystem, lo, hi, grid: int, stability, inherent) 
     (:func:`ctcr.dominant.dominant_map`, checked against the exact map ``stability``) and its
     :func:`fastest_reachable` point from ``inherent``: (DominantMap, FastestPoint)."""
     t1, t2 = np.linspace(lo[0], hi[0], grid), np.linspace(lo[1], hi[1], grid)
-    dm = dominant_map(system, t1, t2, stability=stability)
+    with background() as submit:  # the switch verifications in a background process
+        dm = dominant_map(system, t1, t2, stability=stability, submit=submit)
     stable = (dm.unstable_roots == 0) & ~dm.boundary
     taus = np.stack(np.meshgrid(t1, t2, indexing="ij"), axis=-1)
     source = f"the {grid} x {grid} dominant-root map (tau >= inherent delays)"

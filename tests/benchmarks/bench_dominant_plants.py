@@ -57,7 +57,7 @@ def bench(name, n, check, profile=False):
         import pstats
 
         pr = cProfile.Profile()
-        dm = pr.runcall(dominant_map, sysm, t1, t2, stability=stab, workers=0)
+        dm = pr.runcall(dominant_map, sysm, t1, t2, stability=stab)
     else:
         dm = dominant_map(sysm, t1, t2, stability=stab)
     wall = time.perf_counter() - w0

@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from ctcr.dominant import dominant_map  # noqa: E402
 from ctcr.roots import rightmost_roots  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
+from design.execution.background import background  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 
 
@@ -37,7 +38,8 @@ def bench_map(case: str, n: int, check: int, strict: bool, workers):
     t2 = np.linspace(lo2, hi2, n)
     stab = stability_map(sysm, prob.box_list)
     t0 = time.perf_counter()
-    dm = dominant_map(sysm, t1, t2, stability=stab, strict=strict, workers=workers)
+    with background(None if workers is None else bool(workers)) as submit:
+        dm = dominant_map(sysm, t1, t2, stability=stab, strict=strict, submit=submit)
     t_map = time.perf_counter() - t0
     rng = np.random.default_rng(2024)
     ii, jj = rng.integers(0, n, check), rng.integers(0, n, check)
@@ -162,7 +164,8 @@ def main():
         "--workers",
         type=int,
         default=None,
-        help="0: no worker process for the switch verifications (default: one)",
+        help="0: the switch verifications in this process (default: one background "
+        "process, design.execution.background)",
     )
     ap.add_argument("--cases", default="case_ii,case_i", help="comma-separated problems to map")
     ap.add_argument("--no-map", action="store_true")

@@ -42,6 +42,7 @@ __all__ = [
     "common_readings",
     "readings_section",
     "readings_stage",
+    "readings_task",
     "ROOT_POINTS",
     "WHATIF",
 ]
@@ -351,33 +352,56 @@ def _sentences(tr) -> list:
     return out
 
 
+def readings_task(task):
+    """One task of the readings stage (top level: it runs in a worker process).
+
+    ``("reading", case_i, case_ii, name)`` is :func:`score_reading` of the reading's two
+    problems; ``("scan", case_ii)`` the K_T2 transitions scan of :data:`WHATIF`.
+    """
+    kind, *args = task
+    if kind == "reading":
+        return score_reading(*args)
+    if kind == "scan":
+        return _transitions_task(*args)
+    raise ValueError(f"not a readings task: {kind!r}")
+
+
 def readings_stage(
-    case_i, case_ii, printed_rows, printed_numbers, fig_dir, figures, workers=None
+    case_i,
+    case_ii,
+    printed_rows,
+    printed_numbers,
+    fig_dir,
+    figures,
+    workers=None,
+    executor=None,
 ) -> dict:
     """The main job's readings stage: score every reading both case files name, scan K_T2.
 
     Returns the report's readings section (:func:`readings_section` beside the printed model's
     ``printed_rows`` and :class:`ClaimNumbers` ``printed_numbers``, plus ``whatif``: the K_T2
     scan of case II with its transitions, sentences and figure) and draws the figure into
-    ``figures``. The readings and the scan run in worker processes (``workers``, default the
-    CPU count).
+    ``figures``. The readings and the scan are the tasks of one
+    :meth:`design.execution.Executor.map`: over ``executor`` when one is given, else over a
+    local executor of ``workers`` processes (default the CPU count, at most one per task),
+    closed when the stage ends.
     """
     import os
-    from concurrent.futures import ProcessPoolExecutor
 
-    from design.execution.pool import init_worker
+    from design.execution.pool import Executor
     from reports.transitions_figure import transitions_figure
 
     names = common_readings(case_i, case_ii)
-    n = max(1, min(workers or os.cpu_count() or 1, len(names) + 1))
-    with ProcessPoolExecutor(n, initializer=init_worker) as pool:
-        scan = pool.submit(_transitions_task, case_ii)
-        futs = [
-            pool.submit(score_reading, case_i.with_reading(r), case_ii.with_reading(r), r)
-            for r in names
-        ]
-        scored = [f.result() for f in futs]
-        tr = scan.result()
+    # one map: the scan, then the readings in display order (a pool starts them in this order)
+    tasks = [("scan", case_ii)] + [
+        ("reading", case_i.with_reading(r), case_ii.with_reading(r), r) for r in names
+    ]
+    if executor is None:
+        n = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+        with Executor(workers=n) as ex:
+            tr, *scored = ex.map(readings_task, tasks, desc="readings")
+    else:
+        tr, *scored = executor.map(readings_task, tasks, desc="readings")
     sec = readings_section(printed_rows, printed_numbers.table(), scored, case_ii.readings)
     fig = "whatif_kt2_case_ii.png"
     marks = {
