@@ -136,7 +136,8 @@ def test_status_groups_carry_their_message():
 
 def test_a_store_entry_without_the_keys_of_a_candidate_is_refused(tmp_path):
     store = CandidateStore(tmp_path, warn=lambda m: None)
-    (tmp_path / "k.json").write_text(json.dumps({"K": [[1.0]], "score": 5.0}))
+    entry = {"format": 1, "key": "k", "result": {"K": [[1.0]], "score": 5.0}}
+    (tmp_path / "k.json").write_text(json.dumps(entry))
     assert store.get("k", GRADES) is None and (tmp_path / "k.json.damaged").exists()
 
 
@@ -162,7 +163,8 @@ def test_the_store_gives_back_grades(tmp_path, case_ii_grade):
     key = candidate_key(prob, prob.K, st)
     store = CandidateStore(tmp_path)
     store.put(key, g, GRADES)
-    assert json.loads(store.path(key).read_text()) == json.loads(json.dumps(g.to_dict()))
+    entry = json.loads(store.path(key).read_text())
+    assert entry == {"format": 1, "key": key, "result": json.loads(json.dumps(g.to_dict()))}
     assert store.get(key, GRADES) == g
     with Executor(store, workers=1) as ex:
         (got,) = grade_all(ex, [(prob, prob.K, st, "case II")], [key])

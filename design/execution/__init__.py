@@ -1,5 +1,6 @@
-"""Execution: the only place that starts processes (a local pool or a Dask cluster), the
-content-keyed store of finished results, atomic file writes and the one-BLAS-thread rule."""
+"""Execution: the only place that starts processes (a local pool or a Dask cluster for maps of
+tasks, :func:`background` for one-off work beside the caller), the content-keyed store of
+finished results, atomic file writes and the one-BLAS-thread rule."""
 
 from design.execution.atomic import atomic_path, write_json, write_text
 from design.execution.background import background

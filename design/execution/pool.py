@@ -12,7 +12,9 @@ nothing of what it runs: grades, descent starts and what-if rows all come throug
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -49,12 +51,18 @@ def _not_a_dict(d):
 
 
 class CandidateStore:
-    """A folder of finished grades, ``<key>.json`` each.
+    """A folder of finished results, ``<key>.json`` each.
 
-    The store heals: an entry that does not parse or does not have the shape of a grade is set
+    An entry is ``{"format": 1, "key": <key>, "result": <the codec's dict>}``: it names the key
+    it was stored under, so an entry that is not the result of its key (copied from another
+    store or renamed) is recognised. The store heals: an entry that does not parse, is not of
+    this form, names another key (a foreign entry) or whose result the codec refuses is set
     aside (renamed ``<key>.json.damaged``, with a one-line warning naming the file) and the
-    candidate is recomputed, never trusted.
+    result is recomputed, never trusted.
     """
+
+    #: The form of the entries written (an entry of another form is set aside).
+    FORMAT = 1
 
     def __init__(self, root, warn=None):
         self.root = Path(root)
@@ -71,7 +79,7 @@ class CandidateStore:
 
     def get(self, key: str, codec: Codec = PLAIN):
         """The stored result of ``key``, decoded by ``codec``, or None when there is none (or it
-        was damaged and set aside)."""
+        was damaged or foreign and set aside)."""
         p = self.path(key)
         if not p.exists():
             return None
@@ -79,31 +87,42 @@ class CandidateStore:
             d = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             d = None
-        if isinstance(d, dict):
-            try:
-                return codec.decode(d)
-            except (KeyError, TypeError, ValueError, AttributeError, IndexError):
-                pass
-        self._set_aside(p)
+        what = "damaged"
+        if (
+            isinstance(d, dict)
+            and d.get("format") == self.FORMAT
+            and isinstance(d.get("result"), dict)
+        ):
+            if d.get("key") != key:
+                what = "foreign"
+            else:
+                try:
+                    return codec.decode(d["result"])
+                except (KeyError, TypeError, ValueError, AttributeError, IndexError):
+                    pass
+        self._set_aside(p, what)
         return None
 
-    def _set_aside(self, p: Path):
+    def _set_aside(self, p: Path, what: str = "damaged"):
         dest = p.with_name(p.name + ".damaged")
+        why = " (it holds another key's result)" if what == "foreign" else ""
         try:
             os.replace(p, dest)
             self.warn(
-                f"delaysched: warning: damaged store entry {p} set aside as {dest.name}; "
+                f"delaysched: warning: {what} store entry {p}{why} set aside as {dest.name}; "
                 "recomputing it"
             )
         except OSError:
-            self.warn(f"delaysched: warning: damaged store entry {p} ignored; recomputing it")
+            self.warn(f"delaysched: warning: {what} store entry {p}{why} ignored; recomputing it")
 
     def put(self, key: str, result, codec: Codec = PLAIN) -> None:
         """Store ``result`` under ``key`` as ``codec.encode`` writes it."""
-        write_json(self.path(key), codec.encode(result))
+        entry = {"format": self.FORMAT, "key": key, "result": codec.encode(result)}
+        write_json(self.path(key), entry)
 
     def __len__(self):
-        return len(list(self.root.glob("*.json")))
+        """The finished entries (not the temporary files of writes under way)."""
+        return sum(1 for p in self.root.glob("*.json") if not p.name.startswith("."))
 
 
 def init_worker():
@@ -161,7 +180,8 @@ class Executor:
             self._pool.shutdown()
             self._pool = None
         if self._client is not None:
-            self._client.close()
+            with _quiet("distributed.client"):
+                self._client.close()
             self._client = None
 
     def __enter__(self):
@@ -234,36 +254,88 @@ class Executor:
     DASK_POLL = 2.0
 
     def _dask_map(self, fn, tasks, todo, finish):
-        from dask.distributed import wait
+        """The map on the Dask cluster.
+
+        A worker that dies (killed, out of memory, its machine gone) is not an error here: the
+        scheduler gives its tasks to the other workers and they finish there. What stops the map
+        with a one-line :class:`~ctcr.errors.InputError` naming ``dask`` (every finished result
+        kept in the store): no worker at all for :attr:`DASK_NO_WORKER_GRACE` seconds, the
+        scheduler lost (the client cannot reconnect within its timeout and cancels the
+        futures, or a result cannot be fetched), or a task that every worker running it died
+        of (distributed's ``allowed-failures``, 3 by default).
+        """
+        from concurrent.futures import CancelledError
+
+        from dask.distributed import KilledWorker, wait
+        from distributed.comm.core import CommClosedError
 
         futs = {self._client.submit(fn, tasks[i], pure=False): i for i in todo}
         pending = set(futs)
+        finished = 0
         idle = 0.0
-        while pending:
-            try:
-                done, pending = wait(pending, timeout=self.DASK_POLL, return_when="FIRST_COMPLETED")
-            except TimeoutError:  # distributed's wait raises where nothing finished
-                done = set()
-            for f in done:
-                finish(futs[f], f.result())
-            if done:
-                idle = 0.0
-                continue
-            try:
-                workers = len(self._client.scheduler_info().get("workers", {}))
-            except (OSError, TimeoutError):
-                workers = 0
-            idle = idle + self.DASK_POLL if workers == 0 else 0.0
-            if idle >= self.DASK_NO_WORKER_GRACE:
-                for f in pending:
-                    f.cancel()
-                raise InputError(
-                    "dask",
-                    self.dask_address,
-                    f"the cluster has had no worker for {idle:.0f} s; stopped with "
-                    f"{self.computed} candidates finished and kept in the store "
-                    f"({len(pending)} not graded)",
-                )
+        try:
+            with _quiet("distributed.client"):
+                while pending:
+                    try:
+                        done, pending = wait(
+                            pending, timeout=self.DASK_POLL, return_when="FIRST_COMPLETED"
+                        )
+                    except TimeoutError:  # distributed's wait raises where nothing finished
+                        done = set()
+                    for f in done:
+                        finish(futs[f], f.result())
+                        finished += 1
+                    if done:
+                        idle = 0.0
+                        continue
+                    try:
+                        workers = len(self._client.scheduler_info().get("workers", {}))
+                    except (OSError, TimeoutError):
+                        workers = 0
+                    idle = idle + self.DASK_POLL if workers == 0 else 0.0
+                    if idle >= self.DASK_NO_WORKER_GRACE:
+                        for f in pending:
+                            f.cancel()
+                        raise InputError(
+                            "dask",
+                            self.dask_address,
+                            f"the cluster has had no worker for {idle:.0f} s; "
+                            + self._stopped(len(futs) - finished),
+                        )
+        except (CancelledError, CommClosedError):
+            raise InputError(
+                "dask",
+                self.dask_address,
+                "the connection to the Dask scheduler was lost; "
+                + self._stopped(len(futs) - finished),
+            ) from None
+        except KilledWorker as exc:
+            for f in pending:
+                f.cancel()
+            n = exc.allowed_failures + 1
+            raise InputError(
+                "dask",
+                self.dask_address,
+                f"a task ended every worker that ran it ({n} worker{'s' * (n != 1)} died "
+                f"running {exc.task}; see their logs); " + self._stopped(len(futs) - finished),
+            ) from None
+
+    def _stopped(self, left: int) -> str:
+        kept = " and kept in the store" if self.store is not None else ""
+        return f"stopped with {self.computed} results finished{kept} ({left} not finished)"
+
+
+@contextlib.contextmanager
+def _quiet(name: str):
+    """Keep the ``name`` logger to critical messages for the block: the Dask client logs its
+    failed reconnections with tracebacks, which :meth:`Executor._dask_map` reports in one line."""
+    log = logging.getLogger(name)
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def _connect(address: str):
