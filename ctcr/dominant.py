@@ -114,7 +114,9 @@ import numpy as np
 
 from .counting import line_crossings
 from .errors import ConsistencyError, InputError
+from .protocol import BOUNDARY_TOL
 from .rootsets import certified_batch, near_axis
+from .stability_map import stability_map
 from .sweep import DominantSweep
 from .system import DelaySystem
 
@@ -208,8 +210,6 @@ def ctcr_grid_counts(stab, tau1, tau2):
     The same count as ``StabilityMap.count(tau, path=1)`` (along the tau2 axis, then parallel to
     tau1), but with the crossings of each line tau2 = const found once for all its points.
     """
-    from .stability_map import BOUNDARY_TOL
-
     tau1 = np.asarray(tau1, float)
     sysm = stab.system
     sc = sysm.scale()
@@ -302,8 +302,6 @@ def dominant_map(
     if submit is not None and not callable(submit):
         raise InputError("submit", submit, "must be a callable submit(fn, *args) or None")
     if stability is None:
-        from .stability_map import stability_map
-
         stability = stability_map(system, [[0.0, max(t1[-1], 1e-6)], [0.0, max(t2[-1], 1e-6)]])
     counts, bnd = ctcr_grid_counts(stability, t1, t2)
     sweep = DominantSweep(system, t1, t2, counts, bnd, track, lattice, strict, speed_factor, submit)

@@ -28,12 +28,7 @@ PACKAGES = ("ctcr", "problems", "design", "reports")
 
 # Being reworked on other branches at the time of writing, their function-local imports not
 # yet sorted into hoisted and commented ones. Remove an entry once its imports say why.
-BEING_REWORKED = (
-    "design/jobs/",
-    "design/execution/",
-    "ctcr/dominant.py",
-    "ctcr/rootsets.py",
-)
+BEING_REWORKED = ("design/jobs/",)
 
 REASON = re.compile(r"#\s*(lazy|cycle):\s*\S")
 

@@ -11,7 +11,11 @@ map.
 from __future__ import annotations
 
 import contextlib
+import multiprocessing as mp
 import os
+from concurrent.futures import ProcessPoolExecutor
+
+from design.execution.pool import init_worker
 
 __all__ = ["background"]
 
@@ -34,11 +38,6 @@ def background(enabled: bool | None = None):
         the work itself. The pool is shut down when the block ends (work not yet started is
         cancelled if the block ends by an exception).
     """
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    from design.execution.pool import init_worker
-
     if enabled is None:
         enabled = (os.cpu_count() or 1) >= 2
     if not enabled or "fork" not in mp.get_all_start_methods():

@@ -20,6 +20,8 @@ import signal
 import sys
 import threading
 
+import numpy as np
+
 from ctcr.cost import Cost, Limits
 from ctcr.errors import InputError
 
@@ -200,7 +202,7 @@ def progress(items, desc: str, unit: str = "point"):
     items = list(items)
     bar = None
     if sys.stderr.isatty() and len(items) > 1:
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: about 50 ms of start-up, only for a terminal
 
         bar = tqdm(total=len(items), desc=desc, unit=unit, leave=False, file=sys.stderr)
     try:
@@ -240,8 +242,6 @@ def check_simulation(
         ``delays.sample_period`` when h = Ts / substeps puts the plant's fastest mode beyond the
         RK4 stability limit; ``duration_field`` when the run would exceed the bounds.
     """
-    import numpy as np
-
     ts = problem.sample_period if problem.sample_period is not None else 1e-3
     nsub = int(getattr(settings, "substeps", 1))
     if settings is not None and problem.plant_A is not None:

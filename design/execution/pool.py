@@ -13,11 +13,13 @@ nothing of what it runs: grades, descent starts and what-if rows all come throug
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import json
 import logging
 import os
+import signal
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -25,6 +27,7 @@ from typing import Any, Callable
 from ctcr.errors import InputError
 
 from design.execution.atomic import write_json
+from design.execution.threads import limit_blas_threads
 
 __all__ = ["CandidateStore", "Codec", "Executor", "init_worker"]
 
@@ -127,8 +130,6 @@ class CandidateStore:
 
 def init_worker():
     """Initialise a worker process: one BLAS thread, and it ends when its parent does."""
-    from design.execution.threads import limit_blas_threads
-
     limit_blas_threads()
     _die_with_parent()
 
@@ -136,9 +137,6 @@ def init_worker():
 def _die_with_parent():
     """Ask Linux to end this worker when its parent dies (prctl PR_SET_PDEATHSIG), so that a
     killed run leaves no idle pool workers behind; elsewhere nothing is done."""
-    import ctypes
-    import signal
-
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
@@ -218,7 +216,7 @@ class Executor:
             else:
                 todo.append(i)
         if self.progress and todo and self._bar is None:
-            from tqdm import tqdm
+            from tqdm import tqdm  # lazy: about 50 ms of start-up, only for a terminal
 
             self._bar = tqdm(desc=desc, unit="task", leave=False)
         bar = self._bar
@@ -264,10 +262,8 @@ class Executor:
         futures, or a result cannot be fetched), or a task that every worker running it died
         of (distributed's ``allowed-failures``, 3 by default).
         """
-        from concurrent.futures import CancelledError
-
-        from dask.distributed import KilledWorker, wait
-        from distributed.comm.core import CommClosedError
+        from dask.distributed import KilledWorker, wait  # lazy: Dask loads in 0.7 s
+        from distributed.comm.core import CommClosedError  # lazy: as dask.distributed
 
         futs = {self._client.submit(fn, tasks[i], pure=False): i for i in todo}
         pending = set(futs)
@@ -342,7 +338,7 @@ def _connect(address: str):
     if not isinstance(address, str) or "://" not in address:
         raise InputError("dask", address, "must be a scheduler address like tcp://HOST:PORT")
     try:
-        from dask.distributed import Client
+        from dask.distributed import Client  # lazy: Dask loads in 0.7 s, only for a cluster
 
         return Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:

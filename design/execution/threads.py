@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from threadpoolctl import threadpool_limits
+
 __all__ = ["limit_blas_threads"]
 
 
@@ -12,6 +14,4 @@ def limit_blas_threads():
     and parallel work is done by processes: with OpenBLAS threads on top, a loaded 2-core
     machine slowed a 100x100 eigenvalue solve from 3 ms to 50 ms (measured on this machine).
     """
-    from threadpoolctl import threadpool_limits
-
     threadpool_limits(1)
