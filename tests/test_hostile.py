@@ -172,3 +172,25 @@ def test_report_cleans_what_a_killed_run_left(tmp_path, monkeypatch):
     report_command.clean_leftovers(out)
     assert not (out / ".figures-tmp").exists() and not stale_dir.exists()
     assert not stale_file.exists() and live_dir.exists()
+
+
+def test_a_device_or_fifo_as_output_is_written_through_never_replaced(tmp_path):
+    """``--json /dev/null`` as root once renamed the output over the null device. A FIFO stands
+    in for the device here (the same kind of target, and no harm if the code regressed): the
+    whole JSON arrives through it and it stays a FIFO."""
+    import os
+    import stat
+    import threading
+
+    from design.execution.atomic import write_json
+
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()), daemon=True)
+    reader.start()
+    write_json(fifo, {"a": 1})
+    reader.join(timeout=10)
+    assert stat.S_ISFIFO(fifo.stat().st_mode)
+    assert json.loads(got[0]) == {"a": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.fifo"]  # no temporary left

@@ -26,9 +26,6 @@ from tests.conftest import ROOT
 
 PACKAGES = ("ctcr", "problems", "design", "reports")
 
-# Being reworked on other branches at the time of writing, their function-local imports not
-# yet sorted into hoisted and commented ones. Remove an entry once its imports say why.
-BEING_REWORKED = ("design/jobs/",)
 
 REASON = re.compile(r"#\s*(lazy|cycle):\s*\S")
 
@@ -256,8 +253,6 @@ def test_every_function_local_import_says_why(package):
     found = []
     for path in _sources(package):
         rel = path.relative_to(ROOT).as_posix()
-        if rel.startswith(BEING_REWORKED):
-            continue
         found += [f"{rel} {u}" for u in unexplained_local_imports(path.read_text("utf-8"))]
     assert not found, (
         "function-local imports without '# lazy: why' or '# cycle: why' on their line:\n"

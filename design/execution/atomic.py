@@ -1,5 +1,10 @@
 """Atomic writes: a file appears whole or not at all.
 
+A target that exists and is neither a regular file nor a folder (``/dev/null``, ``/dev/stdout``,
+a FIFO) is written through, never replaced: the whole output is made in a temporary folder and
+then copied into it, so that a device is never renamed over (as root, a rename onto
+``/dev/null`` would turn the machine's null device into an ordinary file).
+
 The temporary file sits beside its target (so that the final ``os.replace`` is atomic) and its
 name carries the writing process's id, ``.<name>.tmp<pid>.<random><suffix>``. A process killed
 with ``kill -9`` cannot remove its temporary file; the next write into the same folder removes
@@ -11,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -54,6 +60,13 @@ def clean_stale(folder) -> int:
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path beside ``path``; move it into place only if the block succeeds."""
     path = Path(path)
+    if path.exists() and not (path.is_file() or path.is_dir()):
+        with tempfile.TemporaryDirectory() as d:
+            tmp = Path(d) / f"output{suffix or path.suffix}"
+            yield tmp
+            with open(tmp, "rb") as src, open(path, "wb") as dst:
+                shutil.copyfileobj(src, dst)
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     clean_stale(path.parent)
     fd, tmp = tempfile.mkstemp(

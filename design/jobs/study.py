@@ -60,7 +60,7 @@ def _map_stage(p, regions, fig_dir, figures) -> tuple:
     """The map section and the verdict at each named point: (section, {name: (verdict,
     unstable-root count)})."""
     # reports.figures imports matplotlib: loaded when the first figure is drawn
-    from reports.figures import stability_map_figure
+    from reports.figures import stability_map_figure  # lazy: matplotlib
 
     t0 = time.perf_counter()
     if regions.kind == "grid":
@@ -93,7 +93,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
     """The rightmost-roots section and the typed roots at the named points: (section,
     {name: PointRoot})."""
     # reports.figures imports matplotlib: loaded when the first figure is drawn
-    from reports.figures import dominant_line_figure, dominant_map_figure
+    from reports.figures import dominant_line_figure, dominant_map_figure  # lazy: matplotlib
 
     t0 = time.perf_counter()
     roots = point_roots(p.system, p.points) if p.points else {}
@@ -154,7 +154,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
 
 def _schedule_stage(p, regions, spec, fig_dir, figures):
     # reports.figures imports matplotlib: loaded when the first figure is drawn
-    from reports.figures import schedule_figure
+    from reports.figures import schedule_figure  # lazy: matplotlib
 
     s = schedule_delays(
         regions,

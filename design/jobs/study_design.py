@@ -65,7 +65,7 @@ def alpha_scan(r: DesignResult, fig_dir, figures, title: str, *, measure=None, p
     if len(al) < 2:
         return False
     # reports.figures imports matplotlib: loaded when the first figure is drawn
-    from reports.figures import alpha_scan_figure
+    from reports.figures import alpha_scan_figure  # lazy: matplotlib
 
     path = fig_dir / "design_alpha_scan.png"
     alpha_scan_figure(
@@ -108,9 +108,14 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     if r.best is None:
         notes.append("No candidate meets the constraints: nothing is presented as a design.")
     out = {
-        "method": f"{r.search['kind']} search over the gain; every candidate mapped "
-        f"(CTCR for one or two delays), scheduled from the inherent delays and "
-        f"graded by its rightmost root.",
+        "method": f"{r.kind} search over the gain; every candidate mapped "
+        f"(CTCR for one or two delays), "
+        + (
+            "graded at its fixed operating point"
+            if r.candidates and all(g.schedule.get("rule") == "fixed" for g in r.candidates)
+            else "scheduled from the inherent delays"
+        )
+        + " and graded by its certified rightmost root.",
         "candidates": rows,
         "chosen": next((x["name"] for x in rows if x["chosen"]), None),
         "chosen_key": best_key,  # the chosen design's "key" in all_candidates

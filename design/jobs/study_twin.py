@@ -22,7 +22,7 @@ def simulation_stage(p, s, fig_dir, figures):
 def twin_simulations(p, s, fig_dir, figures) -> list:
     """Tracking (when the plant's twin has a reference) and an input impulse at the scheduled
     point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 s)."""
-    from reports.sim_figures import twin_figure
+    from reports.sim_figures import twin_figure  # lazy: matplotlib
 
     out = []
     if tracked_states(p):

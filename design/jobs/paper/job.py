@@ -105,8 +105,12 @@ def run_paper(
     whole pipeline.
     """
     # reports.figures and reports.sim_figures import matplotlib: loaded when the job draws
-    from reports.figures import dominant_map_figure, schedule_figure, stability_map_figure
-    from reports.sim_figures import section_v_figures
+    from reports.figures import (
+        dominant_map_figure,
+        schedule_figure,
+        stability_map_figure,
+    )  # lazy: matplotlib
+    from reports.sim_figures import section_v_figures  # lazy: matplotlib
 
     out = Path(out)
     fig_dir = out / ".figures-tmp"

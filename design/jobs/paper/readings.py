@@ -23,6 +23,7 @@ reading that comes closest. Nothing here copies a number of the paper into a res
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -31,9 +32,13 @@ import numpy as np
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 
+from design.execution.pool import Executor
+from design.jobs.paper.cases import case_map, case_schedules
 from design.jobs.paper.claims import CLAIMS, PAPER_RE_SDOM
 from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
+from design.jobs.paper.section_v import section_v
 from design.jobs.stages import FastestPoint
+from design.studies.transitions import transitions
 
 __all__ = [
     "ReadingInputs",
@@ -113,8 +118,6 @@ def reading_inputs(case_i, case_ii) -> ReadingInputs:
     ReadingInputs
         Maps, certified roots at :data:`ROOT_POINTS`, schedules and twin runs.
     """
-    from design.jobs.paper.cases import case_map, case_schedules
-    from design.jobs.paper.section_v import section_v
 
     t0 = time.perf_counter()
     verdicts, re_sdom, fastest = {}, {}, {}
@@ -301,7 +304,6 @@ WHATIF = {
 
 
 def _transitions_task(case_ii):
-    from design.studies.transitions import transitions
 
     w = WHATIF
     return transitions(
@@ -386,10 +388,8 @@ def readings_stage(
     local executor of ``workers`` processes (default the CPU count, at most one per task),
     closed when the stage ends.
     """
-    import os
 
-    from design.execution.pool import Executor
-    from reports.transitions_figure import transitions_figure
+    from reports.transitions_figure import transitions_figure  # lazy: matplotlib
 
     names = common_readings(case_i, case_ii)
     # one map: the scan, then the readings in display order (a pool starts them in this order)
