@@ -54,6 +54,7 @@ from .collocation import (
 from .errors import ConsistencyError, InputError
 from .protocol import Verdict
 from .spectral import generator_matrix
+from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
 __all__ = [
@@ -156,6 +157,20 @@ class RootsResult:
             "counted": None if self.counted is None else int(self.counted),
             "notes": list(self.notes),
         }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> RootsResult:
+        """The result of plain data ``d`` (as :meth:`to_dict` writes)."""
+        return cls(
+            tau=tuple(float(x) for x in d["tau"]),
+            roots=np.array([complex(a, b) for a, b in d["roots"]], dtype=complex),
+            residuals=np.array(d["residuals"], dtype=float),
+            N=int(d["N"]),
+            status=RootsStatus(d["status"]),
+            cut=float(d["cut"]),
+            counted=None if d.get("counted") is None else int(d["counted"]),
+            notes=tuple(d.get("notes", ())),
+        )
 
 
 def _same(a, b) -> bool:
@@ -397,8 +412,6 @@ def check_against_ctcr(
     ConsistencyError
         When the counts differ at a point that neither route calls a boundary.
     """
-    from .stability_map import stability_map
-
     if system.m > 2:
         raise InputError("delays", system.m, "CTCR counts exist for one or two delays")
     tau = check_delays(tau, system.m)

@@ -67,11 +67,15 @@ DESIGN_KEYS = {
             "spread",
             "track",
             "alternations",
+            "point",
+            "radii",
+            "state",
         }
     ),
     "objective": frozenset({"area", "pockets", "schedulable"}),
     "constraints": frozenset(
         {
+            # read as tracking_rms.x and tracking_rms.theta (problems.performance.TRACKING_ALIASES)
             "tracking_rms_x",
             "tracking_rms_theta",
             "max_re_sdom",

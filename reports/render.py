@@ -18,6 +18,7 @@ place only when both succeeded; on failure nothing in ``out_dir`` changes and a
 from __future__ import annotations
 
 import importlib.metadata
+import logging
 import os
 import shutil
 import tempfile
@@ -36,6 +37,7 @@ from .view import SECTIONS, build_view
 __all__ = [
     "write_report",
     "render_html",
+    "write_pdf",
     "package_versions",
     "ReportError",
     "SECTIONS",
@@ -117,7 +119,7 @@ def render_html(result: ReportInput | dict, figures=None, out_dir=None) -> tuple
 
 def _data_only_fetcher(refused: list):
     """A WeasyPrint URL fetcher that serves ``data:`` URLs and refuses (and records) any other."""
-    import weasyprint
+    import weasyprint  # lazy: WeasyPrint takes about a second to import; only the PDF needs it
 
     if hasattr(weasyprint, "URLFetcher"):  # WeasyPrint >= 68: a fetcher class
 
@@ -139,15 +141,13 @@ def _data_only_fetcher(refused: list):
     return fetch
 
 
-def _write_pdf(html: str, path: Path) -> int:
+def write_pdf(html: str, path: Path) -> int:
     """Render ``html`` with WeasyPrint into ``path``; return the page count.
 
     Only ``data:`` URLs are served; an attempt to fetch anything else, or an error logged by
     WeasyPrint, is a :class:`~reports.checks.ReportError`.
     """
-    import logging
-
-    import weasyprint
+    import weasyprint  # lazy: WeasyPrint takes about a second to import; only the PDF needs it
 
     fatal = getattr(getattr(weasyprint, "urls", None), "FatalURLFetchingError", None)
     refused: list[str] = []
@@ -214,7 +214,7 @@ def write_report(result: ReportInput | dict, out_dir, figures=None) -> dict:
     try:
         (tmp / "report.html").write_text(html, encoding="utf-8")
         try:
-            pages = _write_pdf(html, tmp / "report.pdf")
+            pages = write_pdf(html, tmp / "report.pdf")
         except ReportError:
             raise
         except Exception as exc:  # WeasyPrint raises many types; say which, keep the cause

@@ -10,10 +10,12 @@ the parameter is a vertical dash-dot line. Nothing here computes a number not in
 from __future__ import annotations
 
 import matplotlib as mpl
+import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .figures import STYLE, save
+from .labels import parameter_label
 
 __all__ = ["whatif_figure", "whatif_grid_figure"]
 
@@ -44,19 +46,7 @@ _MARK = {
 
 
 def _xlabel(result) -> str:
-    return _label(result["kind"], result["entry"])
-
-
-def _label(kind, entry) -> str:
-    if kind == "alpha":
-        return r"gain scale $\alpha$ ($K' = \alpha K_0$, dimensionless)"
-    if kind == "parameter":
-        return f"plant parameter {entry} (the gain held)"
-    if kind in ("plant_A", "plant_B"):
-        i, j = entry
-        return f"plant entry {kind[-1]}[{i},{j}] (0-based; the gain held)"
-    i, j = entry
-    return rf"gain entry $K_{{{i},{j}}}$ (0-based; input units per state units)"
+    return parameter_label(result["kind"], result["entry"])
 
 
 def whatif_figure(result, path, title: str = ""):
@@ -97,6 +87,18 @@ def whatif_figure(result, path, title: str = ""):
             (ax_a, ax_n, ax_r) = fig.subplots(3, 1, sharex=True)
             ax_p = None
         ax_a.plot(x, [r["stable_area"] for r in rows], color="0.55", lw=1.0, zorder=1)
+        if all(r["stable_area"] is None for r in rows):
+            ax_a.text(
+                0.5,
+                0.5,
+                "no exact map for three or more delays: no stable area\n"
+                "(the rows are graded by certified roots on the sample grid)",
+                transform=ax_a.transAxes,
+                ha="center",
+                va="center",
+                fontsize=8,
+            )
+            ax_a.set_yticks([])
         ax_n.plot(x, [r["pockets"] for r in rows], color="0.55", lw=1.0, zorder=1)
         sched = [
             (r["value"], r["scheduled_re_sdom"]) for r in rows if r["scheduled_re_sdom"] is not None
@@ -185,8 +187,6 @@ def whatif_grid_figure(result, path, title: str = ""):
     count written in each cell, and Re s_dom at the scheduled point (1/s; blank where nothing
     was scheduled). The problem's own values are marked with a cross.
     """
-    import numpy as np
-
     va, vb = result["grid"]
     rows = result["rows"]
     if not rows:
@@ -228,8 +228,8 @@ def whatif_grid_figure(result, path, title: str = ""):
                 ls="none",
                 label="problem's values",
             )
-            ax.set_xlabel(_label(result["kinds"][1], result["entries"][1]), fontsize=7)
-            ax.set_ylabel(_label(result["kinds"][0], result["entries"][0]), fontsize=7)
+            ax.set_xlabel(parameter_label(result["kinds"][1], result["entries"][1]), fontsize=7)
+            ax.set_ylabel(parameter_label(result["kinds"][0], result["entries"][0]), fontsize=7)
         ax_a.set_title("area (numbers: pocket count)", fontsize=8)
         ax_r.set_title("scheduled Re s_dom", fontsize=8)
         ax_a.legend(loc="best", fontsize=6)

@@ -32,9 +32,9 @@ from PIL import Image  # noqa: E402
 from ctcr.roots import rightmost_roots  # noqa: E402
 from ctcr.serialize import map_to_dict  # noqa: E402
 from ctcr.spectral import generator_eigenvalues  # noqa: E402
-from design.scheduling.schedule import boundary_distance  # noqa: E402
+from design.scheduling.regions import regions_of  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
-from design.twin.delay_equation import pulse_forcing, simulate_delay_system  # noqa: E402
+from tests.reference.delay_equation import pulse_forcing, simulate_delay_system  # noqa: E402
 from problems.load import load_problem  # noqa: E402
 from reports import render  # noqa: E402
 from reports.figures import dominant_map_figure, save, stability_map_figure  # noqa: E402
@@ -154,7 +154,6 @@ def paper(tmp_path_factory):
     # Schedule or re-tune, and speed against tracking: rows of the same shape as the main job's,
     # from the numbers computed above (each case's gain at two of its points; RMS of the linear
     # simulation's first error as the tracking error), the answer by the design layer's rule.
-    from design.scheduling.regions import regions_of
     from design.studies.compare import answer
     from design.search.front import non_dominated
     from reports.pareto_figure import pareto_figure
@@ -177,8 +176,7 @@ def paper(tmp_path_factory):
                 "re_sdom": float(r.dominant.real),
                 "stable_area": maps[key].stable_area,
                 "pocket_area": maps[key].pockets[k].area if k >= 0 else None,
-                "rms_x_m": rms,
-                "rms_theta_rad": None,
+                "tracking_rms": {"x": rms, "theta": None},
                 "seconds": 0.5 + len(rows),
                 "feasible": True,
                 "joint_winner": label.startswith("joint"),
@@ -198,6 +196,7 @@ def paper(tmp_path_factory):
         "points": sor_points,
         "answer": answer(sor_points),
         "entries": [[0, 0], [0, 2]],
+        "tracked": [{"name": "x", "unit": "m"}, {"name": "theta", "unit": "rad"}],
         "seconds_meaning": "seconds per route",
     }
     cands = [
@@ -274,7 +273,7 @@ def paper(tmp_path_factory):
             "scheduled": best["tau"],
             "real": best["real"],
             "imag": best["imag"],
-            "margin": boundary_distance(maps["case_ii"], best["tau"]),
+            "margin": regions_of(maps["case_ii"]).boundary_distance(best["tau"]),
             "margin_definition": "distance to the nearest stability boundary",
             "rationale": "The best point tested.",
         },
@@ -653,9 +652,11 @@ def test_retune_and_pareto_sections_show_the_result_numbers(paper):
     assert render.paragraphs(result["schedule_or_retune"]["answer"]).split("</p>")[0][3:] in sec
     for row in result["schedule_or_retune"]["points"][0]["rows"]:
         assert row["route"] in sec
-        for key in ("re_sdom", "pocket_area", "stable_area", "rms_x_m"):
+        for key in ("re_sdom", "pocket_area", "stable_area"):
             assert f'<td class="n">{render.fmt_num(row[key])}</td>' in sec, key
+        assert f'<td class="n">{render.fmt_num(row["tracking_rms"]["x"])}</td>' in sec
         assert render.fmt_num(row["seconds"], 3) in sec
+    assert "RMS x error, twin (m)" in sec and "RMS theta error, twin (rad)" in sec
     assert "(joint mode's pick)" in sec and "K (K00, K02)" in sec
     assert "&lt;script&gt;" in sec
     sec = html.split('<h2 id="pareto">')[1].split("<h2 ")[0]
@@ -773,7 +774,7 @@ def test_success_replaces_old_report_and_leaves_no_temporary(tmp_path):
 
 def test_pdf_engine_refuses_external_resources(tmp_path):
     with pytest.raises(ReportError, match="external resources: file:///etc/hostname"):
-        render._write_pdf(
+        render.write_pdf(
             '<html><body><img src="file:///etc/hostname"></body></html>', tmp_path / "x.pdf"
         )
 

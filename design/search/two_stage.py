@@ -34,8 +34,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from design.grading.results import Grade
-from design.search.area_ascent import _with_entries, area_and_gradient
+from ctcr.errors import ConsistencyError, InputError
+from ctcr.sensitivity import gain_derivatives
+from ctcr.stability_map import stability_map
+
+from design.grading.results import Candidate
+from design.search.area_ascent import area_and_gradient
+from design.search.structure import with_entries
 
 __all__ = ["constraint_measures", "constrained_ascent"]
 
@@ -52,19 +57,15 @@ _FD_STEP = 0.02
 _PGTOL = 1e-5
 
 
-def constraint_measures(g: Grade, constraints: dict) -> dict:
+def constraint_measures(g: Candidate, constraints: dict) -> dict:
     """Normalised constraint values of a grade: ``(value - bound) / |bound|``, > 0 violated.
 
-    Covers the bounds a grade reports with a number (tracking RMS on the twin, the ceiling on
-    Re s_dom at the scheduled point, the generic tracking bounds per state, settling time,
-    H-infinity norm). A constraint that could not be evaluated (no schedulable point, the twin
-    diverged) has value ``None``: it has no gradient to slide along.
+    Covers the bounds a grade reports with a number (the ceiling on Re s_dom at the scheduled
+    point, the tracking bounds per state on the twin, settling time, H-infinity norm). A
+    constraint that could not be evaluated (no schedulable point, the twin diverged) has value
+    ``None``: it has no gradient to slide along.
     """
     out = {}
-    tr = g.tracking or {}
-    for key, fld in (("tracking_rms_x", "rms_x_m"), ("tracking_rms_theta", "rms_theta_rad")):
-        if key in constraints:
-            out[key] = _ratio(tr.get(fld), constraints[key])
     if "max_re_sdom" in constraints:
         out["max_re_sdom"] = _ratio(g.scheduled_re_sdom, constraints["max_re_sdom"])
     perf = g.performance or {}
@@ -89,9 +90,6 @@ def _ratio(value, bound):
 
 def _area(problem, K) -> float:
     """The exact stable area at gain K (0 where the map's self-check fails: never a step)."""
-    from ctcr.errors import ConsistencyError
-    from ctcr.stability_map import stability_map
-
     try:
         return float(stability_map(problem.with_gain(K, 1.0).system, problem.box_list).stable_area)
     except ConsistencyError:
@@ -177,9 +175,6 @@ def constrained_ascent(
         ``iterations`` (per step: area, step length, what blocked it), ``stopped_by``,
         ``active_bounds`` at the end, ``evaluations`` (grades) and ``map_evaluations``.
     """
-    from ctcr.errors import InputError
-    from ctcr.sensitivity import gain_derivatives
-
     if not grade0.feasible:
         raise InputError("design.search", grade0.label, "the ascent needs a feasible start")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
@@ -199,7 +194,7 @@ def constrained_ascent(
 
     def run(us, tag):
         nonlocal used
-        Ks = [_with_entries(K, entries, to_x(v)) for v in us]
+        Ks = [with_entries(K, entries, to_x(v)) for v in us]
         gs = grade_batch(Ks, [f"{label} {tag} {q}" for q in range(len(us))])
         used += len(gs)
         grades.extend(gs)
@@ -210,7 +205,7 @@ def constrained_ascent(
             stopped = "grade budget"
             break
         a_map, g, info = area_and_gradient(
-            problem, _with_entries(K, entries, to_x(u)), entries, params
+            problem, with_entries(K, entries, to_x(u)), entries, params
         )
         maps += 1
         d = project_step(np.asarray(g, float) * span, u, list(normals.values()))
@@ -223,7 +218,7 @@ def constrained_ascent(
         ts = [tmax * 2.0**-k for k in range(scan)]
         areas = []
         for t in ts:
-            areas.append(_area(problem, _with_entries(K, entries, to_x(u + t * d))))
+            areas.append(_area(problem, with_entries(K, entries, to_x(u + t * d))))
             maps += 1
         k = int(np.argmax(areas))
         if areas[k] <= area + _AREA_TOL:
@@ -332,139 +327,3 @@ def _optimum_reason(u, normals, entries):
     if at:
         parts.append("bound " + ", ".join(at))
     return "area optimum" + (" on " + " and ".join(parts) if parts else " (projected gradient 0)")
-
-
-def multistart_study(
-    problem,
-    K,
-    entries,
-    bounds,
-    grade_batch,
-    constraints,
-    *,
-    starts: int = 32,
-    seed: int = 0,
-    per_start_budget: int = 6,
-    workers: int = 2,
-) -> dict:
-    """The feasible ascent from many starts: the best found and what stops each start.
-
-    Starts: the nominal entries (when inside ``bounds``) and scrambled Sobol points (seeded),
-    all graded in one batch. A feasible start is ascended by :func:`constrained_ascent`. An
-    infeasible one is first ascended without constraints (L-BFGS-B on the area, maps only,
-    :func:`design.search.area_ascent.area_ascent`) and its path bisected for a feasible
-    iterate, ``workers`` grades per round; from that iterate the feasible ascent goes on. Each
-    start spends at most ``per_start_budget`` grades beyond its own.
-
-    Returns
-    -------
-    dict
-        ``starts`` (per start: start entries and its verdict, the area reached, feasible or
-        not, ``stopped_by``, active bounds, grades and maps used), ``best`` (the best feasible
-        grade or None), ``grades``, ``evaluations``, ``map_evaluations``.
-    """
-    from ctcr.errors import InputError
-    from scipy.stats import qmc
-
-    from design.search.area_ascent import area_ascent
-
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise InputError("design.search.starts", starts, "must be a whole number >= 1")
-    lo, hi = np.array(bounds, dtype=float).T
-    x_nom = np.array([K[i][j] for i, j in entries], dtype=float)
-    pts = [x_nom] if np.all((x_nom >= lo) & (x_nom <= hi)) else []
-    n_sob = starts - len(pts)
-    if n_sob > 0:
-        m = int(np.ceil(np.log2(n_sob)))
-        pts += list(qmc.scale(qmc.Sobol(len(lo), seed=seed).random_base2(m)[:n_sob], lo, hi))
-    g_start = grade_batch(
-        [_with_entries(K, entries, x) for x in pts], [f"study start {q}" for q in range(len(pts))]
-    )
-    grades, rows, maps = list(g_start), [], 0
-    for q, (x0, g0) in enumerate(zip(pts, g_start)):
-        row = {
-            "start": [float(v) for v in x0],
-            "start_area": g0.stable_area,
-            "start_feasible": bool(g0.feasible),
-            "grades": 1,
-            "maps": 0,
-        }
-        used = 0
-        if not g0.feasible:
-            run = area_ascent(problem, K, entries, bounds, x0, maxfun=15)
-            maps += run["evaluations"]
-            row["maps"] += run["evaluations"]
-            row["unconstrained_area"] = run["area"]
-            path = run["path"]
-            feas, bad = None, g0
-            order = _spread(len(path) - 1)
-            while order and used < per_start_budget and feas is None:
-                ks, order = order[: min(workers, per_start_budget - used)], order[workers:]
-                gs = grade_batch(
-                    [_with_entries(K, entries, path[k][0]) for k in ks],
-                    [f"study {q} path step {k}" for k in ks],
-                )
-                used += len(gs)
-                grades += gs
-                for gg in gs:
-                    if gg.feasible and (feas is None or gg.stable_area > feas.stable_area):
-                        feas = gg
-                    elif not gg.feasible:
-                        bad = gg
-            if feas is None:
-                row.update(
-                    area=0.0,
-                    feasible=False,
-                    active_bounds=run["active_bounds"],
-                    stopped_by="no feasible iterate on the ascent path: "
-                    + "; ".join(bad.violations or ["not schedulable"]),
-                )
-                row["grades"] += used
-                rows.append(row)
-                continue
-            g0 = feas
-        r = constrained_ascent(
-            problem,
-            K,
-            entries,
-            bounds,
-            g0,
-            grade_batch,
-            constraints,
-            budget=max(0, per_start_budget - used),
-            workers=workers,
-            label=f"study {q}",
-        )
-        grades += r["grades"]
-        maps += r["map_evaluations"]
-        row.update(
-            area=r["area"],
-            x=r["x"],
-            feasible=True,
-            stopped_by=r["stopped_by"],
-            active_bounds=r["active_bounds"],
-            on_bound=r["on_bound"],
-        )
-        row["grades"] += used + r["evaluations"]
-        row["maps"] += r["map_evaluations"]
-        rows.append(row)
-    feas = [g for g in grades if g.feasible]
-    best = max(feas, key=lambda g: g.stable_area or 0.0) if feas else None
-    return {
-        "starts": rows,
-        "best": best,
-        "grades": grades,
-        "evaluations": len(grades),
-        "map_evaluations": maps,
-    }
-
-
-def _spread(n: int) -> list:
-    """Path indices 1..n, the end first, then halves, quarters, ... (a bisection's order)."""
-    out, seen = [], {0}
-    for k in [n] + [int(round(n * f)) for f in (0.5, 0.75, 0.25, 0.875, 0.625, 0.375, 0.125)]:
-        if k not in seen and 0 < k <= n:
-            seen.add(k)
-            out.append(k)
-    out += [k for k in range(n, 0, -1) if k not in seen]
-    return out

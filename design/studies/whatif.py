@@ -25,9 +25,11 @@ import time
 import numpy as np
 
 from ctcr.errors import InputError
+from ctcr.roots import rightmost_roots
 
 from design.grading.grader import candidate_key, grade_all
-from design.grading.results import Grade, GradeStatus
+from design.grading.results import Candidate
+from design.search.spec import parse_design
 from design.studies.parameters import check_values, current_value, parse_name, parse_vary, variant
 from design.studies.whatif_results import WhatIfResult, WhatIfRow, WhatIfStatus
 
@@ -55,8 +57,7 @@ ROW_KEYS = (
     "boundary_distance",
     "inherent_verdict",
     "inherent_re_sdom",
-    "tracking_rms_x_m",
-    "tracking_rms_theta_rad",
+    "tracking_rms",
     "gain_norm",
     "violations",
     "feasible",
@@ -68,8 +69,6 @@ ROW_KEYS = (
 
 def _points(problem, K) -> dict:
     """Certified Re s_dom and the verdict at every named point of the problem, for gain K."""
-    from ctcr.roots import rightmost_roots
-
     system = problem.with_gain(K, 1.0).system
     out = {}
     for name, tau in problem.points.items():
@@ -92,11 +91,12 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
-def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
+def whatif_row(value, K, g: Candidate, key: str, points=None) -> WhatIfRow:
     """The row of one value: the grade's summary (:data:`ROW_KEYS`) and its row status."""
-    tr = g.tracking or {}
-    if g.status is GradeStatus.INCONCLUSIVE:
-        status = WhatIfStatus.INCONCLUSIVE  # the map's two counting routes disagreed
+    tr = (g.performance or {}).get("tracking") or {}
+    if g.status.group == "unverified":
+        # the map's two counting routes, or the map and the certified roots, disagreed
+        status = WhatIfStatus.INCONCLUSIVE
     elif g.feasible:
         status = WhatIfStatus.FEASIBLE
     elif g.schedulable:
@@ -109,16 +109,15 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
         K=np.asarray(K, float).tolist(),
         status=status,
         pockets=int(g.pockets),
-        stable_area=float(g.stable_area),
-        pocket_areas=[float(a) for a in g.pocket_areas],
+        stable_area=None if g.stable_area is None else float(g.stable_area),
+        pocket_areas=[None if a is None else float(a) for a in g.pocket_areas],
         schedulable=bool(g.schedulable),
         scheduled_tau=None if sched.get("tau") is None else [float(t) for t in sched["tau"]],
         scheduled_re_sdom=_finite(g.scheduled_re_sdom),
         boundary_distance=_finite(g.boundary_distance),
         inherent_verdict=g.inherent_verdict,
         inherent_re_sdom=_finite(g.inherent_re_sdom),
-        tracking_rms_x_m=_finite(tr.get("rms_x_m")),
-        tracking_rms_theta_rad=_finite(tr.get("rms_theta_rad")),
+        tracking_rms={n: _finite(v) for n, v in (tr.get("rms") or {}).items()},
         gain_norm=float(g.gain_norm),
         violations=list(g.violations),
         feasible=bool(g.feasible),
@@ -129,7 +128,7 @@ def whatif_row(value, K, g: Grade, key: str, points=None) -> WhatIfRow:
 
 
 def whatif(problem, name: str, values, executor, settings: dict | None = None) -> WhatIfResult:
-    """Grade the problem's gain at each value of one parameter.
+    """Candidate the problem's gain at each value of one parameter.
 
     Parameters
     ----------
@@ -194,7 +193,7 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
 def whatif_grid(
     problem, first: tuple, second: tuple, executor, settings: dict | None = None
 ) -> WhatIfResult:
-    """Grade the problem's gain on the grid of two parameters (``first``, ``second``).
+    """Candidate the problem's gain on the grid of two parameters (``first``, ``second``).
 
     Each of ``first`` and ``second`` is ``(name, values)`` as for :func:`whatif`. The rows run
     over the grid with the second parameter fastest; each row's ``value`` is the pair. The
@@ -247,8 +246,6 @@ def _entry_out(entry):
 def _grade_all(problem, changes, values, name, executor, settings):
     """One row per change set: the variant problem's grade (through the executor) and the
     certified roots at its named points."""
-    from design.search.spec import parse_design
-
     variants = [variant(problem, c) for c in changes]
     out = []
     settings_used = None

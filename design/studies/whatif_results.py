@@ -12,7 +12,7 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
-from design.grading.results import _plain
+from design.grading.results import to_plain
 
 __all__ = ["WhatIfStatus", "WhatIfRow", "WhatIfResult"]
 
@@ -42,8 +42,9 @@ class WhatIfRow:
         ``FEASIBLE``, ``INFEASIBLE``, ``UNSCHEDULABLE`` or ``INCONCLUSIVE``.
     pockets : int
         Number of stable regions in the box.
-    stable_area : float
-        Their measure (s^2 for two delays).
+    stable_area : float or None
+        Their measure: area in s^2 for two delays, length in s for one, None for three or more
+        (no exact map).
     pocket_areas : list of float
         The measure of each region.
     schedulable : bool
@@ -59,8 +60,10 @@ class WhatIfRow:
         The verdict at the inherent delays.
     inherent_re_sdom : float or None
         Re s_dom (1/s) at the inherent delays.
-    tracking_rms_x_m, tracking_rms_theta_rad : float or None
-        The twin's RMS tracking errors (m, rad) at the scheduled point.
+    tracking_rms : dict
+        The twin's RMS tracking error per state (state units) at the scheduled point; empty
+        when the twin did not run (no schedulable point, no reference, or it diverged); a value
+        None when not finite.
     gain_norm : float
         The norm of K.
     violations : list of str
@@ -80,7 +83,7 @@ class WhatIfRow:
     K: list
     status: WhatIfStatus
     pockets: int
-    stable_area: float
+    stable_area: float | None
     pocket_areas: list
     schedulable: bool
     scheduled_tau: list | None
@@ -88,8 +91,7 @@ class WhatIfRow:
     boundary_distance: float | None
     inherent_verdict: str | None
     inherent_re_sdom: float | None
-    tracking_rms_x_m: float | None
-    tracking_rms_theta_rad: float | None
+    tracking_rms: dict
     gain_norm: float
     violations: list
     feasible: bool
@@ -103,7 +105,7 @@ class WhatIfRow:
 
     def to_dict(self) -> dict:
         """The row as plain data, keys in the order of ``ROW_KEYS``."""
-        return _plain({k: getattr(self, k) for k in _ROW_FIELDS})
+        return to_plain({k: getattr(self, k) for k in _ROW_FIELDS})
 
     @classmethod
     def from_dict(cls, d: dict) -> WhatIfRow:
@@ -188,9 +190,9 @@ class WhatIfResult:
                 current=self.current,
                 values=self.values,
             )
-        d = _plain(d)
+        d = to_plain(d)
         d.update(
-            settings=_plain(self.settings),
+            settings=to_plain(self.settings),
             rows=[r.to_dict() for r in self.rows],
             computed=self.computed,
             reused=self.reused,
