@@ -1,5 +1,8 @@
 """The exact stability map of a delay system over a box of one or two delays (CTCR).
 
+(About 420 lines, just above the project's usual 400: the map object, its query along the axes
+and the assembly of the two counting routes read the same fields and stay together.)
+
 References
 ----------
 N. Olgac, R. Sipahi, IEEE TAC 47(5), 2002 (clustering, invariant root tendency).

@@ -1,4 +1,7 @@
 """Typed results above :mod:`ctcr`: candidates and designs (what-if studies:
+
+(About 530 lines, above the project's usual 400: the candidate and design result types, their
+status enums with groups and messages and their attribute lists are one contract, kept together.)
 :mod:`design.studies.whatif_results`).
 
 Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a

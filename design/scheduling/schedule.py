@@ -1,5 +1,8 @@
 """Delay scheduling: prolong the inherent delays into the best place of a stable region.
 
+(About 460 lines, above the project's usual 400: the scheduled and the fixed operating point
+share the verdict, margin and certified-root checks and the Schedule type they return.)
+
 Given the inherent delays tau_0 and the sample period Ts, the admissible scheduled points are
 tau = tau_0 + Ts k (k a vector of non-negative whole numbers of samples, so the hold buffers can
 realise them exactly) inside the mapped box. A point is *safe with margin q* when a jitter of up
