@@ -1,8 +1,8 @@
 """Typed results above :mod:`ctcr`: candidates and designs (what-if studies:
+:mod:`design.studies.whatif_results`).
 
 (About 530 lines, above the project's usual 400: the candidate and design result types, their
 status enums with groups and messages and their attribute lists are one contract, kept together.)
-:mod:`design.studies.whatif_results`).
 
 Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a
 Candidate or None, whatever the mode and the number of delays. Inside :mod:`design` these are
