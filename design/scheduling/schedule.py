@@ -177,19 +177,9 @@ def fixed_point(
             f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(R.lo, R.hi)]}",
         )
     w, rule = default_delay_weight(system)
-    v0, _ = R.verdict(inherent)
-    re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
     k = (tau - inherent) / Ts
     whole = bool(np.all(np.abs(k - np.round(k)) <= 1e-6) and np.all(np.round(k) >= 0))
-    base = {
-        "inherent": tuple(inherent.tolist()),
-        "sample_period": float(Ts),
-        "margin_samples": int(margin_samples),
-        "inherent_verdict": v0,
-        "inherent_re_sdom": re0,
-        "delay_weight": float(w),
-        "delay_weight_rule": rule,
-        "regions": R.kind,
+    base = _base(R, system, inherent, Ts, margin_samples, w, rule) | {
         "rule": "fixed",
         "tau": tuple(tau.tolist()),
         "samples_added": tuple(int(x) for x in np.round(k)) if whole else None,
@@ -233,6 +223,23 @@ def fixed_point(
         ),
         roots=roots_summary(roots),
     )
+
+
+def _base(R, system, inherent, Ts, margin_samples, w, rule) -> dict:
+    """The fields every Schedule has: the inherent point's verdict and certified Re s_dom, the
+    sample grid, the margin asked for and the delay weight."""
+    v0, _ = R.verdict(inherent)
+    re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
+    return {
+        "inherent": tuple(inherent.tolist()),
+        "sample_period": float(Ts),
+        "margin_samples": int(margin_samples),
+        "inherent_verdict": v0,
+        "inherent_re_sdom": re0,
+        "delay_weight": float(w),
+        "delay_weight_rule": rule,
+        "regions": R.kind,
+    }
 
 
 def _re_sdom(system, tau, certify=False, N=None):
@@ -307,18 +314,7 @@ def schedule_delays(
             inherent.tolist(),
             f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(lo, hi)]}",
         )
-    v0, _ = R.verdict(inherent)
-    re0 = _re_sdom(system, inherent, certify=True)[0] if v0 == "stable" else None
-    base = {
-        "inherent": tuple(inherent.tolist()),
-        "sample_period": float(Ts),
-        "margin_samples": int(margin_samples),
-        "inherent_verdict": v0,
-        "inherent_re_sdom": re0,
-        "delay_weight": float(w),
-        "delay_weight_rule": rule,
-        "regions": R.kind,
-    }
+    base = _base(R, system, inherent, Ts, margin_samples, w, rule)
     half = margin_samples * Ts
     kmax = np.floor((hi - inherent) / Ts + 1e-9).astype(int)
     cheap = R.kind != "grid"  # pocket geometry: safety is cheap to test
