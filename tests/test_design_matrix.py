@@ -137,3 +137,21 @@ def test_a_setting_of_another_search_is_refused_naming_it(tmp_path):
     code, _, err = run_cli("design", str(f))
     assert code == 2 and err.count("\n") == 1
     assert "design.search.alpha_grid" in err and "abscissa" in err
+
+
+def test_an_abscissa_over_several_points_is_graded_at_each(tmp_path):
+    """The gain minimises the largest Re s_dom over two points of the maglev's box: it is graded
+    at both (a design only if feasible at both), the best is the binding point's, and the
+    shorter of the two points (below the inherent delay of no line here) runs on the twin."""
+    p = load_problem(str(problem_file(tmp_path, 2, "abscissa")))
+    with Executor(workers=1) as ex:
+        r = design(p, Abscissa(points=("A", "B"), starts=2), executor=ex)
+    assert [c.tau for c in r.candidates] == [tuple(p.points["A"]), tuple(p.points["B"])]
+    assert [c.provenance["point"] for c in r.candidates] == ["A", "B"]
+    assert r.status == "ok" and all(c.feasible for c in r.candidates)
+    worst = max(r.candidates, key=lambda c: c.scheduled_re_sdom)
+    assert r.best.provenance["point"] == worst.provenance["point"]
+    # the descent's certified value is the largest Re s_dom over the points (same roots)
+    assert abs(worst.scheduled_re_sdom - r.search["re_sdom"]) <= 1e-8 * (1 + abs(worst.re_sdom))
+    for c in r.candidates:
+        recheck(p, c)

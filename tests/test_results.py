@@ -208,3 +208,17 @@ def test_results_read_by_a_person_have_a_short_repr_and_a_table(case_ii_grade):
     assert r.startswith("Candidate('case II', feasible at [") and "\n" not in r and len(r) < 120
     html = g._repr_html_()
     assert html.startswith("<table>") and "feasible (found)" in html and "Re s_dom" in html
+
+
+def test_a_fixed_point_shorter_than_the_inherent_delay_is_graded_and_simulated():
+    """paper_abscissa.toml's rig has tau2 = 0.8 s; P1 = (0.02, 0.01) s is shorter, which no hold
+    buffer can reach. Graded at P1 (in the origin's pocket of case II's gain) the gain gets its
+    map verdict, certified roots and twin run: the twin takes P1 as the loop's own delays,
+    where it used to refuse the point."""
+    prob = load_problem("problems/paper_abscissa.toml")
+    st = parse_design(prob).grading_settings()
+    g = grade(prob, prob.K, st, "K at P1", at=prob.points["P1"])
+    assert g.tau == tuple(prob.points["P1"]) and g.schedule["rule"] == "fixed"
+    assert g.schedule["samples_added"] is None  # not reachable by prolonging the rig's delays
+    assert g.schedulable and g.roots["certified"] and g.scheduled_re_sdom < 0
+    assert set(g.performance["tracking"]["rms"]) == {"x", "theta"}

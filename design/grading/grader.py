@@ -73,7 +73,8 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
     """The candidate of gain ``K`` on ``problem`` (see the module docstring).
 
     ``at`` holds the operating point fixed (a delay per line, s); by default it is scheduled
-    from the inherent delays (:func:`design.scheduling.schedule.schedule_delays`).
+    from the inherent delays (:func:`design.scheduling.schedule.schedule_delays`). A fixed point
+    shorter than a line's inherent delay is run on the twin as that line's own delay.
     """
     t0 = time.perf_counter()
     K = np.asarray(K, dtype=float)
@@ -120,7 +121,13 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         want[k] = {n: None for n in names} | dict(cons.get(k) or {})
     performance = None
     if sched.feasible:
-        performance = evaluate_performance(cand, sched.tau, want, settings["twin_duration"]) or None
+        twin = cand
+        if at is not None and problem.inherent is not None:
+            # a fixed point shorter than a line's own delay cannot be reached by hold buffers:
+            # the twin runs it as the loop's own delays there (the delays the rig has)
+            own = tuple(min(a, b) for a, b in zip(problem.inherent, sched.tau))
+            twin = replace(cand, inherent=own) if own != tuple(problem.inherent) else cand
+        performance = evaluate_performance(twin, sched.tau, want, settings["twin_duration"]) or None
     violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
     roots = sched.roots
     if not sched.feasible:

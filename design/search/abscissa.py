@@ -11,9 +11,10 @@ The free entries and their default box are those of :mod:`design.search.structur
 start's descent runs through the executor (local processes or Dask) and is kept in the
 candidate store under its content key, so a killed design resumes from the starts it finished.
 The delay points may be any in the box, for any number of delays: the descent needs only the
-certified rightmost roots there; the final gain is graded at the binding point (the one with the
-largest Re s_dom) like every candidate (:func:`design.grading.grader.grade`: the CTCR map where
-one exists, the verdict and margin there, its certified roots, the twin, the constraints).
+certified rightmost roots there. The final gain is graded at every point like any candidate
+(:func:`design.grading.grader.grade`: the CTCR map where one exists, the verdict and margin
+there, its certified roots, the twin, the constraints); it is a design only when it is feasible
+at all of them, and the candidate chosen is the binding point's (largest Re s_dom).
 
 References
 ----------
@@ -227,32 +228,38 @@ class Abscissa(SearchBase):
         best = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
         b = runs[best]
         Kb = np.array(b["K"])
-        # the binding point: the one whose certified rightmost root is largest
+        # every point graded (map, margin, certified roots, twin, constraints); the candidate
+        # shown is the binding point's, the one whose certified rightmost root is largest
+        graded = [
+            evaluate_gains(
+                ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
+            )[0]
+            for n, tau in points
+        ]
         at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
-        cand = evaluate_gains(
-            ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}"], points[at][1]
-        )[0]
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
-        cand = replace(
-            cand,
-            provenance={
-                "mode": self.kind,
-                "start": best,
-                "point": points[at][0],
-                "descent_value": b["value"],
-                "descent_certified": b["certified"],
-                "rounds": b["rounds"],
-                "evaluations": int(sum(r["evaluations"] for r in runs)),
-                "active_bounds": active,
-                "seconds": time.perf_counter() - t0,
-            },
-        )
+        prov = {
+            "mode": self.kind,
+            "start": best,
+            "descent_value": b["value"],
+            "descent_certified": b["certified"],
+            "rounds": b["rounds"],
+            "evaluations": int(sum(r["evaluations"] for r in runs)),
+            "active_bounds": active,
+            "points": [
+                {"name": n, "tau": list(tau), "status": g.status.value, "re_sdom": g.re_sdom}
+                for (n, tau), g in zip(points, graded)
+            ],
+            "seconds": time.perf_counter() - t0,
+        }
+        graded = [replace(g, provenance=prov | {"point": n}) for (n, _), g in zip(points, graded)]
+        cand = graded[at]
         if b["value"] >= 0:
             status = DesignStatus.NO_STABILISING_GAIN
-        elif not cand.feasible:
+        elif not all(g.feasible for g in graded):
             status = (
                 DesignStatus.VERIFICATION_FAILED
-                if cand.status.group == "unverified"
+                if any(g.status.group == "unverified" for g in graded)
                 else DesignStatus.NO_FEASIBLE_CANDIDATE
             )
         else:
@@ -271,7 +278,7 @@ class Abscissa(SearchBase):
             "seconds": time.perf_counter() - t0,
         }
         return SearchOutcome(
-            candidates=[cand],
+            candidates=graded,
             best=cand if status is DesignStatus.OK else None,
             summary=summary,
             evaluations=len(runs),
