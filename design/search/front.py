@@ -249,6 +249,10 @@ class Front(SearchBase):
         if self.state is not None and not isinstance(self.state, str):
             raise InputError("design.search.state", self.state, "must be a state name")
         if self.point is not None and not isinstance(self.point, str):
+            if not isinstance(self.point, (list, tuple)):
+                raise InputError(
+                    "design.search.point", self.point, "must be a point name or a delay per line"
+                )
             object.__setattr__(self, "point", tuple(self.point))
         normalise_structure(self)
 
