@@ -30,7 +30,18 @@ from design.execution.pool import Codec
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus
 
-__all__ = ["GRADES", "grade", "grade_all", "grade_task", "candidate_key", "score", "choose_best"]
+__all__ = [
+    "GRADES",
+    "candidate_key",
+    "choose_best",
+    "content_key",
+    "evaluate_gains",
+    "grade",
+    "grade_all",
+    "grade_task",
+    "plant_payload",
+    "score",
+]
 
 #: How grades are kept in the candidate store (:class:`design.execution.Codec`).
 GRADES = Codec(encode=Candidate.to_dict, decode=Candidate.from_stored)
@@ -48,14 +59,25 @@ def grade_all(executor, tasks: list, keys: list) -> list:
     return executor.map(grade_task, tasks, keys, codec=GRADES)
 
 
-def candidate_key(problem, K, settings: dict, at=None) -> str:
-    """A content hash of everything the candidate depends on (``at``: its fixed operating point,
-    None when it is scheduled from the inherent delays)."""
-    payload = {
+def plant_payload(problem) -> dict:
+    """The plant and its delay lines as content-key data (what every stored result depends on)."""
+    return {
         "A": np.round(problem.plant_A, 15).tolist(),
         "B": np.round(problem.plant_B, 15).tolist(),
         "lines": [list(g) for g in problem.lines],
         "kind": problem.line_kind,
+    }
+
+
+def content_key(payload: dict) -> str:
+    """The store's key of plain data ``payload``: a SHA-256 of its sorted JSON, 24 hex digits."""
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def candidate_key(problem, K, settings: dict, at=None) -> str:
+    """A content hash of everything the candidate depends on (``at``: its fixed operating point,
+    None when it is scheduled from the inherent delays)."""
+    payload = plant_payload(problem) | {
         "box": problem.box_list,
         "inherent": list(problem.inherent or ()),
         "Ts": problem.sample_period,
@@ -66,7 +88,20 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "at": None if at is None else [float(x) for x in at],
         "version": 5,  # 5: candidates (status groups, operating point rule, per-state tracking)
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+    return content_key(payload)
+
+
+def evaluate_gains(executor, problem, Ks, settings, labels, at=None) -> list[Candidate]:
+    """The candidates of the gains ``Ks`` through ``executor`` (content-keyed: reused if
+    stored), labelled ``labels`` and keyed; ``at`` a fixed operating point for all, None to
+    schedule each. Every search grades through here."""
+    tail = () if at is None else (tuple(at),)
+    tasks = [(problem, K, settings, lab, *tail) for K, lab in zip(Ks, labels)]
+    keys = [candidate_key(problem, K, settings, at) for K in Ks]
+    grades = grade_all(executor, tasks, keys)
+    # the label is the search's name for the gain: a stored grade of the same gain may carry
+    # another search's (or another member's) label
+    return [replace(g, key=k, label=lab) for g, k, lab in zip(grades, keys, labels)]
 
 
 def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:

@@ -106,6 +106,14 @@ class DesignStatus(enum.StrEnum):
     def message(self) -> str:
         return _DESIGN_MESSAGES[self]
 
+    @classmethod
+    def unmet(cls, candidates) -> DesignStatus:
+        """Why graded ``candidates`` give no design: VERIFICATION_FAILED when one of them is
+        unverified (two routes disagreed), else NO_FEASIBLE_CANDIDATE."""
+        if any(g.status.group is StatusGroup.UNVERIFIED for g in candidates):
+            return cls.VERIFICATION_FAILED
+        return cls.NO_FEASIBLE_CANDIDATE
+
 
 _DESIGN_MESSAGES = {
     DesignStatus.OK: "a feasible design was found and re-checked",

@@ -193,12 +193,8 @@ def fixed_point(
             f"operating point {tau.tolist()} has Re s_dom = {re} >= 0 while it is stable by "
             f"{'CTCR' if R.kind != 'grid' else 'the root count'}"
         )
-    cheap = R.kind != "grid"
-    q_cap = 10_000 if cheap else margin_samples + 4
-    q = -1
-    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
-        q += 1
-    dist = R.boundary_distance(tau)
+    q = _largest_margin(R, tau, Ts, -1, margin_samples)
+    dist, note = _boundary(R, tau)
     s = roots.dominant
     safe = q >= margin_samples
     return Schedule(
@@ -214,13 +210,7 @@ def fixed_point(
         if safe
         else f"stable, but not safe with a margin of {margin_samples} sample(s) (safe with {q})",
         objective=float(re + w * Ts * (np.sum(k) if whole else 0.0)),
-        boundary_note=""
-        if dist is not None
-        else (
-            "no stability boundary inside the box"
-            if cheap
-            else "not computed: no exact map for three or more delays"
-        ),
+        boundary_note=note,
         roots=roots_summary(roots),
     )
 
@@ -240,6 +230,26 @@ def _base(R, system, inherent, Ts, margin_samples, w, rule) -> dict:
         "delay_weight_rule": rule,
         "regions": R.kind,
     }
+
+
+def _largest_margin(R, tau, Ts, q: int, margin_samples: int) -> int:
+    """The largest whole-sample jitter margin, from ``q`` up, that ``tau`` is safe with: up to
+    10,000 samples where the pocket geometry answers cheaply, ``margin_samples + 4`` on the
+    grid of three or more delays (each step there costs certified roots at a cube of points)."""
+    q_cap = 10_000 if R.kind != "grid" else margin_samples + 4
+    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
+        q += 1
+    return q
+
+
+def _boundary(R, tau) -> tuple:
+    """(distance to the nearest stability boundary or None, the note saying why it is None)."""
+    dist = R.boundary_distance(tau)
+    if dist is not None:
+        return dist, ""
+    if R.kind != "grid":
+        return None, "no stability boundary inside the box"
+    return None, "not computed: no exact map for three or more delays"
 
 
 def _re_sdom(system, tau, certify=False, N=None):
@@ -415,10 +425,7 @@ def schedule_delays(
             f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
             f"it is stable by {'CTCR' if cheap else 'the root count'}"
         )
-    q = margin_samples
-    q_cap = 10_000 if cheap else margin_samples + 4
-    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
-        q += 1
+    q = _largest_margin(R, tau, Ts, margin_samples, margin_samples)
     pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
     fastest = {
@@ -427,16 +434,7 @@ def schedule_delays(
         "re_sdom": float(cache[fk]),
         "note": "fastest safe point graded, ignoring the delay cost",
     }
-    dist = R.boundary_distance(tau)
-    note = (
-        ""
-        if dist is not None
-        else (
-            "no stability boundary inside the box"
-            if cheap
-            else "not computed: no exact map for three or more delays"
-        )
-    )
+    dist, note = _boundary(R, tau)
     s = roots.dominant
     return Schedule(
         **base,

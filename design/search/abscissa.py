@@ -25,8 +25,6 @@ SIAM, 2014, ch. 10 (fixed-order stabilisation by spectral-abscissa minimisation)
 
 from __future__ import annotations
 
-import hashlib
-import json
 import time
 from dataclasses import dataclass, replace
 
@@ -37,9 +35,10 @@ from ctcr.roots import RootsResult
 from ctcr.system import check_number
 
 from design.execution.pool import Codec
+from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
 from design.grading.verify import bound_activity
-from design.search.alpha import evaluate_gains
+from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
 from design.search.structure import (
@@ -108,12 +107,8 @@ DESCENTS = Codec(encode=_encode_descent, decode=_decode_descent)
 def descent_key(problem, task) -> str:
     """Content key of a descent task: the plant, lines, gain, points, box and options."""
     _, K, entries, taus, lo, hi, w, k_start, opts = task
-    payload = {
+    payload = plant_payload(problem) | {
         "what": "abscissa descent",
-        "A": np.round(problem.plant_A, 15).tolist(),
-        "B": np.round(problem.plant_B, 15).tolist(),
-        "lines": [list(g) for g in problem.lines],
-        "kind": problem.line_kind,
         "K": np.asarray(K, float).round(14).tolist(),
         "entries": [list(e) for e in entries],
         "taus": [[float(x) for x in t] for t in taus],
@@ -121,13 +116,10 @@ def descent_key(problem, task) -> str:
         "hi": np.asarray(hi, float).tolist(),
         "w": np.asarray(w, float).tolist(),
         "start": np.asarray(k_start, float).round(14).tolist(),
-        "opts": {
-            k: (list(map(np.ndarray.tolist, v[:2])) + [v[2]] if k == "ball" else v)
-            for k, v in opts.items()
-        },
+        "opts": opts,
         "version": 1,
     }
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
+    return content_key(payload)
 
 
 def resolve_points(points, problem) -> tuple:
@@ -165,15 +157,11 @@ def resolve_points(points, problem) -> tuple:
     return tuple(out)
 
 
-def run_descents(
-    ctx, st: GainStructure, taus, starts: int, seed: int, track: int, ball=None, start_gain=None
-):
-    """The multistart descents from ``start_gain`` (default the context's gain) through the
-    executor, stored under their content keys; the per-start plain data, in start order."""
-    K = np.asarray(ctx.K if start_gain is None else start_gain, float)
+def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: int):
+    """The multistart descents from the context's gain through the executor, stored under their
+    content keys; the per-start plain data, in start order."""
+    K = np.asarray(ctx.K, float)
     opts = {"track": track}
-    if ball is not None:
-        opts["ball"] = ball
     tasks = [
         (ctx.problem, K, st.entries, list(taus), st.lo, st.hi, st.w, ks, opts)
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
@@ -257,11 +245,7 @@ class Abscissa(SearchBase):
         if b["value"] >= 0:
             status = DesignStatus.NO_STABILISING_GAIN
         elif not all(g.feasible for g in graded):
-            status = (
-                DesignStatus.VERIFICATION_FAILED
-                if any(g.status.group == "unverified" for g in graded)
-                else DesignStatus.NO_FEASIBLE_CANDIDATE
-            )
+            status = DesignStatus.unmet(graded)
         else:
             status = DesignStatus.OK
         summary = {

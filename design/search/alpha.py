@@ -19,11 +19,11 @@ import numpy as np
 from ctcr.errors import InputError
 from ctcr.system import check_number
 
-from design.grading.grader import candidate_key, choose_best, grade_all
+from design.grading.grader import choose_best, evaluate_gains
 from design.grading.results import Candidate
 from design.search.base import SearchBase, SearchOutcome, register, whole
 
-__all__ = ["Alpha", "evaluate_gains", "loss"]
+__all__ = ["Alpha", "loss"]
 
 
 def loss(g: Candidate, rule: str = "objective") -> float:
@@ -37,18 +37,6 @@ def loss(g: Candidate, rule: str = "objective") -> float:
             return -(g.stable_area or 0.0)
         return -g.score
     return 1.0 + len(g.violations) + (0 if g.schedulable else 1)
-
-
-def evaluate_gains(executor, problem, Ks, settings, labels, at=None) -> list[Candidate]:
-    """The candidates of the gains ``Ks`` through ``executor`` (content-keyed: reused if
-    stored); ``at`` a fixed operating point for all, None to schedule each."""
-    tail = () if at is None else (tuple(at),)
-    tasks = [(problem, K, settings, lab, *tail) for K, lab in zip(Ks, labels)]
-    keys = [candidate_key(problem, K, settings, at) for K in Ks]
-    grades = grade_all(executor, tasks, keys)
-    # the label is the search's name for the gain: a stored grade of the same gain may carry
-    # another search's (or another member's) label
-    return [replace(g, key=k, label=lab) for g, k, lab in zip(grades, keys, labels)]
 
 
 @register

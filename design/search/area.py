@@ -28,7 +28,8 @@ from scipy import optimize
 from ctcr.errors import InputError
 
 from design.grading.grader import choose_best
-from design.search.alpha import evaluate_gains, loss
+from design.grading.grader import evaluate_gains
+from design.search.alpha import loss
 from design.search.area_ascent import gradient_structured_search
 from design.search.refine import refine_gain
 from design.search.base import SearchBase, SearchOutcome, register, whole

@@ -33,7 +33,7 @@ from ctcr.system import check_number
 from design.grading.results import DesignStatus
 from design.grading.verify import json_safe
 from design.search.abscissa import resolve_points
-from design.search.alpha import evaluate_gains
+from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register
 from design.search.epigraph import descend, initial_roots
 from design.search.structure import (

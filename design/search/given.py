@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, replace
 
 from design.grading.grader import choose_best
-from design.search.alpha import evaluate_gains
+from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register
 
 __all__ = ["Given"]

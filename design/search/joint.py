@@ -39,7 +39,7 @@ from design.grading.verify import json_safe
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import schedule_delays
 from design.search.abscissa import run_descents
-from design.search.alpha import evaluate_gains
+from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
 from design.search.structure import (
@@ -354,12 +354,7 @@ class Joint(SearchBase):
         if not cands:
             status = DesignStatus.NO_SCHEDULABLE_DESIGN
         elif best is None:
-            unverified = any(g.status.group == "unverified" for g in cands)
-            status = (
-                DesignStatus.VERIFICATION_FAILED
-                if unverified
-                else DesignStatus.NO_FEASIBLE_CANDIDATE
-            )
+            status = DesignStatus.unmet(cands)
         else:
             status = DesignStatus.OK
         summary = res.to_dict() | {

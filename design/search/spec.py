@@ -64,14 +64,14 @@ Every key, with an example value::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
 from problems.performance import parse_state_table, tracking_aliases
 from problems.schema import DESIGN_KEYS
 
-from design.search.base import Search, search_class, whole
+from design.search.base import Search, fields_of, search_class, whole
 from design.search.given import Given
 from design.twin.linear import default_duration
 
@@ -172,12 +172,8 @@ class DesignSpec:
 def with_search_settings(spec: DesignSpec, **values) -> DesignSpec:
     """``spec`` with those of the search's settings in ``values`` that its kind has replaced
     (the others ignored): a cheaper variant of any search, e.g. for a quick report."""
-    have = {k: v for k, v in values.items() if k in _fields(spec.search)}
+    have = {k: v for k, v in values.items() if k in fields_of(type(spec.search))}
     return replace(spec, search=replace(spec.search, **have)) if have else spec
-
-
-def _fields(obj) -> set:
-    return {f.name for f in fields(obj)}
 
 
 def _table(d, name):

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from design.cli import limit_blas_threads
 from design.execution.pool import CandidateStore, Executor
-from design.search.alpha import evaluate_gains
+from design.grading.grader import evaluate_gains
 from design.search.area import structured_search
 from design.search.spec import parse_design, with_search_settings
 from design.search.structure import GainStructure
