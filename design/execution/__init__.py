@@ -4,7 +4,8 @@ finished results, atomic file writes and the one-BLAS-thread rule."""
 
 from design.execution.atomic import atomic_path, write_json, write_text
 from design.execution.background import background
-from design.execution.pool import PLAIN, CandidateStore, Codec, Executor
+from design.execution.pool import Executor
+from design.execution.store import PLAIN, CandidateStore, Codec
 from design.execution.threads import limit_blas_threads
 
 __all__ = [

@@ -26,7 +26,7 @@ from ctcr.errors import ConsistencyError
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import fixed_point, schedule_delays
 
-from design.execution.pool import Codec
+from design.execution.store import Codec
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus
 

@@ -7,7 +7,7 @@ status enums with groups and messages and their attribute lists are one contract
 Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a
 Candidate or None, whatever the mode and the number of delays. Inside :mod:`design` these are
 read by attribute; plain data (JSON) exists only at the edges: the command line's ``--json``, the
-candidate store (:mod:`design.execution.pool`) and the report input built by
+candidate store (:mod:`design.execution.store`) and the report input built by
 :mod:`design.jobs`. Each class has ``to_dict()`` and its inverse ``from_dict(d)``.
 
 The status enums mix in ``str``: a status compares equal to its string

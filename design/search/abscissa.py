@@ -34,7 +34,7 @@ from ctcr.errors import InputError
 from ctcr.roots import RootsResult
 from ctcr.system import check_number
 
-from design.execution.pool import Codec
+from design.execution.store import Codec
 from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
 from design.grading.verify import bound_activity
