@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run test check lint layers docs bench clean
+.PHONY: setup run test test-fast check lint layers docs bench clean
 
 setup: $(STAMP)
 
@@ -19,6 +19,10 @@ run: setup
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+# The fast tier: every property on at least one small case, the costly end-to-end runs left out.
+test-fast: setup
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The habits CI keeps besides the tests: the linter and a docs build without warnings.
 check: lint layers docs
