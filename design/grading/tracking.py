@@ -1,0 +1,324 @@
+"""The steady-state tracking error of a sine reference, exact from the closed loop's frequency
+response: per state, its RMS and peak over the twin's window, smooth in the gain with an analytic
+gradient, so that a tracking bound can be imposed inside the gradient-based searches.
+
+The error and its forcing
+    With the reference ``X_d(t) = Re(Xh e^{i w t})`` and the feed-forward ``u_d = Re(Uh e^{i w t})``
+    of :func:`design.twin.feedforward.feedforward_plan` (model-inverting where the reference is a
+    trajectory of the plant, zero otherwise), the error ``e = X_d - X`` of the loop obeys
+
+        e' = A0 e + sum_m A_m e(t - tau_m) + f(t),   f = X_d' - A X_d - B u_d,
+
+    the closed loop's delay equation (``A0, A_m`` of :meth:`ctcr.system.DelaySystem.from_feedback`)
+    driven by what the feed-forward leaves unexplained: ``F = (i w I - A) Xh - B Uh``. Its
+    steady state is the sine ``Re(E e^{i w t})`` with ``Delta(i w) E = F``,
+    ``Delta(s) = s I - A0 - sum_m A_m e^{-s tau_m}`` (``loop = "continuous"``). Where there is no
+    feed-forward, ``E = Xh - G_cl(i w) Xh``; where the feed-forward inverts the model exactly,
+    ``F = 0`` and the delay equation tracks without error.
+
+The loop that runs (``loop = "sampled"``, the default on the linear twin)
+    The linear twin (:mod:`design.twin.linear`) holds the input over each sample and reads the
+    error at the samples, with whole-sample delays ``n_m``. Its error samples obey
+    ``e_{k+1} = Ad e_k - sum_d Bd G_d e_{k-d} + r_k`` exactly, ``r_k`` the part of the reference's
+    step the held feed-forward (taken at mid-sample) does not explain, so the steady state is
+    ``e_k = Re(E z^k)``, ``z = e^{i w Ts}``, with
+
+        (z I - Ad + sum_d Bd G_d z^{-d}) E = (z I - Ad) Xh - Bd Uh e^{i w Ts / 2}.
+
+    This is the twin's own error at its samples, with nothing neglected but the transient (and
+    the sensors' noise and quantisation, which the reference does not drive). The continuous
+    loop differs from it by the hold: about half a sample of extra delay on every line, a
+    relative change of order ``w Ts / 2`` in ``Delta(i w)``, and the mid-sample feed-forward's
+    residual ``O((w Ts)^2)`` that ``F = 0`` neglects.
+
+The measures, as the twin takes them
+    The twin's tracking metrics (:func:`design.twin.metrics.tracking_metrics`) are the RMS and
+    the peak of the sampled error over ``t >= min(transient, duration / 2)``. For
+    ``e_k = sum_w Re(E_w z_w^k)`` the mean square over those samples is exact in closed form,
+
+        ms = 1/2 sum_{w, v} Re(E_w E_v S(z_w z_v) + E_w conj(E_v) S(z_w / z_v)),
+
+    ``S(q)`` the mean of ``q^k`` over the window's samples (``S(1) = 1``: over whole periods of a
+    single sine, ``ms = |E|^2 / 2``). The peak is taken as the amplitude bound ``sum_w |E_w|``:
+    the steady state's largest value over a window of half a period or more, to within the
+    sampling (a relative ``(w Ts)^2 / 8``). Neither holds the transient; the twin's window starts
+    after ``transient`` seconds, when the start-up has decayed by ``exp(Re s_dom transient)``,
+    and what remains of it is the gap the searches' re-check on the twin measures
+    (:func:`twin_gap`).
+
+Gradient
+    ``Delta`` (or its sampled counterpart ``M``) is affine in the gain's free entries, so with
+    ``dM`` its derivative in one entry, ``dE = -M^{-1} dM E`` (``d M^{-1} = -M^{-1} dM M^{-1}``)
+    and the measures' derivatives follow by the chain rule from the formulas above.
+
+The cart-pendulum runs on a nonlinear twin whose feed-forward (eq. (7)) inverts the linear model
+exactly: its frequency-response error is zero and the twin's error comes from what the linear
+loop lacks (Coulomb friction, the encoders' quantisation, the velocity filter), so a tracking
+bound there cannot be imposed this way and stays a check on the twin (:func:`imposable`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from design.twin import realise_delays, twin_of
+from design.twin.feedforward import feedforward_plan
+from design.twin.linear import gain_terms, zoh
+from design.twin.linear_settings import linear_settings_from_problem
+
+__all__ = [
+    "LOOPS",
+    "RECHECK_TOL",
+    "TrackingModel",
+    "imposable",
+    "imposed_bounds",
+    "tracking_model",
+    "twin_gap",
+]
+
+#: The loops the error is computed for (module docstring).
+LOOPS = ("sampled", "continuous")
+
+#: How far the twin's measure may exceed the frequency-response bound (relative) before the
+#: bound is tightened and the design re-solved. On the linear twin without noise the sampled
+#: formula is the twin's steady state exactly; what it leaves out is the start-up transient
+#: inside the twin's window, of relative size ``exp(Re s_dom transient)`` times the start-up's
+#: size relative to the steady state: ``1e-3`` below it for a design that has decayed by seven
+#: time constants when the window opens. 2 % leaves room for that, for the twin's window not
+#: spanning whole periods of the transient's beat, and for the continuous loop's hold gap
+#: (``w Ts / 2``, about 0.2 % at 1 Hz and 1 kHz).
+RECHECK_TOL = 0.02
+
+#: A twin measure more than this many times the frequency-response value is not the reference's
+#: response (noise, quantisation or a nonlinearity dominate it): tightening the bound by the ratio
+#: would chase what the gain cannot shape, so the re-check stops there and says so.
+EXPLAINED_RATIO = 2.0
+
+
+def imposable(problem) -> str:
+    """"" when a tracking bound of ``problem`` can be imposed by the frequency response, else
+    the one-line reason it cannot (module docstring)."""
+    if getattr(problem, "form", None) != "feedback":
+        return "a raw delay system has no reference to track"
+    if twin_of(problem) == "cart_pendulum":
+        return (
+            "the cart-pendulum's feed-forward (eq. (7)) inverts the linear model exactly: its "
+            "tracking error is friction, quantisation and the velocity filter, checked on the twin"
+        )
+    if not linear_settings_from_problem(problem)[3].targets:
+        return "the problem has no reference (simulation.reference)"
+    return ""
+
+
+def imposed_bounds(constraints: dict) -> dict:
+    """``{(measure, state): bound}`` of the tracking bounds in ``constraints`` (the design's
+    ``[design.constraints]``), ``measure`` ``"rms"`` or ``"peak"``."""
+    out = {}
+    for key, what in (("tracking_rms", "rms"), ("tracking_peak", "peak")):
+        for name, b in (constraints.get(key) or {}).items():
+            out[(what, name)] = float(b)
+    return out
+
+
+def _window_samples(duration: float, transient: float, ts: float) -> np.ndarray:
+    """The sample indices the twin's tracking metrics average over (as the twin selects them)."""
+    N = round(duration / ts)
+    t = np.arange(N + 1) * ts
+    return np.nonzero(t >= min(transient, 0.5 * duration))[0]
+
+
+def _mean_power(q: complex, ks: np.ndarray) -> complex:
+    """Mean of ``q**k`` over the consecutive indices ``ks`` (geometric sum, exact)."""
+    k0, cnt = int(ks[0]), len(ks)
+    if abs(q - 1.0) < 1e-12:
+        return complex(q**k0)
+    return complex(q**k0 * (1.0 - q**cnt) / ((1.0 - q) * cnt))
+
+
+@dataclass(frozen=True)
+class TrackingModel:
+    """The steady-state tracking error of one problem at one delay point, affine in the gain's
+    free entries around ``k0`` (module docstring).
+
+    ``M0[w]`` is the loop's matrix at ``k0`` for the reference's ``w``-th frequency
+    (``Delta(i w)`` or ``z I - Ad + sum_d Bd G_d z^{-d}``), ``dM[w][e]`` its derivative in the
+    ``e``-th free entry, ``F[w]`` the forcing; ``P``, ``Q`` the window's means ``S(z_w z_v)`` and
+    ``S(z_w / z_v)``.
+    """
+
+    loop: str
+    names: tuple
+    entries: tuple
+    k0: np.ndarray
+    omegas: np.ndarray
+    M0: np.ndarray  # (W, n, n) complex
+    dM: np.ndarray  # (W, d, n, n) complex
+    F: np.ndarray  # (W, n) complex
+    P: np.ndarray  # (W, W) complex
+    Q: np.ndarray  # (W, W) complex
+    window: tuple  # (t_from, t_to) s
+    feedforward: str
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    def matrices(self, k=None) -> np.ndarray:
+        """The loop's matrices at the free entries ``k`` (default ``k0``)."""
+        if k is None or not len(self.entries):
+            return self.M0
+        dk = np.asarray(k, float) - self.k0
+        return self.M0 + np.einsum("e,wenm->wnm", dk, self.dM)
+
+    def phasors(self, k=None) -> np.ndarray:
+        """``E[w]``: the steady-state error phasor per frequency (W, n)."""
+        M = self.matrices(k)
+        return np.stack([np.linalg.solve(M[w], self.F[w]) for w in range(len(self.omegas))])
+
+    def mean_square(self, E: np.ndarray) -> np.ndarray:
+        """Per state, the mean square over the window of ``sum_w Re(E_w z_w^k)`` (exact)."""
+        a = np.einsum("wv,wi,vi->i", self.P, E, E)
+        b = np.einsum("wv,wi,vi->i", self.Q, E, E.conj())
+        return 0.5 * (a.real + b.real)
+
+    def measures(self, k=None) -> dict:
+        """``{"rms": {state: value}, "peak": {state: value}}`` at the free entries ``k``."""
+        E = self.phasors(k)
+        ms = np.maximum(self.mean_square(E), 0.0)
+        pk = np.abs(E).sum(axis=0)
+        return {
+            "rms": {n: float(math.sqrt(ms[i])) for i, n in enumerate(self.names)},
+            "peak": {n: float(pk[i]) for i, n in enumerate(self.names)},
+        }
+
+    def value(self, what: str, name: str, k=None) -> float:
+        """One measure (``"rms"`` or ``"peak"``) of state ``name``."""
+        return self.measures(k)[what][name]
+
+    def gradient(self, what: str, name: str, k=None) -> np.ndarray:
+        """The derivative of one measure in the free entries (``dE = -M^{-1} dM E``)."""
+        i = self.index(name)
+        M = self.matrices(k)
+        W, d = len(self.omegas), len(self.entries)
+        E = np.stack([np.linalg.solve(M[w], self.F[w]) for w in range(W)])
+        dE = np.empty((d, W), complex)  # the i-th component of dE_w per entry
+        for w in range(W):
+            Minv_rows = np.linalg.solve(M[w].T, np.eye(M.shape[1])[i])  # row i of M^-1
+            for e in range(d):
+                dE[e, w] = -Minv_rows @ (self.dM[w, e] @ E[w])
+        Ei = E[:, i]
+        if what == "peak":
+            mag = np.abs(Ei)
+            safe = np.where(mag > 0, mag, 1.0)
+            return np.array([float(np.sum((Ei.conj() * dE[e]).real / safe)) for e in range(d)])
+        dms = np.empty(d)
+        for e in range(d):
+            a = self.P * (np.outer(dE[e], Ei) + np.outer(Ei, dE[e]))
+            b = self.Q * (np.outer(dE[e], Ei.conj()) + np.outer(Ei, dE[e].conj()))
+            dms[e] = 0.5 * float(a.sum().real + b.sum().real)
+        ms = float(self.mean_square(E)[i])
+        return dms / (2.0 * math.sqrt(ms)) if ms > 0 else np.zeros(d)
+
+
+def tracking_model(problem, K, tau, duration: float, entries=(), loop: str | None = None):
+    """The :class:`TrackingModel` of gain ``K`` at the delays ``tau`` over the twin's window of a
+    run of ``duration`` s, affine in the free ``entries`` of K.
+
+    ``loop`` is ``"sampled"`` (the linear twin's loop, the default) or ``"continuous"`` (the
+    delay equation at ``tau``). A problem whose bound cannot be imposed this way
+    (:func:`imposable`) raises ValueError with the reason.
+    """
+    why = imposable(problem)
+    if why:
+        raise ValueError(why)
+    loop = loop or "sampled"
+    if loop not in LOOPS:
+        raise ValueError(f"loop must be one of {', '.join(LOOPS)}, not {loop!r}")
+    K = np.asarray(K, float)
+    settings, _, _, ref = linear_settings_from_problem(problem)
+    A, B = np.asarray(problem.plant_A, float), np.asarray(problem.plant_B, float)
+    n = A.shape[0]
+    names = tuple(problem.state_names)
+    ff = feedforward_plan(A, B, names, ref)
+    delays = realise_delays(problem, tau)
+    ts = delays.sample_period
+    entries = tuple(tuple(int(x) for x in e) for e in entries)
+    k0 = np.array([K[i, j] for i, j in entries], float)
+    units = []
+    for i, j in entries:
+        E = np.zeros_like(K)
+        E[i, j] = 1.0
+        units.append(E)
+    omegas = np.array(ff.omegas, float)
+    M0, dM, F = [], [], []
+    if loop == "sampled":
+        Ad, Bd = zoh(A, B, ts)
+        base = gain_terms(problem.with_gain(K, 1.0), delays)
+        per_unit = [gain_terms(problem.with_gain(U, 1.0), delays) for U in units]
+        for w, xh, uh in zip(ff.omegas, ff.Xh, ff.Uh):
+            z = complex(np.exp(1j * w * ts))
+            M0.append(z * np.eye(n) - Ad + sum(Bd @ G * z ** (-d) for G, d in base))
+            dM.append(
+                [
+                    sum((Bd @ G * z ** (-d) for G, d in terms), np.zeros((n, n), complex))
+                    for terms in per_unit
+                ]
+            )
+            F.append((z * np.eye(n) - Ad) @ xh - Bd @ uh * np.exp(0.5j * w * ts))
+    else:
+        tau_arr = np.asarray(delays.requested, float)
+        sysK = problem.with_gain(K, 1.0).system
+        units_sys = [problem.with_gain(K + U, 1.0).system for U in units]
+        for w, xh, uh in zip(ff.omegas, ff.Xh, ff.Uh):
+            s = 1j * w
+            D0 = sysK.delta(s, tau_arr)
+            M0.append(D0)
+            dM.append([su.delta(s, tau_arr) - D0 for su in units_sys])
+            F.append((s * np.eye(n) - A) @ xh - B @ uh)
+    ks = _window_samples(duration, settings.transient, ts)
+    zs = np.exp(1j * omegas * ts)
+    W = len(omegas)
+    P = np.array([[_mean_power(zs[a] * zs[b], ks) for b in range(W)] for a in range(W)])
+    Q = np.array([[_mean_power(zs[a] / zs[b], ks) for b in range(W)] for a in range(W)])
+    return TrackingModel(
+        loop=loop,
+        names=names,
+        entries=entries,
+        k0=k0,
+        omegas=omegas,
+        M0=np.array(M0, complex),
+        dM=np.array(dM, complex).reshape(W, len(entries), n, n),
+        F=np.array(F, complex),
+        P=P,
+        Q=Q,
+        window=(float(ks[0] * ts), float(round(duration / ts) * ts)),
+        feedforward=ff.mode,
+    )
+
+
+def twin_gap(predicted: dict, measured: dict, bounds: dict) -> dict:
+    """The re-check of the imposed ``bounds`` (``{(measure, state): bound}``) against the twin.
+
+    ``predicted`` and ``measured`` are ``{"rms": {state: value}, "peak": {...}}`` (the
+    frequency response's and the twin's). Returns ``{"ratios": {"rms.x": twin / bound, ...},
+    "violated": [...], "unexplained": [...]}``: violated where the twin exceeds the bound by
+    more than :data:`RECHECK_TOL`, unexplained where the twin's value is more than
+    :data:`EXPLAINED_RATIO` times the frequency response's (not the reference's response).
+    """
+    ratios, violated, unexplained = {}, [], []
+    for (what, name), b in bounds.items():
+        key = f"{what}.{name}"
+        tw = (measured.get(what) or {}).get(name)
+        fr = (predicted.get(what) or {}).get(name)
+        if tw is None:
+            violated.append(key)
+            unexplained.append(key)
+            continue
+        ratios[key] = tw / b
+        if tw > b * (1.0 + RECHECK_TOL):
+            violated.append(key)
+            if fr is None or tw > EXPLAINED_RATIO * max(fr, 1e-300):
+                unexplained.append(key)
+    return {"ratios": ratios, "violated": violated, "unexplained": unexplained}
