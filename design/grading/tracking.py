@@ -60,7 +60,7 @@ bound there cannot be imposed this way and stays a check on the twin (:func:`imp
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -73,24 +73,34 @@ __all__ = [
     "LOOPS",
     "RECHECK_TOL",
     "TrackingModel",
+    "MAX_RECHECKS",
     "imposable",
     "imposed_bounds",
+    "mark_imposed",
+    "recheck",
     "tracking_model",
+    "tracking_options",
     "twin_gap",
 ]
 
 #: The loops the error is computed for (module docstring).
 LOOPS = ("sampled", "continuous")
 
-#: How far the twin's measure may exceed the frequency-response bound (relative) before the
-#: bound is tightened and the design re-solved. On the linear twin without noise the sampled
-#: formula is the twin's steady state exactly; what it leaves out is the start-up transient
-#: inside the twin's window, of relative size ``exp(Re s_dom transient)`` times the start-up's
-#: size relative to the steady state: ``1e-3`` below it for a design that has decayed by seven
-#: time constants when the window opens. 2 % leaves room for that, for the twin's window not
-#: spanning whole periods of the transient's beat, and for the continuous loop's hold gap
-#: (``w Ts / 2``, about 0.2 % at 1 Hz and 1 kHz).
+#: How closely the frequency response and the twin are expected to agree (relative). On the
+#: linear twin without noise the sampled formula is the twin's steady state exactly; what it
+#: leaves out is the start-up transient inside the twin's window, of relative size about
+#: ``exp(Re s_dom transient)`` where the window opens (1e-3 for a design that has decayed by
+#: seven time constants), less in the RMS over the window; the continuous loop adds the hold's
+#: half sample, a relative ``w Ts / 2`` (0.2 % at 1 Hz and 1 kHz). A re-check within it is the
+#: expected gap; beyond it the round record says so.
 RECHECK_TOL = 0.02
+
+#: The bound the descent sees is the bound less this (relative), and after a re-check the
+#: bound tightened by the twin's ratio and this much more: the transient's share of the twin's
+#: RMS where the window opens seven time constants after the start (3e-4 measured on the test
+#: plant of tests/test_tracking_constraint.py), and the change of that share between the close
+#: gains of two rounds (~1e-5 there), are both below it.
+TIGHTEN_MARGIN = 1e-3
 
 #: A twin measure more than this many times the frequency-response value is not the reference's
 #: response (noise, quantisation or a nonlinearity dominate it): tightening the bound by the ratio
@@ -99,7 +109,7 @@ EXPLAINED_RATIO = 2.0
 
 
 def imposable(problem) -> str:
-    """"" when a tracking bound of ``problem`` can be imposed by the frequency response, else
+    """ "" when a tracking bound of ``problem`` can be imposed by the frequency response, else
     the one-line reason it cannot (module docstring)."""
     if getattr(problem, "form", None) != "feedback":
         return "a raw delay system has no reference to track"
@@ -303,11 +313,13 @@ def twin_gap(predicted: dict, measured: dict, bounds: dict) -> dict:
 
     ``predicted`` and ``measured`` are ``{"rms": {state: value}, "peak": {...}}`` (the
     frequency response's and the twin's). Returns ``{"ratios": {"rms.x": twin / bound, ...},
-    "violated": [...], "unexplained": [...]}``: violated where the twin exceeds the bound by
-    more than :data:`RECHECK_TOL`, unexplained where the twin's value is more than
+    "agreement": {"rms.x": twin / frequency response - 1, ...}, "beyond_tolerance": [...],
+    "violated": [...], "unexplained": [...]}``: violated where the twin exceeds the bound (the
+    grade's own test), beyond tolerance where the two disagree by more than
+    :data:`RECHECK_TOL`, unexplained where the twin's value is more than
     :data:`EXPLAINED_RATIO` times the frequency response's (not the reference's response).
     """
-    ratios, violated, unexplained = {}, [], []
+    ratios, agree, beyond, violated, unexplained = {}, {}, [], [], []
     for (what, name), b in bounds.items():
         key = f"{what}.{name}"
         tw = (measured.get(what) or {}).get(name)
@@ -317,8 +329,126 @@ def twin_gap(predicted: dict, measured: dict, bounds: dict) -> dict:
             unexplained.append(key)
             continue
         ratios[key] = tw / b
-        if tw > b * (1.0 + RECHECK_TOL):
+        if fr is not None and fr > 0:
+            agree[key] = tw / fr - 1.0
+            if abs(agree[key]) > RECHECK_TOL:
+                beyond.append(key)
+        if tw > b:
             violated.append(key)
             if fr is None or tw > EXPLAINED_RATIO * max(fr, 1e-300):
                 unexplained.append(key)
-    return {"ratios": ratios, "violated": violated, "unexplained": unexplained}
+    return {
+        "ratios": ratios,
+        "agreement": agree,
+        "beyond_tolerance": beyond,
+        "violated": violated,
+        "unexplained": unexplained,
+    }
+
+
+#: Re-solves after the first solve when the twin disagrees (the brief's "a few rounds").
+MAX_RECHECKS = 3
+
+
+def tracking_options(problem, constraints: dict, duration: float, loop: str = "sampled"):
+    """``(options, reason)``: the tracking bounds of ``constraints`` as the descents take them
+    (``{"bounds": {"rms.x": b, ...}, "duration": s, "loop": loop}``; None when there are none
+    or they cannot be imposed), and the one-line reason when they cannot ("" otherwise)."""
+    bounds = imposed_bounds(constraints)
+    if not bounds:
+        return None, ""
+    why = imposable(problem)
+    if why:
+        return None, why
+    opts = {
+        "bounds": {f"{w}.{n}": b for (w, n), b in bounds.items()},
+        "duration": float(duration),
+        "loop": loop,
+    }
+    return opts, ""
+
+
+def recheck(options: dict, solve, measure, max_rechecks: int = MAX_RECHECKS):
+    """Impose the tracking bounds of ``options``, re-check on the twin, tighten and re-solve.
+
+    ``solve(options)`` returns ``(result, predicted)`` (the search's result under those bounds
+    and, per delay point, the frequency-response measures at its gain); ``measure(result)``
+    returns ``(graded, measured)`` (whatever the search keeps of the twin's grading and, per
+    point, the twin's ``{"rms": ..., "peak": ...}`` or None). Where the twin exceeds a bound and
+    the excess is the reference's response (within :data:`EXPLAINED_RATIO` of the frequency
+    response), the bound the descent sees is scaled by ``(1 - TIGHTEN_MARGIN) bound / twin``
+    and the search re-solved, at most ``max_rechecks`` times; each round records the twin's
+    agreement with the frequency response against :data:`RECHECK_TOL`.
+
+    Returns ``(result, graded, rounds)``, ``rounds`` one plain-data record per solve: the
+    bounds imposed, the frequency response's and the twin's measures, the ratios twin / bound,
+    and why the rounds stopped.
+    """
+    target = {tuple(k.split(".", 1)): float(b) for k, b in options["bounds"].items()}
+    # the first solve already leaves the margin the transient is expected to take
+    imposed = {k: b * (1.0 - TIGHTEN_MARGIN) for k, b in options["bounds"].items()}
+    rounds = []
+    for rnd in range(max_rechecks + 1):
+        result, predicted = solve(options | {"bounds": dict(imposed)})
+        graded, measured = measure(result)
+        worst: dict = {}
+        gaps = [twin_gap(pr or {}, ms or {}, target) for pr, ms in zip(predicted, measured)]
+        for gap in gaps:
+            for key, r in gap["ratios"].items():
+                worst[key] = max(worst.get(key, 0.0), r)
+        violated = sorted({k for g in gaps for k in g["violated"]})
+        unexplained = sorted({k for g in gaps for k in g["unexplained"]})
+        rec = {
+            "round": rnd,
+            "imposed": dict(imposed),
+            "frequency_response": [_pick(pr, target) for pr in predicted],
+            "twin": [_pick(ms, target) for ms in measured],
+            "twin_over_bound": worst,
+            "twin_over_frequency_response_minus_1": [g["agreement"] for g in gaps],
+            "beyond_tolerance": sorted({k for g in gaps for k in g["beyond_tolerance"]}),
+            "tolerance": RECHECK_TOL,
+            "violated": violated,
+        }
+        rounds.append(rec)
+        if not violated:
+            rec["stop"] = "the twin meets every bound"
+            break
+        if unexplained:
+            rec["stop"] = (
+                "the twin's error on " + ", ".join(unexplained) + " is not the reference's "
+                "steady-state response (noise, quantisation or the transient dominate it): "
+                "tightening the frequency-response bound cannot meet it"
+            )
+            break
+        if rnd == max_rechecks:
+            rec["stop"] = f"still violated after {max_rechecks} re-solves"
+            break
+        for key in violated:
+            if worst.get(key):
+                imposed[key] = imposed[key] / worst[key] * (1.0 - TIGHTEN_MARGIN)
+        rec["stop"] = "tightened by the twin's ratio and re-solved"
+    return result, graded, rounds
+
+
+def _pick(measures, target) -> dict | None:
+    """The bounded entries of ``measures`` as ``{"rms.x": value}``."""
+    if measures is None:
+        return None
+    return {f"{w}.{n}": (measures.get(w) or {}).get(n) for (w, n) in target}
+
+
+def mark_imposed(candidate, options: dict | None, reason: str = ""):
+    """``candidate`` with its tracking constraint records saying how each bound was treated:
+    ``imposed`` True (in the search, from the frequency response, re-checked on the twin) or
+    False with ``reason``."""
+    keys = set()
+    if options is not None:
+        keys = {"tracking_" + k for k in options["bounds"]}
+    recs = []
+    for c in candidate.constraints:
+        if c["name"].startswith("tracking_"):
+            c = dict(c, imposed=c["name"] in keys)
+            if not c["imposed"] and reason:
+                c["not_imposed_because"] = reason
+        recs.append(c)
+    return replace(candidate, constraints=recs)

@@ -37,6 +37,7 @@ from ctcr.system import check_number
 from design.execution.store import Codec
 from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
+from design.grading.tracking import mark_imposed, recheck, tracking_options
 from design.grading.verify import bound_activity
 from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
@@ -49,7 +50,16 @@ from design.search.structure import (
     with_entries,
 )
 
-__all__ = ["DESCENTS", "Abscissa", "descent_key", "descent_task", "resolve_points", "start_points"]
+__all__ = [
+    "DESCENTS",
+    "Abscissa",
+    "best_descent",
+    "descent_key",
+    "descent_task",
+    "resolve_points",
+    "start_points",
+    "tracking_provenance",
+]
 
 
 def start_points(k0, lo, hi, starts: int, seed: int, reach: float = 0.5):
@@ -79,6 +89,8 @@ def descent_task(task) -> dict:
         "nlp_solves": d.solves,
         "status": d.status,
         "tracked": d.tracked,
+        "tracking": list(d.tracking),
+        "tracking_feasible": d.tracking_feasible,
         "seconds": time.perf_counter() - t0,
         "K": d.K.tolist(),
         "roots": list(d.roots),  # RootsResult objects; DESCENTS stores them as plain data
@@ -157,17 +169,45 @@ def resolve_points(points, problem) -> tuple:
     return tuple(out)
 
 
-def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: int):
-    """The multistart descents from the context's gain through the executor, stored under their
-    content keys; the per-start plain data, in start order."""
-    K = np.asarray(ctx.K, float)
+def run_descents(
+    ctx, st: GainStructure, taus, starts: int, seed: int, track: int, tracking=None, K=None
+):
+    """The multistart descents from the context's gain (or ``K``) through the executor, stored
+    under their content keys; the per-start plain data, in start order. ``tracking``: the
+    tracking bounds every descent imposes (:func:`tracking_options`), or None."""
+    K = np.asarray(ctx.K if K is None else K, float)
     opts = {"track": track}
+    if tracking is not None:
+        opts["tracking"] = tracking
     tasks = [
         (ctx.problem, K, st.entries, list(taus), st.lo, st.hi, st.w, ks, opts)
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
     ]
     keys = [descent_key(ctx.problem, tk) for tk in tasks]
     return ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+
+
+def best_descent(runs) -> int:
+    """The index of the best descent: the lowest certified value among those that meet their
+    tracking bounds (the certified ones, then all, where none does)."""
+    ok = [i for i, r in enumerate(runs) if r["certified"] and r.get("tracking_feasible", True)]
+    ok = ok or [i for i, r in enumerate(runs) if r["certified"]]
+    return min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+
+
+def tracking_provenance(options, reason: str, rounds: list) -> dict:
+    """What a search did with the tracking bounds, as plain data: imposed or not (and why),
+    the loop of the frequency response, and the re-check rounds on the twin."""
+    if options is None:
+        return {"imposed": False, "reason": reason or "no tracking bound"}
+    return {
+        "imposed": True,
+        "how": "steady-state error from the loop's frequency response, in the NLP "
+        "(design.grading.tracking), re-checked on the twin",
+        "loop": options["loop"],
+        "bounds": dict(options["bounds"]),
+        "rounds": rounds,
+    }
 
 
 @register
@@ -211,19 +251,44 @@ class Abscissa(SearchBase):
         problem = ctx.problem
         st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
         points = resolve_points(self.points, problem)
-        runs = run_descents(ctx, st, [t for _, t in points], self.starts, self.seed, self.track)
-        ok = [i for i, r in enumerate(runs) if r["certified"]]
-        best = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+        taus = [t for _, t in points]
+        topts, why = tracking_options(problem, ctx.spec.constraints, ctx.spec.twin_duration)
+        every: list = []  # the descents of every round, for the counts
+        warm = {"K": None, "starts": self.starts}
+
+        def solve(tracking):
+            runs = run_descents(
+                ctx, st, taus, warm["starts"], self.seed, self.track, tracking, warm["K"]
+            )
+            every.extend(runs)
+            best = best_descent(runs)
+            # a re-solve starts from this round's gain alone (the bounds moved a little)
+            warm["K"], warm["starts"] = np.array(runs[best]["K"]), 1
+            return (runs, best), runs[best].get("tracking") or []
+
+        def measure(res):
+            runs, best = res
+            Kb = np.array(runs[best]["K"])
+            # every point graded (map, margin, certified roots, twin, constraints)
+            graded = [
+                evaluate_gains(
+                    ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
+                )[0]
+                for n, tau in points
+            ]
+            return graded, [(g.performance or {}).get("tracking") for g in graded]
+
+        if topts is None:
+            (runs, best), _ = solve(None)
+            graded, _ = measure((runs, best))
+            rounds = []
+        else:
+            (runs, best), graded, rounds = recheck(topts, solve, measure)
+        graded = [mark_imposed(g, topts, why) for g in graded]
         b = runs[best]
         Kb = np.array(b["K"])
-        # every point graded (map, margin, certified roots, twin, constraints); the candidate
-        # shown is the binding point's, the one whose certified rightmost root is largest
-        graded = [
-            evaluate_gains(
-                ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
-            )[0]
-            for n, tau in points
-        ]
+        # the candidate shown is the binding point's, the one whose certified rightmost root
+        # is largest
         at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
         prov = {
@@ -232,8 +297,9 @@ class Abscissa(SearchBase):
             "descent_value": b["value"],
             "descent_certified": b["certified"],
             "rounds": b["rounds"],
-            "evaluations": int(sum(r["evaluations"] for r in runs)),
+            "evaluations": int(sum(r["evaluations"] for r in every)),
             "active_bounds": active,
+            "tracking": tracking_provenance(topts, why, rounds),
             "points": [
                 {"name": n, "tau": list(tau), "status": g.status.value, "re_sdom": g.re_sdom}
                 for (n, tau), g in zip(points, graded)
@@ -258,14 +324,15 @@ class Abscissa(SearchBase):
             "at_points": [float(r.dominant.real) for r in b["roots"]],
             "active_bounds": active,
             "on_bound": bool(active),
-            "evaluations": int(sum(r["evaluations"] for r in runs)),
+            "tracking": tracking_provenance(topts, why, rounds),
+            "evaluations": int(sum(r["evaluations"] for r in every)),
             "seconds": time.perf_counter() - t0,
         }
         return SearchOutcome(
             candidates=graded,
             best=cand if status is DesignStatus.OK else None,
             summary=summary,
-            evaluations=len(runs),
+            evaluations=len(every),
             status=status,
             extra={"runs": runs, "structure": st, "points": points},
         )

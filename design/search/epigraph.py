@@ -39,6 +39,7 @@ import numpy as np
 from ctcr.roots import rightmost_roots
 
 from design.grading.certify import augmented_roots, certified_abscissa, null_vector
+from design.grading.tracking import tracking_model
 from design.search.structure import with_entries
 
 __all__ = ["Descent", "certified_abscissa", "descend", "initial_roots"]
@@ -50,6 +51,15 @@ IMPROVE_TOL = 1e-9
 # The NLP's prediction is trusted when the certified value is within this of it (same reasoning:
 # both are polished roots of the same equations when no untracked root interferes).
 MODEL_TOL = 1e-7
+# The price of a tracking bound's relative violation (of the squared measure) in units of
+# 1 + |alpha|: a violation of 1 % costs as much as 0.1 (1 + |alpha|) of abscissa, far above the
+# trade-off slope of any bound met with room, so the penalty is exact (its minimisers meet
+# the bounds wherever gains that meet them exist nearby).
+TRACKING_PRICE = 10.0
+# A bound counts as met when the squared measures exceed it by at most this (relative): IPOPT's
+# constraint tolerance on the NLP that put the gain there is 1e-10 (ipopt.tol), and the measures
+# are recomputed by a dense solve accurate to ~1e-14 relative.
+FEASIBLE_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -66,6 +76,10 @@ class Descent:
     solves: int  # NLP solves
     status: str  # converged | trust region collapsed | rounds exhausted
     tracked: int
+    #: with tracking bounds: per point the frequency-response measures at K
+    #: (``{"rms": {state: value}, "peak": {...}}``), and whether K meets every bound
+    tracking: tuple = ()
+    tracking_feasible: bool = True
 
 
 def _affine(problem, K, entries):
@@ -80,8 +94,79 @@ def _affine(problem, K, entries):
     return base, G0, Gm
 
 
-def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
-    """One epigraph NLP around ``K``; returns (k, t_predicted, ok)."""
+def _tracking_terms(ca, model, k, k0, bounds, rho):
+    """The tracking bounds of one point in the NLP (module doc): the error phasors ``E_w`` as
+    variables with ``M_w(k) E_w = F_w`` (``M`` affine in ``k``, :mod:`design.grading.tracking`,
+    so the NLP's error is the exact one), each bound as ``measure^2 / bound^2 - 1 <= 0``. From
+    a gain that violates a bound (``rho`` not None) the bound is elastic, ``<= s`` with a slack
+    ``s >= 0`` the objective prices at ``rho`` (an exact penalty: the NLP stays solvable); from
+    one that meets them it is hard (the round's start is then feasible, and no barrier on a
+    slack keeps IPOPT off the bound)."""
+    W, n = model.F.shape
+    dk = k - ca.DM(k0)
+    E0 = model.phasors(k0)
+    xs, x0, lbx, ubx, g, lbg, ubg = [], [], [], [], [], [], []
+    Er, Ei = [], []
+    for q in range(W):
+        x, y = ca.SX.sym("er", n), ca.SX.sym("ei", n)
+        Mr = ca.DM(model.M0[q].real) + sum(
+            dk[e] * ca.DM(model.dM[q, e].real) for e in range(len(k0))
+        )
+        Mi = ca.DM(model.M0[q].imag) + sum(
+            dk[e] * ca.DM(model.dM[q, e].imag) for e in range(len(k0))
+        )
+        g += [
+            ca.mtimes(Mr, x) - ca.mtimes(Mi, y) - ca.DM(model.F[q].real),
+            ca.mtimes(Mr, y) + ca.mtimes(Mi, x) - ca.DM(model.F[q].imag),
+        ]
+        lbg += [0.0] * (2 * n)
+        ubg += [0.0] * (2 * n)
+        xs += [x, y]
+        x0 += [*E0[q].real, *E0[q].imag]
+        lbx += [-np.inf] * (2 * n)
+        ubx += [np.inf] * (2 * n)
+        Er.append(x)
+        Ei.append(y)
+    slacks, obj = [], 0
+    for (what, name), b in bounds.items():
+        i = model.index(name)
+        if what == "rms":
+            v2 = 0
+            for a in range(W):
+                for c in range(W):
+                    xx = Er[a][i] * Er[c][i]
+                    yy = Ei[a][i] * Ei[c][i]
+                    xy = Er[a][i] * Ei[c][i]
+                    yx = Ei[a][i] * Er[c][i]
+                    P, Q = model.P[a, c], model.Q[a, c]
+                    v2 += 0.5 * (P.real * (xx - yy) - P.imag * (xy + yx))
+                    v2 += 0.5 * (Q.real * (xx + yy) - Q.imag * (yx - xy))
+        elif W == 1:
+            v2 = Er[0][i] ** 2 + Ei[0][i] ** 2
+        else:
+            v2 = sum(ca.sqrt(Er[a][i] ** 2 + Ei[a][i] ** 2) for a in range(W)) ** 2
+        if rho is None:
+            g.append(v2 / b**2 - 1.0)
+            lbg.append(-np.inf)
+            ubg.append(0.0)
+            continue
+        s = ca.SX.sym("s")
+        g.append(v2 / b**2 - 1.0 - s)
+        lbg.append(-np.inf)
+        ubg.append(0.0)
+        slacks.append(len(x0))  # its place in this block of the variables
+        xs.append(s)
+        x0.append(0.0)
+        lbx.append(0.0)
+        ubx.append(np.inf)
+        obj += rho * s
+    return xs, x0, lbx, ubx, g, lbg, ubg, obj, slacks
+
+
+def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None):
+    """One epigraph NLP around ``K``; returns (k, t_predicted, ok, roots, slacks):
+    ``tracking`` is ``(models, bounds, rho)`` (one model per point) or None, ``slacks`` the
+    NLP's elastic slacks of the tracking bounds (empty without them)."""
     import casadi as ca  # lazy: CasADi's native library, loaded only for the refinement
 
     base, G0, Gm = _affine(problem, K, entries)
@@ -142,6 +227,22 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
         lbg.append(-np.inf)
         ubg.append(radius**2)
     obj = t + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
+    slack_pos = []
+    if tracking is not None:
+        models, bounds, rho = tracking
+        for model in models:
+            txs, tx0, tlbx, tubx, tg, tlbg, tubg, tobj, offs = _tracking_terms(
+                ca, model, k, k0, bounds, rho
+            )
+            slack_pos += [len(x0) + o for o in offs]
+            xs += txs
+            x0 += tx0
+            lbx += tlbx
+            ubx += tubx
+            g += tg
+            lbg += tlbg
+            ubg += tubg
+            obj += tobj
     solver = ca.nlpsol(
         "epi",
         "ipopt",
@@ -169,7 +270,7 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
     for ss in seeds:
         roots.append([complex(x[pos + per * q], x[pos + per * q + 1]) for q in range(len(ss))])
         pos += per * len(ss)
-    return x[:d], float(x[d]), ok, roots
+    return x[:d], float(x[d]), ok, roots, [max(float(x[q]), 0.0) for q in slack_pos]
 
 
 def initial_roots(problem, K, tau, count, hint=None):
@@ -203,6 +304,46 @@ def _stall_status(rs, val, max_stalls, stalls, trust, ok) -> str:
     return ""
 
 
+class _Tracking:
+    """The tracking bounds of one descent: their frequency-response models at every point
+    (rebuilt around each round's gain: the NLP's model is affine there), the penalty of a gain
+    and what the NLP needs."""
+
+    def __init__(self, problem, entries, points, spec: dict, start_value: float):
+        self.problem, self.entries, self.points = problem, entries, points
+        self.bounds = {tuple(key.split(".", 1)): float(b) for key, b in spec["bounds"].items()}
+        self.duration = float(spec["duration"])
+        self.loop = spec.get("loop", "sampled")
+        self.rho = TRACKING_PRICE * (1.0 + abs(start_value))
+
+    def models(self, K):
+        return [
+            tracking_model(self.problem, K, tau, self.duration, self.entries, self.loop)
+            for tau in self.points
+        ]
+
+    def measures(self, K):
+        return [m.measures() for m in self.models(K)]
+
+    def violations(self, K) -> float:
+        """Sum over points and bounds of max(0, measure^2 / bound^2 - 1 - FEASIBLE_TOL)."""
+        return sum(
+            max(0.0, m[what][name] ** 2 / b**2 - 1.0 - FEASIBLE_TOL)
+            for m in self.measures(K)
+            for (what, name), b in self.bounds.items()
+        )
+
+    def penalty(self, K) -> float:
+        return self.rho * self.violations(K)
+
+    def feasible(self, K) -> bool:
+        return self.violations(K) == 0.0
+
+    def nlp(self, K):
+        """(models, bounds, price): the price None (hard bounds) when ``K`` meets them."""
+        return self.models(K), self.bounds, None if self.feasible(K) else self.rho
+
+
 class _Seeds(list):
     """Tracked upper-half-plane roots of one point, with the full root list for the radii."""
 
@@ -233,6 +374,7 @@ def descend(
     ball=None,
     max_stalls: int = 2,
     start_roots=None,
+    tracking: dict | None = None,
 ) -> Descent:
     """Minimise max over ``points`` of Re s_dom over ``entries`` of K, certified (module doc).
 
@@ -251,6 +393,15 @@ def descend(
         root the NLP did not see overtakes the tracked ones.
     ball : (center, scale, radius), optional
         The constraint ``||(k - center) / scale|| <= radius`` (Pareto sweeps).
+    tracking : dict, optional
+        Tracking bounds imposed at every point: ``{"bounds": {"rms.x": b, "peak.x": b, ...},
+        "duration": twin seconds, "loop": "sampled" | "continuous"}``, each measure the
+        steady-state error of :mod:`design.grading.tracking`. The NLP holds them with elastic
+        slacks priced at ``rho = TRACKING_PRICE (1 + |alpha_start|)`` per unit of relative
+        violation (of the squared measure), and a step is taken when the certified merit
+        ``alpha + rho sum max(0, measure^2 / bound^2 - 1)`` drops (an l1 exact penalty, as in
+        Fletcher's S l1 QP): from an infeasible start the descent first restores the bounds,
+        then descends among the gains that meet them.
     """
     K = np.asarray(K, dtype=float)
     lo, hi, w = (np.asarray(v, float) for v in (lo, hi, w))
@@ -269,17 +420,21 @@ def descend(
     val = max(float(r.dominant.real) for r in rs)
     start_value, evals, solves, status, rnd = val, len(points), 0, "rounds exhausted", 0
     stalls = 0
+    trk = _Tracking(problem, entries, points, tracking, val) if tracking else None
+    pen = trk.penalty(K) if trk else 0.0
     for rnd in range(1, rounds + 1):
         seeds = [_seeds(r, track) for r in rs]
         k0 = np.array([K[i, j] for i, j in entries])
         rlo = np.maximum(lo, k0 - trust * w)
         rhi = np.minimum(hi, k0 + trust * w)
-        kn, pred, ok, nlp_roots = _solve_round(
-            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball
+        kn, pred, ok, nlp_roots, slacks = _solve_round(
+            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, trk and trk.nlp(K)
         )
         solves += 1
         usable = bool(np.all(np.isfinite(kn)) and np.isfinite(pred))
-        if not usable or pred >= val - IMPROVE_TOL * (1 + abs(val)):
+        merit = val + pen
+        pred_t, pred = pred, pred + (trk.rho * sum(slacks) if trk else 0.0)
+        if not usable or pred >= merit - IMPROVE_TOL * (1 + abs(merit)):
             interior = usable and np.all((kn > rlo + 1e-9 * w) & (kn < rhi - 1e-9 * w))
             if ok and interior:
                 status = "converged"  # the model has no descent within the region
@@ -303,14 +458,15 @@ def descend(
         evals += len(points)
         vn = max(float(r.dominant.real) for r in rn)
         good = all(r.certified for r in rn)
-        overtaken = vn > pred + MODEL_TOL * (1 + abs(pred))
+        pen_n = trk.penalty(Kn) if trk else 0.0
+        overtaken = vn > pred_t + MODEL_TOL * (1 + abs(pred_t))
         if overtaken and track < max_track:
             track += 1
-        if good and vn < val - IMPROVE_TOL * (1 + abs(val)):
+        if good and vn + pen_n < merit - IMPROVE_TOL * (1 + abs(merit)):
             stalls = 0
-            ratio = (val - vn) / max(val - pred, 1e-300)
+            ratio = (merit - vn - pen_n) / max(merit - pred, 1e-300)
             at_edge = np.any(np.isclose(kn, rlo) | np.isclose(kn, rhi))
-            K, rs, val = Kn, rn, vn
+            K, rs, val, pen = Kn, rn, vn, pen_n
             Ns = [r.N or None for r in rs]
             if ratio > 0.75 and at_edge:
                 trust = min(2.0 * trust, 1.0)
@@ -334,4 +490,6 @@ def descend(
         solves,
         status,
         track,
+        tuple(trk.measures(K)) if trk else (),
+        trk.feasible(K) if trk else True,
     )
