@@ -38,7 +38,8 @@ from design.grading.results import DesignStatus
 from design.grading.verify import json_safe
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import schedule_delays
-from design.search.abscissa import run_descents
+from design.grading.tracking import mark_imposed, recheck, tracking_model, tracking_options
+from design.search.abscissa import best_descent, run_descents, tracking_provenance
 from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
@@ -176,9 +177,11 @@ def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> d
     return out
 
 
-def joint_routes(ctx, s) -> JointResult:
+def joint_routes(ctx, s, tracking=None) -> JointResult:
     """The three routes from ``ctx.K`` at the problem's inherent delays (module docstring);
-    ``s`` the :class:`Joint` settings. The re-tuning's starts run through ``ctx.executor``."""
+    ``s`` the :class:`Joint` settings. The re-tuning's starts run through ``ctx.executor``.
+    ``tracking``: tracking bounds every re-tuning imposes at the point it tunes at
+    (:func:`design.grading.tracking.tracking_options`), or None."""
     t_all = time.perf_counter()
     problem = ctx.problem
     K = np.asarray(ctx.K, float)
@@ -194,9 +197,8 @@ def joint_routes(ctx, s) -> JointResult:
     inherent = tuple(float(x) for x in problem.inherent)
     st = GainStructure.resolve(K, s.entries, s.bounds, s.spread)
     t1 = time.perf_counter()
-    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track)
-    ok = [i for i, r in enumerate(runs) if r["certified"]]
-    bi = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track, tracking)
+    bi = best_descent(runs)
     Kr, roots_r = np.array(runs[bi]["K"]), runs[bi]["roots"][0]
     retune = {
         "K": Kr.tolist(),
@@ -238,6 +240,7 @@ def joint_routes(ctx, s) -> JointResult:
             st.w,
             track=s.track,
             start_roots=[cur["_roots"]],
+            tracking=tracking,
         )
         nxt = schedule_route(problem, d.K, margin, "alternate", hint=d.roots[0], t0=t2)
         history.append(
@@ -325,7 +328,68 @@ class Joint(SearchBase):
 
     def run(self, ctx) -> SearchOutcome:
         t0 = time.perf_counter()
-        res = joint_routes(ctx, self)
+        problem = ctx.problem
+        topts, why = tracking_options(problem, ctx.spec.constraints, ctx.spec.twin_duration)
+
+        def solve(tracking):
+            res = joint_routes(ctx, self, tracking)
+            cands = self._grade_routes(ctx, res)
+            feas = [g for g in cands if g.feasible]
+            best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+            # the gain the re-check follows: the best route, else the fastest graded one
+            # (the one whose twin the tightening is to bring within the bounds)
+            tuned = [g for g in cands if g.provenance["route"] != "schedule"]
+            pick = best or min(
+                tuned or cands or [None],
+                key=lambda g: g.scheduled_re_sdom if g and g.scheduled_re_sdom is not None else 0,
+            )
+            predicted = []
+            if tracking is not None and pick is not None and pick.schedule.get("tau"):
+                model = tracking_model(
+                    problem, pick.K, pick.schedule["tau"], tracking["duration"], (), "sampled"
+                )
+                predicted = [model.measures()]
+            return (res, cands, best, pick), predicted
+
+        def measure(out):
+            _, _, _, pick = out
+            return None, [] if pick is None else [(pick.performance or {}).get("tracking")]
+
+        if topts is None:
+            (res, cands, best, _), _ = solve(None)
+            rounds = []
+        else:
+            (res, cands, best, _), _, rounds = recheck(topts, solve, measure)
+        prov_t = tracking_provenance(topts, why, rounds)
+        cands = [
+            mark_imposed(replace(g, provenance=g.provenance | {"tracking": prov_t}), topts, why)
+            for g in cands
+        ]
+        feas = [g for g in cands if g.feasible]
+        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        if not cands:
+            status = DesignStatus.NO_SCHEDULABLE_DESIGN
+        elif best is None:
+            status = DesignStatus.unmet(cands)
+        else:
+            status = DesignStatus.OK
+        summary = res.to_dict() | {
+            "winner": "" if best is None else best.provenance["route"],
+            "tracking": prov_t,
+            "evaluations": len(res.runs) + len(cands),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=cands,
+            best=best,
+            summary=summary,
+            evaluations=len(res.runs) + len(cands),
+            status=status,
+            extra={"joint": res},
+        )
+
+    def _grade_routes(self, ctx, res) -> list:
+        """Every route's end graded as a candidate at its operating point."""
         cands = []
         for r in res.routes:
             if not r.get("feasible") or r.get("tau") is None:
@@ -349,24 +413,4 @@ class Joint(SearchBase):
                     },
                 )
             )
-        feas = [g for g in cands if g.feasible]
-        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
-        if not cands:
-            status = DesignStatus.NO_SCHEDULABLE_DESIGN
-        elif best is None:
-            status = DesignStatus.unmet(cands)
-        else:
-            status = DesignStatus.OK
-        summary = res.to_dict() | {
-            "winner": "" if best is None else best.provenance["route"],
-            "evaluations": len(res.runs) + len(cands),
-            "seconds": time.perf_counter() - t0,
-        }
-        return SearchOutcome(
-            candidates=cands,
-            best=best,
-            summary=summary,
-            evaluations=len(res.runs) + len(cands),
-            status=status,
-            extra={"joint": res},
-        )
+        return cands
