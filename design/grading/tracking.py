@@ -78,8 +78,10 @@ __all__ = [
     "imposed_bounds",
     "mark_imposed",
     "recheck",
+    "TrackingSetup",
     "tracking_model",
     "tracking_options",
+    "tracking_setup",
     "twin_gap",
 ]
 
@@ -232,9 +234,49 @@ class TrackingModel:
         return dms / (2.0 * math.sqrt(ms)) if ms > 0 else np.zeros(d)
 
 
-def tracking_model(problem, K, tau, duration: float, entries=(), loop: str | None = None):
-    """The :class:`TrackingModel` of gain ``K`` at the delays ``tau`` over the twin's window of a
-    run of ``duration`` s, affine in the free ``entries`` of K.
+@dataclass(frozen=True)
+class TrackingSetup:
+    """What the tracking error at one delay point depends on besides the gain: the loop's matrix
+    is affine in every entry of K, ``M_w(K) = M_w(0) + sum_ij K_ij U_w,ij``, so it is built once
+    per point and :meth:`model` gives the :class:`TrackingModel` of any gain."""
+
+    loop: str
+    names: tuple
+    omegas: np.ndarray
+    M_zero: np.ndarray  # (W, n, n) complex: the loop's matrix with K = 0
+    units: np.ndarray  # (W, p, n, n, n) complex: its derivative in K_ij
+    F: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    window: tuple
+    feedforward: str
+
+    def model(self, K, entries=()) -> TrackingModel:
+        """The :class:`TrackingModel` of gain ``K``, affine in its free ``entries``."""
+        K = np.asarray(K, float)
+        entries = tuple(tuple(int(x) for x in e) for e in entries)
+        M0 = self.M_zero + np.einsum("ij,wijnm->wnm", K, self.units)
+        dM = np.stack([self.units[:, i, j] for i, j in entries], axis=1) if entries else None
+        W, n = self.F.shape
+        return TrackingModel(
+            loop=self.loop,
+            names=self.names,
+            entries=entries,
+            k0=np.array([K[i, j] for i, j in entries], float),
+            omegas=self.omegas,
+            M0=M0,
+            dM=np.zeros((W, 0, n, n), complex) if dM is None else dM,
+            F=self.F,
+            P=self.P,
+            Q=self.Q,
+            window=self.window,
+            feedforward=self.feedforward,
+        )
+
+
+def tracking_setup(problem, tau, duration: float, loop: str | None = None) -> TrackingSetup:
+    """The :class:`TrackingSetup` of ``problem`` at the delays ``tau`` over the twin's window of
+    a run of ``duration`` s.
 
     ``loop`` is ``"sampled"`` (the linear twin's loop, the default) or ``"continuous"`` (the
     delay equation at ``tau``). A problem whose bound cannot be imposed this way
@@ -246,66 +288,66 @@ def tracking_model(problem, K, tau, duration: float, entries=(), loop: str | Non
     loop = loop or "sampled"
     if loop not in LOOPS:
         raise ValueError(f"loop must be one of {', '.join(LOOPS)}, not {loop!r}")
-    K = np.asarray(K, float)
     settings, _, _, ref = linear_settings_from_problem(problem)
     A, B = np.asarray(problem.plant_A, float), np.asarray(problem.plant_B, float)
-    n = A.shape[0]
+    n, p = B.shape
     names = tuple(problem.state_names)
     ff = feedforward_plan(A, B, names, ref)
     delays = realise_delays(problem, tau)
     ts = delays.sample_period
-    entries = tuple(tuple(int(x) for x in e) for e in entries)
-    k0 = np.array([K[i, j] for i, j in entries], float)
-    units = []
-    for i, j in entries:
-        E = np.zeros_like(K)
-        E[i, j] = 1.0
-        units.append(E)
     omegas = np.array(ff.omegas, float)
-    M0, dM, F = [], [], []
+    W = len(omegas)
+    units = np.zeros((W, p, n, n, n), complex)
+    M_zero, F = [], []
     if loop == "sampled":
         Ad, Bd = zoh(A, B, ts)
-        base = gain_terms(problem.with_gain(K, 1.0), delays)
-        per_unit = [gain_terms(problem.with_gain(U, 1.0), delays) for U in units]
-        for w, xh, uh in zip(ff.omegas, ff.Xh, ff.Uh):
+        for q, (w, xh, uh) in enumerate(zip(ff.omegas, ff.Xh, ff.Uh)):
             z = complex(np.exp(1j * w * ts))
-            M0.append(z * np.eye(n) - Ad + sum(Bd @ G * z ** (-d) for G, d in base))
-            dM.append(
-                [
-                    sum((Bd @ G * z ** (-d) for G, d in terms), np.zeros((n, n), complex))
-                    for terms in per_unit
-                ]
-            )
+            M_zero.append(z * np.eye(n) - Ad)
             F.append((z * np.eye(n) - Ad) @ xh - Bd @ uh * np.exp(0.5j * w * ts))
+        for i in range(p):
+            for j in range(n):
+                U = np.zeros((p, n))
+                U[i, j] = 1.0
+                for G, d in gain_terms(problem.with_gain(U, 1.0), delays):
+                    for q, w in enumerate(ff.omegas):
+                        units[q, i, j] += Bd @ G * np.exp(-1j * w * ts * d)
     else:
         tau_arr = np.asarray(delays.requested, float)
-        sysK = problem.with_gain(K, 1.0).system
-        units_sys = [problem.with_gain(K + U, 1.0).system for U in units]
+        zero = problem.with_gain(np.zeros((p, n)), 1.0).system
         for w, xh, uh in zip(ff.omegas, ff.Xh, ff.Uh):
-            s = 1j * w
-            D0 = sysK.delta(s, tau_arr)
-            M0.append(D0)
-            dM.append([su.delta(s, tau_arr) - D0 for su in units_sys])
-            F.append((s * np.eye(n) - A) @ xh - B @ uh)
+            M_zero.append(zero.delta(1j * w, tau_arr))
+            F.append((1j * w * np.eye(n) - A) @ xh - B @ uh)
+        for i in range(p):
+            for j in range(n):
+                U = np.zeros((p, n))
+                U[i, j] = 1.0
+                su = problem.with_gain(U, 1.0).system
+                for q, w in enumerate(ff.omegas):
+                    units[q, i, j] = su.delta(1j * w, tau_arr) - M_zero[q]
     ks = _window_samples(duration, settings.transient, ts)
     zs = np.exp(1j * omegas * ts)
-    W = len(omegas)
     P = np.array([[_mean_power(zs[a] * zs[b], ks) for b in range(W)] for a in range(W)])
     Q = np.array([[_mean_power(zs[a] / zs[b], ks) for b in range(W)] for a in range(W)])
-    return TrackingModel(
+    return TrackingSetup(
         loop=loop,
         names=names,
-        entries=entries,
-        k0=k0,
         omegas=omegas,
-        M0=np.array(M0, complex),
-        dM=np.array(dM, complex).reshape(W, len(entries), n, n),
-        F=np.array(F, complex),
+        M_zero=np.array(M_zero, complex).reshape(W, n, n),
+        units=units,
+        F=np.array(F, complex).reshape(W, n),
         P=P,
         Q=Q,
         window=(float(ks[0] * ts), float(round(duration / ts) * ts)),
         feedforward=ff.mode,
     )
+
+
+def tracking_model(problem, K, tau, duration: float, entries=(), loop: str | None = None):
+    """The :class:`TrackingModel` of gain ``K`` at the delays ``tau`` over the twin's window of a
+    run of ``duration`` s, affine in the free ``entries`` of K (:func:`tracking_setup`, whose
+    ``loop`` and errors it shares)."""
+    return tracking_setup(problem, tau, duration, loop).model(K, entries)
 
 
 def twin_gap(predicted: dict, measured: dict, bounds: dict) -> dict:

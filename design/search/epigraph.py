@@ -39,7 +39,7 @@ import numpy as np
 from ctcr.roots import rightmost_roots
 
 from design.grading.certify import augmented_roots, certified_abscissa, null_vector
-from design.grading.tracking import tracking_model
+from design.grading.tracking import tracking_setup
 from design.search.structure import with_entries
 
 __all__ = ["Descent", "certified_abscissa", "descend", "initial_roots"]
@@ -310,20 +310,29 @@ class _Tracking:
     and what the NLP needs."""
 
     def __init__(self, problem, entries, points, spec: dict, start_value: float):
-        self.problem, self.entries, self.points = problem, entries, points
+        self.entries = entries
         self.bounds = {tuple(key.split(".", 1)): float(b) for key, b in spec["bounds"].items()}
-        self.duration = float(spec["duration"])
-        self.loop = spec.get("loop", "sampled")
+        loop = spec.get("loop", "sampled")
+        self.setups = [
+            tracking_setup(problem, tau, float(spec["duration"]), loop) for tau in points
+        ]
         self.rho = TRACKING_PRICE * (1.0 + abs(start_value))
+        self._memo: dict = {}  # the last few gains' models and measures
+
+    def _at(self, K):
+        key = np.asarray(K, float).tobytes()
+        if key not in self._memo:
+            if len(self._memo) > 8:
+                self._memo.clear()
+            models = [su.model(K, self.entries) for su in self.setups]
+            self._memo[key] = (models, [m.measures() for m in models])
+        return self._memo[key]
 
     def models(self, K):
-        return [
-            tracking_model(self.problem, K, tau, self.duration, self.entries, self.loop)
-            for tau in self.points
-        ]
+        return self._at(K)[0]
 
     def measures(self, K):
-        return [m.measures() for m in self.models(K)]
+        return self._at(K)[1]
 
     def violations(self, K) -> float:
         """Sum over points and bounds of max(0, measure^2 / bound^2 - 1 - FEASIBLE_TOL)."""
