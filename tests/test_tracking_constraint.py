@@ -20,6 +20,7 @@ import pytest
 from problems.load import load_problem, parse_problem
 
 from design.engine import design
+from design.grading.grader import grade
 from design.grading.tracking import (
     EXPLAINED_RATIO,
     RECHECK_TOL,
@@ -223,3 +224,26 @@ def test_a_tighter_tracking_bound_is_met_by_a_slower_certified_design():
     fr = last["frequency_response"][0]["rms.x2"]
     assert abs(twin_tight / fr - 1) <= RECHECK_TOL
     assert fr <= last["imposed"]["rms.x2"] * (1 + 1e-6)
+
+
+def test_the_filter_before_the_twin_skips_a_gain_the_frequency_response_rules_out():
+    # The area and alpha searches grade every candidate; a tracking bound the frequency response
+    # already misses by more than RECHECK_TOL is not run on the twin (its twin error differs from
+    # the frequency response's by the transient's share only, ~1e-3 here). Cross-check: the
+    # twin, run anyway, misses the bound too; a bound the gain meets runs the twin as before.
+    p = rigid_move()
+    spec = parse_design(p)
+    fr = tracking_model(p, p.K, [0.05], 40.0).measures()["rms"]["x2"]
+    twin = simulate(p, at=[0.05], scenario="tracking", duration=40.0).tracking.rms["x2"]
+    for bound, filtered in ((0.9 * fr, True), (1.1 * fr, False)):
+        s = replace(spec, constraints={"tracking_rms": {"x2": bound}}).grading_settings()
+        g = grade(p, p.K, s, "K0", at=[0.05])
+        tr = g.performance["tracking"]
+        assert (tr["status"] == "filtered") is filtered
+        rec = next(c for c in g.constraints if c["name"] == "tracking_rms.x2")
+        if filtered:
+            assert g.status.value == "infeasible" and rec["value"] is None
+            assert "frequency response" in g.reason and twin > bound
+            assert tr["frequency_response"]["rms"]["x2"] == pytest.approx(fr)
+        else:
+            assert rec["holds"] is True and tr["rms"]["x2"] == pytest.approx(twin)

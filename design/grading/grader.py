@@ -29,6 +29,7 @@ from design.scheduling.schedule import fixed_point, schedule_delays
 from design.execution.store import Codec
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus
+from design.grading.tracking import frequency_filter
 
 __all__ = [
     "GRADES",
@@ -162,7 +163,12 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
             # the twin runs it as the loop's own delays there (the delays the rig has)
             own = tuple(min(a, b) for a, b in zip(problem.inherent, sched.tau))
             twin = replace(cand, inherent=own) if own != tuple(problem.inherent) else cand
-        performance = evaluate_performance(twin, sched.tau, want, settings["twin_duration"]) or None
+        # the filter before the twin: a tracking error the frequency response already puts
+        # beyond its bound is not run (design.grading.tracking)
+        early = frequency_filter(twin, sched.tau, cons, settings["twin_duration"])
+        performance = (
+            evaluate_performance(twin, sched.tau, want, settings["twin_duration"], early) or None
+        )
     violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
     roots = sched.roots
     if not sched.feasible:

@@ -64,12 +64,18 @@ def _impulse(problem, tau, duration):
     }
 
 
-def evaluate_performance(problem, tau, constraints: dict, duration: float) -> dict:
+def evaluate_performance(
+    problem, tau, constraints: dict, duration: float, tracking: dict | None = None
+) -> dict:
     """Plain data of the performance at the delays ``tau``: ``tracking`` (whenever the twin has
-    a reference to track, :func:`design.twin.tracked_states`, or a tracking bound is set),
-    ``impulse`` (when ``settling_time`` is bounded) and ``hinf`` (when ``hinf`` is)."""
+    a reference to track, :func:`design.twin.tracked_states`, or a tracking bound is set; the
+    given ``tracking`` entry instead of the run when one is given, e.g. the frequency-response
+    filter's, :func:`design.grading.tracking.frequency_filter`), ``impulse`` (when
+    ``settling_time`` is bounded) and ``hinf`` (when ``hinf`` is)."""
     out = {}
-    if tracked_states(problem) or any(k in constraints for k in ("tracking_rms", "tracking_peak")):
+    if tracking is not None:
+        out["tracking"] = tracking
+    elif tracked_states(problem) or "tracking_rms" in constraints or "tracking_peak" in constraints:
         out["tracking"] = tracking_run(problem, tau, duration)
     if "settling_time" in constraints:
         out["impulse"] = _impulse(problem, tau, None)

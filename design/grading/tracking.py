@@ -74,6 +74,7 @@ __all__ = [
     "RECHECK_TOL",
     "TrackingModel",
     "MAX_RECHECKS",
+    "frequency_filter",
     "imposable",
     "imposed_bounds",
     "mark_imposed",
@@ -494,3 +495,35 @@ def mark_imposed(candidate, options: dict | None, reason: str = ""):
                 c["not_imposed_because"] = reason
         recs.append(c)
     return replace(candidate, constraints=recs)
+
+
+def frequency_filter(problem, tau, constraints: dict, duration: float) -> dict | None:
+    """The filter before the twin: the tracking entry of a candidate's performance when its
+    frequency-response error at the delays ``tau`` already exceeds a tracking bound of
+    ``constraints`` by more than :data:`RECHECK_TOL` (the twin's error differs from it by the
+    transient's share, less than that: the twin would miss the bound too), else None.
+
+    The entry says why the twin was not run (``status`` ``"filtered"``, ``verdict``) and holds
+    the frequency response's measures; it has no ``rms`` or ``peak`` of the twin, so the
+    constraint records of those bounds have no value and the candidate is infeasible.
+    """
+    bounds = imposed_bounds(constraints)
+    if not bounds or imposable(problem):
+        return None
+    try:
+        got = tracking_model(problem, problem.K, tau, duration).measures()
+    except np.linalg.LinAlgError:  # a loop root on the reference's frequency: let the twin say
+        return None
+    over = [
+        f"{w}.{n} = {got[w][n]:.4g} > {b:.4g}"
+        for (w, n), b in bounds.items()
+        if got[w][n] > b * (1.0 + RECHECK_TOL)
+    ]
+    if not over:
+        return None
+    return {
+        "status": "filtered",
+        "verdict": "not run on the twin: the steady-state error from the loop's frequency "
+        "response already exceeds the bound (" + "; ".join(over) + ")",
+        "frequency_response": {w: {n: got[w][n] for (ww, n) in bounds if ww == w} for w in got},
+    }
