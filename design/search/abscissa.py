@@ -16,6 +16,17 @@ certified rightmost roots there. The final gain is graded at every point like an
 there, its certified roots, the twin, the constraints); it is a design only when it is feasible
 at all of them, and the candidate chosen is the binding point's (largest Re s_dom).
 
+Tracking bounds (``[design.constraints] tracking_rms``, ``tracking_peak``) are imposed, not only
+reported: every descent holds the steady-state tracking error of the sine reference, exact from
+the loop's frequency response at every point (:mod:`design.grading.tracking`), within its bound
+inside the NLP (:func:`design.search.epigraph.descend`). The result is then graded on the twin;
+where the twin misses a bound (its window holds what is left of the start-up transient), the
+bound the descents see is tightened by the twin's ratio and the search re-solved from its gain,
+a few rounds at most (:func:`design.grading.tracking.recheck`), every round recorded in the
+candidate's provenance (``tracking.rounds``) and the constraint records marked ``imposed``. On a
+plant whose twin's error is not the linear loop's response (the cart-pendulum: friction,
+quantisation) the bounds stay checks on the twin, and the records say why.
+
 References
 ----------
 J. V. Burke, A. S. Lewis, M. L. Overton, SIAM J. Optim. 15(3), 2005.

@@ -18,6 +18,14 @@ rightmost-root engine (:func:`ctcr.roots.rightmost_roots`) confirms the improvem
 roots from the engine every round, tracks more roots when an untracked one overtook, and adapts
 the trust radius Delta_tr like any trust-region method.
 
+Tracking bounds (``tracking`` of :func:`descend`) add, per point and reference frequency, the
+steady-state error phasor ``E`` as variables with ``M(k) E = F`` (the loop's matrix at the
+reference's frequency, affine in k, and the forcing the feed-forward leaves:
+:mod:`design.grading.tracking`), and per bound ``measure(E)^2 / bound^2 - 1 <= 0``, a quadratic in
+``E``. The NLP's tracking error is thus the exact one, not a model; a round from a gain that
+misses a bound makes the bounds elastic (slacks priced in the objective) and a step is accepted
+on the certified l1 merit.
+
 The closed-loop matrices are affine in the free entries, ``A_m(k) = A_m(K) + sum_e dk_e G_me``,
 with ``G_me`` taken from :meth:`ctcr.system.DelaySystem.from_feedback` (exact: the map is linear),
 so measurement and actuation delays are handled alike.

@@ -16,6 +16,12 @@ Every route's end is graded as a candidate at its operating point (the CTCR map,
 certified roots, the twin and the constraints, :func:`design.grading.grader.grade`); the best
 is the feasible one of lowest certified Re s_dom.
 
+Tracking bounds are imposed in every re-tuning, at the point it tunes at, from the loop's
+frequency response (as in :mod:`.abscissa`); the best route's gain is then re-checked on the twin
+at its scheduled point, and where the twin misses a bound the bounds are tightened by its ratio
+and the routes re-run (:func:`design.grading.tracking.recheck`; rounds in the provenance). The
+schedule route keeps the start gain, so only the scheduled delays shape its tracking.
+
 References
 ----------
 N. Olgac, A. F. Ergenc, R. Sipahi, J. Vibration and Control 11, 2005 (delay scheduling).

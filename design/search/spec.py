@@ -47,7 +47,9 @@ Every key, with an example value::
     [design.constraints]
     tracking_rms = { x = 0.011, theta = 0.02 }   # per state name, state units, on the twin at
                                       #   the operating point (design.grading.performance;
-                                      #   tracking_rms_x, tracking_rms_theta: former aliases)
+                                      #   tracking_rms_x, tracking_rms_theta: former aliases);
+                                      #   imposed in the abscissa and joint searches from the
+                                      #   frequency response (design.grading.tracking)
     tracking_peak = { x = 0.03 }
     max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the operating point
     settling_time = 3.0               # s after an impulse disturbance
