@@ -367,8 +367,11 @@ class Joint(SearchBase):
         else:
             (res, cands, best, _), _, rounds = recheck(topts, solve, measure)
         prov_t = tracking_provenance(topts, why, rounds)
+        kept = "the schedule route keeps the start gain: only its delays are chosen"
         cands = [
             mark_imposed(replace(g, provenance=g.provenance | {"tracking": prov_t}), topts, why)
+            if g.provenance["route"] != "schedule"
+            else mark_imposed(g, None, why or kept)
             for g in cands
         ]
         feas = [g for g in cands if g.feasible]
