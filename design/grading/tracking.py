@@ -99,10 +99,11 @@ LOOPS = ("sampled", "continuous")
 RECHECK_TOL = 0.02
 
 #: The bound the descent sees is the bound less this (relative), and after a re-check the
-#: bound tightened by the twin's ratio and this much more: the transient's share of the twin's
-#: RMS where the window opens seven time constants after the start (3e-4 measured on the test
-#: plant of tests/test_tracking_constraint.py), and the change of that share between the close
-#: gains of two rounds (~1e-5 there), are both below it.
+#: bound tightened by the twin's ratio and this much more. On the test plant of
+#: tests/test_tracking_constraint.py (window opening 5 s after the start, designs with
+#: Re s_dom ~ -0.9 1/s) the transient's share measured 3e-4 of the RMS of x2, 1.4e-3 of that of
+#: x1 and 2.7e-3 of the peak of x2, and changed by ~1e-5 between the close gains of two rounds:
+#: a share below the margin costs no re-check, one above it one re-check round.
 TIGHTEN_MARGIN = 1e-3
 
 #: A twin measure more than this many times the frequency-response value is not the reference's
