@@ -295,6 +295,12 @@ def tracking_setup(problem, tau, duration: float, loop: str | None = None) -> Tr
     n, p = B.shape
     names = tuple(problem.state_names)
     ff = feedforward_plan(A, B, names, ref)
+    if problem.inherent is not None:
+        # a point shorter than a line's own delay runs on the twin as that line's own delay
+        # (as design.grading.grader.grade runs it)
+        own = tuple(min(a, float(b)) for a, b in zip(problem.inherent, tau))
+        if own != tuple(problem.inherent):
+            problem = replace(problem, inherent=own)
     delays = realise_delays(problem, tau)
     ts = delays.sample_period
     omegas = np.array(ff.omegas, float)
@@ -442,6 +448,14 @@ def recheck(options: dict, solve, measure, max_rechecks: int = MAX_RECHECKS):
                 worst[key] = max(worst.get(key, 0.0), r)
         violated = sorted({k for g in gaps for k in g["violated"]})
         unexplained = sorted({k for g in gaps for k in g["unexplained"]})
+        unmet = sorted(
+            {
+                f"{w}.{n}"
+                for pr in predicted
+                for (w, n) in target
+                if (pr or {}).get(w, {}).get(n, np.inf) > imposed[f"{w}.{n}"] * (1 + 1e-6)
+            }
+        )
         rec = {
             "round": rnd,
             "imposed": dict(imposed),
@@ -456,6 +470,13 @@ def recheck(options: dict, solve, measure, max_rechecks: int = MAX_RECHECKS):
         rounds.append(rec)
         if not violated:
             rec["stop"] = "the twin meets every bound"
+            break
+        if unmet:
+            rec["stop"] = (
+                "the descents found no gain whose frequency-response error meets "
+                + ", ".join(unmet)
+                + " (within the gain's bounds, from these starts)"
+            )
             break
         if unexplained:
             rec["stop"] = (

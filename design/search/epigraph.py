@@ -173,8 +173,9 @@ def _tracking_terms(ca, model, k, k0, bounds, rho):
 
 def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None):
     """One epigraph NLP around ``K``; returns (k, t_predicted, ok, roots, slacks):
-    ``tracking`` is ``(models, bounds, rho)`` (one model per point) or None, ``slacks`` the
-    NLP's elastic slacks of the tracking bounds (empty without them)."""
+    ``tracking`` is ``(models, bounds, rho, t_cap)`` (one model per point; ``t_cap`` an upper
+    bound on the epigraph variable) or None, ``slacks`` the NLP's elastic slacks of the
+    tracking bounds (empty without them)."""
     import casadi as ca  # lazy: CasADi's native library, loaded only for the refinement
 
     base, G0, Gm = _affine(problem, K, entries)
@@ -237,7 +238,8 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tr
     obj = t + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
     slack_pos = []
     if tracking is not None:
-        models, bounds, rho = tracking
+        models, bounds, rho, t_cap = tracking
+        ubx[d] = t_cap  # the epigraph variable t sits after the d entries
         for model in models:
             txs, tx0, tlbx, tubx, tg, tlbg, tubg, tobj, offs = _tracking_terms(
                 ca, model, k, k0, bounds, rho
@@ -356,9 +358,12 @@ class _Tracking:
     def feasible(self, K) -> bool:
         return self.violations(K) == 0.0
 
-    def nlp(self, K):
-        """(models, bounds, price): the price None (hard bounds) when ``K`` meets them."""
-        return self.models(K), self.bounds, None if self.feasible(K) else self.rho
+    def nlp(self, K, stable: bool):
+        """(models, bounds, price, cap on t): the price None (hard bounds) when ``K`` meets
+        them; from a stable ``K`` the NLP keeps t <= 0 (a steady-state error needs a stable
+        loop: an unstable one has none, and its formula's value means nothing)."""
+        price = None if self.feasible(K) else self.rho
+        return self.models(K), self.bounds, price, 0.0 if stable else np.inf
 
 
 class _Seeds(list):
@@ -444,13 +449,19 @@ def descend(
         k0 = np.array([K[i, j] for i, j in entries])
         rlo = np.maximum(lo, k0 - trust * w)
         rhi = np.minimum(hi, k0 + trust * w)
+        # With tracking bounds the merit is alpha + penalty on a stable gain; from an unstable
+        # one (no steady state to bound) the descent first stabilises, on alpha alone, and a
+        # stable gain never steps to an unstable one.
+        stable = val < 0
+        priced = trk is not None and stable
+        tnlp = trk.nlp(K, stable) if trk else None
         kn, pred, ok, nlp_roots, slacks = _solve_round(
-            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, trk and trk.nlp(K)
+            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, tnlp
         )
         solves += 1
         usable = bool(np.all(np.isfinite(kn)) and np.isfinite(pred))
-        merit = val + pen
-        pred_t, pred = pred, pred + (trk.rho * sum(slacks) if trk else 0.0)
+        merit = val + (pen if priced else 0.0)
+        pred_t, pred = pred, pred + (trk.rho * sum(slacks) if priced else 0.0)
         if not usable or pred >= merit - IMPROVE_TOL * (1 + abs(merit)):
             interior = usable and np.all((kn > rlo + 1e-9 * w) & (kn < rhi - 1e-9 * w))
             if ok and interior:
@@ -479,9 +490,12 @@ def descend(
         overtaken = vn > pred_t + MODEL_TOL * (1 + abs(pred_t))
         if overtaken and track < max_track:
             track += 1
-        if good and vn + pen_n < merit - IMPROVE_TOL * (1 + abs(merit)):
+        merit_n = vn + (pen_n if priced else 0.0)
+        if priced and vn >= 0:
+            good = False  # a stable gain does not step to an unstable one
+        if good and merit_n < merit - IMPROVE_TOL * (1 + abs(merit)):
             stalls = 0
-            ratio = (merit - vn - pen_n) / max(merit - pred, 1e-300)
+            ratio = (merit - merit_n) / max(merit - pred, 1e-300)
             at_edge = np.any(np.isclose(kn, rlo) | np.isclose(kn, rhi))
             K, rs, val, pen = Kn, rn, vn, pen_n
             Ns = [r.N or None for r in rs]
