@@ -9,9 +9,10 @@ process, each on a fresh local executor of ``--workers`` processes (no candidate
 reused): the unconstrained design, its RMS tracking error of x2 on the twin, then the design with
 ``tracking_rms.x2`` bounded ``--tighten`` below that error. Printed side by side: the wall time,
 the certified Re s_dom at the operating point, the twin's RMS error against the bound, the
-status, and the re-check rounds, with the wall and CPU seconds of each (the CPU seconds, workers
-included, are what a machine shared with other work does not inflate). Target (issue 19): the
-constrained design in 10 s or less on 2 cores.
+status, and the re-check rounds, with the wall and CPU seconds of each: the CPU seconds are what
+a machine shared with other work does not inflate; they are complete with ``--workers 1`` (all
+work in this process), while with worker processes the resource accounting may miss the
+workers' share. Target (issue 19): the constrained design in 10 s or less on 2 cores.
 """
 
 from __future__ import annotations
@@ -41,9 +42,8 @@ def _cpu() -> float:
 
 
 def timed(problem, spec, workers: int):
-    """The design, its wall time, and the CPU seconds it took (workers included: they are
-    reaped when the executor closes), which a machine shared with other work does not inflate
-    as it does the wall time."""
+    """The design, its wall time, and the CPU seconds of this process and of the workers the
+    system accounts to it (module docstring)."""
     c0 = _cpu()
     t0 = time.perf_counter()
     with Executor(workers=workers) as ex:
