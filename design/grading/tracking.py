@@ -2,6 +2,9 @@
 response: per state, its RMS and peak over the twin's window, smooth in the gain with an analytic
 gradient, so that a tracking bound can be imposed inside the gradient-based searches.
 
+(About 550 lines, above the project's usual 400: the error model, its window measures, its
+gradient and the re-check on the twin that tightens a bound share one derivation, kept with it.)
+
 The error and its forcing
     With the reference ``X_d(t) = Re(Xh e^{i w t})`` and the feed-forward ``u_d = Re(Uh e^{i w t})``
     of :func:`design.twin.feedforward.feedforward_plan` (model-inverting where the reference is a
