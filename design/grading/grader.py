@@ -26,9 +26,20 @@ from ctcr.errors import ConsistencyError
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import fixed_point, schedule_delays
 
-from design.execution.store import Codec
+from design.execution.store import (
+    MAX_ITEMS,
+    BadEntry,
+    Codec,
+    flag,
+    items,
+    matrix,
+    number,
+    plain,
+    text,
+    whole,
+)
 from design.grading.performance import evaluate_performance, performance_violations
-from design.grading.results import Candidate, CandidateStatus
+from design.grading.results import Candidate, CandidateStatus, StatusGroup
 
 __all__ = [
     "GRADES",
@@ -39,12 +50,203 @@ __all__ = [
     "grade",
     "grade_all",
     "grade_task",
+    "check_grade",
+    "decode_grade",
     "plant_payload",
     "score",
 ]
 
+#: The keys a stored grade may have (what :meth:`Candidate.to_dict` writes).
+GRADE_KEYS = frozenset(
+    (
+        "label status reason K gain_norm pockets stable_area measure_unit pocket_areas "
+        "unstable_roots_at_origin delay_free_poles remarks schedule inherent_verdict "
+        "inherent_re_sdom schedulable scheduled_re_sdom boundary_distance roots performance "
+        "constraints violations feasible score seconds provenance key alpha ascent casadi"
+    ).split()
+)
+
+#: The relative agreement asked of numbers a stored grade holds twice (its area and the sum of
+#: its pockets', its gain norm and its K's): the two are computed from the same floats by sums
+#: of a few terms, so they agree to rounding (1e-15); 1e-9 leaves room for summation order.
+AGREE = 1e-9
+
+
+def _agree(a: float, b: float, scale: float = 0.0) -> bool:
+    return abs(a - b) <= AGREE * max(abs(a), abs(b), scale) + 1e-300
+
+
+def decode_grade(d: dict) -> Candidate:
+    """The candidate of a candidate-store entry ``d``, checked field by field against what
+    :func:`grade` writes (:class:`~design.execution.store.BadEntry` naming the first field that
+    is not): exact types, finite numbers, whole non-negative counts, bounded lists, the measure's
+    unit, and the relations every grade holds (the area is the sum of the pockets', the pocket
+    count their number, the norm that of K, the status agrees with the schedule, the violations
+    and the roots' certificate, the constraints' verdicts with their values and bounds).
+    What depends on the problem (K's shape, the box, the plant's poles, the weights) is checked
+    by :func:`check_grade`."""
+    if not isinstance(d, dict):
+        raise BadEntry(f"result: a {type(d).__name__}, not an object")
+    unknown = sorted(set(d) - GRADE_KEYS)
+    if unknown:
+        raise BadEntry(f"result: unknown key {unknown[0]!r}")
+    missing = [k for k in Candidate.STORED_KEYS if k not in d]
+    if missing:
+        raise BadEntry(f"result: not a candidate, no {', '.join(missing)}")
+    f = "result."
+    status = text(d["status"], f + "status", choices=[s.value for s in CandidateStatus])
+    text(d.get("label", ""), f + "label")
+    text(d.get("reason"), f + "reason", none=True)
+    K = matrix(d["K"], f + "K")
+    norm = number(d.get("gain_norm"), f + "gain_norm", lo=0)
+    if not _agree(norm, float(np.linalg.norm(K))):
+        raise BadEntry(f"{f}gain_norm: {norm} is not the norm of K ({np.linalg.norm(K)})")
+    unit = text(d.get("measure_unit"), f + "measure_unit", none=True, choices=("s", "s^2"))
+    pockets = whole(d["pockets"], f + "pockets", hi=MAX_ITEMS)
+    area = number(d["stable_area"], f + "stable_area", lo=0, none=True)
+    parts = items(
+        d.get("pocket_areas", []),
+        f + "pocket_areas",
+        lambda x, n: number(x, n, lo=0, none=unit is None),
+    )
+    if unit is not None:
+        if area is None or len(parts) != pockets or not _agree(area, sum(parts)):
+            raise BadEntry(
+                f"{f}stable_area: {area} {unit} is not the sum of {pockets} pockets {parts[:4]}"
+            )
+    elif area not in (None, 0.0) or any(x is not None for x in parts):
+        raise BadEntry(f"{f}stable_area: {area} with no map (no measure unit)")
+    unstable = whole(d.get("unstable_roots_at_origin"), f + "unstable_roots_at_origin", none=True)
+    poles = items(
+        d.get("delay_free_poles", []),
+        f + "delay_free_poles",
+        lambda x, n: items(x, n, number, length=2),
+    )
+    if unstable is not None and unstable != sum(1 for re, _ in poles if re > 0):
+        raise BadEntry(f"{f}unstable_roots_at_origin: {unstable} disagrees with the poles")
+    items(d.get("remarks", []), f + "remarks", text)
+    schedule = d["schedule"]
+    if not isinstance(schedule, dict):
+        raise BadEntry(f"{f}schedule: not an object")
+    plain(schedule, f + "schedule")
+    items(schedule.get("tau"), f + "schedule.tau", lambda x, n: number(x, n, lo=0), none=True)
+    schedulable = flag(d["schedulable"], f + "schedulable")
+    if schedule.get("feasible", False) is not schedulable:
+        raise BadEntry(f"{f}schedulable: {schedulable} disagrees with schedule.feasible")
+    if schedulable and schedule.get("tau") is None:
+        raise BadEntry(f"{f}schedule.tau: none for a schedulable candidate")
+    text(d.get("inherent_verdict"), f + "inherent_verdict", none=True)
+    number(d.get("inherent_re_sdom"), f + "inherent_re_sdom", none=True)
+    re_sdom = number(d.get("scheduled_re_sdom"), f + "scheduled_re_sdom", none=True)
+    number(d.get("boundary_distance"), f + "boundary_distance", lo=0, none=True)
+    roots = d.get("roots")
+    if roots is not None:
+        if not isinstance(roots, dict):
+            raise BadEntry(f"{f}roots: not an object")
+        plain(roots, f + "roots")
+        certified = flag(roots.get("certified"), f + "roots.certified")
+        r = number(roots.get("re_sdom"), f + "roots.re_sdom", none=True)
+        whole(roots.get("unstable"), f + "roots.unstable", none=True)
+        whole(roots.get("N"), f + "roots.N", none=True)
+    else:
+        certified, r = None, None
+    performance = d.get("performance")
+    if performance is not None and not isinstance(performance, dict):
+        raise BadEntry(f"{f}performance: not an object")
+    plain(performance, f + "performance")
+    cons = items(d.get("constraints", []), f + "constraints")
+    for i, c in enumerate(cons):
+        n = f"{f}constraints[{i}]"
+        if not isinstance(c, dict):
+            raise BadEntry(f"{n}: not an object")
+        text(c.get("name"), n + ".name")
+        v = number(c.get("value"), n + ".value", none=True)
+        b = number(c.get("bound"), n + ".bound")
+        holds = flag(c.get("holds"), n + ".holds", none=True)
+        if holds is not (None if v is None else v <= b):
+            raise BadEntry(f"{n}.holds: {holds} for {v} <= {b}")
+        text(c.get("sense"), n + ".sense", choices=("<=",))
+        text(c.get("unit"), n + ".unit")
+    violations = items(d["violations"], f + "violations", text)
+    feasible = status == CandidateStatus.FEASIBLE.value
+    if "feasible" in d and flag(d["feasible"], f + "feasible") is not feasible:
+        raise BadEntry(f"{f}feasible: {d['feasible']} for status {status}")
+    if feasible and (
+        not schedulable or violations or re_sdom is None or any(c["holds"] is False for c in cons)
+    ):
+        raise BadEntry(f"{f}status: feasible, but not schedulable or a constraint fails")
+    if feasible and roots is not None and (certified is not True or r != re_sdom):
+        raise BadEntry(f"{f}roots: a feasible candidate's roots must be certified at Re s_dom")
+    if status == CandidateStatus.INFEASIBLE.value and not violations:
+        raise BadEntry(f"{f}violations: none for an infeasible candidate")
+    number(d["score"], f + "score")
+    number(d.get("seconds", 0.0), f + "seconds", lo=0)
+    prov = d.get("provenance") or {}
+    if not isinstance(prov, dict):
+        raise BadEntry(f"{f}provenance: not an object")
+    plain(prov, f + "provenance")
+    text(d.get("key"), f + "key", none=True)
+    number(d.get("alpha"), f + "alpha", none=True)
+    plain(d.get("ascent"), f + "ascent")
+    if d.get("ascent") is not None and not isinstance(d["ascent"], dict):
+        raise BadEntry(f"{f}ascent: not an object")
+    flag(d.get("casadi", False), f + "casadi")
+    return Candidate.from_stored(d)
+
+
+def check_grade(g: Candidate, problem, K, settings: dict, at=None) -> str | None:
+    """Why the stored grade ``g`` cannot be the grade of gain ``K`` on ``problem`` with
+    ``settings`` (at ``at``), or None when nothing says so. Checked: K's shape and entries
+    (the key rounds K to 14 digits: the stored K must be the task's to that), the measure's
+    unit for the number of delays and its size within the box (a stable area cannot exceed the
+    box's area, nor a stable length its length), every pocket within the box, the operating
+    point inside the box (at the fixed point when one is given), the delay-free poles
+    (recomputed: the eigenvalues of the delay-free closed loop) and the score (recomputed from
+    the grade's own figures and the weights)."""
+    K = np.asarray(K, dtype=float)
+    Kg = np.asarray(g.K, dtype=float)
+    if Kg.shape != K.shape:
+        return f"K is {Kg.shape[0]} x {Kg.shape[1]}, the plant's gain {K.shape[0]} x {K.shape[1]}"
+    if not np.allclose(Kg, K, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(K).max()))):
+        return "K is not the gain of its key"
+    box = problem.box_list
+    m = len(box)
+    unit = {1: "s", 2: "s^2"}.get(m)
+    unverified = g.status.group is StatusGroup.UNVERIFIED and g.measure_unit is None
+    if g.measure_unit != unit and not unverified:
+        return f"measure unit {g.measure_unit!r} for {m} delays (expected {unit!r})"
+    size = float(np.prod([hi - lo for lo, hi in box]))
+    cap = size * (1 + AGREE)
+    if g.stable_area is not None and g.stable_area > cap:
+        return f"stable measure {g.stable_area:.6g} {unit} exceeds the box's {size:.6g}"
+    if any(a is not None and a > cap for a in g.pocket_areas):
+        return f"a pocket larger than the box ({size:.6g} {unit})"
+    tau = g.tau
+    if tau is not None:
+        if len(tau) != m:
+            return f"an operating point of {len(tau)} delays for {m} lines"
+        slack = 1e-9 * max(1.0, max(hi for _, hi in box))
+        if any(t < lo - slack or t > hi + slack for t, (lo, hi) in zip(tau, box)):
+            return f"operating point {list(tau)} s outside the box {box}"
+    rule, expected = g.schedule.get("rule"), "scheduled" if at is None else "fixed"
+    if rule is not None and rule != expected:
+        return f"a {rule} operating point where the task's is {expected}"
+    system = problem.with_gain(K, 1.0).system
+    poles = np.linalg.eigvals(system.delay_free)
+    stored = np.array([complex(re, im) for re, im in g.delay_free_poles])
+    if len(stored) != len(poles):
+        return f"{len(stored)} delay-free poles for {len(poles)} states"
+    tol = 1e-8 * (1.0 + float(np.abs(poles).max()))
+    if any(np.abs(stored - z).min() > tol for z in poles):
+        return "delay-free poles that are not the closed loop's eigenvalues"
+    want = score(g, settings["weights"])
+    if not _agree(g.score, want, 1.0):
+        return f"score {g.score:.6g}, its figures give {want:.6g}"
+    return None
+
+
 #: How grades are kept in the candidate store (:class:`design.execution.Codec`).
-GRADES = Codec(encode=Candidate.to_dict, decode=Candidate.from_stored)
+GRADES = Codec(encode=Candidate.to_dict, decode=decode_grade)
 
 
 def grade_task(task) -> Candidate:
@@ -55,8 +257,29 @@ def grade_task(task) -> Candidate:
 
 def grade_all(executor, tasks: list, keys: list) -> list:
     """The candidates of ``tasks`` (each ``(problem, K, settings, label[, at])``) over
-    ``executor``, the candidate store consulted first and filled as they finish."""
-    return executor.map(grade_task, tasks, keys, codec=GRADES)
+    ``executor``, the candidate store consulted first and filled as they finish.
+
+    A grade taken from the store is checked against its task (:func:`check_grade`); one that
+    fails is set aside with a warning and computed afresh."""
+    grades = executor.map(grade_task, tasks, keys, codec=GRADES)
+    store = getattr(executor, "store", None)
+    if store is None:
+        return grades
+    redo = []
+    for i, (g, t, k) in enumerate(zip(grades, tasks, keys)):
+        if k is not None and k in store.served:
+            problem, K, settings, _, *at = t
+            why = check_grade(g, problem, K, settings, at[0] if at else None)
+            if why is not None:
+                store.set_aside(k, why)
+                redo.append(i)
+    if redo:
+        fresh = executor.map(
+            grade_task, [tasks[i] for i in redo], [keys[i] for i in redo], codec=GRADES
+        )
+        for i, g in zip(redo, fresh):
+            grades[i] = g
+    return grades
 
 
 def plant_payload(problem) -> dict:

@@ -31,10 +31,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ctcr.errors import InputError
-from ctcr.roots import RootsResult
+from ctcr.roots import RootsResult, RootsStatus
 from ctcr.system import check_number
 
-from design.execution.store import Codec
+from design.execution.store import BadEntry, Codec, flag, items, matrix, number, text
+from design.execution.store import whole as whole_count
 from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
 from design.grading.verify import bound_activity
@@ -49,7 +50,15 @@ from design.search.structure import (
     with_entries,
 )
 
-__all__ = ["DESCENTS", "Abscissa", "descent_key", "descent_task", "resolve_points", "start_points"]
+__all__ = [
+    "DESCENTS",
+    "Abscissa",
+    "check_descent",
+    "descent_key",
+    "descent_task",
+    "resolve_points",
+    "start_points",
+]
 
 
 def start_points(k0, lo, hi, starts: int, seed: int, reach: float = 0.5):
@@ -85,15 +94,96 @@ def descent_task(task) -> dict:
     }
 
 
+#: The keys a stored descent has (what :func:`descent_task` returns).
+DESCENT_KEYS = frozenset(
+    "start start_value value certified rounds evaluations nlp_solves status tracked seconds K "
+    "roots".split()
+)
+
+
+def _decode_roots(r, field: str) -> RootsResult:
+    """One point's stored rightmost roots, checked (:class:`BadEntry` naming the field)."""
+    if not isinstance(r, dict):
+        raise BadEntry(f"{field}: not an object")
+    items(r.get("tau"), field + ".tau", lambda x, n: number(x, n, lo=0))
+    zs = items(r.get("roots"), field + ".roots", lambda x, n: items(x, n, number, length=2))
+    if not zs:
+        raise BadEntry(f"{field}.roots: none")
+    if any(z[0] > zs[0][0] for z in zs):
+        raise BadEntry(f"{field}.roots: the first root is not the rightmost")
+    items(r.get("residuals"), field + ".residuals", lambda x, n: number(x, n, lo=0))
+    whole_count(r.get("N"), field + ".N")
+    text(r.get("status"), field + ".status", choices=[s.value for s in RootsStatus])
+    number(r.get("cut"), field + ".cut")
+    whole_count(r.get("counted"), field + ".counted", none=True)
+    items(r.get("notes", []), field + ".notes", text)
+    return RootsResult.from_dict(r)
+
+
 def _decode_descent(d: dict) -> dict:
+    """A stored descent, checked field by field against what :func:`descent_task` writes:
+    exact types, finite numbers, whole counts, bounded lists, each point's roots in order, and
+    the value the certified maximum of the points' rightmost real parts. What depends on the
+    task (K's shape, its fixed entries, the bounds, the points) is checked by
+    :func:`check_descent`."""
+    unknown = sorted(set(d) - DESCENT_KEYS)
+    if unknown:
+        raise BadEntry(f"result: unknown key {unknown[0]!r}")
     for k in ("start", "value", "certified", "K", "roots", "evaluations"):
         if k not in d:
-            raise KeyError(f"not a descent: no {k}")
+            raise BadEntry(f"result: not a descent, no {k}")
+    f = "result."
+    items(d["start"], f + "start", number)
+    number(d.get("start_value"), f + "start_value", none=True)
+    value = number(d["value"], f + "value")
+    flag(d["certified"], f + "certified")
+    for k in ("rounds", "evaluations", "nlp_solves", "tracked"):
+        whole_count(d.get(k, 0), f + k)
+    text(d.get("status", ""), f + "status")
+    number(d.get("seconds", 0.0), f + "seconds", lo=0)
+    matrix(d["K"], f + "K")
+    roots = [
+        _decode_roots(r, f"{f}roots[{i}]") for i, r in enumerate(items(d["roots"], f + "roots"))
+    ]
+    if not roots:
+        raise BadEntry(f"{f}roots: none")
+    top = max(r.dominant.real for r in roots)
+    if abs(top - value) > 1e-9 * max(1.0, abs(value)):
+        raise BadEntry(f"{f}value: {value}, its points' rightmost roots give {top}")
     out = dict(d)
-    out["roots"] = [RootsResult.from_dict(r) for r in d["roots"]]
-    np.asarray(out["K"], float)  # a K that is no matrix of numbers is refused here
-    float(out["value"])
+    out["roots"] = roots
     return out
+
+
+def check_descent(d: dict, task) -> str | None:
+    """Why the stored descent ``d`` cannot be the result of ``task`` (as :func:`descent_task`
+    takes it), or None: its K must be the task's gain outside the free entries, its free entries
+    within their bounds, its start the task's, and its roots at the task's points."""
+    _, K, entries, taus, lo, hi, _, k_start, _ = task
+    K = np.asarray(K, float)
+    Kd = np.asarray(d["K"], float)
+    if Kd.shape != K.shape:
+        return f"K is {Kd.shape[0]} x {Kd.shape[1]}, the plant's gain {K.shape[0]} x {K.shape[1]}"
+    scale = 1e-12 * max(1.0, float(np.abs(K).max()))
+    free = np.zeros(K.shape, bool)
+    for i, j in entries:
+        free[i, j] = True
+    if np.any(np.abs(Kd - K)[~free] > scale):
+        return "K differs from the task's gain outside the free entries"
+    v = np.array([Kd[i, j] for i, j in entries])
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    # the NLP solver may overstep a bound by its relaxation (IPOPT: 1e-8 of the bound); 1e-6
+    # relative leaves room for that and none for a gain from elsewhere
+    slack = 1e-6 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    if np.any(v < lo - slack) or np.any(v > hi + slack):
+        return "free entries of K outside their bounds"
+    if not np.allclose(d["start"], np.asarray(k_start, float), rtol=1e-12, atol=scale):
+        return "the start is not the task's"
+    if len(d["roots"]) != len(taus) or any(
+        not np.allclose(r.tau, t, rtol=1e-12, atol=1e-15) for r, t in zip(d["roots"], taus)
+    ):
+        return "roots at other points than the task's"
+    return None
 
 
 def _encode_descent(d: dict) -> dict:
@@ -167,7 +257,28 @@ def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: in
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
     ]
     keys = [descent_key(ctx.problem, tk) for tk in tasks]
-    return ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+    runs = ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+    store = getattr(ctx.executor, "store", None)
+    if store is None:
+        return runs
+    redo = []
+    for i, (r, t, k) in enumerate(zip(runs, tasks, keys)):
+        if k in store.served:
+            why = check_descent(r, t)
+            if why is not None:
+                store.set_aside(k, why)
+                redo.append(i)
+    if redo:
+        fresh = ctx.executor.map(
+            descent_task,
+            [tasks[i] for i in redo],
+            [keys[i] for i in redo],
+            codec=DESCENTS,
+            desc="descents",
+        )
+        for i, r in zip(redo, fresh):
+            runs[i] = r
+    return runs
 
 
 @register
