@@ -177,8 +177,15 @@ def decode_grade(d: dict) -> Candidate:
         raise BadEntry(f"{f}status: feasible, but not schedulable or a constraint fails")
     if feasible and roots is not None and (certified is not True or r != re_sdom):
         raise BadEntry(f"{f}roots: a feasible candidate's roots must be certified at Re s_dom")
-    if status == CandidateStatus.INFEASIBLE.value and not violations:
-        raise BadEntry(f"{f}violations: none for an infeasible candidate")
+    if status == CandidateStatus.INFEASIBLE.value and (not violations or not schedulable):
+        raise BadEntry(f"{f}status: infeasible, but schedulable {schedulable}, no violation")
+    if status == CandidateStatus.UNSCHEDULABLE.value and schedulable:
+        raise BadEntry(f"{f}status: unschedulable, but schedulable")
+    unmapped = unit is None and pockets == 0 and not schedulable and bool(violations)
+    if status == CandidateStatus.INCONCLUSIVE.value and not unmapped:
+        raise BadEntry(f"{f}status: inconclusive, but a map and a schedule")
+    if status == CandidateStatus.UNCERTIFIED.value and not (unmapped or certified is False):
+        raise BadEntry(f"{f}status: uncertified, but no uncertified roots and a map")
     number(d["score"], f + "score")
     number(d.get("seconds", 0.0), f + "seconds", lo=0)
     prov = d.get("provenance") or {}
