@@ -412,3 +412,38 @@ def test_no_store_content_changes_the_recommendation(data, clean, tmp_path_facto
     got = answer(r)
     assert (got["best"], got["status"]) == (ref["best"], ref["status"])
     assert all("\n" not in w for w in warned)
+
+
+@pytest.mark.slow
+def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
+    """An abscissa design (two starts) whose second start's stored descent is forged to a far
+    better value (its roots edited to match, so every check of the entry holds): the forged
+    start is chosen, its gain graded, and the descent behind the chosen gain recomputed, found
+    different and set aside; the design's answer is the clean run's."""
+    from design import Abscissa
+
+    problem = load_problem(PROBLEM)
+
+    def go(store, warned):
+        with Executor(CandidateStore(store, warn=warned.append), workers=1) as ex:
+            return design(problem, Abscissa(starts=2, seed=1), executor=ex)
+
+    ref = go(tmp_path / "clean", [])
+    assert ref.search["best_start"] == 0
+    store = tmp_path / "store"
+    shutil.copytree(tmp_path / "clean", store)
+    (forged,) = [
+        p
+        for p in store.glob("*.json")
+        if "rounds" in (e := json.loads(p.read_text()))["result"]
+        and e["result"]["start"] == ref.search["starts"][1]["start"]
+    ]
+    e = json.loads(forged.read_text())
+    e["result"]["value"] = -1000.0
+    for r in e["result"]["roots"]:
+        r["roots"], r["residuals"] = [[-1000.0, 0.0]], [0.0]
+    forged.write_text(json.dumps(e))
+    warned = []
+    again = go(store, warned)
+    assert answer(again) == answer(ref)
+    assert len(warned) == 1 and forged.name in warned[0] and "recomputation differs" in warned[0]
