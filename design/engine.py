@@ -142,6 +142,8 @@ class ServedTasks:
         self.warn = warn or (store.warn if store is not None else _stderr)
 
     def __getattr__(self, name):
+        if name == "executor":  # not set yet (a copy being made): no recursion
+            raise AttributeError(name)
         return getattr(self.executor, name)
 
     def map(self, fn, tasks, keys=None, **kw):

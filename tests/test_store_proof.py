@@ -107,6 +107,7 @@ def _text(field, literal: str):
 #: name -> entry -> the bytes written in its place (each refused by the store or the decoder)
 DAMAGE = {
     "K of 2e6 numbers": _text("K", "[[" + ", ".join(["0.5"] * 2_000_000) + "]]"),
+    "K of 70000 numbers": _text("K", "[[" + ", ".join(["0.5"] * 70_000) + "]]"),
     "booleans for the area": lambda e: _set("pocket_areas", [True])(
         json.loads(_set("stable_area", True)(e))
     ),
@@ -271,7 +272,7 @@ def test_a_forged_best_does_not_become_the_best(area, clean, copy_of):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kinds", [list(DAMAGE)[i : i + 3] for i in (0, 3, 6, 9, 12, 15, 18)])
+@pytest.mark.parametrize("kinds", [list(DAMAGE)[i : i + 3] for i in range(0, len(DAMAGE), 3)])
 def test_the_design_on_damaged_entries_equals_the_clean_run(kinds, clean, copy_of):
     """Three entries damaged at once, each in its own way: each set aside with a warning and
     recomputed, and the design's answer is the clean run's."""

@@ -36,6 +36,7 @@ __all__ = [
     "MAX_ENTRY_BYTES",
     "MAX_INT_DIGITS",
     "MAX_ITEMS",
+    "MAX_MATRIX",
     "MAX_TEXT",
     "PLAIN",
     "BadEntry",
@@ -53,13 +54,16 @@ __all__ = [
 
 #: The largest entry file read (bytes). The largest legitimate entry measured is 3.8 kB (over
 #: 654 entries of every search kind, the paper's four-state cart-pendulum included: a grade with
-#: its schedule, roots, twin measures and remarks); 1 MiB leaves more than 250 times that, and a
-#: file above it is set aside unread.
-MAX_ENTRY_BYTES = 1 << 20
+#: its schedule, roots, twin measures and remarks); a grade grows with K and the poles, about
+#: 25 bytes a number, so 4 MiB holds the grade of a 200-state plant with a full 200 x 200 gain
+#: (about 1 MB) four times over, and a file above it is set aside unread.
+MAX_ENTRY_BYTES = 4 << 20
 #: The deepest nesting of arrays and objects read (a grade nests 5 deep, the envelope included).
 MAX_DEPTH = 24
-#: The most items of any list (and keys of any object) in an entry, and the longest string.
+#: The most items of any list (and keys of any object) in an entry, and the longest string;
+#: a gain matrix may hold up to :data:`MAX_MATRIX` numbers (a 256 x 256 K).
 MAX_ITEMS = 4096
+MAX_MATRIX = 1 << 16
 MAX_TEXT = 20000
 #: The most digits of an integer literal (a count or a sample number has a few).
 MAX_INT_DIGITS = 18
@@ -160,23 +164,24 @@ def items(x, field: str, check=None, *, none=False, length=None, most: int = MAX
     return [check(v, f"{field}[{i}]") for i, v in enumerate(x)]
 
 
-def matrix(x, field: str, shape=None, *, most: int = MAX_ITEMS) -> np.ndarray:
-    """``x`` as a float matrix: a list of equally long lists of finite numbers, at most
-    ``most`` entries, of ``shape`` when given."""
-    rows = items(x, field, most=most)
+def matrix(x, field: str, shape=None, *, most: int = MAX_MATRIX) -> np.ndarray:
+    """``x`` as a float matrix: a list of at most :data:`MAX_ITEMS` equally long lists of
+    finite numbers, at most ``most`` entries in all, of ``shape`` when given."""
+    rows = items(x, field)
     if not rows:
         raise BadEntry(f"{field}: an empty matrix")
     width = None
     out = []
     for i, row in enumerate(rows):
-        r = items(row, f"{field}[{i}]", number, most=most)
+        if not isinstance(row, list):
+            raise BadEntry(f"{field}[{i}]: {_show(row)} is not a list")
         if width is None:
-            width = len(r)
-        elif len(r) != width:
-            raise BadEntry(f"{field}: rows of {width} and {len(r)} entries")
-        out.append(r)
-    if len(out) * width > most:
-        raise BadEntry(f"{field}: {len(out) * width} entries (at most {most})")
+            width = len(row)
+        elif len(row) != width:
+            raise BadEntry(f"{field}: rows of {width} and {len(row)} entries")
+        if (i + 1) * width > most:  # counted before any number of the row is read
+            raise BadEntry(f"{field}: more than {most} entries")
+        out.append([number(v, f"{field}[{i}][{j}]") for j, v in enumerate(row)])
     a = np.array(out, dtype=float)
     if shape is not None and a.shape != tuple(shape):
         raise BadEntry(
