@@ -363,10 +363,22 @@ FIELDS = [
 def damage(draw, entry: dict):
     """Bytes for one entry: random JSON in its place, random JSON as its result, or the real
     entry with a field (or a field of its schedule or roots) replaced by random JSON or
-    removed, or a number in it scaled."""
-    how = draw(st.sampled_from(["whole", "result", "field", "nested", "scale", "remove"]))
+    removed, a top-level number scaled, or any one number or string in it changed (these often
+    pass every check of the entry: the recomputation of the chosen grade must catch them)."""
+    how = draw(st.sampled_from(["whole", "result", "field", "nested", "scale", "remove", "leaf"]))
     e = copy.deepcopy(entry)
     r = e["result"]
+    if how == "leaf":  # one number or string anywhere in the result, changed in kind
+        path, value = draw(st.sampled_from(_leaves(r)))
+        *up, last = path
+        holder = r
+        for k in up:
+            holder = holder[k]
+        if isinstance(value, str):
+            holder[last] = draw(st.text(max_size=12))
+        else:
+            holder[last] = value * draw(st.sampled_from([-1.0, 0.999, 1.001, 3.0]))
+        return json.dumps(e).encode()
     if how == "whole":
         return json.dumps(draw(JSON)).encode()
     if how == "result":
@@ -384,6 +396,17 @@ def damage(draw, entry: dict):
         f = draw(st.sampled_from(sorted(r[part])))
         r[part][f] = draw(JSON)
     return json.dumps(e).encode()  # NaN and Infinity written as Python spells them
+
+
+def _leaves(x, path=()):
+    """(path, value) of every number (not a bool) and string in plain data ``x``."""
+    if isinstance(x, dict):
+        return [leaf for k, v in x.items() for leaf in _leaves(v, (*path, k))]
+    if isinstance(x, list):
+        return [leaf for i, v in enumerate(x) for leaf in _leaves(v, (*path, i))]
+    if isinstance(x, (int, float, str)) and not isinstance(x, bool):
+        return [(path, x)]
+    return []
 
 
 @pytest.mark.slow
