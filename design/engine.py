@@ -16,8 +16,6 @@ import sys
 import time
 from dataclasses import replace
 
-import numpy as np
-
 from ctcr.errors import InputError
 
 from design.execution.pool import Executor
@@ -157,15 +155,12 @@ class ServedTasks:
         return out
 
     def reverify(self, candidates) -> bool:
-        """Recompute what the store served of ``candidates`` (the store bypassed), and the
-        served results that produced their gains (a descent whose end is a chosen K), and
+        """Recompute what the store served of ``candidates`` (the store bypassed) and
         compare; every one that differs is set aside with a warning and the recomputed result
-        stored in its place. True when one differed (the choice must be made again)."""
-        gains = [np.asarray(g.K, float) for g in candidates]
+        stored in its place. True when one differed (the choice must be made again). (The
+        descent behind an abscissa's gain is checked by the search itself:
+        :func:`design.search.abscissa.recheck_chosen`.)"""
         keys = [g.key for g in candidates if g.key is not None]
-        for k, (_, _, _, r) in self.tasks.items():
-            if isinstance(r, dict) and "K" in r and any(_same_gain(r["K"], K) for K in gains):
-                keys.append(k)
         changed = False
         store = self.executor.store
         for k in dict.fromkeys(keys):
@@ -186,11 +181,6 @@ class ServedTasks:
             store.set_aside(k, f"its recomputation differs: {diff}", "stale")
             store.put(k, fresh, codec)
         return changed
-
-
-def _same_gain(a, K) -> bool:
-    a = np.asarray(a, float)
-    return a.shape == K.shape and bool(np.array_equal(a, K))
 
 
 #: What a grade's comparison leaves out: what the search sets (its name for the gain, its key,

@@ -442,8 +442,9 @@ def test_no_store_content_changes_the_recommendation(data, clean, tmp_path_facto
 def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
     """An abscissa design (two starts) whose second start's stored descent is forged to a far
     better value (its roots edited to match, so every check of the entry holds): the forged
-    start is chosen, its gain graded, and the descent behind the chosen gain recomputed, found
-    different and set aside; the design's answer is the clean run's."""
+    start is chosen and its gain graded, whose certified Re s_dom is not the descent's value;
+    the descent is set aside and recomputed and the choice made again: the design's answer is
+    the clean run's."""
     from design import Abscissa
 
     problem = load_problem(PROBLEM)
@@ -470,4 +471,5 @@ def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
     warned = []
     again = go(store, warned)
     assert answer(again) == answer(ref)
-    assert len(warned) == 1 and forged.name in warned[0] and "recomputation differs" in warned[0]
+    assert len(warned) == 1 and forged.name in warned[0]
+    assert "is not the certified Re s_dom of its gain" in warned[0]

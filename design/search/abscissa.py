@@ -247,9 +247,13 @@ def resolve_points(points, problem) -> tuple:
     return tuple(out)
 
 
-def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: int):
+def run_descents(
+    ctx, st: GainStructure, taus, starts: int, seed: int, track: int, with_tasks: bool = False
+):
     """The multistart descents from the context's gain through the executor, stored under their
-    content keys; the per-start plain data, in start order."""
+    content keys; the per-start plain data, in start order (with ``with_tasks``: the runs, the
+    tasks and the keys). A stored descent that is not its task's (:func:`check_descent`) is set
+    aside and recomputed."""
     K = np.asarray(ctx.K, float)
     opts = {"track": track}
     tasks = [
@@ -259,11 +263,9 @@ def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: in
     keys = [descent_key(ctx.problem, tk) for tk in tasks]
     runs = ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
     store = getattr(ctx.executor, "store", None)
-    if store is None:
-        return runs
     redo = []
     for i, (r, t, k) in enumerate(zip(runs, tasks, keys)):
-        if k in store.served:
+        if store is not None and k in store.served:
             why = check_descent(r, t)
             if why is not None:
                 store.set_aside(k, why)
@@ -278,7 +280,39 @@ def run_descents(ctx, st: GainStructure, taus, starts: int, seed: int, track: in
         )
         for i, r in zip(redo, fresh):
             runs[i] = r
-    return runs
+    return (runs, tasks, keys) if with_tasks else runs
+
+
+#: The agreement asked of a stored descent's value and the certified Re s_dom its gain is graded
+#: with (1/s, relative to 1 + |value|): both are certified rightmost roots of the same gain at
+#: the same points, polished to about 1e-9 relative; 1e-6 leaves room for their discretisations.
+VALUE_AGREE = 1e-6
+
+
+def recheck_chosen(ctx, runs, tasks, keys, best: int, graded) -> bool:
+    """Whether the chosen descent ``runs[best]`` came from the store with a value that is not
+    the certified Re s_dom of its gain (the largest of ``graded``, its grades at the points):
+    then it is set aside with a warning and recomputed in ``runs`` (the choice must be made
+    again). Checked only where both are certified."""
+    store = getattr(ctx.executor, "store", None)
+    b = runs[best]
+    if store is None or keys[best] not in store.served or not b["certified"]:
+        return False
+    res = [g.re_sdom for g in graded]
+    if any(r is None for r in res) or not all((g.roots or {}).get("certified") for g in graded):
+        return False
+    top, v = max(res), float(b["value"])
+    if abs(top - v) <= VALUE_AGREE * (1.0 + abs(v)):
+        return False
+    store.set_aside(
+        keys[best],
+        f"its value {v:.6g} 1/s is not the certified Re s_dom of its gain, {top:.6g} 1/s",
+        "stale",
+    )
+    runs[best] = ctx.executor.map(
+        descent_task, [tasks[best]], [keys[best]], codec=DESCENTS, desc="descents"
+    )[0]
+    return True
 
 
 @register
@@ -322,19 +356,25 @@ class Abscissa(SearchBase):
         problem = ctx.problem
         st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
         points = resolve_points(self.points, problem)
-        runs = run_descents(ctx, st, [t for _, t in points], self.starts, self.seed, self.track)
-        ok = [i for i, r in enumerate(runs) if r["certified"]]
-        best = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
-        b = runs[best]
-        Kb = np.array(b["K"])
-        # every point graded (map, margin, certified roots, twin, constraints); the candidate
-        # shown is the binding point's, the one whose certified rightmost root is largest
-        graded = [
-            evaluate_gains(
-                ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
-            )[0]
-            for n, tau in points
-        ]
+        runs, tasks, keys = run_descents(
+            ctx, st, [t for _, t in points], self.starts, self.seed, self.track, with_tasks=True
+        )
+        while True:  # again when the chosen descent was stored with a value its gain lacks
+            ok = [i for i, r in enumerate(runs) if r["certified"]]
+            best = min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+            b = runs[best]
+            Kb = np.array(b["K"])
+            # every point graded (map, margin, certified roots, twin, constraints); the
+            # candidate shown is the binding point's, the one whose certified rightmost root is
+            # largest
+            graded = [
+                evaluate_gains(
+                    ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
+                )[0]
+                for n, tau in points
+            ]
+            if not recheck_chosen(ctx, runs, tasks, keys, best, graded):
+                break
         at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
         prov = {
