@@ -7,12 +7,20 @@ the number of delays, the result is a :class:`~design.grading.results.DesignResu
 candidates are :class:`~design.grading.results.Candidate` objects, each graded through the
 executor (so local processes or Dask, and the content-keyed store with its resume, serve every
 mode alike).
+
+No store content can choose the answer: every entry is checked before it is used
+(:mod:`design.execution.store`, :func:`design.grading.grader.decode_grade` and
+:func:`~design.grading.grader.check_grade`), and the grades the answer rests on (:func:`chosen`:
+the best and its gain's other points, or every candidate when there is no design) are
+recomputed with the store bypassed whenever the store served them (:class:`ServedTasks`). One
+that differs is set aside with a warning, the recomputed grade takes its place and the search
+runs again on the healed store (its other results reused), until the answer rests on grades
+that were computed or verified in this run. A resumed design so costs one grading more.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import replace
 
@@ -25,7 +33,7 @@ from design.nominal.gains import nominal_design
 from design.search.base import Search, SearchContext, search_class
 from design.search.spec import DesignSpec, parse_design
 
-__all__ = ["ServedTasks", "chosen", "design", "run_design"]
+__all__ = ["ServedTasks", "chosen", "design", "first_difference", "run_design"]
 
 
 def design(problem, search: Search | str | None = None, *, executor=None, spec=None):
@@ -122,22 +130,18 @@ def chosen(out) -> list:
 class ServedTasks:
     """The executor a search is handed: ``executor`` itself (every attribute is its), with the
     tasks whose results its store served remembered (key -> (function, task, codec)), so that
-    the results a choice rests on can be recomputed (:meth:`reverify`).
-
-    ``warn`` writes the one-line warnings (default: the store's, else standard error).
-    """
+    the results a choice rests on can be recomputed (:meth:`reverify`); the warnings are the
+    store's (:meth:`design.execution.CandidateStore.set_aside`)."""
 
     #: The relative agreement asked of a recomputed grade's numbers (a stored float is read
     #: back exactly and the grading is deterministic: on the machine that stored it the two are
     #: equal; 1e-7 leaves room for another machine's rounding and nothing for a changed result).
     RTOL = 1e-7
 
-    def __init__(self, executor, warn=None):
+    def __init__(self, executor):
         self.executor = executor
         self.tasks: dict = {}
         self.verified: set = set()
-        store = getattr(executor, "store", None)
-        self.warn = warn or (store.warn if store is not None else _stderr)
 
     def __getattr__(self, name):
         if name == "executor":  # not set yet (a copy being made): no recursion
@@ -225,7 +229,3 @@ def first_difference(a, b, where: str, rtol: float) -> str | None:
 def _short(x) -> str:
     s = repr(x)
     return s if len(s) <= 40 else s[:37] + "..."
-
-
-def _stderr(msg: str) -> None:
-    sys.stderr.write(msg + "\n")
