@@ -31,7 +31,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from design import Alpha, design
+from design import Abscissa, Alpha, design
 from design.execution import CandidateStore, Executor
 from design.execution.store import MAX_ENTRY_BYTES, BadEntry, nesting, parse_entry
 from design.grading.grader import GRADES, candidate_key, check_grade, decode_grade
@@ -445,8 +445,6 @@ def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
     start is chosen and its gain graded, whose certified Re s_dom is not the descent's value;
     the descent is set aside and recomputed and the choice made again: the design's answer is
     the clean run's."""
-    from design import Abscissa
-
     problem = load_problem(PROBLEM)
 
     def go(store, warned):
