@@ -42,10 +42,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ctcr.errors import InputError
-from ctcr.roots import RootsResult
+from ctcr.roots import RootsResult, RootsStatus
 from ctcr.system import check_number
 
-from design.execution.store import Codec
+from design.execution.store import BadEntry, Codec, flag, items, matrix, number, text
+from design.execution.store import whole as whole_count
 from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
 from design.grading.tracking import mark_imposed, recheck, tracking_options
@@ -65,6 +66,7 @@ __all__ = [
     "DESCENTS",
     "Abscissa",
     "best_descent",
+    "check_descent",
     "descent_key",
     "descent_task",
     "resolve_points",
@@ -108,15 +110,96 @@ def descent_task(task) -> dict:
     }
 
 
+#: The keys a stored descent has (what :func:`descent_task` returns).
+DESCENT_KEYS = frozenset(
+    "start start_value value certified rounds evaluations nlp_solves status tracked seconds K "
+    "roots".split()
+)
+
+
+def _decode_roots(r, field: str) -> RootsResult:
+    """One point's stored rightmost roots, checked (:class:`BadEntry` naming the field)."""
+    if not isinstance(r, dict):
+        raise BadEntry(f"{field}: not an object")
+    items(r.get("tau"), field + ".tau", lambda x, n: number(x, n, lo=0))
+    zs = items(r.get("roots"), field + ".roots", lambda x, n: items(x, n, number, length=2))
+    if not zs:
+        raise BadEntry(f"{field}.roots: none")
+    if any(z[0] > zs[0][0] for z in zs):
+        raise BadEntry(f"{field}.roots: the first root is not the rightmost")
+    items(r.get("residuals"), field + ".residuals", lambda x, n: number(x, n, lo=0))
+    whole_count(r.get("N"), field + ".N")
+    text(r.get("status"), field + ".status", choices=[s.value for s in RootsStatus])
+    number(r.get("cut"), field + ".cut")
+    whole_count(r.get("counted"), field + ".counted", none=True)
+    items(r.get("notes", []), field + ".notes", text)
+    return RootsResult.from_dict(r)
+
+
 def _decode_descent(d: dict) -> dict:
+    """A stored descent, checked field by field against what :func:`descent_task` writes:
+    exact types, finite numbers, whole counts, bounded lists, each point's roots in order, and
+    the value the certified maximum of the points' rightmost real parts. What depends on the
+    task (K's shape, its fixed entries, the bounds, the points) is checked by
+    :func:`check_descent`."""
+    unknown = sorted(set(d) - DESCENT_KEYS)
+    if unknown:
+        raise BadEntry(f"result: unknown key {unknown[0]!r}")
     for k in ("start", "value", "certified", "K", "roots", "evaluations"):
         if k not in d:
-            raise KeyError(f"not a descent: no {k}")
+            raise BadEntry(f"result: not a descent, no {k}")
+    f = "result."
+    items(d["start"], f + "start", number)
+    number(d.get("start_value"), f + "start_value", none=True)
+    value = number(d["value"], f + "value")
+    flag(d["certified"], f + "certified")
+    for k in ("rounds", "evaluations", "nlp_solves", "tracked"):
+        whole_count(d.get(k, 0), f + k)
+    text(d.get("status", ""), f + "status")
+    number(d.get("seconds", 0.0), f + "seconds", lo=0)
+    matrix(d["K"], f + "K")
+    roots = [
+        _decode_roots(r, f"{f}roots[{i}]") for i, r in enumerate(items(d["roots"], f + "roots"))
+    ]
+    if not roots:
+        raise BadEntry(f"{f}roots: none")
+    top = max(r.dominant.real for r in roots)
+    if abs(top - value) > 1e-9 * max(1.0, abs(value)):
+        raise BadEntry(f"{f}value: {value}, its points' rightmost roots give {top}")
     out = dict(d)
-    out["roots"] = [RootsResult.from_dict(r) for r in d["roots"]]
-    np.asarray(out["K"], float)  # a K that is no matrix of numbers is refused here
-    float(out["value"])
+    out["roots"] = roots
     return out
+
+
+def check_descent(d: dict, task) -> str | None:
+    """Why the stored descent ``d`` cannot be the result of ``task`` (as :func:`descent_task`
+    takes it), or None: its K must be the task's gain outside the free entries, its free entries
+    within their bounds, its start the task's, and its roots at the task's points."""
+    _, K, entries, taus, lo, hi, _, k_start, _ = task
+    K = np.asarray(K, float)
+    Kd = np.asarray(d["K"], float)
+    if Kd.shape != K.shape:
+        return f"K is {Kd.shape[0]} x {Kd.shape[1]}, the plant's gain {K.shape[0]} x {K.shape[1]}"
+    scale = 1e-12 * max(1.0, float(np.abs(K).max()))
+    free = np.zeros(K.shape, bool)
+    for i, j in entries:
+        free[i, j] = True
+    if np.any(np.abs(Kd - K)[~free] > scale):
+        return "K differs from the task's gain outside the free entries"
+    v = np.array([Kd[i, j] for i, j in entries])
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    # the NLP solver may overstep a bound by its relaxation (IPOPT: 1e-8 of the bound); 1e-6
+    # relative leaves room for that and none for a gain from elsewhere
+    slack = 1e-6 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+    if np.any(v < lo - slack) or np.any(v > hi + slack):
+        return "free entries of K outside their bounds"
+    if not np.allclose(d["start"], np.asarray(k_start, float), rtol=1e-12, atol=scale):
+        return "the start is not the task's"
+    if len(d["roots"]) != len(taus) or any(
+        not np.allclose(r.tau, t, rtol=1e-12, atol=1e-15) for r, t in zip(d["roots"], taus)
+    ):
+        return "roots at other points than the task's"
+    return None
 
 
 def _encode_descent(d: dict) -> dict:
@@ -181,11 +264,21 @@ def resolve_points(points, problem) -> tuple:
 
 
 def run_descents(
-    ctx, st: GainStructure, taus, starts: int, seed: int, track: int, tracking=None, K=None
+    ctx,
+    st: GainStructure,
+    taus,
+    starts: int,
+    seed: int,
+    track: int,
+    tracking=None,
+    K=None,
+    with_tasks: bool = False,
 ):
     """The multistart descents from the context's gain (or ``K``) through the executor, stored
-    under their content keys; the per-start plain data, in start order. ``tracking``: the
-    tracking bounds every descent imposes (:func:`tracking_options`), or None."""
+    under their content keys; the per-start plain data, in start order (with ``with_tasks``: the
+    runs, the tasks and the keys). ``tracking``: the tracking bounds every descent imposes
+    (:func:`tracking_options`), or None. A stored descent that is not its task's
+    (:func:`check_descent`) is set aside and recomputed."""
     K = np.asarray(ctx.K if K is None else K, float)
     opts = {"track": track}
     if tracking is not None:
@@ -195,7 +288,59 @@ def run_descents(
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
     ]
     keys = [descent_key(ctx.problem, tk) for tk in tasks]
-    return ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+    runs = ctx.executor.map(descent_task, tasks, keys, codec=DESCENTS, desc="descents")
+    store = getattr(ctx.executor, "store", None)
+    redo = []
+    for i, (r, t, k) in enumerate(zip(runs, tasks, keys)):
+        if store is not None and k in store.served:
+            why = check_descent(r, t)
+            if why is not None:
+                store.set_aside(k, why)
+                redo.append(i)
+    if redo:
+        fresh = ctx.executor.map(
+            descent_task,
+            [tasks[i] for i in redo],
+            [keys[i] for i in redo],
+            codec=DESCENTS,
+            desc="descents",
+        )
+        for i, r in zip(redo, fresh):
+            runs[i] = r
+    return (runs, tasks, keys) if with_tasks else runs
+
+
+#: The agreement asked of a stored descent's value and the certified Re s_dom its gain is graded
+#: with (1/s, relative to 1 + |value|): both are certified rightmost roots of the same gain at
+#: the same points, polished to about 1e-9 relative; 1e-6 leaves room for their discretisations.
+VALUE_AGREE = 1e-6
+
+
+def recheck_chosen(ctx, runs, tasks, keys, best: int, grade) -> bool:
+    """Whether the chosen descent ``runs[best]`` came from the store with a value that is not
+    the certified Re s_dom of its gain (the largest of ``grade()``, its grades at the points,
+    computed only for a stored descent): then it is set aside with a warning and recomputed in
+    ``runs`` (the choice must be made again). Checked only where both are certified."""
+    store = getattr(ctx.executor, "store", None)
+    b = runs[best]
+    if store is None or keys[best] not in store.served or not b["certified"]:
+        return False
+    graded = grade()
+    res = [g.re_sdom for g in graded]
+    if any(r is None for r in res) or not all((g.roots or {}).get("certified") for g in graded):
+        return False
+    top, v = max(res), float(b["value"])
+    if abs(top - v) <= VALUE_AGREE * (1.0 + abs(v)):
+        return False
+    store.set_aside(
+        keys[best],
+        f"its value {v:.6g} 1/s is not the certified Re s_dom of its gain, {top:.6g} 1/s",
+        "stale",
+    )
+    runs[best] = ctx.executor.map(
+        descent_task, [tasks[best]], [keys[best]], codec=DESCENTS, desc="descents"
+    )[0]
+    return True
 
 
 def best_descent(runs) -> int:
@@ -267,20 +412,42 @@ class Abscissa(SearchBase):
         every: list = []  # the descents of every round, for the counts
         warm = {"K": None, "starts": self.starts}
 
+        def grade_points(runs, best):
+            # every point graded (map, margin, certified roots, twin, constraints)
+            Kb = np.array(runs[best]["K"])
+            return [
+                evaluate_gains(
+                    ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
+                )[0]
+                for n, tau in points
+            ]
+
         def solve(tracking):
-            runs = run_descents(
-                ctx, st, taus, warm["starts"], self.seed, self.track, tracking, warm["K"]
+            runs, tasks, keys = run_descents(
+                ctx,
+                st,
+                taus,
+                warm["starts"],
+                self.seed,
+                self.track,
+                tracking,
+                warm["K"],
+                with_tasks=True,
             )
+            while True:  # again when the chosen descent was stored with a value its gain lacks
+                best = best_descent(runs)
+                redo = lambda: grade_points(runs, best)  # noqa: E731 (only for a stored descent)
+                again = recheck_chosen(ctx, runs, tasks, keys, best, redo)
+                if not again:
+                    break
             every.extend(runs)
-            best = best_descent(runs)
             # a re-solve starts from this round's gain alone (the bounds moved a little)
             warm["K"], warm["starts"] = np.array(runs[best]["K"]), 1
             return (runs, best), runs[best].get("tracking") or []
 
         def measure(res):
             runs, best = res
-            Kb = np.array(runs[best]["K"])
-            # every point graded (map, margin, certified roots, twin, constraints)
+            graded = grade_points(runs, best)
             graded = [
                 evaluate_gains(
                     ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
