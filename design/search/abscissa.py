@@ -448,12 +448,6 @@ class Abscissa(SearchBase):
         def measure(res):
             runs, best = res
             graded = grade_points(runs, best)
-            graded = [
-                evaluate_gains(
-                    ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
-                )[0]
-                for n, tau in points
-            ]
             return graded, [(g.performance or {}).get("tracking") for g in graded]
 
         if topts is None:
