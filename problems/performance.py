@@ -12,9 +12,16 @@
     tracking_peak = { angle = 0.02 }            # peak tracking error per state
     settling_time = 3.0                         # s, after an impulse disturbance
     hinf = 10.0                                 # H-infinity norm, inputs -> states
+    hinf_output = { states = ["angle"], inputs = ["torque"] }   # or, for z = C x + D w:
+    hinf_output = { C = [[1.0, 0.0]], D = [[0.1]], inputs = ["torque"] }
 
 A reference is a sine ``a sin(2 pi f t)`` per state, as the seed paper's eq. (14) gives one for
-x and one for theta. A tracking bound on a state needs a reference on that state. The
+x and one for theta. A tracking bound on a state needs a reference on that state. The H-infinity
+bound is on the norm from a disturbance ``w`` entering at the named plant inputs (``inputs``,
+default all: the columns of B) to the performance output ``z = C x + D w``; ``states`` picks
+states (C their rows of the identity, D zero), ``C`` and ``D`` give the output in full (C one
+column per state, D one row per row of C and one column per input named). Without
+``hinf_output`` the output is the full state (:func:`parse_hinf_output`). The
 cart-pendulum's former keys ``tracking_rms_x`` and ``tracking_rms_theta`` are read as
 ``tracking_rms.x`` and ``tracking_rms.theta`` (:func:`tracking_aliases`), here and where the
 design spec is parsed, so that nothing past the loader knows them. Everything
@@ -25,12 +32,14 @@ dotted key, e.g. ``simulation.reference.angle`` or ``design.constraints.tracking
 from __future__ import annotations
 
 from ctcr.errors import InputError
+from ctcr.hinf import output_matrices
 from ctcr.system import check_number as _number
 
 __all__ = [
     "TRACKING_ALIASES",
     "TRACKING_KEYS",
     "check_performance",
+    "parse_hinf_output",
     "parse_reference",
     "parse_state_table",
     "tracking_aliases",
@@ -138,14 +147,68 @@ def _state_entries(raw, state_names, field: str, what: str):
         yield key, name, v
 
 
+#: Keys of ``design.constraints.hinf_output``.
+HINF_OUTPUT_KEYS = ("inputs", "states", "C", "D")
+
+
+def parse_hinf_output(
+    raw, state_names, input_names, field: str = "design.constraints.hinf_output"
+) -> dict:
+    """The performance output of the H-infinity bound as plain data: ``{"inputs": [names],
+    "C": [[...]], "D": [[...]]}`` from ``{states = [...]}`` or ``{C = ..., D = ...}`` with an
+    optional ``inputs`` list (default every plant input).
+
+    Raises :class:`InputError` naming the dotted key for an unknown key, a state or an input
+    the plant has not got, ``states`` together with ``C``, and a C or D of the wrong shape.
+    """
+    if not isinstance(raw, dict):
+        raise InputError(field, raw, "must be a table: { states = [...] } or { C = ..., D = ... }")
+    for key in raw:
+        if key not in HINF_OUTPUT_KEYS:
+            raise InputError(
+                f"{field}.{key}", raw[key], f"unknown key; allowed: {', '.join(HINF_OUTPUT_KEYS)}"
+            )
+    snames, inames = tuple(state_names), tuple(input_names or ())
+    inputs = raw.get("inputs", list(inames))
+    if not isinstance(inputs, list) or not inputs:
+        raise InputError(f"{field}.inputs", inputs, "must be a non-empty list of input names")
+    for name in inputs:
+        if name not in inames:
+            raise InputError(
+                f"{field}.inputs",
+                name,
+                f"no input of that name; inputs: {', '.join(inames) or 'none'}",
+            )
+    if len(set(inputs)) != len(inputs):
+        raise InputError(f"{field}.inputs", inputs, "names an input twice")
+    if "states" in raw:
+        if "C" in raw:
+            raise InputError(f"{field}.states", raw["states"], "give states or C, not both")
+        states = raw["states"]
+        if not isinstance(states, list) or not states:
+            raise InputError(f"{field}.states", states, "must be a non-empty list of state names")
+        rows = [_state(name, snames, f"{field}.states") for name in states]
+        C = [[1.0 if col == row else 0.0 for col in range(len(snames))] for row in rows]
+    elif "C" in raw:
+        C = raw["C"]
+    else:
+        raise InputError(field, raw, "needs states = [...] or C = [[...]]")
+    try:
+        Cm, Dm = output_matrices(len(snames), len(inputs), C, raw.get("D"))
+    except InputError as exc:
+        raise InputError(f"{field}.{exc.field}", exc.value, exc.reason) from None
+    return {"inputs": list(inputs), "C": Cm.tolist(), "D": Dm.tolist()}
+
+
 def check_performance(
     simulation: dict, design: dict, state_names, input_names, model: str | None = None
 ) -> None:
     """Check the name-bearing entries of ``[simulation]`` and ``[design.constraints]``.
 
     Raises :class:`InputError` naming the dotted key for a reference, a quantisation, a noise
-    or a limit on a state that does not exist, an impulse on an input that does not exist, and
-    a tracking bound on a state that has no reference (for the cart-pendulum, whose twin
+    or a limit on a state that does not exist, an impulse on an input that does not exist, an
+    H-infinity output naming a state or an input that does not exist (or given without the
+    bound), and a tracking bound on a state that has no reference (for the cart-pendulum, whose twin
     follows eq. (14) unless told otherwise, x and theta always have one).
     """
     names = tuple(state_names)
@@ -166,6 +229,14 @@ def check_performance(
     cons = tracking_aliases((design or {}).get("constraints", {}), names)
     if not isinstance(cons, dict):
         return  # the design spec reports the type error
+    if "hinf_output" in cons:
+        if "hinf" not in cons:
+            raise InputError(
+                "design.constraints.hinf_output",
+                cons["hinf_output"],
+                "is the output of an H-infinity bound: add design.constraints.hinf",
+            )
+        parse_hinf_output(cons["hinf_output"], names, input_names)
     referenced = set(refs)
     if model == "cart_pendulum" and "reference" not in sim:
         referenced = {"x", "theta"}  # eq. (14)

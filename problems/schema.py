@@ -83,6 +83,7 @@ DESIGN_KEYS = {
             "tracking_peak",
             "settling_time",
             "hinf",
+            "hinf_output",  # the bound's performance output (problems.performance)
         }
     ),
     "schedule": frozenset({"margin_samples", "delay_weight"}),

@@ -8,7 +8,8 @@ Constraint keys (``[design.constraints]``, checked by :mod:`problems.performance
     tracking_rms = { angle = 0.01 }     # RMS of X_d - X per state, state units
     tracking_peak = { angle = 0.02 }    # peak of X_d - X per state
     settling_time = 3.0                 # s after the impulse, every state within the band
-    hinf = 10.0       # sup_w sigma_max((i w I - A0 - sum A_k e^{-i w tau_k})^-1 B)
+    hinf = 10.0       # sup_w sigma_max(C (i w I - A0 - sum A_k e^{-i w tau_k})^-1 B_w + D)
+    hinf_output = { C = [[1, 0]], D = [[0]], inputs = ["u1"] }  # default: C = I, D = 0, all
 
 The plain data of :func:`evaluate_performance` is the grade's one record of these measures
 (:attr:`design.grading.results.Grade.performance`): ``tracking`` (``status``, ``verdict``,
@@ -32,10 +33,16 @@ __all__ = [
 GENERIC_KEYS = ("tracking_rms", "tracking_peak", "settling_time", "hinf")
 
 
-def problem_hinf(problem, tau) -> HinfResult:
-    """The H-infinity norm of the problem's delayed closed loop from the plant inputs (an input
-    disturbance, B) to the full state, at the delays ``tau`` (:func:`ctcr.hinf.hinf_norm`)."""
-    return hinf_norm(problem.system, problem.plant_B, tau)
+def problem_hinf(problem, tau, output: dict | None = None) -> HinfResult:
+    """The H-infinity norm of the problem's delayed closed loop at the delays ``tau``
+    (:func:`ctcr.hinf.hinf_norm`): from a disturbance at the plant inputs (B) to the full state,
+    or, with ``output`` (``design.constraints.hinf_output`` as
+    :func:`problems.performance.parse_hinf_output` gives it), from the inputs it names (their
+    columns of B) to ``z = C x + D w``."""
+    if output is None:
+        return hinf_norm(problem.system, problem.plant_B, tau)
+    cols = [problem.input_names.index(name) for name in output["inputs"]]
+    return hinf_norm(problem.system, problem.plant_B[:, cols], tau, C=output["C"], D=output["D"])
 
 
 def tracking_run(problem, tau, duration) -> dict:
@@ -74,7 +81,7 @@ def evaluate_performance(problem, tau, constraints: dict, duration: float) -> di
     if "settling_time" in constraints:
         out["impulse"] = _impulse(problem, tau, None)
     if "hinf" in constraints:
-        out["hinf"] = problem_hinf(problem, tau).to_dict()
+        out["hinf"] = problem_hinf(problem, tau, constraints.get("hinf_output")).to_dict()
     return out
 
 

@@ -51,7 +51,8 @@ Every key, with an example value::
     tracking_peak = { x = 0.03 }
     max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the operating point
     settling_time = 3.0               # s after an impulse disturbance
-    hinf = 10.0                       # H-infinity norm, plant inputs -> states
+    hinf = 10.0                       # H-infinity norm, plant inputs -> states, or to
+    hinf_output = { states = ["x"] }  #   z = C x + D w: { C = ..., D = ..., inputs = [...] }
     [design.schedule]
     margin_samples = 2
     delay_weight = 0.01               # 1/s of Re s_dom per s of added delay (default: scale-free,
@@ -68,7 +69,7 @@ from dataclasses import dataclass, field, replace
 
 from ctcr.errors import InputError
 from ctcr.system import check_number as _num
-from problems.performance import parse_state_table, tracking_aliases
+from problems.performance import parse_hinf_output, parse_state_table, tracking_aliases
 from problems.schema import DESIGN_KEYS
 
 from design.search.base import Search, fields_of, search_class, whole
@@ -205,6 +206,8 @@ def parse_design(problem) -> DesignSpec:
     for k, v in c.items():
         if k in ("tracking_rms", "tracking_peak"):  # per state name, see problems.performance
             cons[k] = parse_state_table(v, problem.state_names, f"design.constraints.{k}")
+        elif k == "hinf_output":  # z = C x + D w from named inputs, see problems.performance
+            cons[k] = parse_hinf_output(v, problem.state_names, problem.input_names)
         else:
             cons[k] = _num(v, f"design.constraints.{k}", positive=(k != "max_re_sdom"))
     sc = _table(d, "schedule")
