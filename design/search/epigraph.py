@@ -134,7 +134,12 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball):
             placed.append((sig, om, s0))
             xs += [sig, om, a, b]
             x0 += [s0.real, s0.imag, *v0.real, *v0.imag]
-            lbx += [-np.inf, 0.0] + [-np.inf] * (2 * n)
+            # A complex root stays in the upper half-plane (its conjugate is implied); a real
+            # one may leave the axis either way: where two real roots coalesce into a complex
+            # pair (a double root: the abscissa's minimiser in k for a delayed first-order
+            # loop, Mazanti, Boussaada & Niculescu 2021) one becomes the lower member.
+            real = abs(s0.imag) <= 1e-9 * (1.0 + abs(s0))
+            lbx += [-np.inf, -np.inf if real else 0.0] + [-np.inf] * (2 * n)
             ubx += [np.inf] * (2 + 2 * n)
     if ball is not None:
         center, scale, radius = ball
