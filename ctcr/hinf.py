@@ -168,7 +168,12 @@ def _evaluate(system: DelaySystem, B, tau, omega, C, D, derivative: bool = False
         return np.linalg.svd(M, compute_uv=False)[:, 0]
 
     smin = np.linalg.svd(Dl, compute_uv=False)[:, -1]
-    return norm(G), smin, norm(X), norm(Y), norm(dDl), G, Gp
+    # r >= ||Delta^-1 Delta'||, r2 >= ||Delta^-1 Delta''||, from ||Delta^-1 A_k|| (often far
+    # below ||A_k|| / sigma_min: A_k = -B K_k has the range of B)
+    ia = [norm(inv @ Ak) for Ak in system.A]
+    r = 1.0 / smin + sum(tk * q for tk, q in zip(tau, ia))
+    r2 = sum(tk * tk * q for tk, q in zip(tau, ia))
+    return norm(G), smin, norm(X), norm(Y), norm(dDl), G, Gp, r, r2
 
 
 def sigma_max(system: DelaySystem, B_in, tau, omega, *, C=None, D=None) -> np.ndarray:
@@ -267,7 +272,7 @@ def _certified_peak(system, B, C, D, tau, rr, dom, rtol, max_points) -> HinfResu
     lip2 = sum(t * t * a for a, t in zip(norms, tau))
     cb = float(np.linalg.norm(C, 2) * np.linalg.norm(B, 2))
     dn = float(np.linalg.norm(D, 2))
-    consts = (c, cb, dn, lip, lip2)
+    consts = (c, cb, dn, lip, lip2, float(np.linalg.norm(C, 2)))
 
     def ev(w, derivative=False):
         return _evaluate(system, B, tau, w, C, D, derivative)
@@ -389,9 +394,14 @@ def _interval_bounds(lo, hi, dlo, dhi, consts) -> np.ndarray:
     ``G(a + t) = G(a) + t G'(a) + R``, ``||R|| <= M2 t^2 / 2``, and sigma_max of the affine part
     is convex in t, so below its larger end value: ``sigma_max(G) <= max(v_a, sigma_max(G(a) + h
     G'(a))) + M2 h^2 / 2``; the Lipschitz bound ``(v_a + v_b + L1 h) / 2`` holds too, and beyond
-    w = c, ``sigma_max(G) <= dn + cb / (w - c)``.
+    w = c, ``sigma_max(G) <= dn + cb / (w - c)``. The same two bounds hold through
+    ``Delta(w) = Delta(a) (I + E)``, ``||E|| <= rho = h r(a)``, with r(a) = ||Delta(a)^-1|| +
+    sum tau_k ||Delta(a)^-1 A_k|| (a bound of ||Delta^-1 Delta'||; r2 = sum tau_k^2
+    ||Delta^-1 A_k|| bounds ||Delta^-1 Delta''||): on the interval ``||Delta^-1 B|| <= x / (1 -
+    rho)``, r and r2 grow by the same factor, ``G' = -C (Delta^-1 Delta') Delta^-1 B`` and
+    ``G'' = C (2 (Delta^-1 Delta')^2 - Delta^-1 Delta'') Delta^-1 B``; the smallest bound is kept.
     """
-    c, cb, dn, lip, lip2 = consts
+    c, cb, dn, lip, lip2, cn = consts
     h = hi - lo
     hh = h[:, None, None]
     ends = (
@@ -399,16 +409,24 @@ def _interval_bounds(lo, hi, dlo, dhi, consts) -> np.ndarray:
         (dhi, np.linalg.svd(dhi[5] - hh * dhi[6], compute_uv=False)[:, 0]),
     )
     bound = np.full(h.size, np.inf)
-    for (vals, smin, x, y, dnorm, _, _), far in ends:
+    for (vals, smin, x, y, dnorm, _, _, r, r2), far in ends:
+        top = np.maximum(vals, far)
         L = dnorm + lip2 * h
         rho = L * h / smin
         ok = rho < 1.0
         q = np.where(ok, 1.0 - rho, 1.0)
         scale = x * y / q**2
         m2 = scale * (2.0 * L**2 / (smin * q) + lip2)
-        taylor = np.maximum(vals, far) + m2 * h**2 / 2
         first = 0.5 * (dlo[0] + dhi[0] + scale * L * h)
-        bound = np.minimum(bound, np.where(ok, np.minimum(taylor, first), np.inf))
+        bound = np.minimum(bound, np.where(ok, np.minimum(top + m2 * h**2 / 2, first), np.inf))
+        # the same through Delta(w) = Delta(a) (I + E), ||E|| <= h r(a)
+        rho = h * r
+        ok = rho < 1.0
+        q = np.where(ok, 1.0 - rho, 1.0)
+        g1 = cn * x * r / q**2
+        m2 = cn * x * (2.0 * r**2 / q**2 + r2 / q) / q
+        first = 0.5 * (dlo[0] + dhi[0] + g1 * h)
+        bound = np.minimum(bound, np.where(ok, np.minimum(top + m2 * h**2 / 2, first), np.inf))
     with np.errstate(divide="ignore"):
         tail = np.where(lo > c, dn + cb / (lo - c), np.inf)
     return np.minimum(bound, tail)

@@ -273,3 +273,16 @@ def test_problem_output_refused_at_load_naming_the_key(lines, field):
     with pytest.raises(InputError) as exc:
         _with_constraints(lines)
     assert exc.value.field == field
+
+
+def test_certification_closes_from_a_coarse_grid():
+    """With the starting grid cut to 100 points on the stiff quarter-car (||A0|| ~ 7e3, so the
+    spacing is ~140 rad/s against a peak at 96 rad/s: the grid holds little beyond the roots'
+    frequencies), the branch and bound alone refines it until the enclosure closes, and ends on
+    the norm of the fine grid to 1e-6 relative (measured 2e-16: the same peak, refined)."""
+    p = load_problem(ROOT / "problems" / "quarter_car_sensors.toml")
+    tau = p.points["B"]
+    fine = hinf_norm(p.system, p.plant_B, tau)
+    coarse = hinf_norm(p.system, p.plant_B, tau, max_points=100)
+    assert coarse.value == pytest.approx(fine.value, rel=1e-6)
+    assert coarse.upper <= coarse.value * (1 + 1e-7) * (1 + 1e-12)
