@@ -23,30 +23,120 @@ reading; the problem itself is the model as written.
 Every key is checked: an unknown key, a wrong shape or a bad number is an
 :class:`ctcr.errors.InputError` naming the key (``analysis.box``, ``controller.K``,
 ``readings.hub_constant.K_T2``, ...).
+
+The file itself is checked before it is read: it must be a regular file (a FIFO would wait for
+ever, ``/dev/zero`` would never end) of at most :data:`MAX_FILE_BYTES`, and its text nested at
+most :data:`problems.problem.MAX_NESTING` deep (the TOML parser recurses once per level). An
+integer beyond the range of a float anywhere, a quoted number in a matrix, names that are not
+one distinct string per state, input or delay, and a sample period longer than the box are
+refused with the field named.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
+import re
+import stat
+import sys
 import tomllib
 from pathlib import Path
 
 
 from ctcr.errors import InputError
 from ctcr.stability_map import check_box
-from ctcr.system import DelaySystem, as_matrix
+from ctcr.system import DelaySystem
 from ctcr.system import check_number as _number
 
 from .cart_pendulum import INPUT_NAMES, STATE_NAMES, CartPendulumParameters, linear_model
 from .performance import check_performance
-from .problem import Problem, delays_vector
+from .problem import (
+    MAX_NESTING,
+    Problem,
+    check_sample_period,
+    delays_vector,
+    float_range,
+    name_list,
+    numbers_only,
+    numeric_matrix,
+)
 from .readings import parse_readings
 from .schema import check_design_keys, check_section_keys, check_simulation_keys
 
-__all__ = ["Problem", "load_problem", "parse_problem", "builtin_problem", "BUILTIN"]
+__all__ = [
+    "Problem",
+    "load_problem",
+    "parse_problem",
+    "builtin_problem",
+    "BUILTIN",
+    "MAX_FILE_BYTES",
+    "nesting_depth",
+]
 
 HERE = Path(__file__).resolve().parent
 BUILTIN = {"case_i": HERE / "case_i.toml", "case_ii": HERE / "case_ii.toml"}
+
+#: The largest problem file read: 8 MB. A 200-state raw problem with two delay matrices written
+#: out in full, at 20 characters an entry, is 2.4 MB; the paper's problems are 2 kB.
+MAX_FILE_BYTES = 8_000_000
+#: The longest integer the TOML parser reads (digits); longer ones refuse the whole file. Any
+#: integer beyond 309 digits is refused anyway, naming its key; reading 20000 digits takes a
+#: millisecond, where Python's own limit of 4300 would refuse without naming the key.
+MAX_INT_DIGITS = 20_000
+
+
+def nesting_depth(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in TOML text, strings and comments skipped.
+
+    A linear pre-scan, so that text nested thousands deep is refused before the recursive
+    parser sees it. Table headers (``[a]``, ``[[a]]``) count as the one or two levels they open.
+    """
+    depth = deepest = 0
+    i, n = 0, len(text)
+    while True:
+        mt = _SPECIAL.search(text, i)
+        if mt is None:
+            return deepest
+        c, i = mt.group(), mt.end()
+        if c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j + 1
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+        else:  # a string: skip to its end (an unclosed one is the parser's to report)
+            end = _STRING_END[c].match(text, i)
+            i = n if end is None else end.end()
+
+
+_SPECIAL = re.compile(r'"""|' + r"'''|" + r"""[\[\]{}#"']""")
+#: The end of each kind of string: a basic string skips its escapes; a one-line string stops at
+#: the end of its line.
+_STRING_END = {
+    '"""': re.compile(r'(?:\\.|[^\\])*?"""', re.S),
+    "'''": re.compile(r"(?s:.*?)'''"),
+    '"': re.compile(r'(?:\\.|[^\\"\n])*(?:"|\n|$)'),
+    "'": re.compile(r"[^'\n]*(?:'|\n|$)"),
+}
+
+
+def _check_values(doc: dict) -> None:
+    """Every value of the parsed file: nesting (dotted keys nest too) and integer range."""
+    stack = [(doc, "", 0)]
+    while stack:
+        v, where, level = stack.pop()
+        if level > MAX_NESTING:
+            raise InputError(
+                where or "problem", "...", f"is nested more than {MAX_NESTING} levels deep"
+            )
+        if isinstance(v, dict):
+            stack.extend((x, f"{where}.{k}" if where else str(k), level + 1) for k, x in v.items())
+        elif isinstance(v, list):
+            stack.extend((x, f"{where}[{i}]", level + 1) for i, x in enumerate(v))
+        else:
+            float_range(v, where)
 
 
 def _table(doc: dict, name: str) -> dict:
@@ -59,10 +149,27 @@ def _table(doc: dict, name: str) -> dict:
 
 def parse_problem(text: str, source: str = "<string>") -> Problem:
     """A :class:`Problem` from the text of a TOML problem file."""
+    depth = nesting_depth(text)
+    if depth > MAX_NESTING:
+        raise InputError(
+            "problem", source, f"is nested {depth} levels deep; at most {MAX_NESTING} are read"
+        )
+    digits = sys.get_int_max_str_digits()
     try:
+        # integers up to MAX_INT_DIGITS are parsed so that the check below can name their key
+        sys.set_int_max_str_digits(max(digits, MAX_INT_DIGITS) if digits else 0)
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError("problem", source, f"is not valid TOML: {exc}") from None
+    except RecursionError:  # nesting the pre-scan did not see: the same one line
+        raise InputError("problem", source, f"is nested more than {MAX_NESTING} levels deep")
+    except ValueError:  # an integer of more digits than that
+        raise InputError(
+            "problem", source, f"has an integer of more than {MAX_INT_DIGITS} digits"
+        ) from None
+    finally:
+        sys.set_int_max_str_digits(digits)
+    _check_values(doc)
     check_section_keys(doc, "")
     title = doc.get("title", Path(source).stem)
     if not isinstance(title, str):
@@ -104,15 +211,15 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
             raise InputError("system.A0", None, "is required")
         if "A" not in sysd:
             raise InputError("system.A", None, "is required")
-        A0 = as_matrix(sysd["A0"], "system.A0", square=True)
+        A0 = numeric_matrix(sysd["A0"], "system.A0", square=True)
         mats = sysd["A"]
         if not isinstance(mats, list) or not mats:
             raise InputError("system.A", mats, "must be a list of matrices, one per delay")
         A = tuple(
-            as_matrix(a, f"system.A[{k}]", rows=A0.shape[0], cols=A0.shape[0])
+            numeric_matrix(a, f"system.A[{k}]", rows=A0.shape[0], cols=A0.shape[0])
             for k, a in enumerate(mats)
         )
-        names = tuple(sysd.get("names", ()))
+        names = name_list(sysd.get("names"), len(mats), "system.names", "delay", "")
         system = DelaySystem(A0, A, names)
         box = _box(analysis, system.m)
         return Problem(
@@ -145,13 +252,13 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     else:
         if "A" not in plant or "B" not in plant:
             raise InputError("plant", sorted(plant), "needs a model or both A and B")
-        pA = as_matrix(plant["A"], "plant.A", square=True)
-        pB = as_matrix(plant["B"], "plant.B", rows=pA.shape[0])
-        snames = tuple(plant.get("state_names", [f"x{i + 1}" for i in range(pA.shape[0])]))
-        inames = tuple(plant.get("input_names", [f"u{i + 1}" for i in range(pB.shape[1])]))
+        pA = numeric_matrix(plant["A"], "plant.A", square=True)
+        pB = numeric_matrix(plant["B"], "plant.B", rows=pA.shape[0])
+        snames = name_list(plant.get("state_names"), pA.shape[0], "plant.state_names", "state", "x")
+        inames = name_list(plant.get("input_names"), pB.shape[1], "plant.input_names", "input", "u")
     if "K" not in ctrl:
         raise InputError("controller.K", None, "is required")
-    K0 = as_matrix(ctrl["K"], "controller.K", rows=pB.shape[1], cols=pA.shape[0])
+    K0 = numeric_matrix(ctrl["K"], "controller.K", rows=pB.shape[1], cols=pA.shape[0])
     alpha = _number(ctrl.get("alpha", 1.0), "controller.alpha", positive=True)
     kind = delays.get("kind", "measurement")
     if kind not in ("measurement", "actuation"):
@@ -159,7 +266,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     lines = delays.get("lines")
     if not isinstance(lines, list) or not lines or not all(isinstance(g, list) for g in lines):
         raise InputError("delays.lines", lines, "must be a list of line-index lists, one per delay")
-    names = tuple(delays.get("names", ()))
+    names = name_list(delays.get("names"), len(lines), "delays.names", "delay", "")
     try:
         system = DelaySystem.from_feedback(pA, pB, alpha * K0, lines, kind, names=names)
     except InputError as exc:
@@ -168,10 +275,10 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     inherent = None
     if "inherent" in delays:
         inherent = delays_vector(delays["inherent"], system.m, "delays.inherent")
+    box = _box(analysis, system.m)
     ts = None
     if "sample_period" in delays:
-        ts = _number(delays["sample_period"], "delays.sample_period", positive=True)
-    box = _box(analysis, system.m)
+        ts = check_sample_period(delays["sample_period"], box)
     check_simulation_keys(simulation, model)
     check_performance(simulation, design, snames, inames, model)
     readings = parse_readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
@@ -200,6 +307,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
 def _box(analysis: dict, m: int):
     if "box" not in analysis:
         raise InputError("analysis.box", None, "is required")
+    numbers_only(analysis["box"], "analysis.box")
     try:
         return check_box(analysis["box"], m)
     except InputError as exc:
@@ -218,7 +326,8 @@ def load_problem(path) -> Problem:
     key = str(path)
     p = BUILTIN.get(key, Path(key))
     try:
-        text = p.read_text(encoding="utf-8")
+        data = _read_regular(p, key)
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise InputError(
             "problem", key, "no such file (built-in problems: " + ", ".join(BUILTIN) + ")"
@@ -226,6 +335,52 @@ def load_problem(path) -> Problem:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError("problem", key, f"cannot be read: {exc.__class__.__name__}") from None
     return parse_problem(text, str(p))
+
+
+_KINDS = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _read_regular(p: Path, key: str) -> bytes:
+    """The bytes of ``p`` if it is a regular file of at most :data:`MAX_FILE_BYTES`.
+
+    Opened without blocking (a FIFO with no writer would otherwise wait for ever) and judged by
+    ``fstat`` of what was opened, before a byte is read; the read stops one byte past the bound,
+    so a file that grows meanwhile is refused too.
+    """
+    fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
+            raise InputError("problem", key, f"is {kind}; a problem is a regular TOML file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise InputError(
+                "problem",
+                key,
+                f"is {st.st_size / 1e6:.3g} MB; problem files are read up to "
+                f"{MAX_FILE_BYTES / 1e6:g} MB",
+            )
+        os.set_blocking(fd, True)
+        chunks, size = [], 0
+        while size <= MAX_FILE_BYTES:
+            b = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - size))
+            if not b:
+                break
+            chunks.append(b)
+            size += len(b)
+        if size > MAX_FILE_BYTES:
+            raise InputError(
+                "problem", key, f"grew past {MAX_FILE_BYTES / 1e6:g} MB while it was read"
+            )
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
 
 
 def builtin_problem(name: str) -> Problem:

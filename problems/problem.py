@@ -21,7 +21,22 @@ from .cart_pendulum import CartPendulumParameters, linear_model
 from .performance import check_performance
 from .schema import check_design_keys, check_simulation_keys
 
-__all__ = ["Problem", "delays_vector"]
+__all__ = [
+    "Problem",
+    "delays_vector",
+    "numeric_matrix",
+    "numbers_only",
+    "float_range",
+    "name_list",
+    "check_sample_period",
+    "MAX_NESTING",
+]
+
+#: The deepest nesting of lists and tables a problem may have. The deepest a problem needs is a
+#: list of matrices in a table (``system.A``: four levels) or a table of tables of the design
+#: (``design.constraints.tracking_rms.x``: four); sixteen leaves room and keeps every recursive
+#: walk of the data (the TOML parser's among them) far from Python's recursion limit.
+MAX_NESTING = 16
 
 
 @dataclass(frozen=True)
@@ -87,13 +102,15 @@ class Problem:
                     "K", K, "with a StateSpace plant give (plant, K), not three matrices"
                 )
             A, B, K = np.asarray(A.A), np.asarray(A.B), B
-        pA = as_matrix(A, "plant.A", square=True)
-        pB = as_matrix(B, "plant.B", rows=pA.shape[0])
-        K0 = as_matrix(K, "controller.K", rows=pB.shape[1], cols=pA.shape[0])
+        pA = numeric_matrix(A, "plant.A", square=True)
+        pB = numeric_matrix(B, "plant.B", rows=pA.shape[0])
+        K0 = numeric_matrix(K, "controller.K", rows=pB.shape[1], cols=pA.shape[0])
         if kind not in ("measurement", "actuation"):
             raise InputError("delays.kind", kind, "must be 'measurement' or 'actuation'")
         try:
-            system = DelaySystem.from_feedback(pA, pB, K0, lines, kind, names=tuple(names))
+            system = DelaySystem.from_feedback(
+                pA, pB, K0, lines, kind, names=name_list(names, len(lines), "names", "delay", "")
+            )
         except InputError as exc:
             raise InputError(
                 "delays." + exc.field if exc.field.startswith(("lines", "names")) else exc.field,
@@ -101,27 +118,20 @@ class Problem:
                 exc.reason,
             ) from None
         m = system.m
+        numbers_only(box, "analysis.box")
         try:
             bx = check_box(box, m)
         except InputError as exc:
             raise InputError("analysis.box", exc.value, exc.reason) from None
         inh = None if inherent is None else delays_vector(list(inherent), m, "delays.inherent")
-        ts = (
-            None
-            if sample_period is None
-            else _number(sample_period, "delays.sample_period", positive=True)
-        )
+        ts = None if sample_period is None else check_sample_period(sample_period, bx)
         pts = {
             str(k): delays_vector(list(v), m, f"analysis.points.{k}")
             for k, v in (points or {}).items()
         }
         n, p = pA.shape[0], pB.shape[1]
-        sn = tuple(state_names) or tuple(f"x{i + 1}" for i in range(n))
-        inn = tuple(input_names) or tuple(f"u{i + 1}" for i in range(p))
-        if len(sn) != n:
-            raise InputError("plant.state_names", state_names, f"must name {n} states")
-        if len(inn) != p:
-            raise InputError("plant.input_names", input_names, f"must name {p} inputs")
+        sn = name_list(state_names, n, "plant.state_names", "state", "x")
+        inn = name_list(input_names, p, "plant.input_names", "input", "u")
         check_design_keys(dict(design or {}))
         check_simulation_keys(dict(simulation or {}), None)
         check_performance(dict(simulation or {}), dict(design or {}), sn, inn, None)
@@ -314,3 +324,91 @@ def delays_vector(value, m: int, field: str) -> tuple:
     if not isinstance(value, (list, tuple)) or len(value) != m:
         raise InputError(field, value, f"must be a list of {m} delays")
     return tuple(_number(v, f"{field}[{i}]", nonneg=True) for i, v in enumerate(value))
+
+
+def numbers_only(value, field: str) -> None:
+    """Refuse a string anywhere in the nested lists ``value`` (``"1.0"`` is not a number here).
+
+    NumPy would read ``"1.0"`` as 1.0; a problem file that quotes a number has a mistake in it,
+    and it is named rather than guessed at.
+    """
+    stack = [(value, field)]
+    while stack:
+        v, where = stack.pop()
+        if isinstance(v, (str, bytes)):
+            raise InputError(where, v, "must be a number, not a string")
+        float_range(v, where)
+        if isinstance(v, (list, tuple)):
+            stack.extend((x, f"{where}[{i}]") for i, x in enumerate(v))
+
+
+def float_range(value, field: str) -> None:
+    """Refuse an integer beyond the range of a float (TOML integers have no bound).
+
+    The error's value is the integer's size in digits, not the integer: printing an integer of
+    more than 4300 digits is itself refused by Python.
+    """
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            digits = int(value.bit_length() * 0.30103) + 1
+            raise InputError(
+                field,
+                f"an integer of about {digits} digits",
+                "is beyond the range of a float (about 1.8e308)",
+            ) from None
+
+
+def numeric_matrix(value, field: str, **shape) -> np.ndarray:
+    """:func:`ctcr.system.as_matrix` of ``value`` after refusing strings in it (``"1.0"``)."""
+    numbers_only(value, field)
+    return as_matrix(value, field, **shape)
+
+
+def name_list(value, count: int, field: str, what: str, default_prefix: str) -> tuple:
+    """``count`` distinct non-empty names from a list of strings, or an InputError naming ``field``.
+
+    An empty or missing list gives the default names ``<prefix>1 ... <prefix>count``
+    (``default_prefix`` "" keeps the empty tuple, for callers with their own defaults). A string
+    is refused rather than split into its letters, and so is a name given twice.
+    """
+    if value is None or (isinstance(value, (list, tuple)) and len(value) == 0):
+        if not default_prefix:
+            return ()
+        return tuple(f"{default_prefix}{i + 1}" for i in range(count))
+    if not isinstance(value, (list, tuple)):
+        raise InputError(field, value, f"must be a list of {count} {what} name(s)")
+    for i, v in enumerate(value):
+        if not isinstance(v, str) or not v.strip():
+            raise InputError(f"{field}[{i}]", v, f"must be a non-empty string (a {what} name)")
+    if len(value) != count:
+        raise InputError(
+            field, list(value), f"must name {count} {what}(s), one each; has {len(value)}"
+        )
+    seen = set()
+    for v in value:
+        if v in seen:
+            raise InputError(field, list(value), f"names {v!r} twice; each {what} once")
+        seen.add(v)
+    return tuple(value)
+
+
+def check_sample_period(value, box, field: str = "delays.sample_period") -> float:
+    """A positive sample period that fits in the box, or an InputError naming ``field``.
+
+    A schedule moves a delay by whole samples inside the box; a sample longer than the widest
+    range of the box leaves not one such move, so the period is a mistake (a unit, most often:
+    milliseconds written as seconds).
+    """
+    ts = _number(value, field, positive=True)
+    lo, hi = (np.asarray(b, dtype=float) for b in box)
+    widest = float(np.max(hi - lo))
+    if ts > widest:
+        raise InputError(
+            field,
+            value,
+            f"is longer than the widest delay range of the box ({widest:g} s): "
+            "not one sample step fits in it",
+        )
+    return ts

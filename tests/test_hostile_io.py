@@ -1,0 +1,284 @@
+"""Hostile files and outputs: the problem file, the bounds, the outputs and the report set.
+
+Every bad input ends in one line on stderr naming the field and exit status 2; every output is
+written whole or not at all, and a report is replaced as a set (the old set or the new one,
+never a mixture).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from problems.load import MAX_FILE_BYTES, MAX_INT_DIGITS, nesting_depth, parse_problem
+from tests.conftest import run_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+
+FEEDBACK = """
+[plant]
+A = {A}
+B = [[0.0], [1.0]]
+{extra_plant}
+[controller]
+K = [[1.0, 0.5]]
+alpha = {alpha}
+[delays]
+kind = "measurement"
+lines = [[0], [1]]
+{extra_delays}
+[analysis]
+box = {box}
+"""
+
+
+def feedback(
+    A="[[0.0, 1.0], [-1.0, -0.5]]",
+    alpha="1.0",
+    box="[[0.0, 1.0], [0.0, 1.0]]",
+    extra_plant="",
+    extra_delays="",
+):
+    return FEEDBACK.format(
+        A=A, alpha=alpha, box=box, extra_plant=extra_plant, extra_delays=extra_delays
+    )
+
+
+RAW = """
+[system]
+A0 = [[-2.0, 0.0], [0.0, -3.0]]
+A = [ [[-1.0, 0.0], [0.0, -1.0]] ]
+{extra}
+[analysis]
+box = [[0.0, 2.0]]
+"""
+
+
+def one_line(err: str) -> bool:
+    return err.count("\n") == 1 and "Traceback" not in err and "internal error" not in err
+
+
+def refused(tmp_path, text, field, *words):
+    """``map`` of the problem ``text``: exit 2, one line naming ``field``, nothing on stdout."""
+    f = tmp_path / "p.toml"
+    f.write_text(text)
+    code, out, err = run_cli("map", str(f), "--json", "-")
+    assert code == 2 and one_line(err), err
+    assert f"error: {field}:" in err, err
+    for w in words:
+        assert w in err, err
+    assert out == ""
+    return err
+
+
+# ------------------------------------------------------------------------- the problem file
+
+
+def test_a_fifo_as_the_problem_file_is_refused_at_once(tmp_path):
+    """A FIFO with no writer would block a plain open for ever: a subprocess with a timeout, so
+    that a regression fails instead of hanging the suite."""
+    fifo = tmp_path / "p.toml"
+    os.mkfifo(fifo)
+    r = subprocess.run(
+        [sys.executable, "-m", "design.cli", "map", str(fifo)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
+    assert r.returncode == 2 and one_line(r.stderr), r.stderr
+    assert "problem:" in r.stderr and "is a FIFO" in r.stderr
+    assert stat.S_ISFIFO(fifo.stat().st_mode)
+
+
+@pytest.mark.parametrize(
+    "path, kind", [("/dev/zero", "a character device"), ("/dev/urandom", "a character device")]
+)
+def test_a_device_as_the_problem_file_is_refused_before_reading(path, kind):
+    if not os.path.exists(path):
+        pytest.skip(f"{path} missing")
+    code, out, err = run_cli("map", path)
+    assert code == 2 and one_line(err) and f"is {kind}" in err
+
+
+def test_a_folder_as_the_problem_file_is_refused(tmp_path):
+    code, out, err = run_cli("map", str(tmp_path))
+    assert code == 2 and one_line(err) and "is a folder" in err
+
+
+def test_a_problem_file_above_the_size_bound_is_refused_unread(tmp_path):
+    """A sparse file one byte over the bound: refused by its size, not parsed (the TOML would
+    be valid up to the NUL bytes, which would give a different error)."""
+    f = tmp_path / "big.toml"
+    with open(f, "wb") as fh:
+        fh.write(b"# a comment\n")
+        fh.truncate(MAX_FILE_BYTES + 1)
+    code, out, err = run_cli("map", str(f))
+    assert code == 2 and one_line(err)
+    assert "problem files are read up to 8 MB" in err
+
+
+# ------------------------------------------------------------------------- nesting
+
+
+def test_nesting_depth_pre_scan_skips_strings_and_comments():
+    assert nesting_depth("a = [[1, 2], [3]]\n[t]\nb = {c = [1]}") == 2
+    assert nesting_depth('a = "[[[[[[" # [[[[[[\nb = [1]') == 1
+    assert nesting_depth("a = '''\n[[[[[[\n'''\nb = 1") == 0
+    assert nesting_depth('a = "x\\"[[[[["\nb = 1') == 0  # an escaped quote does not end it
+    assert nesting_depth("a = " + "[" * 5000 + "]" * 5000) == 5000
+
+
+@pytest.mark.parametrize("opener, closer", [("[", "]"), ("{b = ", "}")])
+def test_toml_nested_a_thousand_deep_is_one_line(tmp_path, opener, closer):
+    text = feedback() + "\n[design.search]\nbounds = " + opener * 1000 + "1" + closer * 1000
+    refused(tmp_path, text, "problem", "nested 1000 levels deep")
+
+
+def test_nesting_by_dotted_keys_is_bounded_too(tmp_path):
+    """``a.a.a...`` nests tables without a bracket; the parser does not recurse on it, but every
+    walk of the data after it would: refused by the walk of the parsed file, naming the key."""
+    text = feedback() + "\n[design.search.bounds" + ".a" * 40 + "]\nx = 1\n"
+    # the first key past the bound: design (1), search (2), bounds (3) and 14 levels of a (17)
+    refused(tmp_path, text, "design.search.bounds" + ".a" * 14, "nested more than 16 levels")
+
+
+def test_the_paper_problems_are_within_the_nesting_bound():
+    for name in ("case_i", "case_ii"):
+        text = (ROOT / "problems" / f"{name}.toml").read_text()
+        assert nesting_depth(text) <= 4
+
+
+# ------------------------------------------------------------------------- integer range
+
+BIG = "1" + "0" * 400  # an integer no float can hold (1e400)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"A": f"[[0.0, {BIG}], [-1.0, -0.5]]"}, "plant.A[0][1]"),
+        ({"A": f"[[0.0, -{BIG}], [-1.0, -0.5]]"}, "plant.A[0][1]"),
+        ({"alpha": BIG}, "controller.alpha"),
+        ({"box": f"[[0.0, {BIG}], [0.0, 1.0]]"}, "analysis.box[0][1]"),
+        ({"extra_delays": f"sample_period = {BIG}"}, "delays.sample_period"),
+        ({"extra_delays": "inherent = [0, " + "9" * 5000 + "]"}, "delays.inherent[1]"),
+    ],
+)
+def test_integers_beyond_a_float_are_named(tmp_path, kwargs, field):
+    refused(tmp_path, feedback(**kwargs), field, "beyond the range of a float")
+
+
+def test_integers_beyond_a_float_in_a_raw_system_and_beyond_the_digit_bound(tmp_path):
+    text = RAW.format(extra="").replace("[[-2.0, 0.0]", f"[[-{BIG}, 0.0]")
+    refused(tmp_path, text, "system.A0[0][0]", "beyond the range of a float")
+    huge = "9" * (MAX_INT_DIGITS + 1)
+    text = RAW.format(extra="").replace("[[-2.0, 0.0]", f"[[-{huge}, 0.0]")
+    refused(tmp_path, text, "problem", f"more than {MAX_INT_DIGITS} digits")
+
+
+def test_the_largest_float_integer_reaches_the_matrix_check(tmp_path):
+    """An integer that does fit a float (10**300) is no longer the loader's to refuse: the
+    matrix check says it is too large for the solvers, naming the matrix."""
+    refused(
+        tmp_path, feedback(A="[[0.0, 1" + "0" * 300 + "], [-1.0, -0.5]]"), "plant.A", "magnitude"
+    )
+
+
+# ------------------------------------------------------------------------- names and strings
+
+
+@pytest.mark.parametrize(
+    "names, field, words",
+    [
+        ("5", "plant.state_names", ["must be a list of 2 state name(s)"]),
+        ('"ab"', "plant.state_names", ["must be a list"]),
+        ('["p", "v", "w"]', "plant.state_names", ["must name 2 state(s)", "has 3"]),
+        ('["p", "p"]', "plant.state_names", ["names 'p' twice"]),
+        ('["p", 3]', "plant.state_names[1]", ["non-empty string"]),
+        ('["p", ""]', "plant.state_names[1]", ["non-empty string"]),
+    ],
+)
+def test_state_names_of_the_wrong_type_count_or_repeated(tmp_path, names, field, words):
+    refused(tmp_path, feedback(extra_plant=f"state_names = {names}"), field, *words)
+
+
+@pytest.mark.parametrize(
+    "where, names, field",
+    [
+        ("plant", 'input_names = "u"', "plant.input_names"),
+        ("delays", "names = 7", "delays.names"),
+        ("delays", 'names = ["t1", "t2", "t3"]', "delays.names"),
+        ("delays", 'names = ["t", "t"]', "delays.names"),
+    ],
+)
+def test_input_and_delay_names(tmp_path, where, names, field):
+    kw = {"extra_plant": names} if where == "plant" else {"extra_delays": names}
+    refused(tmp_path, feedback(**kw), field)
+
+
+def test_raw_form_delay_names(tmp_path):
+    refused(tmp_path, RAW.format(extra="names = 1"), "system.names")
+    refused(tmp_path, RAW.format(extra='names = ["a", "b"]'), "system.names", "has 2")
+
+
+def test_good_names_are_kept_in_order():
+    p = parse_problem(
+        feedback(extra_plant='state_names = ["pos", "vel"]', extra_delays='names = ["a", "b"]')
+    )
+    assert p.state_names == ("pos", "vel") and p.input_names == ("u1",)
+    assert p.system.names == ("a", "b")
+    q = parse_problem(RAW.format(extra='names = ["lag"]'))
+    assert q.system.names == ("lag",)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"A": '[[0.0, "1.0"], [-1.0, -0.5]]'}, "plant.A[0][1]"),
+        ({"box": '[[0.0, "1.0"], [0.0, 1.0]]'}, "analysis.box[0][1]"),
+    ],
+)
+def test_numeric_strings_in_a_matrix_are_refused(tmp_path, kwargs, field):
+    refused(tmp_path, feedback(**kwargs), field, "not a string")
+
+
+def test_numeric_strings_are_refused_in_code_too():
+    from ctcr.errors import InputError
+    from problems import Problem
+
+    with pytest.raises(InputError, match=r"plant\.A\[1\]\[0\]: must be a number, not a string"):
+        Problem.from_arrays(
+            [[0.0, 1.0], ["-1", -0.5]], [[0.0], [1.0]], [[1.0, 0.5]], lines=[[0]], box=[[0, 1]]
+        )
+    with pytest.raises(InputError, match="plant.state_names"):
+        Problem.from_arrays(
+            [[0.0, 1.0], [-1, -0.5]],
+            [[0.0], [1.0]],
+            [[1.0, 0.5]],
+            lines=[[0]],
+            box=[[0, 1]],
+            state_names="ab",
+        )
+
+
+# ------------------------------------------------------------------------- sample period
+
+
+def test_a_sample_period_longer_than_the_box_is_refused(tmp_path):
+    refused(
+        tmp_path,
+        feedback(extra_delays="sample_period = 2.0"),
+        "delays.sample_period",
+        "longer than the widest delay range of the box (1 s)",
+    )
+
+
+def test_a_sample_period_that_fits_is_kept():
+    p = parse_problem(feedback(extra_delays="sample_period = 0.5"))
+    assert p.sample_period == 0.5
