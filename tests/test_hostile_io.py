@@ -282,3 +282,219 @@ def test_a_sample_period_longer_than_the_box_is_refused(tmp_path):
 def test_a_sample_period_that_fits_is_kept():
     p = parse_problem(feedback(extra_delays="sample_period = 0.5"))
     assert p.sample_period == 0.5
+
+
+# ------------------------------------------------------------------------- absurd bounds
+
+
+def test_bounds_beyond_a_year_or_the_address_space_are_no_bound():
+    from ctcr.errors import InputError
+    from design.execution.budget import ADDRESS_SPACE, YEAR, parse_seconds, parse_size
+
+    assert parse_seconds("1e308") is None and parse_seconds("inf") is None
+    assert parse_seconds(str(YEAR)) == YEAR and parse_seconds("2.5") == 2.5
+    assert parse_size("1e30") is None and parse_size("inf") is None
+    assert parse_size("4G") == 4e9 and parse_size(str(ADDRESS_SPACE)) == ADDRESS_SPACE
+    for bad in ("0", "-1", "nan", "soon"):
+        with pytest.raises(InputError, match="--max-seconds"):
+            parse_seconds(bad)
+    for bad in ("0", "nan", "-1G", "lots"):
+        with pytest.raises(InputError, match="--max-memory"):
+            parse_size(bad)
+
+
+def test_absurd_bounds_run_unbounded_and_say_so(case_ii):
+    """``--max-seconds 1e308`` once overflowed the timer and ``--max-memory 1e30`` a C long:
+    now both are no bound, said once each, and the answer is the bounded run's."""
+    import json
+
+    at = ["stability", "case_ii", "--at", "0.1,0.1"]
+    code, out, err = run_cli(*at, "--max-seconds", "1e308", "--max-memory", "1e30")
+    assert code == 0, err
+    assert err.count("\n") == 2 and "Traceback" not in err
+    assert "--max-seconds 1e308 is beyond a year: no time bound" in err
+    assert "--max-memory 1e30 is beyond any process's address space" in err
+    code0, out0, err0 = run_cli(*at)
+    assert code0 == 0 and err0 == ""
+    assert json.loads(out) == json.loads(out0)
+
+
+# ------------------------------------------------------------------------- outputs
+
+
+def test_a_fifo_or_a_link_to_one_is_refused_as_an_output(tmp_path, case_ii):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.json"
+    link.symlink_to(fifo)
+    for target in (fifo, link):
+        code, out, err = run_cli("map", "case_ii", "--json", str(target))
+        assert code == 2 and one_line(err) and out == ""
+        assert "--json: is a FIFO; outputs are written to regular files" in err
+    assert stat.S_ISFIFO(fifo.stat().st_mode) and link.is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "out.fifo"]
+
+
+@pytest.mark.parametrize("option", ["--json", "--png"])
+def test_a_device_is_refused_as_an_output(option, case_ii):
+    code, out, err = run_cli("map", "case_ii", option, "/dev/null")
+    assert code == 2 and one_line(err) and f"{option}: is a character device" in err
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_the_standard_output_by_name_is_a_stream(case_ii):
+    import json
+
+    code, out, err = run_cli("map", "case_ii", "--json", "/dev/stdout")
+    assert code == 0 and err == ""
+    code2, out2, _ = run_cli("map", "case_ii", "--json", "-")
+    assert json.loads(out) == json.loads(out2)
+    code, out, err = run_cli("map", "case_ii", "--png", "/dev/stdout")
+    assert code == 2 and one_line(err) and "--png: the standard output takes only --json -" in err
+
+
+def test_a_link_to_a_file_stays_a_link_and_its_file_is_written(tmp_path, case_ii):
+    import json
+
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    code, out, err = run_cli("map", "case_ii", "--json", str(link))
+    assert code == 0, err
+    assert link.is_symlink() and json.loads(real.read_text())["stable_area"] > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "real.json"]
+
+
+def _other_file_system(tmp_path) -> Path:
+    shm = Path("/dev/shm")
+    if not shm.is_dir() or not os.access(shm, os.W_OK):
+        pytest.skip("no writable /dev/shm")
+    if os.stat(shm).st_dev == os.stat(tmp_path).st_dev:
+        pytest.skip("/dev/shm and tmp_path are one file system here")
+    import tempfile
+
+    return Path(tempfile.mkdtemp(prefix="delaysched-test-", dir=shm))
+
+
+def test_an_output_folder_linked_to_another_file_system(tmp_path, case_ii):
+    """The temporary file is made beside the real target, so the rename stays on one file
+    system (it once failed with 'Invalid cross-device link' at the very end)."""
+    import json
+    import shutil
+
+    other = _other_file_system(tmp_path)
+    try:
+        (tmp_path / "out").symlink_to(other)
+        code, out, err = run_cli("map", "case_ii", "--json", str(tmp_path / "out" / "m.json"))
+        assert code == 0, err
+        assert json.loads((other / "m.json").read_text())["stable_area"] > 0
+        assert os.listdir(other) == ["m.json"]
+    finally:
+        shutil.rmtree(other, ignore_errors=True)
+
+
+def test_a_rename_that_cannot_be_done_is_a_copy(tmp_path, monkeypatch):
+    """A target that is a mount point of its own (a bind-mounted file) cannot be renamed onto:
+    EXDEV is simulated here, and the whole text is copied onto the target, no temporary left."""
+    import errno
+
+    from design.execution import atomic
+
+    target = tmp_path / "t.json"
+    target.write_text("old")
+
+    def no_rename(src, dst):
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
+
+    monkeypatch.setattr(atomic.os, "replace", no_rename)
+    atomic.write_json(target, {"a": [1, 2]})
+    assert target.read_text() == '{\n "a": [\n  1,\n  2\n ]\n}\n'
+    assert os.listdir(tmp_path) == ["t.json"]
+
+
+# ------------------------------------------------------------------------- signals
+
+_SIGNAL_SCRIPT = """
+import sys, time
+from design.cli import signals_as_interrupts, Terminated
+from design.execution.atomic import atomic_path
+from design.execution.pool import Executor
+target = sys.argv[1]
+try:
+    with signals_as_interrupts():
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            with Executor(None, workers=2) as ex:
+                print("ready", flush=True)
+                ex.map(time.sleep, [60.0, 0.01, 0.01], None)
+except Terminated:
+    print("terminated", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signame, said", [("SIGINT", "interrupted"), ("SIGTERM", "terminated")])
+def test_a_signal_to_the_group_unwinds_quietly(tmp_path, signame, said):
+    """SIGINT or SIGTERM to the whole process group (Ctrl-C from a terminal, or a job killer)
+    while two pool workers run or wait: the parent unwinds (its temporary file removed, nothing
+    written), and no worker prints a traceback (idle ones printed one each)."""
+    import signal
+    import time
+
+    target = tmp_path / "result.json"
+    p = subprocess.Popen(
+        [sys.executable, "-c", _SIGNAL_SCRIPT, str(target)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        start_new_session=True,
+    )
+    try:
+        assert p.stdout.readline().strip() == "ready"
+        time.sleep(1.0)  # the quick tasks done: one worker busy, one waiting
+        os.killpg(p.pid, getattr(signal, signame))
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert out.strip() == said and p.returncode == 0
+    assert "Traceback" not in err and err == ""
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.slow
+def test_sigterm_ends_a_command_in_one_line(tmp_path):
+    """``simulate`` of ten simulated minutes (about a minute of work) sent SIGTERM once it is
+    computing: exit 143, one line, no output file and no temporary file."""
+    import signal
+    import time
+
+    csv, js = tmp_path / "run.csv", tmp_path / "run.json"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "design.cli", "simulate", "case_ii", "--at", "0.1,0.1"]
+        + ["--duration", "600", "--csv", str(csv), "--json", str(js)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 60:  # past the imports: 2 s of CPU time
+            with open(f"/proc/{p.pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            if (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK") > 2.0:
+                break
+            time.sleep(0.1)
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 143, err
+    assert err == "delaysched: terminated (SIGTERM)\n"
+    assert os.listdir(tmp_path) == []

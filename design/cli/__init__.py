@@ -4,6 +4,16 @@ Each sub-command lives in its own module of this package with ``NAME``, ``HELP``
 ``add_arguments(parser)`` and ``run(args) -> int``; :data:`COMMANDS` lists them in the order
 ``delaysched --help`` shows them.
 Bad input ends with one line on stderr naming the field and the value, and exit status 2.
+
+Signals. Ctrl-C (SIGINT) and SIGTERM end a command alike: the work is unwound (temporary files
+and folders removed, finished work kept in the stores), one line is printed, and the exit status
+is 130 (SIGINT) or 143 (SIGTERM). A worker process forked by the command inherits the handler
+and ends quietly on either signal: its parent says what happened, once, instead of every worker
+printing its traceback.
+
+Outputs. Every output path is checked before any work (:func:`check_outputs`): ``--json -`` and
+``--json /dev/stdout`` write to the standard output as a stream; any other special file (a FIFO,
+a device, a socket, or a link to one) is refused as an output.
 """
 
 from __future__ import annotations
@@ -11,13 +21,17 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import signal
 import sys
+import threading
 import traceback
+from contextlib import contextmanager
 from pathlib import Path
 
 from ctcr.errors import ConsistencyError, InputError
 
 from design.execution import budget
+from design.execution.atomic import check_output_file, is_stdout
 from design.execution.threads import limit_blas_threads
 from design.cli import design, map, report, roots, schedule, simulate, stability, whatif
 
@@ -26,7 +40,19 @@ from design.cli import design, map, report, roots, schedule, simulate, stability
 #: :meta hide-value:
 COMMANDS = (map, stability, roots, simulate, design, schedule, whatif, report)
 
-__all__ = ["main", "build_parser", "check_outputs", "COMMANDS", "limit_blas_threads"]
+__all__ = [
+    "main",
+    "build_parser",
+    "check_outputs",
+    "signals_as_interrupts",
+    "Terminated",
+    "COMMANDS",
+    "limit_blas_threads",
+]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C would raise KeyboardInterrupt, so that it unwinds alike."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -95,6 +121,12 @@ def check_outputs(args):
         v = getattr(args, name, None)
         if not isinstance(v, str) or v == "-":
             continue
+        if is_stdout(v):
+            if name != "json":
+                raise InputError(f"--{name}", v, "the standard output takes only --json -")
+            args.json = "-"  # a stream, as '-': nothing renamed over the standard output
+            continue
+        check_output_file(v, f"--{name}")
         p = Path(v)
         if p.is_dir():
             raise InputError(f"--{name}", v, "is a folder; give a file name")
@@ -130,11 +162,52 @@ def _internal_error(exc) -> str:
     return f"delaysched: internal error: {exc.__class__.__name__}: {msg}{where}; please report it"
 
 
+@contextmanager
+def signals_as_interrupts():
+    """SIGINT and SIGTERM raise in this process (KeyboardInterrupt, :class:`Terminated`); a
+    process forked from it ends quietly on either. The previous handlers come back after.
+
+    A second signal while the first one unwinds ends the process at once (one more line;
+    temporary files it leaves are removed by the next write into their folder). Only in the
+    main thread (signal handlers can only be set there); elsewhere a no-op.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    owner = os.getpid()
+    seen = []
+
+    def handler(signum, frame):
+        if os.getpid() != owner:  # a forked worker: its parent reports, in one line
+            os._exit(128 + signum)
+        if seen:  # a second signal while the first unwinds: stop now, still in one line
+            os.write(2, b"delaysched: interrupted again: stopped at once\n")
+            os._exit(128 + signum)
+        seen.append(signum)
+        if signum == signal.SIGTERM:
+            raise Terminated()
+        raise KeyboardInterrupt()
+
+    previous = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+        yield
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+
 def main(argv=None) -> int:
     limit_blas_threads()
     parser = build_parser()
     argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
+    with signals_as_interrupts():
+        return _main(args)
+
+
+def _main(args) -> int:
     try:
         check_outputs(args)
         if args.command not in BOUNDED:
@@ -150,6 +223,9 @@ def main(argv=None) -> int:
     except ConsistencyError as exc:
         sys.stderr.write(f"delaysched: inconsistent result: {exc}\n")
         return 3
+    except Terminated:
+        sys.stderr.write("delaysched: terminated (SIGTERM)\n")
+        return 143
     except KeyboardInterrupt:
         sys.stderr.write("delaysched: interrupted\n")
         return 130

@@ -35,6 +35,9 @@ __all__ = [
     "progress",
     "check_simulation",
     "parse_size",
+    "parse_seconds",
+    "YEAR",
+    "ADDRESS_SPACE",
 ]
 
 
@@ -78,9 +81,26 @@ class TimeUp(BaseException):
 _SIZE = re.compile(r"^\s*([0-9.eE+]+)\s*([kKmMgGtT]?)[bB]?\s*$")
 
 
-def parse_size(text, field: str = "--max-memory") -> float:
-    """'4G', '500M', '2e9' as bytes (decimal units), or an InputError naming ``field``."""
-    m = _SIZE.match(str(text))
+#: A time bound beyond a year is no bound (said so): no command is meant to run that long, and
+#: the timers cannot hold such spans (``--max-seconds 1e308`` overflowed them).
+YEAR = 365.25 * 86400.0
+#: A memory bound beyond the address space a process can have (128 TiB of user space on x86-64
+#: Linux) is no bound (said so): it could never be reached, and as a resource limit it overflowed
+#: a C long (``--max-memory 1e30``).
+ADDRESS_SPACE = float(2**47)
+
+
+def _note(text: str) -> None:
+    sys.stderr.write(f"delaysched: note: {text}\n")
+
+
+def parse_size(text, field: str = "--max-memory") -> float | None:
+    """'4G', '500M', '2e9' as bytes (decimal units), or an InputError naming ``field``.
+
+    A size beyond :data:`ADDRESS_SPACE` (``1e30``, ``inf``) is None, no bound, with a note on
+    stderr saying so.
+    """
+    m = _SIZE.match(str(text)) or _SIZE.match(str(text).lower().replace("inf", "1e999", 1))
     try:
         v = (
             float(m.group(1)) * {"": 1, "k": 1e3, "m": 1e6, "g": 1e9, "t": 1e12}[m.group(2).lower()]
@@ -89,9 +109,32 @@ def parse_size(text, field: str = "--max-memory") -> float:
         )
     except ValueError:
         v = math.nan
-    if not (v > 0 and math.isfinite(v)):
+    if not v > 0:  # NaN, zero or negative
         raise InputError(field, text, "must be a positive size such as 4G, 500M or 2e9")
+    if v > ADDRESS_SPACE:
+        _note(
+            f"{field} {text} is beyond any process's address space "
+            f"({ADDRESS_SPACE / 1e12:.3g} TB): no memory bound"
+        )
+        return None
     return v
+
+
+def parse_seconds(text, field: str = "--max-seconds") -> float | None:
+    """A positive number of seconds, or None (no bound) beyond a year; InputError otherwise.
+
+    A bound beyond :data:`YEAR` (``1e308``, ``inf``) is None, with a note on stderr saying so.
+    """
+    try:
+        s = float(text)
+    except (TypeError, ValueError):
+        s = math.nan
+    if not s > 0:
+        raise InputError(field, text, "must be a positive number of seconds")
+    if s > YEAR:
+        _note(f"{field} {text} is beyond a year: no time bound")
+        return None
+    return s
 
 
 def add_arguments(p):
@@ -111,20 +154,27 @@ def add_arguments(p):
 
 
 def limits_from(args) -> Limits:
-    """The bounds asked for on the command line, or the defaults."""
+    """The bounds asked for on the command line, or the defaults.
+
+    Read once per command line: the result is kept on ``args``, so that a note (a bound taken as
+    none) is said once however many steps ask.
+    """
+    kept = getattr(args, "budget_limits", None)
+    if isinstance(kept, Limits):
+        return kept
     mem = getattr(args, "max_memory", None)
     secs = getattr(args, "max_seconds", None)
     b = DEFAULT_MEMORY if mem is None else parse_size(mem)
     if secs is None:
         s = None if getattr(args, "command", None) in UNBOUNDED_TIME else DEFAULT_SECONDS
     else:
-        try:
-            s = float(secs)
-        except ValueError:
-            s = math.nan
-        if not (s > 0 and math.isfinite(s)):
-            raise InputError("--max-seconds", secs, "must be a positive number of seconds")
-    return Limits(s, b)
+        s = parse_seconds(secs)
+    limits = Limits(s, b)
+    try:
+        args.budget_limits = limits
+    except AttributeError:  # not a namespace that takes attributes: read again next time
+        pass
+    return limits
 
 
 def _address_space() -> float:
