@@ -10,23 +10,24 @@ is read from the input and only formatted (4 significant digits unless stated,
 :mod:`reports.format`). A section whose data is absent from the input is omitted, and the
 report's contents list says which were omitted (:mod:`reports.view`).
 
-Writing is atomic: both files are made in a temporary folder beside ``out_dir`` and moved into
-place only when both succeeded; on failure nothing in ``out_dir`` changes and a
-:class:`~reports.checks.ReportError` says why.
+Writing is atomic, and the report is written as a set (:mod:`reports.fileset`): both files,
+and any other files of the set (``result.json``, the figures), are made in a fresh folder inside
+``out_dir`` and moved into place together, with a manifest naming them moved last; on failure
+or interruption the previous set is put back, and a :class:`~reports.checks.ReportError` says
+why.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import logging
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import jinja2
 from markupsafe import Markup
 
+from . import fileset
 from .checks import ReportError
 from .embed import FigureFiles
 from .format import fmt_complex, fmt_num, fmt_tau, given, paragraphs, verdict_word
@@ -179,8 +180,9 @@ def write_pdf(html: str, path: Path) -> int:
     return len(doc.pages)
 
 
-def write_report(result: ReportInput | dict, out_dir, figures=None) -> dict:
-    """Write ``report.html`` and ``report.pdf`` into ``out_dir``, atomically.
+def write_report(result: ReportInput | dict, out_dir, figures=None, *, also=None) -> dict:
+    """Write ``report.html`` and ``report.pdf`` (and the files ``also`` names) into ``out_dir``
+    as one set.
 
     Parameters
     ----------
@@ -191,64 +193,58 @@ def write_report(result: ReportInput | dict, out_dir, figures=None) -> dict:
     figures : mapping of str to path, optional
         The files of the figure names used in ``result``; ``None`` takes the names as files in
         ``out_dir``.
+    also : mapping of str to str, bytes or path, optional
+        Other files of the set by name: text (written as UTF-8), bytes, or an existing file
+        (moved into the set; copied where it is on another file system). The command line
+        gives ``result.json`` and the figure files here.
 
     Returns
     -------
     dict
         ``{"html": path, "pdf": path, "pages": int, "sections": [id], "omitted": [heading],
-        "figures": [{"number", "name", "mime", "where"}]}``.
+        "figures": [{"number", "name", "mime", "where"}], "set": [name]}``.
 
     Raises
     ------
     ReportError
-        Anything wrong with ``result`` or a figure, or a failed PDF; ``out_dir`` is unchanged.
+        Anything wrong with ``result`` or a figure, or a failed PDF or move; ``out_dir`` keeps
+        its previous set.
     """
     out_dir = Path(out_dir)
     html, info = render_html(result, figures, out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    # the writer's pid in the name: a killed run's folder is recognised and removed later
-    tmp = Path(
-        tempfile.mkdtemp(prefix=f".{out_dir.name}.report-{os.getpid()}-", dir=out_dir.parent)
-    )
-    targets = {"report.html": out_dir / "report.html", "report.pdf": out_dir / "report.pdf"}
+    also = dict(also or {})
+    for name in also:
+        if name in ("report.html", "report.pdf", fileset.MANIFEST) or "/" in str(name):
+            raise ReportError(f"also: {name!r} is not a name the set can take")
+    tmp = fileset.stage(out_dir)  # the writer's pid in its name: a killed run's is recognised
     try:
-        (tmp / "report.html").write_text(html, encoding="utf-8")
+        new = tmp / "new"
+        (new / "report.html").write_text(html, encoding="utf-8")
         try:
-            pages = write_pdf(html, tmp / "report.pdf")
+            pages = write_pdf(html, new / "report.pdf")
         except ReportError:
             raise
         except Exception as exc:  # WeasyPrint raises many types; say which, keep the cause
             raise ReportError(f"PDF: WeasyPrint failed: {exc.__class__.__name__}: {exc}") from exc
-        _move_all(tmp, targets)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return {"html": targets["report.html"], "pdf": targets["report.pdf"], "pages": pages, **info}
-
-
-def _move_all(tmp: Path, targets: dict):
-    """Move every file into place; if one move fails, put the previous files back."""
-    backups = {}
-    for name, dst in targets.items():
-        if dst.exists():
-            bak = tmp / f"{name}.previous"
-            try:
-                os.link(dst, bak)
-            except OSError:  # no hard links on this file system: copy instead
-                shutil.copy2(dst, bak)
-            backups[name] = bak
-    done = []
-    try:
-        for name, dst in targets.items():
-            os.replace(tmp / name, dst)
-            done.append(name)
-    except OSError as exc:
-        for name in done:
-            dst = targets[name]
-            if name in backups:
-                os.replace(backups[name], dst)
+        for name, content in also.items():
+            dst = new / name
+            if isinstance(content, str):
+                dst.write_text(content, encoding="utf-8")
+            elif isinstance(content, bytes):
+                dst.write_bytes(content)
             else:
-                dst.unlink(missing_ok=True)
-        raise ReportError(f"could not move the report into {dst.parent}: {exc}") from exc
+                shutil.move(str(content), str(dst))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    names = fileset.commit(tmp, out_dir)
+    return {
+        "html": out_dir / "report.html",
+        "pdf": out_dir / "report.pdf",
+        "pages": pages,
+        **info,
+        "set": names,
+    }
 
 
 def package_versions(names=DEFAULT_PACKAGES) -> dict:

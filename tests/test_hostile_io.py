@@ -498,3 +498,251 @@ def test_sigterm_ends_a_command_in_one_line(tmp_path):
     assert p.returncode == 143, err
     assert err == "delaysched: terminated (SIGTERM)\n"
     assert os.listdir(tmp_path) == []
+
+
+# ------------------------------------------------------------------------- the report as a set
+# Two real reports of the cheapest problem there is (one state, one delay, a 10-point grid):
+# set A, then set B written over it. Every interrupted write of B must leave exactly A (byte for
+# byte) or a whole B (every file as its manifest says, B's title throughout), and no staging
+# folder, figure folder or temporary file.
+
+LAG = """
+title = "{title}"
+[system]
+A0 = [[-2.0]]
+A = [ [[-1.0]] ]
+[analysis]
+box = [[0.0, {hi}]]
+"""
+
+
+def _report(tmp_path_factory, name, title, hi, out=None):
+    d = tmp_path_factory.mktemp(name)
+    f = d / "p.toml"
+    f.write_text(LAG.format(title=title, hi=hi))
+    out = out or d / "out"
+    code, _, err = run_cli("report", str(f), "--out", str(out), "--grid", "10", "--quick")
+    assert code == 0, err
+    return out
+
+
+def _files(out: Path) -> dict:
+    return {p.name: (p.read_bytes() if p.is_file() else None) for p in out.iterdir()}
+
+
+def _whole_set_of(out: Path, title: str) -> bool:
+    """Every entry of ``out`` is a file its manifest names, with the size and digest it says,
+    and the report and result are of the problem ``title``."""
+    import hashlib
+    import json
+
+    from reports.fileset import MANIFEST
+
+    files = json.loads((out / MANIFEST).read_text())["files"]
+    if sorted(_files(out)) != sorted([*files, MANIFEST]):
+        return False
+    for name, d in files.items():
+        data = (out / name).read_bytes()
+        if len(data) != d["bytes"] or hashlib.sha256(data).hexdigest() != d["sha256"]:
+            return False
+    result = json.loads((out / "result.json").read_text())
+    return result["problem"]["title"] == title and title in (out / "report.html").read_text()
+
+
+@pytest.fixture(scope="module")
+def report_sets(tmp_path_factory):
+    """(folder holding set A, A's files, B's result, folder holding set B, B's figure names).
+
+    B is written by the command line over a copy of A, and checked here once: a whole B, no
+    staging or figure folder, nothing of A left.
+    """
+    import json
+    import shutil
+
+    a = _report(tmp_path_factory, "a", "Set A lag", "2.0")
+    b = tmp_path_factory.mktemp("ab") / "out"
+    shutil.copytree(a, b)
+    _report(tmp_path_factory, "b_problem", "Set B lag", "3.0", out=b)
+    assert _whole_set_of(a, "Set A lag") and _whole_set_of(b, "Set B lag")
+    result_b = json.loads((b / "result.json").read_text())
+    figures = sorted(n for n in _files(b) if n.endswith(".png"))
+    assert figures == ["dominant.png", "map.png"]
+    return a, _files(a), result_b, b, figures
+
+
+def _attempt(tmp_path, report_sets, drop=()):
+    """A fresh copy of set A and fresh copies of B's figures: (out, result, figures, also)."""
+    import json
+    import shutil
+
+    a, _, result_b, b, names = report_sets
+    out = tmp_path / "out"
+    shutil.copytree(a, out)
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    figures = {}
+    for n in names:
+        shutil.copy(b / n, figs / n)
+        figures[n] = figs / n
+    text = json.dumps(result_b, indent=1) + "\n"
+    also = {**{n: p for n, p in figures.items() if n not in drop}, "result.json": text}
+    return out, result_b, figures, also
+
+
+def _old_or_new(out: Path, old_files: dict) -> str:
+    if _files(out) == old_files:
+        return "old"
+    assert _whole_set_of(out, "Set B lag"), sorted(_files(out))
+    return "new"
+
+
+#: Where B's write is interrupted: the PDF, moving a figure into the staging folder, and the
+#: commit before its first rename, after three of its six (five files, then the manifest), and
+#: before the manifest's.
+PHASES = ["pdf", "staging", "rename0", "rename3", "rename5"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("phase", PHASES)
+def test_a_report_interrupted_in_each_phase_leaves_the_old_set(
+    tmp_path, monkeypatch, report_sets, phase
+):
+    from reports import render
+
+    out, result, figures, also = _attempt(tmp_path, report_sets)
+    if phase == "pdf":
+
+        def interrupted_pdf(html, target):
+            Path(target).write_bytes(b"%PDF-1.7 half")
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(render, "write_pdf", interrupted_pdf)
+    elif phase == "staging":
+        real_move = render.shutil.move
+
+        def interrupted_move(src, dst):
+            if Path(src).name == "map.png":
+                raise KeyboardInterrupt
+            return real_move(src, dst)
+
+        monkeypatch.setattr(render.shutil, "move", interrupted_move)
+    else:
+        j = int(phase[len("rename") :])
+        real_replace = os.replace
+        done = []
+
+        def interrupted_replace(src, dst):
+            if Path(dst).parent == out and Path(src).parent.name == "new":
+                if len(done) == j:
+                    raise KeyboardInterrupt
+                done.append(dst)
+            return real_replace(src, dst)
+
+        monkeypatch.setattr(os, "replace", interrupted_replace)
+    with pytest.raises(KeyboardInterrupt):
+        render.write_report(result, out, figures, also=also)
+    assert _old_or_new(out, report_sets[1]) == "old"
+
+
+@pytest.mark.slow
+def test_a_figure_the_new_set_lacks_is_removed_and_put_back_on_interrupt(
+    tmp_path, monkeypatch, report_sets
+):
+    """B without its dominant-root figure: written whole, A's dominant.png goes (it would sit
+    beside B's report as if it were B's); interrupted at that removal, A comes back whole."""
+    from reports import render
+    from reports.fileset import read_manifest
+
+    out, result, figures, also = _attempt(tmp_path, report_sets, drop=("dominant.png",))
+    real_unlink = Path.unlink
+
+    def interrupted_unlink(self, missing_ok=False):
+        if self == out / "dominant.png":
+            raise KeyboardInterrupt
+        return real_unlink(self, missing_ok=missing_ok)
+
+    monkeypatch.setattr(Path, "unlink", interrupted_unlink)
+    with pytest.raises(KeyboardInterrupt):
+        render.write_report(result, out, figures, also=also)
+    assert _old_or_new(out, report_sets[1]) == "old"
+    monkeypatch.undo()
+    out2, result, figures, also = _attempt(tmp_path / "again", report_sets, drop=("dominant.png",))
+    info = render.write_report(result, out2, figures, also=also)
+    assert _whole_set_of(out2, "Set B lag") and not (out2 / "dominant.png").exists()
+    assert sorted(read_manifest(out2)) == ["map.png", "report.html", "report.pdf", "result.json"]
+    assert info["set"][-1] == "manifest.json"
+
+
+_KILL_SCRIPT = """
+import json, os, signal, sys
+from pathlib import Path
+from design.cli import Terminated, signals_as_interrupts
+from reports.render import write_report
+out, figs, result = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+sig, after = sys.argv[4], int(sys.argv[5])
+figures = {p.name: p for p in figs.iterdir()}
+real_replace, done = os.replace, []
+def replace(src, dst):
+    if Path(dst).parent == out and Path(src).parent.name == "new":
+        if len(done) == after:
+            os.kill(os.getpid(), getattr(signal, sig))
+        done.append(dst)
+    return real_replace(src, dst)
+os.replace = replace
+try:
+    with signals_as_interrupts():
+        write_report(json.loads(Path(result).read_text()), out, figures,
+                     also={**figures, "result.json": Path(result).read_text()})
+    print("finished")
+except Terminated:
+    print("terminated")
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_a_report_process_killed_in_its_commit(tmp_path, report_sets, sig):
+    """A real process sent SIGTERM after 3 of its 6 renames unwinds to the old set at once;
+    one killed outright there leaves a mixture on disk that the next report into the folder
+    (its clean-up, before any work) rolls back to the old set."""
+    from design.cli.report import clean_leftovers
+
+    out, result, figures, also = _attempt(tmp_path, report_sets)
+    res = tmp_path / "result.json"
+    res.write_text(also["result.json"])
+    r = subprocess.run(
+        [sys.executable, "-c", _KILL_SCRIPT, str(out), str(tmp_path / "figs"), str(res), sig, "3"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    if sig == "SIGTERM":
+        assert r.returncode == 0 and r.stdout.strip() == "terminated", r.stderr
+        assert _old_or_new(out, report_sets[1]) == "old"
+    else:
+        assert r.returncode == -9
+        assert _files(out) != report_sets[1]  # three of B's files in place, a mixture
+        clean_leftovers(out)
+        assert _old_or_new(out, report_sets[1]) == "old"
+
+
+@pytest.mark.slow
+def test_a_report_into_a_folder_linked_to_another_file_system(tmp_path, report_sets):
+    """``--out`` through a link to another file system: the set is staged inside the real
+    folder, so every rename stays on it (the report's temporary folder beside ``--out`` once
+    made the final moves cross devices)."""
+    import shutil
+
+    from reports import render
+
+    other = _other_file_system(tmp_path)
+    try:
+        out, result, figures, also = _attempt(tmp_path, report_sets)
+        shutil.rmtree(out)
+        out.symlink_to(other)
+        render.write_report(result, out, figures, also=also)
+        assert _whole_set_of(other, "Set B lag")
+        assert out.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["figs", "out"]
+    finally:
+        shutil.rmtree(other, ignore_errors=True)

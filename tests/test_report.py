@@ -756,7 +756,7 @@ def test_failed_move_restores_previous_report(monkeypatch, tmp_path):
             raise OSError(5, "Input/output error")
         return real_replace(src, dst)
 
-    monkeypatch.setattr(render.os, "replace", flaky)
+    monkeypatch.setattr(os, "replace", flaky)  # the report set (reports.fileset) moves
     with pytest.raises(ReportError, match="could not move the report"):
         write_report(_tiny_result(), out, figures={})
     _assert_old_intact(out)

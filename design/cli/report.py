@@ -7,6 +7,7 @@ the sections that apply to it.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import sys
@@ -15,7 +16,7 @@ from pathlib import Path
 from ctcr.errors import InputError
 from problems.load import load_problem
 
-from design.execution.atomic import clean_stale, process_alive, write_json
+from design.execution.atomic import clean_stale, process_alive
 
 NAME = "report"
 HELP = (
@@ -47,12 +48,20 @@ def add_arguments(p):
 
 
 def clean_leftovers(out: Path):
-    """What a killed run into ``out`` left behind: its figure folder and the report's temporary
-    folders (``.<out>.report-<pid>-*`` beside ``out``) whose process is gone, and temporary
-    figure files of dead writers."""
+    """What a killed run into ``out`` left behind: its figure folder, the staging folders of
+    report sets whose process is gone (a commit it had begun is rolled back first, so that the
+    previous set is whole again: :mod:`reports.fileset`), the temporary folders of earlier
+    versions (``.<out>.report-<pid>-*`` beside ``out``), and temporary figure files of dead
+    writers."""
+    from reports import fileset  # lazy: the reports package loads jinja2, not for --help
+
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
     if out.is_dir():
         clean_stale(out)
+        for pid, folder in fileset.staging_folders(out):
+            if not process_alive(pid):
+                fileset.roll_back(folder, out)
+                shutil.rmtree(folder, ignore_errors=True)
     parent = out.absolute().parent
     pat = re.compile(rf"^\.{re.escape(out.name)}\.report-(\d+)-")
     for d in parent.glob(f".{out.name}.report-*"):
@@ -89,7 +98,8 @@ def run(args) -> int:
 
 
 def _run(args, out: Path, grid: int, progress) -> int:
-    from reports.render import write_report  # lazy: jinja2 and the templates, not for --help
+    from reports import fileset  # lazy: jinja2 and the templates, not for --help
+    from reports.render import write_report  # lazy: as above
 
     if args.problem is None:
         from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
@@ -109,15 +119,13 @@ def _run(args, out: Path, grid: int, progress) -> int:
         result, figures = run_study(
             prob, out, progress, workers=args.workers, grid=grid, quick=args.quick, command=command
         )
-    # Figures, result.json and the report appear together: the figures are moved into place
-    # only after the report has been written from them.
-    info = write_report(result, out, figures)
-    for name, path in figures.items():
-        shutil.move(str(path), str(out / name))
+    # Figures, result.json and the report appear together, as one set with its manifest: the
+    # previous run's set or this one, never a mixture (reports.fileset).
+    text = json.dumps(result, indent=1, allow_nan=False) + "\n"
+    info = write_report(result, out, figures, also={**figures, "result.json": text})
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
-    write_json(out / "result.json", result)
     progress(
         f"wrote {info['html']}, {info['pdf']} ({info['pages']} pages), "
-        f"{len(figures)} figures and {out / 'result.json'}"
+        f"{len(figures)} figures and {out / 'result.json'}, named in {out / fileset.MANIFEST}"
     )
     return 0
