@@ -40,8 +40,12 @@ TINY = 0.06
 
 
 def save(fig, path):
-    """Save atomically (PNG or SVG by extension) and close the figure."""
-    path = Path(path)
+    """Save atomically (PNG or SVG by extension) and close the figure.
+
+    The temporary file sits beside the real target (links resolved): a link stays a link, and
+    the rename never crosses file systems.
+    """
+    path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     # ``.<name>.tmp<pid>.*``: the name the command line's cleaner recognises after a kill -9
     fd, tmp = tempfile.mkstemp(

@@ -360,10 +360,16 @@ def test_a_link_to_a_file_stays_a_link_and_its_file_is_written(tmp_path, case_ii
     real.write_text("old")
     link = tmp_path / "link.json"
     link.symlink_to(real)
-    code, out, err = run_cli("map", "case_ii", "--json", str(link))
+    png = tmp_path / "real.png"
+    png.write_text("old")
+    png_link = tmp_path / "link.png"
+    png_link.symlink_to(png)
+    code, out, err = run_cli("map", "case_ii", "--json", str(link), "--png", str(png_link))
     assert code == 0, err
     assert link.is_symlink() and json.loads(real.read_text())["stable_area"] > 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "real.json"]
+    assert png_link.is_symlink() and png.read_bytes().startswith(b"\x89PNG")
+    names = ["link.json", "link.png", "real.json", "real.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == names
 
 
 def _other_file_system(tmp_path) -> Path:
