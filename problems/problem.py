@@ -108,9 +108,9 @@ class Problem:
         if kind not in ("measurement", "actuation"):
             raise InputError("delays.kind", kind, "must be 'measurement' or 'actuation'")
         try:
-            system = DelaySystem.from_feedback(
-                pA, pB, K0, lines, kind, names=name_list(names, len(lines), "names", "delay", "")
-            )
+            if isinstance(lines, (list, tuple)):  # else from_feedback names what lines must be
+                names = name_list(names, len(lines), "names", "delay", "")
+            system = DelaySystem.from_feedback(pA, pB, K0, lines, kind, names=tuple(names))
         except InputError as exc:
             raise InputError(
                 "delays." + exc.field if exc.field.startswith(("lines", "names")) else exc.field,
