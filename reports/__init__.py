@@ -3,11 +3,14 @@
 - :class:`~reports.schema.ReportInput` — the report's input as typed sections; its
   ``from_dict`` checks the plain-data result dictionary the pipeline builds, ``to_dict``
   gives it back (:mod:`reports.schema`).
-- :func:`~reports.render.write_report` — ``report.html`` and ``report.pdf`` into a folder,
-  atomically; :func:`~reports.render.render_html` — the HTML text alone. Both take a
-  ``ReportInput`` or the plain dict.
+- :func:`~reports.render.write_report` — ``report.html`` and ``report.pdf`` (and the other
+  files of the set) into a folder, atomically; :func:`~reports.render.render_html` — the
+  HTML text alone. Both take a ``ReportInput`` or the plain dict.
 - :class:`~reports.checks.ReportError` — a wrong field or figure, or a failed PDF; the
   message names the field.
+- :mod:`reports.fileset` — the report's files (``report.html``, ``report.pdf``, ``result.json``,
+  the figures) written as one set with a manifest: the previous set or the new one, never a
+  mixture, after an error, an interrupt or a kill.
 - :func:`~reports.render.package_versions` — installed versions, for the provenance section.
 - The figure functions design uses: :func:`~reports.figures.stability_map_figure`,
   :func:`~reports.figures.dominant_map_figure`, :func:`~reports.figures.dominant_line_figure`,
