@@ -143,13 +143,16 @@ def commit(tmp: Path, out_dir) -> list:
         touched = sorted(set(order) | {n for n in previous if (out_dir / n).is_file()})
         existed = [n for n in touched if os.path.lexists(out_dir / n)]
         backup = tmp / "previous"
-        backup.mkdir()
-        for n in existed:
-            try:
-                os.link(out_dir / n, backup / n, follow_symlinks=False)
-            except OSError:  # no hard links on this file system: copy instead
-                shutil.copy2(out_dir / n, backup / n, follow_symlinks=False)
-        _write_journal(tmp, {"touched": touched, "existed": existed})
+        try:
+            backup.mkdir()
+            for n in existed:
+                try:
+                    os.link(out_dir / n, backup / n, follow_symlinks=False)
+                except OSError:  # no hard links on this file system: copy instead
+                    shutil.copy2(out_dir / n, backup / n, follow_symlinks=False)
+            _write_journal(tmp, {"touched": touched, "existed": existed})
+        except OSError as exc:  # nothing in out_dir has changed yet
+            raise ReportError(f"could not back up the report in {out_dir}: {exc}") from exc
         try:
             for n in order:
                 os.replace(new_dir / n, out_dir / n)

@@ -228,12 +228,15 @@ def write_report(result: ReportInput | dict, out_dir, figures=None, *, also=None
             raise ReportError(f"PDF: WeasyPrint failed: {exc.__class__.__name__}: {exc}") from exc
         for name, content in also.items():
             dst = new / name
-            if isinstance(content, str):
-                dst.write_text(content, encoding="utf-8")
-            elif isinstance(content, bytes):
-                dst.write_bytes(content)
-            else:
-                shutil.move(str(content), str(dst))
+            try:
+                if isinstance(content, str):
+                    dst.write_text(content, encoding="utf-8")
+                elif isinstance(content, bytes):
+                    dst.write_bytes(content)
+                else:
+                    shutil.move(str(content), str(dst))
+            except OSError as exc:
+                raise ReportError(f"also.{name}: could not be put in the set: {exc}") from exc
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

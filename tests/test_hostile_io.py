@@ -752,3 +752,103 @@ def test_a_report_into_a_folder_linked_to_another_file_system(tmp_path, report_s
         assert out.is_symlink() and sorted(p.name for p in tmp_path.iterdir()) == ["figs", "out"]
     finally:
         shutil.rmtree(other, ignore_errors=True)
+
+
+def _old_set(out: Path) -> dict:
+    """A previous set written by the set writer itself (html, a figure, its manifest), beside a
+    user's file and a store folder that are not the report's."""
+    from reports import fileset
+
+    tmp = fileset.stage(out)
+    (tmp / "new" / "report.html").write_text("old html")
+    (tmp / "new" / "fig.png").write_bytes(b"old figure")
+    fileset.commit(tmp, out)
+    (out / "notes.txt").write_text("mine")
+    (out / ".candidates").mkdir()
+    (out / ".candidates" / "k.json").write_text("{}")
+    return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+
+
+def test_the_set_writer_replaces_only_the_set(tmp_path):
+    """The new set replaces the old (its figure that the new one lacks removed); the user's
+    file and the store are not the report's and stay; the manifest names exactly the set."""
+    from reports import fileset
+
+    out = tmp_path / "out"
+    old = _old_set(out)
+    assert sorted(fileset.read_manifest(out)) == ["fig.png", "report.html"]
+    tmp = fileset.stage(out)
+    (tmp / "new" / "report.html").write_text("new html")
+    (tmp / "new" / "result.json").write_text("{}")
+    assert fileset.commit(tmp, out) == ["report.html", "result.json", "manifest.json"]
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [".candidates", "manifest.json", "notes.txt", "report.html", "result.json"]
+    assert (out / "notes.txt").read_bytes() == old["notes.txt"]
+    assert (out / ".candidates" / "k.json").exists()
+    assert sorted(fileset.read_manifest(out)) == ["report.html", "result.json"]
+
+
+def test_a_forged_manifest_cannot_make_a_commit_remove_other_files(tmp_path):
+    import json
+
+    from reports import fileset
+
+    out = tmp_path / "out"
+    _old_set(out)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    forged = {"files": {"../victim.txt": {}, "notes.txt": {}}}
+    (out / fileset.MANIFEST).write_text(json.dumps(forged))
+    assert fileset.read_manifest(out) == {}  # not plain names: not a manifest of this writer
+    tmp = fileset.stage(out)
+    (tmp / "new" / "report.html").write_text("new html")
+    fileset.commit(tmp, out)
+    assert victim.read_text() == "keep" and (out / "notes.txt").read_text() == "mine"
+
+
+def test_a_roll_back_is_idempotent_and_a_missing_figure_in_also_is_one_error(tmp_path):
+    """A commit killed after its first rename, rolled back twice (a second clean-up after a
+    second kill must not undo the first), gives the old set; a file of ``also`` that is not
+    there is a ReportError naming it, the old set untouched."""
+    import shutil
+
+    from reports import fileset, render
+    from reports.checks import ReportError
+
+    out = tmp_path / "out"
+    old = _old_set(out)
+    tmp = fileset.stage(out)
+    (tmp / "new" / "report.html").write_text("new html")
+    real_replace = os.replace
+    calls = []
+
+    def killed(src, dst):
+        if Path(src).name.endswith(".part"):  # the journal
+            return real_replace(src, dst)
+        if calls:  # every rename after the set's first fails, the roll-back's too: as a kill
+            raise SystemExit("killed")
+        calls.append(dst)
+        return real_replace(src, dst)
+
+    os.replace = killed
+    try:
+        with pytest.raises(SystemExit):
+            fileset.commit(tmp, out)
+    finally:
+        os.replace = real_replace
+    assert (out / "report.html").read_text() == "new html"  # a mixture on disk
+    left = fileset.staging_folders(out)
+    assert len(left) == 1  # kept, with its journal and backups, for the next run
+    for _ in range(2):  # what the next run's clean-up does, twice
+        assert fileset.roll_back(left[0][1], out)
+    shutil.rmtree(left[0][1])
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == old
+    with pytest.raises(ReportError, match=r"also\.gone\.png: could not be put in the set"):
+        render.write_report(
+            {"problem": {"title": "t", "box": [[0.0, 1.0]]}},
+            out,
+            figures={},
+            also={"gone.png": tmp_path / "nowhere.png"},
+        )
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == old
+    assert fileset.staging_folders(out) == []
