@@ -167,7 +167,8 @@ def signals_as_interrupts():
     """SIGINT and SIGTERM raise in this process (KeyboardInterrupt, :class:`Terminated`); a
     process forked from it ends quietly on either. The previous handlers come back after.
 
-    A second signal while the first one unwinds ends the process at once (one more line;
+    A signal the process was started ignoring (``nohup``, a background job's SIGINT) stays
+    ignored. A second signal while the first one unwinds ends the process at once (one more line;
     temporary files it leaves are removed by the next write into their folder). Only in the
     main thread (signal handlers can only be set there); elsewhere a no-op.
     """
@@ -191,6 +192,8 @@ def signals_as_interrupts():
     previous = {}
     try:
         for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is signal.SIG_IGN:  # ignored by whoever started us (nohup)
+                continue
             previous[sig] = signal.signal(sig, handler)
         yield
     finally:
