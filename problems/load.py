@@ -85,11 +85,12 @@ MAX_FILE_BYTES = 8_000_000
 MAX_INT_DIGITS = 20_000
 
 
-def nesting_depth(text: str) -> int:
+def nesting_depth(text: str, limit: int | None = None) -> int:
     """The deepest nesting of ``[`` and ``{`` in TOML text, strings and comments skipped.
 
     A linear pre-scan, so that text nested thousands deep is refused before the recursive
     parser sees it. Table headers (``[a]``, ``[[a]]``) count as the one or two levels they open.
+    With ``limit``, the scan stops as soon as the depth passes it (and returns that depth).
     """
     depth = deepest = 0
     i, n = 0, len(text)
@@ -104,6 +105,8 @@ def nesting_depth(text: str) -> int:
         elif c in "[{":
             depth += 1
             deepest = max(deepest, depth)
+            if limit is not None and deepest > limit:
+                return deepest
         elif c in "]}":
             depth = max(depth - 1, 0)
         else:  # a string: skip to its end (an unclosed one is the parser's to report)
@@ -112,12 +115,12 @@ def nesting_depth(text: str) -> int:
 
 
 _SPECIAL = re.compile(r'"""|' + r"'''|" + r"""[\[\]{}#"']""")
-#: The end of each kind of string: a basic string skips its escapes; a one-line string stops at
-#: the end of its line.
+#: The end of each kind of string (unrolled loops, linear in the string's length): a basic
+#: string skips its escapes; a one-line string stops at the end of its line.
 _STRING_END = {
-    '"""': re.compile(r'(?:\\.|[^\\])*?"""', re.S),
+    '"""': re.compile(r'[^\\"]*(?:(?:\\.|"(?!""))[^\\"]*)*"""', re.S),
     "'''": re.compile(r"(?s:.*?)'''"),
-    '"': re.compile(r'(?:\\.|[^\\"\n])*(?:"|\n|$)'),
+    '"': re.compile(r'[^\\"\n]*(?:\\.[^\\"\n]*)*(?:"|\n|$)'),
     "'": re.compile(r"[^'\n]*(?:'|\n|$)"),
 }
 
@@ -149,11 +152,8 @@ def _table(doc: dict, name: str) -> dict:
 
 def parse_problem(text: str, source: str = "<string>") -> Problem:
     """A :class:`Problem` from the text of a TOML problem file."""
-    depth = nesting_depth(text)
-    if depth > MAX_NESTING:
-        raise InputError(
-            "problem", source, f"is nested {depth} levels deep; at most {MAX_NESTING} are read"
-        )
+    if nesting_depth(text, limit=MAX_NESTING) > MAX_NESTING:
+        raise InputError("problem", source, f"is nested more than {MAX_NESTING} levels deep")
     digits = sys.get_int_max_str_digits()
     try:
         # integers up to MAX_INT_DIGITS are parsed so that the check below can name their key

@@ -132,12 +132,15 @@ def test_nesting_depth_pre_scan_skips_strings_and_comments():
     assert nesting_depth("a = '''\n[[[[[[\n'''\nb = 1") == 0
     assert nesting_depth('a = "x\\"[[[[["\nb = 1') == 0  # an escaped quote does not end it
     assert nesting_depth("a = " + "[" * 5000 + "]" * 5000) == 5000
+    assert nesting_depth("a = " + "[" * 5000, limit=16) == 17  # stops once past the bound
+    assert nesting_depth('a = """x\\"""[[[""" \nb = 1') == 0  # escaped quotes inside
+    assert nesting_depth('a = """x""" \nb = [1]') == 1
 
 
 @pytest.mark.parametrize("opener, closer", [("[", "]"), ("{b = ", "}")])
 def test_toml_nested_a_thousand_deep_is_one_line(tmp_path, opener, closer):
     text = feedback() + "\n[design.search]\nbounds = " + opener * 1000 + "1" + closer * 1000
-    refused(tmp_path, text, "problem", "nested 1000 levels deep")
+    refused(tmp_path, text, "problem", "nested more than 16 levels deep")
 
 
 def test_nesting_by_dotted_keys_is_bounded_too(tmp_path):
