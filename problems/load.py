@@ -346,19 +346,24 @@ _KINDS = (
 )
 
 
+def _regular(st: os.stat_result, key: str) -> os.stat_result:
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
+        raise InputError("problem", key, f"is {kind}; a problem is a regular TOML file")
+    return st
+
+
 def _read_regular(p: Path, key: str) -> bytes:
     """The bytes of ``p`` if it is a regular file of at most :data:`MAX_FILE_BYTES`.
 
-    Opened without blocking (a FIFO with no writer would otherwise wait for ever) and judged by
-    ``fstat`` of what was opened, before a byte is read; the read stops one byte past the bound,
-    so a file that grows meanwhile is refused too.
+    Judged by ``stat`` before it is opened and by ``fstat`` of what was opened, before a byte is
+    read; opened without blocking (a FIFO put in its place meanwhile would otherwise wait for
+    ever); the read stops one byte past the bound, so a file that grows meanwhile is refused.
     """
+    _regular(os.stat(p), key)  # judged before opening: opening a device may itself act
     fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
-            raise InputError("problem", key, f"is {kind}; a problem is a regular TOML file")
+        st = _regular(os.fstat(fd), key)  # and what was opened, in case it was swapped
         if st.st_size > MAX_FILE_BYTES:
             raise InputError(
                 "problem",
