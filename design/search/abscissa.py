@@ -223,7 +223,7 @@ def descent_key(problem, task) -> str:
         "w": np.asarray(w, float).tolist(),
         "start": np.asarray(k_start, float).round(14).tolist(),
         "opts": opts,
-        "version": 1,
+        "version": 2,  # 2: a tracked real root may leave the real axis either way
     }
     return content_key(payload)
 
