@@ -11,10 +11,13 @@ from ctcr.system import check_delays
 from problems.load import load_problem
 
 from design.execution.atomic import write_json
+from design.execution.pool import Executor, cap_workers
 
 __all__ = [
+    "add_executor_arguments",
     "add_points_argument",
     "emit_json",
+    "executor",
     "flags",
     "load",
     "parse_box",
@@ -83,3 +86,38 @@ def add_points_argument(p):
 def parse_points(values, m: int) -> list:
     """The ``--at`` values as validated delay vectors of length ``m``."""
     return [check_delays(parse_floats(a, "--at", m), m, "--at") for a in values]
+
+
+def add_executor_arguments(p):
+    """``--dask ADDRESS`` and ``--workers N``: where a costly command evaluates its tasks."""
+    p.add_argument("--dask", metavar="ADDRESS", help="evaluate on a Dask cluster (tcp://HOST:PORT)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per usable core; never more than the cores)",
+    )
+
+
+def check_workers(args) -> int | None:
+    """``--workers`` checked (a whole number >= 1), and one line on stderr when the cores cap
+    it (:func:`design.execution.pool.cap_workers`)."""
+    w = getattr(args, "workers", None)
+    if w is not None and w < 1:
+        raise InputError("--workers", w, "must be at least 1")
+    if getattr(args, "dask", None) is None:
+        _, note = cap_workers(w)
+        if note:
+            sys.stderr.write(f"delaysched: --workers: {note}\n")
+    return w
+
+
+def executor(args, store) -> Executor:
+    """The command's :class:`~design.execution.pool.Executor` over ``store``: local processes
+    (``--workers``, capped by the cores) or the Dask cluster of ``--dask``."""
+    w = check_workers(args)
+    with flags(dask="--dask", workers="--workers"):
+        return Executor(
+            store, workers=w, dask=getattr(args, "dask", None), progress=sys.stderr.isatty()
+        )

@@ -5,11 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ctcr.errors import InputError
 
-from design.cli.common import emit_json, flags, load
+from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
 from design.engine import run_design
-from design.execution.pool import CandidateStore, Executor
+from design.execution.pool import CandidateStore
 from design.search.spec import parse_design
 
 NAME = "design"
@@ -18,8 +17,7 @@ HELP = "run the problem's [design]: nominal gain, search, grading, schedule"
 
 def add_arguments(p):
     p.add_argument("problem", help="problem file (TOML) with a [design] table")
-    p.add_argument("--dask", metavar="ADDRESS", help="evaluate on a Dask cluster (tcp://...)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    add_executor_arguments(p)
     p.add_argument(
         "--store",
         default=None,
@@ -31,13 +29,8 @@ def add_arguments(p):
 def run(args) -> int:
     prob = load(args.problem)
     spec = parse_design(prob)  # validate before any work
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be at least 1")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
-    with (
-        flags(dask="--dask"),
-        Executor(store, workers=args.workers, dask=args.dask, progress=sys.stderr.isatty()) as ex,
-    ):
+    with executor(args, store) as ex, flags(dask="--dask", workers="--workers"):
         result = run_design(prob, ex, spec)
     emit_json(result.to_dict(), args.json)  # the edge: plain data
     best = result.best

@@ -15,6 +15,7 @@ from pathlib import Path
 from ctcr.errors import InputError
 from problems.load import load_problem
 
+from design.cli.common import add_executor_arguments, check_workers, flags
 from design.execution.atomic import clean_stale, process_alive, write_json
 
 NAME = "report"
@@ -31,7 +32,7 @@ def add_arguments(p):
         help="problem file (TOML) or case_i / case_ii; omit for the paper's report",
     )
     p.add_argument("--out", default="out", help="output folder (default: out)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    add_executor_arguments(p)
     p.add_argument(
         "--grid",
         type=int,
@@ -66,8 +67,7 @@ def run(args) -> int:
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
     if grid < 10:
         raise InputError("--grid", grid, "must be at least 10")
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be at least 1")
+    check_workers(args)
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "exists and is not a folder")
 
@@ -94,9 +94,10 @@ def _run(args, out: Path, grid: int, progress) -> int:
     if args.problem is None:
         from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
 
-        result, figures = run_paper(
-            out, progress, workers=args.workers, grid=grid, quick=args.quick
-        )
+        with flags(dask="--dask", workers="--workers"):
+            result, figures = run_paper(
+                out, progress, workers=args.workers, grid=grid, quick=args.quick, dask=args.dask
+            )
     else:
         from design.jobs.study import run_study  # lazy: the pipeline, not for --help
 
@@ -106,9 +107,17 @@ def _run(args, out: Path, grid: int, progress) -> int:
             + (" --quick" if args.quick else "")
             + (f" --grid {grid}" if args.grid else "")
         )
-        result, figures = run_study(
-            prob, out, progress, workers=args.workers, grid=grid, quick=args.quick, command=command
-        )
+        with flags(dask="--dask", workers="--workers"):
+            result, figures = run_study(
+                prob,
+                out,
+                progress,
+                workers=args.workers,
+                grid=grid,
+                quick=args.quick,
+                command=command,
+                dask=args.dask,
+            )
     # Figures, result.json and the report appear together: the figures are moved into place
     # only after the report has been written from them.
     info = write_report(result, out, figures)

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from ctcr.errors import InputError
 
-from design.cli.common import emit_json, flags, load
-from design.execution.pool import CandidateStore, Executor
+from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
+from design.execution.pool import CandidateStore
 from design.search.spec import parse_design
 from design.studies.whatif import parse_vary, whatif, whatif_grid
 
@@ -32,7 +31,7 @@ def add_arguments(p):
     )
     p.add_argument("--json", metavar="FILE", help="write the study as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="FILE", help="draw area, pocket count and Re s_dom (PNG/SVG)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    add_executor_arguments(p)
     p.add_argument(
         "--store",
         default=None,
@@ -47,14 +46,12 @@ def run(args) -> int:
         raise InputError("--vary", args.vary, "give one parameter, or two for a grid")
     varied = [parse_vary(v, prob, field="--vary") for v in args.vary]
     settings = parse_design(prob).grading_settings()
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be at least 1")
     if args.png and Path(args.png).suffix.lower() not in (".png", ".svg"):
         raise InputError("--png", args.png, "must name a .png or .svg file")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     # the library names its arguments; the command line its flag
     vary = {f: "--vary" for f in ("name", "values", "first", "second")}
-    with flags(**vary), Executor(store, workers=args.workers, progress=sys.stderr.isatty()) as ex:
+    with executor(args, store) as ex, flags(dask="--dask", workers="--workers", **vary):
         if len(varied) == 1:
             result = whatif(prob, *varied[0], ex, settings)
         else:

@@ -1,6 +1,13 @@
 """The only place that starts processes: a local process pool by default or a Dask cluster on
 request, with finished results kept in the content-keyed store (:mod:`design.execution.store`).
 
+Workers may die (killed, out of memory): the local pool is then made anew and the unfinished
+tasks run again (:meth:`Executor.map`); a task that ends its worker each time it runs stops the
+map with one line naming it (:class:`WorkerDied`), the finished results kept in the store. On
+Dask the scheduler gives a dead worker's tasks to the others; losing the scheduler stops the map
+in one line. The local pool never starts more processes than the cores this process may run on
+(``os.sched_getaffinity``) or than there are tasks, and every wait on the network has a timeout.
+
 :meth:`Executor.map` runs a top-level (picklable) function over tasks; results with a content
 key are stored as they finish, one JSON file each, so a sweep that is killed and restarted
 recomputes nothing already done and loses nothing (each file is written atomically). What is
@@ -17,7 +24,9 @@ import ctypes
 import logging
 import os
 import signal
+import threading
 from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
 from ctcr.errors import InputError
@@ -25,7 +34,55 @@ from ctcr.errors import InputError
 from design.execution.store import PLAIN, CandidateStore, Codec
 from design.execution.threads import limit_blas_threads
 
-__all__ = ["PLAIN", "CandidateStore", "Codec", "Executor", "init_worker"]
+__all__ = [
+    "PLAIN",
+    "CandidateStore",
+    "Codec",
+    "Executor",
+    "WorkerDied",
+    "cap_workers",
+    "usable_cores",
+    "init_worker",
+]
+
+#: How many times the local pool may break (a worker process gone) with every unfinished task
+#: run again in parallel; after that the rest run one at a time, so that a death names its task.
+POOL_RESTARTS = 2
+#: How many times one task may end the worker running it (one at a time) before the map stops.
+TASK_DEATHS = 2
+#: Seconds to wait for a Dask scheduler's first answer (its address accepted, nothing said).
+DASK_CONNECT_TIMEOUT = 10.0
+#: Seconds one call to the Dask scheduler (its list of workers, a result) may take.
+DASK_CALL_TIMEOUT = 30.0
+
+
+def usable_cores() -> int:
+    """The number of cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def cap_workers(workers: int | None) -> tuple:
+    """(processes to start at most, a one-line note or "") for ``workers`` asked.
+
+    None asks for one per usable core; more than the usable cores (:func:`usable_cores`) are
+    not started: on a shared machine more processes than cores only queue for them.
+    """
+    cores = usable_cores()
+    if workers is None:
+        return cores, ""
+    if workers > cores:
+        return cores, (
+            f"{workers} workers asked for, {cores} started: this process may use "
+            f"{cores} core{'s' * (cores != 1)}"
+        )
+    return max(1, workers), ""
+
+
+class WorkerDied(InputError):
+    """A task ended the worker process running it each time it ran (the map stops)."""
 
 
 def init_worker():
@@ -48,7 +105,10 @@ class Executor:
     """Maps tasks over workers, with the store consulted first and filled as results come.
 
     ``dask`` is a scheduler address (``tcp://host:port``); otherwise ``workers`` local processes
-    (1 evaluates in this process).
+    (1 evaluates in this process). ``workers`` stays what was asked (searches size their batches
+    by it, so that a result does not depend on the machine); :attr:`processes` is what the local
+    pool may start, capped by :func:`cap_workers` (:attr:`note` says so when it is capped), and a
+    map starts no more processes than it has tasks to run.
     """
 
     def __init__(
@@ -59,14 +119,19 @@ class Executor:
         progress: bool = False,
     ):
         self.store = store
-        self.workers = max(1, workers if workers is not None else (os.cpu_count() or 1))
+        if workers is not None and not (isinstance(workers, int) and workers >= 1):
+            raise InputError("workers", workers, "must be a whole number at least 1")
+        self.processes, self.note = cap_workers(workers)
+        self.workers = workers if workers is not None else self.processes
         self.dask_address = dask
         self.progress = progress
         self._client = None
         self._pool = None
         self._bar = None
+        self._pool_size = 0
         self.computed = 0
         self.reused = 0
+        self.restarts = 0  # times the local pool was made anew after a worker died
         if dask:
             self._client = _connect(dask)
 
@@ -74,9 +139,7 @@ class Executor:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        self._drop_pool()
         if self._client is not None:
             with _quiet("distributed.client"):
                 self._client.close()
@@ -107,12 +170,14 @@ class Executor:
         if len(keys) != len(tasks):
             raise ValueError(f"{len(keys)} keys for {len(tasks)} tasks")
         results = [None] * len(tasks)
+        self._tally = [0, len(tasks)]  # results in hand (stored or finished), tasks of the map
         todo = []
         for i, k in enumerate(keys):
             got = self.store.get(k, codec) if self.store is not None and k else None
             if got is not None:
                 results[i] = got
                 self.reused += 1
+                self._tally[0] += 1
             else:
                 todo.append(i)
         if self.progress and todo and self._bar is None:
@@ -124,6 +189,7 @@ class Executor:
         def finish(i, g):
             results[i] = g
             self.computed += 1
+            self._tally[0] += 1
             if self.store is not None and keys[i]:
                 self.store.put(keys[i], g, codec)
             if bar is not None:
@@ -136,11 +202,7 @@ class Executor:
                 for i in todo:
                     finish(i, fn(tasks[i]))
             else:
-                if self._pool is None:
-                    self._pool = ProcessPoolExecutor(self.workers, initializer=init_worker)
-                futs = {self._pool.submit(fn, tasks[i]): i for i in todo}
-                for f in as_completed(futs):
-                    finish(futs[f], f.result())
+                self._local_map(fn, tasks, todo, finish, len(keys))
         finally:
             if bar is not None:
                 bar.refresh()
@@ -159,18 +221,18 @@ class Executor:
         with a one-line :class:`~ctcr.errors.InputError` naming ``dask`` (every finished result
         kept in the store): no worker at all for :attr:`DASK_NO_WORKER_GRACE` seconds, the
         scheduler lost (the client cannot reconnect within its timeout and cancels the
-        futures, or a result cannot be fetched), or a task that every worker running it died
-        of (distributed's ``allowed-failures``, 3 by default).
+        futures, a result cannot be fetched, or the scheduler does not answer within
+        :data:`DASK_CALL_TIMEOUT`), or a task that every worker running it died of
+        (distributed's ``allowed-failures``, 3 by default).
         """
         from dask.distributed import KilledWorker, wait  # lazy: Dask loads in 0.7 s
         from distributed.comm.core import CommClosedError  # lazy: as dask.distributed
 
         futs = {self._client.submit(fn, tasks[i], pure=False): i for i in todo}
         pending = set(futs)
-        finished = 0
         idle = 0.0
         try:
-            with _quiet("distributed.client"):
+            with _quiet("distributed.client"), _quiet("distributed.core"):
                 while pending:
                     try:
                         done, pending = wait(
@@ -179,15 +241,11 @@ class Executor:
                     except TimeoutError:  # distributed's wait raises where nothing finished
                         done = set()
                     for f in done:
-                        finish(futs[f], f.result())
-                        finished += 1
+                        finish(futs[f], f.result(timeout=DASK_CALL_TIMEOUT))
                     if done:
                         idle = 0.0
                         continue
-                    try:
-                        workers = len(self._client.scheduler_info().get("workers", {}))
-                    except (OSError, TimeoutError):
-                        workers = 0
+                    workers = self._dask_workers()
                     idle = idle + self.DASK_POLL if workers == 0 else 0.0
                     if idle >= self.DASK_NO_WORKER_GRACE:
                         for f in pending:
@@ -195,15 +253,15 @@ class Executor:
                         raise InputError(
                             "dask",
                             self.dask_address,
-                            f"the cluster has had no worker for {idle:.0f} s; "
-                            + self._stopped(len(futs) - finished),
+                            f"the cluster has had no worker for {idle:.0f} s; " + self._stopped(),
                         )
-        except (CancelledError, CommClosedError):
+        except (CancelledError, CommClosedError, OSError, TimeoutError):
+            # FuturesCancelledError is a CancelledError: the client gave up reconnecting
             raise InputError(
                 "dask",
                 self.dask_address,
-                "the connection to the Dask scheduler was lost; "
-                + self._stopped(len(futs) - finished),
+                "the connection to the Dask scheduler was lost (the Dask scheduler at "
+                f"{self.dask_address} went away); " + self._stopped(),
             ) from None
         except KilledWorker as exc:
             for f in pending:
@@ -213,12 +271,106 @@ class Executor:
                 "dask",
                 self.dask_address,
                 f"a task ended every worker that ran it ({n} worker{'s' * (n != 1)} died "
-                f"running {exc.task}; see their logs); " + self._stopped(len(futs) - finished),
+                f"running {exc.task}; see their logs); " + self._stopped(),
             ) from None
 
-    def _stopped(self, left: int) -> str:
-        kept = " and kept in the store" if self.store is not None else ""
-        return f"stopped with {self.computed} results finished{kept} ({left} not finished)"
+    def _dask_workers(self) -> int:
+        """The number of workers the scheduler lists (0 when it does not answer in time)."""
+        box: list = []
+
+        def ask():
+            try:
+                box.append(len(self._client.scheduler_info().get("workers", {})))
+            except Exception:  # the scheduler gone or confused: counted as no worker
+                box.append(0)
+
+        t = threading.Thread(target=ask, daemon=True)
+        t.start()
+        t.join(DASK_CALL_TIMEOUT)
+        return box[0] if box else 0
+
+    @property
+    def pool_size(self) -> int:
+        """Processes of the local pool now running (0: none started, or the pool is closed)."""
+        return self._pool_size
+
+    def _pool_for(self, size: int):
+        """The local pool, of ``min(size, processes)`` workers (made, or made larger, here)."""
+        size = max(1, min(size, self.processes))
+        if self._pool is None or self._pool_size < size:
+            self._drop_pool()
+            self._pool = ProcessPoolExecutor(size, initializer=init_worker)
+            self._pool_size = size
+        return self._pool
+
+    def _drop_pool(self, broken: bool = False):
+        if self._pool is not None:
+            self._pool.shutdown(wait=not broken, cancel_futures=broken)
+            self._pool = None
+            self._pool_size = 0
+
+    def _local_map(self, fn, tasks, todo, finish, total):
+        """The map on the local pool, surviving workers that die.
+
+        A worker that dies breaks the pool (``BrokenProcessPool`` on every unfinished task):
+        the results finished before it are kept, a new pool is made and the unfinished tasks
+        are submitted again, :data:`POOL_RESTARTS` times. After that the rest run one at a time
+        in a one-process pool, so that a death is the running task's; a task that ends its
+        worker :data:`TASK_DEATHS` times stops the map with :class:`WorkerDied`.
+        """
+        left = list(todo)
+        breaks = 0
+        while left and breaks <= POOL_RESTARTS:
+            pool = self._pool_for(len(left))
+            futs = {pool.submit(fn, tasks[i]): i for i in left}
+            broken = False
+            for f in as_completed(futs):
+                exc = f.exception()
+                if isinstance(exc, BrokenProcessPool):
+                    broken = True
+                elif exc is not None:
+                    raise exc
+                else:
+                    finish(futs[f], f.result())
+            left = [i for f, i in futs.items() if not _succeeded(f)]
+            if not broken:
+                return
+            breaks += 1
+            self.restarts += 1
+            self._drop_pool(broken=True)
+        for i in left:  # one at a time: a death is this task's
+            deaths = 0
+            while True:
+                pool = self._pool_for(1)
+                fut = pool.submit(fn, tasks[i])
+                exc = fut.exception()
+                if exc is None:
+                    finish(i, fut.result())
+                    break
+                if not isinstance(exc, BrokenProcessPool):
+                    raise exc
+                deaths += 1
+                self.restarts += 1
+                self._drop_pool(broken=True)
+                if deaths >= TASK_DEATHS:
+                    name = getattr(fn, "__name__", "the task")
+                    raise WorkerDied(
+                        "workers",
+                        self.processes,
+                        f"task {todo.index(i) + 1} of {len(todo)} ({name}) ended the worker "
+                        f"process running it {deaths} times (killed, or out of memory: see "
+                        f"--max-memory); " + self._stopped(),
+                    )
+
+    def _stopped(self) -> str:
+        """How much of the stopped map is kept: "N of M results are kept in the store"."""
+        done, total = self._tally
+        where = "are kept in the store" if self.store is not None else "were finished"
+        return f"{done} of {total} result{'s' * (total != 1)} {where}"
+
+
+def _succeeded(fut) -> bool:
+    return fut.done() and not fut.cancelled() and fut.exception() is None
 
 
 @contextlib.contextmanager
@@ -234,20 +386,49 @@ def _quiet(name: str):
         log.setLevel(level)
 
 
-def _connect(address: str):
+def _connect(address: str, timeout: float | None = None):
+    """A Dask client of the scheduler at ``address``, or a one-line InputError naming ``dask``.
+
+    distributed's own ``timeout`` covers the TCP connection, not the scheduler's first answer
+    (an address that accepts the connection and says nothing would hang for ever), so the
+    client is made in a thread that is waited for ``timeout`` seconds at most (default
+    :data:`DASK_CONNECT_TIMEOUT`).
+    """
+    timeout = DASK_CONNECT_TIMEOUT if timeout is None else timeout
     if not isinstance(address, str) or "://" not in address:
         raise InputError("dask", address, "must be a scheduler address like tcp://HOST:PORT")
-    try:
-        from dask.distributed import Client  # lazy: Dask loads in 0.7 s, only for a cluster
+    from dask.distributed import Client  # lazy: Dask loads in 0.7 s, only for a cluster
 
-        return Client(address, timeout="5s")
-    except (OSError, TimeoutError) as exc:
+    box: dict = {}
+
+    def connect():
+        try:
+            with _quiet("distributed.client"), _quiet("distributed.core"):
+                box["client"] = Client(address, timeout=f"{timeout:g}s")
+        except BaseException as exc:  # handed to the caller below
+            box["error"] = exc
+
+    t = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    t.start()
+    t.join(timeout + 2.0)  # distributed's own connect timeout first, then ours
+    if t.is_alive():
+        raise InputError(
+            "dask",
+            address,
+            f"the Dask scheduler accepted the connection but did not answer within "
+            f"{timeout:g} s (is it a Dask scheduler?)",
+        )
+    exc = box.get("error")
+    if exc is None:
+        return box["client"]
+    if isinstance(exc, (OSError, TimeoutError)):
         raise InputError(
             "dask", address, f"cannot reach the Dask scheduler ({exc.__class__.__name__})"
         ) from None
-    except ValueError as exc:  # e.g. an unknown address scheme
+    if isinstance(exc, ValueError):  # e.g. an unknown address scheme
         raise InputError(
             "dask",
             address,
             f"is not a usable scheduler address ({' '.join(str(exc).split())[:120]})",
         ) from None
+    raise exc

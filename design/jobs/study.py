@@ -214,8 +214,11 @@ def run_study(
     grid: int = GRID,
     quick: bool = False,
     command: str | None = None,
+    dask: str | None = None,
 ) -> tuple:
     """Study ``problem`` into ``out``; return (result dict, {figure name: path}).
+
+    The design search runs on ``workers`` local processes, or on the Dask cluster at ``dask``.
 
     ``grid`` is the dominant-root map resolution per axis; ``quick`` shrinks the design search
     (smoke tests). See the module docstring for the sections.
@@ -268,7 +271,7 @@ def run_study(
     design = None
     if p.design:
         with stage(progress, timings, "design search"):
-            design = _run_design(p, spec, out, store, workers, quick)
+            design = _run_design(p, spec, out, store, workers, quick, dask)
             result["design"] = design_section(p, design, fig_dir, figures)
             b = design.best_label
             progress(
@@ -288,7 +291,7 @@ def run_study(
     return result, figures
 
 
-def _run_design(p, spec, out, store, workers, quick):
+def _run_design(p, spec, out, store, workers, quick, dask=None):
     if quick:
         s = spec.search
         spec = with_search_settings(
@@ -302,6 +305,7 @@ def _run_design(p, spec, out, store, workers, quick):
     with Executor(
         CandidateStore(Path(store) if store else out / ".candidates"),
         workers=workers,
+        dask=dask,
         progress=False,
     ) as ex:
         return run_design(p, ex, spec)

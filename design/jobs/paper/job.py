@@ -96,9 +96,17 @@ def _dominant_section(prob, m, grid) -> tuple:
 
 
 def run_paper(
-    out: Path, progress=print, workers=None, store=None, grid: int = GRID, quick: bool = False
+    out: Path,
+    progress=print,
+    workers=None,
+    store=None,
+    grid: int = GRID,
+    quick: bool = False,
+    dask: str | None = None,
 ) -> tuple:
     """Run the main job into ``out``; return (result dict, {figure name: path}).
+
+    The design searches run on ``workers`` local processes, or on the Dask cluster at ``dask``.
 
     ``grid`` is the dominant-map resolution; ``quick`` shrinks the design searches (4 alpha
     values, a budget of 4 structured candidates, 2 re-tuning starts) for smoke tests of the
@@ -266,7 +274,7 @@ def run_paper(
     with stage(progress, timings, "design search"):
         store = Path(store) if store else out / ".candidates"
         designs = {}
-        with Executor(CandidateStore(store), workers=workers, progress=True) as ex:
+        with Executor(CandidateStore(store), workers=workers, dask=dask, progress=True) as ex:
             for key in ("paper_alpha", "paper_structured"):
                 prob = load_problem(PROBLEMS / f"{key}.toml")
                 spec = parse_design(prob)
