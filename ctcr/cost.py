@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .pencil import numerical_rank
+from .pencil import line_solver, numerical_rank
 from .single import kernel_crossings
 from .system import DelaySystem
 
@@ -45,6 +45,7 @@ __all__ = [
     "offspring_cost",
     "map_cost",
     "axis_crossings",
+    "line_solutions",
 ]
 
 # s / n^3 of numpy.linalg.eigvals on a real n x n matrix (measured 0.9e-9 .. 1.8e-9 for
@@ -55,9 +56,34 @@ EIG_COMPLEX = 9.0e-9
 QZ_COMPLEX = 2.8e-8
 # Fixed cost of a line problem (Newton polish, matching): measured 0.3 ms on 4-state systems.
 LINE_OVERHEAD = 5e-4
-# Line problems of one kernel trace: 2 directions x 48 lines, doubled once on average when a
-# cell is ambiguous (the trace stops at 384); the estimate takes one doubling, 2 x 96.
-KERNEL_LINES = 192
+# One sweep of the kernel trace (ctcr.kernel): 48 lines of each phase, the grid doubled up to
+# three times (to 384) while a cell's pairing stays ambiguous.
+FIRST_GRID = 48
+GRID_DOUBLINGS = 3
+# Work on each kernel point a sweep finds (its eigenvalue check, Newton along its line with left
+# and right eigenvectors of M, the eigenvectors of crowded cells, their pairing), measured on the
+# mass-spring chains of tests/benchmarks/bench_linear_twin.py (chain(n), one sweep of 96 lines,
+# tests/benchmarks/bench_prices.py): 1.2, 1.7, 3.4 and 6.1 ms per point for n = 10, 14, 20 and
+# 30 states, and over 21 ms at n = 40 (the sweep unfinished after 90 s); the batched n x n
+# eigenproblems are small, so it grows as n^2 rather than n^3 here: 1.2 ms (n / 10)^2. With the
+# line problems this prices the 10- and 14-state chains' maps at 1.1 and 1.4 x their measured
+# 2.1 and 4.1 s. Before the fix the price was the line problems alone (3.1 s for 60 states,
+# whose map ran past 600 s).
+POINT_SECONDS = 1.2e-3
+POINT_EXPONENT = 2.0
+# Kernel points per unimodular line solution (several eigenvalues of M on the axis at one
+# phase, and the Newton polish's duplicates): measured 1.12, 1.08 and 1.08 on the 10-, 20- and
+# 30-state chains (1616 / 1440, 3020 / 2784, 3992 / 3700).
+POINTS_PER_SOLUTION = 1.1
+# The points are processed as one stack of n x n complex matrices (M, its eigenvectors and
+# their inverse): three copies of 16 n^2 bytes per point.
+POINT_COPIES = 3
+# Lines sampled per direction to count the solutions (at most SAMPLE_LINES, as many as fit in
+# SAMPLE_SECONDS: the price of a 200-state map must come within seconds); when not one fits, the count is bounded by SOLUTION_SHARE of the line problem's size
+# (measured 0.67, 0.75 and 0.72 of 2 n r on the 6-, 10- and 20-state chains).
+SAMPLE_LINES = 4
+SAMPLE_SECONDS = 2.0
+SOLUTION_SHARE = 0.75
 # Seconds of offspring building, face polygonisation and two-path counting, per copies^1.7,
 # fitted on the paper's case II over the boxes [0, 5]^2 and [0, 10]^2 (77 and 252 copies, 1.3 s
 # and 10 s, both 8.2e-4) and case I up to [0, 2]^2 (1.9e-4), rounded up; 1.7 is the measured
@@ -234,19 +260,76 @@ def _line_size(A: np.ndarray) -> tuple:
     return (2 * n * max(r, 1), "low-rank") if r < n else (2 * n * n, "Kronecker")
 
 
-def kernel_cost(system: DelaySystem) -> Cost:
-    """The line eigenproblems of the kernel (two delays) or of the crossings (one delay)."""
+def _line_problem(system: DelaySystem) -> tuple:
+    """(seconds, bytes, size, route) of one line eigenproblem of the kernel or the crossings."""
     sizes = [_line_size(np.asarray(Ak, float)) for Ak in system.A]
     d, route = max(sizes)
     if route == "Kronecker":  # complex generalised (QZ) on a 2 n^2 pencil
         per, mem = QZ_COMPLEX * d**3, 2 * COPIES * C16 * d**2
     else:  # complex standard eigenproblem of size 2 n r
         per, mem = EIG_COMPLEX * d**3, COPIES * C16 * d**2
-    lines = KERNEL_LINES if system.m == 2 else 1
+    return per + LINE_OVERHEAD, mem, d, route
+
+
+_SOLUTIONS: dict = {}
+
+
+def line_solutions(system: DelaySystem) -> tuple:
+    """(mean kernel points on one sweep line of a two-delay kernel, how it was found).
+
+    Sampled: the line eigenproblems of :mod:`ctcr.pencil` solved on up to :data:`SAMPLE_LINES`
+    lines of each direction (as :mod:`ctcr.kernel` sweeps them), as many as take
+    :data:`SAMPLE_SECONDS` together; when not even one of each fits, bounded by :data:`SOLUTION_SHARE` of the line
+    problem's size. The sample is kept for the system (the map is priced before and after its
+    kernel).
+    """
+    A0 = np.asarray(system.A0, float)
+    A1, A2 = (np.asarray(Ak, float) for Ak in system.A)
+    key = (A0.tobytes(), A1.tobytes(), A2.tobytes(), A0.shape)
+    if key in _SOLUTIONS:
+        return _SOLUTIONS[key]
+    per, _, d, _ = _line_problem(system)
+    k = min(SAMPLE_LINES, int(SAMPLE_SECONDS / (2 * per)))
+    if k < 1:
+        got = (SOLUTION_SHARE * d, f"bounded by {SOLUTION_SHARE:g} of the line problem's size")
+    else:
+        phases = 2 * np.pi * (np.arange(k) + 0.1234567) / k
+        counts = []
+        for fixed, free in ((A1, A2), (A2, A1)):
+            solve = line_solver(free)
+            counts += [len(solve(A0 + fixed * np.exp(-1j * v))) for v in phases]
+        got = (float(np.mean(counts)), f"sampled on {len(counts)} lines")
+    if len(_SOLUTIONS) > 64:
+        _SOLUTIONS.clear()
+    _SOLUTIONS[key] = got
+    return got
+
+
+def kernel_cost(system: DelaySystem) -> Cost:
+    """The kernel (two delays) or the crossings (one delay).
+
+    One delay: one line eigenproblem. Two delays: the line eigenproblems of the first sweep
+    (:data:`FIRST_GRID` lines of each phase) and the work on every kernel point they find
+    (:data:`POINT_SECONDS`; the points per line from :func:`line_solutions`). ``seconds`` is one
+    sweep; ``seconds_max`` the grid doubled to its cap (:data:`GRID_DOUBLINGS` times), which
+    :mod:`ctcr.kernel` does while a cell's pairing is ambiguous.
+    """
+    per, mem, d, route = _line_problem(system)
+    if system.m != 2:
+        return Cost(per, BASE_BYTES + mem, f"1 {route} line eigenproblem of size {d}")
+    n = system.A0.shape[0]
+    lines = 2 * FIRST_GRID
+    solutions, how = line_solutions(system)
+    points = POINTS_PER_SOLUTION * lines * solutions
+    point = POINT_SECONDS * (n / 10.0) ** POINT_EXPONENT
+    sweep = lines * per + points * point
+    grow = sum(2**k for k in range(GRID_DOUBLINGS + 1))
     return Cost(
-        lines * (per + LINE_OVERHEAD),
-        BASE_BYTES + mem,
-        f"{lines} {route} line eigenproblem(s) of size {d}",
+        sweep,
+        BASE_BYTES + max(mem, POINT_COPIES * C16 * n * n * points),
+        f"{lines} {route} line eigenproblems of size {d} and ~{points:.3g} kernel points of "
+        f"{n} states ({solutions:.3g} per line, {how})",
+        sweep * grow,
     )
 
 
@@ -261,7 +344,7 @@ def axis_crossings(system: DelaySystem, hi, omega=None) -> tuple:
     hi = np.asarray(hi, float)
     n = system.A0.shape[0]
     with np.errstate(over="ignore", invalid="ignore"):
-        if kernel_cost(system).seconds / KERNEL_LINES * system.m < 1.0:
+        if _line_problem(system)[0] * system.m < 1.0:
             total, top = 0.0, 0.0
             for k in range(system.m):
                 rest = system.A0 + sum(A for j, A in enumerate(system.A) if j != k)
@@ -331,6 +414,7 @@ def map_check(system: DelaySystem, box, field: str, limits: Limits):
         f"a smaller {field}, fewer states or delayed matrices of low rank, or a larger "
         f"time or memory bound"
     )
+    limits.check(kernel_cost(system), field, box, advice)  # alone first: it is the quicker
     limits.check(map_cost(system, hi), field, box, advice)
 
     def check(omegas, box_hi):
