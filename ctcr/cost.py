@@ -78,9 +78,10 @@ POINTS_PER_SOLUTION = 1.1
 # The points are processed as one stack of n x n complex matrices (M, its eigenvectors and
 # their inverse): three copies of 16 n^2 bytes per point.
 POINT_COPIES = 3
-# Lines sampled per direction to count the solutions (at most SAMPLE_LINES, as many as fit in
-# SAMPLE_SECONDS: the price of a 200-state map must come within seconds); when not one fits, the count is bounded by SOLUTION_SHARE of the line problem's size
-# (measured 0.67, 0.75 and 0.72 of 2 n r on the 6-, 10- and 20-state chains).
+# Lines sampled per direction to count the solutions: at most SAMPLE_LINES, as many as fit in
+# SAMPLE_SECONDS (the price of a 200-state map must come within seconds); when not one fits,
+# the count is bounded by SOLUTION_SHARE of the line problem's size (measured 0.67, 0.75 and
+# 0.72 of 2 n r on the 6-, 10- and 20-state chains).
 SAMPLE_LINES = 4
 SAMPLE_SECONDS = 2.0
 SOLUTION_SHARE = 0.75
@@ -279,9 +280,9 @@ def line_solutions(system: DelaySystem) -> tuple:
 
     Sampled: the line eigenproblems of :mod:`ctcr.pencil` solved on up to :data:`SAMPLE_LINES`
     lines of each direction (as :mod:`ctcr.kernel` sweeps them), as many as take
-    :data:`SAMPLE_SECONDS` together; when not even one of each fits, bounded by :data:`SOLUTION_SHARE` of the line
-    problem's size. The sample is kept for the system (the map is priced before and after its
-    kernel).
+    :data:`SAMPLE_SECONDS` together; when not even one of each fits, bounded by
+    :data:`SOLUTION_SHARE` of the line problem's size. The sample is kept for the system (the
+    map is priced before and after its kernel).
     """
     A0 = np.asarray(system.A0, float)
     A1, A2 = (np.asarray(Ak, float) for Ak in system.A)
