@@ -135,3 +135,31 @@ def test_a_point_of_the_60_state_chain_is_answered_by_the_roots():
     r = rightmost_roots(s, np.array(tau), 2, certify=False)
     assert row["verdict"].value == "stable" and row["unstable_roots"] == 0
     assert np.max(np.real(r.roots)) < 0
+
+
+def _main(argv, capsys):
+    from design.cli import main
+
+    code = main(argv)
+    return code, capsys.readouterr().err
+
+
+def test_a_whatif_of_a_million_steps_is_priced_and_refused_at_once(capsys, tmp_path):
+    code, err = _main(
+        ["whatif", str(ROOT / "problems" / "dc_servo.toml"), "--vary", "alpha=0.5:1.5:1000000"]
+        + ["--max-seconds", "60", "--store", str(tmp_path / "store")],
+        capsys,
+    )
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("delaysched: error: --vary: would need ~")
+    assert "1e+06 grades" in err and "beyond the time bound 1 min" in err
+    assert not (tmp_path / "store").exists()  # refused before any work
+
+
+def test_a_schedule_is_priced_before_it_starts(capsys, tmp_path):
+    path = tmp_path / "chain60.toml"
+    path.write_text(chain_text(60))
+    code, err = _main(["schedule", str(path), "--max-seconds", "20"], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("delaysched: error: analysis.box: would need ~")
+    assert "kernel points of 60 states" in err

@@ -52,7 +52,7 @@ def build_parser():
 
 
 #: Commands that take --max-memory / --max-seconds (design.execution.budget).
-BOUNDED = ("map", "stability", "roots", "simulate", "design", "whatif", "report")
+BOUNDED = ("map", "stability", "roots", "simulate", "design", "schedule", "whatif", "report")
 
 _NEGATIVE = re.compile(r"^-(\d|\.\d)")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from ctcr.errors import InputError
 
 from design.cli.common import emit_json, load, parse_floats
+from design.execution import budget
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import schedule_delays
 from design.search.spec import parse_design
@@ -62,6 +63,7 @@ def run(args) -> int:
         weight = parse_floats(args.delay_weight, "--delay-weight", 1)[0]
         if weight < 0:
             raise InputError("--delay-weight", args.delay_weight, "must not be negative")
+    budget.check_schedule(prob, inh, budget.limits_from(args))  # priced before any work
     regions = map_regions(prob.system, prob.box_list)
     try:
         s = schedule_delays(

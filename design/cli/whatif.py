@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,8 @@ import numpy as np
 from ctcr.errors import InputError
 
 from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
-from design.execution.pool import CandidateStore
+from design.execution import budget
+from design.execution.pool import CandidateStore, cap_workers
 from design.search.spec import parse_design
 from design.studies.whatif import parse_vary, whatif, whatif_grid
 
@@ -48,6 +50,11 @@ def run(args) -> int:
     settings = parse_design(prob).grading_settings()
     if args.png and Path(args.png).suffix.lower() not in (".png", ".svg"):
         raise InputError("--png", args.png, "must name a .png or .svg file")
+    rows = int(np.prod([len(values) for _, values in varied]))
+    processes = 1 if args.dask else cap_workers(args.workers)[0]
+    price = budget.check_grades(prob, rows, budget.limits_from(args), processes, "--vary")
+    if price.seconds > 60:
+        sys.stderr.write(f"delaysched: whatif: priced at {price.describe()}\n")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     # the library names its arguments; the command line its flag
     vary = {f: "--vary" for f in ("name", "values", "first", "second")}

@@ -1,8 +1,9 @@
 """Bounds on what a command may use: estimates before the work, hard limits during it.
 
-Every costly command (``map``, ``stability``, ``roots``, ``simulate``, ``design``, ``whatif``)
-takes ``--max-memory`` and ``--max-seconds``. Before the work, the command prices it
-(:mod:`ctcr.cost` for maps and roots, :func:`check_simulation` for the twin) and refuses at once,
+Every costly command (``map``, ``stability``, ``roots``, ``simulate``, ``design``, ``schedule``,
+``whatif``, ``report``) takes ``--max-memory`` and ``--max-seconds``. Before the work, the
+command prices it (:mod:`ctcr.cost` for maps and roots, :func:`check_simulation` for the twin,
+:func:`check_grades` for a what-if's grades, :func:`check_schedule`) and refuses at once,
 with a one-line :class:`ctcr.errors.InputError` naming the field to change, when the estimate
 exceeds a bound. While the work runs the same bounds hold as hard limits (:func:`enforced`): the
 address space of the process is capped (``RLIMIT_AS``; a failed allocation is a MemoryError, which
@@ -22,8 +23,9 @@ import threading
 
 import numpy as np
 
-from ctcr.cost import Cost, Limits
+from ctcr.cost import Cost, Limits, map_check, map_cost, roots_cost
 from ctcr.errors import InputError
+from ctcr.point import reach_check
 
 __all__ = [
     "DEFAULT_MEMORY",
@@ -34,6 +36,8 @@ __all__ = [
     "enforced",
     "progress",
     "check_simulation",
+    "check_grades",
+    "check_schedule",
     "parse_size",
 ]
 
@@ -275,3 +279,69 @@ def _affordable(limits, ts):
     if limits.seconds is not None:
         n = min(n, limits.seconds / SAMPLE_SECONDS)
     return max(n, 0.0) * ts
+
+
+# ------------------------------------------------------------------------- grades, schedules
+#: Memory per graded what-if row held until the end (its task, result, stored entry and the
+#: JSON): a what-if of 10^6 steps grew to 2.9 GB before it was priced (issue 22), 2.9 kB a
+#: row; rounded up.
+ROW_BYTES = 4e3
+#: Seconds of one grade beyond its map: the schedule's search (tens of rightmost-root
+#: evaluations at a fixed size), the certified roots of the chosen point and the bookkeeping;
+#: measured from what-ifs of 3 and 9 steps on one worker (the difference over 6 grades):
+#: 1.1 s per grade on dc_servo and 2.7 s on maglev; 1.5 s prices both within 2 x.
+GRADE_SECONDS = 1.5
+
+
+def grade_cost(problem) -> Cost:
+    """One grade of a gain of ``problem``'s size: its map over the box (one or two delays;
+    :func:`ctcr.cost.map_cost` before the kernel, the least it can cost), the certified
+    rightmost roots at one point (:func:`ctcr.cost.roots_cost`) and the rest of the grade
+    (:data:`GRADE_SECONDS`)."""
+    s = problem.system
+    c = roots_cost(s.A0.shape[0]) + Cost(GRADE_SECONDS, 150e6, "the schedule's search")
+    if s.m <= 2:
+        c = map_cost(s, np.array([float(b[1]) for b in problem.box_list])) + c
+    return c
+
+
+def check_grades(problem, rows: int, limits: Limits, processes: int, field: str) -> Cost:
+    """Price ``rows`` grades on ``processes`` workers; refuse at once beyond ``limits``.
+
+    Raises
+    ------
+    ctcr.cost.CostError
+        Naming ``field`` (the option that sets the number of grades) when the price, or the
+        memory of ``rows`` results (:data:`ROW_BYTES` each), exceeds the bounds.
+    """
+    one = grade_cost(problem)
+    rows = max(int(rows), 0)
+    cost = Cost(
+        one.seconds * rows / max(processes, 1),
+        max(one.bytes, 150e6 + ROW_BYTES * rows),
+        f"{rows:.3g} grades of ~{one.seconds:.3g} s each on {processes} worker(s)",
+        (one.seconds_max or one.seconds) * rows / max(processes, 1),
+    )
+    fit = math.inf
+    if limits.seconds is not None and one.seconds > 0:
+        fit = limits.seconds * max(processes, 1) / one.seconds
+    if limits.bytes is not None:
+        fit = min(fit, (limits.bytes - 150e6) / ROW_BYTES)
+    advice = f"fewer steps ({max(int(fit), 0)} grades fit), or larger bounds"
+    return limits.check(cost, field, rows, advice)
+
+
+def check_schedule(problem, inherent, limits: Limits) -> Cost:
+    """Price a delay schedule before it starts; refuse at once beyond ``limits``.
+
+    One or two delays: the map over the box before its kernel (:func:`ctcr.cost.map_check`);
+    three or more: the certified roots must reach the inherent point
+    (:func:`ctcr.point.reach_check`). Then the certified roots at the chosen point.
+    """
+    s = problem.system
+    if s.m <= 2:
+        map_check(s, problem.box_list, "analysis.box", limits)
+    else:
+        reach_check(s, [inherent], limits)
+    c = roots_cost(s.A0.shape[0])
+    return limits.check(c, "system", f"{s.A0.shape[0]} states", "fewer states, or larger bounds")
