@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 
 
+from ctcr.errors import InputError
+
 from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
 from design.engine import run_design
 from design.execution.pool import CandidateStore
@@ -29,6 +31,8 @@ def add_arguments(p):
 def run(args) -> int:
     prob = load(args.problem)
     spec = parse_design(prob)  # validate before any work
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", args.workers, "must be at least 1")
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     with executor(args, store) as ex, flags(dask="--dask", workers="--workers"):
         result = run_design(prob, ex, spec)

@@ -50,6 +50,8 @@ def run(args) -> int:
     settings = parse_design(prob).grading_settings()
     if args.png and Path(args.png).suffix.lower() not in (".png", ".svg"):
         raise InputError("--png", args.png, "must name a .png or .svg file")
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", args.workers, "must be at least 1")
     rows = int(np.prod([len(values) for _, values in varied]))
     processes = 1 if args.dask else cap_workers(args.workers)[0]
     price = budget.check_grades(prob, rows, budget.limits_from(args), processes, "--vary")
