@@ -225,3 +225,66 @@ def test_a_killed_scheduler_ends_the_map_saying_what_is_kept(tmp_path):
     assert exc.value.field == "dask" and "\n" not in msg
     assert f"the Dask scheduler at {c.address} went away" in msg
     assert f"{kept} of {n} results are kept in the store" in msg
+
+
+def _children(pid: int) -> list:
+    """The process ids of ``pid``'s children (Linux /proc)."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+@pytest.mark.slow
+def test_a_whatif_survives_a_local_worker_killed_from_outside(tmp_path):
+    """``whatif --workers 2`` in a subprocess; once a row is stored one of its worker processes
+    is SIGKILLed (as the out-of-memory killer would): the run must finish (exit 0, no line on
+    stderr) with every row what an uninterrupted one-process run gives."""
+    import json
+
+    from tests.cluster import timeless
+
+    base = [sys.executable, "-m", "design.cli", "whatif", str(ROOT / "problems" / "dc_servo.toml")]
+    base += ["--vary", "alpha=0.6:1.1:6", "--json", "-"]
+    ref = subprocess.run(
+        base + ["--workers", "1", "--store", str(tmp_path / "ref")],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert ref.returncode == 0, ref.stderr
+    store = tmp_path / "store"
+    run = subprocess.Popen(
+        base + ["--workers", "2", "--store", str(store)],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    killed = None
+    try:
+        deadline = time.monotonic() + 120
+        while killed is None and run.poll() is None and time.monotonic() < deadline:
+            kids = _children(run.pid) if stored(store) else []
+            if kids:
+                killed = kids[0]
+                os.kill(killed, signal.SIGKILL)
+            time.sleep(0.02)
+        out, err = run.communicate(timeout=300)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.wait()
+    assert killed is not None, "no worker process was running after the first row"
+    print(f"\nkilled worker {killed}; stderr {err!r}")
+    assert run.returncode == 0 and "Traceback" not in err and "error" not in err
+    got, want = json.loads(out), json.loads(ref.stdout)
+    assert timeless(got["rows"]) == timeless(want["rows"])
+    assert len(stored(store)) == 6

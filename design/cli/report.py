@@ -15,7 +15,7 @@ from pathlib import Path
 from ctcr.errors import InputError
 from problems.load import load_problem
 
-from design.cli.common import add_executor_arguments, check_workers, flags
+from design.cli.common import add_executor_arguments, check_workers, executor, flags
 from design.execution.atomic import clean_stale, process_alive, write_json
 
 NAME = "report"
@@ -68,6 +68,9 @@ def run(args) -> int:
     if grid < 10:
         raise InputError("--grid", grid, "must be at least 10")
     check_workers(args)
+    if args.dask is not None:
+        with executor(args, None):  # the scheduler reached now, not after the maps
+            pass
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "exists and is not a folder")
 

@@ -51,7 +51,7 @@ POOL_RESTARTS = 2
 #: How many times one task may end the worker running it (one at a time) before the map stops.
 TASK_DEATHS = 2
 #: Seconds to wait for a Dask scheduler's first answer (its address accepted, nothing said).
-DASK_CONNECT_TIMEOUT = 10.0
+DASK_CONNECT_TIMEOUT = 5.0
 #: Seconds one call to the Dask scheduler (its list of workers, a result) may take.
 DASK_CALL_TIMEOUT = 30.0
 
