@@ -288,3 +288,23 @@ def test_a_whatif_survives_a_local_worker_killed_from_outside(tmp_path):
     got, want = json.loads(out), json.loads(ref.stdout)
     assert timeless(got["rows"]) == timeless(want["rows"])
     assert len(stored(store)) == 6
+
+
+def test_the_command_line_says_when_the_workers_are_capped(capsys):
+    from argparse import Namespace
+
+    from design.cli.common import check_workers
+
+    cores = len(os.sched_getaffinity(0))
+    assert check_workers(Namespace(workers=100_000, dask=None)) == 100_000
+    err = capsys.readouterr().err
+    assert err == (
+        f"delaysched: --workers: 100000 workers asked for, {cores} started: this process may "
+        f"use {cores} core{'s' * (cores != 1)}\n"
+    )
+    check_workers(Namespace(workers=1, dask=None))
+    check_workers(Namespace(workers=100_000, dask="tcp://127.0.0.1:1"))  # Dask: its workers
+    assert capsys.readouterr().err == ""
+    with pytest.raises(InputError) as exc:
+        check_workers(Namespace(workers=0, dask=None))
+    assert exc.value.field == "--workers"
