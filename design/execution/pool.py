@@ -357,7 +357,7 @@ class Executor:
                     raise WorkerDied(
                         "workers",
                         self.processes,
-                        f"task {todo.index(i) + 1} of {len(todo)} ({name}) ended the worker "
+                        f"task {i + 1} of {total} ({name}) ended the worker "
                         f"process running it {deaths} times (killed, or out of memory: see "
                         f"--max-memory); " + self._stopped(),
                     )
