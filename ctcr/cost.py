@@ -127,7 +127,10 @@ class Cost:
         return Cost(self.seconds + other.seconds, max(self.bytes, other.bytes), big.what, smax)
 
     def describe(self) -> str:
-        return f"~{_secs(self.seconds)} and ~{_bytes(self.bytes)} ({self.what})"
+        """ "~T and ~B (what)", with "(up to T_max)" when the most work is over 3 x the least."""
+        most = self.seconds_max
+        upto = f" (up to {_secs(most)})" if most is not None and most > 3 * self.seconds else ""
+        return f"~{_secs(self.seconds)}{upto} and ~{_bytes(self.bytes)} ({self.what})"
 
 
 @dataclass(frozen=True)

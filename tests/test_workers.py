@@ -153,27 +153,9 @@ class SilentServer(threading.Thread):
 
 
 @pytest.mark.slow
-def test_a_silent_dask_address_ends_in_one_line(monkeypatch):
-    pytest.importorskip("dask.distributed")
-    monkeypatch.setattr(pool, "DASK_CONNECT_TIMEOUT", 2.0)
-    srv = SilentServer()
-    srv.start()
-    try:
-        with time_limit(60, "connecting to a silent address"), pytest.raises(InputError) as exc:
-            Executor(None, dask=srv.address)
-    finally:
-        srv.close()
-    msg = str(exc.value)
-    print(f"\n{msg}")
-    assert srv.conns, "the client never connected"
-    assert exc.value.field == "dask" and "\n" not in msg
-    assert "accepted the connection but did not answer within 2 s" in msg
-
-
-@pytest.mark.slow
 def test_the_command_line_ends_on_a_silent_dask_address(tmp_path):
-    """``design --dask`` onto the silent server: exit 2, one line, within the stated timeout
-    (the subprocess is guarded by a timeout far above it, not timed)."""
+    """``design --dask`` onto the silent server: exit 2, one line naming the stated timeout (the
+    subprocess is guarded by a timeout far above it, not timed)."""
     srv = SilentServer()
     srv.start()
     try:
@@ -189,6 +171,7 @@ def test_the_command_line_ends_on_a_silent_dask_address(tmp_path):
     finally:
         srv.close()
     print(f"\n{r.stderr!r}")
+    assert srv.conns, "the command never connected"
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert r.stderr.startswith("delaysched: error: --dask: the Dask scheduler accepted")
