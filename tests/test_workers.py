@@ -224,8 +224,8 @@ def _children(pid: int) -> list:
 @pytest.mark.slow
 def test_a_whatif_survives_a_local_worker_killed_from_outside(tmp_path):
     """``whatif --workers 2`` in a subprocess; once a row is stored one of its worker processes
-    is SIGKILLed (as the out-of-memory killer would): the run must finish (exit 0, no line on
-    stderr) with every row what an uninterrupted one-process run gives."""
+    is SIGKILLed (as the out-of-memory killer would): the run must finish (exit 0, one warning
+    line on stderr) with every row what an uninterrupted one-process run gives."""
     import json
 
     from tests.cluster import timeless
@@ -268,6 +268,8 @@ def test_a_whatif_survives_a_local_worker_killed_from_outside(tmp_path):
     assert killed is not None, "no worker process was running after the first row"
     print(f"\nkilled worker {killed}; stderr {err!r}")
     assert run.returncode == 0 and "Traceback" not in err and "error" not in err
+    # the one line of a pool made anew: the process killed was one of its workers
+    assert err.count("\n") == 1 and err.startswith("delaysched: a worker process died; ")
     got, want = json.loads(out), json.loads(ref.stdout)
     assert timeless(got["rows"]) == timeless(want["rows"])
     assert len(stored(store)) == 6

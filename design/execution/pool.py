@@ -81,6 +81,9 @@ def cap_workers(workers: int | None) -> tuple:
     return max(1, workers), ""
 
 
+_log = logging.getLogger(__name__)
+
+
 class WorkerDied(InputError):
     """A task ended the worker process running it each time it ran (the map stops)."""
 
@@ -316,7 +319,8 @@ class Executor:
         the results finished before it are kept, a new pool is made and the unfinished tasks
         are submitted again, :data:`POOL_RESTARTS` times. After that the rest run one at a time
         in a one-process pool, so that a death is the running task's; a task that ends its
-        worker :data:`TASK_DEATHS` times stops the map with :class:`WorkerDied`.
+        worker :data:`TASK_DEATHS` times stops the map with :class:`WorkerDied`. Each new pool
+        is said in one warning line (the ``design.execution.pool`` logger).
         """
         left = list(todo)
         breaks = 0
@@ -338,6 +342,11 @@ class Executor:
             breaks += 1
             self.restarts += 1
             self._drop_pool(broken=True)
+            _log.warning(
+                "delaysched: a worker process died; %d unfinished task(s) run again%s",
+                len(left),
+                "" if breaks <= POOL_RESTARTS else ", one at a time",
+            )
         for i in left:  # one at a time: a death is this task's
             deaths = 0
             while True:
