@@ -16,6 +16,7 @@ from pathlib import Path
 from ctcr.errors import InputError
 from problems.load import load_problem
 
+from design.cli.common import add_executor_arguments, check_workers, executor, flags
 from design.execution.atomic import clean_stale, process_alive
 
 NAME = "report"
@@ -32,7 +33,7 @@ def add_arguments(p):
         help="problem file (TOML) or case_i / case_ii; omit for the paper's report",
     )
     p.add_argument("--out", default="out", help="output folder (default: out)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    add_executor_arguments(p)
     p.add_argument(
         "--grid",
         type=int,
@@ -75,8 +76,10 @@ def run(args) -> int:
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
     if grid < 10:
         raise InputError("--grid", grid, "must be at least 10")
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be at least 1")
+    check_workers(args)
+    if args.dask is not None:
+        with executor(args, None):  # the scheduler reached now, not after the maps
+            pass
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "exists and is not a folder")
 
@@ -104,9 +107,10 @@ def _run(args, out: Path, grid: int, progress) -> int:
     if args.problem is None:
         from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
 
-        result, figures = run_paper(
-            out, progress, workers=args.workers, grid=grid, quick=args.quick
-        )
+        with flags(dask="--dask", workers="--workers"):
+            result, figures = run_paper(
+                out, progress, workers=args.workers, grid=grid, quick=args.quick, dask=args.dask
+            )
     else:
         from design.jobs.study import run_study  # lazy: the pipeline, not for --help
 
@@ -116,9 +120,17 @@ def _run(args, out: Path, grid: int, progress) -> int:
             + (" --quick" if args.quick else "")
             + (f" --grid {grid}" if args.grid else "")
         )
-        result, figures = run_study(
-            prob, out, progress, workers=args.workers, grid=grid, quick=args.quick, command=command
-        )
+        with flags(dask="--dask", workers="--workers"):
+            result, figures = run_study(
+                prob,
+                out,
+                progress,
+                workers=args.workers,
+                grid=grid,
+                quick=args.quick,
+                command=command,
+                dask=args.dask,
+            )
     # Figures, result.json and the report appear together, as one set with its manifest: the
     # previous run's set or this one, never a mixture (reports.fileset).
     text = json.dumps(result, indent=1, allow_nan=False) + "\n"
