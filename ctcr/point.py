@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .balance import axis_test, describe_root
+from .collocation import active_terms
 from .cost import (
     CostError,
     Limits,
@@ -28,7 +30,7 @@ from .roots import rhp_roots
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
-__all__ = ["point_stability", "reach_check", "MAP_CHEAP"]
+__all__ = ["point_stability", "reach_check", "roots_verdict", "MAP_CHEAP"]
 
 # The map is preferred while its estimate stays below this many seconds: without faces it costs
 # well under a second on the paper's boxes and ~5 s at (100, 100) on case II, while a
@@ -46,16 +48,43 @@ class _TooCostly(Exception):
         self.cost = cost
 
 
+def roots_verdict(system: DelaySystem, p, result) -> tuple:
+    """(verdict, unstable roots, reason) at ``p`` from its rightmost roots ``result``.
+
+    Each root is judged by :func:`ctcr.balance.axis_test` on the balanced terms: "unstable"
+    whenever a root is certainly right of the axis (a genuine polished root, whether or not
+    the set is certified: it exists), whatever sits near the axis; "boundary" when a root is
+    within its error of the axis and none is certainly right, naming it; "inconclusive" when
+    the set is not certified to hold every root right of the axis; else the certified count.
+    """
+    A0, mats, taus = active_terms(system, np.asarray(p, dtype=float))
+    test = axis_test(A0, mats, taus, result.roots)
+    right = test.certainly_right
+    near = [z for z in test.near_roots() if z.imag >= 0]
+    where = "; ".join(f"a root at {describe_root(z)}" for z in near)
+    whole = result.certified and result.cut < 0
+    if right:
+        why = f"{right} root(s) certainly right of the axis"
+        if not whole:
+            why += " (at least: the rightmost roots are not certified)"
+        return Verdict.UNSTABLE, right, why + (f"; on the axis: {where}" if near else "")
+    if near:
+        return Verdict.BOUNDARY, 0, f"on the axis (within its error): {where}"
+    if not whole:
+        return Verdict.INCONCLUSIVE, 0, "the rightmost roots could not be certified"
+    return Verdict.STABLE, 0, ""
+
+
 def _by_roots(system: DelaySystem, p) -> dict:
     r = rhp_roots(system, p)
-    n = r.unstable_count()
-    if r.on_axis():
-        verdict = Verdict.BOUNDARY
-    elif not (r.certified and r.cut < 0):
-        verdict = Verdict.INCONCLUSIVE
-    else:
-        verdict = Verdict.of_count(n)
-    return {"tau": p.tolist(), "unstable_roots": int(n), "verdict": verdict, "method": "roots"}
+    verdict, n, why = roots_verdict(system, p, r)
+    return {
+        "tau": p.tolist(),
+        "unstable_roots": int(n),
+        "verdict": verdict,
+        "method": "roots",
+        "reason": why,
+    }
 
 
 def _by_map(m: DelayMap, p) -> tuple:
@@ -68,6 +97,7 @@ def _by_map(m: DelayMap, p) -> tuple:
         "unstable_roots": int(v.unstable_roots),
         "verdict": v.verdict,
         "method": "map",
+        "reason": v.reason,
     }, ""
 
 
@@ -117,9 +147,12 @@ def point_stability(
     Returns
     -------
     list of dict
-        ``method`` is "map" or "roots". The verdict is "boundary" when a root lies on the axis
-        (within BOUNDARY_TOL on the map, :data:`ctcr.roots.AXIS_TOL` for roots), "inconclusive"
-        when neither route could certify it (never a guessed verdict).
+        {"tau", "unstable_roots", "verdict", "method", "reason"}. ``method`` is "map" or
+        "roots". The verdict is "unstable" whenever a root is certainly right of the axis,
+        whatever sits on it; "boundary" when a root lies on the axis (within BOUNDARY_TOL of a
+        crossing on the map; within its backward error for roots, :func:`roots_verdict`) and
+        none is certainly right, ``reason`` naming that root; "inconclusive" when neither route
+        could certify it (never a guessed verdict).
 
     Raises
     ------

@@ -16,6 +16,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from .balance import backward_tol, balance_terms, delay_free_roots, describe_root, zero_root_error
 from .errors import ConsistencyError, InputError
 from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .system import check_delays
@@ -25,19 +26,11 @@ __all__ = [
     "Crossing",
     "KernelCrossing",
     "SingleDelayMap",
-    "count_rhp",
     "kernel_crossings",
     "single_delay_map",
 ]
 
 TWO_PI = 2.0 * np.pi
-
-
-def count_rhp(M, scale):
-    """(roots with Re > 0, roots within 1e-10 * scale of the axis) for a delay-free matrix."""
-    lam = np.linalg.eigvals(M)
-    tol = 1e-10 * max(scale, 1.0)
-    return int(np.sum(lam.real > tol)), int(np.sum(np.abs(lam.real) <= tol))
 
 
 # Raw kernel zeros closer than this in phase (radians) and in frequency (relative to max(1, omega))
@@ -183,15 +176,31 @@ class SingleDelayMap:
 
         The count is None when a crossing below ``tau`` could not be decided.
         """
+        nu, near, _ = self._band(tau, tol)
+        return nu, bool(near)
+
+    def _band(self, tau: float, tol: float):
+        """(count below the band, crossings in the band, roots certainly right in the band).
+
+        The band is ``tol * max(1, tau)`` either side of ``tau`` (widened by a cluster's width);
+        the count is carried over the crossings below it. The roots certainly right of the axis
+        within the band are the least of the running counts over the band's crossings, in order:
+        a root counted on every side of every crossing there stays right of the axis.
+        """
         nu = self.unstable_roots_at_origin
-        boundary = False
+        near = []
         band = tol * max(1.0, tau)  # relative beyond 1 s, on both sides of ``tau``
         for c in _all_crossings(self.kernel, tau + band + _max_width(self.kernel)):
             if abs(c.tau - tau) <= band + c.width / c.omega:
-                boundary = True
+                near.append(c)
             elif c.tau < tau:
                 nu = None if (nu is None or c.change is None) else nu + c.change
-        return nu, boundary
+        certain = nu
+        run = nu
+        for c in near:
+            run = None if (run is None or c.change is None) else run + c.change
+            certain = None if (certain is None or run is None) else min(certain, run)
+        return nu, near, certain
 
     def query(self, tau) -> PointVerdict:
         """Stable, unstable, boundary or inconclusive at the delay ``tau``.
@@ -208,8 +217,11 @@ class SingleDelayMap:
         Returns
         -------
         PointVerdict
-            ``tau`` as a 1-tuple. "boundary" within :data:`ctcr.protocol.BOUNDARY_TOL`
-            (relative to max(1, tau)) of a crossing, or everywhere when :attr:`zero_root`;
+            ``tau`` as a 1-tuple. "unstable" whenever a root is certainly right of the axis,
+            whatever sits on it (then ``unstable_roots`` counts the roots certainly right and
+            ``reason`` names the root on the axis). Otherwise "boundary" within
+            :data:`ctcr.protocol.BOUNDARY_TOL` (relative to max(1, tau)) of a crossing, or
+            everywhere when :attr:`zero_root`, with ``reason`` naming the root on the axis;
             "inconclusive" with ``unstable_roots`` None and a ``reason`` when a crossing below
             ``tau`` could not be decided in floating point; else "stable" (no root with
             Re s > 0) or "unstable", with the count.
@@ -222,11 +234,26 @@ class SingleDelayMap:
             The carried count went negative.
         """
         t = float(check_delays(tau, 1)[0])
-        n, on = self.unstable_roots(t, BOUNDARY_TOL)
+        n, near, certain = self._band(t, BOUNDARY_TOL)
         pt = (t,)
-        if on or self.zero_root:
-            why = "a root at s = 0 for every delay" if self.zero_root and not on else ""
-            return PointVerdict(pt, n, Verdict.BOUNDARY, why)
+        if near or self.zero_root:
+            what = [
+                f"a root at s = +-{c.omega:.10g}i (the crossing at tau = {c.tau:.10g})"
+                for c in near
+            ]
+            if self.zero_root:
+                what.append("a root at s = 0 for every delay")
+            why = "; ".join(what)
+            if certain is not None and certain < 0:
+                raise ConsistencyError(f"unstable-root count went negative at tau = {t!r}")
+            if certain:
+                return PointVerdict(
+                    pt,
+                    certain,
+                    Verdict.UNSTABLE,
+                    f"{certain} root(s) certainly right of the axis; on the axis: {why}",
+                )
+            return PointVerdict(pt, n, Verdict.BOUNDARY, f"on the axis: {why}")
         if n is None:
             c = next(c for c in _all_crossings(self.kernel, t) if c.change is None)
             return PointVerdict(
@@ -239,6 +266,11 @@ class SingleDelayMap:
         if n < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {t!r}")
         return PointVerdict(pt, n, Verdict.of_count(n))
+
+
+def _upper(roots):
+    """One member of each conjugate pair (Im >= 0)."""
+    return [z for z in roots if z.imag >= 0]
 
 
 def _max_width(kernel):
@@ -445,17 +477,24 @@ def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> Si
         raise InputError("box", [lo, hi], "min is above max")
     A0 = np.asarray(A0, dtype=float)
     A1 = np.asarray(A1, dtype=float)
-    if scale is None:
+    # The map is built on the balanced terms (same characteristic function, see ctcr.balance);
+    # a given scale belongs to the matrices as given and is replaced when they are scaled.
+    A0, (A1,), e = balance_terms(A0, (A1,))
+    if scale is None or np.any(e):
         scale = float(np.linalg.norm(A0, 2) + np.linalg.norm(A1, 2))
     remarks = []
-    nu0, on_axis = count_rhp(A0 + A1, scale)
-    zero_root = bool(np.linalg.svd(A0 + A1, compute_uv=False)[-1] <= 1e-12 * max(scale, 1.0))
+    free = delay_free_roots(A0, (A1,))
+    nu0, on_axis = free.certainly_right, int(np.sum(free.near))
+    eta0 = zero_root_error(A0, (A1,))
+    zero_root = bool(eta0 <= backward_tol(A0.shape[0]))
     if zero_root:
         remarks.append(
-            "root at s = 0 for every delay (det(A0 + A1) = 0): no delay is asymptotically stable"
+            f"root at s = 0 for every delay (A0 + A1 singular: backward error {eta0:.1e}): "
+            f"no delay is asymptotically stable"
         )
     elif on_axis:
-        remarks.append("delay-free system has roots on the imaginary axis")
+        near = ", ".join(describe_root(z) for z in _upper(free.near_roots()))
+        remarks.append(f"delay-free system has roots on the imaginary axis ({near})")
     kernel = kernel_crossings(A0, A1, scale)
     for k in kernel:
         # A degenerate crossing first met beyond the box does not shape this map: not remarked

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 
+from .balance import backward_tol, balanced_system, delay_free_roots, describe_root, zero_root_error
 from .continuation import extend_low_frequency, insert_turning_points, repair_curve
 from .counting import Segments, line_crossings, segments_of
 from .degenerate import curve_crossings, curve_multiplicity, direction_changes
@@ -26,7 +27,7 @@ from .offspring import DelayCurve, offspring_curves
 from .pockets import faces_of
 from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .serialize import map_to_dict
-from .single import count_rhp, single_delay_map
+from .single import single_delay_map
 from .system import DelaySystem, check_delays
 
 __all__ = ["Pocket", "PointVerdict", "Region", "StabilityMap", "check_box", "stability_map"]
@@ -92,6 +93,9 @@ class StabilityMap:
     segments: Segments = field(repr=False)
     crossing_points: tuple = ()  # ((tau1, tau2), omega_a, omega_b): two roots on the axis
     direction_changes: tuple = ()  # ((tau1, tau2), omega): tangential contact or cusp
+    # The diagonal similarity of ``system`` the map was computed on (ctcr.balance; None: the
+    # system as given). Same characteristic function; used for the counts along lines.
+    balanced: DelaySystem | None = field(default=None, repr=False)
 
     @property
     def delays(self) -> int:
@@ -126,41 +130,89 @@ class StabilityMap:
         The count is None when a crossing on the way could not be decided (see
         :class:`ctcr.single.KernelCrossing` and :func:`ctcr.counting.line_crossings`).
         """
+        nu, near, _ = self._walk(tau, path)
+        return nu, bool(near) or self.zero_root
+
+    def _walk(self, tau, path: int):
+        """(count below the boundary band, roots on the axis in words, roots certainly right).
+
+        The walk goes along axis ``path`` to ``tau[path]`` and then parallel to the other axis;
+        crossings within BOUNDARY_TOL of ``tau`` put roots on the axis there. The roots
+        certainly right are the least of the running counts over those crossings (see
+        :meth:`ctcr.single.SingleDelayMap._band`).
+        """
         tau = check_delays(tau, 2)
         if np.any(tau > self.hi * (1 + 1e-12) + 1e-12):
             raise InputError("tau", tau.tolist(), "lies outside the mapped box")
         c = path  # walk along axis c first, then parallel to the other axis
         o = 1 - c
-        nu, on = self.axis[c].unstable_roots(float(tau[c]), BOUNDARY_TOL)
+        nu, axis_near, axis_certain = self.axis[c]._band(float(tau[c]), BOUNDARY_TOL)
         if tau[o] == 0:
-            return nu, on or self.zero_root
-        sc = self.system.scale()
-        lc = line_crossings(self.system.A0, self.system.A, self.segments, c, float(tau[c]), sc)
+            near = [_on_axis(x.omega, f"the crossing at {self._at(tau)}") for x in axis_near]
+            return nu, near, axis_certain
+        sys = self.balanced if self.balanced is not None else self.system
+        sc = sys.scale()
+        lc = line_crossings(sys.A0, sys.A, self.segments, c, float(tau[c]), sc)
         if not lc.converged:
             raise ConsistencyError(
                 f"crossing polish did not converge on the line tau{c + 1} = {tau[c]!r}"
             )
         tol = BOUNDARY_TOL * max(1.0, float(tau[o]))
-        boundary = on and abs(tau[o]) <= tol
-        for pos, ch in zip(lc.position, lc.change):
+        near = []
+        if axis_near and abs(tau[o]) <= tol:
+            near = [_on_axis(x.omega, f"the crossing at {self._at(tau)}") for x in axis_near]
+        band = []
+        for pos, w, ch in zip(lc.position, lc.omega, lc.change):
             if abs(pos - tau[o]) <= tol:
-                boundary = True
+                band.append((pos, w, ch))
             elif 0 < pos < tau[o]:
                 nu = None if (nu is None or np.isnan(ch)) else nu + int(ch)
-        return nu, boundary or self.zero_root
+        certain = nu
+        run = nu
+        for pos, w, ch in sorted(band, key=lambda b: b[0]):
+            near.append(_on_axis(w, f"a crossing curve through {self._at(tau)}"))
+            run = None if (run is None or np.isnan(ch)) else run + int(ch)
+            certain = None if (certain is None or run is None) else min(certain, run)
+        return nu, near, certain
+
+    def _at(self, tau) -> str:
+        return (
+            "(" + ", ".join(f"{n} = {float(t):.10g}" for n, t in zip(self.system.names, tau)) + ")"
+        )
 
     def query(self, tau) -> PointVerdict:
         """Stable, unstable, boundary or inconclusive at ``tau``; both counting paths must agree.
 
-        "inconclusive" (with ``unstable_roots`` None and a ``reason``) when a crossing on a
-        counting path could not be decided in floating point; never a guessed count.
+        "unstable" whenever a root is certainly right of the axis on both counting paths,
+        whatever sits on it (``unstable_roots`` then counts the roots certainly right and
+        ``reason`` names the root on the axis); "boundary" when a root is on the axis
+        (within BOUNDARY_TOL of a crossing curve, or s = 0 for every delay) and none is
+        certainly right, with ``reason`` naming it; "inconclusive" (with ``unstable_roots``
+        None and a ``reason``) when a crossing on a counting path could not be decided in
+        floating point; never a guessed count.
         """
-        n0, b0 = self.count(tau, 0)
-        n1, b1 = self.count(tau, 1)
+        n0, near0, c0 = self._walk(tau, 0)
+        n1, near1, c1 = self._walk(tau, 1)
         t = tuple(float(x) for x in np.asarray(tau, float))
-        if b0 or b1:
+        if near0 or near1 or self.zero_root:
+            what = list(dict.fromkeys(near0 + near1))
+            if self.zero_root:
+                what.append("a root at s = 0 for every delay")
+            why = "; ".join(what)
+            sure = [k for k in (c0, c1) if k is not None]
+            if any(k < 0 for k in sure):
+                raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
+            if sure and min(sure) > 0:
+                return PointVerdict(
+                    t,
+                    min(sure),
+                    Verdict.UNSTABLE,
+                    f"{min(sure)} root(s) certainly right of the axis; on the axis: {why}",
+                )
             known = [n for n in (n0, n1) if n is not None]
-            return PointVerdict(t, min(known) if known else None, Verdict.BOUNDARY)
+            return PointVerdict(
+                t, min(known) if known else None, Verdict.BOUNDARY, f"on the axis: {why}"
+            )
         if n0 is None or n1 is None:
             if n0 is None and n1 is None:
                 return PointVerdict(
@@ -184,6 +236,10 @@ class StabilityMap:
         if n0 < 0:
             raise ConsistencyError(f"unstable-root count went negative at tau = {list(t)}")
         return PointVerdict(t, n0, Verdict.of_count(n0))
+
+
+def _on_axis(omega, where) -> str:
+    return f"a root at s = +-{float(omega):.10g}i ({where})"
 
 
 def _refine_for_box(system, kernel, hi, margin, resolution):
@@ -271,18 +327,24 @@ def stability_map(
     lo, hi = check_box(box, system.m)
     if system.m == 1:
         return single_delay_map(system.A0, system.A[0], lo[0], hi[0], system.scale())
-    A0, (A1, A2) = system.A0, system.A
-    sc = system.scale()
+    # Built on the balanced terms: the same characteristic function (ctcr.balance), numbers
+    # that do not depend on how the states are scaled.
+    work = balanced_system(system)
+    A0, (A1, A2) = work.A0, work.A
+    sc = work.scale()
     remarks = []
-    nu0, on_axis = count_rhp(system.delay_free, sc)
-    zero_root = bool(np.linalg.svd(system.delay_free, compute_uv=False)[-1] <= 1e-12 * max(sc, 1))
+    free = delay_free_roots(A0, (A1, A2))
+    nu0, on_axis = free.certainly_right, int(np.sum(free.near))
+    eta0 = zero_root_error(A0, (A1, A2))
+    zero_root = bool(eta0 <= backward_tol(system.n))
     if zero_root:
         remarks.append(
-            "root at s = 0 for every delay (det(A0 + A1 + A2) = 0): no point is "
-            "asymptotically stable"
+            f"root at s = 0 for every delay (A0 + A1 + A2 singular: backward error "
+            f"{eta0:.1e}): no point is asymptotically stable"
         )
     elif on_axis:
-        remarks.append("the delay-free system has roots on the imaginary axis")
+        near = ", ".join(describe_root(z) for z in free.near_roots() if z.imag >= 0)
+        remarks.append(f"the delay-free system has roots on the imaginary axis ({near})")
     axis = (
         single_delay_map(A0 + A2, A1, 0.0, hi[0], sc),
         single_delay_map(A0 + A1, A2, 0.0, hi[1], sc),
@@ -299,7 +361,7 @@ def stability_map(
             )
     margin = 1e-3 * np.maximum(hi - lo, 1e-6) + 1e-9
     if any(np.linalg.norm(Ak) == 0 for Ak in system.A):
-        curves = _straight_curves(system, axis, hi, margin)
+        curves = _straight_curves(work, axis, hi, margin)
         grid = 0
     else:
         kernel = trace_kernel(A0, A1, A2, method=kernel_method)
@@ -318,25 +380,39 @@ def stability_map(
             cost_check(
                 [float(np.max(cv.omega)) for cv in kernel.curves if np.any(cv.omega > 0)], hi
             )
-        refined, failed = _refine_for_box(system, kernel, hi, margin, resolution)
+        refined, failed = _refine_for_box(work, kernel, hi, margin, resolution)
         if failed:
             remarks.append(
                 f"{failed} chord(s) of the kernel curves could not be followed by "
                 f"continuation: counts near them may be inconsistent"
             )
-        mult = [curve_multiplicity(A0, system.A, cv, sc, others=refined) for cv in refined]
+        mult = [curve_multiplicity(A0, work.A, cv, sc, others=refined) for cv in refined]
         if any(m > 1 for m in mult):
             remarks.append(
                 f"coincident curves: {sum(m > 1 for m in mult)} kernel curve(s) carry "
                 f"{max(mult)} roots on the axis at once, counted with multiplicity"
             )
         curves = offspring_curves(refined, -margin, hi + margin, mult=mult)
-        curves = insert_turning_points(A0, system.A, curves, sc)
+        curves = insert_turning_points(A0, work.A, curves, sc)
     segs = segments_of(curves)
     if not curves and nu0 == 0 and not zero_root and not on_axis:
         remarks.append("no curve in the box: stable over the whole box")
+    bal = None if work is system else work
     partial = StabilityMap(
-        system, lo, hi, nu0, tuple(curves), (), (), 0.0, tuple(remarks), grid, axis, zero_root, segs
+        system,
+        lo,
+        hi,
+        nu0,
+        tuple(curves),
+        (),
+        (),
+        0.0,
+        tuple(remarks),
+        grid,
+        axis,
+        zero_root,
+        segs,
+        balanced=bal,
     )
     if not faces:
         return partial
@@ -391,6 +467,7 @@ def stability_map(
         segs,
         cross,
         turns,
+        bal,
     )
 
 
