@@ -176,10 +176,10 @@ class SingleDelayMap:
 
         The count is None when a crossing below ``tau`` could not be decided.
         """
-        nu, near, _ = self._band(tau, tol)
+        nu, near, _ = self.band(tau, tol)
         return nu, bool(near)
 
-    def _band(self, tau: float, tol: float):
+    def band(self, tau: float, tol: float):
         """(count below the band, crossings in the band, roots certainly right in the band).
 
         The band is ``tol * max(1, tau)`` either side of ``tau`` (widened by a cluster's width);
@@ -234,7 +234,7 @@ class SingleDelayMap:
             The carried count went negative.
         """
         t = float(check_delays(tau, 1)[0])
-        n, near, certain = self._band(t, BOUNDARY_TOL)
+        n, near, certain = self.band(t, BOUNDARY_TOL)
         pt = (t,)
         if near or self.zero_root:
             what = [

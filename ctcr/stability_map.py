@@ -146,7 +146,7 @@ class StabilityMap:
             raise InputError("tau", tau.tolist(), "lies outside the mapped box")
         c = path  # walk along axis c first, then parallel to the other axis
         o = 1 - c
-        nu, axis_near, axis_certain = self.axis[c]._band(float(tau[c]), BOUNDARY_TOL)
+        nu, axis_near, axis_certain = self.axis[c].band(float(tau[c]), BOUNDARY_TOL)
         if tau[o] == 0:
             near = [_on_axis(x.omega, f"the crossing at {self._at(tau)}") for x in axis_near]
             return nu, near, axis_certain

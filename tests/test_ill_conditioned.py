@@ -9,6 +9,8 @@ counts the roots right of a vertical line from det Delta alone.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -260,8 +262,6 @@ def test_cli_map_and_stability_on_the_ill_conditioned_cases(tmp_path):
     )
     code, out, err = run_cli("map", str(tri))
     assert code == 0, err
-    import json
-
     d = json.loads(out)
     assert d["stable_intervals"] == [[0.0, 10.0]] and d["crossings"] == []
     assert not any("s = 0" in r for r in d["remarks"])
