@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .balance import axis_test, describe_root
+from .balance import axis_test, balanced_system, describe_root
 from .collocation import active_terms
 from .cost import (
     CostError,
@@ -166,6 +166,10 @@ def point_stability(
     pts = [check_delays(p, system.m, "points") for p in points]
     if not pts:
         raise InputError("points", points, "needs at least one delay point")
+    # Both routes and their prices work on the balanced terms (ctcr.balance): the same roots
+    # and crossings, with norms (hence frequency bounds and costs) that do not depend on how
+    # the states are scaled.
+    system = balanced_system(system)
     limits = limits or Limits()
     wrap = progress or (lambda it: it)
     mp, omega, why, hi = None, None, "three or more delays", None
@@ -235,8 +239,9 @@ def _roots_reach(system, p, omega, limits, why=""):
 def reach_check(system: DelaySystem, points, limits: Limits) -> None:
     """Refuse at once (:class:`CostError`) points the rightmost roots cannot reach in ``limits``.
 
-    The crossing frequencies are bounded by :func:`ctcr.cost.frequency_bound`.
+    The crossing frequencies are bounded by :func:`ctcr.cost.frequency_bound` of the balanced
+    system (:func:`ctcr.balance.balanced_system`: the same roots and crossings).
     """
-    omega = frequency_bound(system)
+    omega = frequency_bound(balanced_system(system))
     for p in points:
         _roots_reach(system, check_delays(p, system.m, "points"), omega, limits)

@@ -278,3 +278,25 @@ def test_cli_map_and_stability_on_the_ill_conditioned_cases(tmp_path):
     (p,) = json.loads(out)["points"]
     assert (p["verdict"], p["unstable_roots"]) == ("unstable", 2)
     assert factor_count(-0.5, 0.500000000001, 3.0, -1e-3) == 2
+
+
+@pytest.mark.parametrize("c", [1e8, 1e12])
+def test_three_delays_on_a_strong_coupling_answered_by_the_roots(c):
+    """Three delays (no map: the rightmost roots answer). Unbalanced, the frequency bound of
+    the coupling (~c rad/s) put every point out of reach of the roots; balanced, the points are
+    answered, and the counts are those of the two factors by the argument principle."""
+    A0 = np.array([[-1.0, c], [0.0, -3.0]])
+    A1 = np.diag([-2.0, -0.1])
+    A2 = np.array([[-0.01, c], [0.0, -0.01]])
+    A3 = -0.01 * np.eye(2)
+    sysm = DelaySystem(A0, (A1, A2, A3))
+    pts = [[0.5, 1.0, 1.0], [2.0, 1.0, 3.0]]
+    rows = point_stability(sysm, pts)
+    for p, row in zip(pts, rows):
+        taus = np.array(p)
+        f1 = count_right_of(np.array([[-1.0]]), ([[-2.0]], [[-0.01]], [[-0.01]]), taus, 0.0)
+        f2 = count_right_of(np.array([[-3.0]]), ([[-0.1]], [[-0.01]], [[-0.01]]), taus, 0.0)
+        assert row["method"] == "roots"
+        assert row["unstable_roots"] == f1 + f2
+        assert row["verdict"] == ("stable" if f1 + f2 == 0 else "unstable")
+    assert [r["verdict"] for r in rows] == ["stable", "unstable"]
