@@ -27,7 +27,7 @@ class Verdict(StrEnum):
 
     STABLE = "stable"  # no characteristic root with Re s >= 0
     UNSTABLE = "unstable"  # a root with Re s > 0
-    BOUNDARY = "boundary"  # a root on the imaginary axis (a crossing, or s = 0)
+    BOUNDARY = "boundary"  # a root on the imaginary axis (a crossing, or s = 0), none right of it
     INCONCLUSIVE = "inconclusive"  # the count could not be decided in floating point
 
     @classmethod
@@ -48,11 +48,13 @@ class PointVerdict:
         Number of characteristic roots with Re s > 0 there, counted with multiplicity; None
         when a crossing on the way from the origin could not be decided.
     verdict : Verdict
-        ``"stable"`` (no unstable root, off the boundary), ``"unstable"``, ``"boundary"``
-        (within :data:`BOUNDARY_TOL` of a crossing, or a root at s = 0 for every delay) or
-        ``"inconclusive"`` (the count could not be decided in floating point).
+        ``"stable"`` (no unstable root, off the boundary), ``"unstable"`` (a root certainly
+        right of the axis, whatever sits on it), ``"boundary"`` (within :data:`BOUNDARY_TOL`
+        of a crossing, or a root at s = 0 for every delay, and no root certainly right of the
+        axis) or ``"inconclusive"`` (the count could not be decided in floating point).
     reason : str
-        Why the verdict is inconclusive, or a remark on how it was reached; empty otherwise.
+        Why the verdict is inconclusive, which root is on the axis (boundary, or unstable with
+        a root on the axis as well), or a remark on how it was reached; empty otherwise.
     """
 
     tau: tuple

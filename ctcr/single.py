@@ -470,7 +470,14 @@ def _all_crossings(kernel, hi):
 
 
 def single_delay_map(A0, A1, lo: float = 0.0, hi: float = 1.0, scale=None) -> SingleDelayMap:
-    """The exact stability map of x' = A0 x + A1 x(t - tau) over [lo, hi]."""
+    """The exact stability map of x' = A0 x + A1 x(t - tau) over [lo, hi].
+
+    The map is computed on the balanced terms (:func:`ctcr.balance.balance_terms`, the same
+    characteristic function), so that a strong coupling or a badly scaled copy of a plant gives
+    the map of the plant. The root at s = 0 for every delay and the delay-free roots on the
+    axis are decided by backward errors (:func:`ctcr.balance.zero_root_error`,
+    :func:`ctcr.balance.delay_free_roots`), not by a determinant against a norm.
+    """
     if not (np.isfinite(lo) and np.isfinite(hi)) or lo < 0:
         raise InputError("box", [lo, hi], "delay bounds must be finite and non-negative")
     if lo > hi:

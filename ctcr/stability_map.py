@@ -139,7 +139,7 @@ class StabilityMap:
         The walk goes along axis ``path`` to ``tau[path]`` and then parallel to the other axis;
         crossings within BOUNDARY_TOL of ``tau`` put roots on the axis there. The roots
         certainly right are the least of the running counts over those crossings (see
-        :meth:`ctcr.single.SingleDelayMap._band`).
+        :meth:`ctcr.single.SingleDelayMap.band`).
         """
         tau = check_delays(tau, 2)
         if np.any(tau > self.hi * (1 + 1e-12) + 1e-12):
@@ -183,13 +183,13 @@ class StabilityMap:
     def query(self, tau) -> PointVerdict:
         """Stable, unstable, boundary or inconclusive at ``tau``; both counting paths must agree.
 
-        "unstable" whenever a root is certainly right of the axis on both counting paths,
-        whatever sits on it (``unstable_roots`` then counts the roots certainly right and
-        ``reason`` names the root on the axis); "boundary" when a root is on the axis
-        (within BOUNDARY_TOL of a crossing curve, or s = 0 for every delay) and none is
-        certainly right, with ``reason`` naming it; "inconclusive" (with ``unstable_roots``
-        None and a ``reason``) when a crossing on a counting path could not be decided in
-        floating point; never a guessed count.
+        "unstable" whenever a root is certainly right of the axis (on every counting path
+        that decides it), whatever sits on the axis: ``unstable_roots`` then counts the roots
+        certainly right and ``reason`` names the root on the axis. "boundary" when a root is
+        on the axis (within BOUNDARY_TOL of a crossing curve, or s = 0 for every delay) and
+        none is certainly right, with ``reason`` naming it; "inconclusive" (with
+        ``unstable_roots`` None and a ``reason``) when a crossing on a counting path could not
+        be decided in floating point; never a guessed count.
         """
         n0, near0, c0 = self._walk(tau, 0)
         n1, near1, c1 = self._walk(tau, 1)
@@ -314,6 +314,11 @@ def stability_map(
     stop there (:func:`ctcr.cost.offspring_cost` prices that work). With ``faces=False`` the
     regions and pockets are not built (``regions``, ``pockets`` empty, ``stable_area`` 0): the
     map still counts unstable roots at any point (:meth:`StabilityMap.query`).
+
+    The map is computed on the balanced system (:func:`ctcr.balance.balanced_system`: a
+    diagonal similarity, the same characteristic function; kept as ``balanced``), so that its
+    tolerances mean the same for a strongly coupled or badly scaled plant; the root at s = 0
+    for every delay and the delay-free roots on the axis are decided by backward errors.
     """
     if not isinstance(system, DelaySystem):
         raise InputError("system", system, "must be a ctcr.DelaySystem")

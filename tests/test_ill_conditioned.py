@@ -300,3 +300,21 @@ def test_three_delays_on_a_strong_coupling_answered_by_the_roots(c):
         assert row["unstable_roots"] == f1 + f2
         assert row["verdict"] == ("stable" if f1 + f2 == 0 else "unstable")
     assert [r["verdict"] for r in rows] == ["stable", "unstable"]
+
+
+def test_two_delay_boundary_names_the_root_on_the_axis():
+    """x' = -x - x(t - tau1) - x(t - tau2) on the diagonal tau1 = tau2 = t is Hayes
+    s + 1 + 2 e^{-s t}: its crossing (tau*, tau*) is "boundary", naming the root i sqrt(3);
+    the argument principle counts 0 roots right of the axis just below it and 2 just above."""
+    sysm = DelaySystem([[-1.0]], ([[-1.0]], [[-1.0]]))
+    tau_star, w = hayes_crossing(1.0, 2.0)
+    m = stability_map(sysm, [[0.0, 1.5], [0.0, 1.5]])
+    v = m.query((tau_star, tau_star))
+    assert v.verdict == "boundary" and f"{w:.6g}" in v.reason
+    for f, n in ((1 - 1e-6, 0), (1 + 1e-6, 2)):
+        t = tau_star * f
+        assert count_right_of(sysm.A0, sysm.A, np.array([t, t]), 0.0) == n
+        assert (m.query((t, t)).verdict, m.query((t, t)).unstable_roots) == (
+            "stable" if n == 0 else "unstable",
+            n,
+        )
