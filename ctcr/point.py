@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .balance import axis_test, balanced_system, describe_root
-from .collocation import active_terms
+from .balance import balanced_system
 from .cost import (
     CostError,
     Limits,
@@ -26,11 +25,11 @@ from .cost import (
 )
 from .errors import ConsistencyError, InputError
 from .protocol import DelayMap, Verdict
-from .roots import rhp_roots
+from .roots import rhp_roots, roots_verdict
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
-__all__ = ["point_stability", "reach_check", "roots_verdict", "MAP_CHEAP"]
+__all__ = ["point_stability", "reach_check", "MAP_CHEAP"]
 
 # The map is preferred while its estimate stays below this many seconds: without faces it costs
 # well under a second on the paper's boxes and ~5 s at (100, 100) on case II, while a
@@ -46,33 +45,6 @@ CAP_ROOM = 4.0
 class _TooCostly(Exception):
     def __init__(self, cost):
         self.cost = cost
-
-
-def roots_verdict(system: DelaySystem, p, result) -> tuple:
-    """(verdict, unstable roots, reason) at ``p`` from its rightmost roots ``result``.
-
-    Each root is judged by :func:`ctcr.balance.axis_test` on the balanced terms: "unstable"
-    whenever a root is certainly right of the axis (a genuine polished root, whether or not
-    the set is certified: it exists), whatever sits near the axis; "boundary" when a root is
-    within its error of the axis and none is certainly right, naming it; "inconclusive" when
-    the set is not certified to hold every root right of the axis; else the certified count.
-    """
-    A0, mats, taus = active_terms(system, np.asarray(p, dtype=float))
-    test = axis_test(A0, mats, taus, result.roots)
-    right = test.certainly_right
-    near = [z for z in test.near_roots() if z.imag >= 0]
-    where = "; ".join(f"a root at {describe_root(z)}" for z in near)
-    whole = result.certified and result.cut < 0
-    if right:
-        why = f"{right} root(s) certainly right of the axis"
-        if not whole:
-            why += " (at least: the rightmost roots are not certified)"
-        return Verdict.UNSTABLE, right, why + (f"; on the axis: {where}" if near else "")
-    if near:
-        return Verdict.BOUNDARY, 0, f"on the axis (within its error): {where}"
-    if not whole:
-        return Verdict.INCONCLUSIVE, 0, "the rightmost roots could not be certified"
-    return Verdict.STABLE, 0, ""
 
 
 def _by_roots(system: DelaySystem, p) -> dict:
@@ -149,10 +121,10 @@ def point_stability(
     list of dict
         {"tau", "unstable_roots", "verdict", "method", "reason"}. ``method`` is "map" or
         "roots". The verdict is "unstable" whenever a root is certainly right of the axis,
-        whatever sits on it; "boundary" when a root lies on the axis (within BOUNDARY_TOL of a
-        crossing on the map; within its backward error for roots, :func:`roots_verdict`) and
-        none is certainly right, ``reason`` naming that root; "inconclusive" when neither route
-        could certify it (never a guessed verdict).
+        whatever sits on it; "boundary" when a root lies on the axis (within BOUNDARY_TOL of
+        a crossing on the map; within its backward error for the roots,
+        :func:`ctcr.roots.roots_verdict`) and none is certainly right, ``reason`` naming that
+        root; "inconclusive" when neither route could certify it (never a guessed verdict).
 
     Raises
     ------

@@ -55,12 +55,15 @@ class PointVerdict:
     reason : str
         Why the verdict is inconclusive, which root is on the axis (boundary, or unstable with
         a root on the axis as well), or a remark on how it was reached; empty otherwise.
+    on_axis : tuple of str
+        The roots on the imaginary axis at the point, in words (empty when none is).
     """
 
     tau: tuple
     unstable_roots: int | None
     verdict: Verdict
     reason: str = ""
+    on_axis: tuple = ()
 
 
 @runtime_checkable

@@ -38,6 +38,7 @@ from enum import StrEnum
 import numpy as np
 
 from .argument import count_right_of, multiplicities
+from .balance import axis_test, describe_root
 from .collocation import (
     AXIS_TOL,
     RESIDUAL_TOL,
@@ -63,6 +64,7 @@ __all__ = [
     "RootsResult",
     "RootsStatus",
     "check_against_ctcr",
+    "roots_verdict",
     "count_right_of",
     "newton_roots",
     "relative_residuals",
@@ -387,6 +389,40 @@ def _ro(a):
     return a
 
 
+def _judge(system: DelaySystem, tau, result: RootsResult) -> tuple:
+    """(verdict, roots certainly right, roots on the axis (upper half), reason) at ``tau``."""
+    A0, mats, taus = active_terms(system, np.asarray(tau, dtype=float))
+    test = axis_test(A0, mats, taus, result.roots)
+    right = test.certainly_right
+    near = [complex(z) for z in test.near_roots() if z.imag >= 0]
+    where = "; ".join(f"a root at {describe_root(z)}" for z in near)
+    whole = result.certified and result.cut < 0
+    if right:
+        why = f"{right} root(s) certainly right of the axis"
+        if not whole:
+            why += " (at least: the rightmost roots are not certified)"
+        return Verdict.UNSTABLE, right, near, why + (f"; on the axis: {where}" if near else "")
+    if near:
+        return Verdict.BOUNDARY, 0, near, f"on the axis (within its error): {where}"
+    if not whole:
+        return Verdict.INCONCLUSIVE, 0, near, "the rightmost roots could not be certified"
+    return Verdict.STABLE, 0, near, ""
+
+
+def roots_verdict(system: DelaySystem, tau, result: RootsResult) -> tuple:
+    """(verdict, unstable roots, reason) at ``tau`` from its rightmost roots ``result``.
+
+    Each root is judged by :func:`ctcr.balance.axis_test` on the balanced terms: "unstable"
+    whenever a root is certainly right of the axis (a genuine polished root, whether or not
+    the set is certified: it exists), whatever sits near the axis, with the number of roots
+    certainly right; "boundary" when a root is within its error of the axis and none is
+    certainly right, the reason naming it; "inconclusive" when the set is not certified to
+    hold every root right of the axis; else "stable".
+    """
+    verdict, right, _, why = _judge(system, tau, result)
+    return verdict, right, why
+
+
 # ---------------------------------------------------------------------------------- cross-checks
 def check_against_ctcr(
     system: DelaySystem, tau, result: RootsResult | None = None, stability=None, box_hi=None
@@ -401,16 +437,19 @@ def check_against_ctcr(
     Returns
     -------
     dict
-        {"tau", "ctcr": count, "roots": count, "verdict"}; the verdict is "boundary" when either
-        route puts a root on the axis (then the counts are not compared). When the map leaves
-        the count undecided (INCONCLUSIVE, or a boundary point past an undecided crossing),
-        "ctcr" is None and the certified roots alone give the verdict ("boundary" when either
-        route puts a root on the axis; "inconclusive" if the roots are not certified).
+        {"tau", "ctcr": count, "roots": count, "verdict"}. The verdict is "unstable" when
+        either route has a root certainly right of the axis, whatever sits on it; else
+        "boundary" when either route puts a root on the axis (the map within BOUNDARY_TOL of
+        a crossing, the roots within their backward error: :func:`roots_verdict`). Counts are
+        compared only where neither route has a root on the axis. When the map leaves the
+        count undecided (INCONCLUSIVE, or a boundary point past an undecided crossing), "ctcr"
+        is None and the roots alone give the verdict ("inconclusive" if they are not
+        certified and none is certainly right).
 
     Raises
     ------
     ConsistencyError
-        When the counts differ at a point that neither route calls a boundary.
+        When the counts differ at a point where neither route has a root on the axis.
     """
     if system.m > 2:
         raise InputError("delays", system.m, "CTCR counts exist for one or two delays")
@@ -421,25 +460,19 @@ def check_against_ctcr(
         hi = np.maximum(tau, 1e-6) if box_hi is None else np.maximum(tau, np.asarray(box_hi, float))
         stability = stability_map(system, [[0.0, float(h)] for h in hi])
     v = stability.query(tau)
-    mine = result.unstable_count()
-    if v.unstable_roots is None:  # the map's count undecided: nothing to compare, roots alone
-        alone = (
-            Verdict.BOUNDARY
-            if result.on_axis() or v.verdict == Verdict.BOUNDARY
-            else Verdict.of_count(mine)
-            if result.certified and result.cut < 0
-            else Verdict.INCONCLUSIVE
-        )
-        return {"tau": list(result.tau), "ctcr": None, "roots": int(mine), "verdict": alone}
-    nu = v.unstable_roots
-    boundary = v.verdict == Verdict.BOUNDARY or result.on_axis()
-    out = {
-        "tau": list(result.tau),
-        "ctcr": int(nu),
-        "roots": int(mine),
-        "verdict": Verdict.BOUNDARY if boundary else Verdict.of_count(nu),
-    }
-    if not boundary:
+    verdict_r, mine, near_r, _ = _judge(system, tau, result)
+    near = bool(near_r) or bool(v.on_axis) or v.verdict == Verdict.BOUNDARY
+    if Verdict.UNSTABLE in (verdict_r, v.verdict):
+        verdict = Verdict.UNSTABLE
+    elif near:
+        verdict = Verdict.BOUNDARY
+    elif v.unstable_roots is None:
+        verdict = verdict_r  # the map's count undecided: the roots alone
+    else:
+        verdict = Verdict.of_count(v.unstable_roots)
+    nu = None if v.unstable_roots is None else int(v.unstable_roots)
+    out = {"tau": list(result.tau), "ctcr": nu, "roots": int(mine), "verdict": verdict}
+    if nu is not None and not near:
         if not result.certified:
             raise ConsistencyError(
                 f"rightmost roots at tau = {list(result.tau)} could not be "

@@ -252,8 +252,9 @@ class SingleDelayMap:
                     certain,
                     Verdict.UNSTABLE,
                     f"{certain} root(s) certainly right of the axis; on the axis: {why}",
+                    tuple(what),
                 )
-            return PointVerdict(pt, n, Verdict.BOUNDARY, f"on the axis: {why}")
+            return PointVerdict(pt, n, Verdict.BOUNDARY, f"on the axis: {why}", tuple(what))
         if n is None:
             c = next(c for c in _all_crossings(self.kernel, t) if c.change is None)
             return PointVerdict(

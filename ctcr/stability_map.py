@@ -208,10 +208,15 @@ class StabilityMap:
                     min(sure),
                     Verdict.UNSTABLE,
                     f"{min(sure)} root(s) certainly right of the axis; on the axis: {why}",
+                    tuple(what),
                 )
             known = [n for n in (n0, n1) if n is not None]
             return PointVerdict(
-                t, min(known) if known else None, Verdict.BOUNDARY, f"on the axis: {why}"
+                t,
+                min(known) if known else None,
+                Verdict.BOUNDARY,
+                f"on the axis: {why}",
+                tuple(what),
             )
         if n0 is None or n1 is None:
             if n0 is None and n1 is None:

@@ -18,8 +18,8 @@ from scipy.optimize import brentq
 from ctcr import DelaySystem, point_stability, rightmost_roots, stability_map
 from ctcr.argument import count_right_of
 from ctcr.balance import backward_tol, balance_terms, zero_root_error
-from ctcr.point import roots_verdict
-from ctcr.roots import rhp_roots
+from ctcr.roots import check_against_ctcr, rhp_roots, roots_verdict
+
 from tests.conftest import run_cli
 
 COUPLINGS = [1e4, 1e6, 1e8, 1e10, 1e12]
@@ -194,6 +194,9 @@ def test_near_axis_root_does_not_hide_an_unstable_one():
     verdict, n, _ = roots_verdict(sysm, [3.0], r)
     assert (verdict, n) == ("unstable", 2)
     assert np.sort(r.roots.real[r.roots.real > 0]) == pytest.approx([small, big], rel=1e-6)
+    # The cross-check of the two routes compares the counts: no root is on the axis here.
+    out = check_against_ctcr(sysm, [3.0], stability=m)
+    assert (out["verdict"], out["ctcr"], out["roots"]) == ("unstable", 2, 2)
 
 
 def test_root_on_the_axis_beside_a_root_certainly_right_is_unstable():

@@ -214,7 +214,9 @@ def test_no_remark_of_a_degenerate_crossing_far_beyond_the_box():
 
 
 def test_check_against_ctcr_on_a_crossing_past_an_undecided_one():
-    """On the second crossing, above the undecided first: boundary, count None, no exception."""
+    """On the second crossing, above the undecided first: the map says boundary with count None;
+    the roots have the first pair certainly right of the axis beside the pair on it, so the
+    check says unstable (count None from the map), no exception."""
     from ctcr.roots import check_against_ctcr
 
     system = DelaySystem([[-1.0]], ([[-2.0]],))
@@ -224,4 +226,4 @@ def test_check_against_ctcr_on_a_crossing_past_an_undecided_one():
     v = m.query(second)
     assert v.verdict == "boundary" and v.unstable_roots is None
     out = check_against_ctcr(system, [second], stability=m)
-    assert out["ctcr"] is None and out["verdict"] == "boundary"
+    assert out["ctcr"] is None and out["verdict"] == "unstable" and out["roots"] == 2
