@@ -45,7 +45,7 @@ import scipy.linalg as sla
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .collocation import relative_residuals
+from .collocation import RESIDUAL_TOL, relative_residuals
 
 __all__ = [
     "AxisTest",
@@ -212,7 +212,8 @@ class AxisTest:
         Relative backward error of i Im s (the axis point nearest to each root) as a root.
     near : ndarray of bool
         Roots within their error of the axis: eta at rounding level (:func:`backward_tol`), or
-        below ten times the root's own backward error. No side is decided for these.
+        below ten times the root's own backward error (at most RESIDUAL_TOL, that of any
+        accepted root). No side is decided for these.
     right : ndarray of bool
         Roots certainly right of the axis (Re s > 0 and not near).
     """
@@ -247,7 +248,10 @@ def axis_test(A0, mats, taus, roots) -> AxisTest:
         z = np.zeros(0)
         return AxisTest(roots, z, z.astype(bool), z.astype(bool))
     eta = relative_residuals(B0, Bk, taus, 1j * roots.imag)
-    own = relative_residuals(B0, Bk, taus, roots)
+    # A root's own backward error widens its band (an axis point nearly as good a root as s
+    # itself cannot be told from it); capped at RESIDUAL_TOL, the most an accepted root has, so
+    # that a point that is no root at all is not called near the axis for that.
+    own = np.minimum(relative_residuals(B0, Bk, taus, roots), RESIDUAL_TOL)
     near = eta <= np.maximum(backward_tol(B0.shape[0]), 10.0 * own)
     return AxisTest(roots, eta, near, (roots.real > 0) & ~near)
 
