@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .balance import balanced_system
 from .cost import (
     CostError,
     Limits,
@@ -24,7 +25,7 @@ from .cost import (
 )
 from .errors import ConsistencyError, InputError
 from .protocol import DelayMap, Verdict
-from .roots import rhp_roots
+from .roots import rhp_roots, roots_verdict
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
@@ -48,14 +49,14 @@ class _TooCostly(Exception):
 
 def _by_roots(system: DelaySystem, p) -> dict:
     r = rhp_roots(system, p)
-    n = r.unstable_count()
-    if r.on_axis():
-        verdict = Verdict.BOUNDARY
-    elif not (r.certified and r.cut < 0):
-        verdict = Verdict.INCONCLUSIVE
-    else:
-        verdict = Verdict.of_count(n)
-    return {"tau": p.tolist(), "unstable_roots": int(n), "verdict": verdict, "method": "roots"}
+    verdict, n, why = roots_verdict(system, p, r)
+    return {
+        "tau": p.tolist(),
+        "unstable_roots": int(n),
+        "verdict": verdict,
+        "method": "roots",
+        "reason": why,
+    }
 
 
 def _by_map(m: DelayMap, p) -> tuple:
@@ -68,6 +69,7 @@ def _by_map(m: DelayMap, p) -> tuple:
         "unstable_roots": int(v.unstable_roots),
         "verdict": v.verdict,
         "method": "map",
+        "reason": v.reason,
     }, ""
 
 
@@ -117,9 +119,12 @@ def point_stability(
     Returns
     -------
     list of dict
-        ``method`` is "map" or "roots". The verdict is "boundary" when a root lies on the axis
-        (within BOUNDARY_TOL on the map, :data:`ctcr.roots.AXIS_TOL` for roots), "inconclusive"
-        when neither route could certify it (never a guessed verdict).
+        {"tau", "unstable_roots", "verdict", "method", "reason"}. ``method`` is "map" or
+        "roots". The verdict is "unstable" whenever a root is certainly right of the axis,
+        whatever sits on it; "boundary" when a root lies on the axis (within BOUNDARY_TOL of
+        a crossing on the map; within its backward error for the roots,
+        :func:`ctcr.roots.roots_verdict`) and none is certainly right, ``reason`` naming that
+        root; "inconclusive" when neither route could certify it (never a guessed verdict).
 
     Raises
     ------
@@ -133,6 +138,10 @@ def point_stability(
     pts = [check_delays(p, system.m, "points") for p in points]
     if not pts:
         raise InputError("points", points, "needs at least one delay point")
+    # Both routes and their prices work on the balanced terms (ctcr.balance): the same roots
+    # and crossings, with norms (hence frequency bounds and costs) that do not depend on how
+    # the states are scaled.
+    system = balanced_system(system)
     limits = limits or Limits()
     wrap = progress or (lambda it: it)
     mp, omega, why, hi = None, None, "three or more delays", None
@@ -202,8 +211,9 @@ def _roots_reach(system, p, omega, limits, why=""):
 def reach_check(system: DelaySystem, points, limits: Limits) -> None:
     """Refuse at once (:class:`CostError`) points the rightmost roots cannot reach in ``limits``.
 
-    The crossing frequencies are bounded by :func:`ctcr.cost.frequency_bound`.
+    The crossing frequencies are bounded by :func:`ctcr.cost.frequency_bound` of the balanced
+    system (:func:`ctcr.balance.balanced_system`: the same roots and crossings).
     """
-    omega = frequency_bound(system)
+    omega = frequency_bound(balanced_system(system))
     for p in points:
         _roots_reach(system, check_delays(p, system.m, "points"), omega, limits)
