@@ -26,6 +26,7 @@ from problems.load import load_problem
 from design.search.spec import parse_design
 from design.twin import simulate
 from tests.conftest import ROOT, run_cli
+from tests.test_pdf_layout import assert_layout
 from tests.test_report import CHROMIUM, Chromium, _blank
 
 PLANTS = {"servo": "dc_servo.toml", "maglev": "maglev.toml", "tank": "quadruple_tank.toml"}
@@ -219,6 +220,12 @@ def test_report_as_pdf(reports, plant):
         img = np.asarray(pdf[i].render(scale=0.5).to_pil().convert("L"), float)
         ink_rows = np.nonzero((img < 200).sum(axis=1) > 2)[0]
         assert ink_rows.size and ink_rows.max() > 0.6 * img.shape[0], f"page {i + 1} half empty"
+
+
+@pytest.mark.parametrize("plant", list(PLANTS))
+def test_pdf_layout(reports, plant):
+    """No page less than a quarter full but the last, no heading or caption ending a page."""
+    assert_layout(reports[plant][2] / "report.pdf")
 
 
 def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from tests.conftest import run_cli
+from tests.test_pdf_layout import assert_layout
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +118,11 @@ def test_schedule_or_retune_and_pareto_sections(job):
     assert "Schedule the delays or re-tune the gain?" in whole
     assert "Speed against tracking" in whole
     assert " ".join(sor["answer"].split()) in whole
+
+
+def test_pdf_layout(job):
+    """No page less than a quarter full but the last, no heading or caption ending a page."""
+    assert_layout(job[0] / "report.pdf")
 
 
 def test_bad_report_options(tmp_path):

@@ -39,6 +39,7 @@ from problems.load import load_problem  # noqa: E402
 from reports import render  # noqa: E402
 from reports.figures import dominant_map_figure, save, stability_map_figure  # noqa: E402
 from reports.render import ReportError, package_versions, render_html, write_report  # noqa: E402
+from tests.test_pdf_layout import assert_layout  # noqa: E402
 
 CHROMIUM = shutil.which("chromium") or (
     "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else None
@@ -603,6 +604,11 @@ def test_pdf_pages_figures_and_reproduction_text(paper):
     assert images == n_png
 
 
+def test_pdf_layout(paper):
+    """No page less than a quarter full but the last, no heading or caption ending a page."""
+    assert_layout(paper[3] / "report.pdf")
+
+
 # ------------------------------------------------------------------------- sections
 
 
@@ -770,6 +776,7 @@ def test_success_replaces_old_report_and_leaves_no_temporary(tmp_path):
     assert "Small problem" in (out / "report.html").read_text(encoding="utf-8")
     assert info["pages"] >= 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert_layout(out / "report.pdf")
 
 
 def test_pdf_engine_refuses_external_resources(tmp_path):
