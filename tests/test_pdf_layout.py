@@ -217,8 +217,9 @@ def layout_problems(pdf_path, html_path=None, css: Path = CSS) -> list[str]:
         if last or not pg.lines:
             continue
         low = pg.lines[-1]
-        if any(b < low.bottom - 1 for b, _ in pg.images):
-            continue  # a figure is the last thing
+        if any(t <= low.bottom + 1 for _, t in pg.images):
+            continue  # a figure below the last line is the last thing (not a heading's rule,
+            # whose box surrounds the heading's own line)
         k = _kind(low, marked)
         if k is not None and k[0] in ("heading", "table caption"):
             out.append(f"page {pg.number} ends with the {k[0]} {k[1][:60]!r}")
