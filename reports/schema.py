@@ -302,14 +302,16 @@ class ReportInput(Record):
     gave it (:attr:`schedules` is always the list). ``readings`` (the paper's claims under other
     readings of the model, shown in the reproduction section; schema in
     :mod:`reports.readings_view`), ``schedule_or_retune`` and ``pareto`` (schemas in
-    :mod:`reports.retune_view`) stay dicts: their views check them. ``skipped`` is ``{section
+    :mod:`reports.retune_view`) and ``recommendation`` (:mod:`reports.recommendation_view`)
+    stay dicts: their views check them. ``skipped`` is ``{section
     id: text}``, why a section that does not apply is absent (shown with the omitted sections
     in the contents); ``methods`` holds extra method notes ``[{"title": text, "text": text}]``
     (the section's standard text and references are always shown).
     """
 
     title: str | None = None  #: default "Design report: " + problem title
-    summary: str | None = None  #: text, what the report found (shown first)
+    recommendation: dict | None = None  #: schema in reports.recommendation_view (shown first)
+    summary: str | None = None  #: text, what the report found (shown after the recommendation)
     problem: ProblemSection | None = None
     design: DesignSection | None = None
     cases: dict[str, CaseSection] | None = None  #: in display order
@@ -343,6 +345,7 @@ class ReportInput(Record):
             fail("result", f"is not plain JSON data ({exc})")
         w = "result"
         sections: dict = {}
+        typed(result, "recommendation", dict, w)
         prob = typed(result, "problem", dict, w)
         if prob is not None:
             sections["problem"] = ProblemSection.from_dict(prob)

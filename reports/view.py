@@ -3,13 +3,15 @@
 :func:`build_view` picks fields of a :class:`reports.schema.ReportInput`, resolves its figure
 references in document order (:class:`reports.embed.FigureFiles`) and says which sections are
 present; it computes no number. The newer sections have their builders in their own modules,
-:mod:`reports.readings_view` and :mod:`reports.retune_view`.
+:mod:`reports.readings_view`, :mod:`reports.retune_view` and
+:mod:`reports.recommendation_view` (the recommendation that opens the report).
 """
 
 from __future__ import annotations
 
 from .embed import FigureFiles
 from .readings_view import readings_view
+from .recommendation_view import recommendation_view
 from .retune_view import pareto_view, retune_view
 from .schema import ReportInput
 
@@ -90,7 +92,11 @@ def _provenance(inp: ReportInput) -> dict:
 
 def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
     """What the template shows, section by section; figures resolved in document order."""
-    v: dict = {"title": inp.title, "summary": inp.summary}
+    v: dict = {
+        "title": inp.title,
+        "summary": inp.summary,
+        "recommendation": recommendation_view(inp.recommendation),
+    }
     prob = inp.problem
     if prob:
         _problem(v, prob)

@@ -9,6 +9,7 @@ from ctcr.errors import InputError
 
 from design.cli.common import emit_json, flags, load
 from design.engine import run_design
+from design.jobs.recommendation import grade_baseline, recommendation, recommendation_lines
 from design.execution.pool import CandidateStore, Executor
 from design.search.spec import parse_design
 
@@ -25,7 +26,12 @@ def add_arguments(p):
         default=None,
         help="folder of finished candidates (default .delaysched-cache/<problem>)",
     )
-    p.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
+    p.add_argument(
+        "--json",
+        metavar="FILE",
+        help="write the design and its recommendation as JSON ('-' for stdout, which then holds "
+        "only the JSON); without it the recommendation is printed",
+    )
 
 
 def run(args) -> int:
@@ -39,7 +45,12 @@ def run(args) -> int:
         Executor(store, workers=args.workers, dask=args.dask, progress=sys.stderr.isatty()) as ex,
     ):
         result = run_design(prob, ex, spec)
-    emit_json(result.to_dict(), args.json)  # the edge: plain data
+        baseline = grade_baseline(prob, spec, ex)
+    rec = recommendation(prob, result, baseline)
+    if args.json is not None:
+        emit_json(result.to_dict() | {"recommendation": rec}, args.json)  # the edge: plain data
+    if args.json != "-":  # stdout is the person's: the recommendation first
+        print("\n".join(recommendation_lines(rec)))
     best = result.best
     if best is None:
         sys.stderr.write(
@@ -47,7 +58,7 @@ def run(args) -> int:
             "nothing is presented as a design\n"
         )
         return 1
-    if args.json not in (None, "-"):
+    if args.json != "-":
         meas = (
             ""
             if best.stable_area is None

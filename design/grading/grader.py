@@ -41,6 +41,8 @@ __all__ = [
     "grade_task",
     "plant_payload",
     "score",
+    "tie_break",
+    "tied_best",
 ]
 
 #: How grades are kept in the candidate store (:class:`design.execution.Codec`).
@@ -288,13 +290,83 @@ def score(g: Candidate, weights: dict) -> float:
     )
 
 
+#: Two ranked values (stable measure or weighted objective) tie when they differ by at most this
+#: fraction of the larger: far below the difference of two maps whose boundaries differ (the
+#: curves are traced to Newton accuracy, about 1e-10 s, and their polygons differ by far more
+#: than a millionth), far above the rounding of two equal measures (a whole box is its width
+#: times its height, to the last bits).
+TIE_RTOL = 1e-6
+
+
+def _ranked_value(g: Candidate, rule: str) -> float:
+    """What ``rule`` maximises: the stable measure (``area``) or the weighted objective."""
+    return (g.stable_area or 0.0) if rule == "area" else g.score
+
+
+def tied_best(grades: list[Candidate], rule: str) -> list[Candidate]:
+    """The feasible grades whose ranked value (``rule`` objective or area) ties the largest
+    within :data:`TIE_RTOL`, one per content key, in their order; ``[]`` when none is feasible
+    or the rule is ``re_sdom`` (which does not saturate)."""
+    feas = [g for g in grades if g.feasible]
+    if not feas or rule == "re_sdom":
+        return []
+    top = max(_ranked_value(g, rule) for g in feas)
+    tol = TIE_RTOL * max(abs(top), np.finfo(float).tiny)
+    out, seen = [], set()
+    for g in feas:
+        k = g.key if g.key is not None else id(g)
+        if _ranked_value(g, rule) >= top - tol and k not in seen:
+            seen.add(k)
+            out.append(g)
+    return out
+
+
 def choose_best(grades: list[Candidate], rule: str) -> Candidate | None:
-    """The best feasible grade by ``rule`` (objective: max score; area; re_sdom: min)."""
+    """The best feasible grade by ``rule`` (objective: max score; area: max stable measure;
+    re_sdom: min Re s_dom at the operating point); None when none is feasible.
+
+    Where the objective or the area ties (within :data:`TIE_RTOL`; the whole box stable for
+    several gains, so that each scores the box), the tie is broken by the most negative
+    Re s_dom at the operating point: a saturated objective must not hand the choice to the
+    first (often the weakest) gain graded. :func:`tie_break` says when it decided.
+    """
     feas = [g for g in grades if g.feasible]
     if not feas:
         return None
     if rule == "re_sdom":
         return min(feas, key=lambda g: g.scheduled_re_sdom)
-    if rule == "area":
-        return max(feas, key=lambda g: g.stable_area or 0.0)
-    return max(feas, key=lambda g: g.score)
+    return min(tied_best(feas, rule), key=lambda g: g.scheduled_re_sdom)
+
+
+def tie_break(problem, grades: list[Candidate], rule: str) -> dict | None:
+    """How :func:`choose_best` broke a tie among ``grades`` of ``problem`` (plain data), or None
+    when no tie decided.
+
+    Returns ``{"rule", "tied", "value", "saturated", "chosen_key", "text"}``: ``tied`` the
+    number of distinct candidates that tie, ``value`` their ranked value, ``saturated`` whether
+    their stable measure is the whole box's (every delay point of the box stable), ``text`` the
+    sentence a person reads (the result's summary, the recommendation).
+    """
+    tied = tied_best(grades, rule)
+    if len(tied) < 2:
+        return None
+    best = min(tied, key=lambda g: g.scheduled_re_sdom)
+    box = np.asarray(problem.box_list, dtype=float)
+    whole = float(np.prod(box[:, 1] - box[:, 0])) if len(box) <= 2 else None
+    saturated = whole is not None and all(
+        g.stable_area is not None and abs(g.stable_area - whole) <= TIE_RTOL * whole for g in tied
+    )
+    what = "interval length" if len(box) == 1 else "area"
+    name = what if rule == "area" else "objective"
+    if saturated:
+        why = f"the {what} is saturated (the whole box is stable)"
+    else:
+        why = f"the {name} ties ({_ranked_value(best, rule):.6g} to within {TIE_RTOL:g})"
+    return {
+        "rule": rule,
+        "tied": len(tied),
+        "value": _ranked_value(best, rule),
+        "saturated": saturated,
+        "chosen_key": best.key,
+        "text": f"{why}: chosen by Re s_dom among {len(tied)} tied candidates",
+    }

@@ -13,7 +13,9 @@ For one problem it computes, where they apply:
    with the cost of added delay);
 4. the simulation: the cart-pendulum's nonlinear twin at the scheduled point for that plant;
    for other plants it is skipped, and the report says why;
-5. the design and its graded candidates when the problem has a ``[design]`` table;
+5. the design and its graded candidates when the problem has a ``[design]`` table, and the
+   recommendation that leads the report (:mod:`design.jobs.recommendation`: the chosen design
+   against the given gain at the inherent delays);
 6. for the paper's own problems (case I, case II), the reproduction rows of that case.
 
 Sections that do not apply are absent from the result, with the reason in ``result["skipped"]``.
@@ -34,6 +36,7 @@ from ctcr.serialize import map_to_dict
 from design.engine import run_design
 from design.execution.pool import CandidateStore, Executor
 from design.jobs.paper.reproduction import case_rows
+from design.jobs.recommendation import grade_baseline, recommendation
 from design.jobs.stages import (
     fastest_reachable,
     plane_dominant,
@@ -268,7 +271,8 @@ def run_study(
     design = None
     if p.design:
         with stage(progress, timings, "design search"):
-            design = _run_design(p, spec, out, store, workers, quick)
+            design, baseline = _run_design(p, spec, out, store, workers, quick)
+            result["recommendation"] = recommendation(p, design, baseline)
             result["design"] = design_section(p, design, fig_dir, figures)
             b = design.best_label
             progress(
@@ -304,7 +308,7 @@ def _run_design(p, spec, out, store, workers, quick):
         workers=workers,
         progress=False,
     ) as ex:
-        return run_design(p, ex, spec)
+        return run_design(p, ex, spec), grade_baseline(p, spec, ex)
 
 
 def _summary(p, regions, sched, design) -> str:
@@ -341,4 +345,7 @@ def _summary(p, regions, sched, design) -> str:
             if b is None
             else f" Design: best candidate {b} of {len(design.candidates)}."
         )
+        tie = design.search.get("tie_break")
+        if b is not None and tie and tie.get("chosen_key") == design.best.key:
+            s += f" The choice: {tie['text']}."
     return s

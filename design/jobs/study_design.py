@@ -107,6 +107,9 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     ]
     if r.best is None:
         notes.append("No candidate meets the constraints: nothing is presented as a design.")
+    tie = r.search.get("tie_break")
+    if r.best is not None and tie and tie.get("chosen_key") == r.best.key:
+        notes.append(f"The choice: {tie['text']}.")
     out = {
         "method": f"{r.kind} search over the gain; every candidate mapped "
         f"(CTCR for one or two delays), "

@@ -129,7 +129,8 @@ def default_delay_weight(system) -> tuple:
 def roots_summary(r) -> dict:
     """Plain data of a :class:`ctcr.roots.RootsResult` at an operating point: ``re_sdom``,
     ``s_dom`` ([re, im], 1/s), ``certified``, ``status``, ``N``, ``cut`` and ``unstable`` (the
-    count of roots right of the axis)."""
+    count of roots right of the axis), ``rightmost`` (the roots found, [re, im] each, the upper
+    member of each conjugate pair, rightmost first)."""
     s = r.dominant
     return {
         "re_sdom": float(s.real),
@@ -139,6 +140,7 @@ def roots_summary(r) -> dict:
         "N": int(r.N),
         "cut": float(r.cut),
         "unstable": int(r.unstable_count()),
+        "rightmost": [[float(z.real), float(z.imag)] for z in r.roots if z.imag >= 0],
     }
 
 

@@ -5,8 +5,10 @@ around the best grid point is shrunk by thirds, two interior points per round, a
 by hand (section III, step iii). What is best follows the design's choice rule: the weighted
 objective (the stable area by default), the area alone, or the rightmost root at the operating
 point (``choose = "re_sdom"``, the only rule defined for three or more delays, where there is no
-exact map and so no area). Infeasible candidates rank below every feasible one by the number of
-violated constraints.
+exact map and so no area). Where the area or the objective ties (the whole box stable for several
+alphas), the most negative Re s_dom decides (:func:`design.grading.grader.choose_best`), and the
+summary's ``tie_break`` says so. Infeasible candidates rank below every feasible one by the
+number of violated constraints.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 from ctcr.errors import InputError
 from ctcr.system import check_number
 
-from design.grading.grader import choose_best, evaluate_gains
+from design.grading.grader import choose_best, evaluate_gains, tie_break
 from design.grading.results import Candidate
 from design.search.base import SearchBase, SearchOutcome, register, whole
 
@@ -37,6 +39,13 @@ def loss(g: Candidate, rule: str = "objective") -> float:
             return -(g.stable_area or 0.0)
         return -g.score
     return 1.0 + len(g.violations) + (0 if g.schedulable else 1)
+
+
+def _lead(grades: list, rule: str) -> Candidate:
+    """The grade leading so far: the choice rule's best feasible one (ties broken by Re s_dom),
+    else the least infeasible (smallest :func:`loss`, the first of equals)."""
+    best = choose_best(grades, rule)
+    return best if best is not None else min(grades, key=lambda g: loss(g, rule))
 
 
 @register
@@ -93,19 +102,18 @@ class Alpha(SearchBase):
         a0, a1 = self.alpha_range
         grid = np.linspace(a0, a1, self.alpha_grid)
         grades = batch(grid, 4)
-        losses = [loss(g, rule) for g in grades]
-        i = int(np.argmin(losses))
+        # the bracket is centred on the grade the choice rule leads with (its tie-break on
+        # Re s_dom included: a saturated area must not pull the refinement to alpha_min)
+        lead = _lead(grades, rule)
+        i = next(k for k, g in enumerate(grades) if g is lead)
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-        best_a, best_l = grid[i], losses[i]
+        best_a = grid[i]
         for _ in range(self.refine):
             if hi - lo <= 1e-4 * max(1.0, hi):
                 break
             pts = [lo + (hi - lo) / 3, lo + 2 * (hi - lo) / 3]
-            gs = batch(pts, 5)
-            grades += gs
-            for a, lv in zip(pts, (loss(gs[0], rule), loss(gs[1], rule))):
-                if lv < best_l:
-                    best_a, best_l = a, lv
+            grades += batch(pts, 5)
+            best_a = _lead(grades, rule).alpha
             # Keep the third that holds the best point seen (the objective is not unimodal).
             if best_a <= pts[0]:
                 hi = pts[1]
@@ -115,6 +123,7 @@ class Alpha(SearchBase):
                 lo, hi = pts
         grades = [replace(g, provenance={"mode": self.kind, "alpha": g.alpha}) for g in grades]
         best = choose_best(grades, rule)
+        tie = tie_break(problem, grades, rule)
         return SearchOutcome(
             candidates=grades,
             best=best,
@@ -123,6 +132,7 @@ class Alpha(SearchBase):
                 "best_alpha": None if best is None else best.alpha,
                 "evaluations": len(grades),
                 "seconds": time.perf_counter() - t0,
+                **({"tie_break": tie} if tie else {}),
             },
             evaluations=len(grades),
         )

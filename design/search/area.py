@@ -27,8 +27,7 @@ from scipy import optimize
 
 from ctcr.errors import InputError
 
-from design.grading.grader import choose_best
-from design.grading.grader import evaluate_gains
+from design.grading.grader import choose_best, evaluate_gains, tie_break
 from design.search.alpha import loss
 from design.search.area_ascent import gradient_structured_search
 from design.search.refine import refine_gain
@@ -285,6 +284,9 @@ def _finish(problem, s, spec, executor, result, grades, entries, bounds, refine,
             g = evaluate_gains(executor, problem, [r.K], settings, ["casadi refinement"])[0]
             grades.append(replace(g, casadi=True))
     best = choose_best(grades, spec.choose)
+    tie = tie_break(problem, grades, spec.choose)
+    if tie:
+        result["tie_break"] = tie
     result.update(
         {
             "candidates": grades,

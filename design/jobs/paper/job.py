@@ -38,7 +38,8 @@ from design.jobs.paper.cases import case_map, case_schedules
 from design.jobs.paper.readings import readings_stage
 from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
 from design.jobs.paper.section_v import section_v
-from design.jobs.paper.sections import design_section, summary
+from design.jobs.paper.sections import chosen_design, design_section, summary
+from design.jobs.recommendation import grade_baseline, recommendation
 from design.jobs.paper.tradeoff import RADII, pareto_stage
 from design.jobs.stages import (
     plane_dominant,
@@ -278,6 +279,13 @@ def run_paper(
                     f"  {prob.title}: {designs[key][1].search['evaluations']} "
                     f"candidates, best area " + (f"{b.stable_area:.4g} s^2" if b else "none")
                 )
+            # the report leads with the better of the two designs (the design section's
+            # choice), against its own problem's given gain at the inherent delays
+            key = chosen_design(designs)
+            prob, r = designs[key]
+            result["recommendation"] = recommendation(
+                prob, r, grade_baseline(prob, parse_design(prob), ex)
+            ) | {"problem": prob.title}
         result["design"] = design_section(designs, fig_dir, figures)
     with stage(progress, timings, "schedule or re-tune"):
         # Issue 9: for case II from P5 and from P6, scheduling only, re-tuning only and both.

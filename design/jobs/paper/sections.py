@@ -6,7 +6,16 @@ from design.search.spec import parse_design
 
 from design.jobs.study_design import alpha_scan, candidate_row, ranked
 
-__all__ = ["design_section", "summary"]
+__all__ = ["chosen_design", "design_section", "summary"]
+
+
+def chosen_design(designs) -> str:
+    """The key of the search whose best candidate the report recommends: the larger score of
+    the searches' best feasible candidates (the first search when none has one)."""
+    keys = [k for k, (_, r) in designs.items() if r.best is not None]
+    if not keys:
+        return next(iter(designs))
+    return max(keys, key=lambda k: designs[k][1].best.score)
 
 
 def design_section(designs, fig_dir, figures) -> dict:
@@ -14,22 +23,21 @@ def design_section(designs, fig_dir, figures) -> dict:
     alpha-scan figure and the notes (plain data for the report)."""
     cands = []
     chosen = None
-    best_overall = None
     shown = 10
+    pick = chosen_design(designs)
     for key, (prob, r) in designs.items():
         order = ranked(r)
-        keep = order[:shown] + [g for g in order[shown:] if g.casadi]
+        best_key = None if r.best is None else r.best.key
+        keep = order[:shown] + [g for g in order[shown:] if g.casadi or g.key == best_key]
         entries = parse_design(prob).entries
         for g in keep:
             row = candidate_row(g, entries, False)
             cands.append(row)
-            if r.best is not None and g.key == r.best.key:
+            if g.key == best_key:
                 row["note"] = f"best of the {r.search['kind']} search"
-                if best_overall is None or g.score > best_overall[0].score:
-                    best_overall = (g, row)
-    if best_overall is not None:
-        best_overall[1]["chosen"] = True
-        chosen = best_overall[1]["name"]
+                if key == pick and chosen is None:
+                    row["chosen"] = True
+                    chosen = row["name"]
     ra = designs["paper_alpha"][1]
     drawn = alpha_scan(ra, fig_dir, figures, "Alpha search on the paper's K", paper=0.1)
     rs = designs["paper_structured"][1]
@@ -81,12 +89,26 @@ def design_section(designs, fig_dir, figures) -> dict:
 
 def summary(rows, maps, designs) -> str:
     """The report's opening paragraph, every number read from the computed results (``rows``:
-    the reproduction table's rows)."""
+    the reproduction table's rows): the designs first, then the maps and the reproduction's
+    score (the reproduction itself comes after the evidence for the design)."""
     m1, m2 = maps
     agree = sum(1 for r in rows if r["agree"] is True)
     ra = designs["paper_alpha"][1]
     rs = designs["paper_structured"][1]
-    s = (
+    parts = []
+    if ra.best:
+        parts.append(
+            f"The alpha search picks alpha = {ra.best.alpha:.4g} "
+            f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)"
+        )
+    if rs.best:
+        parts.append(
+            f"the structured search finds a gain with area {rs.best.stable_area:.4f} s^2 under "
+            "the same tracking bound"
+        )
+    s = ("; ".join(parts) + ". ") if parts else "Neither design search found a feasible gain. "
+    s = s[0].upper() + s[1:]
+    s += (
         f"With the paper's printed model, case I has {len(m1.pockets)} stable pocket "
         f"(area {m1.stable_area:.4f} s^2) and case II has {len(m2.pockets)} "
         f"(area {m2.stable_area:.4f} s^2), as in the paper's Figs. 3 and 4. "
@@ -94,14 +116,4 @@ def summary(rows, maps, designs) -> str:
         f"point classifications do not come out of the printed model (see the reproduction "
         f"table)."
     )
-    if ra.best:
-        s += (
-            f" The alpha search picks alpha = {ra.best.alpha:.4g} "
-            f"(area {ra.best.stable_area:.4f} s^2, {ra.best.pockets} pockets)"
-        )
-    if rs.best:
-        s += (
-            f"; the structured search finds a gain with area "
-            f"{rs.best.stable_area:.4f} s^2 under the same tracking bound."
-        )
     return s
