@@ -223,6 +223,29 @@ def test_report_as_pdf(reports, plant):
 
 
 @pytest.mark.parametrize("plant", list(PLANTS))
+def test_the_recommendation_leads_page_1(reports, plant):
+    """Page 1 holds the recommendation; its numbers are the chosen candidate's; its baseline is
+    the given gain held at the inherent delays."""
+    import pypdfium2 as pdfium
+
+    prob, res, out = reports[plant]
+    rec = res["recommendation"]
+    first = " ".join(
+        pdfium.PdfDocument(str(out / "report.pdf"))[0].get_textpage().get_text_range().split()
+    )
+    assert " ".join(rec["headline"].split()) in first
+    by_key = {g["key"]: g for g in res["design"]["all_candidates"]}
+    best = by_key[res["design"]["chosen_key"]]
+    d = rec["design"]
+    assert d["K"] == best["K"] and d["tau"] == best["schedule"]["tau"]
+    assert d["re_sdom"] == best["scheduled_re_sdom"]
+    assert d["delay_margin"] == best["boundary_distance"]
+    assert [c["value"] for c in rec["constraints"]] == [c["value"] for c in best["constraints"]]
+    assert rec["baseline"]["K"] == prob.K.tolist()
+    assert rec["baseline"]["tau"] == list(prob.inherent)
+
+
+@pytest.mark.parametrize("plant", list(PLANTS))
 def test_pdf_layout(reports, plant):
     """No page less than a quarter full but the last, no heading or caption ending a page."""
     assert_layout(reports[plant][2] / "report.pdf")

@@ -120,6 +120,26 @@ def test_schedule_or_retune_and_pareto_sections(job):
     assert " ".join(sor["answer"].split()) in whole
 
 
+def test_the_recommendation_leads_page_1(job):
+    """The paper's report opens with its recommendation; its numbers are the chosen
+    candidate's; the reproduction of the paper's claims comes after it."""
+    import pypdfium2 as pdfium
+
+    out, _ = job
+    r = json.loads((out / "result.json").read_text())
+    rec = r["recommendation"]
+    pdf = pdfium.PdfDocument(str(out / "report.pdf"))
+    first = " ".join(pdf[0].get_textpage().get_text_range().split())
+    assert "Recommendation" in first and " ".join(rec["headline"].split()) in first
+    assert "Reproduction of the paper's claims" not in first.split("Contents")[0]
+    everything = [g for gs in r["design"]["all_candidates"].values() for g in gs]
+    (chosen,) = {g["key"]: g for g in everything if g["K"] == rec["design"]["K"]}.values()
+    assert rec["design"]["re_sdom"] == chosen["scheduled_re_sdom"]
+    assert rec["design"]["tau"] == chosen["schedule"]["tau"]
+    assert rec["design"]["delay_margin"] == chosen["boundary_distance"]
+    assert rec["baseline"]["tau"] == [0.005, 0.005]  # the inherent delays
+
+
 def test_pdf_layout(job):
     """No page less than a quarter full but the last, no heading or caption ending a page."""
     assert_layout(job[0] / "report.pdf")
