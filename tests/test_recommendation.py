@@ -200,3 +200,19 @@ def test_coalesced_root_warning(saturated):
         rec = recommendation(prob, replace(r, best=g), base)
         said = any("coalesced root: 2 rightmost modes" in w for w in rec["warnings"])
         assert said == (count == 2)
+
+
+def test_no_design_recommends_nothing_and_shows_the_baseline(saturated):
+    from design.grading.results import DesignStatus
+
+    _, prob, r, base, _ = saturated
+    none = replace(r, best=None, status=DesignStatus.NO_FEASIBLE_CANDIDATE)
+    rec = recommendation(prob, none, base)
+    assert rec["design"] is None and rec["warnings"] == []
+    assert rec["headline"].startswith("No design to recommend: no graded candidate meets")
+    assert [c["value"] for c in rec["constraints"]] == [None] * len(base.constraints)
+    assert [c["baseline_value"] for c in rec["constraints"]] == [
+        c["value"] for c in base.constraints
+    ]
+    html, _ = render_html({"recommendation": rec}, figures={})
+    assert "No design to recommend" in html

@@ -203,9 +203,10 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
             }
         )
     if b is None:
-        rec["headline"] = (
-            f"No design to recommend: {result.status.message}. Nothing here is presented as a "
-            "design; the given gain's own figures are shown for reference."
+        rec["headline"] = f"No design to recommend: {result.status.message}." + (
+            " The given gain at the inherent delays is shown for reference."
+            if baseline is not None
+            else ""
         )
         return rec
     rec["warnings"] = _warnings(problem, result)
