@@ -26,6 +26,7 @@ from problems.load import load_problem
 from design.search.spec import parse_design
 from design.twin import simulate
 from tests.conftest import ROOT, run_cli
+from tests.test_pdf_layout import assert_layout
 from tests.test_report import CHROMIUM, Chromium, _blank
 
 PLANTS = {"servo": "dc_servo.toml", "maglev": "maglev.toml", "tank": "quadruple_tank.toml"}
@@ -219,6 +220,35 @@ def test_report_as_pdf(reports, plant):
         img = np.asarray(pdf[i].render(scale=0.5).to_pil().convert("L"), float)
         ink_rows = np.nonzero((img < 200).sum(axis=1) > 2)[0]
         assert ink_rows.size and ink_rows.max() > 0.6 * img.shape[0], f"page {i + 1} half empty"
+
+
+@pytest.mark.parametrize("plant", list(PLANTS))
+def test_the_recommendation_leads_page_1(reports, plant):
+    """Page 1 holds the recommendation; its numbers are the chosen candidate's; its baseline is
+    the given gain held at the inherent delays."""
+    import pypdfium2 as pdfium
+
+    prob, res, out = reports[plant]
+    rec = res["recommendation"]
+    first = " ".join(
+        pdfium.PdfDocument(str(out / "report.pdf"))[0].get_textpage().get_text_range().split()
+    )
+    assert " ".join(rec["headline"].split()) in first
+    by_key = {g["key"]: g for g in res["design"]["all_candidates"]}
+    best = by_key[res["design"]["chosen_key"]]
+    d = rec["design"]
+    assert d["K"] == best["K"] and d["tau"] == best["schedule"]["tau"]
+    assert d["re_sdom"] == best["scheduled_re_sdom"]
+    assert d["delay_margin"] == best["boundary_distance"]
+    assert [c["value"] for c in rec["constraints"]] == [c["value"] for c in best["constraints"]]
+    assert rec["baseline"]["K"] == prob.K.tolist()
+    assert rec["baseline"]["tau"] == list(prob.inherent)
+
+
+@pytest.mark.parametrize("plant", list(PLANTS))
+def test_pdf_layout(reports, plant):
+    """No page less than a quarter full but the last, no heading or caption ending a page."""
+    assert_layout(reports[plant][2] / "report.pdf")
 
 
 def test_one_delay_design_and_schedule_use_the_intervals(tmp_path):

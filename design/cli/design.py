@@ -5,11 +5,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-
 from ctcr.errors import InputError
 
 from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
 from design.engine import run_design
+from design.jobs.recommendation import grade_baseline, recommendation, recommendation_lines
 from design.execution.pool import CandidateStore
 from design.search.spec import parse_design
 
@@ -25,7 +25,12 @@ def add_arguments(p):
         default=None,
         help="folder of finished candidates (default .delaysched-cache/<problem>)",
     )
-    p.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
+    p.add_argument(
+        "--json",
+        metavar="FILE",
+        help="write the design and its recommendation as JSON ('-' for stdout, which then holds "
+        "only the JSON); without it the recommendation is printed",
+    )
 
 
 def run(args) -> int:
@@ -36,7 +41,12 @@ def run(args) -> int:
     store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     with executor(args, store) as ex, flags(dask="--dask", workers="--workers"):
         result = run_design(prob, ex, spec)
-    emit_json(result.to_dict(), args.json)  # the edge: plain data
+        baseline = grade_baseline(prob, spec, ex)
+    rec = recommendation(prob, result, baseline)
+    if args.json is not None:
+        emit_json(result.to_dict() | {"recommendation": rec}, args.json)  # the edge: plain data
+    if args.json != "-":  # stdout is the person's: the recommendation first
+        print("\n".join(recommendation_lines(rec)))
     best = result.best
     if best is None:
         sys.stderr.write(
@@ -44,7 +54,7 @@ def run(args) -> int:
             "nothing is presented as a design\n"
         )
         return 1
-    if args.json not in (None, "-"):
+    if args.json != "-":
         meas = (
             ""
             if best.stable_area is None
