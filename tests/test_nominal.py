@@ -174,7 +174,7 @@ def test_lmi_feasible_wherever_place_reaches(plant_name, region, record_property
     assert gain <= bound * (1 + 1e-9)
     t_place, cond_place = _best_bound_for(A, B, Kp, region, d.checks["margin_eps"])
     ratio = gain / np.linalg.norm(Kp, 2)
-    record_property("gain_lmi", gain)
+    record_property("gain_lmi", float(gain))
     record_property("gain_place", float(np.linalg.norm(Kp, 2)))
     print(
         f"{plant_name} {region}: ||K_lmi|| {gain:.4g} (bound {bound:.4g}), ||K_place|| "
