@@ -1,7 +1,7 @@
 """Typed results above :mod:`ctcr`: candidates and designs (what-if studies:
 :mod:`design.studies.whatif_results`).
 
-(About 530 lines, above the project's usual 400: the candidate and design result types, their
+(About 500 lines, above the project's usual 400: the candidate and design result types, their
 status enums with groups and messages and their attribute lists are one contract, kept together.)
 
 Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a
@@ -20,7 +20,7 @@ from __future__ import annotations
 import copy
 import enum
 from html import escape
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
 __all__ = [
@@ -315,47 +315,29 @@ class Candidate:
             ],
         )
 
+    #: The keys of :meth:`to_dict` between ``label``, ``status`` (and ``reason`` when set) and
+    #: the optional ``key``, ``alpha``, ``ascent`` and ``casadi``, in order.
+    PLAIN_KEYS = tuple(
+        "K gain_norm pockets stable_area measure_unit pocket_areas unstable_roots_at_origin "
+        "delay_free_poles remarks schedule inherent_verdict inherent_re_sdom schedulable "
+        "scheduled_re_sdom boundary_distance roots performance constraints violations feasible "
+        "score seconds provenance".split()
+    )
+
     def to_dict(self) -> dict:
         """The candidate as plain data (the keys in a fixed order)."""
         d: dict[str, Any] = {"label": self.label, "status": self.status.value}
         if self.reason is not None:
             d["reason"] = self.reason
-        d.update(
-            K=self.K,
-            gain_norm=self.gain_norm,
-            pockets=self.pockets,
-            stable_area=self.stable_area,
-            measure_unit=self.measure_unit,
-            pocket_areas=self.pocket_areas,
-            unstable_roots_at_origin=self.unstable_roots_at_origin,
-            delay_free_poles=self.delay_free_poles,
-            remarks=self.remarks,
-            schedule=self.schedule,
-            inherent_verdict=self.inherent_verdict,
-            inherent_re_sdom=self.inherent_re_sdom,
-            schedulable=self.schedulable,
-            scheduled_re_sdom=self.scheduled_re_sdom,
-            boundary_distance=self.boundary_distance,
-            roots=self.roots,
-            performance=self.performance,
-            constraints=self.constraints,
-            violations=self.violations,
-            feasible=self.feasible,
-            score=self.score,
-            seconds=self.seconds,
-            provenance=self.provenance,
-        )
-        if self.key is not None:
-            d["key"] = self.key
-        if self.alpha is not None:
-            d["alpha"] = self.alpha
-        if self.ascent is not None:
-            d["ascent"] = self.ascent
+        d |= {k: getattr(self, k) for k in self.PLAIN_KEYS}
+        d |= {
+            k: getattr(self, k) for k in ("key", "alpha", "ascent") if getattr(self, k) is not None
+        }
         if self.casadi:
             d["casadi"] = True
         return to_plain(d)
 
-    #: Keys every stored candidate has; a store entry without them is damaged.
+    #: Keys every stored candidate has; plain data without them is not a candidate.
     STORED_KEYS = (
         "K",
         "status",
@@ -368,48 +350,30 @@ class Candidate:
     )
 
     @classmethod
-    def from_stored(cls, d: dict) -> Candidate:
-        """:meth:`from_dict` of a candidate-store entry, refused (KeyError) when it lacks a key
-        every candidate has."""
+    def from_dict(cls, d: dict) -> Candidate:
+        """The candidate of plain data ``d`` (as :meth:`to_dict` writes); KeyError when ``d``
+        lacks one of :data:`STORED_KEYS`, the other keys default."""
         missing = [k for k in cls.STORED_KEYS if k not in d]
         if missing:
             raise KeyError(f"not a candidate: no {', '.join(missing)}")
-        return cls.from_dict(d)
+        kw = {}
+        for f in fields(cls):
+            if f.name in d:
+                kw[f.name] = copy.deepcopy(d[f.name])
+            elif f.default_factory is not MISSING:
+                kw[f.name] = f.default_factory()
+            else:
+                kw[f.name] = copy.deepcopy(
+                    _ABSENT.get(f.name, None if f.default is MISSING else f.default)
+                )
+        return cls(**kw | {"schedule": kw["schedule"] or {}, "provenance": kw["provenance"] or {}})
 
-    @classmethod
-    def from_dict(cls, d: dict) -> Candidate:
-        """The candidate of plain data ``d`` (as :meth:`to_dict` writes)."""
-        return cls(
-            label=d.get("label", ""),
-            status=CandidateStatus(d["status"]),
-            K=copy.deepcopy(d["K"]),
-            gain_norm=d.get("gain_norm"),
-            pockets=d["pockets"],
-            stable_area=d["stable_area"],
-            pocket_areas=list(d.get("pocket_areas", [])),
-            unstable_roots_at_origin=d.get("unstable_roots_at_origin"),
-            delay_free_poles=copy.deepcopy(d.get("delay_free_poles", [])),
-            remarks=list(d.get("remarks", [])),
-            schedule=copy.deepcopy(d.get("schedule") or {}),
-            inherent_verdict=d.get("inherent_verdict"),
-            inherent_re_sdom=d.get("inherent_re_sdom"),
-            schedulable=d["schedulable"],
-            scheduled_re_sdom=d.get("scheduled_re_sdom"),
-            boundary_distance=d.get("boundary_distance"),
-            violations=list(d["violations"]),
-            score=d["score"],
-            seconds=d.get("seconds", 0.0),
-            measure_unit=d.get("measure_unit"),
-            roots=copy.deepcopy(d.get("roots")),
-            performance=copy.deepcopy(d.get("performance")),
-            constraints=copy.deepcopy(d.get("constraints", [])),
-            reason=d.get("reason"),
-            key=d.get("key"),
-            alpha=d.get("alpha"),
-            ascent=copy.deepcopy(d.get("ascent")),
-            casadi=bool(d.get("casadi", False)),
-            provenance=copy.deepcopy(d.get("provenance") or {}),
-        )
+    #: a candidate-store entry is read as any plain candidate (refused when damaged)
+    from_stored = from_dict
+
+
+#: What a candidate's plain data without the key means (fields without a default).
+_ABSENT = {"label": "", "pocket_areas": [], "delay_free_poles": [], "remarks": [], "seconds": 0.0}
 
 
 @dataclass(frozen=True)

@@ -2,12 +2,8 @@
 
 - ``lqr``: python-control's ``lqr`` (continuous algebraic Riccati equation) with Q, R.
 - ``place``: python-control's ``place`` (Tits-Yang / Kautsky-Nichols-Van Dooren).
-- ``lmi``: the minimum-gain state feedback that puts the poles of A - B K in an LMI region
-  (decay rate, damping cone, disk and intersections; Chilali & Gahinet, IEEE TAC 41(3), 1996),
-  solved by cvxpy with Clarabel. With Y = K X the region conditions are linear in (X, Y);
-  "infeasible" is said only with a certificate (an uncontrollable mode outside the region), and
-  what is minimised is the certified bound ||K||_2^2 <= lambda_max(K X K^T), X >= I
-  (see :func:`lmi_design`).
+- ``lmi``: the minimum-gain state feedback with the poles of A - B K in an LMI region
+  (:mod:`design.nominal.lmi`).
 - ``given``: the gain in use of the problem file, alpha K (the paper's ad-hoc choice).
 
 Every result carries the closed-loop poles and the checks that were made; a failed check or a

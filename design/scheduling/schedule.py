@@ -1,6 +1,6 @@
 """Delay scheduling: prolong the inherent delays into the best place of a stable region.
 
-(About 460 lines, above the project's usual 400: the scheduled and the fixed operating point
+(About 450 lines, above the project's usual 400: the scheduled and the fixed operating point
 share the verdict, margin and certified-root checks and the Schedule type they return.)
 
 Given the inherent delays tau_0 and the sample period Ts, the admissible scheduled points are
@@ -163,19 +163,8 @@ def fixed_point(
     roots do not.
     """
     R = regions_of(m, system, box)
-    k_m = R.m
-    tau = np.asarray(tau, dtype=float).reshape(-1)
-    if tau.shape != (k_m,) or np.any(~np.isfinite(tau)) or np.any(tau < 0):
-        raise InputError("tau", tau.tolist(), f"must be {k_m} non-negative delay(s)")
+    tau = _checked_point(R, tau, Ts, "tau")
     inherent = tau if inherent is None else np.asarray(inherent, dtype=float).reshape(-1)
-    if not (np.isfinite(Ts) and Ts > 0):
-        raise InputError("sample_period", Ts, "must be positive")
-    if np.any(tau > R.hi + 1e-12) or np.any(tau < R.lo - 1e-12):
-        raise InputError(
-            "tau",
-            tau.tolist(),
-            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(R.lo, R.hi)]}",
-        )
     w, rule = default_delay_weight(system)
     k = (tau - inherent) / Ts
     whole = bool(np.all(np.abs(k - np.round(k)) <= 1e-6) and np.all(np.round(k) >= 0))
@@ -187,32 +176,59 @@ def fixed_point(
     verdict, _ = R.verdict(tau)
     if verdict != "stable":
         return Schedule(**base, feasible=False, reason=f"the operating point is {verdict}")
-    re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
-    if re >= 0:
-        raise ConsistencyError(
-            f"operating point {tau.tolist()} has Re s_dom = {re} >= 0 while it is stable by "
-            f"{'CTCR' if R.kind != 'grid' else 'the root count'}"
-        )
+    at = _stable_point(R, system, tau, final, "operating point")
     q = _largest_margin(R, tau, Ts, -1, margin_samples)
-    dist, note = _boundary(R, tau)
-    s = roots.dominant
     safe = q >= margin_samples
     return Schedule(
         **base,
+        **at,
         feasible=safe,
-        re_sdom=re,
-        s_dom=(float(s.real), float(s.imag)),
-        time_constant=1.0 / abs(re),
-        pocket=int(R.pocket_of(tau[None, :], 0.0)[0]),
-        boundary_distance=dist,
         safe_margin_samples=max(int(q), 0),
         reason=""
         if safe
         else f"stable, but not safe with a margin of {margin_samples} sample(s) (safe with {q})",
-        objective=float(re + w * Ts * (np.sum(k) if whole else 0.0)),
-        boundary_note=note,
-        roots=roots_summary(roots),
+        objective=float(at["re_sdom"] + w * Ts * (np.sum(k) if whole else 0.0)),
     )
+
+
+def _checked_point(R, tau, Ts, name: str) -> np.ndarray:
+    """``tau`` as a vector of ``R.m`` non-negative delays inside the map's box, with a positive
+    sample period ``Ts``; InputError naming ``name`` (or ``sample_period``) otherwise."""
+    tau = np.asarray(tau, dtype=float).reshape(-1)
+    if tau.shape != (R.m,) or np.any(~np.isfinite(tau)) or np.any(tau < 0):
+        raise InputError(name, tau.tolist(), f"must be {R.m} non-negative delay(s)")
+    if not (np.isfinite(Ts) and Ts > 0):
+        raise InputError("sample_period", Ts, "must be positive")
+    if np.any(tau > R.hi + 1e-12) or np.any(tau < R.lo - 1e-12):
+        raise InputError(
+            name,
+            tau.tolist(),
+            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(R.lo, R.hi)]}",
+        )
+    return tau
+
+
+def _stable_point(R, system, tau, final, what: str) -> dict:
+    """The Schedule fields of the point ``tau`` that the map calls stable: its certified
+    rightmost roots (``final`` as in :func:`schedule_delays`), pocket and distance to the
+    boundary. Raises ConsistencyError when the certified roots say it is not stable."""
+    re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
+    if re >= 0:
+        raise ConsistencyError(
+            f"{what} {tau.tolist()} has Re s_dom = {re} >= 0 while it is stable by "
+            f"{'CTCR' if R.kind != 'grid' else 'the root count'}"
+        )
+    dist, note = _boundary(R, tau)
+    s = roots.dominant
+    return {
+        "re_sdom": re,
+        "s_dom": (float(s.real), float(s.imag)),
+        "time_constant": 1.0 / abs(re),
+        "pocket": int(R.pocket_of(tau[None, :], 0.0)[0]),
+        "boundary_distance": dist,
+        "boundary_note": note,
+        "roots": roots_summary(roots),
+    }
 
 
 def _base(R, system, inherent, Ts, margin_samples, w, rule) -> dict:
@@ -305,11 +321,7 @@ def schedule_delays(
     """
     R = regions_of(m, system, box)
     k_m = R.m
-    inherent = np.asarray(inherent, dtype=float).reshape(-1)
-    if inherent.shape != (k_m,) or np.any(~np.isfinite(inherent)) or np.any(inherent < 0):
-        raise InputError("inherent", inherent.tolist(), f"must be {k_m} non-negative delay(s)")
-    if not (np.isfinite(Ts) and Ts > 0):
-        raise InputError("sample_period", Ts, "must be positive")
+    inherent = _checked_point(R, inherent, Ts, "inherent")
     if not isinstance(margin_samples, (int, np.integer)) or margin_samples < 0:
         raise InputError("margin_samples", margin_samples, "must be a whole number >= 0")
     if delay_weight is None:
@@ -317,13 +329,7 @@ def schedule_delays(
     else:
         w = check_number(delay_weight, "delay_weight", nonneg=True)
         rule = f"w = {w:.3g} 1/s per s of added delay (given)"
-    lo, hi = R.lo, R.hi
-    if np.any(inherent > hi) or np.any(inherent < lo - 1e-12):
-        raise InputError(
-            "inherent",
-            inherent.tolist(),
-            f"lies outside the map's box {[[float(a), float(b)] for a, b in zip(lo, hi)]}",
-        )
+    hi = R.hi
     base = _base(R, system, inherent, Ts, margin_samples, w, rule)
     half = margin_samples * Ts
     kmax = np.floor((hi - inherent) / Ts + 1e-9).astype(int)
@@ -419,14 +425,8 @@ def schedule_delays(
             f"scheduled point {tau.tolist()} is {verdict} "
             f"({'CTCR' if cheap else 'certified roots'})"
         )
-    re, roots = final(tau) if final is not None else _re_sdom(system, tau, certify=True)
-    if re >= 0:
-        raise ConsistencyError(
-            f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
-            f"it is stable by {'CTCR' if cheap else 'the root count'}"
-        )
+    at = _stable_point(R, system, tau, final, "scheduled point")
     q = _largest_margin(R, tau, Ts, margin_samples, margin_samples)
-    pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
     fastest = {
         "tau": (inherent + np.array(fk) * Ts).tolist(),
@@ -434,22 +434,14 @@ def schedule_delays(
         "re_sdom": float(cache[fk]),
         "note": "fastest safe point graded, ignoring the delay cost",
     }
-    dist, note = _boundary(R, tau)
-    s = roots.dominant
     return Schedule(
         **base,
+        **at,
         feasible=True,
         tau=tuple(tau.tolist()),
         samples_added=tuple(int(x) for x in best_k),
-        re_sdom=re,
-        s_dom=(float(s.real), float(s.imag)),
-        time_constant=1.0 / abs(re),
-        pocket=pocket,
-        boundary_distance=dist,
         safe_margin_samples=int(q),
         graded_points=len(cache),
-        objective=float(re + w * Ts * np.sum(best_k)),
+        objective=float(at["re_sdom"] + w * Ts * np.sum(best_k)),
         fastest=fastest,
-        boundary_note=note,
-        roots=roots_summary(roots),
     )

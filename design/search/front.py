@@ -61,6 +61,12 @@ def non_dominated(xy) -> list:
     return sorted(out, key=lambda i: xy[i, 0])
 
 
+def front_of(points) -> list:
+    """Indices of the non-dominated entries of ``points``, a list of (x, y) or None (left off)."""
+    ok = [i for i, p in enumerate(points) if p is not None]
+    return [ok[j] for j in non_dominated([points[i] for i in ok])] if ok else []
+
+
 @dataclass(frozen=True)
 class ParetoResult:
     """Candidates, the non-dominated front and the best Re s_dom meeting the bound."""
@@ -201,19 +207,16 @@ def pareto_front(
                 **_twin(problem, Ke, tau, twin_duration),
             }
         )
-    ok = [
-        i
-        for i, c in enumerate(cands)
+    pts = [
+        (c["re_sdom"], c["rms_x_m"])
         if c["certified"] and c["rms_x_m"] is not None and c["re_sdom"] < 0
+        else None
+        for c in cands
     ]
-    front = (
-        [ok[j] for j in non_dominated([(cands[i]["re_sdom"], cands[i]["rms_x_m"]) for i in ok])]
-        if ok
-        else []
-    )
+    front = front_of(pts)
     best = None
     if bound_x is not None:
-        meet = [i for i in ok if cands[i]["rms_x_m"] <= bound_x]
+        meet = [i for i, p in enumerate(pts) if p is not None and p[1] <= bound_x]
         best = min(meet, key=lambda i: cands[i]["re_sdom"]) if meet else None
     return ParetoResult(tau, tuple(cands), tuple(front), bound_x, best, time.perf_counter() - t0)
 
@@ -306,29 +309,24 @@ class Front(SearchBase):
             for g, c in zip(cands, sweep)
         ]
         rms = [_rms_of(g, state) for g in cands]
-        ok = [
-            i
-            for i, g in enumerate(cands)
-            if g.schedulable
-            and g.scheduled_re_sdom is not None
-            and rms[i] is not None
-            and g.status.group != "unverified"
-        ]
-        front = (
-            [ok[j] for j in non_dominated([(cands[i].scheduled_re_sdom, rms[i]) for i in ok])]
-            if ok
-            else []
+        front = front_of(
+            [
+                (g.scheduled_re_sdom, r)
+                if g.schedulable
+                and g.scheduled_re_sdom is not None
+                and r is not None
+                and g.status.group != "unverified"
+                else None
+                for g, r in zip(cands, rms)
+            ]
         )
         feas = [g for g in cands if g.feasible]
         best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        status = DesignStatus.OK
         if best is None:
-            status = (
-                DesignStatus.NO_STABILISING_GAIN
-                if not any(g.schedulable for g in cands)
-                else DesignStatus.NO_FEASIBLE_CANDIDATE
-            )
-        else:
-            status = DesignStatus.OK
+            status = DesignStatus.NO_FEASIBLE_CANDIDATE
+            if not any(g.schedulable for g in cands):
+                status = DesignStatus.NO_STABILISING_GAIN
         summary = {
             "kind": self.kind,
             "point": {"name": name, "tau": list(tau)},

@@ -1,8 +1,5 @@
 """Feasible ascent of the stable-pocket area: the second stage of the two-stage structured search.
 
-(About 470 lines, above the project's usual 400: the constrained ascent and the multistart
-study that drives it share the constraint measures, the projection and the budget accounting.)
-
 The two-stage search (``[design.search] method = "two_stage"``,
 :func:`design.search.area.structured_search`) runs a derivative-free global stage
 (differential evolution at a reduced grade budget) and then, from its best few feasible gains,

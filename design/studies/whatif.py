@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import fields
 
 import numpy as np
 
@@ -43,28 +44,8 @@ __all__ = [
     "WhatIfRow",
 ]
 
-#: The keys of each row of :func:`whatif`'s result, in order.
-ROW_KEYS = (
-    "value",
-    "K",
-    "status",
-    "pockets",
-    "stable_area",
-    "pocket_areas",
-    "schedulable",
-    "scheduled_tau",
-    "scheduled_re_sdom",
-    "boundary_distance",
-    "inherent_verdict",
-    "inherent_re_sdom",
-    "tracking_rms",
-    "gain_norm",
-    "violations",
-    "feasible",
-    "score",
-    "key",
-    "points",
-)
+#: The keys of each row of :func:`whatif`'s result, in order (the fields of a row).
+ROW_KEYS = tuple(f.name for f in fields(WhatIfRow))
 
 
 def _points(problem, K) -> dict:
@@ -149,14 +130,8 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
     Returns
     -------
     WhatIfResult
-        ``problem``, ``problem_sha256``, ``name``, ``kind`` ("alpha", "entry", "parameter",
-        "plant_A" or "plant_B"), ``entry`` ([i, j], a parameter name or None), ``current``
-        (the problem's own value of the parameter), ``values``,
-        ``settings``, ``rows`` (one :class:`WhatIfRow` per value, fields :data:`ROW_KEYS`;
-        ``status`` is "feasible", "infeasible" (schedulable but violating a constraint),
-        "unschedulable" or "inconclusive" (the exact map could not be decided; the sweep goes
-        on)), ``computed`` and ``reused`` (grades computed now and taken from the store),
-        ``seconds``.
+        The parameter, its values, the problem's own value of it and one :class:`WhatIfRow`
+        per value (an inconclusive map gives an ``INCONCLUSIVE`` row and the sweep goes on).
 
     Raises
     ------

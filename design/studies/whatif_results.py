@@ -30,7 +30,13 @@ class WhatIfStatus(enum.StrEnum):
 
 @dataclass(frozen=True)
 class WhatIfRow:
-    """One value of a what-if study (keys :data:`design.studies.whatif.ROW_KEYS`).
+    """One value of a what-if study (keys :data:`design.studies.whatif.ROW_KEYS`): the summary
+    of the :class:`design.grading.results.Candidate` graded there.
+
+    ``pockets``, ``stable_area``, ``pocket_areas``, ``schedulable``, ``scheduled_re_sdom``,
+    ``boundary_distance``, ``inherent_verdict``, ``inherent_re_sdom``, ``gain_norm``,
+    ``violations``, ``feasible``, ``score`` and ``key`` are the candidate's (in its units; a
+    number that is not finite is None). The others:
 
     Attributes
     ----------
@@ -40,40 +46,12 @@ class WhatIfRow:
         The gain graded at that value.
     status : WhatIfStatus
         ``FEASIBLE``, ``INFEASIBLE``, ``UNSCHEDULABLE`` or ``INCONCLUSIVE``.
-    pockets : int
-        Number of stable regions in the box.
-    stable_area : float or None
-        Their measure: area in s^2 for two delays, length in s for one, None for three or more
-        (no exact map).
-    pocket_areas : list of float
-        The measure of each region.
-    schedulable : bool
-        Whether a safe scheduled point exists.
     scheduled_tau : list of float or None
-        The scheduled delays (s).
-    scheduled_re_sdom : float or None
-        Re s_dom (1/s) there (None also when not finite).
-    boundary_distance : float or None
-        Distance (s) from the scheduled point to the nearest boundary (None: none, or not
-        finite).
-    inherent_verdict : str
-        The verdict at the inherent delays.
-    inherent_re_sdom : float or None
-        Re s_dom (1/s) at the inherent delays.
+        The candidate's operating point (s).
     tracking_rms : dict
         The twin's RMS tracking error per state (state units) at the scheduled point; empty
         when the twin did not run (no schedulable point, no reference, or it diverged); a value
         None when not finite.
-    gain_norm : float
-        The norm of K.
-    violations : list of str
-        The constraints violated.
-    feasible : bool
-        Whether the grade is feasible.
-    score : float
-        The grade's objective.
-    key : str
-        The grade's content key in the candidate store.
     points : dict
         Per named point of the problem: ``tau`` (s), ``re_sdom`` (1/s), ``certified`` and
         ``verdict``.

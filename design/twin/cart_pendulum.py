@@ -1,9 +1,5 @@
 """The digital twin of the seed paper's rig (section V): a sampled-data simulation.
 
-(About 420 lines in the project's format, above its usual 400: the fixed-step integration loop
-with friction, quantisation and delay lines and the scenario runs that measure it share the
-twin's state layout and are kept together so that it is one place.)
-
 Plant
     The nonlinear cart-pendulum of eqs. (1)-(2) with viscous and Coulomb friction on the cart and
     the hub, driven in current mode (eq. (5): F = K_T1 I1 / r, T = K_T2 I2); see
@@ -78,7 +74,7 @@ from design.twin.metrics import (
 )
 from design.twin.scenarios import Impulse, Reference, Scenario, make_scenario
 from design.twin.settings import TwinSettings, settings_from_problem
-from design.twin.simulation import Simulation
+from design.twin.simulation import Simulation, frozen
 
 __all__ = [
     "simulate_cart_pendulum",
@@ -92,12 +88,6 @@ __all__ = [
 
 STATUS_COMPLETED = RunStatus.COMPLETED
 STATUS_DIVERGED = RunStatus.DIVERGED
-
-
-def _frozen(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 #: The states the references of eq. (14) prescribe (the cart's position and the pendulum's
@@ -262,11 +252,11 @@ def run_twin(
         status,
         verdict,
         t_div,
-        _frozen(tgrid[:nrec]),
-        _frozen(states),
-        _frozen(meas),
-        _frozen(Xd[:nrec]),
-        _frozen(cur),
+        frozen(tgrid[:nrec]),
+        frozen(states),
+        frozen(meas),
+        frozen(Xd[:nrec]),
+        frozen(cur),
         (k0, kw),
     )
 
@@ -294,43 +284,21 @@ def simulate_cart_pendulum(
     initial=None,
     tau_field: str = "tau",
 ) -> Simulation:
-    """Simulate the paper's experiment on the twin at the delay point ``tau``.
+    """Simulate the paper's experiment on the twin at the delay point ``tau`` (callers go
+    through :func:`design.twin.simulate`, which documents the arguments and picks this twin for
+    the cart-pendulum).
 
-    Callers go through :func:`design.twin.simulate`, which picks this twin for the
-    cart-pendulum.
-
-    Parameters
-    ----------
-    problem : problems.problem.Problem
-        A feedback-form cart-pendulum problem (``case_i``, ``case_ii`` or a file); its
-        ``[simulation]`` table, if any, supplies defaults (see :func:`settings_from_problem`).
-    tau : sequence of float
-        Total delay of each feedback line (s), as on the stability map; at least the inherent
-        delay; rounded to whole samples (``result.delays`` reports the rounding).
-    scenario : str or Scenario
-        ``"tracking"`` (eq. (14)) or ``"impulse"`` (tracking plus a torque pulse on the cart
-        motor, section V-ii).
-    duration : float, optional
-        Simulated time (s), default the problem's ``simulation.duration`` or 10 s.
-    settings : TwinSettings, optional
-        Replaces the settings from the problem file.
-    impulse : Impulse or dict, optional
-        The pulse of the impulse scenario (default the problem's ``simulation.impulse`` or
-        :class:`Impulse()`).
-    reference : Reference, optional
-        Other references (default eq. (14)).
-    initial : array of 4, optional
-        Initial plant state (default from ``settings.start``).
-    tau_field : str
-        The field named by an error about ``tau`` (the CLI passes ``--at``).
+    ``scenario`` is a name or a :class:`Scenario`; ``settings`` a :class:`TwinSettings`,
+    ``impulse`` an :class:`Impulse` or a dict, ``reference`` a :class:`Reference` (default
+    eq. (14)), each replacing the problem's ``[simulation]`` entry
+    (:func:`settings_from_problem`).
 
     Returns
     -------
     Simulation
-        Time series, status (``"completed"`` or ``"diverged"``), realised delays, tracking
-        metrics of x and theta over ``[settings.transient, duration]`` of the undisturbed run
-        (over the second half when the run is shorter than twice the transient), and for the
-        impulse scenario the disturbance metrics of the response of x and theta (disturbed
+        Tracking metrics of x and theta over ``[settings.transient, duration]`` of the
+        undisturbed run (over the second half when the run is shorter than twice the
+        transient); for the impulse scenario the disturbance metrics of the response (disturbed
         run minus the undisturbed one, which isolates the impulse from the friction-driven
         periodic error). ``inputs`` are the currents [I1, I2] as held over each sample (the
         last row repeats the one before).
@@ -376,7 +344,7 @@ def simulate_cart_pendulum(
         tracking = tracking_metrics(base.t, e[:, :2], TRACKED, t_from)
     if scen.impulse is not None:
         nrec = min(run.t.size, base.t.size)
-        response = _frozen(error[:nrec] - (base.reference - base.state)[:nrec])
+        response = frozen(error[:nrec] - (base.reference - base.state)[:nrec])
         if status != STATUS_DIVERGED:
             k0, kw = run.impulse_samples
             ts = delays.sample_period
@@ -414,7 +382,7 @@ def simulate_cart_pendulum(
         measured=run.measured,
         reference=run.reference,
         inputs=run.current,
-        error=_frozen(error),
+        error=frozen(error),
         response=response,
         tracking=tracking,
         disturbance=dist,

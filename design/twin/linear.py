@@ -70,7 +70,7 @@ from design.twin.linear_settings import (
     linear_settings_from_problem,
     make_impulse,
 )
-from design.twin.simulation import Simulation
+from design.twin.simulation import Simulation, frozen
 
 __all__ = [
     "DEFAULT_DURATION",
@@ -86,12 +86,6 @@ STATUS_COMPLETED = RunStatus.COMPLETED
 STATUS_DIVERGED = RunStatus.DIVERGED
 _LIMIT_FACTOR = 1e6
 _CHECK_EVERY = 128
-
-
-def _frozen(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 def zoh(A, B, Ts: float):
@@ -180,10 +174,10 @@ def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
         status,
         verdict,
         t_div,
-        _frozen(X),
-        _frozen(Xd[: last + 1] - E),
-        _frozen(U),
-        _frozen(Xd[: last + 1] - X),
+        frozen(X),
+        frozen(Xd[: last + 1] - E),
+        frozen(U),
+        frozen(Xd[: last + 1] - X),
     )
 
 
@@ -211,36 +205,21 @@ def simulate_linear(
     initial=None,
     tau_field: str = "tau",
 ) -> Simulation:
-    """Simulate the linear twin of a feedback-form ``problem`` at the total delays ``tau``.
+    """Simulate the linear twin of a feedback-form ``problem`` at the total delays ``tau``
+    (callers go through :func:`design.twin.simulate`, which documents the arguments and picks
+    this twin for every feedback-form plant but the cart-pendulum).
 
-    Callers go through :func:`design.twin.simulate`, which picks this twin for every
-    feedback-form plant but the cart-pendulum.
-
-    Parameters
-    ----------
-    problem : problems.problem.Problem
-        Feedback form (plant A, B, gain K, delay lines); ``[simulation]`` supplies defaults.
-    tau : sequence of float
-        Total delay per line (s), at least the inherent delay; rounded to whole samples.
-    scenario : {"tracking", "impulse"}
-        Tracking of the reference, or the same with an impulse on an input.
-    duration : float, optional
-        Simulated time (s); default ``simulation.duration`` or 10 s.
-    settings, impulse, reference : optional
-        Replace the problem's ``[simulation]`` entries (impulse as an :class:`InputImpulse` or a
-        dict of input, amplitude, width, time).
-    initial : array of n, optional
-        Initial state (default from ``settings.start``).
-    tau_field : str
-        The field named by an error about ``tau``.
+    ``settings`` is a :class:`LinearTwinSettings`, ``impulse`` an :class:`InputImpulse` or a
+    dict of input, amplitude, width and time, ``reference`` a :class:`SineReference`, each
+    replacing the problem's ``[simulation]`` entry.
 
     Returns
     -------
     Simulation
-        ``state`` X at the samples, ``measured`` what the controller saw, ``reference`` X_d,
-        ``inputs`` u as held over each sample (feed-forward plus feedback, without the
-        disturbance), ``error = X_d - X``; tracking metrics of every state; for the impulse
-        scenario ``response`` (error minus the error of the undisturbed run) and its metrics.
+        ``measured`` is what the controller saw, ``inputs`` u as held over each sample
+        (feed-forward plus feedback, without the disturbance); tracking metrics of every state;
+        for the impulse scenario ``response`` (error minus the error of the undisturbed run)
+        and its metrics.
     """
     if getattr(problem, "form", None) != "feedback":
         raise InputError(
@@ -316,7 +295,7 @@ def simulate_linear(
         tracking = tracking_metrics(t, base.error, names, min(settings.transient, 0.5 * duration))
     if imp is not None:
         m = min(nrec, base.state.shape[0])
-        response = _frozen(run.error[:m] - base.error[:m])
+        response = frozen(run.error[:m] - base.error[:m])
         if status != STATUS_DIVERGED:
             dist_m = impulse_metrics(
                 tt,
@@ -348,10 +327,10 @@ def simulate_linear(
         impulse=imp,
         feedforward=ff.mode,
         feedforward_note=ff.note,
-        t=_frozen(tt),
+        t=frozen(tt),
         state=run.state,
         measured=run.measured,
-        reference=_frozen(Xd[:nrec]),
+        reference=frozen(Xd[:nrec]),
         inputs=run.inputs,
         error=run.error,
         response=response,

@@ -28,7 +28,7 @@ from ctcr.system import check_number as _num
 from problems.schema import SIMULATION_KEYS
 from problems.performance import parse_reference, parse_state_table
 
-from design.twin.settings import check_metric_settings
+from design.twin.settings import check_metric_settings, simulation_table
 
 __all__ = ["InputImpulse", "LinearTwinSettings", "SineReference", "linear_settings_from_problem"]
 
@@ -184,15 +184,7 @@ def linear_settings_from_problem(problem, **overrides):
 
     An unknown key or a bad value is an :class:`InputError` naming ``simulation.KEY``.
     """
-    raw = dict(getattr(problem, "simulation", {}) or {})
-    for key, value in raw.items():
-        if key not in _SIM_KEYS:
-            raise InputError(
-                f"simulation.{key}", value, f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}"
-            )
-    duration = raw.pop("duration", None)
-    if duration is not None:
-        duration = _num(duration, "simulation.duration", positive=True)
+    raw, duration = simulation_table(problem, _SIM_KEYS)
     imp = raw.pop("impulse", None)
     impulse = None if imp is None else make_impulse(imp, problem.input_names)
     reference = SineReference(parse_reference(raw.pop("reference", {}), problem.state_names))

@@ -122,13 +122,9 @@ def make_scenario(
 ) -> Scenario:
     """The scenario ``name`` ('tracking' or 'impulse'); an impulse may be given as a dict of
     ``amplitude``, ``width``, ``time`` (the impulse scenario defaults to :class:`Impulse()`)."""
-    if not isinstance(name, str) or name not in SCENARIOS:
-        raise InputError("scenario", name, f"unknown scenario; known: {', '.join(SCENARIOS)}")
     ref = PAPER_REFERENCE if reference is None else reference
-    if name == "tracking":
-        if impulse is not None:
-            raise InputError("impulse", impulse, "the tracking scenario has no impulse")
-        return Scenario(name, ref, None)
+    if name != "impulse":  # Scenario refuses an unknown name and a tracking run's impulse
+        return Scenario(name, ref, impulse)
     if impulse is None:
         impulse = Impulse()
     elif isinstance(impulse, dict):

@@ -9,7 +9,7 @@ from ctcr.errors import InputError
 from ctcr.system import check_number as _num
 from problems.schema import SIMULATION_KEYS
 
-__all__ = ["TwinSettings", "settings_from_problem", "check_metric_settings"]
+__all__ = ["TwinSettings", "settings_from_problem", "check_metric_settings", "simulation_table"]
 
 
 def check_metric_settings(settings, pre: str = "simulation.") -> None:
@@ -120,6 +120,19 @@ class TwinSettings:
         return d
 
 
+def simulation_table(problem, known) -> tuple:
+    """``(table, duration or None)``: the problem's ``[simulation]`` table without its checked
+    ``duration`` (s); a key not in ``known`` is an :class:`InputError` naming it."""
+    raw = dict(getattr(problem, "simulation", {}) or {})
+    for key, value in raw.items():
+        if key not in known:
+            raise InputError(
+                f"simulation.{key}", value, f"unknown key; known: {', '.join(sorted(known))}"
+            )
+    duration = raw.pop("duration", None)
+    return raw, None if duration is None else _num(duration, "simulation.duration", positive=True)
+
+
 _SIM_KEYS = SIMULATION_KEYS["cart_pendulum"]  # the schema (problems.schema); test_schema
 
 
@@ -130,15 +143,7 @@ def settings_from_problem(problem, **overrides):
     (``amplitude``, ``width``, ``time``). Returns ``(settings, duration or None, impulse dict or
     None)``; an unknown key or a bad value is an :class:`InputError` naming ``simulation.KEY``.
     """
-    raw = dict(getattr(problem, "simulation", {}) or {})
-    for key in raw:
-        if key not in _SIM_KEYS:
-            raise InputError(
-                f"simulation.{key}", raw[key], f"unknown key; known: {', '.join(sorted(_SIM_KEYS))}"
-            )
-    duration = raw.pop("duration", None)
-    if duration is not None:
-        duration = _num(duration, "simulation.duration", positive=True)
+    raw, duration = simulation_table(problem, _SIM_KEYS)
     impulse = raw.pop("impulse", None)
     if impulse is not None and not isinstance(impulse, dict):
         raise InputError("simulation.impulse", impulse, "must be a table")

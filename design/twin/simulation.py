@@ -18,10 +18,17 @@ import numpy as np
 from design.twin.delays import DelayRealisation
 from design.twin.metrics import ImpulseMetrics, RunStatus, StateTracking
 
-__all__ = ["Simulation", "TWIN_LABELS"]
+__all__ = ["Simulation", "TWIN_LABELS", "frozen"]
 
 #: How each twin is named in text (reports, notes, the short repr).
 TWIN_LABELS = {"cart_pendulum": "nonlinear cart-pendulum twin", "linear": "linear twin"}
+
+
+def frozen(a) -> np.ndarray:
+    """``a`` as a read-only float array (the time series of a :class:`Simulation`)."""
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
 
 
 def _column(name: str, unit: str) -> str:
