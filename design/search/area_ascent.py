@@ -40,7 +40,13 @@ from ctcr.stability_map import stability_map
 
 from design.search.structure import GainStructure, with_entries
 
-__all__ = ["area_and_gradient", "area_ascent", "gradient_structured_search"]
+__all__ = [
+    "active_bounds",
+    "area_and_gradient",
+    "area_ascent",
+    "gradient_structured_search",
+    "unit_box",
+]
 
 
 def area_and_gradient(problem, K, entries, params=None):
@@ -88,6 +94,19 @@ def area_and_gradient(problem, K, entries, params=None):
         return area, grad, {"pockets": len(m.pockets), "method": f"forward difference ({exc})"}
 
 
+def unit_box(bounds) -> tuple:
+    """``(lo, span)`` of the box ``bounds`` ((lo, hi) per free entry): the ascents work in
+    ``u = (x - lo) / span`` in [0, 1], so one tolerance fits every entry (span 1 where an entry
+    is pinned)."""
+    lo, hi = np.array(bounds, dtype=float).T
+    return lo, np.where(hi > lo, hi - lo, 1.0)
+
+
+def active_bounds(u, tol: float = 1e-9) -> list:
+    """Per unit coordinate ``u``: ``"lower"``, ``"upper"`` or None (the bound it sits on)."""
+    return ["lower" if v <= tol else "upper" if v >= 1 - tol else None for v in u]
+
+
 def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: float = 1e-6):
     """One L-BFGS-B ascent of the stable area from ``x0`` within ``bounds``.
 
@@ -102,9 +121,7 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
         area, ``evaluations`` (maps with their gradient), the optimiser's message and which
         bounds are active at the end.
     """
-    lo, hi = np.array(bounds, dtype=float).T
-    span = np.where(hi > lo, hi - lo, 1.0)
-
+    lo, span = unit_box(bounds)
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
     seen = []
 
@@ -133,17 +150,7 @@ def area_ascent(problem, K, entries, bounds, x0, *, maxfun: int = 30, pgtol: flo
     if not path:  # every map failed its check: nothing to ascend
         path = [(np.asarray(x0, float), 0.0)]
     x_end, a_end = path[-1]
-    tol = 1e-9
-    active = [
-        (
-            "lower"
-            if x_end[q] <= lo[q] + tol * span[q]
-            else "upper"
-            if x_end[q] >= hi[q] - tol * span[q]
-            else None
-        )
-        for q in range(len(lo))
-    ]
+    active = active_bounds((x_end - lo) / span)
     return {
         "x": x_end,
         "area": a_end,

@@ -9,7 +9,7 @@ gain. The refined gain is then re-graded like any candidate, with a fresh CTCR m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -30,15 +30,7 @@ class RefineResult:
     verified: bool  # the certified engine confirms the value reached
 
     def to_dict(self):
-        return {
-            "K": self.K.tolist(),
-            "re_sdom_before": self.re_sdom_before,
-            "re_sdom_after": self.re_sdom_after,
-            "status": self.status,
-            "rounds": self.rounds,
-            "tracked": self.tracked,
-            "verified": self.verified,
-        }
+        return {f.name: getattr(self, f.name) for f in fields(self)} | {"K": self.K.tolist()}
 
 
 def refine_gain(

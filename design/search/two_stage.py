@@ -36,7 +36,7 @@ from ctcr.sensitivity import gain_derivatives
 from ctcr.stability_map import stability_map
 
 from design.grading.results import Candidate
-from design.search.area_ascent import area_and_gradient
+from design.search.area_ascent import active_bounds, area_and_gradient, unit_box
 from design.search.structure import with_entries
 
 __all__ = ["constraint_measures", "constrained_ascent"]
@@ -177,8 +177,7 @@ def constrained_ascent(
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise InputError("design.search.budget", budget, "must be a whole number >= 0")
     params = gain_derivatives(problem.plant_B, problem.lines, problem.line_kind, entries)
-    lo, hi = np.array(bounds, dtype=float).T
-    span = np.where(hi > lo, hi - lo, 1.0)
+    lo, span = unit_box(bounds)
     to_x = lambda u: lo + np.clip(u, 0, 1) * span  # noqa: E731
     K0 = np.asarray(grade0.K, float)
     cur = grade0
@@ -295,8 +294,7 @@ def constrained_ascent(
             if gg.feasible and (gg.stable_area or 0.0) > area + _AREA_TOL:
                 u = u + steps[q] * np.eye(len(d))[q]
                 cur, area = gg, float(gg.stable_area)
-    tol = 1e-9
-    active = [("lower" if v <= tol else "upper" if v >= 1 - tol else None) for v in u]
+    active = active_bounds(u)
     return {
         "best": cur,
         "area": area,
@@ -312,12 +310,7 @@ def constrained_ascent(
 
 
 def _optimum_reason(u, normals, entries):
-    tol = 1e-9
-    at = [
-        f"K[{i}, {j}] {'lower' if v <= tol else 'upper'}"
-        for (i, j), v in zip(entries, u)
-        if v <= tol or v >= 1 - tol
-    ]
+    at = [f"K[{i}, {j}] {b}" for (i, j), b in zip(entries, active_bounds(u)) if b]
     parts = []
     if normals:
         parts.append("constraint " + ", ".join(sorted(normals)))

@@ -44,28 +44,20 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
     tt, rr = t[sel], r[sel]
     window = (float(t_start), float(t[-1]))
     if tt.size < 3 or not np.any(rr != 0.0):
-        return EnvelopeFit(False, None, None, None, 0, window, "no response in the fit window")
+        return EnvelopeFit.failed(0, window, "no response in the fit window")
     sign = np.sign(rr)
     change = np.nonzero(sign[1:] * sign[:-1] < 0)[0]
     a = int(change[-1]) + 1 if change.size else 0
     tt, rr = tt[a:], np.abs(rr[a:])
     if rr.size < 3 or rr.max() == 0.0:
-        return EnvelopeFit(
-            False, None, None, None, 0, window, "no response after the last zero crossing"
-        )
+        return EnvelopeFit.failed(0, window, "no response after the last zero crossing")
     j0 = int(np.argmax(rr))
     below = np.nonzero(rr[j0:] < max(floor * rr[j0], abs_floor))[0]
     j1 = j0 + (int(below[0]) if below.size else rr.size - j0)
     tt, rr = tt[j0:j1], rr[j0:j1]
     if rr.size < 10:
-        return EnvelopeFit(
-            False,
-            None,
-            None,
-            None,
-            int(rr.size),
-            window,
-            "fewer than ten samples above the floor after the last zero crossing",
+        return EnvelopeFit.failed(
+            rr.size, window, "fewer than ten samples above the floor after the last zero crossing"
         )
     return log_linear_fit(tt, rr, "monotone tail")
 

@@ -65,6 +65,11 @@ class EnvelopeFit:
     window: tuple
     reason: str = ""
 
+    @classmethod
+    def failed(cls, n_peaks: int, window: tuple, reason: str) -> EnvelopeFit:
+        """A fit that could not be made (``ok`` False), with ``n_peaks`` and the ``reason``."""
+        return cls(False, None, None, None, int(n_peaks), window, reason)
+
     @property
     def time_constant(self) -> float | None:
         if not self.ok or self.rate is None or self.rate <= 0:
@@ -104,7 +109,7 @@ def envelope_decay(
     tt, rr = t[sel], r[sel]
     window = (float(t_start), float(t_end))
     if tt.size < 3:
-        return EnvelopeFit(False, None, None, None, 0, window, "no samples in the fit window")
+        return EnvelopeFit.failed(0, window, "no samples in the fit window")
     sign = np.sign(rr)
     change = np.nonzero(sign[1:] * sign[:-1] < 0)[0] + 1
     bounds = np.concatenate([[0], change, [rr.size]])
@@ -117,14 +122,8 @@ def envelope_decay(
         pk_t.append(tt[j])
         pk_v.append(abs(rr[j]))
     if len(pk_v) < 3:
-        return EnvelopeFit(
-            False,
-            None,
-            None,
-            None,
-            len(pk_v),
-            window,
-            "fewer than three half-cycles in the fit window",
+        return EnvelopeFit.failed(
+            len(pk_v), window, "fewer than three half-cycles in the fit window"
         )
     pk_t, pk_v = np.array(pk_t), np.array(pk_v)
     keep = pk_v >= max(floor * pk_v.max(), abs_floor)
@@ -134,14 +133,8 @@ def envelope_decay(
         keep[int(np.nonzero(keep)[0][-1]) + 1 :] = False
     pk_t, pk_v = pk_t[keep], pk_v[keep]
     if pk_v.size < 3:
-        return EnvelopeFit(
-            False,
-            None,
-            None,
-            None,
-            int(pk_v.size),
-            window,
-            "fewer than three envelope peaks above the noise floor",
+        return EnvelopeFit.failed(
+            pk_v.size, window, "fewer than three envelope peaks above the noise floor"
         )
     return log_linear_fit(pk_t, pk_v)
 
