@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import platform
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -40,20 +41,16 @@ __all__ = [
 ]
 
 
+@contextmanager
 def stage(progress, timings, name):
     """A context manager timing one stage of a job into ``timings[name]``, with progress lines."""
-
-    class _T:
-        def __enter__(self):
-            progress(f"[{name}] ...")
-            self.t = time.perf_counter()
-
-        def __exit__(self, *exc):
-            timings[name] = time.perf_counter() - self.t
-            if exc[0] is None:
-                progress(f"[{name}] done in {timings[name]:.1f} s")
-
-    return _T()
+    progress(f"[{name}] ...")
+    t = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[name] = time.perf_counter() - t
+    progress(f"[{name}] done in {timings[name]:.1f} s")
 
 
 def shown_path(source: str) -> str:

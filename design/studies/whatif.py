@@ -144,24 +144,16 @@ def whatif(problem, name: str, values, executor, settings: dict | None = None) -
     values = list(values)
     check_values(name, values, problem, "values")
     values = [float(v) for v in values]
-    t0 = time.perf_counter()
-    computed0, reused0 = executor.computed, executor.reused
-    rows = _grade_all(
+    common = _grade_all(
         problem, [[(kind, entry, v)] for v in values], values, name, executor, settings
     )
     return WhatIfResult(
-        problem=problem.title,
-        problem_sha256=problem.sha256,
+        **common,
         name=name,
         kind=kind,
         entry=_entry_out(entry),
         current=current_value(problem, kind, entry),
         values=values,
-        settings=rows[0][1],
-        rows=[r for r, _ in rows],
-        computed=executor.computed - computed0,
-        reused=executor.reused - reused0,
-        seconds=time.perf_counter() - t0,
     )
 
 
@@ -184,11 +176,9 @@ def whatif_grid(
         specs.append(("".join(name.split()), kind, entry, values))
     if specs[0][0] == specs[1][0]:
         raise InputError("second", specs[0][0], "the two parameters must differ")
-    t0 = time.perf_counter()
-    computed0, reused0 = executor.computed, executor.reused
     (a, ka, ea, va), (b, kb, eb, vb) = specs
     pairs = [(x, y) for x in va for y in vb]
-    rows = _grade_all(
+    common = _grade_all(
         problem,
         [[(ka, ea, x), (kb, eb, y)] for x, y in pairs],
         [list(p) for p in pairs],
@@ -197,18 +187,12 @@ def whatif_grid(
         settings,
     )
     return WhatIfResult(
-        problem=problem.title,
-        problem_sha256=problem.sha256,
+        **common,
         names=[a, b],
         kinds=[ka, kb],
         entries=[_entry_out(ea), _entry_out(eb)],
         current=[current_value(problem, ka, ea), current_value(problem, kb, eb)],
         grid=[va, vb],
-        settings=rows[0][1],
-        rows=[r for r, _ in rows],
-        computed=executor.computed - computed0,
-        reused=executor.reused - reused0,
-        seconds=time.perf_counter() - t0,
     )
 
 
@@ -219,10 +203,12 @@ def _entry_out(entry):
 
 
 def _grade_all(problem, changes, values, name, executor, settings):
-    """One row per change set: the variant problem's grade (through the executor) and the
-    certified roots at its named points."""
+    """The fields of a :class:`WhatIfResult` that every study has: one row per change set (the
+    variant problem's grade through the executor and the certified roots at its named points),
+    the settings used, the grades computed and reused, and the seconds taken."""
+    t0 = time.perf_counter()
+    computed0, reused0 = executor.computed, executor.reused
     variants = [variant(problem, c) for c in changes]
-    out = []
     settings_used = None
     tasks, keys = [], []
     for (prob, K), v in zip(variants, values):
@@ -234,6 +220,16 @@ def _grade_all(problem, changes, values, name, executor, settings):
         tasks.append((prob, K, st, label))
         keys.append(candidate_key(prob, K, st))
     grades = grade_all(executor, tasks, keys)
-    for (prob, K), v, g, k in zip(variants, values, grades, keys):
-        out.append((whatif_row(v, K, g, k, _points(prob, K)), settings_used))
-    return out
+    rows = [
+        whatif_row(v, K, g, k, _points(prob, K))
+        for (prob, K), v, g, k in zip(variants, values, grades, keys)
+    ]
+    return {
+        "problem": problem.title,
+        "problem_sha256": problem.sha256,
+        "settings": settings_used,
+        "rows": rows,
+        "computed": executor.computed - computed0,
+        "reused": executor.reused - reused0,
+        "seconds": time.perf_counter() - t0,
+    }

@@ -22,7 +22,6 @@ reading that comes closest. Nothing here copies a number of the paper into a res
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -37,7 +36,7 @@ from design.jobs.paper.cases import case_map, case_schedules
 from design.jobs.paper.claims import CLAIMS, PAPER_RE_SDOM
 from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
 from design.jobs.paper.section_v import section_v
-from design.jobs.stages import FastestPoint
+from design.jobs.stages import FastestPoint, fastest_reachable
 from design.studies.transitions import transitions
 
 __all__ = [
@@ -89,19 +88,12 @@ def _point_roots(prob, m, names) -> dict:
     return out
 
 
-def _best_of_points(prob, pts) -> dict:
+def _best_of_points(prob, pts) -> FastestPoint:
     """The fastest stable point among ``pts`` reachable from the inherent delays."""
-    inh = np.asarray(prob.inherent, float)
-    ok = [
-        (p["real"], p["tau"])
-        for p in pts.values()
-        if p["real"] < 0 and p["agree"] and np.all(np.asarray(p["tau"]) >= inh)
-    ]
     src = "the certified roots at " + ", ".join(pts) + " (no dominant-root map for a reading)"
-    if not ok:
-        return {"tau": None, "real": math.inf, "source": src}
-    re, tau = min(ok, key=lambda x: x[0])
-    return {"tau": list(tau), "real": float(re), "source": src}
+    col = lambda key: np.array([p[key] for p in pts.values()])  # noqa: E731
+    stable = (col("real") < 0) & col("agree").astype(bool)
+    return fastest_reachable(col("tau"), col("real"), col("imag"), stable, prob.inherent, src)
 
 
 def reading_inputs(case_i, case_ii) -> ReadingInputs:
@@ -128,7 +120,7 @@ def reading_inputs(case_i, case_ii) -> ReadingInputs:
         pts = _point_roots(prob, m, ROOT_POINTS[key])
         verdicts[key] = {n: v.verdict for n, v in points.items()}
         re_sdom[key] = {n: p["real"] for n, p in pts.items()}
-        fastest[key] = FastestPoint(**_best_of_points(prob, pts))
+        fastest[key] = _best_of_points(prob, pts)
     schedules = case_schedules(case_i, case_ii, *maps)
     runs = section_v(case_i, case_ii)
     numbers = ClaimNumbers(verdicts, re_sdom, fastest, tuple(maps), schedules, runs)
