@@ -222,3 +222,30 @@ def test_a_fixed_point_shorter_than_the_inherent_delay_is_graded_and_simulated()
     assert g.schedule["samples_added"] is None  # not reachable by prolonging the rig's delays
     assert g.schedulable and g.roots["certified"] and g.scheduled_re_sdom < 0
     assert set(g.performance["tracking"]["rms"]) == {"x", "theta"}
+
+
+def test_a_candidate_from_minimal_plain_data_takes_the_defaults_and_a_damaged_one_is_refused():
+    """The stored keys alone give a candidate whose other fields are the documented defaults
+    (what an older store entry without them reads as); without one of them it is refused
+    (KeyError naming every key missing), the store then sets the entry aside."""
+    d = {
+        "K": [[1.0, 2.0]],
+        "status": "infeasible",
+        "score": -1.5,
+        "violations": ["max_re_sdom: -0.1 > -0.2"],
+        "schedulable": True,
+        "stable_area": 0.25,
+        "pockets": 1,
+        "schedule": None,
+    }
+    g = Candidate.from_dict(d)
+    assert g.status is CandidateStatus.INFEASIBLE and g.K == [[1.0, 2.0]] and g.score == -1.5
+    assert (g.label, g.pocket_areas, g.remarks, g.schedule, g.provenance) == ("", [], [], {}, {})
+    assert g.gain_norm is None and g.scheduled_re_sdom is None and g.seconds == 0.0
+    assert g.constraints == [] and g.casadi is False and g.key is None
+    assert Candidate.from_dict(g.to_dict()) == g  # and it round-trips
+    d["K"][0][0] = 9.0
+    assert g.K == [[1.0, 2.0]]  # a copy, not the caller's lists
+    for drop in (["score"], ["K", "pockets"]):
+        with pytest.raises(KeyError, match="not a candidate: no " + ", ".join(drop)):
+            Candidate.from_stored({k: v for k, v in d.items() if k not in drop})

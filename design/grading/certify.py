@@ -8,6 +8,11 @@ there the engine's Newton polish can merge or lose members of the cluster and it
 epigraph NLP's roots), polished by a bordered Newton iteration that stays quadratic at simple
 roots inside a cluster, and certifies the union by the same count.
 
+The two searches that certify with hints compose these alike, in their own order:
+:func:`design.search.epigraph.initial_roots` (engine at its settled size, hints, growth) and
+the ``at`` of :func:`design.search.joint._roots_at` (engine at one size, hints, fixed-size retry);
+one composition here could serve both.
+
 References
 ----------
 W. Michiels, S.-I. Niculescu, Stability, Control, and Computation for Time-Delay Systems, 2nd ed.,

@@ -174,7 +174,6 @@ def gradient_structured_search(
     seed: int = 0,
     grade_budget: int = 24,
     maxfun: int = 30,
-    include_nominal: bool = True,
 ) -> dict:
     """Multistart area ascent, then the constraint filter on the ascent paths.
 
@@ -191,8 +190,8 @@ def gradient_structured_search(
         ``grade_batch(list of K, list of labels) -> list of grades`` (the design layer's
         executor-backed grading, so grades are parallel and cached).
     starts : int
-        Number of starts: the nominal (when inside the bounds and ``include_nominal``) and
-        scrambled Sobol points in the bounds (seeded).
+        Number of starts: the nominal (when inside the bounds) and scrambled Sobol points in
+        the bounds (seeded).
     grade_budget : int
         Most full grades spent on the filter.
 
@@ -215,7 +214,7 @@ def gradient_structured_search(
         raise InputError(f"design.search.bounds[{q}]", list(bounds[q]), "min is above max")
     x_nom = np.array([K[i][j] for i, j in entries], dtype=float)
     pts = []
-    if include_nominal and np.all((x_nom >= lo) & (x_nom <= hi)):
+    if np.all((x_nom >= lo) & (x_nom <= hi)):
         pts.append(x_nom)
     nsob = starts - len(pts)
     if nsob > 0:

@@ -183,7 +183,7 @@ def check_values(name, values, problem, field="values"):
 def variant(problem, changes):
     """The problem and gain after the changes ``[(kind, entry, value), ...]``, in order."""
     K = np.array(problem.K, dtype=float)
-    pars, A, B = {}, None, None
+    pars, mats = {}, {}
     for kind, entry, value in changes:
         if kind == "alpha":
             K = value * np.asarray(problem.K0, float)
@@ -191,16 +191,14 @@ def variant(problem, changes):
             K[entry] = value
         elif kind == "parameter":
             pars[entry] = value
-        else:
-            M = (
-                np.array(problem.plant_A if kind == "plant_A" else problem.plant_B, float)
-                if (A if kind == "plant_A" else B) is None
-                else (A if kind == "plant_A" else B)
-            )
-            M[entry] = value
-            A, B = (M, B) if kind == "plant_A" else (A, M)
-    if pars or A is not None or B is not None:
-        problem = problem.with_plant(parameters=pars or None, A=A, B=B)
+        else:  # plant_A or plant_B: an entry of a copy of that matrix
+            if kind not in mats:
+                mats[kind] = np.array(getattr(problem, kind), float)
+            mats[kind][entry] = value
+    if pars or mats:
+        problem = problem.with_plant(
+            parameters=pars or None, A=mats.get("plant_A"), B=mats.get("plant_B")
+        )
     return problem, K
 
 
