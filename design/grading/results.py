@@ -185,8 +185,8 @@ class Candidate:
     scheduled_re_sdom : float or None
         Re s_dom (1/s) at the operating point (certified rightmost root).
     boundary_distance : float or None
-        Distance (s) from the operating point to the nearest stability boundary (the delay
-        margin of :attr:`delay_margin`); None without an exact map or a boundary in the box.
+        Distance (s) from the operating point to the nearest stability boundary (its delay
+        margin); None without an exact map or a boundary in the box.
     roots : dict or None
         The certified rightmost roots at the operating point: ``re_sdom``, ``s_dom``
         ([re, im], 1/s), ``certified``, ``status``, ``N``, ``unstable`` (count); None when
@@ -275,11 +275,6 @@ class Candidate:
         """The operating point (s), one delay per line; None when there is none."""
         t = self.schedule.get("tau")
         return None if t is None else tuple(t)
-
-    @property
-    def delay_margin(self) -> float | None:
-        """Distance (s) from the operating point to the nearest stability boundary."""
-        return self.boundary_distance
 
     @property
     def re_sdom(self) -> float | None:
@@ -460,37 +455,18 @@ class DesignResult:
 
     def to_dict(self) -> dict:
         """The design as plain data (what ``delaysched design --json`` writes)."""
-        return {
-            "problem": self.problem,
-            "problem_sha256": self.problem_sha256,
-            "nominal": to_plain(self.nominal),
-            "spec": to_plain(self.spec),
-            "search": to_plain(self.search),
-            "candidates": [g.to_dict() for g in self.candidates],
-            "best": None if self.best is None else self.best.to_dict(),
-            "status": self.status.value,
-            "computed": self.computed,
-            "reused": self.reused,
-            "seconds": self.seconds,
-        }
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["candidates"] = [g.to_dict() for g in self.candidates]
+        d["best"] = None if self.best is None else self.best.to_dict()
+        return to_plain(d)
 
     @classmethod
     def from_dict(cls, d: dict) -> DesignResult:
         """The design of plain data ``d`` (as :meth:`to_dict` writes)."""
-        best = d.get("best")
-        return cls(
-            problem=d["problem"],
-            problem_sha256=d["problem_sha256"],
-            nominal=copy.deepcopy(d["nominal"]),
-            spec=copy.deepcopy(d["spec"]),
-            search=copy.deepcopy(d["search"]),
-            candidates=[Candidate.from_dict(g) for g in d.get("candidates", [])],
-            best=None if best is None else Candidate.from_dict(best),
-            status=DesignStatus(d["status"]),
-            computed=d.get("computed", 0),
-            reused=d.get("reused", 0),
-            seconds=d.get("seconds", 0.0),
-        )
+        kw = {f.name: copy.deepcopy(d[f.name]) for f in fields(cls) if f.name in d}
+        kw["candidates"] = [Candidate.from_dict(g) for g in kw.get("candidates", [])]
+        kw["best"] = None if kw.get("best") is None else Candidate.from_dict(kw["best"])
+        return cls(**kw | {"status": DesignStatus(d["status"])})
 
 
 def _html_table(title: str, rows) -> str:

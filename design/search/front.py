@@ -109,6 +109,17 @@ def _twin(problem, K, tau, duration):
     }
 
 
+def _graded(source, radius, K, roots) -> dict:
+    """The record of a front candidate graded by its certified ``roots`` alone."""
+    return {
+        "source": source,
+        "radius": radius,
+        "K": K.tolist(),
+        "re_sdom": float(roots.dominant.real),
+        "certified": bool(roots.certified),
+    }
+
+
 def ball_sweep(problem, K, st: GainStructure, tau, radii):
     """The certified descents of the trust-ball sweep at ``tau`` (module docstring), by
     continuation in the radius: one plain-data record per radius plus the start, each with its
@@ -117,16 +128,7 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
     k0 = st.values(K)
     tau = tuple(float(t) for t in tau)
     r0 = initial_roots(problem, K, tau, 8)
-    out = [
-        {
-            "source": "start",
-            "radius": 0.0,
-            "K": K.tolist(),
-            "re_sdom": float(r0.dominant.real),
-            "certified": bool(r0.certified),
-            "_roots": r0,
-        }
-    ]
+    out = [_graded("start", 0.0, K, r0) | {"_roots": r0}]
     cur, cur_roots = K, r0
     for rad in sorted(radii):
         d = descend(
@@ -196,17 +198,8 @@ def pareto_front(
     for item in extra:
         label, Ke = item[0], np.asarray(item[1], float)
         hint = item[2] if len(item) > 2 else None
-        re = initial_roots(problem, Ke, tau, 8, hint)
-        cands.append(
-            {
-                "source": str(label),
-                "radius": None,
-                "K": Ke.tolist(),
-                "re_sdom": float(re.dominant.real),
-                "certified": bool(re.certified),
-                **_twin(problem, Ke, tau, twin_duration),
-            }
-        )
+        roots = initial_roots(problem, Ke, tau, 8, hint)
+        cands.append(_graded(str(label), None, Ke, roots) | _twin(problem, Ke, tau, twin_duration))
     pts = [
         (c["re_sdom"], c["rms_x_m"])
         if c["certified"] and c["rms_x_m"] is not None and c["re_sdom"] < 0

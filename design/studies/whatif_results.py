@@ -151,38 +151,15 @@ class WhatIfResult:
 
     def to_dict(self) -> dict:
         """The study as plain data (what ``delaysched whatif --json`` writes)."""
-        d: dict[str, Any] = {"problem": self.problem, "problem_sha256": self.problem_sha256}
-        if self.is_grid:
-            d.update(
-                names=self.names,
-                kinds=self.kinds,
-                entries=self.entries,
-                current=self.current,
-                grid=self.grid,
-            )
-        else:
-            d.update(
-                name=self.name,
-                kind=self.kind,
-                entry=self.entry,
-                current=self.current,
-                values=self.values,
-            )
-        d = to_plain(d)
-        d.update(
-            settings=to_plain(self.settings),
-            rows=[r.to_dict() for r in self.rows],
-            computed=self.computed,
-            reused=self.reused,
-            seconds=self.seconds,
-        )
-        return d
+        keys = ("problem", "problem_sha256", *_PARAMETER_KEYS[self.is_grid], "settings")
+        d = to_plain({k: getattr(self, k) for k in keys})
+        d["rows"] = [r.to_dict() for r in self.rows]
+        return d | {"computed": self.computed, "reused": self.reused, "seconds": self.seconds}
 
     @classmethod
     def from_dict(cls, d: dict) -> WhatIfResult:
         """The study of plain data ``d``."""
-        g = "grid" in d
-        opt = ("names", "kinds", "entries", "grid") if g else ("name", "kind", "entry", "values")
+        opt = [k for k in _PARAMETER_KEYS["grid" in d] if k != "current"]
         return cls(
             problem=d["problem"],
             problem_sha256=d["problem_sha256"],
@@ -194,3 +171,10 @@ class WhatIfResult:
             seconds=d.get("seconds", 0.0),
             **{k: copy.deepcopy(d.get(k)) for k in opt},
         )
+
+
+#: The keys naming the varied parameter(s), for one parameter (False) and a grid (True).
+_PARAMETER_KEYS = {
+    False: ("name", "kind", "entry", "current", "values"),
+    True: ("names", "kinds", "entries", "current", "grid"),
+}
