@@ -74,7 +74,7 @@ from design.twin.metrics import (
 )
 from design.twin.scenarios import Impulse, Reference, Scenario, make_scenario
 from design.twin.settings import TwinSettings, settings_from_problem
-from design.twin.simulation import Simulation, frozen
+from design.twin.simulation import Simulation, frozen, scenario_runs
 
 __all__ = [
     "simulate_cart_pendulum",
@@ -322,19 +322,12 @@ def simulate_cart_pendulum(
             impulse = file_impulse
         scen = make_scenario(scenario, reference=reference, impulse=impulse)
     delays = realise_delays(problem, tau, tau_field)
-    if scen.impulse is not None and scen.impulse.time >= duration:
-        raise InputError(
-            "impulse.time", scen.impulse.time, f"must be before the end of the run ({duration:g} s)"
-        )
-    base = run_twin(problem, delays, scen.reference, duration, settings, None, initial)
-    run, response, dist = base, None, None
-    status, verdict, t_div = base.status, base.verdict, base.diverged_at
-    if scen.impulse is not None:
-        run = run_twin(problem, delays, scen.reference, duration, settings, scen.impulse, initial)
-        if run.status == STATUS_DIVERGED and base.status != STATUS_DIVERGED:
-            status, verdict, t_div = run.status, run.verdict, run.diverged_at
-        elif base.status == STATUS_DIVERGED:
-            verdict = base.verdict + " (already without the impulse)"
+    base, run, status, verdict, t_div = scenario_runs(
+        lambda imp: run_twin(problem, delays, scen.reference, duration, settings, imp, initial),
+        scen.impulse,
+        duration,
+    )
+    response = dist = None
     error = run.reference - run.state
     tracking = None
     if base.status != STATUS_DIVERGED:

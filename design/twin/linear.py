@@ -70,7 +70,7 @@ from design.twin.linear_settings import (
     linear_settings_from_problem,
     make_impulse,
 )
-from design.twin.simulation import Simulation, frozen
+from design.twin.simulation import Simulation, frozen, scenario_runs
 
 __all__ = [
     "DEFAULT_DURATION",
@@ -243,10 +243,6 @@ def simulate_linear(
         imp = make_impulse(
             impulse if impulse is not None else (fimp or {}), problem.input_names, "impulse"
         )
-        if imp.time >= duration:
-            raise InputError(
-                "impulse.time", imp.time, f"must be before the end of the run ({duration:g} s)"
-            )
     elif impulse is not None:
         raise InputError("impulse", impulse, "the tracking scenario has no impulse")
     names, inames = tuple(problem.state_names), tuple(problem.input_names)
@@ -279,15 +275,13 @@ def simulate_linear(
         scale = max(scale, drift)
     lim = np.array([settings.limits.get(nm, _LIMIT_FACTOR * scale) for nm in names])
     terms = gain_terms(problem, delays)
-    base = _run(Ad, Bd, terms, Xd, Ud, np.zeros_like(dist), x0, settings, names, lim, ts)
-    run, status, verdict, t_div = base, base.status, base.verdict, base.diverged_at
+
+    def one(i):  # the run with the impulse i, or without (None)
+        d = dist if i is not None else np.zeros_like(dist)
+        return _run(Ad, Bd, terms, Xd, Ud, d, x0, settings, names, lim, ts)
+
+    base, run, status, verdict, t_div = scenario_runs(one, imp, duration)
     response = dist_m = None
-    if imp is not None:
-        run = _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts)
-        if run.status == STATUS_DIVERGED and base.status != STATUS_DIVERGED:
-            status, verdict, t_div = run.status, run.verdict, run.diverged_at
-        elif base.status == STATUS_DIVERGED:
-            verdict = base.verdict + " (already without the impulse)"
     nrec = run.state.shape[0]
     tt = t[:nrec]
     tracking = None

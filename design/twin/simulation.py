@@ -15,10 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from ctcr.errors import InputError
+
 from design.twin.delays import DelayRealisation
 from design.twin.metrics import ImpulseMetrics, RunStatus, StateTracking
 
-__all__ = ["Simulation", "TWIN_LABELS", "frozen"]
+__all__ = ["Simulation", "TWIN_LABELS", "frozen", "scenario_runs"]
 
 #: How each twin is named in text (reports, notes, the short repr).
 TWIN_LABELS = {"cart_pendulum": "nonlinear cart-pendulum twin", "linear": "linear twin"}
@@ -29,6 +31,23 @@ def frozen(a) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
+
+
+def scenario_runs(run, impulse, duration: float) -> tuple:
+    """``(run(None), run(impulse) or the same, status, verdict, diverged_at)``: the disturbed
+    run's divergence where the undisturbed one held; an impulse past the run is refused."""
+    if impulse is not None and impulse.time >= duration:
+        raise InputError(
+            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} s)"
+        )
+    base = run(None)
+    if impulse is None:
+        return base, base, base.status, base.verdict, base.diverged_at
+    hit = run(impulse)
+    if hit.status == RunStatus.DIVERGED and base.status != RunStatus.DIVERGED:
+        return base, hit, hit.status, hit.verdict, hit.diverged_at
+    already = " (already without the impulse)" if base.status == RunStatus.DIVERGED else ""
+    return base, hit, base.status, base.verdict + already, base.diverged_at
 
 
 def _column(name: str, unit: str) -> str:
