@@ -1,7 +1,7 @@
 """Typed results above :mod:`ctcr`: candidates and designs (what-if studies:
 :mod:`design.studies.whatif_results`).
 
-(About 500 lines, above the project's usual 400: the candidate and design result types, their
+(About 480 lines, above the project's usual 400: the candidate and design result types, their
 status enums with groups and messages and their attribute lists are one contract, kept together.)
 
 Every search returns :class:`Candidate` objects and a :class:`DesignResult` whose ``best`` is a
