@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace as NS
 
 import numpy as np
 import pytest
@@ -24,6 +25,8 @@ from design.twin.feedforward import feedforward_plan
 from design.twin import simulate
 from design.twin.linear import zoh
 from design.twin.linear_settings import LinearTwinSettings, SineReference
+from design.twin.metrics import RunStatus
+from design.twin.simulation import scenario_runs
 from problems.load import load_problem, parse_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -306,3 +309,31 @@ def test_simulate_cli_bad_reference_exit_2(tmp_path):
     f.write_text(_TMS.replace("tracking_rms = { x2 = 1e-4 }", "tracking_rms = { v1 = 1e-4 }"))
     code, _out, err = run_cli("simulate", str(f), "--at", "0.2")
     assert code == 2 and "design.constraints.tracking_rms.v1" in err
+
+
+def test_a_scenarios_outcome_is_the_disturbed_runs_divergence_where_the_undisturbed_held():
+    """design.twin.simulation.scenario_runs, the rule both twins share, on stand-in runs: the
+    base's outcome without an impulse; the disturbed run's divergence when only it diverged;
+    the base's divergence, said to come without the impulse, when both did; an impulse at or
+    after the end of the run refused before anything runs."""
+
+    def runs(base_diverged, hit_diverged):
+        def one(imp):
+            bad = hit_diverged if imp is not None else base_diverged
+            status = RunStatus.DIVERGED if bad else RunStatus.COMPLETED
+            return NS(status=status, verdict=f"{status} ({imp is not None})", diverged_at=None)
+
+        return one
+
+    imp = NS(time=1.0)
+    base, hit, status, verdict, _ = scenario_runs(runs(False, True), None, 5.0)
+    assert hit is base and status == RunStatus.COMPLETED and verdict == "completed (False)"
+    _, hit, status, verdict, _ = scenario_runs(runs(False, True), imp, 5.0)
+    assert status == RunStatus.DIVERGED and verdict == "diverged (True)" and hit is not base
+    _, _, status, verdict, _ = scenario_runs(runs(True, True), imp, 5.0)
+    assert status == RunStatus.DIVERGED
+    assert verdict == "diverged (False) (already without the impulse)"
+    _, _, status, verdict, _ = scenario_runs(runs(False, False), imp, 5.0)
+    assert status == RunStatus.COMPLETED and verdict == "completed (False)"
+    with pytest.raises(InputError, match="impulse.time.*before the end of the run"):
+        scenario_runs(runs(False, False), NS(time=5.0), 5.0)
