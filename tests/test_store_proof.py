@@ -440,7 +440,7 @@ def test_no_store_content_changes_the_recommendation(data, clean, tmp_path_facto
 
 @pytest.mark.slow
 def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
-    """An abscissa design (two starts) whose second start's stored descent is forged to a far
+    """An abscissa design (two starts) whose losing start's stored descent is forged to a far
     better value (its roots edited to match, so every check of the entry holds): the forged
     start is chosen and its gain graded, whose certified Re s_dom is not the descent's value;
     the descent is set aside and recomputed and the choice made again: the design's answer is
@@ -452,14 +452,14 @@ def test_a_forged_descent_does_not_choose_the_gain(tmp_path):
             return design(problem, Abscissa(starts=2, seed=1), executor=ex)
 
     ref = go(tmp_path / "clean", [])
-    assert ref.search["best_start"] == 0
+    other = 1 - ref.search["best_start"]  # the start the clean run did not choose
     store = tmp_path / "store"
     shutil.copytree(tmp_path / "clean", store)
     (forged,) = [
         p
         for p in store.glob("*.json")
         if "rounds" in (e := json.loads(p.read_text()))["result"]
-        and e["result"]["start"] == ref.search["starts"][1]["start"]
+        and e["result"]["start"] == ref.search["starts"][other]["start"]
     ]
     e = json.loads(forged.read_text())
     e["result"]["value"] = -1000.0

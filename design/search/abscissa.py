@@ -45,7 +45,7 @@ from ctcr.errors import InputError
 from ctcr.roots import RootsResult, RootsStatus
 from ctcr.system import check_number
 
-from design.execution.store import BadEntry, Codec, flag, items, matrix, number, text
+from design.execution.store import MAX_ITEMS, BadEntry, Codec, flag, items, matrix, number, text
 from design.execution.store import whole as whole_count
 from design.grading.grader import content_key, plant_payload
 from design.grading.results import DesignStatus
@@ -113,8 +113,22 @@ def descent_task(task) -> dict:
 #: The keys a stored descent has (what :func:`descent_task` returns).
 DESCENT_KEYS = frozenset(
     "start start_value value certified rounds evaluations nlp_solves status tracked seconds K "
-    "roots".split()
+    "roots tracking tracking_feasible".split()
 )
+
+
+def _decode_tracking(t, field: str) -> dict:
+    """One point's stored frequency-response tracking measures, ``{"rms": {state: value},
+    "peak": {...}}``, checked (:class:`BadEntry` naming the field)."""
+    if not isinstance(t, dict) or set(t) - {"rms", "peak"}:
+        raise BadEntry(f"{field}: not a tracking measure")
+    for what, per in t.items():
+        if not isinstance(per, dict) or len(per) > MAX_ITEMS:
+            raise BadEntry(f"{field}.{what}: not a table of states")
+        for name, v in per.items():
+            text(name, f"{field}.{what} key")
+            number(v, f"{field}.{what}.{name}", lo=0)
+    return t
 
 
 def _decode_roots(r, field: str) -> RootsResult:
@@ -158,6 +172,8 @@ def _decode_descent(d: dict) -> dict:
     text(d.get("status", ""), f + "status")
     number(d.get("seconds", 0.0), f + "seconds", lo=0)
     matrix(d["K"], f + "K")
+    flag(d.get("tracking_feasible", True), f + "tracking_feasible")
+    tracking = items(d.get("tracking", []), f + "tracking", _decode_tracking)
     roots = [
         _decode_roots(r, f"{f}roots[{i}]") for i, r in enumerate(items(d["roots"], f + "roots"))
     ]
@@ -166,6 +182,8 @@ def _decode_descent(d: dict) -> dict:
     top = max(r.dominant.real for r in roots)
     if abs(top - value) > 1e-9 * max(1.0, abs(value)):
         raise BadEntry(f"{f}value: {value}, its points' rightmost roots give {top}")
+    if tracking and len(tracking) != len(roots):
+        raise BadEntry(f"{f}tracking: {len(tracking)} points, the roots {len(roots)}")
     out = dict(d)
     out["roots"] = roots
     return out
@@ -412,9 +430,18 @@ class Abscissa(SearchBase):
         every: list = []  # the descents of every round, for the counts
         warm = {"K": None, "starts": self.starts}
 
+        memo: dict = {}  # the last gain graded, so the recheck's grades serve the measure too
+
         def grade_points(runs, best):
             # every point graded (map, margin, certified roots, twin, constraints)
             Kb = np.array(runs[best]["K"])
+            key = (best, Kb.tobytes())
+            if key not in memo:
+                memo.clear()
+                memo[key] = grade_at_points(best, Kb)
+            return memo[key]
+
+        def grade_at_points(best, Kb):
             return [
                 evaluate_gains(
                     ctx.executor, problem, [Kb], ctx.settings, [f"abscissa, start {best}, {n}"], tau
