@@ -2,14 +2,25 @@
 
 One delay: the stable intervals of the exact map are the regions; two delays: the pockets of the
 CTCR map; three or more: points graded on the sample grid by certified rightmost roots.
+
+The search's points are graded in batches over the local worker processes (``--workers``) or a
+Dask cluster (``--dask``), each graded point kept in the store (``--store``) under a content key
+of the closed loop's matrices and the point, so a schedule run again (or stopped and restarted)
+reuses what was graded; the schedule is the same however it was computed.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import numpy as np
+
 from ctcr.errors import InputError
 
-from design.cli.common import emit_json, load, parse_floats
+from design.cli.common import add_executor_arguments, emit_json, executor, flags, load, parse_floats
 from design.execution import budget
+from design.execution.pool import CandidateStore
+from design.grading.grader import content_key
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import schedule_delays
 from design.search.spec import parse_design
@@ -40,6 +51,22 @@ def add_arguments(p):
         "|Re lambda_ref| per closed-loop time constant)",
     )
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
+    add_executor_arguments(p)
+    p.add_argument(
+        "--store",
+        default=None,
+        help="folder of graded points (default .delaysched-cache/<problem>)",
+    )
+
+
+def point_keys(system):
+    """Plain data naming one graded point -> its content key: the closed loop's matrices (what
+    the point's roots and verdict depend on; any gain, either problem form) with the point."""
+    loop = {
+        "A0": np.round(system.A0, 15).tolist(),
+        "A": [np.round(a, 15).tolist() for a in system.A],
+    }
+    return lambda point: content_key({"schedule_point": point, "loop": loop, "version": 1})
 
 
 def run(args) -> int:
@@ -65,16 +92,20 @@ def run(args) -> int:
             raise InputError("--delay-weight", args.delay_weight, "must not be negative")
     budget.check_schedule(prob, inh, budget.limits_from(args))  # priced before any work
     regions = map_regions(prob.system, prob.box_list)
+    store = CandidateStore(args.store or Path(".delaysched-cache") / prob.sha256[:16])
     try:
-        s = schedule_delays(
-            regions,
-            prob.system,
-            inh,
-            Ts,
-            margin_samples=margin,
-            delay_weight=weight,
-            coarse=120 if m <= 2 else 30,
-        )
+        with executor(args, store) as ex, flags(dask="--dask", workers="--workers"):
+            s = schedule_delays(
+                regions,
+                prob.system,
+                inh,
+                Ts,
+                margin_samples=margin,
+                delay_weight=weight,
+                coarse=120 if m <= 2 else 30,
+                executor=ex,
+                key=point_keys(prob.system),
+            )
     except InputError as exc:
         field = "--inherent" if exc.field == "inherent" else exc.field
         raise InputError(field, exc.value, exc.reason) from None

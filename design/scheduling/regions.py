@@ -31,11 +31,44 @@ from shapely.geometry import LineString, Point, Polygon
 
 from ctcr.errors import InputError
 from ctcr.point import point_stability
-from ctcr.protocol import DelayMap
+from ctcr.protocol import DelayMap, Verdict
 from ctcr.single import SingleDelayMap
 from ctcr.stability_map import StabilityMap, check_box, stability_map
 
-__all__ = ["GridRegions", "IntervalRegions", "PlaneRegions", "map_regions", "regions_of"]
+from design.execution.store import Codec, text, whole
+
+__all__ = [
+    "VERDICTS",
+    "GridRegions",
+    "IntervalRegions",
+    "PlaneRegions",
+    "map_regions",
+    "point_verdict_task",
+    "regions_of",
+]
+
+
+def point_verdict_task(task) -> dict:
+    """The verdict at one delay point, ``task = (system, tau)``: plain data ``{"verdict",
+    "unstable_roots"}`` (:func:`ctcr.point.point_stability`). Top level, so picklable: it is
+    what :meth:`GridRegions.prefetch` maps over an executor's workers."""
+    system, tau = task
+    r = point_stability(system, [list(tau)])[0]
+    return {"verdict": str(Verdict(r["verdict"]).value), "unstable_roots": int(r["unstable_roots"])}
+
+
+def _decode_verdict(d: dict) -> dict:
+    if not isinstance(d, dict) or set(d) != {"verdict", "unstable_roots"}:
+        raise ValueError("a point verdict has exactly the fields verdict and unstable_roots")
+    return {
+        "verdict": text(d["verdict"], "verdict", choices=[v.value for v in Verdict]),
+        "unstable_roots": whole(d["unstable_roots"], "unstable_roots", hi=1 << 20),
+    }
+
+
+#: How point verdicts are kept in the candidate store (:class:`design.execution.store.Codec`):
+#: the verdict one of :class:`ctcr.protocol.Verdict`'s, the count a whole number.
+VERDICTS = Codec(encode=_decode_verdict, decode=_decode_verdict)
 
 
 class _Regions:
@@ -57,6 +90,11 @@ class _Regions:
         if self.measure_unit is None:
             return None
         return float(sum(self.pocket_measures))
+
+    def prefetch(self, pts, half: float, executor=None, key=None) -> None:
+        """Compute ahead, in one batch over ``executor``, whatever :meth:`pocket_of` of ``pts``
+        with ``half`` will need; nothing to do where the pocket geometry answers (one or two
+        delays)."""
 
     def summary(self) -> dict:
         """Plain data: kind, pocket count, measures and the remarks of the map."""
@@ -200,30 +238,69 @@ class GridRegions(_Regions):
     def fill(self, i) -> float:
         return 1.0
 
+    @staticmethod
+    def _key(tau) -> tuple:
+        return tuple(float(x) for x in np.round(np.asarray(tau, float), 12))
+
     def verdict(self, tau) -> tuple:
-        key = tuple(np.round(np.asarray(tau, float), 12))
+        key = self._key(tau)
         if key not in self._cache:
-            r = point_stability(self.system, [list(key)])[0]
-            self._cache[key] = (r["verdict"], int(r["unstable_roots"]))
+            r = point_verdict_task((self.system, key))
+            self._cache[key] = (Verdict(r["verdict"]), r["unstable_roots"])
         return self._cache[key]
+
+    def _pattern(self, half: float) -> list:
+        if half <= 0:
+            return [np.zeros(self.m)]
+        return [np.array(d) * half for d in itertools.product((0, -1, 1), repeat=self.m)]
+
+    def _inside(self, q) -> bool:
+        return not (np.any(q < self.lo - 1e-12) or np.any(q > self.hi + 1e-12))
+
+    def prefetch(self, pts, half: float, executor=None, key=None) -> None:
+        """The verdicts at every point of the jitter cubes of ``pts`` (half-width ``half``)
+        inside the box that are not known yet, computed in one :meth:`Executor.map
+        <design.execution.pool.Executor.map>` over ``executor`` (:func:`point_verdict_task`)
+        and kept for :meth:`verdict`; nothing without an executor (each verdict is then
+        computed when it is asked for, in this process).
+
+        ``key`` (plain data -> the store's content key) names each verdict in the executor's
+        store, ``{"what": "verdict", "tau": [...]}`` being the data; None stores nothing.
+        The verdicts are those :meth:`verdict` computes itself, so what :meth:`pocket_of`
+        answers does not depend on whether, or where, they were computed ahead.
+        """
+        if executor is None:
+            return
+        todo: dict = {}
+        for p in np.atleast_2d(np.asarray(pts, float)):
+            for d in self._pattern(half):
+                q = p + d
+                k = self._key(q)
+                if self._inside(q) and k not in self._cache:
+                    todo.setdefault(k, None)
+        if not todo:
+            return
+        points = list(todo)
+        keys = None if key is None else [key({"what": "verdict", "tau": list(k)}) for k in points]
+        got = executor.map(
+            point_verdict_task,
+            [(self.system, k) for k in points],
+            keys,
+            codec=VERDICTS,
+            desc="schedule points graded",
+        )
+        for k, r in zip(points, got):
+            self._cache[k] = (Verdict(r["verdict"]), int(r["unstable_roots"]))
 
     def pocket_of(self, pts, half: float) -> np.ndarray:
         pts = np.atleast_2d(np.asarray(pts, float))
-        pattern = (
-            [np.zeros(self.m)]
-            if half <= 0
-            else [np.array(d) * half for d in itertools.product((0, -1, 1), repeat=self.m)]
-        )
+        pattern = self._pattern(half)
         out = np.full(len(pts), -1)
         for i, p in enumerate(pts):
             ok = True
             for d in pattern:
                 q = p + d
-                if (
-                    np.any(q < self.lo - 1e-12)
-                    or np.any(q > self.hi + 1e-12)
-                    or self.verdict(q)[0] != "stable"
-                ):
+                if not self._inside(q) or self.verdict(q)[0] != "stable":
                     ok = False
                     break
             if ok:

@@ -45,13 +45,16 @@ from ctcr.errors import ConsistencyError, InputError
 from ctcr.roots import rightmost_roots
 from ctcr.system import check_number
 
+from design.execution.store import Codec, number
 from design.scheduling.regions import regions_of
 
 __all__ = [
     "DELAY_COST",
+    "RE_SDOM",
     "Schedule",
     "default_delay_weight",
     "fixed_point",
+    "re_sdom_task",
     "roots_summary",
     "schedule_delays",
 ]
@@ -234,12 +237,16 @@ def _base(R, system, inherent, Ts, margin_samples, w, rule) -> dict:
     }
 
 
-def _largest_margin(R, tau, Ts, q: int, margin_samples: int) -> int:
+def _largest_margin(R, tau, Ts, q: int, margin_samples: int, executor=None, key=None) -> int:
     """The largest whole-sample jitter margin, from ``q`` up, that ``tau`` is safe with: up to
     10,000 samples where the pocket geometry answers cheaply, ``margin_samples + 4`` on the
-    grid of three or more delays (each step there costs certified roots at a cube of points)."""
+    grid of three or more delays (each step there costs certified roots at a cube of points,
+    graded in one batch over ``executor`` when one is given)."""
     q_cap = 10_000 if R.kind != "grid" else margin_samples + 4
-    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
+    while q < q_cap:
+        R.prefetch(tau[None, :], (q + 1) * Ts, executor, key)
+        if R.pocket_of(tau[None, :], (q + 1) * Ts)[0] < 0:
+            break
         q += 1
     return q
 
@@ -257,6 +264,30 @@ def _boundary(R, tau) -> tuple:
 def _re_sdom(system, tau, certify=False, N=None):
     r = rightmost_roots(system, tau, count=2, certify=certify, N=N)
     return float(r.dominant.real), r
+
+
+def re_sdom_task(task) -> dict:
+    """Re s_dom at one delay point as the search grades it, ``task = (system, tau, N)``: the
+    rightmost roots at the fixed discretisation size ``N`` (None: the engine's own), as plain
+    data ``{"re_sdom": float}``. Top level, so picklable: the search maps it over an
+    executor's workers (:func:`schedule_delays`)."""
+    system, tau, N = task
+    return {"re_sdom": _re_sdom(system, np.asarray(tau, dtype=float), N=N)[0]}
+
+
+def _decode_re(d: dict) -> dict:
+    if not isinstance(d, dict) or set(d) != {"re_sdom"}:
+        raise ValueError("a graded schedule point has exactly the field re_sdom")
+    return {"re_sdom": number(d["re_sdom"], "re_sdom")}
+
+
+#: How the search's graded points are kept in the candidate store: one finite number.
+RE_SDOM = Codec(encode=_decode_re, decode=_decode_re)
+
+
+def _whole(k) -> tuple:
+    """A sample vector as a tuple of ints (the search's cache key)."""
+    return tuple(int(x) for x in k)
 
 
 def _directions(m):
@@ -279,6 +310,8 @@ def schedule_delays(
     delay_weight: float | None = None,
     box=None,
     final=None,
+    executor=None,
+    key=None,
 ) -> Schedule:
     """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc).
 
@@ -304,6 +337,20 @@ def schedule_delays(
     final : callable, optional
         tau -> (Re s_dom, RootsResult): the certified roots of the chosen point, for a caller
         with better root approximations near ties (default: certified rightmost roots).
+    executor : design.execution.pool.Executor, optional
+        Where the search grades its points: each batch of them (the lattice, a descent step's
+        neighbours, the jitter cubes of three or more delays) goes through one
+        :meth:`~design.execution.pool.Executor.map` (:func:`re_sdom_task` for Re s_dom with the
+        default ``sdom``, :func:`design.scheduling.regions.point_verdict_task` for the verdicts
+        of three or more delays). None (the default) grades each point in this process when the
+        search asks for it. The search takes the same decisions from the same numbers either
+        way, so the schedule is the same with or without an executor: a batch only computes
+        ahead what the search may ask for next, and ``graded_points`` and ``fastest`` count
+        only the points the search consulted.
+    key : callable, optional
+        Plain data naming one graded point (``{"what": "re_sdom" | "verdict", "tau": [...],
+        ...}``) -> its content key in the executor's store, for a caller that knows what the
+        system is (the command line: the closed loop's matrices). None stores nothing.
     """
     R = regions_of(m, system, box)
     k_m = R.m
@@ -356,6 +403,7 @@ def schedule_delays(
             reason=f"no point reachable by prolonging the inherent delays lies in a "
             f"stable region with a margin of {margin_samples} sample(s)",
         )
+    batch = executor is not None and sdom is None  # Re s_dom computed ahead on the workers
     if sdom is None:
         # The search grades points at a fixed discretisation size: the one the certified engine
         # settles at on the lattice's far corner (largest delays, hardest to resolve); the final
@@ -363,30 +411,97 @@ def schedule_delays(
         far = max(cand, key=sum)
         N_search = _re_sdom(system, inherent + np.array(far) * Ts, certify=True)[1].N
         sdom = lambda tau: _re_sdom(system, tau, N=N_search or None)[0]
-    cache: dict = {}
+    cache: dict = {}  # Re s_dom of the points the search consulted
+    ahead: dict = {}  # Re s_dom computed ahead by the executor, not yet consulted
     safe_cache: dict = {}
 
+    def point(k):
+        return inherent + np.array(k) * Ts
+
+    def compute_ahead(ks):
+        """Re s_dom of the points ``ks`` not known yet, in one map over the executor."""
+        if not batch:
+            return
+        todo = list(dict.fromkeys(k for k in map(_whole, ks) if k not in cache and k not in ahead))
+        if not todo:
+            return
+        taus = [point(k).tolist() for k in todo]
+        keys = (
+            None
+            if key is None
+            else [key({"what": "re_sdom", "tau": t, "N": N_search or None}) for t in taus]
+        )
+        got = executor.map(
+            re_sdom_task,
+            [(system, t, N_search or None) for t in taus],
+            keys,
+            codec=RE_SDOM,
+            desc="schedule points graded",
+        )
+        for k, r in zip(todo, got):
+            ahead[k] = float(r["re_sdom"])
+
+    def safety_ahead(ks):
+        """The verdicts that :func:`safe_k` of ``ks`` needs, in one map (three or more delays)."""
+        if executor is None or cheap:
+            return
+        inside = [k for k in map(_whole, ks) if k not in safe_cache and in_range(k)]
+        if inside:
+            R.prefetch(np.array([point(k) for k in inside]), half, executor, key)
+
     def re_of(k):
-        k = tuple(int(x) for x in k)
+        k = _whole(k)
         if k not in cache:
-            cache[k] = sdom(inherent + np.array(k) * Ts)
+            cache[k] = ahead.pop(k) if k in ahead else sdom(point(k))
         return cache[k]
 
     def f(k):
         return re_of(k) + w * Ts * float(np.sum(k))
 
+    def in_range(k):
+        ka = np.asarray(k)
+        return bool(np.all(ka >= 0) and np.all(ka <= kmax))
+
     def safe_k(k):
-        k = tuple(int(x) for x in k)
+        k = _whole(k)
         if k not in safe_cache:
-            ka = np.asarray(k)
-            safe_cache[k] = bool(
-                np.all(ka >= 0)
-                and np.all(ka <= kmax)
-                and R.pocket_of((inherent + ka * Ts)[None, :], half)[0] >= 0
-            )
+            safe_cache[k] = bool(in_range(k) and R.pocket_of(point(k)[None, :], half)[0] >= 0)
         return safe_cache[k]
 
+    def may_improve(kn, fk):
+        """Whether ``kn`` may improve on ``fk`` by what is known ahead (unknown: it may)."""
+        kn = _whole(kn)
+        if not in_range(kn):
+            return False
+        v = cache.get(kn, ahead.get(kn))
+        return v is None or v + w * Ts * float(np.sum(kn)) < fk - 1e-12
+
+    def step_from(k, step):
+        """The first move of ``moves`` (times ``step``) from ``k`` to a safe point of lower
+        objective, or None. With an executor, the neighbours' Re s_dom are computed ahead in one
+        batch, and (three or more delays) the jitter cubes of the moves up to the next one
+        that may improve; the moves are then judged one by one, in order, as without one."""
+        fk = f(k)
+        nbrs = [k + step * d for d in moves]
+        if batch:
+            inside = [kn for kn in nbrs if in_range(_whole(kn))]
+            compute_ahead([kn for kn in inside if safe_k(kn)] if cheap else inside)
+        i = 0
+        while i < len(nbrs):
+            j = i
+            if executor is not None and not cheap:
+                while j < len(nbrs) - 1 and not may_improve(nbrs[j], fk):
+                    j += 1
+                safety_ahead(nbrs[i : j + 1])
+            for kn in nbrs[i : j + 1]:
+                if safe_k(kn) and f(kn) < fk - 1e-12:
+                    return kn
+            i = j + 1
+        return None
+
+    compute_ahead(cand)
     scored = sorted(cand, key=f)
+    safety_ahead(scored)
     seeds = [k for k in scored if cheap or safe_k(k)][:starts]
     if not seeds:
         return Schedule(
@@ -402,16 +517,13 @@ def schedule_delays(
         k = np.array(k)
         step = max(cand[tuple(k)] // 2, 1)
         while True:
-            improved = False
-            for d in moves:
-                kn = k + step * d
-                if safe_k(kn) and f(kn) < f(k) - 1e-12:
-                    k, improved = kn, True
-                    break
-            if not improved:
-                if step == 1:
-                    break
-                step = max(step // 2, 1)
+            kn = step_from(k, step)
+            if kn is not None:
+                k = kn
+                continue
+            if step == 1:
+                break
+            step = max(step // 2, 1)
         if f(k) < best_v:
             best_k, best_v = k, f(k)
     tau = inherent + best_k * Ts
@@ -427,7 +539,7 @@ def schedule_delays(
             f"scheduled point {tau.tolist()} has Re s_dom = {re} >= 0 while "
             f"it is stable by {'CTCR' if cheap else 'the root count'}"
         )
-    q = _largest_margin(R, tau, Ts, margin_samples, margin_samples)
+    q = _largest_margin(R, tau, Ts, margin_samples, margin_samples, executor, key)
     pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
     fastest = {
