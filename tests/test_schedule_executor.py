@@ -120,11 +120,16 @@ def test_damaged_entries_are_recomputed(three, in_process, tmp_path):
     _, computed, _ = _pool_run(prob, root, workers=1)
     entries = sorted(root.glob("*.json"))
     rng = np.random.default_rng(7)
-    bad = [entries[i] for i in rng.choice(len(entries), size=3, replace=False)]
-    for p, junk in zip(
-        bad, ['{"verdict": "stable", "unstable_roots": "0"}', '{"re_sdom": "fast"}', "not json"]
-    ):
-        p.write_text(junk)
+    bad = [entries[i] for i in rng.choice(len(entries), size=4, replace=False)]
+    junk = [
+        {"verdict": "stable", "unstable_roots": "0"},  # a string for the count
+        {"verdict": "stable", "unstable_roots": 2},  # stable with unstable roots
+        {"re_sdom": "fast"},  # a string for the number
+    ]
+    for p, result in zip(bad, junk):
+        entry = json.loads(p.read_text())
+        p.write_text(json.dumps(entry | {"result": result}))  # the envelope kept: only the result
+    bad[-1].write_text("not json")
     s, computed2, reused2 = _pool_run(prob, root, workers=1)
     assert s.to_dict() == in_process.to_dict()
     assert computed2 == len(bad) and reused2 == computed - len(bad)

@@ -35,7 +35,7 @@ from ctcr.protocol import DelayMap, Verdict
 from ctcr.single import SingleDelayMap
 from ctcr.stability_map import StabilityMap, check_box, stability_map
 
-from design.execution.store import Codec, text, whole
+from design.execution.store import BadEntry, Codec, text, whole
 
 __all__ = [
     "VERDICTS",
@@ -60,15 +60,22 @@ def point_verdict_task(task) -> dict:
 def _decode_verdict(d: dict) -> dict:
     if not isinstance(d, dict) or set(d) != {"verdict", "unstable_roots"}:
         raise ValueError("a point verdict has exactly the fields verdict and unstable_roots")
-    return {
+    out = {
         "verdict": text(d["verdict"], "verdict", choices=[v.value for v in Verdict]),
         "unstable_roots": whole(d["unstable_roots"], "unstable_roots", hi=1 << 20),
     }
+    if out["verdict"] == Verdict.STABLE and out["unstable_roots"] != 0:
+        raise BadEntry(f"unstable_roots: {out['unstable_roots']} at a point called stable")
+    return out
 
 
 #: How point verdicts are kept in the candidate store (:class:`design.execution.store.Codec`):
-#: the verdict one of :class:`ctcr.protocol.Verdict`'s, the count a whole number.
-VERDICTS = Codec(encode=_decode_verdict, decode=_decode_verdict)
+#: the verdict one of :class:`ctcr.protocol.Verdict`'s, the count a whole number (0 where the
+#: verdict is stable).
+VERDICTS = Codec(
+    encode=lambda r: {"verdict": str(r["verdict"]), "unstable_roots": int(r["unstable_roots"])},
+    decode=_decode_verdict,
+)
 
 
 class _Regions:

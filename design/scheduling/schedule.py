@@ -281,8 +281,9 @@ def _decode_re(d: dict) -> dict:
     return {"re_sdom": number(d["re_sdom"], "re_sdom")}
 
 
-#: How the search's graded points are kept in the candidate store: one finite number.
-RE_SDOM = Codec(encode=_decode_re, decode=_decode_re)
+#: How the search's graded points are kept in the candidate store: one finite number (a
+#: non-finite one is not stored, :meth:`~design.execution.store.CandidateStore.put`).
+RE_SDOM = Codec(encode=lambda r: {"re_sdom": float(r["re_sdom"])}, decode=_decode_re)
 
 
 def _whole(k) -> tuple:
