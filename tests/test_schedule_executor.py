@@ -106,10 +106,13 @@ def test_three_delays_local_pool_equal_and_stored(three, in_process, tmp_path):
     assert reused == 0 and computed >= in_process.graded_points
     stored = sorted((tmp_path / "store").glob("*.json"))
     assert len(stored) == computed
-    # run again over the same store: every point is reused, nothing computed, the same schedule
+    # run again over the same store: every point is reused, the same schedule; what is
+    # computed is only the re-verification of what decides it (the chosen and the fastest
+    # point's Re s_dom, the verdicts of the chosen point's two jitter cubes), never stored
     again, computed2, reused2 = _pool_run(prob, tmp_path / "store")
     assert again.to_dict() == in_process.to_dict()
-    assert computed2 == 0 and reused2 == computed
+    assert reused2 == computed and 0 < computed2 <= 2 + 2 * 27
+    assert len(list((tmp_path / "store").glob("*.json"))) == computed
 
 
 def test_damaged_entries_are_recomputed(three, in_process, tmp_path):
@@ -132,7 +135,26 @@ def test_damaged_entries_are_recomputed(three, in_process, tmp_path):
     bad[-1].write_text("not json")
     s, computed2, reused2 = _pool_run(prob, root, workers=1)
     assert s.to_dict() == in_process.to_dict()
-    assert computed2 == len(bad) and reused2 == computed - len(bad)
+    assert reused2 == computed - len(bad) and computed2 >= len(bad)
+    assert len(list(root.glob("*.json"))) == computed  # graded again and stored again
+    assert len(list(root.glob("*.json.damaged"))) == len(bad)
+
+
+def test_forged_values_cannot_change_the_schedule(three, in_process, tmp_path):
+    """Valid entries with false numbers (Re s_dom -100 1/s at every point graded) would make a
+    forged point the best: the values that decide the schedule are recomputed, the forged ones
+    set aside as disproved, and the search runs again, until it stands on true numbers only."""
+    _, prob = three
+    root = tmp_path / "store"
+    _pool_run(prob, root, workers=1)
+    forged = [p for p in sorted(root.glob("*.json")) if "re_sdom" in p.read_text()]
+    for p in forged:  # every graded Re s_dom: the search is misled at each step it takes
+        entry = json.loads(p.read_text())
+        p.write_text(json.dumps(entry | {"result": {"re_sdom": -100.0}}))
+    s, _, _ = _pool_run(prob, root, workers=1)
+    assert s.to_dict() == in_process.to_dict()
+    assert s.fastest["re_sdom"] > -1  # no forged number is reported
+    assert 1 <= len(list(root.glob("*.damaged"))) <= len(forged)
 
 
 def test_margin_holds_by_verdicts_computed_here(three, in_process):

@@ -234,6 +234,7 @@ class GridRegions(_Regions):
             ),
         )
         self._cache: dict = {}
+        self._served: dict = {}  # point -> store key, for verdicts read from a store
 
     @property
     def count(self) -> int:
@@ -296,8 +297,40 @@ class GridRegions(_Regions):
             codec=VERDICTS,
             desc="schedule points graded",
         )
-        for k, r in zip(points, got):
+        served = getattr(executor.store, "served", ())
+        for i, (k, r) in enumerate(zip(points, got)):
             self._cache[k] = (Verdict(r["verdict"]), int(r["unstable_roots"]))
+            if keys is not None and keys[i] in served:
+                self._served[k] = keys[i]
+
+    def reverify(self, pts, half: float, executor=None) -> int:
+        """Recompute the verdicts of the jitter cubes of ``pts`` that were read from the
+        executor's store (never from the store again: an entry may be forged or stale); each
+        that disagrees is set aside in the store and corrected here. Returns how many
+        disagreed (0: what the store gave for these points is what they are)."""
+        todo = []
+        for p in np.atleast_2d(np.asarray(pts, float)):
+            for d in self._pattern(half):
+                k = self._key(p + d)
+                if k in self._served and k not in todo:
+                    todo.append(k)
+        if not todo:
+            return 0
+        fresh = executor.map(point_verdict_task, [(self.system, k) for k in todo], None)
+        wrong = 0
+        for k, r in zip(todo, fresh):
+            v = (Verdict(r["verdict"]), int(r["unstable_roots"]))
+            store_key = self._served.pop(k)
+            if v != self._cache[k]:
+                wrong += 1
+                executor.store.set_aside(
+                    store_key,
+                    f"verdict {self._cache[k][0].value} with {self._cache[k][1]} unstable "
+                    f"root(s) at {list(k)}; recomputed: {v[0].value} with {v[1]}",
+                    what="disproved",
+                )
+                self._cache[k] = v
+        return wrong
 
     def pocket_of(self, pts, half: float) -> np.ndarray:
         pts = np.atleast_2d(np.asarray(pts, float))

@@ -286,6 +286,27 @@ def _decode_re(d: dict) -> dict:
 RE_SDOM = Codec(encode=lambda r: {"re_sdom": float(r["re_sdom"])}, decode=_decode_re)
 
 
+def _disproved(executor, system, N, point, served, ks, cache) -> int:
+    """Recompute (never from the store) Re s_dom of those of ``ks`` that were read from the
+    store (``served``: sample vector -> store key); each that disagrees with ``cache`` is set
+    aside in the store. Returns how many disagreed."""
+    todo = [k for k in dict.fromkeys(ks) if k in served]
+    if not todo:
+        return 0
+    fresh = executor.map(re_sdom_task, [(system, point(k).tolist(), N or None) for k in todo])
+    wrong = 0
+    for k, r in zip(todo, fresh):
+        store_key = served.pop(k)
+        if float(r["re_sdom"]) != cache[k]:
+            wrong += 1
+            executor.store.set_aside(
+                store_key,
+                f"Re s_dom {cache[k]} at samples {list(k)}; recomputed: {r['re_sdom']}",
+                what="disproved",
+            )
+    return wrong
+
+
 def _whole(k) -> tuple:
     """A sample vector as a tuple of ints (the search's cache key)."""
     return tuple(int(x) for x in k)
@@ -405,6 +426,7 @@ def schedule_delays(
             f"stable region with a margin of {margin_samples} sample(s)",
         )
     batch = executor is not None and sdom is None  # Re s_dom computed ahead on the workers
+    given_sdom, N_search = sdom, None
     if sdom is None:
         # The search grades points at a fixed discretisation size: the one the certified engine
         # settles at on the lattice's far corner (largest delays, hardest to resolve); the final
@@ -414,6 +436,7 @@ def schedule_delays(
         sdom = lambda tau: _re_sdom(system, tau, N=N_search or None)[0]
     cache: dict = {}  # Re s_dom of the points the search consulted
     ahead: dict = {}  # Re s_dom computed ahead by the executor, not yet consulted
+    served: dict = {}  # sample vector -> store key, for Re s_dom read from the store
     safe_cache: dict = {}
 
     def point(k):
@@ -439,8 +462,11 @@ def schedule_delays(
             codec=RE_SDOM,
             desc="schedule points graded",
         )
-        for k, r in zip(todo, got):
+        in_store = getattr(executor.store, "served", ())
+        for i, (k, r) in enumerate(zip(todo, got)):
             ahead[k] = float(r["re_sdom"])
+            if keys is not None and keys[i] in in_store:
+                served[k] = keys[i]
 
     def safety_ahead(ks):
         """The verdicts that :func:`safe_k` of ``ks`` needs, in one map (three or more delays)."""
@@ -541,8 +567,21 @@ def schedule_delays(
             f"it is stable by {'CTCR' if cheap else 'the root count'}"
         )
     q = _largest_margin(R, tau, Ts, margin_samples, margin_samples, executor, key)
-    pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
+    if executor is not None and getattr(executor, "store", None) is not None:
+        # What the store gave is not trusted with the answer: the values that decide it (the
+        # chosen and the fastest point's Re s_dom, the verdicts of the chosen point's jitter
+        # cubes) are recomputed; one that disagrees is set aside and the search runs again.
+        wrong = _disproved(executor, system, N_search, point, served, (_whole(best_k), fk), cache)
+        if not cheap:  # the grid's verdicts (the pocket geometry of a map is not stored)
+            wrong += R.reverify(tau[None, :], q * Ts, executor)
+            wrong += R.reverify(tau[None, :], (q + 1) * Ts, executor)
+        if wrong:
+            return schedule_delays(
+                R, system, inherent, Ts, margin_samples, coarse, starts, given_sdom, delay_weight,
+                box, final, executor, key,
+            )  # fmt: skip
+    pocket = int(R.pocket_of(tau[None, :], 0.0)[0])
     fastest = {
         "tau": (inherent + np.array(fk) * Ts).tolist(),
         "samples_added": list(fk),
