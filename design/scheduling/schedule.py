@@ -1,7 +1,8 @@
 """Delay scheduling: prolong the inherent delays into the best place of a stable region.
 
-(About 460 lines, above the project's usual 400: the scheduled and the fixed operating point
-share the verdict, margin and certified-root checks and the Schedule type they return.)
+(About 620 lines, above the project's usual 400: the scheduled and the fixed operating point
+share the verdict, margin and certified-root checks and the Schedule type they return, and the
+search's batching over an executor belongs with the decisions it must leave unchanged.)
 
 Given the inherent delays tau_0 and the sample period Ts, the admissible scheduled points are
 tau = tau_0 + Ts k (k a vector of non-negative whole numbers of samples, so the hold buffers can
@@ -32,6 +33,15 @@ steps halving down to one sample. The rightmost roots of the final point are rec
 certified engine and the point is re-checked (CTCR for one and two delays, the certified
 unstable-root count for more). The search is local after the coarse stage: it finds the best
 point of the lattice's best basins.
+
+Over an executor (:class:`design.execution.pool.Executor`, the command line's ``--workers`` and
+``--dask``) the points are graded in batches: the lattice at once, each descent step's
+neighbours at once, and for three or more delays the jitter cubes of the moves up to the next
+one that may improve. The moves are still judged one by one in their order, on the same numbers,
+so the schedule is the one computed in-process. Graded points kept in the executor's store are
+reused, but not trusted with the answer: the values it rests on (the chosen and the fastest
+point's Re s_dom, the verdicts of the chosen point's jitter cubes) are recomputed, and where one
+disagrees its entry is set aside and the search runs again.
 """
 
 from __future__ import annotations
