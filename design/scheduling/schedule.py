@@ -1,7 +1,8 @@
 """Delay scheduling: prolong the inherent delays into the best place of a stable region.
 
-(About 450 lines, above the project's usual 400: the scheduled and the fixed operating point
-share the verdict, margin and certified-root checks and the Schedule type they return.)
+(About 600 lines, above the project's usual 400: the scheduled and the fixed operating point
+share the verdict, margin and certified-root checks and the Schedule type they return, and the
+search's batching over an executor belongs with the decisions it must leave unchanged.)
 
 Given the inherent delays tau_0 and the sample period Ts, the admissible scheduled points are
 tau = tau_0 + Ts k (k a vector of non-negative whole numbers of samples, so the hold buffers can
@@ -32,6 +33,15 @@ steps halving down to one sample. The rightmost roots of the final point are rec
 certified engine and the point is re-checked (CTCR for one and two delays, the certified
 unstable-root count for more). The search is local after the coarse stage: it finds the best
 point of the lattice's best basins.
+
+Over an executor (:class:`design.execution.pool.Executor`, the command line's ``--workers`` and
+``--dask``) the points are graded in batches: the lattice at once, each descent step's
+neighbours at once, and for three or more delays the jitter cubes of the moves up to the next
+one that may improve. The moves are still judged one by one in their order, on the same numbers,
+so the schedule is the one computed in-process. Graded points kept in the executor's store are
+reused, but not trusted with the answer: the values it rests on (the chosen and the fastest
+point's Re s_dom, the verdicts of the chosen point's jitter cubes) are recomputed, and where one
+disagrees its entry is set aside and the search runs again.
 """
 
 from __future__ import annotations
@@ -45,13 +55,16 @@ from ctcr.errors import ConsistencyError, InputError
 from ctcr.roots import rightmost_roots
 from ctcr.system import check_number
 
+from design.execution.store import Codec, number
 from design.scheduling.regions import regions_of
 
 __all__ = [
     "DELAY_COST",
+    "RE_SDOM",
     "Schedule",
     "default_delay_weight",
     "fixed_point",
+    "re_sdom_task",
     "roots_summary",
     "schedule_delays",
 ]
@@ -250,12 +263,16 @@ def _base(R, system, inherent, Ts, margin_samples, w, rule) -> dict:
     }
 
 
-def _largest_margin(R, tau, Ts, q: int, margin_samples: int) -> int:
+def _largest_margin(R, tau, Ts, q: int, margin_samples: int, executor=None, key=None) -> int:
     """The largest whole-sample jitter margin, from ``q`` up, that ``tau`` is safe with: up to
     10,000 samples where the pocket geometry answers cheaply, ``margin_samples + 4`` on the
-    grid of three or more delays (each step there costs certified roots at a cube of points)."""
+    grid of three or more delays (each step there costs certified roots at a cube of points,
+    graded in one batch over ``executor`` when one is given)."""
     q_cap = 10_000 if R.kind != "grid" else margin_samples + 4
-    while q < q_cap and R.pocket_of(tau[None, :], (q + 1) * Ts)[0] >= 0:
+    while q < q_cap:
+        R.prefetch(tau[None, :], (q + 1) * Ts, executor, key)
+        if R.pocket_of(tau[None, :], (q + 1) * Ts)[0] < 0:
+            break
         q += 1
     return q
 
@@ -273,6 +290,52 @@ def _boundary(R, tau) -> tuple:
 def _re_sdom(system, tau, certify=False, N=None):
     r = rightmost_roots(system, tau, count=2, certify=certify, N=N)
     return float(r.dominant.real), r
+
+
+def re_sdom_task(task) -> dict:
+    """Re s_dom at one delay point as the search grades it, ``task = (system, tau, N)``: the
+    rightmost roots at the fixed discretisation size ``N`` (None: the engine's own), as plain
+    data ``{"re_sdom": float}``. Top level, so picklable: the search maps it over an
+    executor's workers (:func:`schedule_delays`)."""
+    system, tau, N = task
+    return {"re_sdom": _re_sdom(system, np.asarray(tau, dtype=float), N=N)[0]}
+
+
+def _decode_re(d: dict) -> dict:
+    if not isinstance(d, dict) or set(d) != {"re_sdom"}:
+        raise ValueError("a graded schedule point has exactly the field re_sdom")
+    return {"re_sdom": number(d["re_sdom"], "re_sdom")}
+
+
+#: How the search's graded points are kept in the candidate store: one finite number (a
+#: non-finite one is not stored, :meth:`~design.execution.store.CandidateStore.put`).
+RE_SDOM = Codec(encode=lambda r: {"re_sdom": float(r["re_sdom"])}, decode=_decode_re)
+
+
+def _disproved(executor, system, N, point, served, ks, cache) -> int:
+    """Recompute (never from the store) Re s_dom of those of ``ks`` that were read from the
+    store (``served``: sample vector -> store key); each that disagrees with ``cache`` is set
+    aside in the store. Returns how many disagreed."""
+    todo = [k for k in dict.fromkeys(ks) if k in served]
+    if not todo:
+        return 0
+    fresh = executor.map(re_sdom_task, [(system, point(k).tolist(), N or None) for k in todo])
+    wrong = 0
+    for k, r in zip(todo, fresh):
+        store_key = served.pop(k)
+        if float(r["re_sdom"]) != cache[k]:
+            wrong += 1
+            executor.store.set_aside(
+                store_key,
+                f"Re s_dom {cache[k]} at samples {list(k)}; recomputed: {r['re_sdom']}",
+                what="disproved",
+            )
+    return wrong
+
+
+def _whole(k) -> tuple:
+    """A sample vector as a tuple of ints (the search's cache key)."""
+    return tuple(int(x) for x in k)
 
 
 def _directions(m):
@@ -295,6 +358,8 @@ def schedule_delays(
     delay_weight: float | None = None,
     box=None,
     final=None,
+    executor=None,
+    key=None,
 ) -> Schedule:
     """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc).
 
@@ -320,6 +385,20 @@ def schedule_delays(
     final : callable, optional
         tau -> (Re s_dom, RootsResult): the certified roots of the chosen point, for a caller
         with better root approximations near ties (default: certified rightmost roots).
+    executor : design.execution.pool.Executor, optional
+        Where the search grades its points: each batch of them (the lattice, a descent step's
+        neighbours, the jitter cubes of three or more delays) goes through one
+        :meth:`~design.execution.pool.Executor.map` (:func:`re_sdom_task` for Re s_dom with the
+        default ``sdom``, :func:`design.scheduling.regions.point_verdict_task` for the verdicts
+        of three or more delays). None (the default) grades each point in this process when the
+        search asks for it. The search takes the same decisions from the same numbers either
+        way, so the schedule is the same with or without an executor: a batch only computes
+        ahead what the search may ask for next, and ``graded_points`` and ``fastest`` count
+        only the points the search consulted.
+    key : callable, optional
+        Plain data naming one graded point (``{"what": "re_sdom" | "verdict", "tau": [...],
+        ...}``) -> its content key in the executor's store, for a caller that knows what the
+        system is (the command line: the closed loop's matrices). None stores nothing.
     """
     R = regions_of(m, system, box)
     k_m = R.m
@@ -362,6 +441,8 @@ def schedule_delays(
             reason=f"no point reachable by prolonging the inherent delays lies in a "
             f"stable region with a margin of {margin_samples} sample(s)",
         )
+    batch = executor is not None and sdom is None  # Re s_dom computed ahead on the workers
+    given_sdom, N_search = sdom, None
     if sdom is None:
         # The search grades points at a fixed discretisation size: the one the certified engine
         # settles at on the lattice's far corner (largest delays, hardest to resolve); the final
@@ -369,30 +450,101 @@ def schedule_delays(
         far = max(cand, key=sum)
         N_search = _re_sdom(system, inherent + np.array(far) * Ts, certify=True)[1].N
         sdom = lambda tau: _re_sdom(system, tau, N=N_search or None)[0]
-    cache: dict = {}
+    cache: dict = {}  # Re s_dom of the points the search consulted
+    ahead: dict = {}  # Re s_dom computed ahead by the executor, not yet consulted
+    served: dict = {}  # sample vector -> store key, for Re s_dom read from the store
     safe_cache: dict = {}
 
+    def point(k):
+        return inherent + np.array(k) * Ts
+
+    def compute_ahead(ks):
+        """Re s_dom of the points ``ks`` not known yet, in one map over the executor."""
+        if not batch:
+            return
+        todo = list(dict.fromkeys(k for k in map(_whole, ks) if k not in cache and k not in ahead))
+        if not todo:
+            return
+        taus = [point(k).tolist() for k in todo]
+        keys = (
+            None
+            if key is None
+            else [key({"what": "re_sdom", "tau": t, "N": N_search or None}) for t in taus]
+        )
+        got = executor.map(
+            re_sdom_task,
+            [(system, t, N_search or None) for t in taus],
+            keys,
+            codec=RE_SDOM,
+            desc="schedule points graded",
+        )
+        in_store = getattr(executor.store, "served", ())
+        for i, (k, r) in enumerate(zip(todo, got)):
+            ahead[k] = float(r["re_sdom"])
+            if keys is not None and keys[i] in in_store:
+                served[k] = keys[i]
+
+    def safety_ahead(ks):
+        """The verdicts that :func:`safe_k` of ``ks`` needs, in one map (three or more delays)."""
+        if executor is None or cheap:
+            return
+        inside = [k for k in map(_whole, ks) if k not in safe_cache and in_range(k)]
+        if inside:
+            R.prefetch(np.array([point(k) for k in inside]), half, executor, key)
+
     def re_of(k):
-        k = tuple(int(x) for x in k)
+        k = _whole(k)
         if k not in cache:
-            cache[k] = sdom(inherent + np.array(k) * Ts)
+            cache[k] = ahead.pop(k) if k in ahead else sdom(point(k))
         return cache[k]
 
     def f(k):
         return re_of(k) + w * Ts * float(np.sum(k))
 
+    def in_range(k):
+        ka = np.asarray(k)
+        return bool(np.all(ka >= 0) and np.all(ka <= kmax))
+
     def safe_k(k):
-        k = tuple(int(x) for x in k)
+        k = _whole(k)
         if k not in safe_cache:
-            ka = np.asarray(k)
-            safe_cache[k] = bool(
-                np.all(ka >= 0)
-                and np.all(ka <= kmax)
-                and R.pocket_of((inherent + ka * Ts)[None, :], half)[0] >= 0
-            )
+            safe_cache[k] = bool(in_range(k) and R.pocket_of(point(k)[None, :], half)[0] >= 0)
         return safe_cache[k]
 
+    def may_improve(kn, fk):
+        """Whether ``kn`` may improve on ``fk`` by what is known ahead (unknown: it may)."""
+        kn = _whole(kn)
+        if not in_range(kn):
+            return False
+        v = cache.get(kn, ahead.get(kn))
+        return v is None or v + w * Ts * float(np.sum(kn)) < fk - 1e-12
+
+    def step_from(k, step):
+        """The first move of ``moves`` (times ``step``) from ``k`` to a safe point of lower
+        objective, or None. With an executor, the neighbours' Re s_dom are computed ahead in one
+        batch, and (three or more delays) the jitter cubes of the moves up to the next one
+        that may improve; the moves are then judged one by one, in order, as without one."""
+        fk = f(k)
+        nbrs = [k + step * d for d in moves]
+        if batch:
+            inside = [kn for kn in nbrs if in_range(_whole(kn))]
+            compute_ahead([kn for kn in inside if safe_k(kn)] if cheap else inside)
+        i = 0
+        while i < len(nbrs):
+            j = i
+            if executor is not None and not cheap:
+                while j < len(nbrs) - 1 and not may_improve(nbrs[j], fk):
+                    j += 1
+                safety_ahead(nbrs[i : j + 1])
+            for kn in nbrs[i : j + 1]:
+                if safe_k(kn) and f(kn) < fk - 1e-12:
+                    return kn
+            i = j + 1
+        return None
+
+    compute_ahead(cand)
     scored = sorted(cand, key=f)
+    safety_ahead(scored)
     seeds = [k for k in scored if cheap or safe_k(k)][:starts]
     if not seeds:
         return Schedule(
@@ -408,16 +560,13 @@ def schedule_delays(
         k = np.array(k)
         step = max(cand[tuple(k)] // 2, 1)
         while True:
-            improved = False
-            for d in moves:
-                kn = k + step * d
-                if safe_k(kn) and f(kn) < f(k) - 1e-12:
-                    k, improved = kn, True
-                    break
-            if not improved:
-                if step == 1:
-                    break
-                step = max(step // 2, 1)
+            kn = step_from(k, step)
+            if kn is not None:
+                k = kn
+                continue
+            if step == 1:
+                break
+            step = max(step // 2, 1)
         if f(k) < best_v:
             best_k, best_v = k, f(k)
     tau = inherent + best_k * Ts
@@ -428,8 +577,21 @@ def schedule_delays(
             f"({'CTCR' if cheap else 'certified roots'})"
         )
     at = _stable_point(R, system, tau, final, "scheduled point")
-    q = _largest_margin(R, tau, Ts, margin_samples, margin_samples)
+    q = _largest_margin(R, tau, Ts, margin_samples, margin_samples, executor, key)
     fk = min((k for k in cache if cheap or safe_cache.get(k)), key=lambda k: cache[k])
+    if executor is not None and getattr(executor, "store", None) is not None:
+        # What the store gave is not trusted with the answer: the values that decide it (the
+        # chosen and the fastest point's Re s_dom, the verdicts of the chosen point's jitter
+        # cubes) are recomputed; one that disagrees is set aside and the search runs again.
+        wrong = _disproved(executor, system, N_search, point, served, (_whole(best_k), fk), cache)
+        if not cheap:  # the grid's verdicts (the pocket geometry of a map is not stored)
+            wrong += R.reverify(tau[None, :], q * Ts, executor)
+            wrong += R.reverify(tau[None, :], (q + 1) * Ts, executor)
+        if wrong:
+            return schedule_delays(
+                R, system, inherent, Ts, margin_samples, coarse, starts, given_sdom, delay_weight,
+                box, final, executor, key,
+            )  # fmt: skip
     fastest = {
         "tau": (inherent + np.array(fk) * Ts).tolist(),
         "samples_added": list(fk),
