@@ -17,12 +17,13 @@ $(STAMP): pyproject.toml
 run: setup
 	$(BIN)/delaysched report --out out
 
+# Every core: pytest-xdist, one module per worker at a time (module fixtures built once).
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadscope
 
 # The fast tier: every property on at least one small case, the costly end-to-end runs left out.
 test-fast: setup
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist loadscope -m "not slow"
 
 # The habits CI keeps besides the tests: the linter and a docs build without warnings.
 check: lint layers docs
