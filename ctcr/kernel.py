@@ -28,12 +28,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 
 from .pencil import line_solver, no_crossing_certificate
 from .torus import branch_data, branch_vectors, chord_reference, m_matrix, project_to_curve
 
-__all__ = ["Kernel", "KernelCurve", "trace_kernel"]
+__all__ = ["Kernel", "KernelCurve", "best_matching", "trace_kernel"]
 
 TWO_PI = 2.0 * np.pi
 NO_KERNEL_REMARK = (
@@ -122,35 +123,57 @@ def _line_points(A0, A1, A2, fixed, values, scale, solver):
     return nu[keep], lam[keep].imag, a[keep]
 
 
-def _best_matching(cost):
+def _min_matching(cost, banned=None):
+    """Minimum-cost perfect matching of the points of ``cost``, or None when none is allowed.
+
+    Edmonds' blossom algorithm (:func:`networkx.min_weight_matching`, polynomial: O(n^3) in the
+    number of points) on the graph whose edges are the finite entries of ``cost`` above the
+    diagonal, less the pair ``banned``. networkx returns a minimum-weight matching among those
+    of maximum cardinality, so it is a perfect matching of least cost exactly when its size is
+    n / 2; a smaller size means that the allowed pairs admit no perfect matching at all.
+    Returns (summed cost, sorted pairs) with the cost summed from ``cost`` itself.
+    """
+    n = len(cost)
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.isfinite(cost[i][j]) and (i, j) != banned:
+                graph.add_edge(i, j, weight=float(cost[i][j]))
+    matching = nx.min_weight_matching(graph)
+    if 2 * len(matching) != n:
+        return None
+    pairs = sorted((min(u, v), max(u, v)) for u, v in matching)
+    return sum(float(cost[i][j]) for i, j in pairs), pairs
+
+
+def best_matching(cost):
     """Perfect matching of an even set of points minimising the summed pair ``cost`` (a matrix).
 
     Pairs of infinite cost are not allowed. Returns (pairs, ambiguous): pairs is None when no
     allowed matching exists; ambiguous when the second-best matching costs less than three
     times the best (plus 1e-12), i.e. the cost does not single out one pairing.
+
+    The best matching comes from the blossom algorithm (:func:`_min_matching`). The
+    second-best is the least over the best's n / 2 pairs of the best matching with that pair
+    forbidden: a perfect matching other than the best has n / 2 pairs too, so it cannot hold
+    every pair of the best (it would be the best), and lacks at least one; it is therefore
+    among the matchings searched with that pair forbidden, and their least is the second-best
+    cost exactly. n / 2 + 1 polynomial solves in all, where trying every pairing costs
+    (n - 1)!! (2 027 025 pairings at n = 16).
     """
-    idx = list(range(len(cost)))
-    best, second = None, None
-
-    def rec(rest, acc, c_acc):
-        nonlocal best, second
-        if not rest:
-            if best is None or c_acc < best[0]:
-                second = best
-                best = (c_acc, list(acc))
-            elif second is None or c_acc < second[0]:
-                second = (c_acc, list(acc))
-            return
-        i = rest[0]
-        for j in rest[1:]:
-            if np.isfinite(cost[i][j]):
-                rec([r for r in rest if r not in (i, j)], acc + [(i, j)], c_acc + cost[i][j])
-
-    rec(idx, [], 0.0)
-    if best is None:
+    cost = np.asarray(cost, dtype=float)
+    found = _min_matching(cost)
+    if found is None:
         return None, True
-    ambiguous = second is not None and second[0] < 3.0 * best[0] + 1e-12
-    return best[1], ambiguous
+    best, pairs = found
+    second = None
+    for pair in pairs:
+        other = _min_matching(cost, banned=pair)
+        if other is not None and (second is None or other[0] < second):
+            second = other[0]
+    ambiguous = second is not None and second < 3.0 * best + 1e-12
+    return pairs, ambiguous
 
 
 def _omega_cost(omegas, locs):
@@ -234,9 +257,9 @@ def _trace(A0, A1, A2, N, scale, solvers):
             cost = _omega_cost(w_all[pts], [loc for _, loc in members])
             v = vec[pts]
             cost[np.abs(np.conj(v) @ v.T) < _SAME_BRANCH_COS] = np.inf
-            pairs, amb = _best_matching(cost)
+            pairs, amb = best_matching(cost)
             if pairs is None:
-                pairs, _ = _best_matching(_omega_cost(w_all[pts], [loc for _, loc in members]))
+                pairs, _ = best_matching(_omega_cost(w_all[pts], [loc for _, loc in members]))
             ambiguous += amb
         for i, j in pairs:
             (p, lp), (q, lq) = members[i], members[j]
