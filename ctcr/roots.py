@@ -32,7 +32,7 @@ the roots in a right half-plane, spectral discretisation and Newton correction).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -109,6 +109,14 @@ class RootsResult:
         The argument-principle count of roots with Re s > cut (None when not made).
     notes : tuple of str
         What happened on the way (growth of N, dropped candidates, cap).
+    axis_near, axis_right : ndarray of bool or None
+        Per root, the side of the imaginary axis judged on the characteristic function
+        (:func:`ctcr.balance.axis_test` on the balanced terms, as :func:`roots_verdict`):
+        ``axis_near`` when the nearest axis point i Im s is a root to rounding (its relative
+        backward error at rounding level), ``axis_right`` when the root is certainly right of
+        the axis (Re s > 0 and not near). Set by :func:`rightmost_roots`; None for a result
+        built by hand or read from plain data without them, which :meth:`unstable_count` and
+        :meth:`on_axis` then judge by the relative band :data:`AXIS_TOL`.
     """
 
     tau: tuple
@@ -119,6 +127,8 @@ class RootsResult:
     cut: float
     counted: int | None
     notes: tuple
+    axis_near: np.ndarray | None = None
+    axis_right: np.ndarray | None = None
 
     @property
     def certified(self) -> bool:
@@ -130,13 +140,39 @@ class RootsResult:
         """The rightmost root (positive imaginary part of a pair)."""
         return complex(self.roots[0])
 
+    def _judged(self) -> bool:
+        n = self.roots.shape
+        return (
+            self.axis_near is not None
+            and self.axis_right is not None
+            and np.shape(self.axis_near) == n
+            and np.shape(self.axis_right) == n
+        )
+
     def unstable_count(self) -> int:
-        """Roots with Re s > AXIS_TOL * max(1, |s|) (only meaningful when cut < 0)."""
+        """Roots certainly right of the imaginary axis (only a full count when cut < 0).
+
+        A root counts when Re s > 0 and the nearest axis point is not a root to rounding
+        (``axis_right``), whatever other roots sit near the axis: a root within 1e-11 of the
+        axis does not hide one clearly to its right, and a root 1e-12 right of the axis whose
+        axis point has a backward error far above rounding is right of it. Without the axis
+        test (a result built by hand): roots with Re s > AXIS_TOL * max(1, |s|).
+        """
+        if self._judged():
+            return int(np.sum(self.axis_right))
         r = self.roots
         return int(np.sum(r.real > AXIS_TOL * np.maximum(1.0, np.abs(r))))
 
     def on_axis(self) -> bool:
-        """Some root lies within AXIS_TOL of the imaginary axis."""
+        """Some root is within its error of the imaginary axis (``axis_near``).
+
+        That is, the axis point i Im s nearest to it is a root of the characteristic function
+        to rounding: no side can be decided for that root. A verdict is still "unstable" when
+        :meth:`unstable_count` is positive; "boundary" only when this holds and no root is
+        certainly right. Without the axis test: |Re s| <= AXIS_TOL * max(1, |s|).
+        """
+        if self._judged():
+            return bool(np.any(self.axis_near))
         r = self.roots
         return bool(np.any(np.abs(r.real) <= AXIS_TOL * np.maximum(1.0, np.abs(r))))
 
@@ -158,6 +194,14 @@ class RootsResult:
             "cut": float(self.cut),
             "counted": None if self.counted is None else int(self.counted),
             "notes": list(self.notes),
+            **(
+                {
+                    "axis_near": [bool(x) for x in self.axis_near],
+                    "axis_right": [bool(x) for x in self.axis_right],
+                }
+                if self._judged()
+                else {}
+            ),
         }
 
     @classmethod
@@ -172,7 +216,16 @@ class RootsResult:
             cut=float(d["cut"]),
             counted=None if d.get("counted") is None else int(d["counted"]),
             notes=tuple(d.get("notes", ())),
+            axis_near=_mask(d.get("axis_near"), len(d["roots"])),
+            axis_right=_mask(d.get("axis_right"), len(d["roots"])),
         )
+
+
+def _mask(x, n: int):
+    """A read-only boolean array of ``x`` when it is a list of n booleans, else None."""
+    if not isinstance(x, (list, tuple)) or len(x) != n or not all(isinstance(b, bool) for b in x):
+        return None
+    return _ro(np.array(x, dtype=bool).reshape(n))
 
 
 def _same(a, b) -> bool:
@@ -255,15 +308,20 @@ def rightmost_roots(
         roots, rr = expand_pairs(up[:k], ur[:k])
         if len(up) and (2 * np.sum(up.imag != 0) + np.sum(up.imag == 0)) < n:
             notes.append("a multiple eigenvalue is listed once")
-        return RootsResult(
-            tpl,
-            _ro(roots),
-            _ro(rr),
-            0,
-            RootsStatus.EXACT,
-            -np.inf,
-            None,
-            ("no delay active: eigenvalues of A0 + sum A_k",) + tuple(notes),
+        return _with_axis(
+            RootsResult(
+                tpl,
+                _ro(roots),
+                _ro(rr),
+                0,
+                RootsStatus.EXACT,
+                -np.inf,
+                None,
+                ("no delay active: eigenvalues of A0 + sum A_k",) + tuple(notes),
+            ),
+            A0,
+            mats,
+            taus,
         )
     tmax = float(taus.max())
     if N_max is None:
@@ -341,15 +399,20 @@ def rightmost_roots(
             break
         Nc = min(Nn, N_max)
     if best is None:
-        return RootsResult(
-            tpl,
-            _ro(np.zeros(0, complex)),
-            _ro(np.zeros(0)),
-            Nc,
-            RootsStatus.CAP,
-            np.inf,
-            None,
-            tuple(notes) + ("no root found",),
+        return _with_axis(
+            RootsResult(
+                tpl,
+                _ro(np.zeros(0, complex)),
+                _ro(np.zeros(0)),
+                Nc,
+                RootsStatus.CAP,
+                np.inf,
+                None,
+                tuple(notes) + ("no root found",),
+            ),
+            A0,
+            mats,
+            taus,
         )
     sel, sel_r, Nused, nxt = best
     if status == RootsStatus.CAP and fixed:
@@ -357,7 +420,14 @@ def rightmost_roots(
     if not np.isfinite(cut):
         cut = cut_below(float(sel[-1].real), nxt)
     roots, rr = expand_pairs(sel, sel_r)
-    return RootsResult(tpl, _ro(roots), _ro(rr), Nused, status, float(cut), counted, tuple(notes))
+    res = RootsResult(tpl, _ro(roots), _ro(rr), Nused, status, float(cut), counted, tuple(notes))
+    return _with_axis(res, A0, mats, taus)
+
+
+def _with_axis(result: RootsResult, A0, mats, taus) -> RootsResult:
+    """``result`` with its roots' sides of the axis (:func:`ctcr.balance.axis_test`)."""
+    test = axis_test(A0, mats, taus, result.roots)
+    return replace(result, axis_near=_ro(test.near), axis_right=_ro(test.right))
 
 
 def _repolish(A0, mats, taus, cand, s, res, ok) -> None:

@@ -10,6 +10,7 @@ counts the roots right of a vertical line from det Delta alone.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +19,10 @@ from scipy.optimize import brentq
 from ctcr import DelaySystem, point_stability, rightmost_roots, stability_map
 from ctcr.argument import count_right_of
 from ctcr.balance import backward_tol, balance_terms, zero_root_error
-from ctcr.roots import check_against_ctcr, rhp_roots, roots_verdict
+from ctcr.roots import RootsResult, check_against_ctcr, rhp_roots, roots_verdict
+from design import Given, design
+from design.jobs.stages import point_roots
+from problems.load import load_problem
 
 from tests.conftest import run_cli
 
@@ -321,3 +325,118 @@ def test_two_delay_boundary_names_the_root_on_the_axis():
             "stable" if n == 0 else "unstable",
             n,
         )
+
+
+# The edge case x' = 0.5 x - (0.5 + 1e-12) x(t - tau) at tau = 3 as a problem file: one state,
+# the gain on one delayed feedback line (A1 = -B K), or split over three actuation lines at
+# one delay each (A_k = -K/3 each: the same characteristic function at tau = (3, 3, 3)).
+EDGE_PROBLEM = """title = "one state at the edge"
+description = "x' = 0.5 x - (0.5 + 1e-12) x(t - tau): roots at +2e-12 and +0.29"
+
+[plant]
+A = [[0.5]]
+B = [{b}]
+state_names = ["x"]
+input_names = [{inputs}]
+
+[controller]
+K = {k}
+
+[delays]
+kind = "{kind}"
+lines = {lines}
+names = [{names}]
+inherent = [{inherent}]
+sample_period = 0.01
+
+[analysis]
+box = [{box}]
+
+[simulation]
+duration = 1.0
+
+[design]
+search = {{ kind = "none" }}
+"""
+
+
+def edge_problem(tmp_path, delays: int) -> Path:
+    k = 0.5 + 1e-12
+    if delays == 1:
+        fields = dict(
+            b="[1.0]",
+            inputs='"u"',
+            k=f"[[{k!r}]]",
+            kind="measurement",
+            lines="[[0]]",
+            names='"tau"',
+            inherent="3.0",
+            box="[0.0, 5.0]",
+        )
+    else:
+        fields = dict(
+            b="[1.0, 1.0, 1.0]",
+            inputs='"u1", "u2", "u3"',
+            k="[" + ", ".join([f"[{k / 3!r}]"] * 3) + "]",
+            kind="actuation",
+            lines="[[0], [1], [2]]",
+            names='"t1", "t2", "t3"',
+            inherent="3.0, 3.0, 3.0",
+            box=", ".join(["[0.0, 5.0]"] * 3),
+        )
+    path = tmp_path / f"edge{delays}.toml"
+    path.write_text(EDGE_PROBLEM.format(**fields))
+    return path
+
+
+def test_rightmost_roots_methods_follow_the_backward_error_rule():
+    """RootsResult.unstable_count / on_axis judge by the characteristic function, as
+    roots_verdict does: the root 2e-12 right of the axis is certainly right (its axis point
+    s = 0 has backward error 1e-12 against 16 eps), so two roots are unstable and none is on
+    the axis, where the relative band AXIS_TOL = 1e-9 called the small root "on the axis" and
+    counted one. At a Hayes crossing the pair on the axis is on it (backward error at
+    rounding); at the second crossing it does not hide the pair certainly right. Each count is
+    checked by the argument principle (just left of the axis, or of the crossing delay) and
+    survives the result's plain data."""
+    sysm = DelaySystem([[0.5]], ([[-(0.5 + 1e-12)]],))
+    r = rhp_roots(sysm, [3.0])
+    assert r.certified and r.cut < 0
+    assert (r.unstable_count(), r.on_axis()) == (2, False)
+    assert r.unstable_count() == count_right_of(sysm.A0, sysm.A, np.array([3.0]), -1e-3)
+    assert roots_verdict(sysm, [3.0], r)[:2] == ("unstable", 2)
+    back = RootsResult.from_dict(json.loads(json.dumps(r.to_dict())))
+    assert (back.unstable_count(), back.on_axis()) == (2, False)
+
+    hayes = DelaySystem([[-1.0]], ([[-2.0]],))
+    tau_star, w = hayes_crossing(1.0, 2.0)
+    first, second = tau_star, tau_star + 2 * np.pi / w
+    r1, r2 = rhp_roots(hayes, [first]), rhp_roots(hayes, [second])
+    assert (r1.unstable_count(), r1.on_axis()) == (0, True)
+    assert (r2.unstable_count(), r2.on_axis()) == (2, True)
+    # just before each crossing delay the crossing pair is still left: 0 and 2 roots right
+    assert factor_count(1.0, 2.0, first * (1 - 1e-6)) == 0
+    assert factor_count(1.0, 2.0, second * (1 - 1e-6)) == 2
+    on = [z for z, near in zip(r2.roots, r2.axis_near) if near]
+    assert np.abs(np.abs(np.imag(on)) - w) == pytest.approx([0, 0], abs=1e-9)
+
+
+def test_the_design_layer_grades_the_edge_case_unstable(tmp_path):
+    """The edge case graded through the design layer from a problem file: one delay (the exact
+    map's verdict) and three equal delays (certified roots at the point, no map), "unstable"
+    both; the study's per-point root count for three delays (design.jobs.stages.point_roots,
+    from RootsResult.unstable_count) is the argument principle's 2, not 1 with a "boundary"."""
+    for delays in (1, 3):
+        problem = load_problem(edge_problem(tmp_path, delays))
+        A_sum = problem.system.A0 + sum(problem.system.A)
+        assert A_sum[0, 0] == pytest.approx(-1e-12, rel=1e-3)
+        res = design(problem, Given())
+        (cand,) = res.candidates
+        assert cand.inherent_verdict == "unstable", (delays, cand.reason)
+        assert cand.status == "unschedulable" and res.best is None
+    system = problem.system
+    tau = np.array([3.0, 3.0, 3.0])
+    want = count_right_of(system.A0, system.A, tau, -1e-3)
+    assert want == 2
+    (pr,) = point_roots(system, {"edge": tau.tolist()}).values()
+    assert pr.ctcr_unstable_roots == want and pr.unstable_roots == want
+    assert pr.real == pytest.approx(0.2914, abs=1e-4) and pr.agree

@@ -230,7 +230,8 @@ def point_roots(system: DelaySystem, points: dict) -> dict:
         else:
             rr = rhp_roots(system, t)
             unstable = rr.unstable_count()
-            verdict = Verdict.BOUNDARY if rr.on_axis() else Verdict.of_count(unstable)
+            boundary = rr.on_axis() and not unstable  # a root certainly right decides
+            verdict = Verdict.BOUNDARY if boundary else Verdict.of_count(unstable)
         d = r.dominant
         out[name] = PointRoot(
             tau=t.tolist(),
