@@ -9,6 +9,14 @@ cap. With the points a sweep is priced at (``ctcr.cost.line_solutions`` x 96 lin
 
 Run: ``.venv/bin/python tests/benchmarks/bench_prices.py [CAP_SECONDS] N...``
 (default 90 s and 10 14 20 30 40).
+
+``--sweep`` instead times the kernel's first sweep alone (``trace_kernel(grid=48,
+max_grid=48)``: what :func:`ctcr.cost.kernel_cost` prices as ``seconds``; ``seconds_max`` is
+that times the grid doublings) and prints its price against the measured wall and CPU time, so
+that the price of large plants (60 states and more, whose whole map runs for many minutes) can
+be checked against measurement on a loaded machine:
+``.venv/bin/python tests/benchmarks/bench_prices.py --sweep [CAP_SECONDS] N...`` (default 600 s
+and 60).
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 
 from bench_linear_twin import chain  # noqa: E402
-from ctcr.cost import POINTS_PER_SOLUTION, line_solutions, map_cost  # noqa: E402
+from ctcr.cost import POINTS_PER_SOLUTION, kernel_cost, line_solutions, map_cost  # noqa: E402
 from ctcr.kernel import trace_kernel  # noqa: E402
 from ctcr.stability_map import stability_map  # noqa: E402
 from design.execution.threads import limit_blas_threads  # noqa: E402
@@ -48,15 +56,45 @@ def capped(fn, cap):
     return out, time.perf_counter() - t0, status
 
 
+def sweep(argv):
+    """One line per state count: the first sweep's price against its measured time."""
+    cap = int(argv[0]) if argv else 600
+    sizes = [int(a) for a in argv[1:]] or [60]
+    for n in sizes:
+        s = parse_problem(chain(n)).system
+        t0 = time.perf_counter()
+        price = kernel_cost(s)
+        priced = time.perf_counter() - t0
+        c0 = time.process_time()
+        k, wall, status = capped(lambda: trace_kernel(s.A0, *s.A, grid=48, max_grid=48), cap)
+        cpu = time.process_time() - c0
+        row = {
+            "n": n,
+            "sweep_price_s": round(price.seconds, 2),
+            "kernel_price_max_s": round(price.seconds_max or price.seconds, 2),
+            "priced_in_s": round(priced, 3),
+            "sweep_wall_s": round(wall, 2),
+            "sweep_cpu_s": round(cpu, 2),
+            "sweep": status,
+            "price_over_cpu": round(price.seconds / cpu, 2) if k is not None else None,
+            "curves": None if k is None else len(k.curves),
+            "ambiguous_cells": None if k is None else k.ambiguous_cells,
+            "what": price.what,
+        }
+        print(json.dumps(row), flush=True)
+
+
+def expired(signum, frame):
+    raise Capped
+
+
 def main(argv):
     limit_blas_threads()
+    signal.signal(signal.SIGALRM, expired)
+    if argv and argv[0] == "--sweep":
+        return sweep(argv[1:])
     cap = int(argv[0]) if argv else 90
     sizes = [int(a) for a in argv[1:]] or [10, 14, 20, 30, 40]
-
-    def expired(signum, frame):
-        raise Capped
-
-    signal.signal(signal.SIGALRM, expired)
     for n in sizes:
         p = parse_problem(chain(n))
         s = p.system
