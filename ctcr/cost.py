@@ -62,14 +62,16 @@ FIRST_GRID = 48
 GRID_DOUBLINGS = 3
 # Work on each kernel point a sweep finds (its eigenvalue check, Newton along its line with left
 # and right eigenvectors of M, the eigenvectors of crowded cells, their pairing), measured on the
-# mass-spring chains of tests/benchmarks/bench_linear_twin.py (chain(n), one sweep of 96 lines,
-# tests/benchmarks/bench_prices.py): 1.2, 1.7, 3.4 and 6.1 ms per point for n = 10, 14, 20 and
-# 30 states, and over 21 ms at n = 40 (the sweep unfinished after 90 s); the batched n x n
-# eigenproblems are small, so it grows as n^2 rather than n^3 here: 1.2 ms (n / 10)^2. With the
-# line problems this prices the 10- and 14-state chains' maps at 1.1 and 1.4 x their measured
-# 2.1 and 4.1 s. Before the fix the price was the line problems alone (3.1 s for 60 states,
-# whose map ran past 600 s).
-POINT_SECONDS = 1.2e-3
+# mass-spring chains of tests/benchmarks/bench_linear_twin.py (chain(n)) by
+# ``tests/benchmarks/bench_prices.py --sweep``: the first sweep (96 lines) alone, its CPU time
+# less the line problems, over the points it found: 0.36, 0.82, 1.13, 2.44 and 12.3 ms per
+# point for n = 10, 14, 20, 30 and 60 states (0.69, 2.04, 3.75, 10.9 and 56.7 s per sweep), i.e.
+# 0.27 .. 0.42 ms (n / 10)^2 (a fitted exponent of 1.9: the batched n x n eigenproblems are
+# small, so it grows as n^2 rather than n^3 here); 0.45 ms, the largest rounded up. This prices
+# those sweeps at 1.1 .. 1.7 x their measured time. (The constant was 1.2 ms while a crowded
+# cell's pairing tried every matching, which took 55 s of a 60-state chain's 120 s sweep; with
+# the blossom matching the same sweep takes 57 s, and 1.2 ms priced it at 3.4 x.)
+POINT_SECONDS = 0.45e-3
 POINT_EXPONENT = 2.0
 # Kernel points per unimodular line solution (several eigenvalues of M on the axis at one
 # phase, and the Newton polish's duplicates): measured 1.12, 1.08 and 1.08 on the 10-, 20- and
