@@ -70,7 +70,8 @@ GRID_DOUBLINGS = 3
 # small, so it grows as n^2 rather than n^3 here); 0.45 ms, the largest rounded up. This prices
 # those sweeps at 1.1 .. 1.7 x their measured time. (The constant was 1.2 ms while a crowded
 # cell's pairing tried every matching, which took 55 s of a 60-state chain's 120 s sweep; with
-# the blossom matching the same sweep takes 57 s, and 1.2 ms priced it at 3.4 x.)
+# the blossom matching the same sweep takes 57 s, and 1.2 ms priced it at 3.4 x.) Checked on
+# 200 states: its first sweep, priced 169 s, took 183 s of CPU (202 s wall on a loaded machine).
 POINT_SECONDS = 0.45e-3
 POINT_EXPONENT = 2.0
 # Kernel points per unimodular line solution (several eigenvalues of M on the axis at one
