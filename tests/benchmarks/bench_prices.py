@@ -17,6 +17,12 @@ that the price of large plants (60 states and more, whose whole map runs for man
 be checked against measurement on a loaded machine:
 ``.venv/bin/python tests/benchmarks/bench_prices.py --sweep [CAP_SECONDS] N...`` (default 600 s
 and 60).
+
+Measured with ``--sweep`` (crowded cells paired by the blossom matching; a shared 2-core machine
+at a load of 3 to 6), price / CPU time of the first sweep: 10 states 0.85 / 0.69 s, 14 states
+2.2 / 2.0 s, 60 states 74 / 57 s (wall 59 s), 200 states 169 / 183 s (wall 202 s). The whole
+60-state kernel goes on doubling its grid (66 cells ambiguous at 48 lines, 53 at 200 states),
+priced up to 15 sweeps (``seconds_max``); it did not finish within 400 s.
 """
 
 from __future__ import annotations
