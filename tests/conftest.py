@@ -61,3 +61,26 @@ def run_cli(*argv):
         except SystemExit as exc:
             code = exc.code
     return code, out.getvalue(), err.getvalue()
+
+
+SLOW_LIST = Path(__file__).with_name("slow_tests.txt")
+
+
+def slow_ids() -> set:
+    """The node ids that tests/slow_tests.txt names (measured, see its header): each line the
+    seconds, then the id (which may hold spaces)."""
+    ids = set()
+    for line in SLOW_LIST.read_text(encoding="utf-8").splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            ids.add(line.split(None, 1)[1])
+    return ids
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark slow the tests that tests/slow_tests.txt names, so that the fast tier
+    (``-m "not slow"``) leaves them out; the file holds their measured times."""
+    slow = slow_ids()
+    for item in items:
+        if item.nodeid in slow:
+            item.add_marker(pytest.mark.slow)
