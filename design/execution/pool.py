@@ -1,6 +1,9 @@
 """The only place that starts processes: a local process pool by default or a Dask cluster on
 request, with finished results kept in the content-keyed store (:mod:`design.execution.store`).
 
+(About 440 lines, above the project's usual 400: the local pool's recovery from dead workers
+and the Dask client's timeouts are both the executor's one map loop.)
+
 Workers may die (killed, out of memory): the local pool is then made anew and the unfinished
 tasks run again (:meth:`Executor.map`); a task that ends its worker each time it runs stops the
 map with one line naming it (:class:`WorkerDied`), the finished results kept in the store. On

@@ -1,6 +1,9 @@
 """The content-keyed store of finished results: one JSON file per key, written atomically, with
 the :class:`Codec` that turns one kind of result into plain data and back.
 
+(About 410 lines, above the project's usual 400: the bounded reader and the field checkers
+every codec uses are the store's guarantee, kept with it.)
+
 Nothing read from the store is trusted. Before a file is parsed its size is capped
 (:data:`MAX_ENTRY_BYTES`) and it must be a regular file; its nesting is bounded
 (:data:`MAX_DEPTH`) before the JSON parser sees it, and the parser refuses ``NaN``,

@@ -1,5 +1,8 @@
 """Grading of one candidate gain: every number the design layer ranks by, computed afresh.
 
+(About 610 lines, above the project's usual 400: the grade, its codec for the store and the
+checks that a stored grade is its task's read the same fields, so they are kept in one place.)
+
 For a gain K the grade holds: the stable regions' count and measure inside the box (two delays:
 the CTCR map's pockets and their area in s^2; one delay: the stable intervals and their length in
 s; three or more: no exact map, measure None, see :mod:`design.scheduling.regions`), the

@@ -1,5 +1,8 @@
 """The ``abscissa`` design mode: minimise Re s_dom at fixed delays over free entries of K.
 
+(About 540 lines, above the project's usual 400: the search, its descent task and the codec
+that checks a stored descent against that task share one record of a descent.)
+
 From several starts (the problem's gain and seeded perturbations of it inside the bounds) the
 certified epigraph descent of :mod:`design.search.epigraph` minimises the largest rightmost
 root over the chosen delay points (the inherent delays by default). The spectral abscissa is

@@ -1,5 +1,8 @@
 """Certified spectral-abscissa descent at fixed delays: the epigraph NLP over the active roots.
 
+(About 530 lines, above the project's usual 400: the NLP round, its tracking constraints and
+the certification loop around it share the tracked roots' state and are one algorithm.)
+
 The spectral abscissa alpha(k) = max Re s over the characteristic roots of
 ``Delta(s; k) = s I - A0(k) - sum_m A_m(k) exp(-s tau_m)`` is nonsmooth wherever two roots tie
 for the rightmost place, which is where its minimisers usually sit (Burke, Lewis & Overton 2005).

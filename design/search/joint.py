@@ -1,5 +1,8 @@
 """The ``joint`` design mode: the gain and the scheduled delays together.
 
+(About 430 lines, above the project's usual 400: its three routes share the start, the
+grading at their ends and the tracking re-check, kept with the routes.)
+
 Three routes from the same start gain K0 and inherent delays tau_0, each ending at an operating
 point on the sample grid (tau = tau_0 + k Ts, never shorter than tau_0) that keeps the
 whole-sample margin inside a pocket of the exact CTCR map of its gain (Olgac, Ergenc & Sipahi
