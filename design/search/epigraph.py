@@ -275,6 +275,9 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tr
             "ipopt.tol": 1e-10,
             "ipopt.mu_init": 1e-3,
             "ipopt.sb": "yes",
+            # a trial point where a constraint is not finite is IPOPT's to step back from (and
+            # a failed solve is only a rejected step): no warning line per evaluation on stderr
+            "show_eval_warnings": False,
         },
     )
     sol = solver(x0=ca.DM(x0), lbx=ca.DM(lbx), ubx=ca.DM(ubx), lbg=ca.DM(lbg), ubg=ca.DM(ubg))
