@@ -2,7 +2,9 @@
 
 For each pair that is defined, a small design runs from the Python API (``design.design``) and
 from the command line on the same problem file, into one candidate store: the command line must
-give the same best candidate (it reuses the stored grades). The best gain is then re-checked by
+give the same best candidate (it reuses the stored grades); ``report`` and ``whatif`` then run
+from the same file on the same store (the report's chosen candidate is the design's, its HTML
+opened in Chromium and its PDF read back). The best gain is then re-checked by
 routes that share nothing with the search: the exact CTCR map where one exists (one or two
 delays) and the argument-principle count of roots right of the axis and right of the candidate's
 Re s_dom (any number of delays). Where a pair is not defined (the stable area of three delays) the
@@ -29,6 +31,8 @@ from design import Abscissa, Alpha, Area, Front, Given, Joint, design
 from design.execution import CandidateStore, Executor
 from problems.load import load_problem
 from tests.conftest import run_cli
+from tests.test_pdf_layout import assert_layout
+from tests.test_report import CHROMIUM, Chromium
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 
@@ -90,6 +94,51 @@ def recheck(problem, best):
     assert count_right_of(system.A0, system.A, tau, re - eps, hints=hints) >= 1
 
 
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium for the reports, or None where it is not installed (the browser
+    checks are then left out, the rest of each test kept)."""
+    if CHROMIUM is None:
+        yield None
+        return
+    b = Chromium(CHROMIUM)
+    yield b
+    b.close()
+
+
+def report_and_whatif(f, store, out, browser, kind):
+    """``report`` and ``whatif`` from the problem file on the design's store: the report's
+    chosen candidate is the design's (its grades reused), its HTML loads in Chromium with
+    every figure drawn and no error, its PDF opens with the recommendation on page 1 and the
+    layout rules held; the what-if grades the gain at two alphas."""
+    import pypdfium2 as pdfium
+
+    code, _, err = run_cli(
+        "report", str(f), "--store", str(store), "--out", str(out), "--grid", "10", "--workers", "1"
+    )
+    assert code == 0, err
+    res = json.loads((out / "result.json").read_text())
+    pdf = pdfium.PdfDocument(str(out / "report.pdf"))
+    first = " ".join(pdf[0].get_textpage().get_text_range().split())
+    assert " ".join(res["recommendation"]["headline"].split()) in first
+    assert_layout(out / "report.pdf")
+    if browser is not None:
+        page = browser.inspect(out / "report.html")
+        assert page["errors"] == [] and page["requests"] == []
+        assert page["images"] and all(
+            im["complete"] and im["w"] > 0 and im["h"] > 0 for im in page["images"]
+        )
+        assert "design" in page["ids"]
+    js = out / "whatif.json"
+    code, _, err = run_cli(
+        "whatif", str(f), "--vary", "alpha=0.9:1:2", "--store", str(store), "--json", str(js)
+    )
+    assert code == 0, err
+    rows = json.loads(js.read_text())["rows"]
+    assert [r["value"] for r in rows] == [0.9, 1.0]
+    return res
+
+
 DEFINED = [
     (kind, m)
     for kind in SEARCH
@@ -99,7 +148,7 @@ DEFINED = [
 
 
 @pytest.mark.parametrize("kind,delays", DEFINED)
-def test_every_search_runs_from_a_file_and_from_the_api(tmp_path, kind, delays):
+def test_every_search_runs_from_a_file_and_from_the_api(tmp_path, kind, delays, browser):
     f = problem_file(tmp_path, delays, kind)
     p = load_problem(str(f))
     store = tmp_path / "store"
@@ -120,6 +169,9 @@ def test_every_search_runs_from_a_file_and_from_the_api(tmp_path, kind, delays):
     assert d["best"]["K"] == best.K and d["best"]["schedule"]["tau"] == list(best.tau)
     assert d["best"]["scheduled_re_sdom"] == best.scheduled_re_sdom
     assert "best:" in stdout and best.label in stdout
+    # the report and the what-if of the same file, on the same store
+    res = report_and_whatif(f, store, tmp_path / "report", browser, kind)
+    assert res["design"]["chosen_key"] == best.key
 
 
 def test_three_delays_refuse_the_stable_area_in_one_line(tmp_path):

@@ -35,6 +35,12 @@ def add_arguments(p):
     p.add_argument("--out", default="out", help="output folder (default: out)")
     add_executor_arguments(p)
     p.add_argument(
+        "--store",
+        default=None,
+        help="folder of finished candidates, e.g. the one `design` used: its grades are reused "
+        "(default OUT/.candidates)",
+    )
+    p.add_argument(
         "--grid",
         type=int,
         default=None,
@@ -109,7 +115,13 @@ def _run(args, out: Path, grid: int, progress) -> int:
 
         with flags(dask="--dask", workers="--workers"):
             result, figures = run_paper(
-                out, progress, workers=args.workers, grid=grid, quick=args.quick, dask=args.dask
+                out,
+                progress,
+                workers=args.workers,
+                store=args.store,
+                grid=grid,
+                quick=args.quick,
+                dask=args.dask,
             )
     else:
         from design.jobs.study import run_study  # lazy: the pipeline, not for --help
@@ -126,6 +138,7 @@ def _run(args, out: Path, grid: int, progress) -> int:
                 out,
                 progress,
                 workers=args.workers,
+                store=args.store,
                 grid=grid,
                 quick=args.quick,
                 command=command,
