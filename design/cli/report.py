@@ -110,19 +110,13 @@ def _run(args, out: Path, grid: int, progress) -> int:
     from reports import fileset  # lazy: jinja2 and the templates, not for --help
     from reports.render import write_report  # lazy: as above
 
+    # what both pipelines take from the command line
+    opts = dict(workers=args.workers, store=args.store, grid=grid, quick=args.quick, dask=args.dask)
     if args.problem is None:
         from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
 
         with flags(dask="--dask", workers="--workers"):
-            result, figures = run_paper(
-                out,
-                progress,
-                workers=args.workers,
-                store=args.store,
-                grid=grid,
-                quick=args.quick,
-                dask=args.dask,
-            )
+            result, figures = run_paper(out, progress, **opts)
     else:
         from design.jobs.study import run_study  # lazy: the pipeline, not for --help
 
@@ -133,17 +127,7 @@ def _run(args, out: Path, grid: int, progress) -> int:
             + (f" --grid {grid}" if args.grid else "")
         )
         with flags(dask="--dask", workers="--workers"):
-            result, figures = run_study(
-                prob,
-                out,
-                progress,
-                workers=args.workers,
-                store=args.store,
-                grid=grid,
-                quick=args.quick,
-                command=command,
-                dask=args.dask,
-            )
+            result, figures = run_study(prob, out, progress, command=command, **opts)
     # Figures, result.json and the report appear together, as one set with its manifest: the
     # previous run's set or this one, never a mixture (reports.fileset).
     text = json.dumps(result, indent=1, allow_nan=False) + "\n"
