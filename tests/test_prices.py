@@ -17,7 +17,6 @@ import subprocess
 import sys
 import time
 
-import control
 import numpy as np
 import pytest
 
@@ -27,43 +26,9 @@ from ctcr.roots import rightmost_roots
 from ctcr.stability_map import stability_map
 from ctcr.system import DelaySystem
 from problems.load import parse_problem
+from tests.benchmarks.bench_linear_twin import chain as chain_text
 from tests.cluster import ENV
 from tests.conftest import ROOT
-
-
-def _mat(M) -> str:
-    return "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in r) + "]" for r in M) + "]"
-
-
-def chain_text(n: int) -> str:
-    """The chain of n / 2 masses (n states) as a problem file (as bench_linear_twin.chain)."""
-    m = n // 2
-    L = np.zeros((m, m))
-    for i in range(m - 1):
-        L[i, i] += 1
-        L[i + 1, i + 1] += 1
-        L[i, i + 1] -= 1
-        L[i + 1, i] -= 1
-    L[0, 0] += 1
-    A = np.block([[np.zeros((m, m)), np.eye(m)], [-L, -0.05 * np.eye(m)]])
-    B = np.zeros((n, 1))
-    B[m, 0] = 1.0
-    K, _, _ = control.lqr(A, B, np.eye(n), 1.0)
-    return f"""
-title = "chain of {m} masses"
-[plant]
-A = {_mat(A)}
-B = {_mat(B)}
-[controller]
-K = {_mat(K)}
-[delays]
-kind = "measurement"
-lines = [{list(range(m))}, {list(range(m, n))}]
-inherent = [0.005, 0.008]
-sample_period = 0.001
-[analysis]
-box = [[0.0, 0.1], [0.0, 0.1]]
-"""
 
 
 def _chain(n):
