@@ -17,13 +17,15 @@ $(STAMP): pyproject.toml
 run: setup
 	$(BIN)/delaysched report --out out
 
-# Every core: pytest-xdist, one module per worker at a time (module fixtures built once).
+# Every core: pytest-xdist, one module per worker at a time (module fixtures built once), the
+# costliest modules first (tests/conftest.py orders them from tests/slow_tests.txt).
+XDIST  := -n auto --dist loadscope --no-loadscope-reorder
 test: setup
-	$(BIN)/python -m pytest -q -n auto --dist loadscope
+	$(BIN)/python -m pytest -q $(XDIST)
 
 # The fast tier: every property on at least one small case, the costly end-to-end runs left out.
 test-fast: setup
-	$(BIN)/python -m pytest -q -n auto --dist loadscope -m "not slow"
+	$(BIN)/python -m pytest -q $(XDIST) -m "not slow"
 
 # The habits CI keeps besides the tests: the linter and a docs build without warnings.
 check: lint layers docs

@@ -66,21 +66,48 @@ def run_cli(*argv):
 SLOW_LIST = Path(__file__).with_name("slow_tests.txt")
 
 
-def slow_ids() -> set:
-    """The node ids that tests/slow_tests.txt names (measured, see its header): each line the
-    seconds, then the id (which may hold spaces)."""
-    ids = set()
+def slow_times() -> dict:
+    """The node ids that tests/slow_tests.txt names (measured, see its header), each with its
+    seconds (0 where the file gives "-"): each line the seconds, then the id (which may hold
+    spaces)."""
+    times = {}
     for line in SLOW_LIST.read_text(encoding="utf-8").splitlines():
         line = line.strip()
         if line and not line.startswith("#"):
-            ids.add(line.split(None, 1)[1])
-    return ids
+            sec, nodeid = line.split(None, 1)
+            times[nodeid] = 0.0 if sec == "-" else float(sec)
+    return times
+
+
+#: the seconds counted for a test the list does not time: a fast one, and one marked slow in
+#: its file (the fast tier's tests take well under a second each; the marked ones 5-20 s)
+FAST_SECONDS, MARKED_SLOW_SECONDS = 0.2, 8.0
 
 
 def pytest_collection_modifyitems(config, items):
     """Mark slow the tests that tests/slow_tests.txt names, so that the fast tier
-    (``-m "not slow"``) leaves them out; the file holds their measured times."""
-    slow = slow_ids()
+    (``-m "not slow"``) leaves them out; the file holds their measured times.
+
+    Then order the modules by their expected cost, the costliest first, each module's own order
+    kept: with ``--dist loadscope --no-loadscope-reorder`` (the Makefile's) pytest-xdist hands
+    whole modules to the workers in this order, so the long modules start first and the short
+    ones fill in at the end (longest-processing-time-first scheduling) instead of a long module
+    starting last on one worker while the others sit idle."""
+    times = slow_times()
+    cost: dict = {}
     for item in items:
-        if item.nodeid in slow:
+        if item.nodeid in times:
             item.add_marker(pytest.mark.slow)
+            sec = times[item.nodeid]
+        elif item.get_closest_marker("slow") is not None:
+            sec = MARKED_SLOW_SECONDS
+        else:
+            sec = FAST_SECONDS
+        module = item.nodeid.split("::", 1)[0]
+        cost[module] = cost.get(module, 0.0) + sec
+    first = {}
+    for i, item in enumerate(items):
+        first.setdefault(item.nodeid.split("::", 1)[0], i)
+    items.sort(
+        key=lambda it: (-cost[it.nodeid.split("::", 1)[0]], first[it.nodeid.split("::", 1)[0]])
+    )

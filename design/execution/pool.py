@@ -27,6 +27,7 @@ import ctypes
 import logging
 import os
 import signal
+import sys
 import threading
 from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -186,10 +187,12 @@ class Executor:
                 self._tally[0] += 1
             else:
                 todo.append(i)
-        if self.progress and todo and self._bar is None:
+        # a bar only where a person watches: in a log its carriage-return updates pile up on
+        # one line (each stage already writes its one "[stage] done" line)
+        if self.progress and todo and self._bar is None and sys.stderr.isatty():
             from tqdm import tqdm  # lazy: about 50 ms of start-up, only for a terminal
 
-            self._bar = tqdm(desc=desc, unit="task", leave=False)
+            self._bar = tqdm(desc=desc, unit="task", leave=False, file=sys.stderr)
         bar = self._bar
 
         def finish(i, g):

@@ -110,8 +110,8 @@ def run_paper(
     The design searches run on ``workers`` local processes, or on the Dask cluster at ``dask``.
 
     ``grid`` is the dominant-map resolution; ``quick`` shrinks the design searches (4 alpha
-    values, a budget of 4 structured candidates, 2 re-tuning starts) for smoke tests of the
-    whole pipeline.
+    values, one population of 8 structured candidates, 2 re-tuning starts) and the K_T2 scan
+    (6 values) for smoke tests of the whole pipeline.
     """
     # reports.figures and reports.sim_figures import matplotlib: loaded when the job draws
     from reports.figures import (
@@ -279,8 +279,10 @@ def run_paper(
             for key in ("paper_alpha", "paper_structured"):
                 prob = load_problem(PROBLEMS / f"{key}.toml")
                 spec = parse_design(prob)
-                if quick:
-                    spec = with_search_settings(spec, alpha_grid=4, refine=0, budget=4)
+                if quick:  # one population of the evolution, no ascent: a smoke test
+                    spec = with_search_settings(
+                        spec, alpha_grid=4, refine=0, budget=8, global_budget=8, method="two_stage"
+                    )
                 designs[key] = (prob, run_design(prob, ex, spec))
                 b = designs[key][1].best
                 progress(
@@ -336,7 +338,9 @@ def run_paper(
         rows = reproduction_rows(numbers)
         result["reproduction"] = rows
     with stage(progress, timings, "readings and K_T2 what-if"):
-        readings = readings_stage(case_i, case_ii, rows, numbers, fig_dir, figures, workers)
+        readings = readings_stage(
+            case_i, case_ii, rows, numbers, fig_dir, figures, workers, steps=6 if quick else None
+        )
         result["readings"] = readings
     result["provenance"] = provenance(
         "delaysched report --out " + str(out),

@@ -295,12 +295,10 @@ WHATIF = {
 }
 
 
-def _transitions_task(case_ii):
-
+def _transitions_task(case_ii, steps=None):
     w = WHATIF
-    return transitions(
-        case_ii, w["name"], np.linspace(w["start"], w["stop"], w["steps"]), points=w["points"]
-    )
+    values = np.linspace(w["start"], w["stop"], steps or w["steps"])
+    return transitions(case_ii, w["name"], values, points=w["points"])
 
 
 def _sentences(tr) -> list:
@@ -350,7 +348,7 @@ def readings_task(task):
     """One task of the readings stage (top level: it runs in a worker process).
 
     ``("reading", case_i, case_ii, name)`` is :func:`score_reading` of the reading's two
-    problems; ``("scan", case_ii)`` the K_T2 transitions scan of :data:`WHATIF`.
+    problems; ``("scan", case_ii, steps)`` the K_T2 transitions scan of :data:`WHATIF` (``steps`` values, default its own).
     """
     kind, *args = task
     if kind == "reading":
@@ -369,6 +367,7 @@ def readings_stage(
     figures,
     workers=None,
     executor=None,
+    steps=None,
 ) -> dict:
     """The main job's readings stage: score every reading both case files name, scan K_T2.
 
@@ -378,14 +377,15 @@ def readings_stage(
     ``figures``. The readings and the scan are the tasks of one
     :meth:`design.execution.Executor.map`: over ``executor`` when one is given, else over a
     local executor of ``workers`` processes (default the CPU count, at most one per task),
-    closed when the stage ends.
+    closed when the stage ends. ``steps`` is the scan's number of K_T2 values (default
+    :data:`WHATIF`'s).
     """
 
     from reports.transitions_figure import transitions_figure  # lazy: matplotlib
 
     names = common_readings(case_i, case_ii)
     # one map: the scan, then the readings in display order (a pool starts them in this order)
-    tasks = [("scan", case_ii)] + [
+    tasks = [("scan", case_ii, steps)] + [
         ("reading", case_i.with_reading(r), case_ii.with_reading(r), r) for r in names
     ]
     if executor is None:
