@@ -348,7 +348,8 @@ def readings_task(task):
     """One task of the readings stage (top level: it runs in a worker process).
 
     ``("reading", case_i, case_ii, name)`` is :func:`score_reading` of the reading's two
-    problems; ``("scan", case_ii, steps)`` the K_T2 transitions scan of :data:`WHATIF` (``steps`` values, default its own).
+    problems; ``("scan", case_ii, steps)`` the K_T2 transitions scan of :data:`WHATIF`
+    (``steps`` values, None for its own).
     """
     kind, *args = task
     if kind == "reading":
