@@ -71,6 +71,7 @@ __all__ = [
     "BUILTIN",
     "MAX_FILE_BYTES",
     "nesting_depth",
+    "read_regular",
 ]
 
 HERE = Path(__file__).resolve().parent
@@ -326,7 +327,7 @@ def load_problem(path) -> Problem:
     key = str(path)
     p = BUILTIN.get(key, Path(key))
     try:
-        data = _read_regular(p, key)
+        data = read_regular(p, key)
         text = data.decode("utf-8")
     except FileNotFoundError:
         raise InputError(
@@ -346,29 +347,33 @@ _KINDS = (
 )
 
 
-def _regular(st: os.stat_result, key: str) -> os.stat_result:
+def _regular(st: os.stat_result, key: str, field: str, what: str) -> os.stat_result:
     if not stat.S_ISREG(st.st_mode):
         kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
-        raise InputError("problem", key, f"is {kind}; a problem is a regular TOML file")
+        raise InputError(field, key, f"is {kind}; {what}")
     return st
 
 
-def _read_regular(p: Path, key: str) -> bytes:
+def read_regular(
+    p: Path, key: str, field: str = "problem", what: str = "a problem is a regular TOML file"
+) -> bytes:
     """The bytes of ``p`` if it is a regular file of at most :data:`MAX_FILE_BYTES`.
 
     Judged by ``stat`` before it is opened and by ``fstat`` of what was opened, before a byte is
     read; opened without blocking (a FIFO put in its place meanwhile would otherwise wait for
     ever); the read stops one byte past the bound, so a file that grows meanwhile is refused.
+    Refusals are :class:`~ctcr.errors.InputError` naming ``field`` and ``key`` (``what`` says
+    what the file should be).
     """
-    _regular(os.stat(p), key)  # judged before opening: opening a device may itself act
+    _regular(os.stat(p), key, field, what)  # judged before opening: opening a device may act
     fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     try:
-        st = _regular(os.fstat(fd), key)  # and what was opened, in case it was swapped
+        st = _regular(os.fstat(fd), key, field, what)  # and what was opened, if it was swapped
         if st.st_size > MAX_FILE_BYTES:
             raise InputError(
-                "problem",
+                field,
                 key,
-                f"is {st.st_size / 1e6:.3g} MB; problem files are read up to "
+                f"is {st.st_size / 1e6:.3g} MB; {field} files are read up to "
                 f"{MAX_FILE_BYTES / 1e6:g} MB",
             )
         os.set_blocking(fd, True)
@@ -380,9 +385,7 @@ def _read_regular(p: Path, key: str) -> bytes:
             chunks.append(b)
             size += len(b)
         if size > MAX_FILE_BYTES:
-            raise InputError(
-                "problem", key, f"grew past {MAX_FILE_BYTES / 1e6:g} MB while it was read"
-            )
+            raise InputError(field, key, f"grew past {MAX_FILE_BYTES / 1e6:g} MB while it was read")
         return b"".join(chunks)
     finally:
         os.close(fd)

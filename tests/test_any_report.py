@@ -293,9 +293,9 @@ box = [[0.0, 1.0], [0.0, 1.0], [0.0, 1.0]]
 def test_three_delays_stability_roots_schedule_and_a_clear_map_message(tmp_path):
     f = tmp_path / "three.toml"
     f.write_text(THREE)
-    code, out, _ = run_cli("stability", str(f), "--at", "0.1,0.2,0.3")
+    code, out, _ = run_cli("stability", str(f), "--at", "0.1,0.2,0.3", "--json")
     assert code == 0 and json.loads(out)["points"][0]["verdict"] in ("stable", "unstable")
-    code, out, _ = run_cli("roots", str(f), "--at", "0.1,0.2,0.3", "--count", "2")
+    code, out, _ = run_cli("roots", str(f), "--at", "0.1,0.2,0.3", "--count", "2", "--json")
     assert code == 0 and json.loads(out)["points"][0]["status"] == "certified"
     code, out, err = run_cli("schedule", str(f), "--margin", "1")
     assert code == 0, err

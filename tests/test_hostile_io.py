@@ -311,7 +311,7 @@ def test_absurd_bounds_run_unbounded_and_say_so(case_ii):
     now both are no bound, said once each, and the answer is the bounded run's."""
     import json
 
-    at = ["stability", "case_ii", "--at", "0.1,0.1"]
+    at = ["stability", "case_ii", "--at", "0.1,0.1", "--json"]
     code, out, err = run_cli(*at, "--max-seconds", "1e308", "--max-memory", "1e30")
     assert code == 0, err
     assert err.count("\n") == 2 and "Traceback" not in err

@@ -272,7 +272,9 @@ def test_cli_map_and_stability_on_the_ill_conditioned_cases(tmp_path):
     d = json.loads(out)
     assert d["stable_intervals"] == [[0.0, 10.0]] and d["crossings"] == []
     assert not any("s = 0" in r for r in d["remarks"])
-    code, out, err = run_cli("stability", str(tri), "--at", "0", "--at", "3", "--at", "10")
+    code, out, err = run_cli(
+        "stability", str(tri), "--at", "0", "--at", "3", "--at", "10", "--json"
+    )
     assert code == 0, err
     pts = json.loads(out)["points"]
     assert [p["verdict"] for p in pts] == ["stable"] * 3
@@ -280,7 +282,7 @@ def test_cli_map_and_stability_on_the_ill_conditioned_cases(tmp_path):
     scal.write_text(
         "[system]\nA0 = [[0.5]]\nA = [ [[-0.500000000001]] ]\n[analysis]\nbox = [[0.0, 5.0]]\n"
     )
-    code, out, err = run_cli("stability", str(scal), "--at", "3")
+    code, out, err = run_cli("stability", str(scal), "--at", "3", "--json")
     assert code == 0, err
     (p,) = json.loads(out)["points"]
     assert (p["verdict"], p["unstable_roots"]) == ("unstable", 2)

@@ -32,7 +32,7 @@ def _json_points(out):
 
 
 def test_far_point_is_answered_and_agrees_with_the_roots(case_ii):
-    code, out, err = run_cli("stability", "case_ii", "--at", "20,20")
+    code, out, err = run_cli("stability", "case_ii", "--at", "20,20", "--json")
     assert code == 0, err
     (p,) = _json_points(out)
     r = rhp_roots(case_ii.system, [20.0, 20.0])
@@ -49,13 +49,13 @@ def test_roots_on_the_axis_at_zero_do_not_stop_other_points(tmp_path):
     )
     assert np.allclose(np.abs(np.linalg.eigvals(sysm.delay_free).real), 0)  # +-i at tau = 0
     for at in ("0.5,0.5", "1,0.2", "0,1"):
-        code, out, err = run_cli("stability", str(f), "--at", at)
+        code, out, err = run_cli("stability", str(f), "--at", at, "--json")
         assert code == 0, err
         (p,) = _json_points(out)
         r = rhp_roots(sysm, [float(v) for v in at.split(",")])
         assert r.certified and p["unstable_roots"] == r.unstable_count()
         assert p["verdict"] == ("stable" if r.unstable_count() == 0 else "unstable")
-    code, out, err = run_cli("stability", str(f), "--at", "0,0")
+    code, out, err = run_cli("stability", str(f), "--at", "0,0", "--json")
     assert code == 0 and _json_points(out)[0]["verdict"] == "boundary"
 
 

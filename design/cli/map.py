@@ -8,7 +8,7 @@ from ctcr.serialize import map_to_dict
 from ctcr.stability_map import stability_map
 
 from design.execution import budget
-from design.cli.common import emit_json, load, parse_box
+from design.cli.common import add_gain_argument, emit_json, load, parse_box
 
 NAME = "map"
 HELP = "exact CTCR stability map over the delay box (one or two delays)"
@@ -19,10 +19,11 @@ def add_arguments(p):
     p.add_argument("--box", help="T1MIN,T1MAX[,T2MIN,T2MAX]: override the problem's box")
     p.add_argument("--json", metavar="FILE", help="write the map as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="FILE", help="draw the map as a PNG figure")
+    add_gain_argument(p)
 
 
 def run(args) -> int:
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     box = parse_box(args.box, prob.system.m) if args.box else prob.box_list
     if prob.system.m > 2:
         raise InputError(

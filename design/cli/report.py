@@ -14,9 +14,14 @@ import sys
 from pathlib import Path
 
 from ctcr.errors import InputError
-from problems.load import load_problem
-
-from design.cli.common import add_executor_arguments, check_workers, executor, flags
+from design.cli.common import (
+    add_executor_arguments,
+    add_gain_argument,
+    check_workers,
+    executor,
+    flags,
+    load,
+)
 from design.execution.atomic import clean_stale, process_alive
 
 NAME = "report"
@@ -52,6 +57,7 @@ def add_arguments(p):
         action="store_true",
         help="reduced design searches (a smoke test of the pipeline)",
     )
+    add_gain_argument(p)
 
 
 def clean_leftovers(out: Path):
@@ -82,6 +88,10 @@ def run(args) -> int:
     grid = args.grid if args.grid is not None else (200 if args.problem is None else 40)
     if grid < 10:
         raise InputError("--grid", grid, "must be at least 10")
+    if args.gain is not None and args.problem is None:
+        raise InputError(
+            "--gain", args.gain, "needs a problem file: the paper's report keeps the paper's gains"
+        )
     check_workers(args)
     if args.dask is not None:
         with executor(args, None):  # the scheduler reached now, not after the maps
@@ -120,11 +130,12 @@ def _run(args, out: Path, grid: int, progress) -> int:
     else:
         from design.jobs.study import run_study  # lazy: the pipeline, not for --help
 
-        prob = load_problem(args.problem)  # bad input: exit 2 before any work
+        prob = load(args.problem, args.gain)  # bad input: exit 2 before any work
         command = (
             f"delaysched report {args.problem} --out {out}"
             + (" --quick" if args.quick else "")
             + (f" --grid {grid}" if args.grid else "")
+            + (f" --gain {args.gain}" if args.gain else "")
         )
         with flags(dask="--dask", workers="--workers"):
             result, figures = run_study(prob, out, progress, command=command, **opts)

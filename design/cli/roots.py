@@ -7,7 +7,15 @@ from ctcr.point import reach_check
 from ctcr.roots import rightmost_roots
 
 from design.execution import budget
-from design.cli.common import add_points_argument, emit_json, flags, load, parse_points
+from design.cli.common import (
+    add_gain_argument,
+    add_points_argument,
+    emit_json,
+    flags,
+    load,
+    parse_points,
+    text_table,
+)
 
 NAME = "roots"
 HELP = "rightmost characteristic roots at delay points (certified, rightmost first)"
@@ -22,7 +30,8 @@ def add_arguments(p):
         metavar="K",
         help="how many roots per point (both members of a pair are listed)",
     )
-    p.add_argument("--json", action="store_true", help="print JSON (the default output)")
+    add_gain_argument(p)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
 def _count(text) -> int:
@@ -36,10 +45,10 @@ def _count(text) -> int:
 
 
 def run(args) -> int:
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     m = prob.system.m
     k = _count(args.count)
-    pts = parse_points(args.at, m)
+    pts = parse_points(args.at, m, prob.points)
     with flags(points="--at"):
         reach_check(prob.system, pts, budget.limits_from(args))
     out = []
@@ -56,5 +65,18 @@ def run(args) -> int:
                 "notes": d["notes"],
             }
         )
-    emit_json({"points": out})
+    if args.json:
+        emit_json({"points": out})
+        return 0
+    print(f"{prob.title}: rightmost roots, rightmost first")
+    for q in out:
+        tau = ", ".join(f"{t:g}" for t in q["tau"])
+        print(f"\ndelays ({tau}) s: {q['status']} (N = {q['N']})")
+        rows = [
+            (f"{re:.10g}", f"{im:+.10g}", f"{res:.1e}", "" if re >= 0 else f"{-1 / re:.4g}")
+            for (re, im), res in zip(q["roots"], q["residuals"])
+        ]
+        print(text_table(("Re s (1/s)", "Im s (rad/s)", "residual", "time constant (s)"), rows))
+        for n in q["notes"]:
+            print(f"note: {n}")
     return 0

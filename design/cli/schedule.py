@@ -17,7 +17,15 @@ import numpy as np
 
 from ctcr.errors import InputError
 
-from design.cli.common import add_executor_arguments, emit_json, executor, flags, load, parse_floats
+from design.cli.common import (
+    add_executor_arguments,
+    add_gain_argument,
+    emit_json,
+    executor,
+    flags,
+    load,
+    parse_floats,
+)
 from design.execution import budget
 from design.execution.pool import CandidateStore
 from design.grading.grader import content_key
@@ -51,6 +59,7 @@ def add_arguments(p):
         "|Re lambda_ref| per closed-loop time constant)",
     )
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
+    add_gain_argument(p)
     add_executor_arguments(p)
     p.add_argument(
         "--store",
@@ -70,7 +79,7 @@ def point_keys(system):
 
 
 def run(args) -> int:
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     m = prob.system.m
     if args.inherent is not None:
         inh = parse_floats(args.inherent, "--inherent", m)

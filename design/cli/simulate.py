@@ -18,7 +18,7 @@ from ctcr.roots import rightmost_roots
 
 from design.execution import budget
 from design.execution.atomic import write_text
-from design.cli.common import emit_json, load, parse_floats
+from design.cli.common import add_gain_argument, emit_json, load, parse_floats, parse_points
 from design.twin import SCENARIOS, TWIN_LABELS, simulate, twin_of, twin_settings
 
 NAME = "simulate"
@@ -31,8 +31,10 @@ def add_arguments(p):
         "--at",
         required=True,
         metavar="T1,T2",
-        help="total delay of each feedback line (s), at least the inherent delay",
+        help="total delay of each feedback line (s), at least the inherent delay, or the name "
+        "of one of the problem's points (analysis.points; 'design' with --gain)",
     )
+    add_gain_argument(p)
     p.add_argument(
         "--scenario",
         default="tracking",
@@ -127,7 +129,7 @@ def run(args) -> int:
         if duration <= 0:
             raise InputError("--duration", args.duration, "must be positive")
     impulse = _impulse(args)
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     if prob.form != "feedback":
         raise InputError(
             "problem",
@@ -135,7 +137,8 @@ def run(args) -> int:
             "simulate needs a feedback-form problem "
             "(plant, controller K and delay lines), not a raw delay system",
         )
-    tau = parse_floats(args.at, "--at", prob.system.m)
+    (tau,) = parse_points([args.at], prob.system.m, prob.points)
+    tau = [float(t) for t in tau]
     defaults = twin_settings(prob)
     settings = _settings(args, prob, defaults)
     # the cart-pendulum's RK4 is checked against the plant's fastest mode; the linear twin is

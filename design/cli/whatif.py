@@ -9,7 +9,14 @@ import numpy as np
 
 from ctcr.errors import InputError
 
-from design.cli.common import add_executor_arguments, emit_json, executor, flags, load
+from design.cli.common import (
+    add_executor_arguments,
+    add_gain_argument,
+    emit_json,
+    executor,
+    flags,
+    load,
+)
 from design.execution import budget
 from design.execution.pool import CandidateStore, cap_workers
 from design.search.spec import parse_design
@@ -33,6 +40,7 @@ def add_arguments(p):
     )
     p.add_argument("--json", metavar="FILE", help="write the study as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="FILE", help="draw area, pocket count and Re s_dom (PNG/SVG)")
+    add_gain_argument(p)
     add_executor_arguments(p)
     p.add_argument(
         "--store",
@@ -43,7 +51,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     """Validate everything, grade the values, then write the figure and the JSON (atomically)."""
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     if len(args.vary) > 2:
         raise InputError("--vary", args.vary, "give one parameter, or two for a grid")
     varied = [parse_vary(v, prob, field="--vary") for v in args.vary]
