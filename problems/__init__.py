@@ -8,6 +8,9 @@
   (the seed paper's two cases, ``case_i`` and ``case_ii``, by name). Every table and key
   is checked at load (:mod:`problems.schema`); a bad one raises :class:`ctcr.InputError` naming
   the field and the value.
+- :class:`Units` — the problem's unit of time (seconds by default) and its states' and
+  inputs' units, from the optional ``[units]`` table; every label and JSON field name follows
+  it (:mod:`problems.units`).
 - :class:`CartPendulumParameters` and :func:`linear_model` — the fully actuated cart-pendulum
   of the seed paper, linearised about the upright equilibrium.
 """
@@ -15,6 +18,7 @@
 from .cart_pendulum import CartPendulumParameters, linear_model
 from .load import BUILTIN, builtin_problem, load_problem, parse_problem
 from .problem import Problem
+from .units import Units
 
 __all__ = [
     "Problem",
@@ -24,4 +28,5 @@ __all__ = [
     "BUILTIN",
     "CartPendulumParameters",
     "linear_model",
+    "Units",
 ]

@@ -16,6 +16,13 @@ model, each a set of changes and a sentence saying why it is a defensible readin
     hub_constant = { K_T2 = 0.022, why = "the table's 0.022 V s read as the hub motor's K_T2" }
     lines_swapped = { lines = [[1, 3], [0, 2]], why = "..." }
 
+A ``[units]`` table gives the unit of time of every number of the file (seconds unless it
+says otherwise) and the units of named states and inputs (:mod:`problems.units`)::
+
+    [units]
+    time = "min"
+    states = { T = "K", c_A = "mol/L" }
+
 A reading's keys are plant parameters (``K_T2``, ``c``, ...), ``lines`` (the delay lines, as
 ``delays.lines``) and ``why`` (required). :meth:`Problem.with_reading` builds the problem under a
 reading; the problem itself is the model as written.
@@ -62,6 +69,7 @@ from .problem import (
 )
 from .readings import parse_readings
 from .schema import check_design_keys, check_section_keys, check_simulation_keys
+from .units import Units
 
 __all__ = [
     "Problem",
@@ -223,7 +231,12 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         system = DelaySystem(A0, A, names)
         box = _box(analysis, system.m)
         return Problem(
-            system=system, box=box, form="raw", points=_points(analysis, system.m), **common
+            system=system,
+            box=box,
+            form="raw",
+            points=_points(analysis, system.m),
+            units=Units.parse(doc.get("units")),
+            **common,
         )
     plant = _table(doc, "plant")
     ctrl = _table(doc, "controller")
@@ -276,9 +289,10 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     if "inherent" in delays:
         inherent = delays_vector(delays["inherent"], system.m, "delays.inherent")
     box = _box(analysis, system.m)
+    units = Units.parse(doc.get("units"), snames, inames)
     ts = None
     if "sample_period" in delays:
-        ts = check_sample_period(delays["sample_period"], box)
+        ts = check_sample_period(delays["sample_period"], box, time_unit=units.time)
     check_simulation_keys(simulation, model)
     check_performance(simulation, design, snames, inames, model)
     readings = parse_readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
@@ -300,6 +314,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         state_names=snames,
         input_names=inames,
         readings=readings,
+        units=units,
         **common,
     )
 

@@ -20,6 +20,7 @@ from ctcr.system import check_number as _number
 from .cart_pendulum import CartPendulumParameters, linear_model
 from .performance import check_performance
 from .schema import check_design_keys, check_simulation_keys
+from .units import SECONDS, Units
 
 __all__ = [
     "Problem",
@@ -66,6 +67,7 @@ class Problem:
     source: str = ""
     sha256: str = ""
     readings: dict = field(default_factory=dict)  # name -> {"changes": {...}, "why": text}
+    units: Units = SECONDS  # the time unit of every number, and the states' and inputs' units
 
     @classmethod
     def from_arrays(
@@ -87,6 +89,7 @@ class Problem:
         description: str = "",
         design=None,
         simulation=None,
+        units=None,
     ) -> "Problem":
         """A feedback-form problem from arrays, for notebooks and scripts.
 
@@ -94,7 +97,9 @@ class Problem:
         [0, 1]])``; a python-control ``StateSpace`` may stand in for ``A, B`` positionally:
         ``Problem.from_arrays(ss, K, lines=..., box=...)``. The arguments are checked as a
         problem file's keys are (an :class:`InputError` names the field); ``design`` and
-        ``simulation`` are dicts like the file's ``[design]`` and ``[simulation]`` tables.
+        ``simulation`` are dicts like the file's ``[design]`` and ``[simulation]`` tables;
+        ``units`` is a dict like the file's ``[units]`` table (``{"time": "min", "states":
+        {"T": "K"}}``) or a :class:`~problems.units.Units` (default: seconds).
         """
         if hasattr(A, "A") and hasattr(A, "B"):
             if K is not None:
@@ -124,7 +129,6 @@ class Problem:
         except InputError as exc:
             raise InputError("analysis.box", exc.value, exc.reason) from None
         inh = None if inherent is None else delays_vector(list(inherent), m, "delays.inherent")
-        ts = None if sample_period is None else check_sample_period(sample_period, bx)
         pts = {
             str(k): delays_vector(list(v), m, f"analysis.points.{k}")
             for k, v in (points or {}).items()
@@ -135,6 +139,14 @@ class Problem:
         check_design_keys(dict(design or {}))
         check_simulation_keys(dict(simulation or {}), None)
         check_performance(dict(simulation or {}), dict(design or {}), sn, inn, None)
+        un = units if isinstance(units, Units) else Units.parse(units, sn, inn)
+        if isinstance(units, Units):  # checked against this problem's names all the same
+            Units.parse(units.to_dict(), sn, inn)
+        ts = (
+            None
+            if sample_period is None
+            else check_sample_period(sample_period, bx, time_unit=un.time)
+        )
         text = repr(
             (
                 pA.tolist(),
@@ -151,6 +163,7 @@ class Problem:
                 sn,
                 inn,
             )
+            + (() if un == SECONDS else (un.to_dict(),))
         )
         return cls(
             title=title,
@@ -172,6 +185,7 @@ class Problem:
             description=description,
             source="<arrays>",
             sha256=hashlib.sha256(text.encode()).hexdigest(),
+            units=un,
         )
 
     def __repr__(self) -> str:
@@ -179,7 +193,9 @@ class Problem:
         lines = self.line_kind if self.form == "feedback" else "raw"
         return (
             f"Problem({self.title!r}: {n} states, {self.system.m} delay(s) "
-            f"{list(self.system.names)} on {lines} lines, box {self.box_list})"
+            f"{list(self.system.names)} on {lines} lines, box {self.box_list}"
+            + ("" if self.units.seconds else f" {self.units.time}")
+            + ")"
         )
 
     def to_dict(self) -> dict:
@@ -199,6 +215,8 @@ class Problem:
             "source": self.source,
             "sha256": self.sha256,
         }
+        if self.units != SECONDS:  # seconds, the default, leave the dict as it has always been
+            d["units"] = self.units.to_dict()
         if self.form == "feedback":
             d.update(
                 {
@@ -320,7 +338,7 @@ class Problem:
 
 
 def delays_vector(value, m: int, field: str) -> tuple:
-    """``m`` non-negative delays (s) from a list, or an InputError naming ``field``."""
+    """``m`` non-negative delays (problem time unit) from a list, or an InputError naming it."""
     if not isinstance(value, (list, tuple)) or len(value) != m:
         raise InputError(field, value, f"must be a list of {m} delays")
     return tuple(_number(v, f"{field}[{i}]", nonneg=True) for i, v in enumerate(value))
@@ -394,7 +412,9 @@ def name_list(value, count: int, field: str, what: str, default_prefix: str) -> 
     return tuple(value)
 
 
-def check_sample_period(value, box, field: str = "delays.sample_period") -> float:
+def check_sample_period(
+    value, box, field: str = "delays.sample_period", time_unit: str = "s"
+) -> float:
     """A positive sample period that fits in the box, or an InputError naming ``field``.
 
     A schedule moves a delay by whole samples inside the box; a sample longer than the widest
@@ -408,7 +428,7 @@ def check_sample_period(value, box, field: str = "delays.sample_period") -> floa
         raise InputError(
             field,
             value,
-            f"is longer than the widest delay range of the box ({widest:g} s): "
+            f"is longer than the widest delay range of the box ({widest:g} {time_unit}): "
             "not one sample step fits in it",
         )
     return ts

@@ -37,6 +37,7 @@ SECTION_KEYS = {
         "design",
         "simulation",
         "readings",
+        "units",  # checked by problems.units.Units.parse
     },
     "system": {"A0", "A", "names"},
     "plant": {"model", "parameters", "A", "B", "state_names", "input_names"},
