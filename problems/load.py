@@ -290,6 +290,10 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         inherent = delays_vector(delays["inherent"], system.m, "delays.inherent")
     box = _box(analysis, system.m)
     units = Units.parse(doc.get("units"), snames, inames)
+    if model is not None and not units.seconds:
+        raise InputError(
+            "units.time", units.time, f"the {model} model is in SI units: its time unit is s"
+        )
     ts = None
     if "sample_period" in delays:
         ts = check_sample_period(delays["sample_period"], box, time_unit=units.time)

@@ -23,7 +23,7 @@ from matplotlib.patches import PathPatch, Rectangle
 from matplotlib.patches import Polygon as MplPolygon
 from matplotlib.path import Path as MplPath
 
-from .labels import delay_label, place_labels, region_labels
+from .labels import area_label, as_units, delay_label, place_labels, re_label, region_labels
 
 __all__ = [
     "alpha_scan_figure",
@@ -140,6 +140,7 @@ def stability_map_figure(
     ax=None,
     names=None,
     counts: bool = True,
+    units=None,
 ):
     """The map: pockets shaded and hatched, curves drawn, named points marked.
 
@@ -151,7 +152,9 @@ def stability_map_figure(
     ax : matplotlib Axes to draw into; it is returned.
     names : the delays' names for the axes (default: the system's names).
     counts : label unstable regions with their number of unstable roots.
+    units : the problem's :class:`~problems.units.Units` (or its plain data); None: seconds.
     """
+    u = as_units(units)
     single = m.delays == 1  # a one-delay map (ctcr.single.SingleDelayMap)
     if names is None:
         names = ("tau",) if single else tuple(m.system.names)
@@ -165,7 +168,7 @@ def stability_map_figure(
             ax.set_xlim(m.lo, m.hi)
             ax.set_ylim(0, 1)
             ax.set_yticks([])
-            ax.set_xlabel(delay_label(names[0]))
+            ax.set_xlabel(delay_label(names[0], u))
             if counts:
                 for a, b, n in m.intervals:
                     if n > 0 and b - a > 0.02 * (m.hi - m.lo):
@@ -195,8 +198,8 @@ def stability_map_figure(
             _draw_plane(ax, m)
             ax.set_xlim(m.lo[0], m.hi[0])
             ax.set_ylim(m.lo[1], m.hi[1])
-            ax.set_xlabel(delay_label(names[0]))
-            ax.set_ylabel(delay_label(names[1]))
+            ax.set_xlabel(delay_label(names[0], u))
+            ax.set_ylabel(delay_label(names[1], u))
             avoid = []
             if counts:
                 avoid = region_labels(ax, m.regions, np.prod(np.asarray(m.hi) - m.lo))
@@ -219,7 +222,7 @@ def stability_map_figure(
                     hatch="///",
                     label=f"stable ({len(m.pockets)} pocket"
                     f"{'s' if len(m.pockets) != 1 else ''}, "
-                    f"area {m.stable_area:.4g} s$^2$)",
+                    f"area {m.stable_area:.4g} {u.area_tex})",
                 )
             )
             if counts:
@@ -244,18 +247,20 @@ def dominant_map_figure(
     levels: int = 12,
     ax=None,
     names=None,
+    units=None,
 ):
     """The rightmost root's real part over the delay plane (the paper's Figs. 7 and 8).
 
     Parameters
     ----------
-    tau1, tau2 : 1-D arrays (s), the grid, increasing.
-    real : 2-D array, ``real[j, i]`` = Re s_dom (1/s) at ``(tau1[i], tau2[j])``; NaN where
-        no root was computed (drawn blank).
+    tau1, tau2 : 1-D arrays (the problem's time unit), the grid, increasing.
+    real : 2-D array, ``real[j, i]`` = Re s_dom (inverse time unit) at ``(tau1[i], tau2[j])``;
+        NaN where no root was computed (drawn blank).
     path : PNG or SVG file to write (ignored when ``ax`` is given).
     points : optional ``{name: (tau1, tau2)}`` to mark.
     ax : matplotlib Axes to draw into; it is returned.
     names : the two delays' names for the axes.
+    units : the problem's :class:`~problems.units.Units` (or its plain data); None: seconds.
 
     Filled contours in 'cividis' (lightness rises monotonically, so the map reads in
     greyscale), labelled contour lines, and the stability boundary Re s_dom = 0 drawn thick.
@@ -286,7 +291,7 @@ def dominant_map_figure(
             ax.contour(t1, t2, zm, levels=[0.0], colors="k", linewidths=1.6)
         ax.plot([], [], "k-", lw=1.6, label=r"Re $s_\mathrm{dom}$ = 0 (stability boundary)")
         cb = fig.colorbar(cs, ax=ax)
-        cb.set_label(r"Re $s_\mathrm{dom}$ (1/s)")
+        cb.set_label(re_label(units))
         ax.set_xlim(t1[0], t1[-1])
         ax.set_ylim(t2[0], t2[-1])
         if points:
@@ -307,8 +312,8 @@ def dominant_map_figure(
                     label="named point" if i == 0 else None,
                 )
             place_labels(ax, pts, fontsize=8, boxed=True)
-        ax.set_xlabel(delay_label(names[0]))
-        ax.set_ylabel(delay_label(names[1]))
+        ax.set_xlabel(delay_label(names[0], units))
+        ax.set_ylabel(delay_label(names[1], units))
         ax.legend(
             loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7, ncol=2, frameon=False
         )
@@ -326,8 +331,10 @@ def dominant_line_figure(
     ax=None,
     name: str = "tau",
     intervals=(),
+    units=None,
 ):
-    """Re s_dom (1/s) against one delay, stable intervals shaded, named points marked."""
+    """Re s_dom against one delay, stable intervals shaded, named points marked (labels in the
+    problem's ``units``, None: seconds)."""
     t = np.asarray(tau, float)
     r = np.asarray(real, float)
     if t.ndim != 1 or r.shape != t.shape or t.size < 2:
@@ -351,8 +358,8 @@ def dominant_line_figure(
                     pts[k] = (x, y)
             place_labels(ax, pts, fontsize=8)
         ax.fill_between([], [], color="0.88", label="stable (CTCR)")
-        ax.set_xlabel(delay_label(name))
-        ax.set_ylabel(r"Re $s_\mathrm{dom}$ (1/s)")
+        ax.set_xlabel(delay_label(name, units))
+        ax.set_ylabel(re_label(units))
         ax.legend(loc="best", fontsize=7, framealpha=0.9)
         if title:
             ax.set_title(title, fontsize=9)
@@ -368,9 +375,16 @@ def alpha_scan_figure(
     chosen=None,
     paper=None,
     title: str = "",
-    measure: str = "stable area (s$^2$)",
+    measure: str | None = None,
+    units=None,
 ):
-    """Stable measure and region count against alpha (K' = alpha K), feasibility marked."""
+    """Stable measure and region count against alpha (K' = alpha K), feasibility marked.
+
+    ``measure`` labels the measure's axis (default: the stable area in the square of the
+    problem's time unit, ``units``; None: seconds)."""
+    u = as_units(units)
+    if measure is None:
+        measure = area_label(u, "stable area")
     alphas, areas = np.asarray(alphas, float), np.asarray(areas, float)
     pockets, feasible = np.asarray(pockets, int), np.asarray(feasible, bool)
     order = np.argsort(alphas)
@@ -401,7 +415,7 @@ def alpha_scan_figure(
         a1.plot([], [], "k--", lw=0.9, label=f"chosen alpha = {chosen:.4g}" if chosen else "chosen")
         if paper is not None:
             a1.plot([], [], ":", color="0.5", lw=1.2, label=f"paper's alpha = {paper:g}")
-        a1.set_ylabel(measure.replace("s^2", "s$^2$"))
+        a1.set_ylabel(measure.replace(u.area, u.area_tex))
         a2.set_ylabel("pockets")
         a2.set_xlabel(r"gain scale $\alpha$ (K' = $\alpha$ K)")
         a2.yaxis.get_major_locator().set_params(integer=True)
@@ -413,16 +427,26 @@ def alpha_scan_figure(
 
 
 def schedule_figure(
-    m, moves, path=None, title: str = "", points: dict | None = None, ax=None, names=None
+    m,
+    moves,
+    path=None,
+    title: str = "",
+    points: dict | None = None,
+    ax=None,
+    names=None,
+    units=None,
 ):
     """The map with each scheduling move drawn as an arrow, inherent -> scheduled point.
 
-    ``moves``: list of dicts with "inherent", "scheduled", "label" and "margin" (s, half-width
-    of the jitter square drawn around the scheduled point).
+    ``moves``: list of dicts with "inherent", "scheduled", "label" and "margin" (the time unit,
+    half-width of the jitter square drawn around the scheduled point); ``units`` the problem's
+    (None: seconds).
     """
     with mpl.rc_context(STYLE):
         fig, ax, own = _axes(ax, (6.2, 4.8))
-        stability_map_figure(m, None, title=title, points=points, ax=ax, names=names, counts=False)
+        stability_map_figure(
+            m, None, title=title, points=points, ax=ax, names=names, counts=False, units=units
+        )
         labels = {}
         for mv in moves:
             (x0, y0), (x1, y1) = mv["inherent"], mv["scheduled"]

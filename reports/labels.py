@@ -6,6 +6,11 @@ neither an earlier label, nor a marked point, nor the given boxes to avoid, nor 
 edge; if every candidate collides, the one with the smallest overlap is used. Greedy, so the
 result depends on the order of the points, but it never stacks two labels on each other when
 there is room.
+
+Every label with a unit takes the problem's :class:`~problems.units.Units` (``units``; None
+is seconds, the default of every problem): delays are in its time unit, areas of the delay
+plane in its square, Re s in its inverse (:func:`delay_label`, :func:`area_label`,
+:func:`re_label`, :func:`time_label`).
 """
 
 from __future__ import annotations
@@ -14,7 +19,18 @@ import re
 
 import numpy as np
 
-__all__ = ["delay_label", "parameter_label", "place_labels", "region_labels"]
+from problems.units import SECONDS, Units
+
+__all__ = [
+    "area_label",
+    "as_units",
+    "delay_label",
+    "parameter_label",
+    "place_labels",
+    "re_label",
+    "region_labels",
+    "time_label",
+]
 
 # Candidate offsets (points) of a label's lower-left corner from its point, in preference order,
 # as functions of the label's width and height.
@@ -34,13 +50,40 @@ _OFFSETS = (
 )
 
 
-def delay_label(name: str) -> str:
-    """An axis label for a delay: ``tau1`` as $\\tau_1$, ``tau_pump1`` as $\\tau_{pump1}$."""
+def as_units(units) -> Units:
+    """The :class:`~problems.units.Units` of ``units``: a ``Units``, its plain data
+    (``{"time": "min", ...}``, what a report's problem section holds) or None (seconds)."""
+    if units is None:
+        return SECONDS
+    if isinstance(units, Units):
+        return units
+    return Units.from_dict(units)
+
+
+def delay_label(name: str, units=None) -> str:
+    """An axis label for a delay in the problem's time unit: ``tau1`` as $\\tau_1$ (s),
+    ``tau_pump1`` as $\\tau_{pump1}$ (s)."""
+    t = as_units(units).time
     m = re.fullmatch(r"tau_?(\w*)", str(name))
     if m:
         sub = m.group(1)
-        return (rf"$\tau_{{{sub}}}$" if sub else r"$\tau$") + " (s)"
-    return f"{name} (s)"
+        return (rf"$\tau_{{{sub}}}$" if sub else r"$\tau$") + f" ({t})"
+    return f"{name} ({t})"
+
+
+def re_label(units=None, what: str = "") -> str:
+    """The label of Re s_dom in the inverse of the time unit, ``Re $s_dom$ <what> (1/min)``."""
+    return r"Re $s_\mathrm{dom}$" + (f" {what}" if what else "") + f" ({as_units(units).rate})"
+
+
+def area_label(units=None, what: str = "stable-pocket area") -> str:
+    """The label of an area of the delay plane, ``<what> (min$^2$)``."""
+    return f"{what} ({as_units(units).area_tex})"
+
+
+def time_label(units=None) -> str:
+    """The label of a time axis, ``time t (min)``."""
+    return f"time t ({as_units(units).time})"
 
 
 def parameter_label(kind: str, entry) -> str:

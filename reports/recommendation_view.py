@@ -28,16 +28,18 @@ Schema of ``result["recommendation"]``::
 from __future__ import annotations
 
 from .checks import check_matrix, fail, need_dict, typed
+from .labels import as_units
 
 __all__ = ["recommendation_view"]
 
-#: The rows of the comparison table: (label, field of a point).
+#: The rows of the comparison table: (label, field of a point); ``{time}`` and ``{rate}`` are
+#: the problem's units (:meth:`problems.units.Units.labels`).
 ROWS = (
-    ("delays (s)", "tau"),
+    ("delays ({time})", "tau"),
     ("samples added per line", "samples_added"),
-    ("Re s_dom (1/s)", "re_sdom"),
-    ("time constant (s)", "time_constant"),
-    ("delay margin: distance to the nearest boundary (s)", "delay_margin"),
+    ("Re s_dom ({rate})", "re_sdom"),
+    ("time constant ({time})", "time_constant"),
+    ("delay margin: distance to the nearest boundary ({time})", "delay_margin"),
     ("safe jitter margin (samples)", "margin_samples"),
     ("status", "status"),
 )
@@ -58,8 +60,10 @@ def _point(d, where):
     return d
 
 
-def recommendation_view(sec) -> dict | None:
-    """The template's view of ``result["recommendation"]`` (None when absent)."""
+def recommendation_view(sec, units=None) -> dict | None:
+    """The template's view of ``result["recommendation"]`` (None when absent), its row labels
+    in the problem's ``units`` (None: seconds)."""
+    labels = as_units(units).labels()
     if not sec:
         return None
     w = "result.recommendation"
@@ -76,7 +80,7 @@ def recommendation_view(sec) -> dict | None:
             b = b if b is not None or base is None else base.get("delay_margin_note")
         if a is None and b is None:
             continue
-        rows.append({"label": label, "kind": key, "design": a, "baseline": b})
+        rows.append({"label": label.format(**labels), "kind": key, "design": a, "baseline": b})
     cons = []
     for i, c in enumerate(typed(sec, "constraints", list, w) or []):
         where = f"{w}.constraints[{i}]"

@@ -8,9 +8,11 @@ keys outside the schema, kept in each section's ``extra``). A wrong field is a
 ``result.reproduction[0].agree: must be true, false or null, got 'yes'``.
 
 Conventions of the field comments: every key is optional unless marked *required*; "tau" is a
-list of delays in seconds, one per delay; "matrix" a list of rows of numbers; "text" a string
-(paragraphs separated by a blank line; it is escaped, never interpreted as HTML); "figref" a
-figure reference (a file name or ``{"file", "caption", "paper"}``, see :mod:`reports.embed`).
+list of delays in the problem's time unit (``result["problem"]["units"]["time"]``, seconds when
+absent), one per delay; every other time, rate and area is in that unit too; "matrix" a list
+of rows of numbers; "text" a string (paragraphs separated by a blank line; it is escaped,
+never interpreted as HTML); "figref" a figure reference (a file name or ``{"file", "caption",
+"paper"}``, see :mod:`reports.embed`).
 A section absent from the input is ``None`` here and omitted from the report; the contents list
 says which were omitted. Only what is documented as checked is checked: the other fields are
 taken as given (the sections ``readings``, ``schedule_or_retune`` and ``pareto`` are checked by
@@ -81,12 +83,20 @@ class ProblemSection(Record):
     lines: DelayLines | None = None  #: groups required; names one per group
     box: list[list[float]] | None = None  #: [[min, max], one per delay]
     inherent: Tau | None = None  #: the delays as built
-    sample_period: float | None = None  #: in s
+    sample_period: float | None = None  #: in the time unit
     points: dict[str, Tau] | None = None
+    #: ``{"time": text, "states": {name: text}, "inputs": {name: text}}``
+    #: (:class:`problems.units.Units`); absent: seconds, no state or input units
+    units: dict | None = None
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "result.problem") -> ProblemSection:
         typed(d, "title", str, where, required=True)
+        units = typed(d, "units", dict, where)
+        if units is not None:
+            time = units.get("time", "s")
+            if not isinstance(time, str) or not time:
+                fail(f"{where}.units.time", f"must be a non-empty unit, got {time!r}")
         for key in ("A", "B"):
             if d.get(key) is not None:
                 check_matrix(d[key], f"{where}.{key}")

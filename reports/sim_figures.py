@@ -36,7 +36,23 @@ _STYLES = [
 
 
 def _delay_label(res) -> str:
-    return "(" + ", ".join(f"{t * 1e3:g}" for t in res.delays.realised) + ") ms"
+    """The realised delays: in ms for a problem in seconds, else in its own time unit."""
+    unit = getattr(res, "time_unit", "s")
+    if unit == "s":
+        return "(" + ", ".join(f"{t * 1e3:g}" for t in res.delays.realised) + ") ms"
+    return "(" + ", ".join(f"{t:.4g}" for t in res.delays.realised) + f") {unit}"
+
+
+def _states_label(what: str, result, states) -> str:
+    """``what`` with the selected states' units: ``T (K), c_A (mol/L)``, one unit when they
+    share it, ``what`` alone when the plant states none."""
+    units = dict(zip(result.state_names, getattr(result, "state_units", ()) or ()))
+    us = [units.get(n, "") for n in states]
+    if not any(us):
+        return what
+    if len(set(us)) == 1:
+        return f"{what} ({us[0]})"
+    return f"{what}: " + ", ".join(f"{n} ({u})" if u else n for n, u in zip(states, us))
 
 
 def tracking_figure(results, path, labels=None, title: str = ""):
@@ -179,8 +195,10 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
     tracking errors ``X_d - X``, ``"response"`` the response to the impulse (disturbed minus
     undisturbed run, with the fitted decay rate in the legend). ``states``: names to draw
     (default: the referenced states for tracking and error, every state for the response).
-    Values are in the plant's own units.
+    Values are in the plant's own units; the axes say them where the result has them
+    (``time_unit``, ``state_units``; seconds and no state units otherwise).
     """
+    unit = getattr(result, "time_unit", "s")
     if which not in ("tracking", "error", "response"):
         raise ValueError(f"which must be 'tracking', 'error' or 'response', not {which!r}")
     names = list(result.state_names)
@@ -211,18 +229,17 @@ def twin_axes(result, ax, which: str = "tracking", states=None):
             d = getattr(result, "disturbance", None)
             rate = d.rate_of(name) if which == "response" and d is not None else None
             if rate is not None:
-                lab += f" (decay {rate:.3g} 1/s)"
+                lab += f" (decay {rate:.3g} 1/{unit})"
             ax.plot(result.t, series[:, i], lw=0.9, label=lab, **st)
     if which == "response" and getattr(result, "impulse", None) is not None:
         ax.axvline(result.impulse.time, color="0.7", lw=0.8, ls=":")
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel(
-        {
-            "tracking": "state",
-            "error": r"tracking error $X_d - X$",
-            "response": "response to the impulse",
-        }[which]
-    )
+    ax.set_xlabel(f"time t ({unit})")
+    what = {
+        "tracking": "state",
+        "error": r"tracking error $X_d - X$",
+        "response": "response to the impulse",
+    }[which]
+    ax.set_ylabel(_states_label(what, result, states))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     return ax
 

@@ -10,6 +10,7 @@ present; it computes no number. The newer sections have their builders in their 
 from __future__ import annotations
 
 from .embed import FigureFiles
+from .labels import as_units
 from .readings_view import readings_view
 from .recommendation_view import recommendation_view
 from .retune_view import pareto_view, retune_view
@@ -91,13 +92,20 @@ def _provenance(inp: ReportInput) -> dict:
 
 
 def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
-    """What the template shows, section by section; figures resolved in document order."""
+    """What the template shows, section by section; figures resolved in document order.
+
+    ``v["u"]`` holds the unit labels of the problem's time unit (seconds when the problem
+    section gives no ``units``: :meth:`problems.units.Units.labels`), ``v["state_units"]`` the
+    states' units by name."""
+    prob = inp.problem
+    units = as_units(prob.units if prob else None)
     v: dict = {
         "title": inp.title,
         "summary": inp.summary,
-        "recommendation": recommendation_view(inp.recommendation),
+        "recommendation": recommendation_view(inp.recommendation, units),
+        "u": units.labels(),
+        "state_units": dict(units.states),
     }
-    prob = inp.problem
     if prob:
         _problem(v, prob)
     if v.get("title") is None:

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from .figures import STYLE, save
-from .labels import parameter_label
+from .labels import area_label, parameter_label, re_label
 
 __all__ = ["whatif_figure", "whatif_grid_figure"]
 
@@ -49,7 +49,7 @@ def _xlabel(result) -> str:
     return parameter_label(result["kind"], result["entry"])
 
 
-def whatif_figure(result, path, title: str = ""):
+def whatif_figure(result, path, title: str = "", units=None):
     """Draw a what-if result: pocket area, pocket count and scheduled Re s_dom against the value.
 
     Parameters
@@ -60,6 +60,8 @@ def whatif_figure(result, path, title: str = ""):
         ``pockets`` and ``scheduled_re_sdom`` (None where nothing was scheduled).
     path : str or pathlib.Path
         PNG or SVG file, written atomically (:func:`reports.figures.save`).
+    units : problems.units.Units or its plain data, optional
+        The problem's units, for the labels (None: seconds).
     title : str, optional
         The figure's title.
 
@@ -156,18 +158,18 @@ def whatif_figure(result, path, title: str = ""):
                     label=nm,
                 )
             ax_p.axhline(0.0, color="0.0", lw=0.8, ls=":", zorder=0)
-            ax_p.set_ylabel(r"Re $s_\mathrm{dom}$ at named points (1/s)")
+            ax_p.set_ylabel(re_label(units, "at named points"))
             ax_p.legend(loc="best", fontsize=6, ncol=4, framealpha=0.9)
         axes = (ax_a, ax_n, ax_r) + ((ax_p,) if ax_p is not None else ())
         for ax in axes:
             if inside:
                 ax.axvline(cur, color="0.25", lw=1.0, ls="-.", zorder=2)
         ax_a.plot([], [], color="0.25", lw=1.0, ls="-.", label=cur_label)
-        ax_a.set_ylabel("stable-pocket area (s$^2$)")
+        ax_a.set_ylabel(area_label(units))
         ax_n.set_ylabel("pocket count")
         ax_n.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax_n.set_ylim(bottom=-0.3, top=max(r["pockets"] for r in rows) + 0.7)
-        ax_r.set_ylabel(r"Re $s_\mathrm{dom}$ at scheduled point (1/s)")
+        ax_r.set_ylabel(re_label(units, "at scheduled point"))
         axes[-1].set_xlabel(_xlabel(result))
         pad = 0.03 * (hi - lo) if hi > lo else 0.5
         ax_r.set_xlim(lo - pad, hi + pad)
@@ -180,12 +182,13 @@ def whatif_figure(result, path, title: str = ""):
     return path
 
 
-def whatif_grid_figure(result, path, title: str = ""):
+def whatif_grid_figure(result, path, title: str = "", units=None):
     """Heat maps of a two-parameter what-if (:func:`design.studies.whatif.whatif_grid`).
 
     Two panels over the grid of the two parameters: the stable-pocket area (s^2) with the pocket
     count written in each cell, and Re s_dom at the scheduled point (1/s; blank where nothing
-    was scheduled). The problem's own values are marked with a cross.
+    was scheduled). The problem's own values are marked with a cross. Labels in the problem's
+    ``units`` (None: seconds).
     """
     va, vb = result["grid"]
     rows = result["rows"]
@@ -201,7 +204,7 @@ def whatif_grid_figure(result, path, title: str = ""):
         (ax_a, ax_r) = fig.subplots(1, 2)
         ext = dict(shading="nearest")
         im = ax_a.pcolormesh(vb, va, area, cmap="Greys", **ext)
-        fig.colorbar(im, ax=ax_a, label="stable-pocket area (s$^2$)")
+        fig.colorbar(im, ax=ax_a, label=area_label(units))
         if area.size <= 400:
             for i, a in enumerate(va):
                 for j, b in enumerate(vb):
@@ -215,7 +218,7 @@ def whatif_grid_figure(result, path, title: str = ""):
                         color="0.0" if area[i, j] < 0.6 * np.nanmax(area) else "1.0",
                     )
         im2 = ax_r.pcolormesh(vb, va, np.ma.masked_invalid(re), cmap="viridis", **ext)
-        fig.colorbar(im2, ax=ax_r, label=r"Re $s_\mathrm{dom}$ at scheduled point (1/s)")
+        fig.colorbar(im2, ax=ax_r, label=re_label(units, "at scheduled point"))
         cur = result["current"]
         for ax in (ax_a, ax_r):
             ax.plot(

@@ -60,8 +60,14 @@ def parse_box(text: str, m: int) -> list:
     return [[vals[2 * k], vals[2 * k + 1]] for k in range(m)]
 
 
-def emit_json(data, path=None):
-    """Write ``data`` to ``path`` atomically, or to stdout when ``path`` is None or '-'."""
+def emit_json(data, path=None, units=None):
+    """Write ``data`` to ``path`` atomically, or to stdout when ``path`` is None or '-'.
+
+    With the problem's ``units`` (:class:`problems.units.Units`), the fields named for seconds
+    are named for the problem's time unit (:meth:`~problems.units.Units.relabel`: the identity
+    for a problem in seconds)."""
+    if units is not None:
+        data = units.relabel(data)
     if path in (None, "-"):
         sys.stdout.write(json.dumps(data, indent=1, allow_nan=False) + "\n")
     else:

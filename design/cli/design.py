@@ -44,9 +44,10 @@ def run(args) -> int:
         baseline = grade_baseline(prob, spec, ex)
     rec = recommendation(prob, result, baseline)
     if args.json is not None:
-        emit_json(result.to_dict() | {"recommendation": rec}, args.json)  # the edge: plain data
+        # the edge: plain data, its fields named for the problem's time unit
+        emit_json(result.to_dict() | {"recommendation": rec}, args.json, prob.units)
     if args.json != "-":  # stdout is the person's: the recommendation first
-        print("\n".join(recommendation_lines(rec)))
+        print("\n".join(recommendation_lines(rec, prob.units)))
     best = result.best
     if best is None:
         sys.stderr.write(
@@ -55,15 +56,17 @@ def run(args) -> int:
         )
         return 1
     if args.json != "-":
+        u = prob.units
         meas = (
             ""
             if best.stable_area is None
             else f", {'length' if best.measure_unit == 's' else 'area'} "
-            f"{best.stable_area:.4g} {best.measure_unit}, {best.pockets} stable region(s)"
+            f"{best.stable_area:.4g} {u.unit_of(best.measure_unit)}, "
+            f"{best.pockets} stable region(s)"
         )
         tau = [round(t, 6) for t in best.tau]
         print(
-            f"best: {best.label}  at {tau} s ({best.schedule.get('rule', 'scheduled')}), "
-            f"Re s_dom {best.scheduled_re_sdom:.4g} 1/s{meas}"
+            f"best: {best.label}  at {tau} {u.time} ({best.schedule.get('rule', 'scheduled')}), "
+            f"Re s_dom {best.scheduled_re_sdom:.4g} {u.rate}{meas}"
         )
     return 0

@@ -40,7 +40,14 @@ def run(args) -> int:
     if args.png:
         from reports.figures import stability_map_figure  # lazy: matplotlib, for --png only
 
-        stability_map_figure(m, args.png, title=prob.title, points=prob.points)
+        stability_map_figure(
+            m,
+            args.png,
+            title=prob.title,
+            points=prob.points,
+            names=prob.system.names,
+            units=prob.units,
+        )
     if args.json or not args.png:
-        emit_json(data, args.json)
+        emit_json(data, args.json, prob.units)
     return 0

@@ -112,6 +112,7 @@ def _run(args, out: Path, grid: int, progress) -> int:
 
     # what both pipelines take from the command line
     opts = dict(workers=args.workers, store=args.store, grid=grid, quick=args.quick, dask=args.dask)
+    prob = None
     if args.problem is None:
         from design.jobs.paper.job import run_paper  # lazy: the pipeline, not for --help
 
@@ -130,7 +131,10 @@ def _run(args, out: Path, grid: int, progress) -> int:
             result, figures = run_study(prob, out, progress, command=command, **opts)
     # Figures, result.json and the report appear together, as one set with its manifest: the
     # previous run's set or this one, never a mixture (reports.fileset).
-    text = json.dumps(result, indent=1, allow_nan=False) + "\n"
+    # result.json names its fields for the problem's time unit (the identity for seconds)
+    units = None if prob is None else prob.units
+    text = json.dumps(result if units is None else units.relabel(result), indent=1, allow_nan=False)
+    text += "\n"
     info = write_report(result, out, figures, also={**figures, "result.json": text})
     shutil.rmtree(out / ".figures-tmp", ignore_errors=True)
     progress(

@@ -56,5 +56,5 @@ def run(args) -> int:
                 "notes": d["notes"],
             }
         )
-    emit_json({"points": out})
+    emit_json({"points": out}, units=prob.units)
     return 0

@@ -34,7 +34,7 @@ def add_arguments(p):
     p.add_argument(
         "--inherent",
         metavar="T1[,T2,...]",
-        help="inherent delays (s), one per delay (default: the problem's)",
+        help="inherent delays (in the problem's time unit), one per delay (default: the problem's)",
     )
     p.add_argument(
         "--margin",
@@ -46,7 +46,7 @@ def add_arguments(p):
         "--delay-weight",
         metavar="W",
         default=None,
-        help="cost of added delay, 1/s of Re s_dom per s of delay (default: the "
+        help="cost of added delay, 1/time of Re s_dom per time unit of delay (default: the "
         "problem's design.schedule.delay_weight, else scale-free: 5 %% of "
         "|Re lambda_ref| per closed-loop time constant)",
     )
@@ -105,9 +105,10 @@ def run(args) -> int:
                 coarse=120 if m <= 2 else 30,
                 executor=ex,
                 key=point_keys(prob.system),
+                time_unit=prob.units.time,
             )
     except InputError as exc:
         field = "--inherent" if exc.field == "inherent" else exc.field
         raise InputError(field, exc.value, exc.reason) from None
-    emit_json(s.to_dict())
+    emit_json(s.to_dict(), units=prob.units)
     return 0

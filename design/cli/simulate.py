@@ -31,7 +31,8 @@ def add_arguments(p):
         "--at",
         required=True,
         metavar="T1,T2",
-        help="total delay of each feedback line (s), at least the inherent delay",
+        help="total delay of each feedback line (in the problem's time unit), at least the "
+        "inherent delay",
     )
     p.add_argument(
         "--scenario",
@@ -43,14 +44,15 @@ def add_arguments(p):
     p.add_argument(
         "--duration",
         metavar="S",
-        help="simulated time in s (default 10, or the problem's simulation.duration)",
+        help="simulated time in the problem's time unit (default 10, or the problem's "
+        "simulation.duration)",
     )
     p.add_argument(
         "--impulse",
         metavar="A,W,T",
         help="impulse amplitude (cart-pendulum: N m of "
-        "cart-motor torque; other plants: units of the input), width (s) and start "
-        "time (s)",
+        "cart-motor torque; other plants: units of the input), width and start "
+        "time (in the problem's time unit)",
     )
     p.add_argument(
         "--impulse-input",
@@ -179,26 +181,22 @@ def run(args) -> int:
     if args.csv:
         write_text(args.csv, res.csv_text())
     if args.json or not (args.png or args.csv):
-        emit_json(data, args.json)
+        emit_json(data, args.json, prob.units)
     if args.json not in (None, "-"):
+        u = prob.units
         d = res.delays
-        note = ""
-        if d.rounded:
-            note = (
-                " (rounded to whole samples from "
-                + ", ".join(f"{t * 1e3:g}" for t in d.requested)
-                + " ms)"
-            )
+
+        def shown(taus):  # ms for a problem in seconds, else its own time unit
+            if u.seconds:
+                return "(" + ", ".join(f"{t * 1e3:g}" for t in taus) + ") ms"
+            return "(" + ", ".join(f"{t:.6g}" for t in taus) + f") {u.time}"
+
+        note = f" (rounded to whole samples from {shown(d.requested)})" if d.rounded else ""
         extra = ""
         if "decay" in data and data["decay"]["rate_per_s"] is not None:
             extra = (
-                f"; decay {data['decay']['rate_per_s']:.4g} 1/s "
-                f"(-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} 1/s)"
+                f"; decay {data['decay']['rate_per_s']:.4g} {u.rate} "
+                f"(-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} {u.rate})"
             )
-        print(
-            f"{prob.title}: delays realised as ("
-            + ", ".join(f"{t * 1e3:g}" for t in d.realised)
-            + f") ms{note}: {res.verdict}"
-            + extra
-        )
+        print(f"{prob.title}: delays realised as {shown(d.realised)}{note}: {res.verdict}" + extra)
     return 0

@@ -29,5 +29,5 @@ def run(args) -> int:
             limits=budget.limits_from(args),
             progress=lambda it: budget.progress(it, "points"),
         )
-    emit_json({"points": out})
+    emit_json({"points": out}, units=prob.units)
     return 0

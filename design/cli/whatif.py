@@ -71,14 +71,16 @@ def run(args) -> int:
 
         names = " and ".join(n for n, _ in varied)
         draw = whatif_figure if len(varied) == 1 else whatif_grid_figure
-        draw(data, args.png, title=f"{prob.title}: what if {names} change")
+        draw(data, args.png, title=f"{prob.title}: what if {names} change", units=prob.units)
     to_stdout = args.json == "-" or (args.json is None and not args.png)
     if args.json or not args.png:
-        emit_json(data, args.json)
+        emit_json(data, args.json, prob.units)
     if not to_stdout:
         m = prob.system.m
-        measure = {1: "length (s)", 2: "area (s^2)"}.get(m, "no map")
-        print(f"{'value':>12} {'regions':>7} {measure:>11} {'Re s_dom (1/s)':>14}  status")
+        u = prob.units
+        measure = {1: f"length ({u.time})", 2: f"area ({u.area})"}.get(m, "no map")
+        rs = f"Re s_dom ({u.rate})"
+        print(f"{'value':>12} {'regions':>7} {measure:>11} {rs:>14}  status")
         for r in result.rows:
             re_s = "-" if r.scheduled_re_sdom is None else f"{r.scheduled_re_sdom:.4f}"
             area = "-" if r.stable_area is None else f"{r.stable_area:.5f}"

@@ -365,7 +365,13 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
     try:
         if at is not None:
             sched = fixed_point(
-                R, system, at, inherent, Ts, margin_samples=settings["margin_samples"]
+                R,
+                system,
+                at,
+                inherent,
+                Ts,
+                margin_samples=settings["margin_samples"],
+                time_unit=problem.units.time,
             )
         else:
             # A lighter search than the schedule command's (fewer lattice points and descents):
@@ -379,6 +385,7 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
                 coarse=48 if system.m <= 2 else 24,
                 starts=2,
                 delay_weight=settings.get("delay_weight"),
+                time_unit=problem.units.time,
             )
     except ConsistencyError as exc:
         # the map's verdict and the certified roots at the operating point disagree

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ctcr.sensitivity import TIE_TOL
+from problems.units import SECONDS
 
 from design.grading.grader import evaluate_gains, grade
 from design.grading.results import Candidate, DesignResult
@@ -145,6 +146,7 @@ def _on_bounds(problem, result: DesignResult) -> list[str]:
 
 def _warnings(problem, result: DesignResult) -> list[str]:
     b = result.best
+    u = problem.units
     out = []
     tie = (result.search or {}).get("tie_break")
     if tie and tie.get("chosen_key") == b.key:
@@ -153,7 +155,7 @@ def _warnings(problem, result: DesignResult) -> list[str]:
     if n is not None and n >= 2:
         out.append(
             f"The optimum is a coalesced root: {n} rightmost modes share Re s_dom = "
-            f"{b.scheduled_re_sdom:.4g} 1/s (to {TIE_TOL:g} relative); Re s_dom is not smooth "
+            f"{b.scheduled_re_sdom:.4g} {u.rate} (to {TIE_TOL:g} relative); Re s_dom is not smooth "
             "there, and a small change of the gain or the delays moves it at first order."
         )
     for w in _on_bounds(problem, result):
@@ -174,6 +176,7 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
     """
     names = list(problem.system.names)
     Ts = problem.sample_period
+    u = problem.units
     b = result.best
     rec = {
         "status": result.status.value,
@@ -192,8 +195,11 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
         rec["constraints"].append(
             {
                 "name": c["name"],
-                # "state": the named state's own unit (the problem file gives none)
-                "unit": "" if c.get("unit") == "state" else c.get("unit", ""),
+                # "state": the named state's own unit (from [units]; none without it); the
+                # others as the grader spells them for seconds, in the problem's time unit
+                "unit": u.state(c["name"].split(".", 1)[-1])
+                if c.get("unit") == "state"
+                else u.unit_of(c.get("unit", "")),
                 "sense": c.get("sense", "<="),
                 "bound": c["bound"],
                 "value": c["value"] if b is not None else None,
@@ -216,14 +222,14 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
     for k, name in enumerate(names):
         add = d["samples_added"][k] if d["samples_added"] is not None else None
         moves.append(
-            f"{name} = {d['tau'][k]:.6g} s"
+            f"{name} = {d['tau'][k]:.6g} {u.time}"
             + ("" if add is None else f" (+{add} sample{'s' if add != 1 else ''})")
         )
-    tc = "" if d["time_constant"] is None else f", time constant {d['time_constant']:.4g} s"
-    dm = "" if d["delay_margin"] is None else f", delay margin {d['delay_margin']:.4g} s"
+    tc = "" if d["time_constant"] is None else f", time constant {d['time_constant']:.4g} {u.time}"
+    dm = "" if d["delay_margin"] is None else f", delay margin {d['delay_margin']:.4g} {u.time}"
     how = "hold the delays at" if b.schedule.get("rule") == "fixed" else "run at"
     rec["headline"] = (
-        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} 1/s{tc}{dm}."
+        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} {u.rate}{tc}{dm}."
     )
     rec["gain_text"] = gain_text(b.K, ())
     return rec
@@ -241,8 +247,9 @@ def _num(x, unit: str = "") -> str:
     return str(x)
 
 
-def recommendation_lines(rec: dict) -> list[str]:
-    """The recommendation as lines of text (what ``delaysched design`` prints first)."""
+def recommendation_lines(rec: dict, units=SECONDS) -> list[str]:
+    """The recommendation as lines of text (what ``delaysched design`` prints first), labelled
+    in the problem's ``units`` (:class:`problems.units.Units`, default seconds)."""
     out = ["Recommendation: " + rec["headline"]]
     d, base = rec["design"], rec["baseline"]
     if d is not None:
@@ -254,13 +261,13 @@ def recommendation_lines(rec: dict) -> list[str]:
     def both(f):
         return tuple(_num(None if p is None else f(p)) for p in pts)
 
-    rows.append(("delays (s)", *both(lambda p: p["tau"])))
+    t = units.time
+    rows.append((f"delays ({t})", *both(lambda p: p["tau"])))
     rows.append(("samples added", *both(lambda p: p["samples_added"])))
-    rows.append(("Re s_dom (1/s)", *both(lambda p: p["re_sdom"])))
-    rows.append(("time constant (s)", *both(lambda p: p["time_constant"])))
-    rows.append(
-        ("delay margin (s)", *both(lambda p: p["delay_margin"] or p["delay_margin_note"] or None))
-    )
+    rows.append((f"Re s_dom ({units.rate})", *both(lambda p: p["re_sdom"])))
+    rows.append((f"time constant ({t})", *both(lambda p: p["time_constant"])))
+    margin = both(lambda p: p["delay_margin"] or p["delay_margin_note"] or None)
+    rows.append((f"delay margin ({t})", *margin))
     rows.append(("status", *both(lambda p: p["status"])))
     for c in rec["constraints"]:
         unit = f" ({c['unit']})" if c["unit"] else ""

@@ -22,6 +22,7 @@ from ctcr.roots import check_against_ctcr, rhp_roots, rightmost_roots
 from ctcr.stability_map import stability_map
 from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
+from problems.units import SECONDS
 from reports.render import package_versions
 
 from design.execution.background import background
@@ -101,6 +102,8 @@ def problem_section(p) -> dict:
         d["inherent"] = list(p.inherent)
     if p.sample_period is not None:
         d["sample_period"] = p.sample_period
+    if p.units != SECONDS:  # the report labels in these units; absent: seconds, as before
+        d["units"] = p.units.to_dict()
     return d
 
 
@@ -120,16 +123,18 @@ def provenance(command: str, problems, timings: dict) -> dict:
     }
 
 
-def schedule_entry(key: str, title: str, s) -> dict:
+def schedule_entry(key: str, title: str, s, units=SECONDS) -> dict:
     """The report's entry for one schedule ``s`` (a
-    :class:`design.scheduling.schedule.Schedule`) of the case ``key``."""
+    :class:`design.scheduling.schedule.Schedule`) of the case ``key``; its text in the
+    problem's ``units`` (:class:`problems.units.Units`, default seconds)."""
+    time = "seconds" if units.seconds else units.time
     d = {
         "case": key,
         "title": title,
         "inherent": list(s.inherent),
         "margin_definition": f"a jitter of up to +-{s.margin_samples} samples in every delay "
         f"stays inside the pocket (required); the margin shown is the "
-        f"largest such jitter, in seconds",
+        f"largest such jitter, in {time}",
     }
     if not s.feasible:
         d.update({"scheduled": None, "rationale": s.reason})
@@ -148,12 +153,12 @@ def schedule_entry(key: str, title: str, s) -> dict:
             "rationale": (
                 f"inherent point is {s.inherent_verdict}"
                 + (
-                    f" with Re s_dom = {s.inherent_re_sdom:.4g} 1/s"
+                    f" with Re s_dom = {s.inherent_re_sdom:.4g} {units.rate}"
                     if s.inherent_re_sdom is not None
                     else ""
                 )
                 + f"; prolonging by {list(s.samples_added)} samples reaches pocket "
-                f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} 1/s "
+                f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} {units.rate} "
                 f"({s.graded_points} points graded)"
             ),
         }
@@ -181,7 +186,7 @@ class PointRoot:
     tau : list of float
         The point's delays.
     real, imag : float
-        Re s_dom and |Im s_dom| of the dominant root (1/s, rad/s).
+        Re s_dom and |Im s_dom| of the dominant root (1/time, rad/time: the problem's unit).
     time_constant : float or None
         1 / |Re s_dom| (None when Re s_dom = 0).
     unstable_roots : int

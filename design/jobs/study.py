@@ -86,7 +86,12 @@ def _map_stage(p, regions, fig_dir, figures) -> tuple:
     }
     d["seconds"] = time.perf_counter() - t0
     stability_map_figure(
-        m, fig_dir / "map.png", title=p.title, points=p.points, names=p.system.names
+        m,
+        fig_dir / "map.png",
+        title=p.title,
+        points=p.points,
+        names=p.system.names,
+        units=p.units,
     )
     figures["map.png"] = fig_dir / "map.png"
     return d, verdicts
@@ -113,6 +118,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
             title=f"Re s_dom, {p.title}",
             points=p.points,
             names=p.system.names,
+            units=p.units,
         )
         method = (
             f"Chebyshev collocation with Newton polishing and argument-principle "
@@ -134,6 +140,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
             points=p.points,
             name=p.system.names[0],
             intervals=regions.intervals,
+            units=p.units,
         )
         method = (
             f"certified rightmost roots (Chebyshev collocation, Newton polishing, "
@@ -167,14 +174,18 @@ def _schedule_stage(p, regions, spec, fig_dir, figures):
         margin_samples=spec.margin_samples,
         delay_weight=spec.delay_weight,
         coarse=120 if p.system.m <= 2 else 30,
+        time_unit=p.units.time,
     )
     e = schedule_entry(
-        "problem", f"From the inherent delays {[round(t, 6) for t in p.inherent]}", s
+        "problem",
+        f"From the inherent delays {[round(t, 6) for t in p.inherent]} {p.units.time}",
+        s,
+        p.units,
     )
     if s.feasible:
         e["delay_cost"] = s.delay_weight_rule
         e["rationale"] += (
-            f"; objective Re s_dom + w * added delay = {s.objective:.4g} 1/s "
+            f"; objective Re s_dom + w * added delay = {s.objective:.4g} {p.units.rate} "
             f"(w: the cost of added delay in the table)"
         )
         if s.fastest and s.fastest["samples_added"] != list(s.samples_added):
@@ -196,6 +207,7 @@ def _schedule_stage(p, regions, spec, fig_dir, figures):
                 title=f"Delay scheduling, {p.title}",
                 points=p.points,
                 names=p.system.names,
+                units=p.units,
             )
             figures["schedule.png"] = fig_dir / "schedule.png"
             e["figures"] = [
@@ -251,7 +263,7 @@ def run_study(
             "no exact map"
             if regions.measure is None
             else f"stable {'length' if regions.m == 1 else 'area'} {regions.measure:.4g} "
-            f"{regions.measure_unit}"
+            f"{p.units.unit_of(regions.measure_unit)}"
         )
         progress(f"  {regions.count} stable region(s), {meas}")
     with stage(progress, timings, "rightmost roots"):
@@ -317,6 +329,7 @@ def _run_design(p, spec, out, store, workers, quick, dask=None):
 
 def _summary(p, regions, sched, design) -> str:
     m = p.system.m
+    u = p.units
     if regions.kind == "grid":
         s = (
             f"{m} delays: no exact stability map exists for three or more delays, so the "
@@ -325,20 +338,20 @@ def _summary(p, regions, sched, design) -> str:
     elif regions.kind == "intervals":
         iv = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in regions.intervals) or "none"
         s = (
-            f"One delay: stable for {p.system.names[0]} in {iv} s (stable length "
-            f"{regions.measure:.4g} s of the box)."
+            f"One delay: stable for {p.system.names[0]} in {iv} {u.time} (stable length "
+            f"{regions.measure:.4g} {u.time} of the box)."
         )
     else:
         s = (
             f"Two delays: {regions.count} stable pocket(s) with total area "
-            f"{regions.measure:.4g} s^2 in the box."
+            f"{regions.measure:.4g} {u.area} in the box."
         )
     if sched is not None:
         if sched.feasible:
             s += (
-                f" Scheduling from the inherent delays {list(sched.inherent)} s recommends "
-                f"{[round(t, 6) for t in sched.tau]} s (+{list(sched.samples_added)} samples), "
-                f"Re s_dom = {sched.re_sdom:.4g} 1/s."
+                f" Scheduling from the inherent delays {list(sched.inherent)} {u.time} "
+                f"recommends {[round(t, 6) for t in sched.tau]} {u.time} "
+                f"(+{list(sched.samples_added)} samples), Re s_dom = {sched.re_sdom:.4g} {u.rate}."
             )
         else:
             s += f" Scheduling: {sched.reason}."

@@ -56,11 +56,13 @@ def ranked(r: DesignResult) -> list:
     return sorted(r.candidates, key=lambda g: (not g.feasible, -g.score))
 
 
-def alpha_scan(r: DesignResult, fig_dir, figures, title: str, *, measure=None, paper=None) -> bool:
+def alpha_scan(
+    r: DesignResult, fig_dir, figures, title: str, *, measure=None, paper=None, units=None
+) -> bool:
     """Draw the alpha-scan figure (``design_alpha_scan.png``) of a search's alpha candidates
     with a stable measure, the chosen alpha and (``paper``) the paper's alpha marked; False,
     and no figure, with fewer than two such candidates. ``measure`` labels the measure's axis
-    (the figure's default: stable area)."""
+    (the figure's default: stable area, in the square of ``units``' time unit)."""
     al = [g for g in r.candidates if g.alpha is not None and g.stable_area is not None]
     if len(al) < 2:
         return False
@@ -77,6 +79,7 @@ def alpha_scan(r: DesignResult, fig_dir, figures, title: str, *, measure=None, p
         chosen=r.best.alpha if r.best else None,
         paper=paper,
         title=title,
+        units=units,
         **({} if measure is None else {"measure": measure}),
     )
     figures[path.name] = path
@@ -86,7 +89,8 @@ def alpha_scan(r: DesignResult, fig_dir, figures, title: str, *, measure=None, p
 def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
     """The report's design section of one ``run_design`` result (plain data for the report)."""
     entries = parse_design(problem).entries
-    unit = {"s": "stable length (s)", "s^2": "stable area (s^2)"}
+    u = problem.units
+    unit = {"s": f"stable length ({u.time})", "s^2": f"stable area ({u.area})"}
     order = ranked(r)
     best_key = r.best.key if r.best is not None else None
     rows = [candidate_row(g, entries, g.key == best_key) for g in order[:SHOWN]]
@@ -125,7 +129,7 @@ def design_section(problem, r: DesignResult, fig_dir, figures) -> dict:
         "notes": notes,
         "all_candidates": [g.to_dict() for g in r.candidates],
     }
-    if alpha_scan(r, fig_dir, figures, f"Alpha search, {problem.title}", measure=measure):
+    if alpha_scan(r, fig_dir, figures, f"Alpha search, {problem.title}", measure=measure, units=u):
         out["figures"] = [
             {
                 "file": "design_alpha_scan.png",

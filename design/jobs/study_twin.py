@@ -21,10 +21,13 @@ def simulation_stage(p, s, fig_dir, figures):
 
 def twin_simulations(p, s, fig_dir, figures) -> list:
     """Tracking (when the plant's twin has a reference) and an input impulse at the scheduled
-    point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 s)."""
+    point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 time units);
+    units are the problem's (the states' from its ``[units]``, the twin's own on the
+    cart-pendulum)."""
     from reports.sim_figures import twin_figure  # lazy: matplotlib
 
     out = []
+    u = p.units
     if tracked_states(p):
         tr = simulate(p, at=s.tau, scenario="tracking")
         twin_figure(tr, fig_dir / "tracking.png", title=f"Tracking, {p.title}")
@@ -52,14 +55,15 @@ def twin_simulations(p, s, fig_dir, figures) -> list:
     figures["impulse.png"] = fig_dir / "impulse.png"
     dm = im.disturbance
     metrics = [
-        {"name": "-Re s_dom at the point (rightmost root)", "value": -s.re_sdom, "unit": "1/s"}
+        {"name": "-Re s_dom at the point (rightmost root)", "value": -s.re_sdom, "unit": u.rate}
     ]
     if dm is not None and dm.decay_rate is not None:
         metrics.insert(
-            0, {"name": "decay rate of the impulse response", "value": dm.decay_rate, "unit": "1/s"}
+            0,
+            {"name": "decay rate of the impulse response", "value": dm.decay_rate, "unit": u.rate},
         )
     if dm is not None and dm.settling_time is not None:
-        metrics.append({"name": "settling time", "value": dm.settling_time, "unit": "s"})
+        metrics.append({"name": "settling time", "value": dm.settling_time, "unit": u.time})
     out.append(
         {
             "kind": "disturbance",

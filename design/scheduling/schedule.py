@@ -120,22 +120,26 @@ class Schedule:
         )
 
 
-def default_delay_weight(system) -> tuple:
-    """(w, rule): the default delay weight of ``system`` and the sentence that explains it."""
+def default_delay_weight(system, time_unit: str = "s") -> tuple:
+    """(w, rule): the default delay weight of ``system`` and the sentence that explains it, in
+    the problem's ``time_unit`` (the system's own: nothing is converted)."""
+    t = time_unit
     lam = np.linalg.eigvals(system.delay_free)
     re = float(np.max(lam.real))
     if re < 0:
         rate = abs(re)
-        src = f"|Re lambda_ref| = {rate:.3g} 1/s, the delay-free closed loop's rightmost eigenvalue"
+        src = (
+            f"|Re lambda_ref| = {rate:.3g} 1/{t}, the delay-free closed loop's rightmost eigenvalue"
+        )
     else:
         # Delay-free loop not stable: use the size of its fastest mode as the time scale.
         rate = float(np.max(np.abs(lam))) or 1.0
-        src = f"|lambda|max = {rate:.3g} 1/s (the delay-free closed loop is not stable)"
+        src = f"|lambda|max = {rate:.3g} 1/{t} (the delay-free closed loop is not stable)"
     w = DELAY_COST * rate**2
     return w, (
-        f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/s per s of added delay "
-        f"({src}): each {1 / rate:.3g} s of added delay must improve Re s_dom by "
-        f"{DELAY_COST * rate:.3g} 1/s"
+        f"w = {DELAY_COST:g} |Re lambda_ref|^2 = {w:.3g} 1/{t} per {t} of added delay "
+        f"({src}): each {1 / rate:.3g} {t} of added delay must improve Re s_dom by "
+        f"{DELAY_COST * rate:.3g} 1/{t}"
     )
 
 
@@ -166,6 +170,7 @@ def fixed_point(
     margin_samples: int = 0,
     box=None,
     final=None,
+    time_unit: str = "s",
 ) -> Schedule:
     """The operating point ``tau`` held where it is, checked as a schedule's point is.
 
@@ -175,12 +180,12 @@ def fixed_point(
     is stable with ``margin_samples``. ``samples_added`` is ``(tau - inherent) / Ts`` when that is
     whole and non-negative (the hold buffers can realise the point), else None. ``final`` as in
     :func:`schedule_delays`. Raises ConsistencyError when the map says stable and the certified
-    roots do not.
+    roots do not. ``time_unit`` is the problem's, for the texts.
     """
     R = regions_of(m, system, box)
     tau = _checked_point(R, tau, Ts, "tau")
     inherent = tau if inherent is None else np.asarray(inherent, dtype=float).reshape(-1)
-    w, rule = default_delay_weight(system)
+    w, rule = default_delay_weight(system, time_unit)
     k = (tau - inherent) / Ts
     whole = bool(np.all(np.abs(k - np.round(k)) <= 1e-6) and np.all(np.round(k) >= 0))
     base = _base(R, system, inherent, Ts, margin_samples, w, rule) | {
@@ -360,6 +365,7 @@ def schedule_delays(
     final=None,
     executor=None,
     key=None,
+    time_unit: str = "s",
 ) -> Schedule:
     """The best safe scheduled point reachable by prolonging ``inherent`` (see module doc).
 
@@ -399,6 +405,9 @@ def schedule_delays(
         Plain data naming one graded point (``{"what": "re_sdom" | "verdict", "tau": [...],
         ...}``) -> its content key in the executor's store, for a caller that knows what the
         system is (the command line: the closed loop's matrices). None stores nothing.
+    time_unit : str
+        The problem's unit of time, for the texts (the delay cost's rule); the numbers are the
+        system's own, in that unit.
     """
     R = regions_of(m, system, box)
     k_m = R.m
@@ -406,10 +415,10 @@ def schedule_delays(
     if not isinstance(margin_samples, (int, np.integer)) or margin_samples < 0:
         raise InputError("margin_samples", margin_samples, "must be a whole number >= 0")
     if delay_weight is None:
-        w, rule = default_delay_weight(system)
+        w, rule = default_delay_weight(system, time_unit)
     else:
         w = check_number(delay_weight, "delay_weight", nonneg=True)
-        rule = f"w = {w:.3g} 1/s per s of added delay (given)"
+        rule = f"w = {w:.3g} 1/{time_unit} per {time_unit} of added delay (given)"
     hi = R.hi
     base = _base(R, system, inherent, Ts, margin_samples, w, rule)
     half = margin_samples * Ts
@@ -590,7 +599,7 @@ def schedule_delays(
         if wrong:
             return schedule_delays(
                 R, system, inherent, Ts, margin_samples, coarse, starts, given_sdom, delay_weight,
-                box, final, executor, key,
+                box, final, executor, key, time_unit,
             )  # fmt: skip
     fastest = {
         "tau": (inherent + np.array(fk) * Ts).tolist(),

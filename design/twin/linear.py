@@ -124,7 +124,7 @@ class _Run:
     error: np.ndarray
 
 
-def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
+def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts, unit="s") -> _Run:
     N = Xd.shape[0] - 1
     n = Ad.shape[0]
     W = (Ud[:N] + dist[:N]) @ Bd.T
@@ -157,7 +157,7 @@ def _run(Ad, Bd, terms, Xd, Ud, dist, x0, settings, names, lim, ts) -> _Run:
                     if not np.isfinite(blk[r, c])
                     else f"|error of {names[c]}| = {blk[r, c]:.3g} exceeds the limit {lim[c]:.3g}"
                 )
-                verdict = f"diverged at t = {t_div:.4g} s: {why}"
+                verdict = f"diverged at t = {t_div:.4g} {unit}: {why}"
                 break
         if k == N:
             break
@@ -278,7 +278,7 @@ def simulate_linear(
 
     def one(i):  # the run with the impulse i, or without (None)
         d = dist if i is not None else np.zeros_like(dist)
-        return _run(Ad, Bd, terms, Xd, Ud, d, x0, settings, names, lim, ts)
+        return _run(Ad, Bd, terms, Xd, Ud, d, x0, settings, names, lim, ts, problem.units.time)
 
     base, run, status, verdict, t_div = scenario_runs(one, imp, duration)
     response = dist_m = None
@@ -314,8 +314,8 @@ def simulate_linear(
         settings=settings,
         state_names=names,
         input_names=inames,
-        state_units=("",) * len(names),
-        input_units=("",) * len(inames),
+        state_units=problem.units.state_units(names),
+        input_units=problem.units.input_units(inames),
         tracked=ref.names,
         reference_spec=ref,
         impulse=imp,
@@ -330,4 +330,5 @@ def simulate_linear(
         response=response,
         tracking=tracking,
         disturbance=dist_m,
+        time_unit=problem.units.time,
     )

@@ -102,6 +102,11 @@ class Simulation:
     disturbance : ImpulseMetrics or None
         Peak, settling and decay of the response per state (None without an impulse or when
         the run diverged).
+    time_unit : str
+        The problem's unit of time (:class:`problems.units.Units`), of ``t``, ``duration`` and
+        every time and rate of the run; ``"s"`` unless the problem says otherwise. Plain data
+        (:meth:`to_dict`) names its fields for seconds, as everywhere inside the program; the
+        command line renames them for the problem's unit as it writes them.
 
     Notes
     -----
@@ -137,6 +142,7 @@ class Simulation:
     response: np.ndarray | None = None
     tracking: StateTracking | None = None
     disturbance: ImpulseMetrics | None = None
+    time_unit: str = "s"
 
     @property
     def diverged(self) -> bool:
@@ -193,7 +199,7 @@ class Simulation:
     def __repr__(self) -> str:
         extra = ""
         if self.disturbance is not None and self.disturbance.decay_rate is not None:
-            extra = f", decay {self.disturbance.decay_rate:.4g} 1/s"
+            extra = f", decay {self.disturbance.decay_rate:.4g} 1/{self.time_unit}"
         elif self.tracking is not None and self.tracked:
             extra = ", RMS " + ", ".join(
                 f"{n} {self.tracking.rms[n]:.3g}" for n in self.tracked if n in self.tracking.rms
@@ -207,7 +213,7 @@ class Simulation:
         """The time series as CSV, one named column per signal (with its unit where known)."""
         su = self.state_units or ("",) * len(self.state_names)
         iu = self.input_units or ("",) * len(self.input_names)
-        cols = [("t_s", self.t)]
+        cols = [(f"t_{self.time_unit}", self.t)]
         for fmt, arr in (
             ("{}", self.state),
             ("{}_d", self.reference),
