@@ -58,13 +58,14 @@ def realise_delays(problem, tau, field_name: str = "tau") -> DelayRealisation:
     arr = check_delays(tau, m, field_name)
     ts = problem.sample_period if problem.sample_period is not None else 1e-3
     inherent = problem.inherent if problem.inherent is not None else (0.0,) * m
+    unit = problem.units.time
     for k, (t, i) in enumerate(zip(arr, inherent)):
         if t < i - 1e-12:
             name = problem.system.names[k]
             raise InputError(
                 field_name,
                 tau.tolist() if isinstance(tau, np.ndarray) else tau,
-                f"{name} = {t:g} s is shorter than the inherent delay {i:g} s of "
+                f"{name} = {t:g} {unit} is shorter than the inherent delay {i:g} {unit} of "
                 "its line; a hold buffer can only prolong a delay",
             )
     samples = tuple(int(round(t / ts)) for t in arr)

@@ -280,7 +280,7 @@ def simulate_linear(
         d = dist if i is not None else np.zeros_like(dist)
         return _run(Ad, Bd, terms, Xd, Ud, d, x0, settings, names, lim, ts, problem.units.time)
 
-    base, run, status, verdict, t_div = scenario_runs(one, imp, duration)
+    base, run, status, verdict, t_div = scenario_runs(one, imp, duration, problem.units.time)
     response = dist_m = None
     nrec = run.state.shape[0]
     tt = t[:nrec]

@@ -33,12 +33,13 @@ def frozen(a) -> np.ndarray:
     return a
 
 
-def scenario_runs(run, impulse, duration: float) -> tuple:
+def scenario_runs(run, impulse, duration: float, unit: str = "s") -> tuple:
     """``(run(None), run(impulse) or the same, status, verdict, diverged_at)``: the disturbed
-    run's divergence where the undisturbed one held; an impulse past the run is refused."""
+    run's divergence where the undisturbed one held; an impulse past the run is refused (the
+    message in the problem's time ``unit``)."""
     if impulse is not None and impulse.time >= duration:
         raise InputError(
-            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} s)"
+            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} {unit})"
         )
     base = run(None)
     if impulse is None:
