@@ -13,15 +13,18 @@ from __future__ import annotations
 
 import json
 import re
+from html import unescape
 from pathlib import Path
 
 import matplotlib.figure
+import pypdfium2 as pdfium
 import pytest
 
 from ctcr.errors import InputError
 from problems import Problem, Units, load_problem, parse_problem
 from problems.units import ANGULAR_KEYS, FREQUENCY_KEYS, RATE_KEYS, TIME_KEYS
 from tests.conftest import run_cli
+from tests.test_pdf_layout import assert_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 CSTR = ROOT / "problems" / "cstr_minutes.toml"
@@ -181,8 +184,6 @@ def _report_text(d: Path) -> tuple[str, list[str]]:
     body = re.sub(r"<style>.*?</style>", "", html, flags=re.S)
     body = re.sub(r'src="data:[^"]*"', "", body)
     heads = [re.sub(r"<[^>]+>", "", h).strip() for h in re.findall(r"<th>(.*?)</th>", body)]
-    from html import unescape
-
     text = unescape(re.sub(r"<[^>]+>", " ", body))
     return text, [unescape(h) for h in heads]
 
@@ -198,13 +199,12 @@ def test_report_tables_and_text_are_in_minutes(cstr_run):
     assert "stable area (min²)" in heads
     assert "Units: time in min" in text and "T in K" in text and "c_A in mol/L" in text
     # the PDF is made from the same HTML: its text read back says minutes too
-    import pypdfium2 as pdfium
-
     pdf = pdfium.PdfDocument(str(d / "rep" / "report.pdf"))
     pages = "\n".join(pdf[i].get_textpage().get_text_range() for i in range(len(pdf)))
     pdf.close()
     assert "1/min" in pages and "(min)" in pages
     assert not seconds_labels(pages), seconds_labels(pages)
+    assert_layout(d / "rep" / "report.pdf", d / "rep" / "report.html")
 
 
 @pytest.mark.slow
