@@ -485,7 +485,10 @@ def constraint_records(cons: dict, performance, sched) -> list:
     """Every constraint of ``cons`` with its value at the operating point, its bound and
     whether it holds (None: it could not be evaluated, e.g. no operating point or no run). The
     tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``), s
-    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states)."""
+    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states).
+    The units are spelt for seconds, the program's own spelling for the problem's time unit
+    (grades are stored and compared in it); the recommendation and the JSON the command line
+    writes name them in the problem's unit (:meth:`problems.units.Units.unit_of`)."""
     out = []
     perf = performance or {}
 
