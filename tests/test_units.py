@@ -1,8 +1,8 @@
 """Units: a problem in minutes is labelled in minutes everywhere, a problem in seconds as before.
 
 The CSTR of ``problems/cstr_minutes.toml`` (time in minutes, T in K, c_A in mol/L) goes through
-the commands a user runs -- ``report`` (HTML and PDF), ``design --json``, ``map`` and
-``simulate`` -- once, in one module fixture; every figure is inspected as matplotlib saves it
+the commands a user runs -- ``report`` (HTML and PDF), ``design --json``, ``map``, ``simulate``
+and ``whatif`` -- once, in one module fixture; every figure is inspected as matplotlib saves it
 (its axis labels, titles, legends, colour bars and texts), the report's table headings and text
 are read from the HTML and the PDF, and every JSON key of every output is walked. None may
 carry a unit of seconds; the minute labels must be there. A problem in seconds keeps its labels
@@ -99,7 +99,8 @@ def saved_figures(monkeypatch):
 
 @pytest.fixture(scope="module")
 def cstr_run(tmp_path_factory):
-    """The CSTR through report, design --json, map and simulate; every saved figure's texts."""
+    """The CSTR through report, design --json, map, simulate and whatif; every saved figure's
+    texts."""
     mp = pytest.MonkeyPatch()
     seen: dict = {}
     original = matplotlib.figure.Figure.savefig
@@ -129,6 +130,10 @@ def cstr_run(tmp_path_factory):
             "simulate", str(CSTR), "--at", "0.1,0.2", "--scenario", "impulse",
             "--json", str(d / "sim.json"), "--png", str(d / "sim.png"),
         )  # fmt: skip
+        runs["whatif"] = run_cli(
+            "whatif", str(CSTR), "--vary", "alpha=0.4:1.0:3", "--json", str(d / "whatif.json"),
+            "--png", str(d / "whatif.png"), "--workers", "1", "--store", store,
+        )  # fmt: skip
     finally:
         mp.undo()
     return d, runs, seen
@@ -143,6 +148,8 @@ def test_the_commands_succeed(cstr_run):
     out = runs["design"][1]
     assert "Re s_dom (1/min)" in out and "delays (min)" in out, out
     assert not seconds_labels(out), seconds_labels(out)
+    wi = runs["whatif"][1]
+    assert "area (min^2)" in wi and "Re s_dom (1/min)" in wi and not seconds_labels(wi), wi
     sim = runs["simulate"][1]
     assert ") min" in sim and "1/min" in sim and not seconds_labels(sim), sim
 
@@ -153,7 +160,7 @@ def test_every_figure_is_labelled_in_minutes(cstr_run):
     # the report's six figures and the two the commands drew
     for name in ("map.png", "dominant.png", "schedule.png", "design_alpha_scan.png"):
         assert name in seen, sorted(seen)
-    assert {"tracking.png", "impulse.png", "map_cli.png", "sim.png"} <= set(seen)
+    assert {"tracking.png", "impulse.png", "map_cli.png", "sim.png", "whatif.png"} <= set(seen)
     for name, texts in seen.items():
         bad = [t for t in texts if seconds_labels(t)]
         assert not bad, f"{name}: {bad}"
@@ -166,6 +173,8 @@ def test_every_figure_is_labelled_in_minutes(cstr_run):
     for name in ("tracking.png", "impulse.png", "sim.png"):
         assert "time t (min)" in joined[name], joined[name]
         assert "(K)" in joined[name], joined[name]  # the temperature's unit on the state axis
+    assert "stable-pocket area (min$^2$)" in joined["whatif.png"]
+    assert "at scheduled point (1/min)" in joined["whatif.png"]
     assert "1/min" in joined["impulse.png"]  # the fitted decay in the legend
     assert "mol/L" in joined["impulse.png"]  # the response of both states, with their units
 
@@ -232,6 +241,7 @@ def test_no_json_key_or_unit_is_named_for_seconds(cstr_run):
         "design.json": d / "design.json",
         "map.json": d / "map.json",
         "sim.json": d / "sim.json",
+        "whatif.json": d / "whatif.json",
     }
     for name, path in files.items():
         keys, units = json_keys(json.loads(path.read_text()))
