@@ -21,6 +21,7 @@ import pypdfium2 as pdfium
 import pytest
 
 from ctcr.errors import InputError
+from design.grading.grader import candidate_key
 from problems import Problem, Units, load_problem, parse_problem
 from problems.units import ANGULAR_KEYS, FREQUENCY_KEYS, RATE_KEYS, TIME_KEYS
 from tests.conftest import run_cli
@@ -383,3 +384,15 @@ def test_the_cart_pendulum_model_is_in_seconds():
     with pytest.raises(InputError) as exc:
         parse_problem(text + '\n[units]\ntime = "min"\n', "case_i")
     assert exc.value.field == "units.time"
+
+
+def test_a_grade_in_minutes_is_stored_apart_from_one_in_seconds():
+    """The same numbers in minutes and in seconds are graded apart (a grade's texts name its
+    unit), and a problem that says seconds keys its grades as one that says nothing."""
+    args = dict(lines=[[0]], box=[[0, 1]], inherent=[0.1], sample_period=0.05)
+    K = [[1.0]]
+    plain = Problem.from_arrays([[0.0]], [[1.0]], K, **args)
+    secs = Problem.from_arrays([[0.0]], [[1.0]], K, units={"time": "s"}, **args)
+    mins = Problem.from_arrays([[0.0]], [[1.0]], K, units={"time": "min"}, **args)
+    assert candidate_key(plain, K, {}) == candidate_key(secs, K, {})
+    assert candidate_key(mins, K, {}) != candidate_key(plain, K, {})

@@ -324,6 +324,8 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "at": None if at is None else [float(x) for x in at],
         "version": 5,  # 5: candidates (status groups, operating point rule, per-state tracking)
     }
+    if not problem.units.seconds:  # a grade's texts name the time unit; seconds keep their keys
+        payload["time_unit"] = problem.units.time
     return content_key(payload)
 
 
