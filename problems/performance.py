@@ -10,12 +10,14 @@
     [design.constraints]
     tracking_rms = { angle = 0.01 }             # RMS tracking error per state (state units)
     tracking_peak = { angle = 0.02 }            # peak tracking error per state
-    settling_time = 3.0                         # s, after an impulse disturbance
+    settling_time = 3.0                         # after an impulse disturbance (time unit)
     hinf = 10.0                                 # H-infinity norm, inputs -> states
     hinf_output = { states = ["angle"], inputs = ["torque"] }   # or, for z = C x + D w:
     hinf_output = { C = [[1.0, 0.0]], D = [[0.1]], inputs = ["torque"] }
 
-A reference is a sine ``a sin(2 pi f t)`` per state, as the seed paper's eq. (14) gives one for
+Times are in the problem's time unit (seconds unless its ``[units]`` table says otherwise,
+:mod:`problems.units`) and frequencies in cycles per time unit (Hz for seconds). A reference is
+a sine ``a sin(2 pi f t)`` per state, as the seed paper's eq. (14) gives one for
 x and one for theta. A tracking bound on a state needs a reference on that state. The H-infinity
 bound is on the norm from a disturbance ``w`` entering at the named plant inputs (``inputs``,
 default all: the columns of B) to the performance output ``z = C x + D w``; ``states`` picks
@@ -115,7 +117,8 @@ def _state(name, names: tuple, field: str) -> int:
 
 
 def parse_reference(raw, state_names, field: str = "simulation.reference") -> dict:
-    """``{state name: (amplitude, frequency in Hz)}`` from ``{name = [a, f], ...}``.
+    """``{state name: (amplitude, frequency in cycles per time unit: Hz for seconds)}`` from
+    ``{name = [a, f], ...}``.
 
     The frequency must be positive (a sine of frequency 0 is identically zero); the amplitude
     may have either sign.
