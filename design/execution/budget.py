@@ -298,6 +298,7 @@ def check_simulation(
     """
     ts = problem.sample_period if problem.sample_period is not None else 1e-3
     nsub = int(getattr(settings, "substeps", 1))
+    t = problem.units.time  # the problem's own unit of time (its sample period and duration)
     if settings is not None and problem.plant_A is not None:
         rate = float(np.max(np.abs(np.linalg.eigvals(problem.plant_A))))
         if rate * ts / nsub > RK4_LIMIT:
@@ -305,19 +306,22 @@ def check_simulation(
                 "delays.sample_period",
                 ts,
                 f"is too long for the twin's "
-                f"integrator: {nsub} RK4 step(s) per sample of {ts / nsub:g} s, "
-                f"and the plant's fastest mode {rate:.3g} 1/s needs steps under "
-                f"{RK4_LIMIT / rate:.3g} s; use a sample period below "
-                f"{RK4_LIMIT * nsub / rate:.3g} s (or more simulation.substeps)",
+                f"integrator: {nsub} RK4 step(s) per sample of {ts / nsub:g} {t}, "
+                f"and the plant's fastest mode {rate:.3g} 1/{t} needs steps under "
+                f"{RK4_LIMIT / rate:.3g} {t}; use a sample period below "
+                f"{RK4_LIMIT * nsub / rate:.3g} {t} (or more simulation.substeps)",
             )
     samples = duration / ts
     cost = Cost(
         SAMPLE_SECONDS * samples,
         150e6 + SAMPLE_BYTES * samples,
-        f"{samples:.3g} samples of {ts:g} s",
+        f"{samples:.3g} samples of {ts:g} {t}",
     )
     limits.check(
-        cost, duration_field, duration, f"a --duration under {_affordable(limits, ts):.3g} s fits"
+        cost,
+        duration_field,
+        duration,
+        f"a --duration under {_affordable(limits, ts):.3g} {t} fits",
     )
     return cost
 
