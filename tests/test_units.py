@@ -181,12 +181,17 @@ def test_every_figure_is_labelled_in_minutes(cstr_run):
 
 
 @pytest.mark.slow
-def test_the_map_figure_states_the_area_the_json_holds(cstr_run):
-    """The legend's area and the JSON's (two outputs of one map) agree to the printed digits."""
+def test_the_figures_state_the_numbers_the_json_holds(cstr_run):
+    """Two outputs of one computation agree to the printed digits, under their minute names:
+    the map's legend and its JSON area; the impulse figure's fitted decay of T and the
+    simulation JSON's ``decay_rate_per_min``."""
     d, _, seen = cstr_run
     area = json.loads((d / "map.json").read_text())["stable_area"]
     legend = next(t for t in seen["map_cli.png"] if t.startswith("stable ("))
     assert f"area {area:.4g} min$^2$" in legend, legend
+    rate = json.loads((d / "sim.json").read_text())["metrics"]["T"]["decay_rate_per_min"]
+    assert rate is not None and rate > 0
+    assert f"T (decay {rate:.3g} 1/min)" in seen["sim.png"], seen["sim.png"]
 
 
 def _report_text(d: Path) -> tuple[str, list[str]]:
