@@ -66,17 +66,19 @@ def run(args) -> int:
             }
         )
     if args.json:
-        emit_json({"points": out})
+        emit_json({"points": out}, units=prob.units)
         return 0
+    u = prob.units
     print(f"{prob.title}: rightmost roots, rightmost first")
     for q in out:
         tau = ", ".join(f"{t:g}" for t in q["tau"])
-        print(f"\ndelays ({tau}) s: {q['status']} (N = {q['N']})")
+        print(f"\ndelays ({tau}) {u.time}: {q['status']} (N = {q['N']})")
         rows = [
             (f"{re:.10g}", f"{im:+.10g}", f"{res:.1e}", "" if re >= 0 else f"{-1 / re:.4g}")
             for (re, im), res in zip(q["roots"], q["residuals"])
         ]
-        print(text_table(("Re s (1/s)", "Im s (rad/s)", "residual", "time constant (s)"), rows))
+        heads = (f"Re s ({u.rate})", f"Im s ({u.angular})", "residual", f"time constant ({u.time})")
+        print(text_table(heads, rows))
         for n in q["notes"]:
             print(f"note: {n}")
     return 0

@@ -39,7 +39,7 @@ def run(args) -> int:
             progress=lambda it: budget.progress(it, "points"),
         )
     if args.json:
-        emit_json({"points": out})
+        emit_json({"points": out}, units=prob.units)
         return 0
     rows = [
         (
@@ -51,5 +51,5 @@ def run(args) -> int:
         for q in out
     ]
     print(f"{prob.title}: stability at {len(rows)} point(s)")
-    print(text_table(("delays (s)", "verdict", "unstable roots", "by"), rows))
+    print(text_table((f"delays ({prob.units.time})", "verdict", "unstable roots", "by"), rows))
     return 0

@@ -324,6 +324,8 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "at": None if at is None else [float(x) for x in at],
         "version": 5,  # 5: candidates (status groups, operating point rule, per-state tracking)
     }
+    if not problem.units.seconds:  # a grade's texts name the time unit; seconds keep their keys
+        payload["time_unit"] = problem.units.time
     return content_key(payload)
 
 
@@ -365,7 +367,13 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
     try:
         if at is not None:
             sched = fixed_point(
-                R, system, at, inherent, Ts, margin_samples=settings["margin_samples"]
+                R,
+                system,
+                at,
+                inherent,
+                Ts,
+                margin_samples=settings["margin_samples"],
+                time_unit=problem.units.time,
             )
         else:
             # A lighter search than the schedule command's (fewer lattice points and descents):
@@ -379,6 +387,7 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
                 coarse=48 if system.m <= 2 else 24,
                 starts=2,
                 delay_weight=settings.get("delay_weight"),
+                time_unit=problem.units.time,
             )
     except ConsistencyError as exc:
         # the map's verdict and the certified roots at the operating point disagree
@@ -478,7 +487,10 @@ def constraint_records(cons: dict, performance, sched) -> list:
     """Every constraint of ``cons`` with its value at the operating point, its bound and
     whether it holds (None: it could not be evaluated, e.g. no operating point or no run). The
     tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``), s
-    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states)."""
+    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states).
+    The units are spelt for seconds, the program's own spelling for the problem's time unit
+    (grades are stored and compared in it); the recommendation and the JSON the command line
+    writes name them in the problem's unit (:meth:`problems.units.Units.unit_of`)."""
     out = []
     perf = performance or {}
 
