@@ -183,6 +183,8 @@ class DelaySystem:
             raise InputError("kind", kind, "must be 'measurement' or 'actuation'")
         size = n if kind == "measurement" else p
         seen: set[int] = set()
+        if not isinstance(lines, (list, tuple, np.ndarray)):
+            raise InputError("lines", lines, "must be a list of line-index lists, e.g. [[0], [1]]")
         if len(lines) == 0:
             raise InputError("lines", lines, "needs at least one delay line set")
         selectors = []

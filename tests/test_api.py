@@ -48,6 +48,9 @@ def test_problem_from_arrays_and_from_a_statespace_given_positionally():
     "kw, field",
     [
         ({"lines": [[0], [5]]}, "delays.lines[1]"),
+        ({"lines": 5}, "delays.lines"),
+        ({"lines": None}, "delays.lines"),
+        ({"lines": "ab"}, "delays.lines"),
         ({"box": [[0.0, 1.0]]}, "analysis.box"),
         ({"kind": "sideways"}, "delays.kind"),
         ({"inherent": [0.1]}, "delays.inherent"),
