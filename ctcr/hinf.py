@@ -59,7 +59,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .errors import InputError
-from .roots import AXIS_TOL, rightmost_roots
+from .roots import rightmost_roots
 from .system import DelaySystem, as_matrix, check_delays
 
 __all__ = ["HinfResult", "hinf_norm", "output_matrices", "sigma_max"]
@@ -236,20 +236,7 @@ def hinf_norm(
         raise InputError("rtol", rtol, "must be a number in [1e-13, 0.1]")
     rr = roots if roots is not None else rightmost_roots(system, tau, count=6)
     dom = rr.dominant
-    scale = max(1.0, abs(dom))
-    if abs(dom.real) <= AXIS_TOL * scale:
-        return HinfResult(
-            tau,
-            "infinite",
-            None,
-            None,
-            None,
-            0,
-            dom,
-            f"a characteristic root on the imaginary axis ({dom.real:.3g} "
-            f"{dom.imag:+.4g}i): G has a pole at {abs(dom.imag):.4g} rad/s",
-        )
-    if dom.real > 0:
+    if rr.unstable_count() > 0:  # a root certainly right of the axis, whatever is near it
         return HinfResult(
             tau,
             "unstable",
@@ -260,6 +247,18 @@ def hinf_norm(
             dom,
             f"unstable: rightmost root {dom.real:.4g} {dom.imag:+.4g}i, so G is "
             "not in H-infinity (the norm is infinite)",
+        )
+    if rr.on_axis():  # a root within its error of the axis (ctcr.balance's axis test)
+        return HinfResult(
+            tau,
+            "infinite",
+            None,
+            None,
+            None,
+            0,
+            dom,
+            f"a characteristic root on the imaginary axis ({dom.real:.3g} "
+            f"{dom.imag:+.4g}i): G has a pole at {abs(dom.imag):.4g} rad/s",
         )
     return _certified_peak(system, B, Cm, Dm, tau, rr, dom, rtol, max_points)
 

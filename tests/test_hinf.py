@@ -93,6 +93,19 @@ def test_unstable_and_on_axis_say_so():
     assert h2.status == "infinite" and h2.value is None
 
 
+def test_the_norm_judges_the_axis_as_the_roots_do():
+    """The norm's verdict follows the certified roots' axis test (the backward error of the
+    nearest axis point), not a fixed band: x' = 0.5 x - (0.5 + 1e-12) x(t - 3) has a root near
+    +0.29 beside one within 1e-11 of the axis: unstable, with the roots' own count."""
+    from ctcr.roots import rightmost_roots
+
+    s = DelaySystem([[0.5]], [[[-(0.5 + 1e-12)]]])
+    r = rightmost_roots(s, [3.0], 4)
+    assert r.unstable_count() == 2  # as tests/test_ill_conditioned.py counts them
+    h = hinf_norm(s, [[1.0]], [3.0], roots=r)
+    assert h.status == "unstable" and h.value is None
+
+
 def test_bad_input_names_the_field():
     s = DelaySystem([[-1.0]], [[[-0.1]]])
     with pytest.raises(InputError) as exc:
