@@ -47,7 +47,9 @@ SECTION_KEYS = {
 
 #: ``[design]`` and its sub-tables.
 DESIGN_KEYS = {
-    "": frozenset({"choose", "nominal", "search", "objective", "constraints", "schedule", "twin"}),
+    "": frozenset(
+        {"choose", "nominal", "search", "objective", "constraints", "schedule", "twin", "robust"}
+    ),
     "search": frozenset(
         {
             "kind",
@@ -88,6 +90,10 @@ DESIGN_KEYS = {
     ),
     "schedule": frozenset({"margin_samples", "delay_weight"}),
     "twin": frozenset({"duration"}),
+    # the model and delay sets of a robust design (design.search.robust)
+    "robust": frozenset(
+        {"readings", "params", "jitter_samples", "jitter_box", "midpoints", "grid"}
+    ),
 }
 
 #: ``[design.nominal]``: the keys each method takes.

@@ -57,6 +57,7 @@ from design.grading.verify import bound_activity
 from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
+from design.search.robust import certify_robust, member_grades, resolve_models
 from design.search.structure import (
     DEFAULT_SPREAD,
     GainStructure,
@@ -94,7 +95,12 @@ def descent_task(task) -> dict:
     ``task = (problem, K, entries, taus, lo, hi, w, k_start, opts)``."""
     problem, K, entries, taus, lo, hi, w, k_start, opts = task
     t0 = time.perf_counter()
-    d = descend(problem, with_entries(K, entries, k_start), entries, taus, lo, hi, w, **opts)
+    opts = dict(opts)
+    plain_models = opts.pop("models", None)  # a robust design's model per member
+    models = resolve_models(problem, plain_models) if plain_models else None
+    d = descend(
+        problem, with_entries(K, entries, k_start), entries, taus, lo, hi, w, models=models, **opts
+    )
     return {
         "start": [float(x) for x in k_start],
         "start_value": d.start_value,
@@ -185,7 +191,7 @@ def _decode_descent(d: dict) -> dict:
     top = max(r.dominant.real for r in roots)
     if abs(top - value) > 1e-9 * max(1.0, abs(value)):
         raise BadEntry(f"{f}value: {value}, its points' rightmost roots give {top}")
-    if tracking and len(tracking) != len(roots):
+    if tracking and len(tracking) > len(roots):  # a robust design tracks at its points only
         raise BadEntry(f"{f}tracking: {len(tracking)} points, the roots {len(roots)}")
     out = dict(d)
     out["roots"] = roots
@@ -294,16 +300,20 @@ def run_descents(
     tracking=None,
     K=None,
     with_tasks: bool = False,
+    models=None,
 ):
     """The multistart descents from the context's gain (or ``K``) through the executor, stored
     under their content keys; the per-start plain data, in start order (with ``with_tasks``: the
     runs, the tasks and the keys). ``tracking``: the tracking bounds every descent imposes
-    (:func:`tracking_options`), or None. A stored descent that is not its task's
-    (:func:`check_descent`) is set aside and recomputed."""
+    (:func:`tracking_options`), or None. ``models``: a robust design's model record per point
+    of ``taus`` (:meth:`design.search.robust.ModelMember.plain`), or None. A stored descent that
+    is not its task's (:func:`check_descent`) is set aside and recomputed."""
     K = np.asarray(ctx.K if K is None else K, float)
     opts = {"track": track}
     if tracking is not None:
         opts["tracking"] = tracking
+    if models is not None:
+        opts["models"] = list(models)
     tasks = [
         (ctx.problem, K, st.entries, list(taus), st.lo, st.hi, st.w, ks, opts)
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
@@ -421,15 +431,23 @@ class Abscissa(SearchBase):
 
     def check(self, problem, spec=None) -> None:
         check_entries(self, problem)
-        resolve_points(self.points, problem)
+        points = resolve_points(self.points, problem)
+        if spec is not None and spec.robust is not None:
+            spec.robust.check_points(points)
 
     def run(self, ctx) -> SearchOutcome:
         t0 = time.perf_counter()
         problem = ctx.problem
         st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
         points = resolve_points(self.points, problem)
-        taus = [t for _, t in points]
+        rob = ctx.spec.robust
+        # a robust design descends on the worst case over its members (design.search.robust)
+        members = rob.members(points) if rob is not None else None
+        taus = [m.tau for m in members] if rob is not None else [t for _, t in points]
+        recs = [rob.models[m.model].plain() for m in members] if rob is not None else None
         topts, why = tracking_options(problem, ctx.spec.constraints, ctx.spec.twin_duration)
+        if topts is not None and rob is not None:  # tracking: the printed model at the points
+            topts = topts | {"points": [list(t) for _, t in points]}
         every: list = []  # the descents of every round, for the counts
         warm = {"K": None, "starts": self.starts}
 
@@ -463,10 +481,14 @@ class Abscissa(SearchBase):
                 tracking,
                 warm["K"],
                 with_tasks=True,
+                models=recs,
             )
             while True:  # again when the chosen descent was stored with a value its gain lacks
                 best = best_descent(runs)
-                redo = lambda: grade_points(runs, best)  # noqa: E731 (only for a stored descent)
+                if rob is None:
+                    redo = lambda: grade_points(runs, best)  # noqa: E731 (only for a stored one)
+                else:  # the stored value is the worst member's
+                    redo = lambda: member_grades(problem, runs[best]["K"], members, rob)  # noqa: E731
                 again = recheck_chosen(ctx, runs, tasks, keys, best, redo)
                 if not again:
                     break
@@ -491,7 +513,10 @@ class Abscissa(SearchBase):
         Kb = np.array(b["K"])
         # the candidate shown is the binding point's, the one whose certified rightmost root
         # is largest
-        at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
+        at = max(range(len(taus)), key=lambda q: b["roots"][q].dominant.real)
+        if rob is not None:  # the worst member's operating point
+            at = [n for n, _ in points].index(members[at].point)
+        cert = certify_robust(problem, Kb, points, rob) if rob is not None else None
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
         prov = {
             "mode": self.kind,
@@ -502,6 +527,11 @@ class Abscissa(SearchBase):
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "active_bounds": active,
             "tracking": tracking_provenance(topts, why, rounds),
+            **(
+                {"robust": {k: cert[k] for k in ("worst", "grid_worst", "certified", "verdict")}}
+                if cert is not None
+                else {}
+            ),
             "points": [
                 {"name": n, "tau": list(tau), "status": g.status.value, "re_sdom": g.re_sdom}
                 for (n, tau), g in zip(points, graded)
@@ -514,6 +544,12 @@ class Abscissa(SearchBase):
             status = DesignStatus.NO_STABILISING_GAIN
         elif not all(g.feasible for g in graded):
             status = DesignStatus.unmet(graded)
+        elif cert is not None and not cert["certified"]:  # not certified on every member/box
+            status = (
+                DesignStatus.NO_FEASIBLE_CANDIDATE
+                if cert["definite_failure"]
+                else DesignStatus.VERIFICATION_FAILED
+            )
         else:
             status = DesignStatus.OK
         summary = {
@@ -527,6 +563,7 @@ class Abscissa(SearchBase):
             "active_bounds": active,
             "on_bound": bool(active),
             "tracking": tracking_provenance(topts, why, rounds),
+            **({"robust": cert} if cert is not None else {}),
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "seconds": time.perf_counter() - t0,
         }

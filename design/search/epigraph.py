@@ -174,26 +174,41 @@ def _tracking_terms(ca, model, k, k0, bounds, rho):
     return xs, x0, lbx, ubx, g, lbg, ubg, obj, slacks
 
 
-def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None):
+def _loop_terms(ca, problem, K, entries, dk):
+    """The closed loop of ``problem`` around ``K``: (system at K, A0(k), [A_m(k)]) with the
+    matrices affine in the free entries' step ``dk`` (CasADi expressions)."""
+    base, G0, Gm = _affine(problem, K, entries)
+    d = len(entries)
+    A0 = ca.DM(base.A0) + sum(dk[e] * ca.DM(G0[e]) for e in range(d))
+    Am = [ca.DM(base.A[m]) + sum(dk[e] * ca.DM(Gm[e][m]) for e in range(d)) for m in range(base.m)]
+    return base, A0, Am
+
+
+def _solve_round(
+    problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None, models=None
+):
     """One epigraph NLP around ``K``; returns (k, t_predicted, ok, roots, slacks):
     ``tracking`` is ``(models, bounds, rho, t_cap)`` (one model per point; ``t_cap`` an upper
     bound on the epigraph variable) or None, ``slacks`` the NLP's elastic slacks of the
-    tracking bounds (empty without them)."""
+    tracking bounds (empty without them). ``models`` (optional) gives each point its own plant
+    (a robust design's members; default ``problem`` at every point)."""
     import casadi as ca  # lazy: CasADi's native library, loaded only for the refinement
 
-    base, G0, Gm = _affine(problem, K, entries)
-    n, d = base.n, len(entries)
+    d = len(entries)
     k0 = np.array([K[i, j] for i, j in entries])
     k = ca.SX.sym("k", d)
     dk = k - ca.DM(k0)
-    A0 = ca.DM(base.A0) + sum(dk[e] * ca.DM(G0[e]) for e in range(d))
-    Am = [ca.DM(base.A[m]) + sum(dk[e] * ca.DM(Gm[e][m]) for e in range(d)) for m in range(base.m)]
+    loops: dict = {}  # one affine loop per distinct plant
+    for mp in models or [problem]:
+        if id(mp) not in loops:
+            loops[id(mp)] = _loop_terms(ca, mp, K, entries, dk)
+    per_point = [loops[id(mp)] for mp in (models or [problem] * len(points))]
+    n = per_point[0][0].n
     t = ca.SX.sym("t")
     start = max(float(s.real) for ss in seeds for s in ss)
     xs, x0, lbx, ubx = [k, t], [*k0, start], [*lo, -np.inf], [*hi, np.inf]
     g, lbg, ubg = [], [], []
-    for tau, ss in zip(points, seeds):
-        sysK = base
+    for tau, ss, (sysK, A0, Am) in zip(points, seeds, per_point):
         roots = list(ss)
         placed = []
         for jj, s0 in enumerate(roots):
@@ -246,9 +261,9 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tr
     obj = t + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
     slack_pos = []
     if tracking is not None:
-        models, bounds, rho, t_cap = tracking
+        tmodels, bounds, rho, t_cap = tracking
         ubx[d] = t_cap  # the epigraph variable t sits after the d entries
-        for model in models:
+        for model in tmodels:
             txs, tx0, tlbx, tubx, tg, tlbg, tubg, tobj, offs = _tracking_terms(
                 ca, model, k, k0, bounds, rho
             )
@@ -408,6 +423,7 @@ def descend(
     max_stalls: int = 2,
     start_roots=None,
     tracking: dict | None = None,
+    models=None,
 ) -> Descent:
     """Minimise max over ``points`` of Re s_dom over ``entries`` of K, certified (module doc).
 
@@ -434,7 +450,13 @@ def descend(
         violation (of the squared measure), and a step is taken when the certified merit
         ``alpha + rho sum max(0, measure^2 / bound^2 - 1)`` drops (an l1 exact penalty, as in
         Fletcher's S l1 QP): from an infeasible start the descent first restores the bounds,
-        then descends among the gains that meet them.
+        then descends among the gains that meet them. With ``models`` the bounds hold for
+        ``problem`` at ``tracking["points"]`` (default: every point).
+    models : list of Problem, optional
+        One plant per point (the members of a robust design, :mod:`design.search.robust`:
+        each reading of the model at each delay of the jitter box): the objective is then the
+        worst case, one epigraph constraint per member's tracked roots. Default ``problem``
+        at every point.
     """
     K = np.asarray(K, dtype=float)
     lo, hi, w = (np.asarray(v, float) for v in (lo, hi, w))
@@ -445,15 +467,22 @@ def descend(
         if dist > rad:
             kc = c + (kc - c) * rad / dist
     K = with_entries(K, entries, kc)
+    mods = list(models) if models is not None else [problem] * len(points)
+    if len(mods) != len(points):
+        raise ValueError(f"{len(mods)} models for {len(points)} points")
     rs = [
-        initial_roots(problem, K, tau, 2 * track, h)
-        for tau, h in zip(points, start_roots or [None] * len(points))
+        initial_roots(mp, K, tau, 2 * track, h)
+        for mp, tau, h in zip(mods, points, start_roots or [None] * len(points))
     ]
     Ns = [r.N or None for r in rs]
     val = max(float(r.dominant.real) for r in rs)
     start_value, evals, solves, status, rnd = val, len(points), 0, "rounds exhausted", 0
     stalls = 0
-    trk = _Tracking(problem, entries, points, tracking, val) if tracking else None
+    trk = (
+        _Tracking(problem, entries, tracking.get("points", points), tracking, val)
+        if tracking
+        else None
+    )
     pen = trk.penalty(K) if trk else 0.0
     for rnd in range(1, rounds + 1):
         seeds = [_seeds(r, track) for r in rs]
@@ -467,7 +496,7 @@ def descend(
         priced = trk is not None and stable
         tnlp = trk.nlp(K, stable) if trk else None
         kn, pred, ok, nlp_roots, slacks = _solve_round(
-            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, tnlp
+            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, tnlp, models
         )
         solves += 1
         usable = bool(np.all(np.isfinite(kn)) and np.isfinite(pred))
@@ -487,12 +516,12 @@ def descend(
             continue
         Kn = with_entries(K, entries, kn)
         rn = [
-            certified_abscissa(problem, Kn, tau, 2 * track, N, thorough=False)
-            for tau, N in zip(points, Ns)
+            certified_abscissa(mp, Kn, tau, 2 * track, N, thorough=False)
+            for mp, tau, N in zip(mods, points, Ns)
         ]
         rn = [
-            r if r.certified else augmented_roots(problem, Kn, tau, r, extra)
-            for r, tau, extra in zip(rn, points, nlp_roots)
+            r if r.certified else augmented_roots(mp, Kn, tau, r, extra)
+            for mp, r, tau, extra in zip(mods, rn, points, nlp_roots)
         ]
         evals += len(points)
         vn = max(float(r.dominant.real) for r in rn)

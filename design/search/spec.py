@@ -55,6 +55,14 @@ Every key, with an example value::
     settling_time = 3.0               # s after an impulse disturbance
     hinf = 10.0                       # H-infinity norm, plant inputs -> states, or to
     hinf_output = { states = ["x"] }  #   z = C x + D w: { C = ..., D = ..., inputs = [...] }
+    [design.robust]                   # abscissa: the worst case over models x delays
+    readings = ["printed", "hub_constant"]   # "printed", names of [readings], or "all"
+    params = { c = [0.0011, 0.0088] } # a box of named plant parameters (vertices, centre)
+    jitter_samples = 2                # the delay box: +-2 samples around each point, or
+                                      #   jitter_box = [[-0.004, 0.004], [-0.004, 0.004]] (s)
+    midpoints = false                 # the box's edge midpoints as members too
+    grid = 5                          # certified roots on a 5 x 5 grid of each box (a check)
+                                      #   (design.search.robust)
     [design.schedule]
     margin_samples = 2
     delay_weight = 0.01               # 1/s of Re s_dom per s of added delay (default: scale-free,
@@ -76,6 +84,7 @@ from problems.schema import DESIGN_KEYS
 
 from design.search.base import Search, fields_of, search_class, whole
 from design.search.given import Given
+from design.search.robust import ROBUST_SEARCHES, Robust, parse_robust
 from design.twin.linear import default_duration
 
 __all__ = ["CHOICE_RULES", "DesignSpec", "parse_design", "with_search_settings"]
@@ -107,6 +116,8 @@ class DesignSpec:
     margin_samples: int = 2
     twin_duration: float = 6.0
     delay_weight: float | None = None
+    #: the model and delay sets of a robust design (:func:`design.search.robust.parse_robust`)
+    robust: Robust | None = None
 
     def __post_init__(self):
         if not isinstance(self.search, Search):
@@ -137,6 +148,18 @@ class DesignSpec:
                 "delay_weight",
                 _num(self.delay_weight, "design.schedule.delay_weight", nonneg=True),
             )
+        if self.robust is not None:
+            if not isinstance(self.robust, Robust):
+                raise InputError(
+                    "design.robust", self.robust, "must be a Robust (design.search.robust)"
+                )
+            if self.kind not in ROBUST_SEARCHES:
+                raise InputError(
+                    "design.robust",
+                    [m.name for m in self.robust.models],
+                    f"the {self.kind} search does not minimise a worst case; use "
+                    + " or ".join(ROBUST_SEARCHES),
+                )
 
     @property
     def kind(self) -> str:
@@ -169,6 +192,7 @@ class DesignSpec:
             "twin_duration": self.twin_duration,
             "delay_weight": self.delay_weight,
             "search": self.search.to_dict(),
+            **({"robust": self.robust.to_dict()} if self.robust is not None else {}),
         }
 
 
@@ -223,6 +247,7 @@ def parse_design(problem) -> DesignSpec:
         margin_samples=sc.get("margin_samples", 2),
         twin_duration=tw.get("duration", _default_twin_duration(problem)),
         delay_weight=sc.get("delay_weight"),
+        robust=parse_robust(d["robust"], problem) if "robust" in d else None,
     )
     spec.search.check(problem, spec)
     return spec
