@@ -36,6 +36,7 @@ from design.engine import run_design
 from design.execution.pool import CandidateStore, Executor
 from design.jobs.paper.cases import case_map, case_schedules
 from design.jobs.paper.readings import readings_stage
+from design.jobs.paper.robust import robust_stage
 from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
 from design.jobs.paper.section_v import section_v
 from design.jobs.paper.sections import chosen_design, design_section, summary
@@ -320,6 +321,13 @@ def run_paper(
             f"certified route. Tracking errors are the twin's RMS errors at the delays shown."
         )
         result["schedule_or_retune"] = sor
+    with stage(progress, timings, "robust design at P5"):
+        # issue 19: the gain fastest in the worst case over the readings and +-2 samples at P5,
+        # beside the nominal optimum (the re-tuned gain above)
+        best_p5 = optima.get("P5") or []
+        nominal = (f"the nominal optimum ({best_p5[0][0]})", best_p5[0][1]) if best_p5 else None
+        with Executor(CandidateStore(store), workers=workers, dask=dask, progress=True) as ex:
+            result["robust"] = robust_stage(nominal, ex, quick, progress)
     with stage(progress, timings, "Pareto front at P5"):
         result["pareto"] = pareto_stage(
             cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII
@@ -346,6 +354,7 @@ def run_paper(
     result["summary"] = summary(rows, maps, designs)
     if readings:
         result["summary"] += " " + readings["closest"]["text"]
+    result["summary"] += " Robust design: " + result["robust"]["text"]
     if quick:
         result["summary"] += " (Quick run: reduced design searches, not the full main job.)"
     return result, figures
