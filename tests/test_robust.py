@@ -41,15 +41,15 @@ robust = {{ jitter_box = [[-0.05, 0.05], [-0.05, 0.05]], grid = 3 }}
 """
 
 
-def small(K=(3.0, 2.0)) -> Problem:
+def small(K=(3.0, 2.0), sample_period=0.01, box=1.0) -> Problem:
     return Problem.from_arrays(
         [[0, 1], [1, 0]],
         [[0], [1]],
         [list(K)],
         lines=[[0], [1]],
-        box=[[0, 1], [0, 1]],
+        box=[[0, box], [0, box]],
         inherent=[0.2, 0.1],
-        sample_period=0.01,
+        sample_period=sample_period,
         title="small",
     )
 
@@ -219,3 +219,42 @@ def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case(tmp_path):
     # midpoints: its worst is the members' worst or a midpoint's, reported beside it
     assert box["grid_points"] == 9
     assert box["grid_worst"] >= c_rob["worst"]["re_sdom"] - 1e-9
+
+
+@pytest.mark.slow
+def test_joint_robust_routes_ranked_by_their_certified_worst_case():
+    from design import design
+    from design.execution import Executor
+    from design.search.joint import Joint
+    from design.search.robust import parse_robust
+    from design.search.spec import DesignSpec
+
+    # a coarse sample grid and a small box keep the schedule's lattice search short
+    p = small(sample_period=0.02, box=0.5)
+    rob = parse_robust({"jitter_samples": 2, "grid": 3}, p)
+    spec = DesignSpec(
+        search=Joint(entries=((0, 0), (0, 1)), starts=1, alternations=1),
+        choose="re_sdom",
+        robust=rob,
+    )
+    with Executor(workers=1) as ex:
+        r = design(p, executor=ex, spec=spec)
+    assert r.status == "ok"
+    feas = [rt for rt in r.search["routes"] if rt["feasible"]]
+    assert feas and all(rt["robust"]["certified"] for rt in feas)
+    # the winner is the feasible route of lowest worst case, not of lowest Re s_dom at its point
+    win = min(feas, key=lambda rt: rt["worst_re_sdom"])
+    assert r.search["winner"] == win["route"] == r.best.provenance["route"]
+    # its worst case recomputed at the members of its operating point (+-2 samples of 0.02 s)
+    sysK = p.with_gain(np.array(r.best.K)).system
+    tau = np.array(win["tau"])
+    worst = max(
+        rightmost_roots(sysK, tau + np.array(o), 4).dominant.real
+        for o in itertools.product([-0.04, 0.0, 0.04], repeat=2)
+        if o == (0.0, 0.0) or 0.0 not in o
+    )
+    assert worst == pytest.approx(win["worst_re_sdom"], abs=1e-8)
+    (box,) = win["robust"]["boxes"]
+    assert box["verdict"] == "inside"
+    lo, hi = zip(*box["box"])
+    assert set(grid_counts(sysK, lo, hi)) == {0}

@@ -52,6 +52,7 @@ from design.search.abscissa import best_descent, run_descents, tracking_provenan
 from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
+from design.search.robust import certify_robust, resolve_models
 from design.search.structure import (
     DEFAULT_SPREAD,
     GainStructure,
@@ -186,6 +187,30 @@ def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> d
     return out
 
 
+def _members_at(rob, tau, tracking):
+    """(delay points, model records, tracking options) of a re-tuning at ``tau``: the point
+    alone, or a robust design's members around it (tracking held at ``tau``, printed model)."""
+    if rob is None:
+        return [tau], None, tracking
+    members = rob.members((("point", tau),))
+    trk = None if tracking is None else tracking | {"points": [list(tau)]}
+    return [m.tau for m in members], [rob.models[m.model].plain() for m in members], trk
+
+
+def _certify_route(problem, r, rob) -> None:
+    """A robust design's route end certified at every member and over every box of its
+    operating point (:func:`design.search.robust.certify_robust`); a route that is not is no
+    longer feasible, and says why."""
+    if not r.get("feasible") or r.get("tau") is None:
+        return
+    cert = certify_robust(problem, np.array(r["K"]), (("scheduled", tuple(r["tau"])),), rob)
+    r["robust"] = {k: cert[k] for k in ("worst", "grid_worst", "certified", "verdict", "boxes")}
+    r["worst_re_sdom"] = float(cert["worst"]["re_sdom"])
+    if not cert["certified"]:
+        r["feasible"] = False
+        r["reason"] = "robust design " + cert["verdict"]
+
+
 def joint_routes(ctx, s, tracking=None) -> JointResult:
     """The three routes from ``ctx.K`` at the problem's inherent delays (module docstring);
     ``s`` the :class:`Joint` settings. The re-tuning's starts run through ``ctx.executor``.
@@ -206,9 +231,16 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
     inherent = tuple(float(x) for x in problem.inherent)
     st = GainStructure.resolve(K, s.entries, s.bounds, s.spread)
     t1 = time.perf_counter()
-    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track, tracking)
+    rob = ctx.spec.robust
+    # a robust design re-tunes on the worst case over its members around the point
+    # (design.search.robust); the schedule moves the delays on the printed model's map, and
+    # every route's end is then certified at its members and over its boxes
+    taus0, recs0, tracking0 = _members_at(rob, inherent, tracking)
+    runs = run_descents(ctx, st, taus0, s.starts, s.seed, s.track, tracking0, models=recs0)
     bi = best_descent(runs)
     Kr, roots_r = np.array(runs[bi]["K"]), runs[bi]["roots"][0]
+    if rob is not None and (rob.models[0].reading or rob.models[0].parameters):
+        roots_r = None  # the first member is not the printed model: no hint for its map
     retune = {
         "K": Kr.tolist(),
         "re_sdom": float(runs[bi]["value"]),
@@ -239,19 +271,23 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
             )
             break
         tuned_at = tuple(cur["tau"])
+        taus, recs, trk = _members_at(rob, tuned_at, tracking)
         d = descend(
             problem,
             np.array(cur["K"]),
             st.entries,
-            [tuned_at],
+            taus,
             st.lo,
             st.hi,
             st.w,
             track=s.track,
-            start_roots=[cur["_roots"]],
-            tracking=tracking,
+            start_roots=[cur["_roots"]] if rob is None else None,
+            tracking=trk,
+            models=resolve_models(problem, recs) if recs else None,
         )
-        nxt = schedule_route(problem, d.K, margin, "alternate", hint=d.roots[0], t0=t2)
+        nxt = schedule_route(
+            problem, d.K, margin, "alternate", hint=d.roots[0] if rob is None else None, t0=t2
+        )
         history.append(
             {
                 "tuned_at": cur["tau"],
@@ -287,8 +323,12 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
                 "seconds": time.perf_counter() - t2,
             }
         )
+    if rob is not None:
+        for r in routes:
+            _certify_route(problem, r, rob)
     feas = [r for r in routes if r["feasible"]]
-    winner = min(feas, key=lambda r: r["re_sdom"])["route"] if feas else ""
+    key = "worst_re_sdom" if rob is not None else "re_sdom"
+    winner = min(feas, key=lambda r: r[key])["route"] if feas else ""
     for r in routes:
         r.pop("_roots", None)
     return JointResult(
@@ -299,6 +339,13 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
         status="ok" if feas else DesignStatus.NO_SCHEDULABLE_DESIGN.value,
         runs=tuple(runs),
     )
+
+
+def _objective(g) -> float:
+    """What the routes' candidates are ranked by: the certified Re s_dom at the operating
+    point, or a robust design's worst case over its members there."""
+    w = g.provenance.get("worst_re_sdom")
+    return g.scheduled_re_sdom if w is None else w
 
 
 @register
@@ -334,6 +381,8 @@ class Joint(SearchBase):
             raise InputError(
                 "delays.inherent", problem.inherent, "a joint design needs inherent delays"
             )
+        if spec is not None and spec.robust is not None:
+            spec.robust.check_points((("inherent", tuple(problem.inherent)),))
 
     def run(self, ctx) -> SearchOutcome:
         t0 = time.perf_counter()
@@ -344,7 +393,7 @@ class Joint(SearchBase):
             res = joint_routes(ctx, self, tracking)
             cands = self._grade_routes(ctx, res)
             feas = [g for g in cands if g.feasible]
-            best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+            best = min(feas, key=_objective) if feas else None
             # the gain the re-check follows: the best route, else the fastest graded one
             # (the one whose twin the tightening is to bring within the bounds)
             tuned = [g for g in cands if g.provenance["route"] != "schedule"]
@@ -378,7 +427,7 @@ class Joint(SearchBase):
             for g in cands
         ]
         feas = [g for g in cands if g.feasible]
-        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        best = min(feas, key=_objective) if feas else None
         if not cands:
             status = DesignStatus.NO_SCHEDULABLE_DESIGN
         elif best is None:
@@ -422,6 +471,11 @@ class Joint(SearchBase):
                         "route": r["route"],
                         "samples_added": r.get("samples_added"),
                         "route_re_sdom": r.get("re_sdom"),
+                        **(
+                            {"worst_re_sdom": r["worst_re_sdom"], "robust": r["robust"]}
+                            if "robust" in r
+                            else {}
+                        ),
                     },
                 )
             )

@@ -76,7 +76,7 @@ __all__ = [
 ROBUST_KEYS = DESIGN_KEYS["robust"]
 
 #: The searches that minimise the worst case over a robust design's members.
-ROBUST_SEARCHES = ("abscissa",)
+ROBUST_SEARCHES = ("abscissa", "joint")
 
 #: The most parameters a box may span (its vertices are 2^p members of the model set).
 MAX_PARAMS = 4

@@ -55,7 +55,7 @@ Every key, with an example value::
     settling_time = 3.0               # s after an impulse disturbance
     hinf = 10.0                       # H-infinity norm, plant inputs -> states, or to
     hinf_output = { states = ["x"] }  #   z = C x + D w: { C = ..., D = ..., inputs = [...] }
-    [design.robust]                   # abscissa: the worst case over models x delays
+    [design.robust]                   # abscissa, joint: the worst case over models x delays
     readings = ["printed", "hub_constant"]   # "printed", names of [readings], or "all"
     params = { c = [0.0011, 0.0088] } # a box of named plant parameters (vertices, centre)
     jitter_samples = 2                # the delay box: +-2 samples around each point, or
