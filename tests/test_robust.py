@@ -258,3 +258,28 @@ def test_joint_robust_routes_ranked_by_their_certified_worst_case():
     assert box["verdict"] == "inside"
     lo, hi = zip(*box["box"])
     assert set(grid_counts(sysK, lo, hi)) == {0}
+
+
+def test_a_box_of_matrix_entries_gives_its_vertices_and_centre():
+    from design.search.robust import certify_robust, parse_robust
+
+    p = small()
+    r = parse_robust({"params": {"A[1][0]": [0.5, 1.5], "B[1][0]": [0.8, 1.2]}}, p)
+    assert len(r.models) == 5  # four vertices and the centre
+    probs = [m.problem(p) for m in r.models]
+    assert [(q.plant_A[1, 0], q.plant_B[1, 0]) for q in probs] == [
+        (0.5, 0.8),
+        (0.5, 1.2),
+        (1.5, 0.8),
+        (1.5, 1.2),
+        (1.0, 1.0),
+    ]
+    assert p.plant_A[1, 0] == 1.0  # the printed plant is unchanged
+    # each member's closed loop is its own: x2' = a x1 + b u, u = -K x, no delay box here
+    c = certify_robust(p, p.K, (("inherent", (0.2, 0.1)),), r)
+    for m, q in zip(c["members"], probs):
+        ref = rightmost_roots(q.system, (0.2, 0.1), 4)
+        assert m["re_sdom"] == pytest.approx(float(ref.dominant.real), abs=1e-9)
+    with pytest.raises(InputError) as exc:
+        parse_robust({"params": {"A[2][0]": [0.5, 1.5]}}, p)
+    assert exc.value.field == "design.robust.params.A[2][0]"

@@ -1,13 +1,14 @@
 """Robust design: a set of models and a box of delays, the worst case over both, certified.
 
 ``[design] robust = { readings = ["printed", "hub_constant"], jitter_samples = 2 }`` asks the
-abscissa search (:mod:`design.search.abscissa`) for the gain whose rightmost root is leftmost in
-the worst case over
+abscissa search (:mod:`design.search.abscissa`; the joint search's re-tunings alike,
+:mod:`design.search.joint`) for the gain whose rightmost root is leftmost in the worst case over
 
 - the **model set**: named readings of the plant (the problem's ``[readings]``; ``"printed"`` is
   the model as the file gives it; ``readings = "all"`` every reading and the printed model), and
-  the vertices and centre of a box of named plant parameters (``params = { c = [0.0011,
-  0.0088] }``, model-based plants only, each vertex applied to the printed model);
+  the vertices and centre of a box of plant parameters, each vertex applied to the printed
+  model: named parameters of a model-based plant (``params = { c = [0.0011, 0.0088] }``) or
+  entries of the matrices of a matrix plant (``params = { "A[1][0]" = [0.8, 1.2] }``);
 - the **delay set** around each operating point: the point itself and the vertices of the
   jitter box (``jitter_samples = q``: +-q sample periods on every delay; or ``jitter_box =
   [[lo, hi], ...]`` offsets in seconds, one pair per delay), with ``midpoints = true`` the
@@ -43,6 +44,7 @@ when every member's roots are certified and stable and every box is "inside".
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +80,9 @@ ROBUST_KEYS = DESIGN_KEYS["robust"]
 #: The searches that minimise the worst case over a robust design's members.
 ROBUST_SEARCHES = ("abscissa", "joint")
 
+#: A matrix entry of a plant-parameter box: ``A[i][j]`` or ``B[i][j]``.
+_ENTRY = re.compile(r"^([AB])\[(\d+)\]\[(\d+)\]$")
+
 #: The most parameters a box may span (its vertices are 2^p members of the model set).
 MAX_PARAMS = 4
 
@@ -99,10 +104,19 @@ class ModelMember:
         return {"name": self.name, "reading": self.reading, "parameters": dict(self.parameters)}
 
     def problem(self, base):
-        """This model of ``base`` (the printed problem, which carries the readings)."""
+        """This model of ``base`` (the printed problem, which carries the readings): named
+        parameters through :meth:`~problems.problem.Problem.with_plant`, entries ``A[i][j]``
+        and ``B[i][j]`` of a matrix plant set in copies of its matrices."""
         p = base.with_reading(self.reading) if self.reading else base
-        if self.parameters:
-            p = p.with_plant(parameters=dict(self.parameters))
+        named = {k: v for k, v in self.parameters if _ENTRY.match(k) is None}
+        if named:
+            p = p.with_plant(parameters=named)
+        entries = [(_ENTRY.match(k), v) for k, v in self.parameters if _ENTRY.match(k)]
+        if entries:
+            mats = {"A": np.array(p.plant_A, float), "B": np.array(p.plant_B, float)}
+            for m, v in entries:
+                mats[m.group(1)][int(m.group(2)), int(m.group(3))] = v
+            p = p.with_plant(A=mats["A"], B=mats["B"])
         return p
 
 
@@ -209,13 +223,9 @@ def _param_members(value, problem) -> list:
         raise InputError("design.robust.params", value, "must be a table { NAME = [min, max] }")
     if not value:
         return []
-    if problem.parameters is None:
-        raise InputError(
-            "design.robust.params",
-            value,
-            "this plant is given by matrices and has no named parameters",
-        )
-    known = set(problem.parameters.to_dict())
+    if problem.form != "feedback":
+        raise InputError("design.robust.params", value, "a raw-form problem has no plant")
+    model = problem.parameters is not None
     if len(value) > MAX_PARAMS:
         raise InputError(
             "design.robust.params", sorted(value), f"spans at most {MAX_PARAMS} parameters"
@@ -223,11 +233,28 @@ def _param_members(value, problem) -> list:
     ranges = []
     for k, v in value.items():
         f = f"design.robust.params.{k}"
-        if k not in known:
-            raise InputError(f, v, "unknown parameter; known: " + ", ".join(sorted(known)))
+        if model and k not in problem.parameters.to_dict():
+            raise InputError(
+                f, v, "unknown parameter; known: " + ", ".join(sorted(problem.parameters.to_dict()))
+            )
+        m = _ENTRY.match(str(k))
+        if not model:
+            shape = {"A": problem.plant_A.shape, "B": problem.plant_B.shape}
+            if (
+                m is None
+                or int(m.group(2)) >= shape[m.group(1)][0]
+                or int(m.group(3)) >= shape[m.group(1)][1]
+            ):
+                raise InputError(
+                    f,
+                    v,
+                    "this plant is given by matrices: name an entry A[i][j] (A is "
+                    f"{shape['A'][0]} x {shape['A'][1]}) or B[i][j] (B is {shape['B'][0]} x "
+                    f"{shape['B'][1]})",
+                )
         if not isinstance(v, (list, tuple)) or len(v) != 2:
             raise InputError(f, v, "must be [min, max]")
-        a, b = (check_number(x, f, positive=True) for x in v)
+        a, b = (check_number(x, f, positive=model) for x in v)
         if a > b:
             raise InputError(f, list(v), "min is above max")
         ranges.append((k, a, b))
