@@ -328,6 +328,7 @@ def run_paper(
         nominal = (f"the nominal optimum ({best_p5[0][0]})", best_p5[0][1]) if best_p5 else None
         with Executor(CandidateStore(store), workers=workers, dask=dask, progress=True) as ex:
             result["robust"] = robust_stage(nominal, ex, quick, progress)
+        result.setdefault("methods", []).append(result["robust"]["note"])
     with stage(progress, timings, "Pareto front at P5"):
         result["pareto"] = pareto_stage(
             cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII

@@ -21,6 +21,8 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+import numpy as np
+
 from problems.load import HERE as PROBLEMS, load_problem
 
 from design.engine import run_design
@@ -29,7 +31,7 @@ from design.search.robust import ModelMember, Robust, certify_robust
 from design.search.spec import parse_design, with_search_settings
 from design.twin import simulate
 
-__all__ = ["OUTSIDE", "QUICK_MODELS", "ROBUST_PROBLEM", "robust_stage", "twin_rows"]
+__all__ = ["OUTSIDE", "QUICK_MODELS", "ROBUST_PROBLEM", "methods_note", "robust_stage", "twin_rows"]
 
 #: The problem file of the robust design.
 ROBUST_PROBLEM = PROBLEMS / "paper_robust.toml"
@@ -138,8 +140,48 @@ def robust_stage(nominal, executor, quick: bool = False, progress=print) -> dict
         "seconds": time.perf_counter() - t0,
     }
     d["text"] = _text(d)
+    d["note"] = methods_note(d)
     progress("  " + d["text"])
     return d
+
+
+def methods_note(d) -> dict:
+    """The report's note on the robust design (``{"title", "text"}``, a ``methods`` entry):
+    the method, then per gain and model the worst member, the box verdict and the tracking
+    on the twin at P5."""
+    q = d["jitter"].get("samples")
+    paras = [
+        f"Robust design ({d['problem']}): the abscissa search minimises the largest certified "
+        f"Re s_dom over every (model, delay) member, the models ({', '.join(d['models'])}) "
+        f"times the delays (P5 {d['point']} s and the corners of its +-{q}-sample box), one "
+        f"epigraph constraint per member in the certified descent. The final gain is certified at "
+        f"every member (certified rightmost roots) and over the whole box of every model: the "
+        f"exact CTCR crossing curves of its loop miss the box and the box's centre is stable, "
+        f"cross-checked by certified roots on a grid of the box. "
+        f"{', '.join(d['outside'])} is graded beside the set, not designed for.",
+        d["text"],
+    ]
+    for g in d["gains"].values():
+        lines = [f"{g['label'][:1].upper()}{g['label'][1:]}:"]
+        twin = {r["model"]: r for r in g["twin"]}
+        boxes = {b["model"]: b for b in g["model_set"]["boxes"] + g["outside"]["boxes"]}
+        worst = {}
+        for m in g["members"]:
+            worst[m["model"]] = max(worst.get(m["model"], -np.inf), m["re_sdom"])
+        worst[d["outside"][0]] = g["outside"]["worst"]["re_sdom"]
+        for name, w in worst.items():
+            t = twin.get(name, {})
+            tr = (
+                f"RMS x {t['rms']['x'] * 1e3:.3g} mm, theta {np.degrees(t['rms']['theta']):.3g} deg"
+                if t.get("rms")
+                else t.get("verdict", "no twin run")
+            )
+            lines.append(
+                f"- {name}: worst Re s_dom {w:.4g} 1/s, box {boxes[name]['verdict']}; twin at "
+                f"P5: {tr}"
+            )
+        paras.append("\n".join(lines))
+    return {"title": "Robust design at P5", "text": "\n\n".join(paras)}
 
 
 def _text(d) -> str:
