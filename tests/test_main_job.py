@@ -153,3 +153,31 @@ def test_bad_report_options(tmp_path):
     f.write_text("x")
     code, _, err = run_cli("report", "--out", str(f))
     assert code == 2 and "--out" in err
+
+
+def test_robust_design_at_p5_beside_the_nominal_optimum(job):
+    """Issue 19: the gain fastest in the worst case over the readings and +-2 samples at P5,
+    certified at every member and over every box, beside the nominal optimum's worst case; the
+    quick run keeps two models and one start (design.jobs.paper.robust)."""
+    out, err = job
+    assert "[robust design at P5] done" in err
+    r = json.loads((out / "result.json").read_text())
+    rob = r["robust"]
+    g = rob["gains"]
+    assert rob["status"] == "ok" and rob["quick"]
+    assert g["robust"]["model_set"]["certified"] and g["nominal"]["model_set"]["certified"]
+    # the nominal optimum is the re-tuned gain of the comparison above; the robust gain's
+    # worst case is the design's certified objective value, and better than the nominal's
+    p5 = r["schedule_or_retune"]["points"][0]
+    assert p5["start"] == "P5"
+    retuned = next(row for row in p5["rows"] if row["route"] == "retune only")
+    assert g["nominal"]["K"] == retuned["K"]
+    assert rob["search"]["re_sdom"] == g["robust"]["model_set"]["worst"]["re_sdom"]
+    assert (
+        g["robust"]["model_set"]["worst"]["re_sdom"] < g["nominal"]["model_set"]["worst"]["re_sdom"]
+    )
+    # tracking on the twin under every model of the set and the reading outside it
+    assert [t["model"] for t in g["robust"]["twin"]] == rob["models"] + rob["outside"]
+    assert rob["text"] in r["summary"]
+    html = (out / "report.html").read_text()
+    assert "Robust design at P5" in html

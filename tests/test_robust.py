@@ -174,9 +174,9 @@ def test_box_verdict_against_certified_grid():
 
 
 @pytest.mark.slow
-def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case(tmp_path):
+def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case(tmp_path, monkeypatch):
     from design import design
-    from design.execution import Executor
+    from design.execution import CandidateStore, Executor
     from design.search.abscissa import Abscissa
     from design.search.robust import certify_robust
     from design.search.spec import DesignSpec, parse_design
@@ -192,7 +192,30 @@ def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case(tmp_path):
         f = tmp_path / "small.toml"
         f.write_text(SMALL.format(k1=Kn[0, 0], k2=Kn[0, 1]))
         prob = load_problem(f)
+    store = CandidateStore(tmp_path / "store")
+    with Executor(store, workers=1) as ex:
         rob = design(prob, executor=ex)
+    # resumed from the store: the descents are checked against their tasks, the chosen one
+    # re-graded at its members, and the answer is the same
+    with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
+        again = design(prob, executor=ex)
+    assert again.reused > 0 and again.best.K == rob.best.K
+    assert again.search["robust"]["worst"] == rob.search["robust"]["worst"]
+    # a gain whose box a crossing curve meets is not a design, however good its members
+    import design.search.abscissa as abscissa_mode
+
+    real = abscissa_mode.certify_robust
+
+    def crossed(*args):
+        c = real(*args)
+        c["boxes"][0] |= {"verdict": "crossed"}
+        return c | {"certified": False, "boxes_inside": False, "definite_failure": True}
+
+    monkeypatch.setattr(abscissa_mode, "certify_robust", crossed)
+    with Executor(CandidateStore(tmp_path / "store"), workers=1) as ex:
+        refused = design(prob, executor=ex)
+    assert refused.status == "no feasible candidate" and refused.best is None
+    monkeypatch.undo()
     assert nom.status == "ok" and rob.status == "ok"
     c_nom = certify_robust(p, Kn, point, parse_design(prob).robust)
     c_rob = rob.search["robust"]

@@ -53,6 +53,8 @@ def run(args) -> int:
             f"delaysched: {result.status.value} ({result.status.message}): "
             "nothing is presented as a design\n"
         )
+        if "robust" in result.search:
+            sys.stderr.write("delaysched: robust: " + result.search["robust"]["verdict"] + "\n")
         return 1
     if args.json != "-":
         meas = (
@@ -66,4 +68,6 @@ def run(args) -> int:
             f"best: {best.label}  at {tau} s ({best.schedule.get('rule', 'scheduled')}), "
             f"Re s_dom {best.scheduled_re_sdom:.4g} 1/s{meas}"
         )
+        if "robust" in result.search:  # [design] robust: the worst case, certified
+            print("robust: " + result.search["robust"]["verdict"])
     return 0
