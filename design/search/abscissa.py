@@ -444,7 +444,7 @@ class Abscissa(SearchBase):
         # a robust design descends on the worst case over its members (design.search.robust)
         members = rob.members(points) if rob is not None else None
         taus = [m.tau for m in members] if rob is not None else [t for _, t in points]
-        recs = [rob.models[m.model].plain() for m in members] if rob is not None else None
+        recs = [rob.models[m.model].plain(problem) for m in members] if rob is not None else None
         topts, why = tracking_options(problem, ctx.spec.constraints, ctx.spec.twin_duration)
         if topts is not None and rob is not None:  # tracking: the printed model at the points
             topts = topts | {"points": [list(t) for _, t in points]}

@@ -187,14 +187,14 @@ def schedule_route(problem, K, margin: int, label: str, hint=None, t0=None) -> d
     return out
 
 
-def _members_at(rob, tau, tracking):
+def _members_at(problem, rob, tau, tracking):
     """(delay points, model records, tracking options) of a re-tuning at ``tau``: the point
     alone, or a robust design's members around it (tracking held at ``tau``, printed model)."""
     if rob is None:
         return [tau], None, tracking
     members = rob.members((("point", tau),))
     trk = None if tracking is None else tracking | {"points": [list(tau)]}
-    return [m.tau for m in members], [rob.models[m.model].plain() for m in members], trk
+    return [m.tau for m in members], [rob.models[m.model].plain(problem) for m in members], trk
 
 
 def _certify_route(problem, r, rob) -> None:
@@ -235,7 +235,7 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
     # a robust design re-tunes on the worst case over its members around the point
     # (design.search.robust); the schedule moves the delays on the printed model's map, and
     # every route's end is then certified at its members and over its boxes
-    taus0, recs0, tracking0 = _members_at(rob, inherent, tracking)
+    taus0, recs0, tracking0 = _members_at(problem, rob, inherent, tracking)
     runs = run_descents(ctx, st, taus0, s.starts, s.seed, s.track, tracking0, models=recs0)
     bi = best_descent(runs)
     Kr, roots_r = np.array(runs[bi]["K"]), runs[bi]["roots"][0]
@@ -271,7 +271,7 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
             )
             break
         tuned_at = tuple(cur["tau"])
-        taus, recs, trk = _members_at(rob, tuned_at, tracking)
+        taus, recs, trk = _members_at(problem, rob, tuned_at, tracking)
         d = descend(
             problem,
             np.array(cur["K"]),

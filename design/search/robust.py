@@ -100,8 +100,13 @@ class ModelMember:
     reading: str | None = None
     parameters: tuple = ()  # ((name, value), ...)
 
-    def plain(self) -> dict:
-        return {"name": self.name, "reading": self.reading, "parameters": dict(self.parameters)}
+    def plain(self, problem=None) -> dict:
+        """Plain data; with ``problem`` the reading's changes too (so that a stored descent's
+        content key changes when the reading does)."""
+        out = {"name": self.name, "reading": self.reading, "parameters": dict(self.parameters)}
+        if problem is not None and self.reading:
+            out["changes"] = problem.readings[self.reading]["changes"]
+        return out
 
     def problem(self, base):
         """This model of ``base`` (the printed problem, which carries the readings): named

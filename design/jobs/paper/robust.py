@@ -122,6 +122,7 @@ def robust_stage(nominal, executor, quick: bool = False, progress=print) -> dict
         }
     d = {
         "problem": "problems/" + ROBUST_PROBLEM.name,
+        "problem_sha256": prob.sha256,
         "point": [float(t) for t in tau],
         "models": [m.name for m in rob.models],
         "outside": list(OUTSIDE),
