@@ -18,7 +18,7 @@ from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
 from problems.load import load_problem, parse_problem
 from problems.problem import Problem
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 SMALL = """
 title = "unstable second-order loop, two measurement delays"
@@ -306,3 +306,17 @@ def test_a_box_of_matrix_entries_gives_its_vertices_and_centre():
     with pytest.raises(InputError) as exc:
         parse_robust({"params": {"A[2][0]": [0.5, 1.5]}}, p)
     assert exc.value.field == "design.robust.params.A[2][0]"
+
+
+def test_box_verdict_of_one_delay_against_certified_grid():
+    """One delay: the crossings of the exact single-delay map, against certified counts."""
+    from design.search.robust import box_verdict
+
+    sysK = load_problem(str(ROOT / "problems" / "dc_servo.toml")).system
+    v = box_verdict(sysK, [0.0], [0.01])
+    assert v["verdict"] == "inside"
+    assert set(grid_counts(sysK, [0.0], [0.01], n=6)) == {0}
+    v = box_verdict(sysK, [0.0], [0.4])
+    assert v["verdict"] == "crossed"
+    counts = grid_counts(sysK, [0.0], [0.4], n=9)
+    assert counts[0] == 0 and max(counts) > 0
