@@ -8,6 +8,9 @@ validated design spec (:mod:`.spec`).
 - :class:`Front` speed against tracking at a point (:mod:`.front`);
 - :class:`Given` the gain in use, graded (``kind = "given"`` or ``"none"``; :mod:`.given`).
 
+A robust design (:mod:`.robust`: :func:`parse_robust` builds the model and delay sets that
+``DesignSpec(robust=...)`` takes) makes the abscissa and joint searches minimise the worst case.
+
 Importing the package registers every built-in kind in :data:`SEARCHES`.
 """
 
@@ -18,6 +21,7 @@ from design.search.abscissa import Abscissa
 from design.search.joint import Joint
 from design.search.front import Front
 from design.search.given import Given
+from design.search.robust import Robust, certify_robust, parse_robust
 from design.search.spec import DesignSpec, parse_design
 
 __all__ = [
@@ -34,4 +38,7 @@ __all__ = [
     "Given",
     "DesignSpec",
     "parse_design",
+    "Robust",
+    "certify_robust",
+    "parse_robust",
 ]
