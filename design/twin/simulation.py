@@ -33,12 +33,13 @@ def frozen(a) -> np.ndarray:
     return a
 
 
-def scenario_runs(run, impulse, duration: float) -> tuple:
+def scenario_runs(run, impulse, duration: float, unit: str = "s") -> tuple:
     """``(run(None), run(impulse) or the same, status, verdict, diverged_at)``: the disturbed
-    run's divergence where the undisturbed one held; an impulse past the run is refused."""
+    run's divergence where the undisturbed one held; an impulse past the run is refused (the
+    message in the problem's time ``unit``)."""
     if impulse is not None and impulse.time >= duration:
         raise InputError(
-            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} s)"
+            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} {unit})"
         )
     base = run(None)
     if impulse is None:
@@ -102,6 +103,11 @@ class Simulation:
     disturbance : ImpulseMetrics or None
         Peak, settling and decay of the response per state (None without an impulse or when
         the run diverged).
+    time_unit : str
+        The problem's unit of time (:class:`problems.units.Units`), of ``t``, ``duration`` and
+        every time and rate of the run; ``"s"`` unless the problem says otherwise. Plain data
+        (:meth:`to_dict`) names its fields for seconds, as everywhere inside the program; the
+        command line renames them for the problem's unit as it writes them.
 
     Notes
     -----
@@ -137,6 +143,7 @@ class Simulation:
     response: np.ndarray | None = None
     tracking: StateTracking | None = None
     disturbance: ImpulseMetrics | None = None
+    time_unit: str = "s"
 
     @property
     def diverged(self) -> bool:
@@ -193,7 +200,7 @@ class Simulation:
     def __repr__(self) -> str:
         extra = ""
         if self.disturbance is not None and self.disturbance.decay_rate is not None:
-            extra = f", decay {self.disturbance.decay_rate:.4g} 1/s"
+            extra = f", decay {self.disturbance.decay_rate:.4g} 1/{self.time_unit}"
         elif self.tracking is not None and self.tracked:
             extra = ", RMS " + ", ".join(
                 f"{n} {self.tracking.rms[n]:.3g}" for n in self.tracked if n in self.tracking.rms
@@ -207,7 +214,7 @@ class Simulation:
         """The time series as CSV, one named column per signal (with its unit where known)."""
         su = self.state_units or ("",) * len(self.state_names)
         iu = self.input_units or ("",) * len(self.input_names)
-        cols = [("t_s", self.t)]
+        cols = [(f"t_{self.time_unit}", self.t)]
         for fmt, arr in (
             ("{}", self.state),
             ("{}_d", self.reference),
