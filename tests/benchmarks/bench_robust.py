@@ -24,6 +24,7 @@ import argparse
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,7 +34,7 @@ from design.engine import run_design  # noqa: E402
 from design.execution.pool import CandidateStore, Executor  # noqa: E402
 from design.jobs.paper.robust import OUTSIDE, ROBUST_PROBLEM  # noqa: E402
 from design.search.abscissa import resolve_points  # noqa: E402
-from design.search.robust import ModelMember, Robust, certify_robust  # noqa: E402
+from design.search.robust import ModelMember, Robust, certify_robust, parse_robust  # noqa: E402
 from design.search.spec import parse_design, with_search_settings  # noqa: E402
 from problems.load import HERE, load_problem  # noqa: E402
 
@@ -44,6 +45,11 @@ SECONDS = 60.0  # the issue's wall-time target on 2 cores
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--starts", type=int, default=None, help="robust starts (default: file's)")
+    ap.add_argument(
+        "--readings",
+        default=None,
+        help='the model set, comma-separated reading names or "all" (default: the file\'s)',
+    )
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         nprob = load_problem(HERE / "paper_abscissa.toml")
@@ -55,6 +61,10 @@ def main(argv=None) -> int:
         spec = parse_design(prob)
         if args.starts:
             spec = with_search_settings(spec, starts=args.starts)
+        if args.readings:
+            names = "all" if args.readings == "all" else args.readings.split(",")
+            table = {"readings": names, "jitter_samples": spec.robust.jitter["samples"]}
+            spec = replace(spec, robust=parse_robust(table, prob))
         t0 = time.perf_counter()
         with Executor(CandidateStore(Path(tmp) / "robust"), workers=2) as ex:
             rob = run_design(prob, ex, spec)
@@ -64,14 +74,17 @@ def main(argv=None) -> int:
         return 1
     points = resolve_points(spec.search.points, prob)
     rs = spec.robust
-    out_set = Robust(tuple(ModelMember(n, n) for n in OUTSIDE), rs.box, rs.jitter, grid=rs.grid)
+    outside_names = [n for n in OUTSIDE if n not in [m.name for m in rs.models]]
+    out_set = Robust(
+        tuple(ModelMember(n, n) for n in outside_names), rs.box, rs.jitter, grid=rs.grid
+    )
     t0 = time.perf_counter()
     cert = {
         k: certify_robust(prob, g.K, points, rs) for k, g in (("nom", nom.best), ("rob", rob.best))
     }
     t_cert = time.perf_counter() - t0
     outside = {
-        k: certify_robust(prob, g.K, points, out_set)
+        k: certify_robust(prob, g.K, points, out_set) if out_set.models else None
         for k, g in (("nom", nom.best), ("rob", rob.best))
     }
     print(
@@ -82,14 +95,14 @@ def main(argv=None) -> int:
         f"{'model':<18}{'nominal worst':>15}{'box':>10}{'robust worst':>15}{'box':>10}"
         f"{'grid worst':>12}"
     )
-    for name in [m.name for m in rs.models] + list(OUTSIDE):
+    for name in [m.name for m in rs.models] + outside_names:
         row = []
         for k in ("nom", "rob"):
-            c = cert[k] if name not in OUTSIDE else outside[k]
+            c = cert[k] if name not in outside_names else outside[k]
             w = max(r["re_sdom"] for r in c["members"] if r["model"] == name)
             (b,) = [b for b in c["boxes"] if b["model"] == name]
             row.append((w, b["verdict"], b["grid_worst"]))
-        mark = "  (outside the model set)" if name in OUTSIDE else ""
+        mark = "  (outside the model set)" if name in outside_names else ""
         print(
             f"{name:<18}{row[0][0]:>15.4f}{row[0][1]:>10}{row[1][0]:>15.4f}{row[1][1]:>10}"
             f"{row[1][2]:>12.4f}{mark}"
