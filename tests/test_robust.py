@@ -131,6 +131,10 @@ def test_bad_robust_designs_exit_2_at_load(tmp_path):
             "design.robust",
         ),
         "unknown": ("robust = { jitter = 2 }", "design.robust.jitter"),
+        "empty": ("robust = { readings = [] }", "design.robust.readings"),
+        "reading": ('robust = { readings = ["hub_constant"] }', "design.robust.readings[0]"),
+        "delays": ("robust = { jitter_box = [[-0.01, 0.01]] }", "design.robust.jitter_box"),
+        "samples": ("robust = { jitter_samples = -1 }", "design.robust.jitter_samples"),
     }
     for name, (line, key) in cases.items():
         text = base.replace(
