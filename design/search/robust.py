@@ -31,9 +31,10 @@ checks the final gain twice for every model and operating point:
   continuously with the delays and can only become unstable across such a curve. A curve is
   a polyline between exact vertices; the arc between two vertices a chord ``L`` apart lies
   within ``sqrt(3) L / 2`` of the chord when it is at most ``2 L`` long, so a chord counts as
-  clear of the box only when it is farther than ``L`` from it. A chord closer than that (but
-  not touching) is re-traced at a finer resolution, and if it stays close the verdict is
-  "undecided", never "inside".
+  clear of the box only when it is farther than ``L`` from it. A vertex inside the box is a
+  crossing (the verdict "crossed"); a chord closer than ``L`` (or one that cuts the box between
+  two vertices outside it) is re-traced at a finer resolution, and if it stays close the
+  verdict is "undecided", never "inside".
 
 A grid of certified root counts over each box (``grid`` points per delay) is laid beside the
 map's verdict: the grid's worst Re s_dom is reported, and a grid point that is unstable inside
@@ -396,22 +397,25 @@ class MemberGrade:
     roots: dict
 
 
-def _clearance(curves, geo) -> tuple:
-    """(touching, near, distance) of the polylines ``curves`` to the shapely box ``geo``:
-    whether one meets it, whether a chord is within its own length of it (the module doc's
-    rule), and the smallest distance."""
+def _clearance(curves, lo, hi) -> tuple:
+    """(touching, near, distance) of the polylines ``curves`` to the box ``[lo, hi]``: whether
+    an exact vertex of a curve lies in it (a root on the imaginary axis at a delay of the box),
+    whether a chord is within its own length of it (the module doc's rule; a chord that cuts
+    the box between two vertices outside it is near, not touching: the arc may pass outside),
+    and the smallest distance of a chord."""
+    geo = shapely.box(*lo, *hi)
     touching, near, dist = False, False, np.inf
     for c in curves:
         pts = np.asarray(c.tau, float)
+        if np.any(np.all((pts >= lo) & (pts <= hi), axis=1)):
+            touching = True
         if len(pts) < 2:
             continue
         segs = shapely.linestrings(np.stack([pts[:-1], pts[1:]], axis=1))
         d = shapely.distance(segs, geo)
         length = np.linalg.norm(pts[1:] - pts[:-1], axis=1)
         dist = min(dist, float(np.min(d)))
-        if np.any(d <= 0.0):
-            touching = True
-        if np.any((d > 0.0) & (d <= length)):
+        if np.any(d <= length):
             near = True
     return touching, near, dist
 
@@ -441,7 +445,7 @@ def box_verdict(system, lo, hi) -> dict:
         else:
             if any("could not be followed" in r for r in m.remarks):
                 return out | {"verdict": "undecided", "why": "; ".join(m.remarks)}
-            touching, near, dist = _clearance(m.curves, shapely.box(*lo, *hi))
+            touching, near, dist = _clearance(m.curves, lo, hi)
             out["distance"] = None if not np.isfinite(dist) else dist
         if touching:
             return out | {"verdict": "crossed", "why": "a crossing curve meets the box"}
@@ -450,8 +454,8 @@ def box_verdict(system, lo, hi) -> dict:
     else:
         return out | {
             "verdict": "undecided",
-            "why": "a crossing curve passes closer to the box than its chords' length, "
-            f"at resolution {BOX_RESOLUTION[-1]}",
+            "why": "a chord of a crossing curve passes closer to the box than its length (or "
+            f"cuts it between two vertices outside), at resolution {BOX_RESOLUTION[-1]}",
         }
     if q.verdict == Verdict.STABLE:
         return out | {
