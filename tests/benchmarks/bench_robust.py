@@ -16,6 +16,13 @@ Run: OMP_NUM_THREADS=1 .venv/bin/python tests/benchmarks/bench_robust.py [--star
 Printed side by side: per model, the worst member's Re s_dom of each gain, the box verdicts, the
 grid's worst; then the worst cases, their ratio, the target (-1.0 1/s) and the wall times. The
 exit status is 1 when the robust gain misses the target or is not certified.
+
+Measured on the shared 2-core machine (2026-12-21): nominal optimum -1.861 1/s at P5, worst
+case -0.5052 1/s (hub_constant); robust optimum worst case -1.1971 1/s (four models tied),
+certified at all 20 members and inside one pocket over every box; robust design 27.5 s at a
+load average of 7 and 62.1 s at 10 (2 starts, 40-77 s of descents). With ``--readings all``
+(lines_swapped in the set): worst case -0.5854 1/s, certified at all 25 members (the nominal
+optimum is unstable under lines_swapped, +1.25 1/s), 70 s at a load of 10.
 """
 
 from __future__ import annotations
