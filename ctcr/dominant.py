@@ -113,6 +113,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .counting import line_crossings
+from .display import dominant_html, plot_dominant
 from .errors import ConsistencyError, InputError
 from .protocol import BOUNDARY_TOL
 from .rootsets import certified_batch, near_axis
@@ -202,6 +203,15 @@ class DominantMap:
             f"DominantMap({self.tau1.size} x {self.tau2.size} grid, min Re s_dom {lo:.4g} "
             f"1/s, {int(self.full.sum())} certified computations)"
         )
+
+    def _repr_html_(self) -> str:
+        """The map as a table for notebooks (:func:`ctcr.display.dominant_html`)."""
+        return dominant_html(self)
+
+    def plot(self, ax=None, points=None):
+        """Draw Re s_dom over the grid into ``ax`` and return it (a new Figure without one):
+        :func:`ctcr.display.plot_dominant`; ``points`` is ``{name: (tau1, tau2)}`` to mark."""
+        return plot_dominant(self, ax, points)
 
 
 def ctcr_grid_counts(stab, tau1, tau2):

@@ -52,6 +52,7 @@ from .collocation import (
     select_rightmost,
     upper_unique,
 )
+from .display import plot_roots, roots_html
 from .errors import ConsistencyError, InputError
 from .protocol import Verdict
 from .spectral import generator_matrix
@@ -182,6 +183,15 @@ class RootsResult:
             f"RootsResult(tau={[round(t, 6) for t in self.tau]}, {self.roots.size} root(s), "
             f"s_dom = {d.real:.4g}{d.imag:+.4g}i, {self.status}, N={self.N})"
         )
+
+    def _repr_html_(self) -> str:
+        """The roots as a table for notebooks (:func:`ctcr.display.roots_html`)."""
+        return roots_html(self)
+
+    def plot(self, ax=None):
+        """Draw the roots in the complex plane into ``ax`` and return it (a new Figure
+        without one): :func:`ctcr.display.plot_roots`."""
+        return plot_roots(self, ax)
 
     def to_dict(self) -> dict:
         """Plain data: tau, roots as [re, im] pairs, residuals, N, status, cut, counted, notes."""

@@ -17,6 +17,7 @@ from itertools import pairwise
 import numpy as np
 
 from .balance import backward_tol, balance_terms, delay_free_roots, describe_root, zero_root_error
+from .display import map_html, plot_map
 from .errors import ConsistencyError, InputError
 from .protocol import BOUNDARY_TOL, PointVerdict, Verdict
 from .system import check_delays
@@ -170,6 +171,15 @@ class SingleDelayMap:
             f"SingleDelayMap(tau in [{self.lo:.4g}, {self.hi:.4g}]: stable {iv}, "
             f"{len(self.crossings)} crossing(s))"
         )
+
+    def _repr_html_(self) -> str:
+        """The map as a table for notebooks (:func:`ctcr.display.map_html`)."""
+        return map_html(self)
+
+    def plot(self, ax=None, points=None):
+        """Draw the map into ``ax`` and return it (a new Figure without one):
+        :func:`ctcr.display.plot_map`; ``points`` is ``{name: tau}`` to mark."""
+        return plot_map(self, ax, points)
 
     def unstable_roots(self, tau: float, tol: float = 1e-9):
         """(count, on_boundary) at ``tau``; the count is carried from tau = 0.

@@ -20,6 +20,7 @@ import shapely
 from .balance import backward_tol, balanced_system, delay_free_roots, describe_root, zero_root_error
 from .continuation import extend_low_frequency, insert_turning_points, repair_curve
 from .counting import Segments, line_crossings, segments_of
+from .display import map_html, plot_map
 from .degenerate import curve_crossings, curve_multiplicity, direction_changes
 from .errors import ConsistencyError, InputError
 from .kernel import refine, trace_kernel
@@ -123,6 +124,15 @@ class StabilityMap:
             f"pocket(s), stable area {self.stable_area:.4g} s^2, {len(self.curves)} curve "
             f"piece(s), {self.unstable_roots_at_origin} unstable root(s) at zero delay)"
         )
+
+    def _repr_html_(self) -> str:
+        """The map as a table for notebooks (:func:`ctcr.display.map_html`)."""
+        return map_html(self)
+
+    def plot(self, ax=None, points=None):
+        """Draw the map into ``ax`` and return it (a new Figure without one):
+        :func:`ctcr.display.plot_map`; ``points`` is ``{name: tau}`` to mark."""
+        return plot_map(self, ax, points)
 
     def count(self, tau, path: int = 0):
         """(unstable roots, on boundary) at ``tau``, carried along axis ``path`` first.

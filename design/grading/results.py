@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import copy
 import enum
-from html import escape
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
+
+from ctcr.display import grid_table, html_table
 
 __all__ = [
     "StatusGroup",
@@ -288,25 +289,30 @@ class Candidate:
         return f"Candidate({self.label!r}, {self.status.value}{at}{rs})"
 
     def _repr_html_(self) -> str:
-        """A short table for notebooks: what a person reads first."""
-        return _html_table(
+        """A short table for notebooks: what a person reads first (every text escaped)."""
+        return html_table(
             f"Candidate {self.label}",
             [
                 (
                     "status",
                     f"{self.status.value} ({self.status.group.value}): {self.status.message}",
                 ),
+                ("K", self.K),
                 ("operating point (s)", self.tau),
+                ("samples added", self.schedule.get("samples_added")),
                 ("rule", self.schedule.get("rule", "scheduled")),
                 ("Re s_dom (1/s)", self.scheduled_re_sdom),
                 ("stable regions", self.pockets),
                 (f"stable measure ({self.measure_unit or 'no map'})", self.stable_area),
                 ("distance to the boundary (s)", self.boundary_distance),
                 *[
-                    (f"{c['name']} <= {c['bound']:.4g}", f"{c['value']} ({c['holds']})")
+                    (
+                        f"{c['name']} {c.get('sense', '<=')} {c['bound']:.4g}",
+                        f"{_number(c['value'])} ({_held(c['holds'])})",
+                    )
                     for c in self.constraints
                 ],
-                ("reason", self.reason),
+                ("reason" if self.reason else None, self.reason),
             ],
         )
 
@@ -435,9 +441,10 @@ class DesignResult:
         )
 
     def _repr_html_(self) -> str:
-        """A short table for notebooks: the status and the best candidate."""
+        """Tables for notebooks: the status and the best candidate, then every candidate
+        (every text escaped)."""
         b = self.best
-        return _html_table(
+        head = html_table(
             f"Design ({self.kind}) of {self.problem}",
             [
                 (
@@ -452,6 +459,36 @@ class DesignResult:
                 ("seconds", round(self.seconds, 3)),
             ],
         )
+        return head + grid_table(
+            "Candidates",
+            [
+                "candidate",
+                "status",
+                "operating point (s)",
+                "Re s_dom (1/s)",
+                "stable measure",
+                "score",
+            ],
+            [
+                [
+                    g.label + (" (chosen)" if g is b else ""),
+                    g.status.value,
+                    g.tau,
+                    g.scheduled_re_sdom,
+                    g.stable_area,
+                    g.score,
+                ]
+                for g in self.candidates
+            ],
+        )
+
+    def plot(self, ax=None):
+        """Draw the candidates into ``ax`` and return it (a new Figure without one): Re s_dom
+        at each operating point against the stable measure, the chosen one ringed
+        (:func:`reports.notebook.plot_design`)."""
+        from reports.notebook import plot_design  # lazy: matplotlib, only when drawn
+
+        return plot_design(self, ax)
 
     def to_dict(self) -> dict:
         """The design as plain data (what ``delaysched design --json`` writes)."""
@@ -469,10 +506,10 @@ class DesignResult:
         return cls(**kw | {"status": DesignStatus(d["status"])})
 
 
-def _html_table(title: str, rows) -> str:
-    """A two-column HTML table (escaped) for the notebooks' ``_repr_html_``."""
-    body = "".join(
-        f"<tr><th style='text-align:left'>{escape(str(k))}</th><td>{escape(str(v))}</td></tr>"
-        for k, v in rows
-    )
-    return f"<table><caption>{escape(title)}</caption>{body}</table>"
+def _number(x) -> str:
+    """A constraint's value in a table: 4 significant digits, or as given when not a number."""
+    return f"{x:.4g}" if isinstance(x, (int, float)) and not isinstance(x, bool) else str(x)
+
+
+def _held(holds) -> str:
+    return {True: "met", False: "violated"}.get(holds, "not evaluated")

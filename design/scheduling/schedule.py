@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ctcr.display import html_table
 from ctcr.errors import ConsistencyError, InputError
 from ctcr.roots import rightmost_roots
 from ctcr.system import check_number
@@ -118,6 +119,36 @@ class Schedule:
             f"+{list(self.samples_added)} samples, Re s_dom {self.re_sdom:.4g} 1/s, "
             f"margin {self.safe_margin_samples} samples)"
         )
+
+    def _repr_html_(self) -> str:
+        """The recommendation as a table for notebooks (:func:`ctcr.display.html_table`)."""
+        rows = [
+            ("feasible", self.feasible),
+            ("rule", self.rule),
+            ("inherent delays (s)", list(self.inherent)),
+            ("verdict at the inherent delays", self.inherent_verdict or None),
+            ("Re s_dom at the inherent delays (1/s)", self.inherent_re_sdom),
+            ("scheduled delays (s)", self.tau),
+            ("samples added per line", self.samples_added),
+            ("sample period (s)", self.sample_period),
+            ("Re s_dom there (1/s)", self.re_sdom),
+            ("s_dom there (1/s)", None if self.s_dom is None else complex(*self.s_dom)),
+            ("time constant (s)", self.time_constant),
+            ("safe against a jitter of (samples)", self.safe_margin_samples),
+            ("distance to the nearest boundary (s)", self.boundary_distance),
+            ("cost of added delay w (1/s per s)", self.delay_weight),
+            ("points graded", self.graded_points),
+            ("reason" if self.reason else None, self.reason),
+        ]
+        return html_table("Delay schedule", rows)
+
+    def plot(self, ax=None, stability=None):
+        """Draw the schedule into ``ax`` and return it (a new Figure without one): the
+        inherent and the scheduled delays, the move and the jitter square, over the map
+        ``stability`` when given (:func:`reports.notebook.plot_schedule`)."""
+        from reports.notebook import plot_schedule  # lazy: matplotlib, only when drawn
+
+        return plot_schedule(self, ax, stability)
 
 
 def default_delay_weight(system) -> tuple:

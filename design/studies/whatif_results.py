@@ -12,6 +12,8 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
+from ctcr.display import grid_table
+
 from design.grading.results import to_plain
 
 __all__ = ["WhatIfStatus", "WhatIfRow", "WhatIfResult"]
@@ -148,6 +150,40 @@ class WhatIfResult:
     def is_grid(self) -> bool:
         """Whether two parameters were varied together."""
         return self.grid is not None
+
+    def __repr__(self) -> str:
+        what = ", ".join(self.names or []) if self.is_grid else self.name
+        feasible = sum(r.status is WhatIfStatus.FEASIBLE for r in self.rows)
+        return (
+            f"WhatIfResult({what}: {len(self.rows)} value(s), {feasible} feasible, "
+            f"current {self.current})"
+        )
+
+    def _repr_html_(self) -> str:
+        """One row per value graded, as a table for notebooks."""
+        what = ", ".join(self.names or []) if self.is_grid else self.name
+        return grid_table(
+            f"What if {what} changes ({self.problem}; current {self.current})",
+            [
+                "value",
+                "status",
+                "pockets",
+                "stable measure",
+                "scheduled delays (s)",
+                "Re s_dom there (1/s)",
+            ],
+            [
+                [
+                    r.value,
+                    r.status.value,
+                    r.pockets,
+                    r.stable_area,
+                    r.scheduled_tau,
+                    r.scheduled_re_sdom,
+                ]
+                for r in self.rows
+            ],
+        )
 
     def to_dict(self) -> dict:
         """The study as plain data (what ``delaysched whatif --json`` writes)."""

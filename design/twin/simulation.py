@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ctcr.display import html_table
 from ctcr.errors import InputError
 
 from design.twin.delays import DelayRealisation
@@ -202,6 +203,27 @@ class Simulation:
             f"Simulation({self.problem!r}, {self.twin}, {self.scenario}, {self.status}, "
             f"{self.t.size} samples{extra})"
         )
+
+    def _repr_html_(self) -> str:
+        """The run as a table for notebooks: status, delays realised and every metric per
+        state, in the states' units (every text escaped)."""
+        units = dict(zip(self.state_names, self.state_units or ()))
+        rows = [
+            ("twin", TWIN_LABELS.get(self.twin, self.twin)),
+            ("scenario", self.scenario),
+            ("status", f"{self.status}: {self.verdict}" if self.verdict else str(self.status)),
+            ("delays requested (s)", list(self.delays.requested)),
+            ("delays realised (s)", list(self.delays.realised)),
+            ("hold buffers (samples)", list(self.delays.hold_samples)),
+            ("samples", int(self.t.size)),
+            ("feed-forward", self.feedforward),
+        ]
+        for name, ms in self.metrics.items():
+            u = units.get(name) or ""
+            for k, v in ms.items():
+                unit = {"settling_s": "s", "decay_rate_per_s": "1/s"}.get(k, u)
+                rows.append((f"{name}: {k.replace('_', ' ')}" + (f" ({unit})" if unit else ""), v))
+        return html_table(f"Twin run of {self.problem}", rows)
 
     def csv_text(self) -> str:
         """The time series as CSV, one named column per signal (with its unit where known)."""
