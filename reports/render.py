@@ -3,8 +3,9 @@
 ``reports`` only presents. :func:`write_report` takes the report input the pipeline built -- a
 :class:`reports.schema.ReportInput`, or the plain-data (JSON-able) result dictionary it is made
 from (the schema is documented there) -- and the figure files already written, and renders them
-into ``report.html`` (one offline file: CSS inline, figures inlined as ``data:`` URIs, no
-script, no external font, link or fetch; a Content-Security-Policy forbids any) and
+into ``report.html`` (one offline file: CSS inline, figures inlined as ``data:`` URIs, one
+inline script of the package's own, :mod:`reports.interactive`, allowed by its hash; no other
+script, no external font, link or fetch: a Content-Security-Policy forbids any) and
 ``report.pdf`` (WeasyPrint, from the very same HTML). It computes no number: every number shown
 is read from the input and only formatted (4 significant digits unless stated,
 :mod:`reports.format`). A section whose data is absent from the input is omitted, and the
@@ -30,6 +31,7 @@ from markupsafe import Markup
 from . import fileset
 from .checks import ReportError
 from .embed import FigureFiles
+from .interactive import csp_source, explorers, json_block, script_source
 from .format import fmt_complex, fmt_num, fmt_tau, given, paragraphs, verdict_word
 from .schema import ReportInput
 from .view import SECTIONS, build_view
@@ -86,6 +88,7 @@ def _environment() -> jinja2.Environment:
     )
     env.filters.update(num=fmt_num, tau=fmt_tau, paragraphs=paragraphs, verdict=verdict_word)
     env.globals.update(cplx=fmt_complex)
+    env.filters["json_block"] = json_block
     env.tests["given"] = given
     return env
 
@@ -103,7 +106,20 @@ def render_html(result: ReportInput | dict, figures=None, out_dir=None) -> tuple
     figs = FigureFiles(figures, Path(out_dir) if out_dir is not None else Path("."))
     view = build_view(inp, figs)
     css = (TEMPLATES / "report.css").read_text(encoding="utf-8")
-    html = _environment().get_template("report.html.j2").render(v=view, css=Markup(css))
+    script, script_hash = script_source()
+    grids = explorers(inp, view.get("delay_names"))
+    html = (
+        _environment()
+        .get_template("report.html.j2")
+        .render(
+            v=view,
+            css=Markup(css),
+            style_hash=csp_source(css),
+            script=script,
+            script_hash=script_hash,
+            grids=grids,
+        )
+    )
     info = {
         "sections": [s["id"] for s in view["sections"]],
         "omitted": view["omitted"],

@@ -190,7 +190,9 @@ def test_report_in_chromium(reports, chromium, plant):
     _, _res, out = reports[plant]
     page = chromium.inspect(out / "report.html")
     assert page["errors"] == [] and page["requests"] == []
-    assert page["scripts"] == 0
+    # the package's one script, and a JSON data block per grid read out on the page
+    grids = sum("grid" in (c.get("dominant") or {}) for c in _res["cases"].values())
+    assert page["scripts"] == 1 + grids
     assert len(page["images"]) >= 3
     for im, shot in zip(page["images"], page["shots"]):
         assert im["complete"] and im["w"] > 0 and im["h"] > 0

@@ -38,6 +38,7 @@ from tests.reference.delay_equation import pulse_forcing, simulate_delay_system 
 from problems.load import load_problem  # noqa: E402
 from reports import render  # noqa: E402
 from reports.figures import dominant_map_figure, save, stability_map_figure  # noqa: E402
+from reports.interactive import script_source  # noqa: E402
 from reports.render import ReportError, package_versions, render_html, write_report  # noqa: E402
 from tests.test_pdf_layout import assert_layout  # noqa: E402
 
@@ -507,8 +508,9 @@ def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium)
         assert not _blank(shot), f"figure {fig['name']} is blank on screen"
     assert page["ids"] == [s for s, _ in render.SECTIONS]
     assert page["reproRows"] == len(result["reproduction"])
-    # The problem title is text, not markup: no <script> element exists, the text is visible.
-    assert page["scripts"] == 0
+    # The problem title is text, not markup: the one <script> element is the package's own
+    # (reports/templates/report.js; this result has no grid data block), the text is visible.
+    assert page["scripts"] == 1
     assert f"{EVIL} cart-pendulum" in page["h1"]
     assert EVIL in page["body"]
 
@@ -535,7 +537,9 @@ def test_browser_check_detects_requests_console_errors_and_blank_figures(chromiu
 def test_html_is_one_offline_file_with_escaped_text(paper):
     result, figures, info, out = paper
     html = (out / "report.html").read_text(encoding="utf-8")
-    assert "<script" not in html
+    script, source = script_source()  # the one script, allowed by its hash and nothing else
+    assert html.count("<script") == 1 and f"<script>{script}</script>" in html
+    assert f'script-src {source}">' in html and "unsafe-eval" not in html
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
     for attr in ("src=", "href="):
         for chunk in html.split(attr)[1:]:

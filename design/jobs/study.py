@@ -105,6 +105,8 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
     inh = p.inherent if p.inherent is not None else lo
     if regions.kind == "plane":
         dm, best = plane_dominant(p.system, lo, hi, grid, regions.map, inh)
+        plain = dm.to_dict()  # the grid for the page's read-out (reports.interactive)
+        data["grid"] = {k: plain[k] for k in ("tau1", "tau2", "real", "unstable_roots", "boundary")}
         dominant_map_figure(
             dm.tau1,
             dm.tau2,
@@ -126,6 +128,11 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
         imag = np.array([abs(r.dominant.imag) for r in rs])
         stable = np.array([regions.verdict([x])[0] == "stable" for x in t])
         best = fastest_reachable(t[:, None], real, imag, stable, inh)
+        data["grid"] = {  # the grid for the page's read-out (reports.interactive)
+            "tau": t.tolist(),
+            "real": real.tolist(),
+            "unstable_roots": [regions.verdict([x])[1] for x in t],
+        }
         dominant_line_figure(
             t,
             real,
