@@ -26,16 +26,20 @@ copyright = "the delaysched authors"
 release = "0.1.0"
 
 extensions = [
-    "myst_parser",
+    "myst_nb",  # MyST Markdown (myst-parser) and notebooks
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
 ]
 
-source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
-exclude_patterns = ["_build", "README.md", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "README.md", "Thumbs.db", ".DS_Store", "jupyter_execute"]
+
+# The notebook is shown as written, without outputs: the docs build runs no kernel. The test
+# suite runs it (tests/test_notebook.py, nbclient with ipykernel) and checks what it shows.
+nb_execution_mode = "off"
 
 # MyST: $...$ and $$...$$ math, heading anchors for links such as theory.md#3-ctcr.
 myst_enable_extensions = ["dollarmath", "amsmath", "deflist"]

@@ -9,10 +9,10 @@ as JSON data blocks (``<script type="application/json">``, which a browser never
 by :func:`json_block` with every ``<`` escaped so that no text in the data can close the block.
 
 A case's grid is ``result["cases"][key]["dominant"]["grid"]``, the grid the dominant-root figure
-was drawn from:
+was drawn from (``real[i][j]`` at ``(tau1[i], tau2[j])``; ``boundary`` is optional)::
 
-    two delays: {"tau1": [s], "tau2": [s], "real": [[1/s or null]] (real[i][j] at (tau1[i],
-                 tau2[j])), "unstable_roots": [[int or null]], "boundary": [[bool]] (optional)}
+    two delays: {"tau1": [s], "tau2": [s], "real": [[1/s or null]],
+                 "unstable_roots": [[int or null]], "boundary": [[bool]]}
     one delay:  {"tau": [s], "real": [1/s or null], "unstable_roots": [int or null]}
 
 ``unstable_roots`` is the exact CTCR count at the grid point, ``boundary`` marks points on a

@@ -161,6 +161,7 @@ class CaseSection(Record):
                            "time_constant": number | null, "unstable_roots": int,
                            "ctcr_unstable_roots": int, "agree": bool}},
          "best": {"tau": tau, "real": number, "imag": number, "pocket": int},
+         "grid": the grid the page reads out (schema in reports.interactive),
          "seconds": number}
 
     ``figures`` is ``{"map": figref, "dominant": figref}``. Only the types of ``title``,
