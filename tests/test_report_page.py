@@ -203,3 +203,41 @@ def test_a_bad_grid_is_refused_naming_the_field(report, tmp_path):
     bad = {**result, "cases": {"c": {"title": "short grid", "dominant": {"grid": grid}}}}
     with pytest.raises(ReportError, match=r"^result\.cases\.c\.dominant\.grid\.real: must be 9"):
         render_html(bad, out_dir=tmp_path)
+
+
+def test_one_delay_grid_reads_out_along_the_axis(browser, tmp_path):
+    """A one-delay grid (Re s_dom of certified roots along tau, CTCR counts of the exact map):
+    the pointer over a cell reads out that delay's count and Re s_dom."""
+    from ctcr import rightmost_roots
+    from ctcr.single import single_delay_map
+
+    s = DelaySystem(np.array([[0.0, 1.0], [0.0, -10.0]]), [np.array([[0, 0], [-200.0, -10.0]])])
+    m = single_delay_map(s.A0, s.A[0], 0.0, 0.2)
+    tau = np.linspace(0.0, 0.2, 9)
+    real = [rightmost_roots(s, [t], count=2).dominant.real for t in tau]
+    counts = [m.query([t]).unstable_roots for t in tau]
+    assert 0 in counts and max(counts) > 0  # both sides of the crossing on the grid
+    grid = {"tau": tau.tolist(), "real": real, "unstable_roots": counts}
+    result = {
+        "problem": {
+            "title": "servo",
+            "box": [[0.0, 0.2]],
+            "lines": {"groups": [[0, 1]], "names": ["tau_net"]},
+        },  # fmt: skip
+        "cases": {"s": {"title": "servo", "dominant": {"method": "roots", "grid": grid}}},
+    }
+    html, _ = render_html(result, out_dir=tmp_path)
+    (tmp_path / "one.html").write_text(html, encoding="utf-8")
+    page, said, _ = _open(browser, tmp_path / "one.html")
+    canvas = page.locator("div.explore canvas")
+    canvas.scroll_into_view_if_needed()
+    bb = canvas.bounding_box()
+    for i in (0, len(tau) - 1):
+        page.mouse.move(bb["x"] + (i + 0.5) * bb["width"] / len(tau), bb["y"] + bb["height"] / 2)
+        text = page.locator("div.explore output").inner_text()
+        m_ = re.fullmatch(r"tau_net = (\S+) s: (\d+) unstable roots?, Re s_dom = (\S+) 1/s", text)
+        assert m_, text
+        assert float(m_[1]) == pytest.approx(tau[i], rel=DIGITS, abs=1e-12)
+        assert int(m_[2]) == counts[i] and float(m_[3]) == pytest.approx(real[i], rel=DIGITS)
+    assert said == []
+    page.close()
