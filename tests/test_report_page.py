@@ -241,3 +241,31 @@ def test_one_delay_grid_reads_out_along_the_axis(browser, tmp_path):
         assert int(m_[2]) == counts[i] and float(m_[3]) == pytest.approx(real[i], rel=DIGITS)
     assert said == []
     page.close()
+
+
+def test_readout_grid_keeps_the_maps_own_points(report, monkeypatch):
+    """The jobs' grid entry (design.jobs.stages.readout_grid): every k-th point of a finer
+    grid with the last kept, each value the map's own at that point (6 digits), and the result
+    accepted by the report."""
+    from design.jobs import stages
+
+    _, dm, _ = report
+    full = stages.readout_grid(dm)
+    assert full["tau1"] == dm.tau1.tolist() and full["unstable_roots"] == dm.unstable_roots.tolist()
+    assert np.allclose(
+        np.array(full["real"], float), dm.real, rtol=5e-6, atol=0
+    )  # 6 significant digits
+    monkeypatch.setattr(stages, "READOUT_POINTS", 4)
+    g = stages.readout_grid(dm)
+    i = [int(np.flatnonzero(dm.tau1 == t)[0]) for t in g["tau1"]]
+    j = [int(np.flatnonzero(dm.tau2 == t)[0]) for t in g["tau2"]]
+    assert len(i) <= 4 and len(j) <= 4 and i[0] == j[0] == 0
+    assert i[-1] == dm.tau1.size - 1 and j[-1] == dm.tau2.size - 1
+    assert np.allclose(
+        np.array(g["real"], float), dm.real[np.ix_(i, j)], rtol=5e-6, atol=0
+    )  # 6 significant digits
+    assert g["boundary"] == dm.boundary[np.ix_(i, j)].tolist()
+    from reports.interactive import grid_payload
+
+    p = grid_payload(g, "grid", ["tau1", "tau2"], "t")
+    assert p["unstable"] == dm.unstable_roots[np.ix_(i, j)].tolist()

@@ -38,7 +38,14 @@ __all__ = [
     "FastestPoint",
     "fastest_reachable",
     "plane_dominant",
+    "readout_grid",
 ]
+
+#: At most this many grid points per delay go into the page's read-out (reports.interactive):
+#: every k-th point of a finer grid, so that a 200 x 200 map adds ~0.3 MB, not ~1.5 MB, to the
+#: HTML. The values are the grid's own (not interpolated), to 6 significant digits: the read-out
+#: prints 4.
+READOUT_POINTS = 100
 
 
 @contextmanager
@@ -287,3 +294,26 @@ def plane_dominant(system: DelaySystem, lo, hi, grid: int, stability, inherent) 
     taus = np.stack(np.meshgrid(t1, t2, indexing="ij"), axis=-1)
     source = f"the {grid} x {grid} dominant-root map (tau >= inherent delays)"
     return dm, fastest_reachable(taus, dm.real, dm.imag, stable, inherent, source)
+
+
+def readout_grid(dm) -> dict:
+    """The report's ``grid`` entry of a dominant-root map ``dm`` (schema in
+    :mod:`reports.interactive`): at most :data:`READOUT_POINTS` of its points per delay (every
+    k-th, the last kept), Re s_dom to 6 significant digits (None where no root was computed),
+    the exact CTCR counts and the boundary flags."""
+    idx = []
+    for t in (dm.tau1, dm.tau2):
+        step = -(-t.size // READOUT_POINTS)  # ceiling division
+        keep = list(range(0, t.size, step))
+        if keep[-1] != t.size - 1:
+            keep[-1] = t.size - 1
+        idx.append(np.array(keep))
+    i, j = np.ix_(*idx)
+    real = dm.real[i, j]
+    return {
+        "tau1": dm.tau1[idx[0]].tolist(),
+        "tau2": dm.tau2[idx[1]].tolist(),
+        "real": [[float(f"{x:.6g}") if np.isfinite(x) else None for x in row] for row in real],
+        "unstable_roots": dm.unstable_roots[i, j].tolist(),
+        "boundary": dm.boundary[i, j].tolist(),
+    }

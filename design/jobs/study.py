@@ -43,6 +43,7 @@ from design.jobs.stages import (
     point_roots,
     problem_section,
     provenance,
+    readout_grid,
     schedule_entry,
     schedule_move,
     shown_path,
@@ -105,8 +106,7 @@ def _dominant_stage(p, regions, grid, fig_dir, figures) -> tuple:
     inh = p.inherent if p.inherent is not None else lo
     if regions.kind == "plane":
         dm, best = plane_dominant(p.system, lo, hi, grid, regions.map, inh)
-        plain = dm.to_dict()  # the grid for the page's read-out (reports.interactive)
-        data["grid"] = {k: plain[k] for k in ("tau1", "tau2", "real", "unstable_roots", "boundary")}
+        data["grid"] = readout_grid(dm)  # the page's read-out (reports.interactive)
         dominant_map_figure(
             dm.tau1,
             dm.tau2,

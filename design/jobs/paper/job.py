@@ -43,6 +43,7 @@ from design.jobs.recommendation import grade_baseline, recommendation
 from design.jobs.paper.tradeoff import RADII, pareto_stage
 from design.jobs.stages import (
     plane_dominant,
+    readout_grid,
     point_roots,
     problem_section,
     provenance,
@@ -91,6 +92,7 @@ def _dominant_section(prob, m, grid) -> tuple:
         f"({stats.get('full', 0)} full computations)",
         "points": {n: r.entry() for n, r in roots.items()},
         **({"best": best.entry()} if best.tau is not None else {}),
+        "grid": readout_grid(dm),  # the page's read-out (reports.interactive)
         "seconds": time.perf_counter() - t0,
     }
     return dm, roots, best, data
