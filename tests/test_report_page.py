@@ -124,6 +124,13 @@ def test_click_on_a_heading_sorts_the_candidates(report, browser):
     area = dict(zip(names(), (float(x) for x in rows.locator("td:nth-child(4)").all_inner_texts())))
     for c in cands:
         assert area[c["name"]] == pytest.approx(c["stable_area"], rel=DIGITS)
+    # the navigation bar stays in view at the end of the page, and its links lead to sections
+    nav = page.locator("nav.sitenav")
+    page.evaluate("window.scrollTo(0, document.body.scrollHeight)")
+    assert page.evaluate("window.scrollY") > 500
+    assert nav.bounding_box()["y"] == pytest.approx(0.0, abs=1.0) and nav.is_visible()
+    ids = nav.locator("a").evaluate_all("as => as.map(a => a.getAttribute('href').slice(1))")
+    assert "design" in ids and all(page.locator(f"[id='{i}']").count() == 1 for i in ids)
     page.close()
 
 
