@@ -16,6 +16,13 @@ model, each a set of changes and a sentence saying why it is a defensible readin
     hub_constant = { K_T2 = 0.022, why = "the table's 0.022 V s read as the hub motor's K_T2" }
     lines_swapped = { lines = [[1, 3], [0, 2]], why = "..." }
 
+A ``[units]`` table gives the unit of time of every number of the file (seconds unless it
+says otherwise) and the units of named states and inputs (:mod:`problems.units`)::
+
+    [units]
+    time = "min"
+    states = { T = "K", c_A = "mol/L" }
+
 A reading's keys are plant parameters (``K_T2``, ``c``, ...), ``lines`` (the delay lines, as
 ``delays.lines``) and ``why`` (required). :meth:`Problem.with_reading` builds the problem under a
 reading; the problem itself is the model as written.
@@ -62,6 +69,7 @@ from .problem import (
 )
 from .readings import parse_readings
 from .schema import check_design_keys, check_section_keys, check_simulation_keys
+from .units import Units
 
 __all__ = [
     "Problem",
@@ -71,6 +79,7 @@ __all__ = [
     "BUILTIN",
     "MAX_FILE_BYTES",
     "nesting_depth",
+    "read_regular",
 ]
 
 HERE = Path(__file__).resolve().parent
@@ -223,7 +232,12 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         system = DelaySystem(A0, A, names)
         box = _box(analysis, system.m)
         return Problem(
-            system=system, box=box, form="raw", points=_points(analysis, system.m), **common
+            system=system,
+            box=box,
+            form="raw",
+            points=_points(analysis, system.m),
+            units=Units.parse(doc.get("units")),
+            **common,
         )
     plant = _table(doc, "plant")
     ctrl = _table(doc, "controller")
@@ -276,9 +290,14 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
     if "inherent" in delays:
         inherent = delays_vector(delays["inherent"], system.m, "delays.inherent")
     box = _box(analysis, system.m)
+    units = Units.parse(doc.get("units"), snames, inames)
+    if model is not None and not units.seconds:
+        raise InputError(
+            "units.time", units.time, f"the {model} model is in SI units: its time unit is s"
+        )
     ts = None
     if "sample_period" in delays:
-        ts = check_sample_period(delays["sample_period"], box)
+        ts = check_sample_period(delays["sample_period"], box, time_unit=units.time)
     check_simulation_keys(simulation, model)
     check_performance(simulation, design, snames, inames, model)
     readings = parse_readings(doc, params, lines, kind, system.names, pA, pB, alpha * K0)
@@ -300,6 +319,7 @@ def parse_problem(text: str, source: str = "<string>") -> Problem:
         state_names=snames,
         input_names=inames,
         readings=readings,
+        units=units,
         **common,
     )
 
@@ -326,7 +346,7 @@ def load_problem(path) -> Problem:
     key = str(path)
     p = BUILTIN.get(key, Path(key))
     try:
-        data = _read_regular(p, key)
+        data = read_regular(p, key)
         text = data.decode("utf-8")
     except FileNotFoundError:
         raise InputError(
@@ -346,29 +366,33 @@ _KINDS = (
 )
 
 
-def _regular(st: os.stat_result, key: str) -> os.stat_result:
+def _regular(st: os.stat_result, key: str, field: str, what: str) -> os.stat_result:
     if not stat.S_ISREG(st.st_mode):
         kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
-        raise InputError("problem", key, f"is {kind}; a problem is a regular TOML file")
+        raise InputError(field, key, f"is {kind}; {what}")
     return st
 
 
-def _read_regular(p: Path, key: str) -> bytes:
+def read_regular(
+    p: Path, key: str, field: str = "problem", what: str = "a problem is a regular TOML file"
+) -> bytes:
     """The bytes of ``p`` if it is a regular file of at most :data:`MAX_FILE_BYTES`.
 
     Judged by ``stat`` before it is opened and by ``fstat`` of what was opened, before a byte is
     read; opened without blocking (a FIFO put in its place meanwhile would otherwise wait for
     ever); the read stops one byte past the bound, so a file that grows meanwhile is refused.
+    Refusals are :class:`~ctcr.errors.InputError` naming ``field`` and ``key`` (``what`` says
+    what the file should be).
     """
-    _regular(os.stat(p), key)  # judged before opening: opening a device may itself act
+    _regular(os.stat(p), key, field, what)  # judged before opening: opening a device may act
     fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     try:
-        st = _regular(os.fstat(fd), key)  # and what was opened, in case it was swapped
+        st = _regular(os.fstat(fd), key, field, what)  # and what was opened, if it was swapped
         if st.st_size > MAX_FILE_BYTES:
             raise InputError(
-                "problem",
+                field,
                 key,
-                f"is {st.st_size / 1e6:.3g} MB; problem files are read up to "
+                f"is {st.st_size / 1e6:.3g} MB; {field} files are read up to "
                 f"{MAX_FILE_BYTES / 1e6:g} MB",
             )
         os.set_blocking(fd, True)
@@ -380,9 +404,7 @@ def _read_regular(p: Path, key: str) -> bytes:
             chunks.append(b)
             size += len(b)
         if size > MAX_FILE_BYTES:
-            raise InputError(
-                "problem", key, f"grew past {MAX_FILE_BYTES / 1e6:g} MB while it was read"
-            )
+            raise InputError(field, key, f"grew past {MAX_FILE_BYTES / 1e6:g} MB while it was read")
         return b"".join(chunks)
     finally:
         os.close(fd)

@@ -94,10 +94,11 @@ def _count(x) -> bool:
     return x is None or (isinstance(x, int) and not isinstance(x, bool) and x >= 0)
 
 
-def grid_payload(grid, where: str, names, title: str) -> dict:
+def grid_payload(grid, where: str, names, title: str, units=None) -> dict:
     """The checked grid of one case as the script reads it: ``{"delays", "names", "tau1",
-    "tau2", "real", "unstable", "boundary", "title"}`` with one row per tau1 value (one delay:
-    ``tau2`` empty, one value per row)."""
+    "tau2", "real", "unstable", "boundary", "title", "time", "rate"}`` with one row per tau1
+    value (one delay: ``tau2`` empty, one value per row); ``time`` and ``rate`` are the labels
+    of the problem's time unit and its inverse (``units``: the view's ``u``; seconds without)."""
     if not isinstance(grid, dict):
         fail(where, f"must be a dict, got {type(grid).__name__}")
     if "tau" in grid:
@@ -134,11 +135,14 @@ def grid_payload(grid, where: str, names, title: str) -> dict:
         "real": real,
         "unstable": unstable,
         "boundary": boundary,
+        "time": (units or {}).get("time", "s"),
+        "rate": (units or {}).get("rate", "1/s"),
     }
 
 
-def explorers(inp, delay_names) -> dict:
-    """``{case key: payload}`` of every case whose dominant-root data holds a grid."""
+def explorers(inp, delay_names, units=None) -> dict:
+    """``{case key: payload}`` of every case whose dominant-root data holds a grid
+    (``units``: the unit labels the read-out prints, :func:`grid_payload`)."""
     out = {}
     for key, case in (inp.cases or {}).items():
         grid = (case.dominant or {}).get("grid")
@@ -148,5 +152,6 @@ def explorers(inp, delay_names) -> dict:
         names = list(delay_names or [])
         if len(names) < m:
             names = ["tau"] if m == 1 else ["tau1", "tau2"]
-        out[key] = grid_payload(grid, f"result.cases.{key}.dominant.grid", names, case.title)
+        where = f"result.cases.{key}.dominant.grid"
+        out[key] = grid_payload(grid, where, names, case.title, units)
     return out

@@ -107,7 +107,7 @@ def render_html(result: ReportInput | dict, figures=None, out_dir=None) -> tuple
     view = build_view(inp, figs)
     css = (TEMPLATES / "report.css").read_text(encoding="utf-8")
     script, script_hash = script_source()
-    grids = explorers(inp, view.get("delay_names"))
+    grids = explorers(inp, view.get("delay_names"), view.get("u"))
     html = (
         _environment()
         .get_template("report.html.j2")

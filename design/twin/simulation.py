@@ -34,12 +34,13 @@ def frozen(a) -> np.ndarray:
     return a
 
 
-def scenario_runs(run, impulse, duration: float) -> tuple:
+def scenario_runs(run, impulse, duration: float, unit: str = "s") -> tuple:
     """``(run(None), run(impulse) or the same, status, verdict, diverged_at)``: the disturbed
-    run's divergence where the undisturbed one held; an impulse past the run is refused."""
+    run's divergence where the undisturbed one held; an impulse past the run is refused (the
+    message in the problem's time ``unit``)."""
     if impulse is not None and impulse.time >= duration:
         raise InputError(
-            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} s)"
+            "impulse.time", impulse.time, f"must be before the end of the run ({duration:g} {unit})"
         )
     base = run(None)
     if impulse is None:
@@ -103,6 +104,11 @@ class Simulation:
     disturbance : ImpulseMetrics or None
         Peak, settling and decay of the response per state (None without an impulse or when
         the run diverged).
+    time_unit : str
+        The problem's unit of time (:class:`problems.units.Units`), of ``t``, ``duration`` and
+        every time and rate of the run; ``"s"`` unless the problem says otherwise. Plain data
+        (:meth:`to_dict`) names its fields for seconds, as everywhere inside the program; the
+        command line renames them for the problem's unit as it writes them.
 
     Notes
     -----
@@ -138,6 +144,7 @@ class Simulation:
     response: np.ndarray | None = None
     tracking: StateTracking | None = None
     disturbance: ImpulseMetrics | None = None
+    time_unit: str = "s"
 
     @property
     def diverged(self) -> bool:
@@ -194,7 +201,7 @@ class Simulation:
     def __repr__(self) -> str:
         extra = ""
         if self.disturbance is not None and self.disturbance.decay_rate is not None:
-            extra = f", decay {self.disturbance.decay_rate:.4g} 1/s"
+            extra = f", decay {self.disturbance.decay_rate:.4g} 1/{self.time_unit}"
         elif self.tracking is not None and self.tracked:
             extra = ", RMS " + ", ".join(
                 f"{n} {self.tracking.rms[n]:.3g}" for n in self.tracked if n in self.tracking.rms
@@ -206,14 +213,15 @@ class Simulation:
 
     def _repr_html_(self) -> str:
         """The run as a table for notebooks: status, delays realised and every metric per
-        state, in the states' units (every text escaped)."""
+        state, in the states' units and the problem's unit of time (every text escaped)."""
         units = dict(zip(self.state_names, self.state_units or ()))
+        t = self.time_unit
         rows = [
             ("twin", TWIN_LABELS.get(self.twin, self.twin)),
             ("scenario", self.scenario),
             ("status", f"{self.status}: {self.verdict}" if self.verdict else str(self.status)),
-            ("delays requested (s)", list(self.delays.requested)),
-            ("delays realised (s)", list(self.delays.realised)),
+            (f"delays requested ({t})", list(self.delays.requested)),
+            (f"delays realised ({t})", list(self.delays.realised)),
             ("hold buffers (samples)", list(self.delays.hold_samples)),
             ("samples", int(self.t.size)),
             ("feed-forward", self.feedforward),
@@ -221,7 +229,7 @@ class Simulation:
         for name, ms in self.metrics.items():
             u = units.get(name) or ""
             for k, v in ms.items():
-                unit = {"settling_s": "s", "decay_rate_per_s": "1/s"}.get(k, u)
+                unit = {"settling_s": t, "decay_rate_per_s": f"1/{t}"}.get(k, u)
                 rows.append((f"{name}: {k.replace('_', ' ')}" + (f" ({unit})" if unit else ""), v))
         return html_table(f"Twin run of {self.problem}", rows)
 
@@ -229,7 +237,7 @@ class Simulation:
         """The time series as CSV, one named column per signal (with its unit where known)."""
         su = self.state_units or ("",) * len(self.state_names)
         iu = self.input_units or ("",) * len(self.input_names)
-        cols = [("t_s", self.t)]
+        cols = [(f"t_{self.time_unit}", self.t)]
         for fmt, arr in (
             ("{}", self.state),
             ("{}_d", self.reference),

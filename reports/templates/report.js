@@ -143,13 +143,13 @@
     }
     function show(c) {
       var i = c[0], j = c[1], n = d.unstable[i][j];
-      var where = d.names[0] + " = " + fmt(d.tau1[i]) + " s";
+      var where = d.names[0] + " = " + fmt(d.tau1[i]) + " " + d.time;
       if (d.delays === 2) {
-        where += ", " + d.names[1] + " = " + fmt(d.tau2[j]) + " s";
+        where += ", " + d.names[1] + " = " + fmt(d.tau2[j]) + " " + d.time;
       }
       out.textContent =
         where + ": " + (n === null ? "undecided" : n) + " unstable root" + (n === 1 ? "" : "s") +
-        ", Re s_dom = " + fmt(d.real[i][j]) + " 1/s" +
+        ", Re s_dom = " + fmt(d.real[i][j]) + " " + d.rate +
         (d.boundary[i][j] ? " (on a stability boundary)" : "");
       out.setAttribute("data-cell", i + "," + j);
       draw(c);
