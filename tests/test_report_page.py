@@ -213,8 +213,9 @@ def test_a_bad_grid_is_refused_naming_the_field(report, tmp_path):
 
 
 def test_one_delay_grid_reads_out_along_the_axis(browser, tmp_path):
-    """A one-delay grid (Re s_dom of certified roots along tau, CTCR counts of the exact map):
-    the pointer over a cell reads out that delay's count and Re s_dom."""
+    """A one-delay grid (Re s_dom of certified roots along tau, CTCR counts of the exact map) of
+    a problem whose time is in minutes: the pointer over a cell reads out that delay (min), its
+    count and Re s_dom (1/min)."""
     from ctcr import rightmost_roots
     from ctcr.single import single_delay_map
 
@@ -230,7 +231,8 @@ def test_one_delay_grid_reads_out_along_the_axis(browser, tmp_path):
             "title": "servo",
             "box": [[0.0, 0.2]],
             "lines": {"groups": [[0, 1]], "names": ["tau_net"]},
-        },  # fmt: skip
+            "units": {"time": "min"},
+        },
         "cases": {"s": {"title": "servo", "dominant": {"method": "roots", "grid": grid}}},
     }
     html, _ = render_html(result, out_dir=tmp_path)
@@ -242,7 +244,9 @@ def test_one_delay_grid_reads_out_along_the_axis(browser, tmp_path):
     for i in (0, len(tau) - 1):
         page.mouse.move(bb["x"] + (i + 0.5) * bb["width"] / len(tau), bb["y"] + bb["height"] / 2)
         text = page.locator("div.explore output").inner_text()
-        m_ = re.fullmatch(r"tau_net = (\S+) s: (\d+) unstable roots?, Re s_dom = (\S+) 1/s", text)
+        m_ = re.fullmatch(
+            r"tau_net = (\S+) min: (\d+) unstable roots?, Re s_dom = (\S+) 1/min", text
+        )
         assert m_, text
         assert float(m_[1]) == pytest.approx(tau[i], rel=DIGITS, abs=1e-12)
         assert int(m_[2]) == counts[i] and float(m_[3]) == pytest.approx(real[i], rel=DIGITS)
