@@ -101,9 +101,9 @@ class Units:
     time : str
         The unit of every time of the problem (delays, box, sample period, simulated time):
         a word of letters, ``"s"`` (the default), ``"min"``, ``"h"``, ``"ms"``, ...
-    states, inputs : tuple of (name, unit)
-        The units the problem gives, in the order of the problem's states and inputs; a state
-        or input without one has none (an empty label).
+    states, inputs : tuple
+        The units the problem gives, as ``(name, unit)`` pairs in the order of the problem's
+        states and inputs; a state or input without one has none (an empty label).
     """
 
     time: str = "s"
