@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 #: At most this many grid points per delay go into the page's read-out (reports.interactive):
-#: every k-th point of a finer grid, so that a 200 x 200 map adds ~0.3 MB, not ~1.5 MB, to the
+#: every k-th point of a finer grid, so that a 200 x 200 map adds ~0.2 MB, not ~1 MB, to the
 #: HTML. The values are the grid's own (not interpolated), to 6 significant digits: the read-out
 #: prints 4.
 READOUT_POINTS = 100
