@@ -239,3 +239,24 @@ def test_simulation(servo):
     _legend_inside(ax)
     (line,) = [ln for ln in ax.lines if ln.get_label() == "angle"]
     assert np.array_equal(line.get_ydata(), sim.state[:, 0])
+
+
+def test_two_delay_schedule_over_its_map(plane):
+    """The move in the delay plane: from the inherent point to the scheduled one, the jitter
+    square of half-width safe_margin_samples samples around it, over the map's pockets."""
+    from matplotlib.patches import Rectangle
+
+    from design import schedule_delays
+
+    s, m, _ = plane
+    sc = schedule_delays(m, s, [0.1, 0.1], 0.1, margin_samples=1, coarse=20)
+    assert sc.feasible
+    ax = _axes()
+    assert sc.plot(ax, stability=m) is ax
+    _legend_inside(ax)
+    (sq,) = [p for p in ax.patches if isinstance(p, Rectangle)]
+    h = sc.safe_margin_samples * sc.sample_period
+    assert np.allclose(sq.get_xy(), np.array(sc.tau) - h) and sq.get_width() == pytest.approx(2 * h)
+    (arrow,) = ax.texts  # the annotation drawn from the inherent to the scheduled point
+    assert np.allclose(arrow.xy, sc.tau) and np.allclose(arrow.xyann, sc.inherent)
+    assert len(ax.patches) == len(m.pockets) + 1
