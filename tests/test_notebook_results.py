@@ -170,7 +170,7 @@ def servo():
         simulation={"duration": 1.0, "reference": {"angle": [0.5, 0.5]}},
     )
     m = stability_map(prob.system, prob.box_list)
-    sched = schedule_delays(m, prob.system, prob.inherent, prob.sample_period)
+    sched = schedule_delays(m, prob.system, prob.inherent, prob.sample_period, coarse=20)
     with Executor(workers=1) as ex:
         d = design(prob, Given(), executor=ex)
         w = whatif(prob, "alpha", [0.5, 1.0], ex)
