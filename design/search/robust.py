@@ -503,8 +503,8 @@ def certify_robust(problem, K, points, robust) -> dict:
         The printed problem (its readings define the model set's readings).
     K : array
         The gain (full matrix).
-    points : sequence of (name, tau)
-        The operating points.
+    points : sequence of tuple
+        The operating points, each ``(name, tau)``.
     robust : Robust
 
     Returns

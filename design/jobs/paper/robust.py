@@ -82,9 +82,10 @@ def robust_stage(nominal, executor, quick: bool = False, progress=print) -> dict
 
     Parameters
     ----------
-    nominal : (label, K) or None
-        The nominal optimum at P5 (the schedule-or-retune comparison's re-tuned gain); None
-        when the comparison found none (then only the robust design is shown).
+    nominal : tuple or None
+        ``(label, K)``: the nominal optimum at P5 (the schedule-or-retune comparison's
+        re-tuned gain); None when the comparison found none (then only the robust design is
+        shown).
     executor : design.execution.Executor
         Where the robust design's descents and grades run.
     quick : bool
