@@ -326,43 +326,71 @@ class SampledLoop:
         scale += sum(np.linalg.norm(gh, 2) * abs(z) ** (-i) for i, gh in zip(self.delays, self._GH))
         return float(s / scale)
 
-    def count_outside(self, r: float) -> int | None:
+    def count_outside(self, r: float, hints=None) -> int | None:
         """The number of eigenvalues with ``|z| > r``, by the winding number of ``w^n det T(1/w)``
         on ``|w| = 1/r`` (module docstring); None when the phase cannot be resolved (an
-        eigenvalue on the circle to rounding)."""
+        eigenvalue on the circle to rounding).
+
+        ``hints`` are approximate eigenvalues (any number, any accuracy): around each one near
+        the circle the samples are graded down to its distance from it, so that a cluster of
+        eigenvalues close to the circle (a short sample period packs the plant's modes within
+        ``Ts |s|`` of ``z = 1``) cannot hide its turns between two samples of the uniform grid.
+        """
         degree = self.n * (self.D + 1)
         R = 1.0 / float(r)
         m = max(256, 8 * degree)
-        theta = np.linspace(0.0, 2.0 * math.pi, m + 1)
-        phase = self._phase(R, theta)
-        if phase is None:
+        h = 2.0 * math.pi / m
+        parts = [np.linspace(0.0, 2.0 * math.pi, m + 1)]
+        if hints is not None:
+            z = np.asarray(hints, dtype=complex).reshape(-1)
+            z = z[np.abs(z) > 0]
+            w = 1.0 / z
+            dist = np.abs(np.abs(w) - R) / R
+            near = dist < h
+            ladder = 2.0 ** np.arange(-2, 60)
+            for phi, dj in zip(np.angle(w[near]) % (2.0 * math.pi), dist[near]):
+                off = max(dj, 1e-15) * ladder
+                off = off[off < h]
+                parts.append(np.clip(np.concatenate([[phi], phi - off, phi + off]), 0, 2 * math.pi))
+        theta = np.unique(np.concatenate(parts))
+        if theta.size > _MAX_SAMPLES:
             return None
+        vals = self._values(R, theta)
+        if vals is None:
+            return None
+        phase, logabs = vals
         for _ in range(_MAX_REFINE):
             step = np.angle(np.exp(1j * np.diff(phase)))
-            big = np.abs(step) > _PHASE_STEP
+            # refine where the phase turns by more than a quarter or the modulus changes by more
+            # than a factor e: the sign of a half turn cannot be read from two such samples
+            big = (np.abs(step) > _PHASE_STEP) | (np.abs(np.diff(logabs)) > 1.0)
             if not big.any():
                 return int(round(step.sum() / (2.0 * math.pi)))
             mid = 0.5 * (theta[:-1][big] + theta[1:][big])
             if theta.size + mid.size > _MAX_SAMPLES:
                 return None
-            pm = self._phase(R, mid)
-            if pm is None:
+            vm = self._values(R, mid)
+            if vm is None:
                 return None
             theta = np.concatenate([theta, mid])
-            phase = np.concatenate([phase, pm])
+            phase = np.concatenate([phase, vm[0]])
+            logabs = np.concatenate([logabs, vm[1]])
             order = np.argsort(theta, kind="stable")
-            theta, phase = theta[order], phase[order]
+            theta, phase, logabs = theta[order], phase[order], logabs[order]
         return None
 
-    def _phase(self, R: float, theta: np.ndarray):
-        out = np.empty(theta.size)
+    def _values(self, R: float, theta: np.ndarray):
+        """Phase and log-modulus of ``w^n det T(1/w)`` at ``w = R exp(i theta)``."""
+        ph = np.empty(theta.size)
+        la = np.empty(theta.size)
         for a in range(0, theta.size, 65536):  # bounded memory: (chunk, n, n) at a time
             w = R * np.exp(1j * theta[a : a + 65536])
             sign, logabs = np.linalg.slogdet(self._reversed(w))
             if not np.all(np.isfinite(logabs)) or np.any(sign == 0):
                 return None
-            out[a : a + 65536] = np.angle(sign)
-        return out
+            ph[a : a + 65536] = np.angle(sign)
+            la[a : a + 65536] = logabs
+        return ph, la
 
     def rate_gradient(self, z: complex) -> tuple:
         """``d rate / d K_j`` for each delay group, as ``p x n`` arrays in the order of
@@ -502,7 +530,7 @@ def sampled_roots(
         notes.append(f"largest relative residual {res.max():.2g} above {RESIDUAL_TOL:g}")
     delta = CUT_RTOL * abs(rate) + 1e-9 / Ts
     hi = math.exp((rate + delta) * Ts)
-    n_hi = loop.count_outside(hi)
+    n_hi = loop.count_outside(hi, hints=ev)
     cuts, counts = [hi], [n_hi if n_hi is not None else -1]
     if n_hi != 0:
         status = SampledStatus.UNCERTIFIED
@@ -519,7 +547,7 @@ def sampled_roots(
             listed = int(np.sum(np.abs(ev) > lo))
             if method == "arpack" and listed == ev.size:
                 continue  # the cut passes below every eigenvalue the iteration returned
-            n_lo = loop.count_outside(lo)
+            n_lo = loop.count_outside(lo, hints=ev)
             if n_lo == listed:
                 cuts.append(lo)
                 counts.append(n_lo)
