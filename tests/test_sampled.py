@@ -141,3 +141,25 @@ def test_bad_input_names_the_field(args, field):
     with pytest.raises(InputError) as exc:
         SampledLoop(*args)
     assert exc.value.field == field
+
+
+# ------------------------------------------------------------------ the twin's decay fit (item 3)
+def test_decay_fit_takes_a_slow_complex_pair_as_a_pair():
+    """r = exp(-3 t) cos(2 t + 0.4) + 0.3 exp(-7 t), sampled at 1 ms: under two half-cycles above
+    the 1e-4 floor, so the envelope fit has no three peaks and the tail fit would take the
+    last stretch as a real root. The pencil fits the pair (and the real root beside it): the rate
+    is the pair's 3 1/s to ~1e-8 (noise-free samples of exactly three modes)."""
+    from design.twin.linear_metrics import fit_decay
+    from design.twin.metrics import envelope_decay
+
+    t = np.arange(0.0, 4.0, 1e-3)
+    r = np.exp(-3 * t) * np.cos(2 * t + 0.4) + 0.3 * np.exp(-7 * t)
+    assert not envelope_decay(t, r, 0.1, floor=1e-4).ok
+    fit = fit_decay(t, r, 0.1, 1e-4)
+    assert fit.ok and "pair" in fit.reason
+    assert fit.rate == pytest.approx(3.0, rel=1e-6)
+    # a real dominant root with a faster pair beside it: the real root's rate
+    r2 = np.exp(-2 * t) + 0.5 * np.exp(-4 * t) * np.sin(9 * t)
+    fit2 = fit_decay(t, r2, 0.1, 1e-4)
+    assert fit2.ok and "real root" in fit2.reason
+    assert fit2.rate == pytest.approx(2.0, rel=1e-6)

@@ -16,27 +16,124 @@ from design.twin.metrics import (
     tracking_metrics,
 )
 
+#: The largest number of modes the matrix-pencil fit (:func:`pencil_decay`) separates: the
+#: dominant pair or root and what still shows of the next two (a pair and a real root, or two
+#: pairs); more would fit the noise of a quantised run.
+PENCIL_MODES = 4
+
+#: A pencil fit is taken when its modes explain this share of the response's variance over the
+#: fit window (on ideal sensors they explain it to rounding; a response sunk into quantisation
+#: noise is left to the envelope or tail fits and their R2_MIN).
+PENCIL_R2 = 0.999
+
+#: A mode whose share of the response's energy over the window is below this is not the
+#: dominant one however slowly it decays (a pencil's spare mode fits a trace of noise or of
+#: the impulse's start).
+PENCIL_SHARE = 1e-3
+
 #: A fit of log|r| by one exponential counts when it explains this share of the variance: fits of
 #: a response dominated by one mode give r^2 > 0.99 (ideal sensors, the three plants of
 #: tests/test_linear_twin.py), fits into quantisation noise 0.002 to 0.29 (measured on the same
 #: plants with their problem files' quantisers).
 R2_MIN = 0.95
 
-__all__ = ["ImpulseMetrics", "StateTracking", "fit_decay", "impulse_metrics", "tracking_metrics"]
+__all__ = [
+    "ImpulseMetrics",
+    "StateTracking",
+    "fit_decay",
+    "impulse_metrics",
+    "pencil_decay",
+    "tracking_metrics",
+]
+
+
+def pencil_decay(
+    t, r, t_start: float, floor: float, abs_floor: float = 0.0, modes: int = PENCIL_MODES
+) -> EnvelopeFit:
+    """Decay rate of the dominant mode of ``r(t)`` after ``t_start`` by the matrix pencil.
+
+    A sampled sum of modes ``r_k = sum_j c_j z_j^k`` (a real root gives one ``z_j > 0``, a pair
+    ``s = -sigma +- i w`` two conjugate ``z_j = exp(s h)``) makes a Hankel matrix of rank equal
+    to the number of modes, and its modes are the eigenvalues of the pencil of its shifted
+    dominant right singular vectors (Hua & Sarkar 1990). The window runs from ``t_start`` to
+    the last sample above ``max(floor * peak, abs_floor)``; the samples are thinned to at most
+    400 (stride ``q``, so ``h = q Ts``) and the pencil's rank is that of the singular values
+    above ``1e-7`` of the largest, at most ``modes``. The amplitudes follow by least squares;
+    the dominant mode is the slowest-decaying one that holds at least :data:`PENCIL_SHARE` of
+    the window's energy, and ``rate = -ln|z| / h``. A slow complex pair (fewer half-cycles in
+    the window than an envelope needs) is then fitted as the pair it is, not as a real root,
+    and a subdominant mode still present in the window is fitted beside it instead of biasing
+    the rate. ``r_squared`` is the share of the window's variance the modes explain.
+
+    References
+    ----------
+    Y. Hua, T. K. Sarkar, "Matrix pencil method for estimating parameters of exponentially
+    damped/undamped sinusoids in noise", IEEE Trans. ASSP 38(5), 1990.
+    """
+    t = np.asarray(t, dtype=float)
+    r = np.asarray(r, dtype=float)
+    sel = t >= t_start
+    tt, rr = t[sel], r[sel]
+    window = (float(t_start), float(t[-1]))
+    if tt.size < 20 or not np.any(rr != 0.0):
+        return EnvelopeFit.failed(0, window, "no response in the fit window")
+    above = np.nonzero(np.abs(rr) >= max(floor * np.abs(rr).max(), abs_floor))[0]
+    tt, rr = tt[: above[-1] + 1], rr[: above[-1] + 1]
+    q = max(1, rr.size // 400)
+    y, ty = rr[::q], tt[::q]
+    N = y.size
+    if N < 20:
+        return EnvelopeFit.failed(N, window, "fewer than twenty samples above the floor")
+    h = float(ty[1] - ty[0])
+    L = N // 3
+    Y = np.lib.stride_tricks.sliding_window_view(y, L + 1)
+    _, S, Vh = np.linalg.svd(Y, full_matrices=False)
+    M = int(min(modes, max(1, np.sum(S > 1e-7 * S[0]))))
+    V = Vh[:M].conj().T
+    z = np.linalg.eigvals(np.linalg.pinv(V[:-1]) @ V[1:])
+    k = np.arange(N)
+    P = z[None, :] ** k[:, None]
+    c = np.linalg.lstsq(P, y.astype(complex), rcond=None)[0]
+    fit = (P @ c).real
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum((y - fit) ** 2)) / ss if ss > 0 else 0.0
+    energy = np.sum(np.abs(P * c[None, :]) ** 2, axis=0)
+    share = energy / max(float(energy.sum()), np.finfo(float).tiny)
+    live = (share >= PENCIL_SHARE) & (np.abs(z) > 0)
+    if not live.any():
+        return EnvelopeFit.failed(N, window, "no mode of the pencil holds the response")
+    zd = z[live][np.argmax(np.abs(z[live]))]
+    rate = float(-np.log(np.abs(zd)) / h)
+    kind = "pair" if abs(zd.imag) > 1e-9 * abs(zd) else "real root"
+    return EnvelopeFit(
+        True,
+        rate,
+        float(np.log(np.abs(c[live]).max())),
+        r2,
+        int(N),
+        (float(ty[0]), float(ty[-1])),
+        f"matrix pencil, {M} modes, dominant {kind}",
+    )
 
 
 def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> EnvelopeFit:
     """Decay rate of ``r(t)`` after ``t_start``, oscillating or not.
 
-    An oscillating response (three or more envelope peaks above the floor) is fitted by
-    :func:`design.twin.metrics.envelope_decay`. Otherwise the dominant root is real, the
-    response keeps one sign after its last zero crossing, and ``log|r| = c - rate t`` is fitted
-    by least squares on every sample from that crossing (or ``t_start``) on, up to the first
-    one below ``floor`` times the largest ``|r|`` of that stretch (or below ``abs_floor``): for
-    ``r ~ C exp(-sigma t)`` the slope is ``-sigma = Re s_dominant``.
+    First the matrix pencil (:func:`pencil_decay`), taken when its modes explain the window
+    (``r_squared >= PENCIL_R2``): it fits a slow complex pair as a pair and separates a
+    subdominant mode from the dominant one. Otherwise (a response sunk into quantisation noise)
+    an oscillating response (three or more envelope peaks above the floor) is fitted by
+    :func:`design.twin.metrics.envelope_decay`, and a response that keeps one sign after its
+    last zero crossing by ``log|r| = c - rate t``, least squares on every sample from that
+    crossing (or ``t_start``) on, up to the first one below ``floor`` times the largest ``|r|``
+    of that stretch (or below ``abs_floor``): for ``r ~ C exp(-sigma t)`` the slope is
+    ``-sigma = Re s_dominant``.
     """
     t = np.asarray(t, dtype=float)
     r = np.asarray(r, dtype=float)
+    pen = pencil_decay(t, r, t_start, floor, abs_floor)
+    if pen.ok and pen.r_squared >= PENCIL_R2:
+        return pen
     fit = envelope_decay(t, r, t_start, floor=floor, abs_floor=abs_floor)
     if fit.ok:
         return fit
