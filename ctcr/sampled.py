@@ -392,11 +392,11 @@ class SampledLoop:
             la[a : a + 65536] = logabs
         return ph, la
 
-    def rate_gradient(self, z: complex) -> tuple:
-        """``d rate / d K_j`` for each delay group, as ``p x n`` arrays in the order of
-        :attr:`delays` (the gain of group ``i`` is ``H_i``); rate ``= ln|z| / Ts`` of the simple
-        eigenvalue ``z`` (module docstring). A term's gain ``K_j`` of delay ``d_j`` has the
-        gradient of its group."""
+    def rate_gradient(self, z: complex, delays=None) -> tuple:
+        """``d rate / d H_d`` (``p x n`` each) for each delay ``d`` of ``delays`` (default
+        :attr:`delays`), rate ``= ln|z| / Ts`` of the simple eigenvalue ``z`` (module
+        docstring). A term's gain ``K_j`` of delay ``d_j`` has the gradient of its delay; a
+        delay no term has yet gives the gradient of a gain added there."""
         z = complex(z)
         T = self.characteristic(np.array(z))
         U, _, Vh = np.linalg.svd(T)
@@ -408,8 +408,8 @@ class SampledLoop:
         c = u.conj() @ dT @ v
         gu = self.Gamma.T @ u.conj()
         out = []
-        for i in self.delays:
-            dz = -(z ** (-i)) * np.outer(gu, v) / c
+        for i in self.delays if delays is None else delays:
+            dz = -(z ** (-int(i))) * np.outer(gu, v) / c
             out.append(np.real(dz / z) / self.sample_period)
         return tuple(out)
 
@@ -476,6 +476,7 @@ def sampled_roots(
     guesses=None,
     dense_max: int = DENSE_MAX,
     seed: int = 0,
+    certify: bool = True,
 ) -> SampledRoots:
     """The dominant eigenvalues of ``loop``, certified (module docstring).
 
@@ -486,7 +487,8 @@ def sampled_roots(
     says whether any was missed (a largest-magnitude iteration without such a centre converges
     very slowly: a long buffer packs hundreds of eigenvalues within a percent of the radius).
     ``count`` eigenvalues of largest modulus are listed (one more when a conjugate pair
-    straddles the count); ``seed`` seeds ARPACK's start vectors.
+    straddles the count); ``seed`` seeds ARPACK's start vectors. Without ``certify`` the
+    counts are skipped (a descent's inner evaluations; status ``uncertified``, note saying so).
     """
     size = loop.size
     Ts = loop.sample_period
@@ -528,6 +530,11 @@ def sampled_roots(
     if np.any(res > RESIDUAL_TOL):
         status = SampledStatus.UNCERTIFIED
         notes.append(f"largest relative residual {res.max():.2g} above {RESIDUAL_TOL:g}")
+    if not certify:
+        notes.append("not counted (certify=False)")
+        return SampledRoots(
+            z, rho, rate, Ts, res, SampledStatus.UNCERTIFIED, method, size, notes=tuple(notes)
+        )
     delta = CUT_RTOL * abs(rate) + 1e-9 / Ts
     hi = math.exp((rate + delta) * Ts)
     n_hi = loop.count_outside(hi, hints=ev)

@@ -47,7 +47,9 @@ SECTION_KEYS = {
 
 #: ``[design]`` and its sub-tables.
 DESIGN_KEYS = {
-    "": frozenset({"choose", "nominal", "search", "objective", "constraints", "schedule", "twin"}),
+    "": frozenset(
+        {"choose", "nominal", "search", "objective", "constraints", "schedule", "twin", "loop"}
+    ),
     "search": frozenset(
         {
             "kind",

@@ -43,6 +43,7 @@ from design.execution.store import (
 )
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus, StatusGroup
+from design.grading.sampled import sampled_record
 from design.grading.tracking import frequency_filter
 
 __all__ = [
@@ -68,7 +69,7 @@ GRADE_KEYS = frozenset(
         "label status reason K gain_norm pockets stable_area measure_unit pocket_areas "
         "unstable_roots_at_origin delay_free_poles remarks schedule inherent_verdict "
         "inherent_re_sdom schedulable scheduled_re_sdom boundary_distance roots performance "
-        "constraints violations feasible score seconds provenance key alpha ascent casadi"
+        "constraints violations feasible score seconds provenance key alpha ascent casadi sampled"
     ).split()
 )
 
@@ -204,7 +205,27 @@ def decode_grade(d: dict) -> Candidate:
     if d.get("ascent") is not None and not isinstance(d["ascent"], dict):
         raise BadEntry(f"{f}ascent: not an object")
     flag(d.get("casadi", False), f + "casadi")
+    _check_sampled(d.get("sampled"), f + "sampled", feasible)
     return Candidate.from_stored(d)
+
+
+def _check_sampled(s, f: str, feasible: bool) -> None:
+    """A stored grade's sampled-loop record (:func:`design.grading.sampled.sampled_record`)."""
+    if s is None:
+        return
+    if not isinstance(s, dict):
+        raise BadEntry(f"{f}: not an object")
+    plain(s, f)
+    loop = text(s.get("loop"), f + ".loop", choices=("sampled", "continuous"))
+    rate = number(s.get("decay_rate_per_s"), f + ".decay_rate_per_s", none=True)
+    certified = flag(s.get("certified"), f + ".certified", none=True)
+    number(s.get("rho"), f + ".rho", lo=0, none=True)
+    number(s.get("sample_period_s"), f + ".sample_period_s", lo=0)
+    items(s.get("samples", []), f + ".samples", lambda x, n: whole(x, n))
+    if loop == "sampled" and (rate is None or certified is not True):
+        raise BadEntry(f"{f}.loop: the sampled loop decides without a certified rate")
+    if feasible and loop == "sampled" and rate >= 0:
+        raise BadEntry(f"{f}.decay_rate_per_s: {rate} for a feasible candidate graded on it")
 
 
 def check_grade(g: Candidate, problem, K, settings: dict, at=None) -> str | None:
@@ -322,7 +343,7 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "K": np.asarray(K, float).round(14).tolist(),
         "settings": settings,
         "at": None if at is None else [float(x) for x in at],
-        "version": 5,  # 5: candidates (status groups, operating point rule, per-state tracking)
+        "version": 6,  # 6: the sampled loop beside the continuous one (design.grading.sampled)
     }
     return content_key(payload)
 
@@ -404,7 +425,16 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         performance = (
             evaluate_performance(twin, sched.tau, want, settings["twin_duration"], early) or None
         )
-    violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
+    sampled = None
+    if sched.feasible:
+        sampled = _sampled(problem, K, sched, settings.get("loop", "auto"))
+    rate = sched.re_sdom if sampled is None or sampled["loop"] != "sampled" else None
+    if rate is None and sampled is not None:
+        rate = sampled["decay_rate_per_s"]
+    violations = performance_violations(performance, cons) + _violations(rate, cons)
+    if sampled is not None and sampled["loop"] == "sampled" and rate >= 0:
+        # stable as the delay equation, unstable as the loop that runs (the hold's half sample)
+        violations.insert(0, f"sampled loop: unstable, decay rate {rate:.4g} 1/s")
     roots = sched.roots
     if not sched.feasible:
         status, reason = CandidateStatus.UNSCHEDULABLE, sched.reason or None
@@ -436,12 +466,21 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         boundary_distance=sched.boundary_distance,
         roots=roots,
         performance=performance,
-        constraints=constraint_records(cons, performance, sched),
+        constraints=constraint_records(cons, performance, sched, rate),
         violations=violations,
         score=0.0,
         seconds=0.0,
+        sampled=sampled,
     )
     return replace(g, score=score(g, settings["weights"]), seconds=time.perf_counter() - t0)
+
+
+def _sampled(problem, K, sched, setting: str) -> dict | None:
+    """The sampled-loop record at the operating point (None: no sample grid, or not a
+    feedback form, so no loop that runs to describe)."""
+    if getattr(problem, "form", None) != "feedback" or problem.sample_period is None:
+        return None
+    return sampled_record(problem, K, sched.tau, sched.re_sdom, setting)
 
 
 def _unverified(status, label, K, system, reason: str, seconds: float) -> Candidate:
@@ -474,11 +513,13 @@ def _unverified(status, label, K, system, reason: str, seconds: float) -> Candid
     )
 
 
-def constraint_records(cons: dict, performance, sched) -> list:
+def constraint_records(cons: dict, performance, sched, rate: float | None = None) -> list:
     """Every constraint of ``cons`` with its value at the operating point, its bound and
     whether it holds (None: it could not be evaluated, e.g. no operating point or no run). The
-    tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``), s
-    (``settling_time``) or the H-infinity norm's (that of the plant's input to its states)."""
+    tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``: the
+    grading loop's ``rate``, default the continuous Re s_dom), s (``settling_time``) or the
+    H-infinity norm's (that of the plant's input to its states)."""
+    rate = sched.re_sdom if rate is None else rate
     out = []
     perf = performance or {}
 
@@ -500,7 +541,7 @@ def constraint_records(cons: dict, performance, sched) -> list:
             val = ((perf.get("tracking") or {}).get(what) or {}).get(name)
             rec(f"{key}.{name}", val, bound, "state")
     if "max_re_sdom" in cons:
-        rec("max_re_sdom", sched.re_sdom if sched.feasible else None, cons["max_re_sdom"], "1/s")
+        rec("max_re_sdom", rate if sched.feasible else None, cons["max_re_sdom"], "1/s")
     if "settling_time" in cons:
         st = (perf.get("impulse") or {}).get("settling_time_s")
         rec("settling_time", st, cons["settling_time"], "s")
@@ -562,19 +603,21 @@ def tied_best(grades: list[Candidate], rule: str) -> list[Candidate]:
 
 def choose_best(grades: list[Candidate], rule: str) -> Candidate | None:
     """The best feasible grade by ``rule`` (objective: max score; area: max stable measure;
-    re_sdom: min Re s_dom at the operating point); None when none is feasible.
+    re_sdom: min decay rate at the operating point, :attr:`Candidate.rate`); None when none is
+    feasible.
 
     Where the objective or the area ties (within :data:`TIE_RTOL`; the whole box stable for
     several gains, so that each scores the box), the tie is broken by the most negative
-    Re s_dom at the operating point: a saturated objective must not hand the choice to the
-    first (often the weakest) gain graded. :func:`tie_break` says when it decided.
+    decay rate (:attr:`~design.grading.results.Candidate.rate`: Re s_dom at the operating
+    point, or the sampled loop's rate where it grades): a saturated objective must not hand
+    the choice to the first (often the weakest) gain graded. :func:`tie_break` says when it decided.
     """
     feas = [g for g in grades if g.feasible]
     if not feas:
         return None
     if rule == "re_sdom":
-        return min(feas, key=lambda g: g.scheduled_re_sdom)
-    return min(tied_best(feas, rule), key=lambda g: g.scheduled_re_sdom)
+        return min(feas, key=lambda g: g.rate)
+    return min(tied_best(feas, rule), key=lambda g: g.rate)
 
 
 def tie_break(problem, grades: list[Candidate], rule: str) -> dict | None:
@@ -589,7 +632,7 @@ def tie_break(problem, grades: list[Candidate], rule: str) -> dict | None:
     tied = tied_best(grades, rule)
     if len(tied) < 2:
         return None
-    best = min(tied, key=lambda g: g.scheduled_re_sdom)
+    best = min(tied, key=lambda g: g.rate)
     box = np.asarray(problem.box_list, dtype=float)
     whole = float(np.prod(box[:, 1] - box[:, 0])) if len(box) <= 2 else None
     saturated = whole is not None and all(

@@ -215,6 +215,11 @@ class Candidate:
         Where a gradient-search candidate sits on its ascent: ``start`` and ``step``.
     casadi : bool
         True for the gain of the CasADi refinement.
+    sampled : dict or None
+        The loop that runs at the operating point (:func:`design.grading.sampled.sampled_record`):
+        the sampled-data closed loop's decay rate ``decay_rate_per_s`` (1/s, certified or not)
+        beside the continuous Re s_dom, and ``loop``, the one that grades (:attr:`rate`); None
+        without an operating point or a sample grid.
     provenance : dict
         Where it came from: ``mode`` (the search kind), and as the search knows them ``start``,
         ``evaluations``, ``seconds`` and the search's own figures (a descent's value and
@@ -250,6 +255,7 @@ class Candidate:
     ascent: dict | None = None
     casadi: bool = False
     provenance: dict = field(default_factory=dict)
+    sampled: dict | None = None
 
     def __post_init__(self):
         if not isinstance(self.status, CandidateStatus):
@@ -279,6 +285,20 @@ class Candidate:
     @property
     def re_sdom(self) -> float | None:
         """Re s_dom (1/s) at the operating point."""
+        return self.scheduled_re_sdom
+
+    @property
+    def loop(self) -> str:
+        """The loop whose decay rate grades the candidate: ``"sampled"`` or ``"continuous"``."""
+        return (self.sampled or {}).get("loop", "continuous")
+
+    @property
+    def rate(self) -> float | None:
+        """The decay rate (1/s) that grades the candidate: the sampled loop's certified
+        ``ln(rho) / Ts`` where :attr:`loop` is ``"sampled"``, else Re s_dom at the operating
+        point (:mod:`design.grading.sampled`)."""
+        if self.loop == "sampled":
+            return self.sampled.get("decay_rate_per_s")
         return self.scheduled_re_sdom
 
     def __repr__(self) -> str:
@@ -326,7 +346,9 @@ class Candidate:
             d["reason"] = self.reason
         d |= {k: getattr(self, k) for k in self.PLAIN_KEYS}
         d |= {
-            k: getattr(self, k) for k in ("key", "alpha", "ascent") if getattr(self, k) is not None
+            k: getattr(self, k)
+            for k in ("key", "alpha", "ascent", "sampled")
+            if getattr(self, k) is not None
         }
         if self.casadi:
             d["casadi"] = True

@@ -9,6 +9,9 @@ Every key, with an example value::
 
     [design]
     choose = "objective"              # objective | re_sdom | area: rule for the best candidate
+    loop = "auto"                     # sampled | continuous | auto: the loop whose decay rate
+                                      #   grades (design.grading.sampled: auto takes the sampled
+                                      #   loop where Ts |Re s_dom| > 0.02)
     [design.nominal]                  # given | lqr | place | lmi (see design.nominal.gains)
     method = "given"
     [design.search]
@@ -74,6 +77,7 @@ from ctcr.system import check_number as _num
 from problems.performance import parse_hinf_output, parse_state_table, tracking_aliases
 from problems.schema import DESIGN_KEYS
 
+from design.grading.sampled import check_loop
 from design.search.base import Search, fields_of, search_class, whole
 from design.search.given import Given
 from design.twin.linear import default_duration
@@ -107,8 +111,10 @@ class DesignSpec:
     margin_samples: int = 2
     twin_duration: float = 6.0
     delay_weight: float | None = None
+    loop: str = "auto"
 
     def __post_init__(self):
+        check_loop(self.loop)
         if not isinstance(self.search, Search):
             raise InputError("design.search", self.search, "must be a search strategy object")
         if self.choose not in CHOICE_RULES:
@@ -156,6 +162,7 @@ class DesignSpec:
             "margin_samples": self.margin_samples,
             "twin_duration": self.twin_duration,
             "delay_weight": self.delay_weight,
+            "loop": self.loop,
         }
 
     def to_dict(self) -> dict:
@@ -168,6 +175,7 @@ class DesignSpec:
             "margin_samples": self.margin_samples,
             "twin_duration": self.twin_duration,
             "delay_weight": self.delay_weight,
+            "loop": self.loop,
             "search": self.search.to_dict(),
         }
 
@@ -223,6 +231,7 @@ def parse_design(problem) -> DesignSpec:
         margin_samples=sc.get("margin_samples", 2),
         twin_duration=tw.get("duration", _default_twin_duration(problem)),
         delay_weight=sc.get("delay_weight"),
+        loop=d.get("loop", "auto"),
     )
     spec.search.check(problem, spec)
     return spec
