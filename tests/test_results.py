@@ -82,7 +82,7 @@ def test_a_real_grade_round_trips(case_ii_grade):
     prob, g = case_ii_grade
     assert isinstance(g, Candidate) and g.status is CandidateStatus.FEASIBLE and g.pockets == 2
     d = g.to_dict()
-    assert list(d) == GRADED_KEYS and d["status"] == "feasible" and type(d["status"]) is str
+    assert list(d) == GRADED_KEYS + ["sampled"] and d["status"] == "feasible" and type(d["status"]) is str
     assert Candidate.from_dict(d) == g
     # through JSON (what the candidate store holds) too
     back = Candidate.from_dict(json.loads(json.dumps(d, allow_nan=False)))
@@ -95,7 +95,7 @@ def test_keys_added_by_the_searches_round_trip(case_ii_grade):
     _, g = case_ii_grade
     h = replace(g, key="abc", alpha=0.1, ascent={"start": 0, "step": 2}, casadi=True)
     d = h.to_dict()
-    assert list(d)[-4:] == ["key", "alpha", "ascent", "casadi"]
+    assert list(d)[-5:] == ["key", "alpha", "ascent", "sampled", "casadi"]
     assert Candidate.from_dict(d) == h
     assert "key" not in g.to_dict() and "casadi" not in g.to_dict()
 
