@@ -82,7 +82,11 @@ def test_a_real_grade_round_trips(case_ii_grade):
     prob, g = case_ii_grade
     assert isinstance(g, Candidate) and g.status is CandidateStatus.FEASIBLE and g.pockets == 2
     d = g.to_dict()
-    assert list(d) == GRADED_KEYS + ["sampled"] and d["status"] == "feasible" and type(d["status"]) is str
+    assert (
+        list(d) == GRADED_KEYS + ["sampled"]
+        and d["status"] == "feasible"
+        and type(d["status"]) is str
+    )
     assert Candidate.from_dict(d) == g
     # through JSON (what the candidate store holds) too
     back = Candidate.from_dict(json.loads(json.dumps(d, allow_nan=False)))

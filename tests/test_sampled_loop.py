@@ -1,0 +1,99 @@
+"""The loop that runs, against the twin (issue 19 item 5, issue 20 item 6): on three linear
+plants whose continuous rightmost root misses the twin's measured decay by more than 10 %, the
+exact discrete-time loop's decay rate (ctcr.sampled through design.grading.sampled) meets it
+within 2 %; its spectral radius cross-checked by a dense solve of the state-buffer companion;
+the grade records both loops and the rule that picks one.
+
+Plants (gains designed for the continuous abscissa, where the delay sensitivity is largest):
+    - problems/cstr_sampled.toml, the exothermic CSTR, its own gain at its inherent delays;
+    - problems/dc_servo.toml with the continuous abscissa optimum K = [3.045, 0.211] over the
+      one delay at 20 ms, sampled at 2 ms;
+    - problems/maglev.toml with the continuous abscissa optimum K = [86.82, 2.261] at its point A.
+The twin runs with ideal sensors (the delay equations describe no noise nor quantiser).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctcr.roots import rightmost_roots
+from ctcr.sampled import sampled_roots
+from design.grading.sampled import deciding_loop, sampled_loop, sampled_record
+from design.twin import realise_delays, simulate
+from design.twin.linear_settings import LinearTwinSettings
+from problems.load import load_problem, parse_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _with(name: str, K, Ts=None):
+    text = (ROOT / "problems" / f"{name}.toml").read_text()
+    text = re.sub(r"(?m)^K = \[\[.*\]\]", "K = [[" + ", ".join(map(repr, K)) + "]]", text)
+    if Ts is not None:
+        text = re.sub(r"(?m)^sample_period = .*$", f"sample_period = {Ts!r}", text)
+    return parse_problem(text)
+
+
+PLANTS = {
+    # name: (problem, operating point, twin duration (s), fit start (s) after the impulse)
+    "cstr": (lambda: load_problem(ROOT / "problems" / "cstr_sampled.toml"), [0.2, 0.05], 6.0, 0.3),
+    "servo": (lambda: _with("dc_servo", [3.0454, 0.2112], Ts=0.002), [0.02], 1.5, 0.1),
+    "maglev": (lambda: _with("maglev", [86.8204, 2.2611]), [0.005, 0.01], 1.0, 0.05),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(PLANTS))
+def measured(request):
+    make, at, duration, fit_start = PLANTS[request.param]
+    p = make()
+    delays = realise_delays(p, at)
+    cont = rightmost_roots(p.system, delays.realised)
+    loop, samples = sampled_loop(p, p.K, at)
+    samp = sampled_roots(loop)
+    run = simulate(
+        p,
+        at=at,
+        scenario="impulse",
+        duration=duration,
+        settings=LinearTwinSettings(transient=0.1, fit_start=fit_start),
+    )
+    return request.param, p, at, cont, loop, samp, run
+
+
+def test_the_sampled_loop_meets_the_twin_where_the_continuous_root_misses_it(measured):
+    """Measured: continuous against twin 17.5 % (CSTR), 28 % (servo), 28 % (maglev); sampled
+    against twin below 1e-6 on all three (on ideal sensors the twin is this discrete loop, run
+    sample by sample, and its pencil fit resolves the modes to rounding). The bounds are the
+    issue's: a gap above 10 %, an agreement within 2 %."""
+    name, _p, _at, cont, _loop, samp, run = measured
+    assert cont.certified and samp.certified, (cont.status, samp.notes)
+    twin = run.disturbance.decay_rate
+    assert run.status == "completed" and twin is not None
+    assert abs(-cont.dominant.real / twin - 1) > 0.10, (name, cont.dominant, twin)
+    assert abs(-samp.decay_rate / twin - 1) <= 0.02, (name, samp.decay_rate, twin)
+
+
+def test_the_radius_by_a_second_route(measured):
+    """The dense eigenvalues of the state-buffer companion (size n (1 + D), another matrix than
+    the solver's input-buffer one): the same spectral radius to rounding."""
+    _, _p, _at, _cont, loop, samp, _run = measured
+    rho = np.abs(np.linalg.eigvals(loop.companion())).max()
+    assert abs(samp.rho - rho) <= 1e-10 * rho
+
+
+def test_the_grade_records_both_loops_and_the_rule(measured):
+    """The record holds the continuous Re s_dom and the sampled rate; auto picks the sampled
+    loop on all three (Ts |Re s_dom| is 0.21, 0.062 and 0.028 here, above the 0.02 of the rule), and
+    the explicit settings are obeyed."""
+    _, p, at, cont, _loop, samp, _run = measured
+    re = cont.dominant.real
+    rec = sampled_record(p, p.K, at, re, "auto")
+    assert rec["loop"] == "sampled" and rec["certified"] is True
+    assert rec["decay_rate_per_s"] == pytest.approx(samp.decay_rate, rel=1e-12)
+    assert rec["continuous_re_sdom"] == re
+    assert deciding_loop("continuous", p.sample_period, re)[0] == "continuous"
+    assert deciding_loop("auto", p.sample_period, re * 1e-3)[0] == "continuous"
