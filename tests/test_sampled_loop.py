@@ -97,3 +97,34 @@ def test_the_grade_records_both_loops_and_the_rule(measured):
     assert rec["continuous_re_sdom"] == re
     assert deciding_loop("continuous", p.sample_period, re)[0] == "continuous"
     assert deciding_loop("auto", p.sample_period, re * 1e-3)[0] == "continuous"
+
+
+@pytest.mark.slow
+def test_the_abscissa_design_is_retuned_for_the_loop_that_runs():
+    """problems/cstr_sampled.toml (its two starts): the continuous abscissa optimum (Re s_dom about
+    -7.4 1/s) runs at about -1.7 1/s once sampled (the hold splits its tied roots); auto grades
+    on the sampled loop there, so the search re-tunes for it and chooses the re-tuned gain,
+    whose certified sampled rate is faster than the continuous optimum's, and the twin (ideal
+    sensors) measures that rate within 2 %. About 7 s."""
+    from design.engine import design
+
+    p = load_problem(ROOT / "problems" / "cstr_sampled.toml")
+    r = design(p)
+    assert r.status.value == "ok"
+    info = r.search["sampled"]
+    assert info["chosen"] and info["retuned_rate"] < info["continuous_optimum_rate"] < 0
+    best = r.best
+    assert best.loop == "sampled" and best.sampled["certified"] is True
+    assert best.rate == pytest.approx(info["retuned_rate"], rel=1e-9)
+    # the continuous optimum is among the candidates, faster on paper, slower as it runs
+    cont = [c for c in r.candidates if c is not best and "sampled" not in c.label]
+    assert cont and cont[0].scheduled_re_sdom < best.scheduled_re_sdom
+    assert cont[0].rate > best.rate
+    run = simulate(
+        p.with_gain(np.array(best.K), 1.0),
+        at=best.tau,
+        scenario="impulse",
+        duration=6.0,
+        settings=LinearTwinSettings(transient=0.1, fit_start=0.3),
+    )
+    assert abs(-best.rate / run.disturbance.decay_rate - 1) <= 0.02

@@ -134,15 +134,15 @@ def sampled_record(problem, K, tau, re_sdom: float | None, setting: str = "auto"
     return rec
 
 
-def sampled_rate_gradient(problem, K, tau) -> tuple[float, np.ndarray]:
-    """The sampled loop's decay rate (1/s) at ``tau`` and its gradient in the entries of ``K``
-    (p x n): the rate gradient of each delay group (:meth:`ctcr.sampled.SampledLoop.
+def sampled_rate_gradient(problem, K, tau, count: int = 1) -> list:
+    """The decay rates (1/s) of the sampled loop's ``count`` slowest modes at ``tau`` (one per
+    conjugate pair, slowest first) and their gradients in the entries of ``K`` (p x n), as
+    ``[(rate, G)]``: each mode's rate gradient per delay group (:meth:`ctcr.sampled.SampledLoop.
     rate_gradient`) mapped back through the lines, ``G_line = K S_line`` (measurement lines,
-    the columns of K) or ``R_line K`` (actuation lines, the rows). Uncertified rates are
-    returned as they are: the callers (the sampled descent) certify their final gain by
-    grading it."""
+    the columns of K) or ``R_line K`` (actuation lines, the rows). The rates are not certified
+    (a descent's inner evaluations): the caller certifies its final gain by grading it."""
     loop, samples = sampled_loop(problem, K, tau)
-    r = sampled_roots(loop, certify=False)
+    r = sampled_roots(loop, count=2 * count + 2, certify=False)
     K = np.asarray(K, dtype=float)
     p, n = K.shape
     size = n if problem.line_kind == "measurement" else p
@@ -151,12 +151,16 @@ def sampled_rate_gradient(problem, K, tau) -> tuple[float, np.ndarray]:
         for i in group:
             assigned[i] = samples[k]
     wanted = sorted(set(assigned.tolist()))
-    by = dict(zip(wanted, loop.rate_gradient(r.dominant, wanted)))
-    G = np.zeros_like(K)
-    for i in range(size):
-        g = by[int(assigned[i])]
-        if problem.line_kind == "measurement":
-            G[:, i] = g[:, i]
-        else:
-            G[i, :] = g[i, :]
-    return r.decay_rate, G
+    modes = [z for z in r.z if z.imag >= 0][:count]
+    out = []
+    for z in modes:
+        by = dict(zip(wanted, loop.rate_gradient(z, wanted)))
+        G = np.zeros_like(K)
+        for i in range(size):
+            g = by[int(assigned[i])]
+            if problem.line_kind == "measurement":
+                G[:, i] = g[:, i]
+            else:
+                G[i, :] = g[i, :]
+        out.append((float(np.log(abs(z)) / r.sample_period), G))
+    return out

@@ -57,6 +57,7 @@ from design.grading.verify import bound_activity
 from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
+from design.search.sampled_descent import sampled_retune
 from design.search.structure import (
     DEFAULT_SPREAD,
     GainStructure,
@@ -492,6 +493,10 @@ class Abscissa(SearchBase):
         # the candidate shown is the binding point's, the one whose certified rightmost root
         # is largest
         at = max(range(len(points)), key=lambda q: b["roots"][q].dominant.real)
+        # the loop that runs: re-tuned for the sampled loop where it grades (sampled_descent)
+        graded, Kb, sampled, others = sampled_retune(ctx, st, points, Kb, graded)
+        if sampled is not None and sampled["chosen"]:
+            at = max(range(len(points)), key=lambda q: graded[q].rate)
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
         prov = {
             "mode": self.kind,
@@ -502,6 +507,7 @@ class Abscissa(SearchBase):
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "active_bounds": active,
             "tracking": tracking_provenance(topts, why, rounds),
+            "sampled": sampled,
             "points": [
                 {"name": n, "tau": list(tau), "status": g.status.value, "re_sdom": g.re_sdom}
                 for (n, tau), g in zip(points, graded)
@@ -527,11 +533,12 @@ class Abscissa(SearchBase):
             "active_bounds": active,
             "on_bound": bool(active),
             "tracking": tracking_provenance(topts, why, rounds),
+            "sampled": sampled,
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "seconds": time.perf_counter() - t0,
         }
         return SearchOutcome(
-            candidates=graded,
+            candidates=graded + others,
             best=cand if status is DesignStatus.OK else None,
             summary=summary,
             evaluations=len(every),
