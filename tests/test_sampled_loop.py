@@ -128,3 +128,21 @@ def test_the_abscissa_design_is_retuned_for_the_loop_that_runs():
         settings=LinearTwinSettings(transient=0.1, fit_start=0.3),
     )
     assert abs(-best.rate / run.disturbance.decay_rate - 1) <= 0.02
+
+
+def test_the_report_sets_the_three_rates_side_by_side():
+    """The study's impulse entry (design.jobs.study_twin.loop_comparison): the sampled loop's
+    rate as a metric beside -Re s_dom, and the sentence naming the hold's half sample with the
+    three numbers as printed (to four figures)."""
+    from design.jobs.study_twin import loop_comparison
+
+    p = load_problem(ROOT / "problems" / "cstr_sampled.toml")
+    at = [0.25, 0.1]
+    re = rightmost_roots(p.system, realise_delays(p, at).realised).dominant.real
+    loop, _ = sampled_loop(p, p.K, at)
+    rate = -sampled_roots(loop).decay_rate
+    metric, sentence = loop_comparison(p, at, re, 2.7)
+    assert metric["value"] == pytest.approx(rate, rel=1e-12) and metric["unit"] == "1/s"
+    assert "not certified" not in metric["name"]
+    assert f"{rate:.4g} 1/s" in sentence and f"{-re:.4g} 1/s" in sentence
+    assert "2.7 1/s" in sentence and "half a sample (0.025 s)" in sentence

@@ -3,13 +3,21 @@
 Each run goes through :func:`design.twin.simulate`, which puts the cart-pendulum on its
 nonlinear twin and every other feedback-form plant on the sampled-data linear twin. Each entry
 is plain data for the report: the scenario, the realised delays, the figures and the metrics.
+
+The impulse entry sets three decay rates side by side: the twin's measured one, the sampled
+loop's (the exact discrete-time closed loop with its delay buffers and the zero-order hold,
+:mod:`design.grading.sampled`) and the continuous delay equation's -Re s_dom, with one sentence
+on why the last differs (the hold's half sample on every line).
 """
 
 from __future__ import annotations
 
+from ctcr.sampled import sampled_roots
+
+from design.grading.sampled import sampled_loop
 from design.twin import TWIN_LABELS, simulate, tracked_states
 
-__all__ = ["simulation_stage", "twin_simulations"]
+__all__ = ["loop_comparison", "simulation_stage", "twin_simulations"]
 
 
 def simulation_stage(p, s, fig_dir, figures):
@@ -51,12 +59,16 @@ def twin_simulations(p, s, fig_dir, figures) -> list:
     twin_figure(im, fig_dir / "impulse.png", title=f"Impulse, {p.title}")
     figures["impulse.png"] = fig_dir / "impulse.png"
     dm = im.disturbance
+    twin_rate = dm.decay_rate if dm is not None else None
+    sampled, loop_note = loop_comparison(p, s.tau, s.re_sdom, twin_rate)
     metrics = [
         {"name": "-Re s_dom at the point (rightmost root)", "value": -s.re_sdom, "unit": "1/s"}
     ]
-    if dm is not None and dm.decay_rate is not None:
+    if sampled is not None:
+        metrics.insert(0, sampled)
+    if twin_rate is not None:
         metrics.insert(
-            0, {"name": "decay rate of the impulse response", "value": dm.decay_rate, "unit": "1/s"}
+            0, {"name": "decay rate of the impulse response", "value": twin_rate, "unit": "1/s"}
         )
     if dm is not None and dm.settling_time is not None:
         metrics.append({"name": "settling time", "value": dm.settling_time, "unit": "s"})
@@ -69,6 +81,7 @@ def twin_simulations(p, s, fig_dir, figures) -> list:
             "figures": ["impulse.png"],
             "metrics": metrics,
             "notes": [im.verdict]
+            + ([loop_note] if loop_note else [])
             + (
                 []
                 if dm is None or dm.decay_rate is not None
@@ -80,3 +93,30 @@ def twin_simulations(p, s, fig_dir, figures) -> list:
         }
     )
     return out
+
+
+def loop_comparison(p, tau, re_sdom: float, twin_rate: float | None) -> tuple:
+    """``(metric, sentence)``: the sampled loop's decay rate at ``tau`` as a metric row
+    (``-ln(rho) / Ts``, beside ``-Re s_dom``) and the sentence that says why the continuous
+    root differs; ``(None, "")`` for a plant without a sample grid or a feedback form."""
+    if getattr(p, "form", None) != "feedback" or p.sample_period is None:
+        return None, ""
+    loop, _ = sampled_loop(p, p.K, tau)
+    r = sampled_roots(loop)
+    rate = -r.decay_rate
+    tag = "" if r.certified else " (not certified)"
+    metric = {
+        "name": "decay rate of the sampled loop, -ln(rho) / Ts (with the hold)" + tag,
+        "value": rate,
+        "unit": "1/s",
+    }
+    Ts = p.sample_period
+    gap = abs(rate / -re_sdom - 1) if re_sdom else 0.0
+    seen = "" if twin_rate is None else f", the twin measures {twin_rate:.4g} 1/s"
+    sentence = (
+        f"The loop that runs decays at {rate:.4g} 1/s (its exact discrete-time closed loop), the "
+        f"continuous delay equation at {-re_sdom:.4g} 1/s ({100 * gap:.2g} % apart){seen}: the "
+        f"zero-order hold adds about half a sample ({Ts / 2:.3g} s) of delay on every line, "
+        "which the continuous equation leaves out."
+    )
+    return metric, sentence
