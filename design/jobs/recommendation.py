@@ -100,6 +100,9 @@ def _point(g: Candidate | None) -> dict | None:
         "margin_samples": sch.get("safe_margin_samples") if g.schedulable else None,
         "inherent_verdict": g.inherent_verdict,
         "inherent_re_sdom": g.inherent_re_sdom,
+        # the loop that runs (design.grading.sampled): its decay rate, and whether it grades
+        "loop": g.loop,
+        "sampled_rate": (g.sampled or {}).get("decay_rate_per_s"),
     }
 
 
@@ -222,8 +225,13 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
     tc = "" if d["time_constant"] is None else f", time constant {d['time_constant']:.4g} s"
     dm = "" if d["delay_margin"] is None else f", delay margin {d['delay_margin']:.4g} s"
     how = "hold the delays at" if b.schedule.get("rule") == "fixed" else "run at"
+    runs = (
+        f", decaying at {d['sampled_rate']:.4g} 1/s as it runs (sampled, with the hold)"
+        if d["loop"] == "sampled" and d["sampled_rate"] is not None
+        else ""
+    )
     rec["headline"] = (
-        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} 1/s{tc}{dm}."
+        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} 1/s{tc}{dm}{runs}."
     )
     rec["gain_text"] = gain_text(b.K, ())
     return rec
@@ -258,6 +266,8 @@ def recommendation_lines(rec: dict) -> list[str]:
     rows.append(("samples added", *both(lambda p: p["samples_added"])))
     rows.append(("Re s_dom (1/s)", *both(lambda p: p["re_sdom"])))
     rows.append(("time constant (s)", *both(lambda p: p["time_constant"])))
+    if any(p is not None and p.get("sampled_rate") is not None for p in pts):
+        rows.append(("decay rate as it runs (1/s)", *both(lambda p: p.get("sampled_rate"))))
     rows.append(
         ("delay margin (s)", *both(lambda p: p["delay_margin"] or p["delay_margin_note"] or None))
     )
