@@ -95,9 +95,10 @@ DENSE_MAX = 600
 #: machine precision with ``tol = 0``; 1e-8 leaves room for a badly scaled plant.
 RESIDUAL_TOL = 1e-8
 
-#: The upper cut lies this far (relative, in the rate) beyond the dominant rate, the lower cut at
-#: least as far below it: a certified rate is known to one part in a thousand or better, which
-#: is below every difference the grading ranks by (percent and more).
+#: The upper cut lies this far (relative, in the rate, or to ``1 / ((D + 1) Ts)`` for a rate near
+#: zero) beyond the dominant rate, the lower cut at least as far below it: a certified rate is
+#: known to one part in a thousand or better, below every difference the grading ranks by
+#: (percent and more).
 CUT_RTOL = 1e-3
 
 #: Phase step (radians) between two samples of the winding count above which the interval is
@@ -447,11 +448,13 @@ def _shift_invert(loop: SampledLoop, centres, k: int, seed: int) -> tuple:
             )
         found.append(np.asarray(ev, dtype=complex))
     ev = np.concatenate(found) if found else np.zeros(0, complex)
-    # real matrix: eigenvalues come in conjugate pairs; list both, once each
+    # real matrix: eigenvalues come in conjugate pairs; list both, once each (two centres find
+    # the same eigenvalue to ARPACK's accuracy, ~1e-10 relative: 1e-8 merges those, and a
+    # merge of two distinct ones can only make the count disagree, never certify wrongly)
     ev = np.concatenate([ev, ev.conj()])
     keep = []
     for q in ev[np.argsort(-np.abs(ev), kind="stable")]:
-        if all(abs(q - u) > 1e-10 * max(1.0, abs(q)) for u in keep):
+        if all(abs(q - u) > 1e-8 * max(1.0, abs(q)) for u in keep):
             keep.append(q)
     return np.array(keep, dtype=complex), notes
 
@@ -535,7 +538,9 @@ def sampled_roots(
         return SampledRoots(
             z, rho, rate, Ts, res, SampledStatus.UNCERTIFIED, method, size, notes=tuple(notes)
         )
-    delta = CUT_RTOL * abs(rate) + 1e-9 / Ts
+    # the cuts' distance in the rate: relative to the rate, or to the rate scale of the longest
+    # buffer, 1 / ((D + 1) Ts), for a rate near zero (which no relative distance resolves)
+    delta = CUT_RTOL * max(abs(rate), 1.0 / ((loop.D + 1) * Ts))
     hi = math.exp((rate + delta) * Ts)
     n_hi = loop.count_outside(hi, hints=ev)
     cuts, counts = [hi], [n_hi if n_hi is not None else -1]

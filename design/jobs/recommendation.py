@@ -226,7 +226,7 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
     dm = "" if d["delay_margin"] is None else f", delay margin {d['delay_margin']:.4g} s"
     how = "hold the delays at" if b.schedule.get("rule") == "fixed" else "run at"
     runs = (
-        f", decaying at {d['sampled_rate']:.4g} 1/s as it runs (sampled, with the hold)"
+        f", decay rate as it runs (sampled, with the hold) {d['sampled_rate']:.4g} 1/s"
         if d["loop"] == "sampled" and d["sampled_rate"] is not None
         else ""
     )
