@@ -86,9 +86,10 @@ __all__ = [
     "zoh",
 ]
 
-#: Up to this many augmented states the eigenvalues come from a dense solve (LAPACK's ``geev``,
-#: about 0.1 s at 600 states on one core); beyond it from ARPACK on the sparse matrix.
-DENSE_MAX = 600
+#: Up to this many augmented states the eigenvalues come from a dense solve (LAPACK's ``geev``:
+#: 0.04 s at 100 states and 0.17 s at 300 on one core, against 0.05 s for the shift-invert
+#: route at either size, tests/benchmarks/bench_sampled.py); beyond it from the sparse route.
+DENSE_MAX = 250
 
 #: A listed eigenvalue counts when its relative residual (module docstring) is below this: the
 #: dense solve is backward stable (1e-13 and less measured on the tests' plants), ARPACK stops at
@@ -496,7 +497,8 @@ def sampled_roots(
     size = loop.size
     Ts = loop.sample_period
     notes = []
-    if size <= dense_max:
+    if size <= dense_max or (guesses is None and loop.A is None):
+        # (a loop given by Phi and Gamma alone has no delay equation to take centres from)
         method, ev = "dense", _dense(loop)
     else:
         method = "arpack"

@@ -81,10 +81,10 @@ def test_count_outside_matches_the_dense_spectrum():
 
 
 def test_shift_invert_route_agrees_with_the_dense_route():
-    """A buffer of 300 samples solved both ways: densely, and by shift-invert Arnoldi around
-    the hold-equivalent delay equation's roots (forced by dense_max = 0)."""
+    """A buffer of 300 samples solved both ways (each forced by ``dense_max``): densely, and by
+    shift-invert Arnoldi around the hold-equivalent delay equation's roots."""
     loop = _loop(300)
-    dense = sampled_roots(loop)
+    dense = sampled_roots(loop, dense_max=10**6)
     sparse = sampled_roots(loop, dense_max=0)
     assert dense.method == "dense" and sparse.method == "arpack"
     assert dense.certified and sparse.certified
@@ -163,3 +163,29 @@ def test_decay_fit_takes_a_slow_complex_pair_as_a_pair():
     fit2 = fit_decay(t, r2, 0.1, 1e-4)
     assert fit2.ok and "real root" in fit2.reason
     assert fit2.rate == pytest.approx(2.0, rel=1e-6)
+
+
+def test_a_loop_given_without_its_plant_is_solved_densely():
+    """Phi and Gamma alone give no delay equation to centre the sparse route on: dense."""
+    loop = _loop(300)
+    bare = SampledLoop(loop.Phi, loop.Gamma, [(0.5 * K2, 0), (0.5 * K2, 300)], 0.01)
+    r = sampled_roots(bare)
+    assert r.method == "dense" and r.certified
+    assert r.rho == pytest.approx(sampled_roots(loop).rho, rel=1e-12)
+
+
+def test_case_ii_at_q_long_buffers_and_a_rate_near_zero():
+    """Case II at Q: two lines of 200 and 1000 samples (2004 augmented states) and a rate near
+    zero (+0.049 1/s): the sparse route certifies it, and it lies within 5 % of the rightmost
+    root of the delay equation with the hold's half sample added (which the sampled loop
+    follows to O((Ts s)^2); measured 2.4e-5 relative)."""
+    from design.grading.sampled import sampled_loop as loop_of
+    from problems.load import load_problem
+
+    p = load_problem("case_ii")
+    loop, samples = loop_of(p, p.K, p.points["Q"])
+    assert samples == (200, 1000) and loop.size == 2004
+    r = sampled_roots(loop)
+    assert r.method == "arpack" and r.certified, r.notes
+    s = hold_equivalent_roots(loop).real.max()
+    assert r.decay_rate == pytest.approx(s, rel=0.05)
