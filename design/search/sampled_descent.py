@@ -36,7 +36,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from design.grading.grader import evaluate_gains
-from design.grading.sampled import sampled_rate_gradient
+from ctcr.sampled import DENSE_MAX
+
+from design.grading.sampled import sampled_loop, sampled_rate_gradient
 from design.search.structure import with_entries
 
 __all__ = ["sampled_descent", "sampled_retune", "wants_sampled"]
@@ -124,7 +126,12 @@ def sampled_retune(ctx, st, points, K, graded, label: str = "abscissa, sampled l
         or not wants_sampled(setting, graded)
     ):
         return graded, K, None, []
-    d = sampled_descent(problem, K, st.entries, [t for _, t in points], st.lo, st.hi)
+    taus = [t for _, t in points]
+    # a long buffer costs a sparse eigen-solve per evaluation (~0.1 s, against ~1 ms densely):
+    # its descent gets a smaller budget, fixed by the size so that the result is reproducible
+    size = max(sampled_loop(problem, K, tau)[0].size for tau in taus)
+    budget = 300 if size <= DENSE_MAX else 40
+    d = sampled_descent(problem, K, st.entries, taus, st.lo, st.hi, budget=budget)
     Ks = np.array(d["K"])
     graded_s = [
         evaluate_gains(ctx.executor, problem, [Ks], ctx.settings, [f"{label}, {n}"], tau)[0]
