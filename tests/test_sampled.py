@@ -189,3 +189,21 @@ def test_case_ii_at_q_long_buffers_and_a_rate_near_zero():
     assert r.method == "arpack" and r.certified, r.notes
     s = hold_equivalent_roots(loop).real.max()
     assert r.decay_rate == pytest.approx(s, rel=0.05)
+
+
+def test_a_noisy_slow_pair_is_not_fitted_as_a_real_root():
+    """The slow pair of the test above with seeded noise of 1 % of its peak, the fit stopped at
+    three times the noise: the pencil no longer explains the window to PENCIL_R2 (0.993), the
+    envelope would count the noise's sign changes as half-cycles (a rate of 0.1 1/s) and the
+    tail fit would take the last half-cycle for a real root; the fit kept is the pencil's
+    pair. The noise biases it (measured 3.27 against 3 1/s: noise in the Hankel matrix pulls
+    the modes inward), within 15 %."""
+    from design.twin.linear_metrics import PENCIL_R2, R2_MIN, fit_decay, pencil_decay
+
+    t = np.arange(0.0, 4.0, 1e-3)
+    r = np.exp(-3 * t) * np.cos(2 * t + 0.4) + 0.3 * np.exp(-7 * t)
+    r = r + 1e-2 * np.random.default_rng(0).standard_normal(t.size)
+    assert R2_MIN <= pencil_decay(t, r, 0.1, 1e-4, 3e-2).r_squared < PENCIL_R2
+    fit = fit_decay(t, r, 0.1, 1e-4, abs_floor=3e-2)
+    assert fit.ok and fit.reason.endswith("dominant pair")
+    assert fit.rate == pytest.approx(3.0, rel=0.15)

@@ -123,7 +123,10 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
     (``r_squared >= PENCIL_R2``): it fits a slow complex pair as a pair and separates a
     subdominant mode from the dominant one. Otherwise (a response sunk into quantisation noise)
     an oscillating response (three or more envelope peaks above the floor) is fitted by
-    :func:`design.twin.metrics.envelope_decay`, and a response that keeps one sign after its
+    :func:`design.twin.metrics.envelope_decay`, except that one whose pencil finds a dominant
+    pair with ``r_squared >= R2_MIN`` keeps the pencil's fit (the tail fit would take its last
+    half-cycle for a real root, the envelope count the noise's zero crossings as half-cycles);
+    and a response that keeps one sign after its
     last zero crossing by ``log|r| = c - rate t``, least squares on every sample from that
     crossing (or ``t_start``) on, up to the first one below ``floor`` times the largest ``|r|``
     of that stretch (or below ``abs_floor``): for ``r ~ C exp(-sigma t)`` the slope is
@@ -133,6 +136,10 @@ def fit_decay(t, r, t_start: float, floor: float, abs_floor: float = 0.0) -> Env
     r = np.asarray(r, dtype=float)
     pen = pencil_decay(t, r, t_start, floor, abs_floor)
     if pen.ok and pen.r_squared >= PENCIL_R2:
+        return pen
+    if pen.ok and pen.reason.endswith("dominant pair") and pen.r_squared >= R2_MIN:
+        # a complex pair under noise: its pencil fit, never the tail fit (which would take the
+        # last half-cycle for a real root) nor an envelope of the noise's zero crossings
         return pen
     fit = envelope_decay(t, r, t_start, floor=floor, abs_floor=abs_floor)
     if fit.ok:
