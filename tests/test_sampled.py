@@ -120,7 +120,8 @@ def test_rate_gradient_matches_finite_differences():
 
             def rate(Kx):
                 terms = [(Kx, 0), (other, D)] if which == 0 else [(other, 0), (Kx, D)]
-                return sampled_roots(SampledLoop.from_continuous(A2, B2, Ts, terms)).decay_rate
+                loop = SampledLoop.from_continuous(A2, B2, Ts, terms)
+                return sampled_roots(loop, certify=False).decay_rate
 
             fd = (rate(K + E) - rate(K - E)) / (2 * h)
             assert grads[g_idx][0, b] == pytest.approx(fd, rel=1e-4, abs=1e-6)
@@ -167,8 +168,8 @@ def test_decay_fit_takes_a_slow_complex_pair_as_a_pair():
 
 def test_a_loop_given_without_its_plant_is_solved_densely():
     """Phi and Gamma alone give no delay equation to centre the sparse route on: dense."""
-    loop = _loop(300)
-    bare = SampledLoop(loop.Phi, loop.Gamma, [(0.5 * K2, 0), (0.5 * K2, 300)], 0.01)
+    loop = _loop(260)  # 262 augmented states: beyond DENSE_MAX
+    bare = SampledLoop(loop.Phi, loop.Gamma, [(0.5 * K2, 0), (0.5 * K2, 260)], 0.01)
     r = sampled_roots(bare)
     assert r.method == "dense" and r.certified
     assert r.rho == pytest.approx(sampled_roots(loop).rho, rel=1e-12)

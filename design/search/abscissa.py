@@ -515,6 +515,11 @@ class Abscissa(SearchBase):
             "seconds": time.perf_counter() - t0,
         }
         graded = [replace(g, provenance=prov | {"point": n}) for (n, _), g in zip(points, graded)]
+        # the gain not chosen between the continuous optimum and its sampled re-tune
+        others = [
+            replace(g, provenance=prov | {"point": n, "chosen": False})
+            for (n, _), g in zip(points, others)
+        ]
         cand = graded[at]
         if b["value"] >= 0:
             status = DesignStatus.NO_STABILISING_GAIN
