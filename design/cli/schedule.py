@@ -17,7 +17,15 @@ import numpy as np
 
 from ctcr.errors import InputError
 
-from design.cli.common import add_executor_arguments, emit_json, executor, flags, load, parse_floats
+from design.cli.common import (
+    add_executor_arguments,
+    add_gain_argument,
+    emit_json,
+    executor,
+    flags,
+    load,
+    parse_floats,
+)
 from design.execution import budget
 from design.execution.pool import CandidateStore
 from design.grading.grader import content_key
@@ -34,7 +42,7 @@ def add_arguments(p):
     p.add_argument(
         "--inherent",
         metavar="T1[,T2,...]",
-        help="inherent delays (s), one per delay (default: the problem's)",
+        help="inherent delays (in the problem's time unit), one per delay (default: the problem's)",
     )
     p.add_argument(
         "--margin",
@@ -46,11 +54,12 @@ def add_arguments(p):
         "--delay-weight",
         metavar="W",
         default=None,
-        help="cost of added delay, 1/s of Re s_dom per s of delay (default: the "
+        help="cost of added delay, 1/time of Re s_dom per time unit of delay (default: the "
         "problem's design.schedule.delay_weight, else scale-free: 5 %% of "
         "|Re lambda_ref| per closed-loop time constant)",
     )
     p.add_argument("--json", action="store_true", help="print JSON (the default output)")
+    add_gain_argument(p)
     add_executor_arguments(p)
     p.add_argument(
         "--store",
@@ -70,7 +79,7 @@ def point_keys(system):
 
 
 def run(args) -> int:
-    prob = load(args.problem)
+    prob = load(args.problem, args.gain)
     m = prob.system.m
     if args.inherent is not None:
         inh = parse_floats(args.inherent, "--inherent", m)
@@ -105,9 +114,10 @@ def run(args) -> int:
                 coarse=120 if m <= 2 else 30,
                 executor=ex,
                 key=point_keys(prob.system),
+                time_unit=prob.units.time,
             )
     except InputError as exc:
         field = "--inherent" if exc.field == "inherent" else exc.field
         raise InputError(field, exc.value, exc.reason) from None
-    emit_json(s.to_dict())
+    emit_json(s.to_dict(), units=prob.units)
     return 0

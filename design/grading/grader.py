@@ -345,6 +345,8 @@ def candidate_key(problem, K, settings: dict, at=None) -> str:
         "at": None if at is None else [float(x) for x in at],
         "version": 6,  # 6: the sampled loop beside the continuous one (design.grading.sampled)
     }
+    if not problem.units.seconds:  # a grade's texts name the time unit; seconds keep their keys
+        payload["time_unit"] = problem.units.time
     return content_key(payload)
 
 
@@ -386,7 +388,13 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
     try:
         if at is not None:
             sched = fixed_point(
-                R, system, at, inherent, Ts, margin_samples=settings["margin_samples"]
+                R,
+                system,
+                at,
+                inherent,
+                Ts,
+                margin_samples=settings["margin_samples"],
+                time_unit=problem.units.time,
             )
         else:
             # A lighter search than the schedule command's (fewer lattice points and descents):
@@ -400,6 +408,7 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
                 coarse=48 if system.m <= 2 else 24,
                 starts=2,
                 delay_weight=settings.get("delay_weight"),
+                time_unit=problem.units.time,
             )
     except ConsistencyError as exc:
         # the map's verdict and the certified roots at the operating point disagree
@@ -518,7 +527,10 @@ def constraint_records(cons: dict, performance, sched, rate: float | None = None
     whether it holds (None: it could not be evaluated, e.g. no operating point or no run). The
     tracking bounds are in the named state's units, the others in 1/s (``max_re_sdom``: the
     grading loop's ``rate``, default the continuous Re s_dom), s (``settling_time``) or the
-    H-infinity norm's (that of the plant's input to its states)."""
+    H-infinity norm's (that of the plant's input to its states).
+    The units are spelt for seconds, the program's own spelling for the problem's time unit
+    (grades are stored and compared in it); the recommendation and the JSON the command line
+    writes name them in the problem's unit (:meth:`problems.units.Units.unit_of`)."""
     rate = sched.re_sdom if rate is None else rate
     out = []
     perf = performance or {}

@@ -29,10 +29,13 @@ def simulation_stage(p, s, fig_dir, figures):
 
 def twin_simulations(p, s, fig_dir, figures) -> list:
     """Tracking (when the plant's twin has a reference) and an input impulse at the scheduled
-    point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 s)."""
+    point ``s.tau``, each over the problem's ``simulation.duration`` (default 10 time units);
+    units are the problem's (the states' from its ``[units]``, the twin's own on the
+    cart-pendulum)."""
     from reports.sim_figures import twin_figure  # lazy: matplotlib
 
     out = []
+    u = p.units
     if tracked_states(p):
         tr = simulate(p, at=s.tau, scenario="tracking")
         twin_figure(tr, fig_dir / "tracking.png", title=f"Tracking, {p.title}")
@@ -62,16 +65,16 @@ def twin_simulations(p, s, fig_dir, figures) -> list:
     twin_rate = dm.decay_rate if dm is not None else None
     sampled, loop_note = loop_comparison(p, s.tau, s.re_sdom, twin_rate)
     metrics = [
-        {"name": "-Re s_dom at the point (rightmost root)", "value": -s.re_sdom, "unit": "1/s"}
+        {"name": "-Re s_dom at the point (rightmost root)", "value": -s.re_sdom, "unit": u.rate}
     ]
     if sampled is not None:
         metrics.insert(0, sampled)
     if twin_rate is not None:
         metrics.insert(
-            0, {"name": "decay rate of the impulse response", "value": twin_rate, "unit": "1/s"}
+            0, {"name": "decay rate of the impulse response", "value": twin_rate, "unit": u.rate}
         )
     if dm is not None and dm.settling_time is not None:
-        metrics.append({"name": "settling time", "value": dm.settling_time, "unit": "s"})
+        metrics.append({"name": "settling time", "value": dm.settling_time, "unit": u.time})
     out.append(
         {
             "kind": "disturbance",
@@ -108,15 +111,16 @@ def loop_comparison(p, tau, re_sdom: float, twin_rate: float | None) -> tuple:
     metric = {
         "name": "decay rate of the sampled loop, -ln(rho) / Ts (with the hold)" + tag,
         "value": rate,
-        "unit": "1/s",
+        "unit": p.units.rate,
     }
     Ts = p.sample_period
+    u = p.units
     gap = abs(rate / -re_sdom - 1) if re_sdom else 0.0
-    seen = "" if twin_rate is None else f", the twin measures {twin_rate:.4g} 1/s"
+    seen = "" if twin_rate is None else f", the twin measures {twin_rate:.4g} {u.rate}"
     sentence = (
-        f"The loop that runs decays at {rate:.4g} 1/s (its exact discrete-time closed loop), the "
-        f"continuous delay equation at {-re_sdom:.4g} 1/s ({100 * gap:.2g} % apart){seen}: the "
-        f"zero-order hold adds about half a sample ({Ts / 2:.3g} s) of delay on every line, "
-        "which the continuous equation leaves out."
+        f"The loop that runs decays at {rate:.4g} {u.rate} (its exact discrete-time closed loop), "
+        f"the continuous delay equation at {-re_sdom:.4g} {u.rate} ({100 * gap:.2g} % apart)"
+        f"{seen}: the zero-order hold adds about half a sample ({Ts / 2:.3g} {u.time}) of delay "
+        "on every line, which the continuous equation leaves out."
     )
     return metric, sentence
