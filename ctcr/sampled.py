@@ -185,7 +185,7 @@ class SampledRoots:
             "rho": self.rho,
             "decay_rate_per_s": self.decay_rate if finite else None,
             "time_constant_s": self.time_constant,
-            "oscillation_rad_per_s": self.oscillation,
+            "oscillation_rad_s": self.oscillation,
             "sample_period_s": self.sample_period,
             "dominant": [self.dominant.real, self.dominant.imag],
             "z": [[float(q.real), float(q.imag)] for q in self.z],

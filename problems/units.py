@@ -57,7 +57,13 @@ TIME_KEYS = frozenset(
 RATE_KEYS = frozenset({"decay_rate_per_s", "minus_re_sdom_per_s", "rate_per_s"})
 #: JSON fields in rad per time unit (``_rad_s``).
 ANGULAR_KEYS = frozenset(
-    {"frequency_rad_s", "omega_max_rad_s", "theta_omega_rad_s", "x_omega_rad_s"}
+    {
+        "frequency_rad_s",
+        "omega_max_rad_s",
+        "oscillation_rad_s",
+        "theta_omega_rad_s",
+        "x_omega_rad_s",
+    }
 )
 #: JSON fields in cycles per time unit (``_hz``: Hz for seconds).
 FREQUENCY_KEYS = frozenset({"frequency_hz"})
