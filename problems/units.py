@@ -54,7 +54,9 @@ TIME_KEYS = frozenset(
     }
 )
 #: JSON fields in the inverse of the time unit (``_per_s``).
-RATE_KEYS = frozenset({"decay_rate_per_s", "minus_re_sdom_per_s", "rate_per_s"})
+RATE_KEYS = frozenset(
+    {"decay_rate_per_s", "minus_re_sdom_per_s", "rate_per_s", "sampled_rate_per_s"}
+)
 #: JSON fields in rad per time unit (``_rad_s``).
 ANGULAR_KEYS = frozenset(
     {

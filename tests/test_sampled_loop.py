@@ -146,3 +146,24 @@ def test_the_report_sets_the_three_rates_side_by_side():
     assert "not certified" not in metric["name"]
     assert f"{rate:.4g} 1/s" in sentence and f"{-re:.4g} 1/s" in sentence
     assert "2.7 1/s" in sentence and "half a sample (0.025 s)" in sentence
+
+
+def test_simulate_prints_the_sampled_loop_beside_the_root(tmp_path):
+    """``delaysched simulate --scenario impulse`` on the CSTR: the JSON's decay holds the sampled
+    loop's rate, certified, within 2 % of the twin's measured decay, where -Re s_dom is more
+    than 10 % away; the line on stdout names all three."""
+    import json
+
+    from tests.conftest import run_cli
+
+    js = tmp_path / "r.json"
+    path = str(ROOT / "problems" / "cstr_sampled.toml")
+    code, out, err = run_cli(
+        "simulate", path, "--at", "0.25,0.1", "--scenario", "impulse", "--json", str(js)
+    )
+    assert code == 0, err
+    d = json.loads(js.read_text())["decay"]
+    assert d["sampled_status"] == "certified"
+    assert abs(d["sampled_rate_per_s"] / d["rate_per_s"] - 1) <= 0.02
+    assert abs(d["minus_re_sdom_per_s"] / d["rate_per_s"] - 1) > 0.10
+    assert "sampled loop" in out and "-Re s_dom" in out

@@ -15,8 +15,10 @@ from dataclasses import fields, replace
 
 from ctcr.errors import InputError
 from ctcr.roots import rightmost_roots
+from ctcr.sampled import sampled_roots
 
 from design.execution import budget
+from design.grading.sampled import sampled_loop
 from design.execution.atomic import write_text
 from design.cli.common import add_gain_argument, emit_json, load, parse_floats, parse_points
 from design.twin import SCENARIOS, TWIN_LABELS, simulate, twin_of, twin_settings
@@ -169,12 +171,18 @@ def run(args) -> int:
     data["problem_file"] = prob.source
     if res.disturbance is not None:
         dom = rightmost_roots(prob.system, res.delays.realised)
+        loop, _ = sampled_loop(prob, prob.K, tau)
+        sampled = sampled_roots(loop)
         data["decay"] = {
             "rate_per_s": res.disturbance.decay_rate,
             "minus_re_sdom_per_s": -dom.dominant.real,
             "roots_status": dom.status,
+            "sampled_rate_per_s": -sampled.decay_rate,
+            "sampled_status": sampled.status.value,
             "note": "decay rate of the impulse response against -Re s_dom of the "
-            "certified rightmost root at the realised delays",
+            "certified rightmost root at the realised delays, and against -ln(rho) / Ts of the "
+            "sampled loop (the exact discrete-time closed loop with the hold, which the linear "
+            "twin runs)",
         }
     # every output is computed before the first is written; each write is atomic
     if args.png:
@@ -199,7 +207,8 @@ def run(args) -> int:
         if "decay" in data and data["decay"]["rate_per_s"] is not None:
             extra = (
                 f"; decay {data['decay']['rate_per_s']:.4g} {u.rate} "
-                f"(-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} {u.rate})"
+                f"(sampled loop {data['decay']['sampled_rate_per_s']:.4g} {u.rate}, "
+                f"-Re s_dom {data['decay']['minus_re_sdom_per_s']:.4g} {u.rate})"
             )
         print(f"{prob.title}: delays realised as {shown(d.realised)}{note}: {res.verdict}" + extra)
     return 0
