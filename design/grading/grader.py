@@ -645,6 +645,7 @@ def tie_break(problem, grades: list[Candidate], rule: str) -> dict | None:
     if len(tied) < 2:
         return None
     best = min(tied, key=lambda g: g.rate)
+    by = "the sampled loop's decay rate" if best.loop == "sampled" else "Re s_dom"
     box = np.asarray(problem.box_list, dtype=float)
     whole = float(np.prod(box[:, 1] - box[:, 0])) if len(box) <= 2 else None
     saturated = whole is not None and all(
@@ -662,5 +663,5 @@ def tie_break(problem, grades: list[Candidate], rule: str) -> dict | None:
         "value": _ranked_value(best, rule),
         "saturated": saturated,
         "chosen_key": best.key,
-        "text": f"{why}: chosen by Re s_dom among {len(tied)} tied candidates",
+        "text": f"{why}: chosen by {by} among {len(tied)} tied candidates",
     }
