@@ -12,6 +12,9 @@
 - :func:`dominant_map` — Re s_dom over a grid of the delay plane.
 - :func:`root_sensitivity`, :func:`abscissa_gradient`, :func:`area_gradient` — derivatives of
   roots, of the spectral abscissa (active set) and of the stable area with respect to parameters.
+- :class:`SampledLoop`, :func:`sampled_roots` — the sampled-data loop that runs (zero-order hold,
+  whole-sample delay buffers) as an exact discrete-time system: its certified spectral radius
+  and decay rate, and the rate's gradient in the gains.
 
 The package depends on numpy, scipy and shapely only, and knows nothing of the applications
 built on it.
@@ -23,6 +26,7 @@ from .errors import ConsistencyError, InputError
 from .point import point_stability
 from .protocol import DelayMap, PointVerdict, Verdict
 from .roots import RootsResult, RootsStatus, rightmost_roots
+from .sampled import SampledLoop, SampledRoots, sampled_roots
 from .sensitivity import (
     AbscissaGradient,
     RootSensitivity,
@@ -58,3 +62,4 @@ __all__ += [
     "root_sensitivities",
     "root_sensitivity",
 ]
+__all__ += ["SampledLoop", "SampledRoots", "sampled_roots"]
