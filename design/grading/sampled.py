@@ -18,11 +18,15 @@ Which loop grades (``[design] loop``)
     Re s_dom; ``"auto"`` (the default): the sampled loop where the sample period is not
     negligible against the dominant time constant, ``Ts |Re s_dom| > AUTO_THRESHOLD``, else
     the continuous one. Below the threshold the half sample is less than a hundredth of a time
-    constant and the two rates agree to about a percent on loops of moderate delay
-    sensitivity (0.01 % to 3 % measured on the problems/ plants, where Ts |Re s_dom| is
-    1e-4 to 0.03). The rule is applied per candidate; the record says which loop decided and
-    why. A sampled rate that cannot be certified never decides: the continuous root does, and
-    the record says so.
+    constant. That is a scale argument, not a bound: the hold moves a root by about
+    ``|d Re s / d tau| Ts / 2``, and the sensitivity can be large. Measured on the problems/
+    plants at their points (continuous against sampled rate): 0.01 % to 1.2 % where
+    ``Ts |Re s_dom|`` is 0.002 to 0.01 (DC servo, quarter-car, two-mass-spring, tank), 3.5 % at
+    0.021 (maglev, point A), and 3 % at 0.0009 on the DC servo's unstable point "long", whose
+    rate is small against its sensitivity; at the abscissa optima of
+    tests/test_sampled_loop.py, 17 % to 28 % at 0.028 to 0.21. The rule is applied per
+    candidate, and the record says which loop decided and why. A sampled rate that cannot be
+    certified never decides: the continuous root does, and the record says so.
 
 What the grade records (``Candidate.sampled``)
     ``loop`` (the loop that decides), ``why``, ``samples`` (delay per line in samples),
