@@ -49,7 +49,17 @@ SECTION_KEYS = {
 #: ``[design]`` and its sub-tables.
 DESIGN_KEYS = {
     "": frozenset(
-        {"choose", "nominal", "search", "objective", "constraints", "schedule", "twin", "robust"}
+        {
+            "choose",
+            "nominal",
+            "search",
+            "objective",
+            "constraints",
+            "schedule",
+            "twin",
+            "robust",
+            "loop",
+        }
     ),
     "search": frozenset(
         {

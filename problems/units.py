@@ -54,10 +54,18 @@ TIME_KEYS = frozenset(
     }
 )
 #: JSON fields in the inverse of the time unit (``_per_s``).
-RATE_KEYS = frozenset({"decay_rate_per_s", "minus_re_sdom_per_s", "rate_per_s"})
+RATE_KEYS = frozenset(
+    {"decay_rate_per_s", "minus_re_sdom_per_s", "rate_per_s", "sampled_rate_per_s"}
+)
 #: JSON fields in rad per time unit (``_rad_s``).
 ANGULAR_KEYS = frozenset(
-    {"frequency_rad_s", "omega_max_rad_s", "theta_omega_rad_s", "x_omega_rad_s"}
+    {
+        "frequency_rad_s",
+        "omega_max_rad_s",
+        "oscillation_rad_s",
+        "theta_omega_rad_s",
+        "x_omega_rad_s",
+    }
 )
 #: JSON fields in cycles per time unit (``_hz``: Hz for seconds).
 FREQUENCY_KEYS = frozenset({"frequency_hz"})

@@ -101,6 +101,9 @@ def _point(g: Candidate | None) -> dict | None:
         "margin_samples": sch.get("safe_margin_samples") if g.schedulable else None,
         "inherent_verdict": g.inherent_verdict,
         "inherent_re_sdom": g.inherent_re_sdom,
+        # the loop that runs (design.grading.sampled): its decay rate, and whether it grades
+        "loop": g.loop,
+        "sampled_rate": (g.sampled or {}).get("decay_rate_per_s"),
     }
 
 
@@ -228,8 +231,14 @@ def recommendation(problem, result: DesignResult, baseline: Candidate | None) ->
     tc = "" if d["time_constant"] is None else f", time constant {d['time_constant']:.4g} {u.time}"
     dm = "" if d["delay_margin"] is None else f", delay margin {d['delay_margin']:.4g} {u.time}"
     how = "hold the delays at" if b.schedule.get("rule") == "fixed" else "run at"
+    runs = (
+        f", decay rate as it runs (sampled, with the hold) {d['sampled_rate']:.4g} {u.rate}"
+        if d["loop"] == "sampled" and d["sampled_rate"] is not None
+        else ""
+    )
     rec["headline"] = (
-        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} {u.rate}{tc}{dm}."
+        f"Use {gain} and {how} {', '.join(moves)}: Re s_dom = {d['re_sdom']:.4g} {u.rate}{tc}{dm}"
+        f"{runs}."
     )
     rec["gain_text"] = gain_text(b.K, ())
     return rec
@@ -266,6 +275,10 @@ def recommendation_lines(rec: dict, units=SECONDS) -> list[str]:
     rows.append(("samples added", *both(lambda p: p["samples_added"])))
     rows.append((f"Re s_dom ({units.rate})", *both(lambda p: p["re_sdom"])))
     rows.append((f"time constant ({t})", *both(lambda p: p["time_constant"])))
+    if any(p is not None and p.get("sampled_rate") is not None for p in pts):
+        rows.append(
+            (f"decay rate as it runs ({units.rate})", *both(lambda p: p.get("sampled_rate")))
+        )
     margin = both(lambda p: p["delay_margin"] or p["delay_margin_note"] or None)
     rows.append((f"delay margin ({t})", *margin))
     rows.append(("status", *both(lambda p: p["status"])))

@@ -58,6 +58,7 @@ from design.grading.grader import evaluate_gains
 from design.search.base import SearchBase, SearchOutcome, register, whole
 from design.search.epigraph import descend
 from design.search.robust import certify_robust, member_grades, resolve_models
+from design.search.sampled_descent import sampled_retune
 from design.search.structure import (
     DEFAULT_SPREAD,
     GainStructure,
@@ -514,9 +515,15 @@ class Abscissa(SearchBase):
         # the candidate shown is the binding point's, the one whose certified rightmost root
         # is largest
         at = max(range(len(taus)), key=lambda q: b["roots"][q].dominant.real)
-        if rob is not None:  # the worst member's operating point
+        if rob is not None:  # the worst member's operating point; graded as designed (no
+            # sampled re-tune: the certificate is of this gain)
             at = [n for n, _ in points].index(members[at].point)
-        cert = certify_robust(problem, Kb, points, rob) if rob is not None else None
+            cert, sampled, others = certify_robust(problem, Kb, points, rob), None, []
+        else:  # the loop that runs: re-tuned for the sampled loop where it grades
+            cert = None
+            graded, Kb, sampled, others = sampled_retune(ctx, st, points, Kb, graded)
+            if sampled is not None and sampled["chosen"]:
+                at = max(range(len(points)), key=lambda q: graded[q].rate)
         active = bound_activity(st.values(Kb), st.lo, st.hi, st.entries)
         prov = {
             "mode": self.kind,
@@ -532,6 +539,7 @@ class Abscissa(SearchBase):
                 if cert is not None
                 else {}
             ),
+            "sampled": sampled,
             "points": [
                 {"name": n, "tau": list(tau), "status": g.status.value, "re_sdom": g.re_sdom}
                 for (n, tau), g in zip(points, graded)
@@ -539,6 +547,11 @@ class Abscissa(SearchBase):
             "seconds": time.perf_counter() - t0,
         }
         graded = [replace(g, provenance=prov | {"point": n}) for (n, _), g in zip(points, graded)]
+        # the gain not chosen between the continuous optimum and its sampled re-tune
+        others = [
+            replace(g, provenance=prov | {"point": n, "chosen": False})
+            for (n, _), g in zip(points, others)
+        ]
         cand = graded[at]
         if b["value"] >= 0:
             status = DesignStatus.NO_STABILISING_GAIN
@@ -564,11 +577,12 @@ class Abscissa(SearchBase):
             "on_bound": bool(active),
             "tracking": tracking_provenance(topts, why, rounds),
             **({"robust": cert} if cert is not None else {}),
+            "sampled": sampled,
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "seconds": time.perf_counter() - t0,
         }
         return SearchOutcome(
-            candidates=graded,
+            candidates=graded + others,
             best=cand if status is DesignStatus.OK else None,
             summary=summary,
             evaluations=len(every),

@@ -9,6 +9,9 @@ Every key, with an example value::
 
     [design]
     choose = "objective"              # objective | re_sdom | area: rule for the best candidate
+    loop = "auto"                     # sampled | continuous | auto: the loop whose decay rate
+                                      #   grades (design.grading.sampled: auto takes the sampled
+                                      #   loop where Ts |Re s_dom| > 0.02)
     [design.nominal]                  # given | lqr | place | lmi (see design.nominal.gains)
     method = "given"
     [design.search]
@@ -82,6 +85,7 @@ from ctcr.system import check_number as _num
 from problems.performance import parse_hinf_output, parse_state_table, tracking_aliases
 from problems.schema import DESIGN_KEYS
 
+from design.grading.sampled import check_loop
 from design.search.base import Search, fields_of, search_class, whole
 from design.search.given import Given
 from design.search.robust import ROBUST_SEARCHES, Robust, parse_robust
@@ -118,8 +122,10 @@ class DesignSpec:
     delay_weight: float | None = None
     #: the model and delay sets of a robust design (:func:`design.search.robust.parse_robust`)
     robust: Robust | None = None
+    loop: str = "auto"
 
     def __post_init__(self):
+        check_loop(self.loop)
         if not isinstance(self.search, Search):
             raise InputError("design.search", self.search, "must be a search strategy object")
         if self.choose not in CHOICE_RULES:
@@ -179,6 +185,7 @@ class DesignSpec:
             "margin_samples": self.margin_samples,
             "twin_duration": self.twin_duration,
             "delay_weight": self.delay_weight,
+            "loop": self.loop,
         }
 
     def to_dict(self) -> dict:
@@ -191,6 +198,7 @@ class DesignSpec:
             "margin_samples": self.margin_samples,
             "twin_duration": self.twin_duration,
             "delay_weight": self.delay_weight,
+            "loop": self.loop,
             "search": self.search.to_dict(),
             **({"robust": self.robust.to_dict()} if self.robust is not None else {}),
         }
@@ -248,6 +256,7 @@ def parse_design(problem) -> DesignSpec:
         twin_duration=tw.get("duration", _default_twin_duration(problem)),
         delay_weight=sc.get("delay_weight"),
         robust=parse_robust(d["robust"], problem) if "robust" in d else None,
+        loop=d.get("loop", "auto"),
     )
     spec.search.check(problem, spec)
     return spec
