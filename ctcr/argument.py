@@ -20,7 +20,7 @@ import scipy.linalg as sla
 
 from .collocation import delta_batch, solve_batched
 
-__all__ = ["balanced_norms", "count_right_of", "count_samples"]
+__all__ = ["balanced_norms", "count_right_of", "count_samples", "frequency_range"]
 
 
 _BALANCED: dict = {}
@@ -73,6 +73,14 @@ def _frequency_range(A0, mats, taus, sigma):
     tmax = float(taus.max()) if taus.size else 0.0
     h = min(np.pi / (4.0 * tmax) if tmax > 0 else W, W / 64.0)
     return W, h
+
+
+def frequency_range(A0, mats, taus, sigma: float):
+    """(W, h): :func:`count_right_of` samples the line Re s = sigma on [0, W] with spacing h
+    (W = inf where the root bound overflows); for kernels that make the same count."""
+    return _frequency_range(
+        np.asarray(A0, dtype=float), tuple(mats), np.asarray(taus, float).reshape(-1), sigma
+    )
 
 
 def count_samples(A0, mats, taus, sigma: float) -> float:

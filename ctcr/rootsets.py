@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .argument import count_right_of, count_samples
+from .argument import count_samples
+from .batched import count_right_of_many
 from .collocation import (
     AXIS_TOL,
     DUPLICATE_TOL,
@@ -160,6 +161,12 @@ def _choose_cut(A0, mats, taus, up, ur, count, need):
         nxt = float(up[k].real)
 
 
+def _structure(system, tau):
+    """The delays active at ``tau`` (non-zero matrix and delay): points with the same ones share
+    the matrices of :func:`ctcr.collocation.active_terms` and batch together."""
+    return tuple(i for i, (Ak, t) in enumerate(zip(system.A, tau)) if np.any(Ak) and t > 0)
+
+
 def scaled_size(N: int, tmax: float, tmax_ref: float | None) -> int:
     """The collocation size for a point whose largest delay is ``tmax``, given the size ``N``
     certified at a point with largest delay ``tmax_ref``.
@@ -222,8 +229,7 @@ def certified_batch(
     for k, tau in enumerate(pts):
         A0, mats, taus = active_terms(system, tau)
         if mats:
-            key = tuple(i for i, (Ak, t) in enumerate(zip(system.A, tau)) if np.any(Ak) and t > 0)
-            key += (scaled_size(N, float(taus.max()), tmax_ref),)
+            key = _structure(system, tau) + (scaled_size(N, float(taus.max()), tmax_ref),)
             groups.setdefault(key, []).append((k, A0, mats, taus))
     for key, members in groups.items():
         A0, mats, Nk = members[0][1], members[0][2], key[-1]
@@ -242,6 +248,7 @@ def certified_batch(
         if conv.any():
             res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
         okr = conv & (res <= RESIDUAL_TOL)
+        todo = []
         for k, _, _, taus in members:
             m = owner == k
             up, ur = upper_unique(sr[m], res[m], okr[m])
@@ -251,8 +258,19 @@ def certified_batch(
             kk, cut = _choose_cut(A0, mats, taus, up, ur, max(count, need[k]), need[k])
             full_list, _ = expand_pairs(up[:kk], ur[:kk])
             redo[k] = full_list.size
-            if count_right_of(A0, mats, taus, cut, hints=up) == full_list.size:
-                out[k] = (up[: max(kk, keep)], cut)
+            todo.append((k, taus, cut, up, kk))
+        if todo:
+            # the certificates of the group in one batch (ctcr.batched)
+            got = count_right_of_many(
+                A0,
+                mats,
+                np.array([t for _, t, _, _, _ in todo]),
+                np.array([c for _, _, c, _, _ in todo]),
+                hints=[u for _, _, _, u, _ in todo],
+            )
+            for (k, _, cut, up, kk), g in zip(todo, got):
+                if g == redo[k]:
+                    out[k] = (up[: max(kk, keep)], cut)
     for k, tau in enumerate(pts):
         if out[k] is None:
             r = rightmost_roots(system, tau, max(redo.get(k, count), need[k], 1))
@@ -284,6 +302,7 @@ def verify_batch(system: DelaySystem, points, sets, N: int, tmax_ref: float | No
     """
     pts = [tuple(float(x) for x in t) for t in points]
     out = [None] * len(pts)
+    groups = {}  # the counts of points with the same active terms are made in one batch
     for k, (tau, up) in enumerate(zip(pts, sets)):
         up = np.asarray(up)
         up = up[~np.isnan(up)]
@@ -296,11 +315,20 @@ def verify_batch(system: DelaySystem, points, sets, N: int, tmax_ref: float | No
             m += 1
         cut = cut_below(float(up[m - 1].real), float(up[m].real) if m < up.size else None)
         represented = int(np.sum(np.where(up[:m].imag > 0, 2, 1)))
-        if (
-            count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET
-            and count_right_of(A0, mats, taus, cut, hints=up) == represented
-        ):
-            out[k] = (up, cut, True)
+        if count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET:
+            key = _structure(system, tau)
+            groups.setdefault(key, (A0, mats, []))[2].append((k, taus, cut, up, represented))
+    for A0, mats, members in groups.values():
+        counts = count_right_of_many(
+            A0,
+            mats,
+            np.array([t for _, t, _, _, _ in members]),
+            np.array([c for _, _, c, _, _ in members]),
+            hints=[u for _, _, _, u, _ in members],
+        )
+        for (k, _, cut, up, represented), got in zip(members, counts):
+            if got == represented:
+                out[k] = (up, cut, True)
     rest = [k for k in range(len(pts)) if out[k] is None]
     if rest:
         for k, (roots, cut) in zip(

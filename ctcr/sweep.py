@@ -32,7 +32,8 @@ from __future__ import annotations
 import numpy as np
 
 from .argument import count_right_of
-from .collocation import DUPLICATE_TOL, newton_roots, residual_ok
+from .batched import newton_certified
+from .collocation import DUPLICATE_TOL
 from .errors import ConsistencyError
 from .roots import rightmost_roots
 from .rootsets import (
@@ -204,13 +205,11 @@ class DominantSweep:
         tt = np.repeat(taus, L, axis=0)
         g = guess.reshape(-1)
         s = np.full(g.size, np.nan + 0j)
-        conv = np.zeros(g.size, bool)
+        ok = np.zeros(g.size, bool)
         fin = ~np.isnan(g)
         if fin.any():
-            s[fin], conv[fin] = newton_roots(self.A0, self.mats, tt[fin], g[fin])
-        ok = np.zeros(g.size, bool)
-        if conv.any():
-            ok[conv] = residual_ok(self.A0, self.mats, tt[conv], s[conv])
+            # Newton and the residual test in one batch (ctcr.batched)
+            s[fin], _, ok[fin] = newton_certified(self.A0, self.mats, tt[fin], g[fin])
         valid = ok.reshape(P, L)
         s = fold_upper(s.reshape(P, L))
         return np.where(valid, s, np.nan + 0j), valid

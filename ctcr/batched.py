@@ -1,0 +1,274 @@
+"""Batched kernels of the dominant-root sweep: Newton with its residual test, argument-principle
+counts at many delay points at once.
+
+The sweep (:mod:`ctcr.sweep`) continues every tracked root of a whole grid line in one call, and
+certifies the switch points of a batch together (:mod:`ctcr.rootsets`). The per-call cost of
+numpy (~5-20 us for each array operation, whatever its size) then outweighs the arithmetic of
+the small characteristic matrices (a 4 x 4 complex solve is ~0.7 us inside a batched LAPACK
+call), so the kernels here keep the number of numpy calls per root batch small:
+
+* :func:`newton_certified` is :func:`ctcr.collocation.newton_roots` followed by
+  :func:`ctcr.collocation.residual_ok`, with the residual bound taken from the same batched
+  solve as the last Newton step (one extra right-hand side) instead of a second pass;
+* :func:`count_right_of_many` is :func:`ctcr.argument.count_right_of` for many points sharing
+  their matrices (one active-delay structure), the samples of all points held in one flat array
+  and refined together, one stacked determinant/solve per bisection round for all of them.
+
+Both decide exactly what the per-point functions decide (the same iteration, stopping rule,
+sample sets, bisection tests and acceptance thresholds); only the grouping of the arithmetic
+differs. tests/test_dominant_kernels.py compares them with the per-point functions.
+
+References
+----------
+W. Michiels, S.-I. Niculescu, "Stability, Control, and Computation for Time-Delay Systems", 2nd
+ed., SIAM, 2014 (section 2.2.1: Newton correction; section 1.1: the root bound).
+G. Stepan, "Retarded Dynamical Systems: Stability and Characteristic Functions", Longman, 1989
+(the count on a vertical line).
+F. Tisseur, Linear Algebra Appl. 309, 2000 (the relative residual as a backward error).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .argument import frequency_range
+from .collocation import (
+    EXP_MAX,
+    NEWTON_MAXIT,
+    RESIDUAL_TOL,
+    STEP_TOL,
+    relative_residuals,
+    solve_batched,
+    spectral_norms,
+)
+
+__all__ = ["count_right_of_many", "delta_pair", "newton_certified"]
+
+
+def delta_pair(A0, flat, taus, s):
+    """Delta(s) and Delta'(s) stacked for a batch: s (c,), taus (c, m), ``flat`` the delay
+    matrices as one complex (m, n^2) array. One matrix product for both (the same sums as
+    :func:`ctcr.collocation.delta_batch`)."""
+    n = A0.shape[0]
+    c = s.size
+    idx = np.arange(n)
+    E = np.exp(-s[:, None] * taus)
+    if flat.shape[0]:
+        both = np.concatenate([-E, taus * E]) @ flat
+        D = both[:c].reshape(c, n, n)
+        Dp = both[c:].reshape(c, n, n)
+    else:
+        D = np.zeros((c, n, n), complex)
+        Dp = np.zeros((c, n, n), complex)
+    D -= A0
+    D[:, idx, idx] += s[:, None]
+    Dp[:, idx, idx] += 1.0
+    return D, Dp, E
+
+
+def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
+    """Newton on det Delta(s) from each start, and the residual test of the converged roots.
+
+    The iteration and its stopping rule are those of :func:`ctcr.collocation.newton_roots`
+    (s <- s - 1 / trace(Delta^-1 Delta'), converged when the step is at most STEP_TOL (1 + |s|),
+    failed on a non-finite iterate or one whose exp(-s tau) would overflow). The acceptance is
+    that of :func:`ctcr.collocation.residual_ok`: relative backward error
+    sigma_min(Delta(s)) / (|s| + ||A0|| + sum ||A_k|| |exp(-s tau_k)|) <= RESIDUAL_TOL.
+
+    Each Newton solve carries one more right-hand side, a fixed generic b (|b| = sqrt(n)):
+    sigma_min(Delta(s_k)) <= |b| / |Delta(s_k)^-1 b|. At the last iterate s = s_k - step, since
+    sigma_min moves by at most ||Delta(s) - Delta(s_k)||_2
+    <= |step| (1 + sum ||A_j|| tau_j |exp(-s_k tau_j)| exp(|step| tau_j)),
+    that bound plus the move bounds sigma_min(Delta(s)); where it accepts, the root is accepted
+    (a rigorous upper bound below the threshold), and every other converged root gets the exact
+    SVD value at s (:func:`ctcr.collocation.relative_residuals`), as in residual_ok.
+
+    Parameters
+    ----------
+    A0 : (n, n) array
+    mats : sequence of (n, n) arrays, the active delay matrices.
+    taus : (c, m) or (m,) array of delays per start.
+    s0 : (c,) complex starts.
+
+    Returns
+    -------
+    (roots, converged, accepted) : the iterates, Newton's convergence mask (as newton_roots),
+    and converged & residual accepted.
+    """
+    A0 = np.asarray(A0, dtype=float)
+    n = A0.shape[0]
+    s = np.array(s0, dtype=complex).reshape(-1)
+    c = s.size
+    m = len(mats)
+    flat = np.array(mats, dtype=float).reshape(m, n * n).astype(complex)
+    taus = np.ascontiguousarray(np.broadcast_to(np.asarray(taus, dtype=float), (c, m)))
+    tmax = taus.max(axis=1) if m else np.zeros(c)
+    norms = spectral_norms(A0, mats)
+    b = np.exp(1j * np.arange(1, n + 1))  # fixed, generic direction (as residual_ok)
+    done = np.zeros(c, bool)
+    failed = np.zeros(c, bool)
+    bound = np.full(c, np.inf)  # upper bound of sigma_min(Delta) at the final iterate
+    active = np.arange(c)
+    with np.errstate(all="ignore"):
+        for _ in range(maxit):
+            if active.size == 0:
+                break
+            sa = s[active]
+            ta = taus[active]
+            D, Dp, E = delta_pair(A0, flat, ta, sa)
+            rhs = np.empty((sa.size, n, n + 1), complex)
+            rhs[:, :, :n] = Dp
+            rhs[:, :, n] = b
+            X = solve_batched(D, rhs)
+            tr = np.trace(X[:, :, :n], axis1=1, axis2=2)
+            fin = np.isfinite(tr)
+            step = np.where(fin, 1.0 / tr, np.nan)
+            # an exactly singular Delta(s) (solve fell back to inf): s is a root already
+            exact = ~fin & np.all(np.isfinite(D.reshape(sa.size, -1)), axis=1)
+            step = np.where(exact, 0.0, step)
+            snew = sa - step
+            bad = ~np.isfinite(snew) | (-snew.real * tmax[active] > EXP_MAX)
+            conv = ~bad & (np.abs(step) <= STEP_TOL * (1.0 + np.abs(snew)))
+            s[active] = np.where(bad, sa, snew)
+            failed[active[bad]] = True
+            done[active[conv]] = True
+            if conv.any():
+                v = X[conv, :, n]
+                bk = np.sqrt(n) / np.linalg.norm(v, axis=1)  # inf solve (exact root): 0
+                st = np.abs(step[conv])
+                move = st
+                if m:
+                    tc = ta[conv]
+                    grow = np.abs(E[conv]) * tc * np.exp(st[:, None] * tc)
+                    move = st * (1.0 + grow @ norms[1:])
+                bound[active[conv]] = np.nan_to_num(bk, nan=np.inf) + move
+            active = active[~(bad | conv)]
+        conv_all = done & ~failed
+        ok = np.zeros(c, bool)
+        if conv_all.any():
+            sc = s[conv_all]
+            size = np.abs(sc) + norms[0]
+            if m:
+                size = size + np.abs(np.exp(-sc[:, None] * taus[conv_all])) @ norms[1:]
+            okc = bound[conv_all] / np.maximum(size, 1e-300) <= RESIDUAL_TOL
+            rest = ~okc
+            if rest.any():
+                okc[rest] = (
+                    relative_residuals(A0, mats, taus[conv_all][rest], sc[rest]) <= RESIDUAL_TOL
+                )
+            ok[conv_all] = okc
+    return s, conv_all, ok
+
+
+def _phase(A0, flat, taus, sig, w):
+    """sign det Delta, log |det Delta| and trace(Delta^-1 Delta') on s = sig + i w (batched)."""
+    D, Dp, _ = delta_pair(A0, flat, taus, sig + 1j * w)
+    sign, logabs = np.linalg.slogdet(D)
+    T = np.trace(solve_batched(D, Dp), axis1=1, axis2=2)
+    return sign, logabs, np.where(np.isfinite(T), T, np.inf)
+
+
+def count_right_of_many(A0, mats, taus, sigmas, hints=None, max_samples: int = 400_000):
+    """:func:`ctcr.argument.count_right_of` at many points that share A0 and the A_k.
+
+    Point p has delays ``taus[p]`` and the line Re s = ``sigmas[p]``; ``hints[p]`` (optional)
+    are its approximate roots. Every point gets the sample set, the bisection tests (phase jump,
+    phase rate, change of the logarithmic derivative, each against pi / 4), the limits (60
+    rounds, ``max_samples`` samples, gaps down to 1e-13 W) and the integer test of
+    count_right_of; the samples of all points are refined in one flat array (sorted by point,
+    then frequency), so that each bisection round is one stacked evaluation.
+
+    Returns
+    -------
+    list of (int or None) per point, as count_right_of.
+    """
+    A0 = np.asarray(A0, dtype=float)
+    n = A0.shape[0]
+    mats = tuple(mats)
+    m = len(mats)
+    taus = np.asarray(taus, dtype=float).reshape(-1, m)
+    sigmas = np.asarray(sigmas, dtype=float).reshape(-1)
+    P = sigmas.size
+    out = [None] * P
+    flat = np.array(mats, dtype=float).reshape(m, n * n).astype(complex)
+    offs = np.array([-8, -4, -2, -1, -0.5, 0.0, 0.5, 1, 2, 4, 8])
+    Ws = np.full(P, np.nan)
+    ws, ids = [], []
+    for p in range(P):
+        W, h = frequency_range(A0, mats, taus[p], float(sigmas[p]))
+        if not np.isfinite(W):
+            continue
+        ns = int(np.ceil(W / h)) + 1
+        if ns > max_samples:
+            continue
+        w = np.linspace(0.0, W, ns)
+        hz = None if hints is None else hints[p]
+        if hz is not None and np.size(hz):
+            hz = np.asarray(hz, dtype=complex).reshape(-1)
+            hz = hz[~np.isnan(hz)]
+            d = np.maximum(np.abs(hz.real - sigmas[p]), 1e-12 * (1.0 + np.abs(hz)))
+            extra = (np.abs(hz.imag)[:, None] + d[:, None] * offs[None, :]).ravel()
+            w = np.unique(np.concatenate([w, extra[(extra > 0) & (extra < W)]]))
+        Ws[p] = W
+        ws.append(w)
+        ids.append(np.full(w.size, p))
+    if not ws:
+        return out
+    w = np.concatenate(ws)
+    pid = np.concatenate(ids)
+    alive = np.isfinite(Ws)
+    settled = np.zeros(P, bool)  # a round with nothing to refine was reached
+    with np.errstate(all="ignore"):
+        ph, la, rt = _phase(A0, flat, taus[pid], sigmas[pid], w)
+        for _ in range(60):
+            inside = pid[1:] == pid[:-1]
+            d = np.angle(ph[1:] / ph[:-1])
+            gaps = w[1:] - w[:-1]
+            bad = (np.abs(d) > np.pi / 4) | (
+                np.maximum(np.abs(rt[1:].real), np.abs(rt[:-1].real)) * gaps > np.pi / 4
+            )
+            bad |= np.abs(rt[1:] - rt[:-1]) * gaps > np.pi / 4
+            bad &= inside & alive[pid[:-1]] & ~settled[pid[:-1]]
+            owner = pid[:-1]
+            needs = np.zeros(P, bool)
+            needs[owner[bad]] = True
+            settled |= alive & ~needs
+            if not bad.any():
+                break
+            idx = np.nonzero(bad)[0]
+            # a root on (or within rounding of) the line
+            tiny = gaps[idx] <= 1e-13 * Ws[owner[idx]]
+            alive[owner[idx[tiny]]] = False
+            idx = idx[alive[owner[idx]]]
+            if idx.size == 0:
+                continue
+            mid = 0.5 * (w[idx] + w[idx + 1])
+            pm = pid[idx]
+            sm, lm, rm = _phase(A0, flat, taus[pm], sigmas[pm], mid)
+            w = np.insert(w, idx + 1, mid)
+            pid = np.insert(pid, idx + 1, pm)
+            ph = np.insert(ph, idx + 1, sm)
+            la = np.insert(la, idx + 1, lm)
+            rt = np.insert(rt, idx + 1, rm)
+            alive &= np.bincount(pid, minlength=P) <= max_samples
+        ok = alive & settled
+        # det exactly zero on the line
+        ok &= np.bincount(pid, weights=~np.isfinite(la), minlength=P) == 0
+        if not ok.any():
+            return out
+        inside = pid[1:] == pid[:-1]
+        inc = np.where(inside, np.angle(ph[1:] / ph[:-1]), 0.0)
+        total = np.bincount(pid[:-1], weights=inc, minlength=P)
+        pts = np.nonzero(ok)[0]
+        sW = sigmas[pts] + 1j * Ws[pts]
+        D, _, _ = delta_pair(A0, flat, taus[pts], sW)
+        eye = np.eye(n)
+        M = sW[:, None, None] * eye - D
+        g = np.linalg.det(eye - M / sW[:, None, None])
+        tail = n * (np.pi / 2 - np.angle(sW)) - np.angle(g)
+        value = n / 2.0 - (total[pts] + tail) / np.pi
+    for p, v in zip(pts, value):
+        k = round(float(v))
+        if abs(v - k) <= 0.1 and k >= 0:
+            out[int(p)] = k
+    return out

@@ -1,0 +1,85 @@
+"""The batched kernels of the dominant-root sweep (ctcr.batched) against the per-point functions.
+
+:func:`ctcr.batched.newton_certified` must decide convergence and residual acceptance exactly as
+:func:`ctcr.collocation.newton_roots` followed by :func:`ctcr.collocation.residual_ok`, and
+:func:`ctcr.batched.count_right_of_many` must give the count of
+:func:`ctcr.argument.count_right_of` at every point (including its None); the counts are also
+checked against an independent route, the certified rightmost roots of
+:func:`ctcr.roots.rightmost_roots` right of the line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ctcr.argument import count_right_of, count_samples
+from ctcr.batched import count_right_of_many, newton_certified
+from ctcr.collocation import newton_roots, residual_ok
+from ctcr.roots import rightmost_roots
+from tests.dominant_plants import two_mass
+
+
+@pytest.fixture(scope="module")
+def plant_points():
+    """The two-mass plant, 12 seeded delay points and their certified rightmost roots."""
+    system, (h1, h2) = two_mass()
+    rng = np.random.default_rng(21)
+    taus = np.column_stack([rng.uniform(0.01, h1, 12), rng.uniform(0.01, h2, 12)])
+    roots = [rightmost_roots(system, tuple(t), 6) for t in taus]
+    assert all(r.certified for r in roots)
+    return system, taus, roots
+
+
+def test_newton_certified_equals_newton_then_residual(plant_points):
+    system, taus, roots = plant_points
+    rng = np.random.default_rng(3)
+    starts, tt = [], []
+    for t, r in zip(taus, roots):
+        up = r.roots[r.roots.imag >= 0][:3]
+        # near starts (converge), and one far start per point (diverges or lands elsewhere)
+        starts += list(up * (1 + 1e-3 * rng.normal(size=up.size))) + [40.0 + 300j]
+        tt += [t] * (up.size + 1)
+    starts, tt = np.array(starts), np.array(tt)
+    s1, c1 = newton_roots(system.A0, system.A, tt, starts)
+    ok1 = np.zeros(starts.size, bool)
+    ok1[c1] = residual_ok(system.A0, system.A, tt[c1], s1[c1])
+    s2, c2, ok2 = newton_certified(system.A0, system.A, tt, starts)
+    np.testing.assert_array_equal(c2, c1)
+    np.testing.assert_array_equal(ok2, ok1)
+    assert ok2.sum() >= 3 * len(taus)  # every near start is accepted
+    # the same iteration on the same arrays: equal to rounding (1e-13 relative; in practice 0)
+    assert np.all(np.abs(s2[c1] - s1[c1]) <= 1e-13 * (1 + np.abs(s1[c1])))
+    # the accepted roots are the certified roots the starts were taken from
+    cert = np.concatenate([r.roots for r in roots])
+    for z in s2[ok2]:
+        assert np.min(np.abs(cert - z)) <= 1e-10 * (1 + abs(z)) or np.min(
+            np.abs(cert - np.conj(z))
+        ) <= 1e-10 * (1 + abs(z))
+
+
+def test_count_right_of_many_equals_per_point_counts(plant_points):
+    system, taus, roots = plant_points
+    sig, hints, expect = [], [], []
+    for r in roots:
+        re = np.unique(np.round(r.roots.real, 12))[::-1]
+        # a line midway between the 2nd and 3rd distinct real parts, inside the certified range
+        sigma = 0.5 * (re[1] + re[2])
+        assert sigma > r.cut
+        sig.append(sigma)
+        hints.append(r.roots[r.roots.imag >= 0])
+        expect.append(int(np.sum(r.roots.real > sigma)))
+    sig = np.array(sig)
+    got = count_right_of_many(system.A0, system.A, taus, sig, hints=hints)
+    each = [count_right_of(system.A0, system.A, t, s, hints=h) for t, s, h in zip(taus, sig, hints)]
+    assert got == each
+    # the independent route: the certified rightmost roots right of the line
+    assert got == expect
+    # without hints, and with a sample limit that refuses some points (None, as per point)
+    limit = int(np.median([count_samples(system.A0, system.A, t, s) for t, s in zip(taus, sig)]))
+    lim_many = count_right_of_many(system.A0, system.A, taus, sig, max_samples=limit)
+    lim_each = [
+        count_right_of(system.A0, system.A, t, s, max_samples=limit) for t, s in zip(taus, sig)
+    ]
+    assert lim_many == lim_each
+    assert None in lim_many and any(k is not None for k in lim_many)
