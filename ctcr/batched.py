@@ -29,6 +29,8 @@ F. Tisseur, Linear Algebra Appl. 309, 2000 (the relative residual as a backward 
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .argument import frequency_range
@@ -41,8 +43,9 @@ from .collocation import (
     solve_batched,
     spectral_norms,
 )
+from .errors import InputError
 
-__all__ = ["count_right_of_many", "delta_pair", "newton_certified"]
+__all__ = ["count_right_of_many", "delta_pair", "jit_kernel", "newton_certified"]
 
 
 def delta_pair(A0, flat, taus, s):
@@ -66,7 +69,7 @@ def delta_pair(A0, flat, taus, s):
     return D, Dp, E
 
 
-def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
+def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str | None = None):
     """Newton on det Delta(s) from each start, and the residual test of the converged roots.
 
     The iteration and its stopping rule are those of :func:`ctcr.collocation.newton_roots`
@@ -89,6 +92,10 @@ def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
     mats : sequence of (n, n) arrays, the active delay matrices.
     taus : (c, m) or (m,) array of delays per start.
     s0 : (c,) complex starts.
+    kernel : {None, "numpy", "jit"}
+        "numpy": the vectorised kernel (the reference); "jit": the compiled one of
+        :mod:`ctcr.batched_jit` (numba); None (default): the compiled one where
+        :func:`jit_kernel` gives it (``CTCR_JIT=1``), else numpy.
 
     Returns
     -------
@@ -105,12 +112,22 @@ def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
     tmax = taus.max(axis=1) if m else np.zeros(c)
     norms = spectral_norms(A0, mats)
     b = np.exp(1j * np.arange(1, n + 1))  # fixed, generic direction (as residual_ok)
+    if kernel not in (None, "numpy", "jit"):
+        raise InputError("kernel", kernel, "must be None, 'numpy' or 'jit'")
+    jit = None if kernel == "numpy" else jit_kernel(kernel == "jit")
+    if kernel == "jit" and jit is None:
+        raise InputError("kernel", kernel, "the compiled kernel needs numba installed")
     done = np.zeros(c, bool)
     failed = np.zeros(c, bool)
     bound = np.full(c, np.inf)  # upper bound of sigma_min(Delta) at the final iterate
-    active = np.arange(c)
+    active = np.arange(c) if jit is None else np.zeros(0, int)
+    if jit is not None:
+        Ak = np.array(mats, dtype=float).reshape(m, n, n)
+        s, done, failed, bound = jit(
+            A0, Ak, taus, s, int(maxit), STEP_TOL, EXP_MAX, b, np.asarray(norms[1:], float)
+        )
     with np.errstate(all="ignore"):
-        for _ in range(maxit):
+        for _ in range(maxit if jit is None else 0):
             if active.size == 0:
                 break
             sa = s[active]
@@ -158,6 +175,26 @@ def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT):
                 )
             ok[conv_all] = okc
     return s, conv_all, ok
+
+
+_KERNEL: dict = {}
+
+
+def jit_kernel(asked: bool = False):
+    """The compiled Newton kernel (:func:`ctcr.batched_jit.newton_kernel`) where numba is
+    installed and it is ``asked`` for or the environment sets ``CTCR_JIT=1``, else None.
+
+    Opt-in: importing numba costs ~0.5 s per process and the first compilation ~8 s (then
+    cached), more than it saves on a small map; the numpy kernel is the reference."""
+    if not asked and os.environ.get("CTCR_JIT", "0") != "1":
+        return None
+    if "newton" not in _KERNEL:
+        try:
+            from .batched_jit import newton_kernel  # lazy: numba is optional, slow to import
+        except ImportError:
+            newton_kernel = None
+        _KERNEL["newton"] = newton_kernel
+    return _KERNEL["newton"]
 
 
 def _phase(A0, flat, taus, sig, w):

@@ -200,8 +200,9 @@ def certified_batch(
     counting there costs more than SAMPLE_BUDGET samples (deep cuts at small delays, where the
     roots beyond the first few lie near Re s ~ -1 / tau); it then lies below fewer roots, but
     always below ``need[k]`` roots (default 1), below every root found with Re s >= 0 and the next
-    one. Points where the count disagrees are recomputed by :func:`ctcr.roots.rightmost_roots`
-    (automatic growth of N) for the number of roots chosen.
+    one. Points where the count disagrees at a scaled size are first recomputed in one more
+    batch at ``N`` itself, and those where it still disagrees by
+    :func:`ctcr.roots.rightmost_roots` (automatic growth of N) for the number of roots chosen.
 
     Parameters
     ----------
@@ -225,52 +226,62 @@ def certified_batch(
     need = [1] * len(pts) if need is None else [int(x) for x in need]
     out = [None] * len(pts)
     redo = {}
-    groups = {}
-    for k, tau in enumerate(pts):
-        A0, mats, taus = active_terms(system, tau)
-        if mats:
-            key = _structure(system, tau) + (scaled_size(N, float(taus.max()), tmax_ref),)
-            groups.setdefault(key, []).append((k, A0, mats, taus))
-    for key, members in groups.items():
-        A0, mats, Nk = members[0][1], members[0][2], key[-1]
-        ev = np.linalg.eigvals(
-            np.stack([generator_matrix(A0, mats, t, Nk) for _, _, _, t in members])
-        )
-        cand, owner, taus_c = [], [], []
-        for (k, _, _, taus), e in zip(members, ev):
-            c = collocation_candidates(e, Nk, float(taus.max()), max(count, need[k]))
-            cand.append(c)
-            owner.append(np.full(c.size, k))
-            taus_c.append(np.tile(taus, (c.size, 1)))
-        cand, owner, taus_c = np.concatenate(cand), np.concatenate(owner), np.vstack(taus_c)
-        sr, conv = newton_roots(A0, mats, taus_c, cand)
-        res = np.full(sr.size, np.inf)
-        if conv.any():
-            res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
-        okr = conv & (res <= RESIDUAL_TOL)
-        todo = []
-        for k, _, _, taus in members:
-            m = owner == k
-            up, ur = upper_unique(sr[m], res[m], okr[m])
-            if up.size == 0:
-                redo[k] = max(count, need[k])
+    used = {}
+    # A point whose certificate fails at its scaled size (the collocation missed a root right of
+    # a deep cut: small delays, where scaled_size gives few nodes) is retried in a second batch
+    # at N itself, before the per-point computation with automatic growth.
+    for ref in (tmax_ref, None) if tmax_ref else (None,):
+        groups = {}
+        for k, tau in enumerate(pts):
+            if out[k] is not None:
                 continue
-            kk, cut = _choose_cut(A0, mats, taus, up, ur, max(count, need[k]), need[k])
-            full_list, _ = expand_pairs(up[:kk], ur[:kk])
-            redo[k] = full_list.size
-            todo.append((k, taus, cut, up, kk))
-        if todo:
-            # the certificates of the group in one batch (ctcr.batched)
-            got = count_right_of_many(
-                A0,
-                mats,
-                np.array([t for _, t, _, _, _ in todo]),
-                np.array([c for _, _, c, _, _ in todo]),
-                hints=[u for _, _, _, u, _ in todo],
+            A0, mats, taus = active_terms(system, tau)
+            if mats:
+                Nk = scaled_size(N, float(taus.max()), ref)
+                if used.get(k) == Nk:
+                    continue
+                used[k] = Nk
+                groups.setdefault(_structure(system, tau) + (Nk,), []).append((k, A0, mats, taus))
+        for key, members in groups.items():
+            A0, mats, Nk = members[0][1], members[0][2], key[-1]
+            ev = np.linalg.eigvals(
+                np.stack([generator_matrix(A0, mats, t, Nk) for _, _, _, t in members])
             )
-            for (k, _, cut, up, kk), g in zip(todo, got):
-                if g == redo[k]:
-                    out[k] = (up[: max(kk, keep)], cut)
+            cand, owner, taus_c = [], [], []
+            for (k, _, _, taus), e in zip(members, ev):
+                c = collocation_candidates(e, Nk, float(taus.max()), max(count, need[k]))
+                cand.append(c)
+                owner.append(np.full(c.size, k))
+                taus_c.append(np.tile(taus, (c.size, 1)))
+            cand, owner, taus_c = np.concatenate(cand), np.concatenate(owner), np.vstack(taus_c)
+            sr, conv = newton_roots(A0, mats, taus_c, cand)
+            res = np.full(sr.size, np.inf)
+            if conv.any():
+                res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
+            okr = conv & (res <= RESIDUAL_TOL)
+            todo = []
+            for k, _, _, taus in members:
+                m = owner == k
+                up, ur = upper_unique(sr[m], res[m], okr[m])
+                if up.size == 0:
+                    redo[k] = max(count, need[k])
+                    continue
+                kk, cut = _choose_cut(A0, mats, taus, up, ur, max(count, need[k]), need[k])
+                full_list, _ = expand_pairs(up[:kk], ur[:kk])
+                redo[k] = full_list.size
+                todo.append((k, taus, cut, up, kk))
+            if todo:
+                # the certificates of the group in one batch (ctcr.batched)
+                got = count_right_of_many(
+                    A0,
+                    mats,
+                    np.array([t for _, t, _, _, _ in todo]),
+                    np.array([c for _, _, c, _, _ in todo]),
+                    hints=[u for _, _, _, u, _ in todo],
+                )
+                for (k, _, cut, up, kk), g in zip(todo, got):
+                    if g == redo[k]:
+                        out[k] = (up[: max(kk, keep)], cut)
     for k, tau in enumerate(pts):
         if out[k] is None:
             r = rightmost_roots(system, tau, max(redo.get(k, count), need[k], 1))

@@ -17,6 +17,8 @@ from ctcr.argument import count_right_of, count_samples
 from ctcr.batched import count_right_of_many, newton_certified
 from ctcr.collocation import newton_roots, residual_ok
 from ctcr.roots import rightmost_roots
+from ctcr.dominant import dominant_map
+from ctcr.errors import InputError
 from tests.dominant_plants import two_mass
 
 
@@ -31,7 +33,20 @@ def plant_points():
     return system, taus, roots
 
 
-def test_newton_certified_equals_newton_then_residual(plant_points):
+KERNELS = [
+    "numpy",
+    pytest.param("jit", marks=pytest.mark.slow),  # the first compilation takes ~8 s (cached)
+]
+
+
+def _need(kernel):
+    if kernel == "jit":
+        pytest.importorskip("numba")
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_newton_certified_equals_newton_then_residual(plant_points, kernel):
+    _need(kernel)
     system, taus, roots = plant_points
     rng = np.random.default_rng(3)
     starts, tt = [], []
@@ -44,11 +59,12 @@ def test_newton_certified_equals_newton_then_residual(plant_points):
     s1, c1 = newton_roots(system.A0, system.A, tt, starts)
     ok1 = np.zeros(starts.size, bool)
     ok1[c1] = residual_ok(system.A0, system.A, tt[c1], s1[c1])
-    s2, c2, ok2 = newton_certified(system.A0, system.A, tt, starts)
+    s2, c2, ok2 = newton_certified(system.A0, system.A, tt, starts, kernel=kernel)
     np.testing.assert_array_equal(c2, c1)
     np.testing.assert_array_equal(ok2, ok1)
     assert ok2.sum() >= 3 * len(taus)  # every near start is accepted
-    # the same iteration on the same arrays: equal to rounding (1e-13 relative; in practice 0)
+    # the same iteration on the same arrays: equal to rounding (numpy: 0; the compiled LU
+    # pivots and sums in its own order, ~1e-15 relative at these simple roots)
     assert np.all(np.abs(s2[c1] - s1[c1]) <= 1e-13 * (1 + np.abs(s1[c1])))
     # the accepted roots are the certified roots the starts were taken from
     cert = np.concatenate([r.roots for r in roots])
@@ -83,3 +99,27 @@ def test_count_right_of_many_equals_per_point_counts(plant_points):
     ]
     assert lim_many == lim_each
     assert None in lim_many and any(k is not None for k in lim_many)
+
+
+@pytest.mark.slow
+def test_compiled_kernel_gives_the_same_map(monkeypatch):
+    """CTCR_JIT=1 (the compiled Newton kernel in the sweep) gives the numpy kernel's map: the
+    same roots to rounding, the same certified points and events."""
+    pytest.importorskip("numba")
+    system, (h1, h2) = two_mass()
+    t1, t2 = np.linspace(0.0, h1, 12), np.linspace(0.0, h2, 10)
+    monkeypatch.setenv("CTCR_JIT", "0")
+    ref = dominant_map(system, t1, t2)
+    monkeypatch.setenv("CTCR_JIT", "1")
+    jit = dominant_map(system, t1, t2)
+    assert np.max(np.abs(jit.real - ref.real)) <= 1e-12
+    assert np.max(np.abs(jit.imag - ref.imag)) <= 1e-12
+    np.testing.assert_array_equal(jit.certified, ref.certified)
+    assert dict(jit.stats) == dict(ref.stats)
+
+
+def test_kernel_name_checked():
+    system, _ = two_mass()
+    with pytest.raises(InputError) as exc:
+        newton_certified(system.A0, system.A, [[0.1, 0.2]], [-1.0 + 1j], kernel="fortran")
+    assert exc.value.field == "kernel"
