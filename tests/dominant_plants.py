@@ -18,6 +18,9 @@ tests/benchmarks/bench_dominant_plants.py (200 x 200). Each plant is closed by a
   sensors (q2, q2') each with their own delay (columns of K). Box [0, 0.3]^2 s, 80 % unstable
   with many unstable roots competing (the dominant branch switches often); at small delays the
   roots beyond the first four lie near Re s ~ -1 / tau.
+- ``mass_chain`` (benchmark only, in ``BENCH_PLANTS``): ten states, five unit masses in a row
+  joined by springs k = 1 N/m and dampers c = 0.05 Ns/m (and the first to a wall), force
+  actuators on the first and the last mass, one delay per actuator (rows of K). Box [0, 0.8]^2 s.
 """
 
 from __future__ import annotations
@@ -27,7 +30,15 @@ import scipy.linalg as sla
 
 from ctcr.system import DelaySystem
 
-__all__ = ["PLANTS", "flexible_joint", "lqr", "quadruple_tank", "two_mass"]
+__all__ = [
+    "BENCH_PLANTS",
+    "PLANTS",
+    "flexible_joint",
+    "lqr",
+    "mass_chain",
+    "quadruple_tank",
+    "two_mass",
+]
 
 
 def lqr(A, B):
@@ -83,3 +94,21 @@ def flexible_joint():
 
 
 PLANTS = {"two_mass": two_mass, "quadruple_tank": quadruple_tank, "flexible_joint": flexible_joint}
+
+
+def mass_chain():
+    """(system, (tau1_max, tau2_max)) of the five-mass chain (10 states), actuator delays."""
+    m, k, c = 5, 1.0, 0.05
+    L = np.zeros((m, m))
+    for i in range(m):
+        L[i, i] = 2.0 if i < m - 1 else 1.0  # the first mass tied to a wall, the last free
+        if i + 1 < m:
+            L[i, i + 1] = L[i + 1, i] = -1.0
+    A = np.block([[np.zeros((m, m)), np.eye(m)], [-k * L, -c * L]])
+    B = np.zeros((2 * m, 2))
+    B[m, 0] = B[2 * m - 1, 1] = 1.0
+    sysm = DelaySystem.from_feedback(A, B, lqr(A, B), [[0], [1]], kind="actuation")
+    return sysm, (0.8, 0.8)
+
+
+BENCH_PLANTS = dict(PLANTS, mass_chain=mass_chain)
