@@ -69,7 +69,9 @@ def delta_pair(A0, flat, taus, s):
     return D, Dp, E
 
 
-def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str | None = None):
+def newton_certified(
+    A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str | None = None, accept: bool = True
+):
     """Newton on det Delta(s) from each start, and the residual test of the converged roots.
 
     The iteration and its stopping rule are those of :func:`ctcr.collocation.newton_roots`
@@ -96,6 +98,8 @@ def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str 
         "numpy": the vectorised kernel (the reference); "jit": the compiled one of
         :mod:`ctcr.batched_jit` (numba); None (default): the compiled one where
         :func:`jit_kernel` gives it (``CTCR_JIT=1``), else numpy.
+    accept : bool
+        False: Newton only (the caller computes residuals itself); ``accepted`` is then None.
 
     Returns
     -------
@@ -161,6 +165,8 @@ def newton_certified(A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str 
                 bound[active[conv]] = np.nan_to_num(bk, nan=np.inf) + move
             active = active[~(bad | conv)]
         conv_all = done & ~failed
+        if not accept:
+            return s, conv_all, None
         ok = np.zeros(c, bool)
         if conv_all.any():
             sc = s[conv_all]

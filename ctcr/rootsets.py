@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .argument import count_samples
-from .batched import count_right_of_many
+from .batched import count_right_of_many, newton_certified
 from .collocation import (
     AXIS_TOL,
     DUPLICATE_TOL,
@@ -26,14 +26,13 @@ from .collocation import (
     collocation_candidates,
     cut_below,
     expand_pairs,
-    newton_roots,
     relative_residuals,
     select_rightmost,
     upper_unique,
 )
 from .errors import ConsistencyError
 from .roots import rightmost_roots
-from .spectral import generator_matrix
+from .spectral import generator_matrices
 from .system import DelaySystem
 
 __all__ = [
@@ -245,7 +244,7 @@ def certified_batch(
         for key, members in groups.items():
             A0, mats, Nk = members[0][1], members[0][2], key[-1]
             ev = np.linalg.eigvals(
-                np.stack([generator_matrix(A0, mats, t, Nk) for _, _, _, t in members])
+                generator_matrices(A0, mats, np.array([t for _, _, _, t in members]), Nk)
             )
             cand, owner, taus_c = [], [], []
             for (k, _, _, taus), e in zip(members, ev):
@@ -254,7 +253,7 @@ def certified_batch(
                 owner.append(np.full(c.size, k))
                 taus_c.append(np.tile(taus, (c.size, 1)))
             cand, owner, taus_c = np.concatenate(cand), np.concatenate(owner), np.vstack(taus_c)
-            sr, conv = newton_roots(A0, mats, taus_c, cand)
+            sr, conv, _ = newton_certified(A0, mats, taus_c, cand, accept=False)
             res = np.full(sr.size, np.inf)
             if conv.any():
                 res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])

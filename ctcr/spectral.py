@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["chebyshev", "generator_matrix", "generator_eigenvalues"]
+__all__ = ["chebyshev", "generator_eigenvalues", "generator_matrices", "generator_matrix"]
 
 
 def chebyshev(N: int):
@@ -60,6 +60,47 @@ def generator_matrix(A0, A, tau, N: int):
         row = _lagrange_row(x, 1.0 - 2.0 * tk / tmax)  # theta = -tk
         first += np.kron(row[None, :], Ak)
     G[:n, :] = first
+    return G
+
+
+def generator_matrices(A0, A, taus, N: int):
+    """:func:`generator_matrix` for many delay vectors at once: ``taus`` (P, m), every row with
+    a positive largest delay; returns (P, n(N+1), n(N+1)).
+
+    The matrices of one size differ only in the scale 2 / tau_max of the differentiation block
+    and in the Lagrange rows of the delays in the first block row, so the Kronecker product is
+    formed once and the rows are evaluated for all points together (the same barycentric
+    formula as :func:`generator_matrix`).
+    """
+    A0 = np.asarray(A0, dtype=float)
+    n = A0.shape[0]
+    taus = np.asarray(taus, dtype=float).reshape(len(taus), -1)
+    P = taus.shape[0]
+    tmax = taus.max(axis=1)
+    x, D = chebyshev(N)
+    G = np.kron(D, np.eye(n))[None] * (2.0 / tmax)[:, None, None]
+    w = (-1.0) ** np.arange(N + 1)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    first = np.zeros((P, n, n * (N + 1)))
+    first[:, :, :n] += A0
+    for k, Ak in enumerate(A):
+        t = 1.0 - 2.0 * taus[:, k] / tmax  # theta = -tau_k
+        d = t[:, None] - x[None, :]
+        hit = np.isclose(d, 0.0, atol=1e-15)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = w / d
+            rows = q / q.sum(axis=1, keepdims=True)
+        anyhit = hit.any(axis=1)
+        if anyhit.any():
+            one = np.zeros((int(anyhit.sum()), N + 1))
+            one[np.arange(one.shape[0]), np.argmax(hit[anyhit], axis=1)] = 1.0
+            rows[anyhit] = one
+        # kron(row, A_k) for every point: (P, n, (N + 1) n)
+        first += (rows[:, None, :, None] * np.asarray(Ak, float)[None, :, None, :]).reshape(
+            P, n, (N + 1) * n
+        )
+    G[:, :n, :] = first
     return G
 
 
