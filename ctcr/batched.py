@@ -45,7 +45,13 @@ from .collocation import (
 )
 from .errors import InputError
 
-__all__ = ["count_right_of_many", "delta_pair", "jit_kernel", "newton_certified"]
+__all__ = [
+    "count_right_of_many",
+    "delta_pair",
+    "inverse_batched",
+    "jit_kernel",
+    "newton_certified",
+]
 
 
 def delta_pair(A0, flat, taus, s):
@@ -80,7 +86,8 @@ def newton_certified(
     that of :func:`ctcr.collocation.residual_ok`: relative backward error
     sigma_min(Delta(s)) / (|s| + ||A0|| + sum ||A_k|| |exp(-s tau_k)|) <= RESIDUAL_TOL.
 
-    Each Newton solve carries one more right-hand side, a fixed generic b (|b| = sqrt(n)):
+    Each Newton step inverts Delta(s_k) (one batched LU: the trace and, for a fixed generic b
+    with |b| = sqrt(n), Delta(s_k)^-1 b follow from the inverse):
     sigma_min(Delta(s_k)) <= |b| / |Delta(s_k)^-1 b|. At the last iterate s = s_k - step, since
     sigma_min moves by at most ||Delta(s) - Delta(s_k)||_2
     <= |step| (1 + sum ||A_j|| tau_j |exp(-s_k tau_j)| exp(|step| tau_j)),
@@ -137,11 +144,10 @@ def newton_certified(
             sa = s[active]
             ta = taus[active]
             D, Dp, E = delta_pair(A0, flat, ta, sa)
-            rhs = np.empty((sa.size, n, n + 1), complex)
-            rhs[:, :, :n] = Dp
-            rhs[:, :, n] = b
-            X = solve_batched(D, rhs)
-            tr = np.trace(X[:, :, :n], axis1=1, axis2=2)
+            # one LU per matrix: the inverse (cheaper in a batch than a solve with the n + 1
+            # right-hand sides [Delta', b]), then trace(Delta^-1 Delta') and Delta^-1 b
+            Di = inverse_batched(D)
+            tr = np.einsum("cij,cji->c", Di, Dp)
             fin = np.isfinite(tr)
             step = np.where(fin, 1.0 / tr, np.nan)
             # an exactly singular Delta(s) (solve fell back to inf): s is a root already
@@ -154,7 +160,7 @@ def newton_certified(
             failed[active[bad]] = True
             done[active[conv]] = True
             if conv.any():
-                v = X[conv, :, n]
+                v = Di[conv] @ b
                 bk = np.sqrt(n) / np.linalg.norm(v, axis=1)  # inf solve (exact root): 0
                 st = np.abs(step[conv])
                 move = st
@@ -181,6 +187,29 @@ def newton_certified(
                 )
             ok[conv_all] = okc
     return s, conv_all, ok
+
+
+def inverse_batched(D):
+    """Batched inverse; a singular member gives inf entries (its s is an exact root), as
+    :func:`ctcr.collocation.solve_batched` does for a solve."""
+    try:
+        return np.linalg.inv(D)
+    except np.linalg.LinAlgError:
+        pass
+    out = np.full(D.shape, np.inf, dtype=np.result_type(D, complex))
+    with np.errstate(all="ignore"):
+        regular = np.linalg.det(D) != 0
+    try:
+        out[regular] = np.linalg.inv(D[regular])
+        return out
+    except np.linalg.LinAlgError:
+        pass
+    for i in np.nonzero(regular)[0]:
+        try:
+            out[i] = np.linalg.inv(D[i])
+        except np.linalg.LinAlgError:
+            out[i] = np.inf
+    return out
 
 
 _KERNEL: dict = {}

@@ -63,8 +63,8 @@ def test_newton_certified_equals_newton_then_residual(plant_points, kernel):
     np.testing.assert_array_equal(c2, c1)
     np.testing.assert_array_equal(ok2, ok1)
     assert ok2.sum() >= 3 * len(taus)  # every near start is accepted
-    # the same iteration on the same arrays: equal to rounding (numpy: 0; the compiled LU
-    # pivots and sums in its own order, ~1e-15 relative at these simple roots)
+    # the same iteration on the same arrays, the trace from an inverse (numpy) or a compiled
+    # LU (jit) instead of a solve: equal to rounding, ~1e-15 relative at these simple roots
     assert np.all(np.abs(s2[c1] - s1[c1]) <= 1e-13 * (1 + np.abs(s1[c1])))
     # the accepted roots are the certified roots the starts were taken from
     cert = np.concatenate([r.roots for r in roots])
