@@ -40,7 +40,6 @@ from .collocation import (
     RESIDUAL_TOL,
     STEP_TOL,
     relative_residuals,
-    solve_batched,
     spectral_norms,
 )
 from .errors import InputError
@@ -236,7 +235,7 @@ def _phase(A0, flat, taus, sig, w):
     """sign det Delta, log |det Delta| and trace(Delta^-1 Delta') on s = sig + i w (batched)."""
     D, Dp, _ = delta_pair(A0, flat, taus, sig + 1j * w)
     sign, logabs = np.linalg.slogdet(D)
-    T = np.trace(solve_batched(D, Dp), axis1=1, axis2=2)
+    T = np.einsum("cij,cji->c", inverse_batched(D), Dp)
     return sign, logabs, np.where(np.isfinite(T), T, np.inf)
 
 

@@ -382,6 +382,10 @@ class DominantSweep:
         """Checks (a) and (b) on continued roots ``s`` at points ``rows`` of line j, and the
         lattice points of (c)."""
         L, counts, bnd, stats = self.L, self.counts, self.bnd, self.stats
+        # points whose certified set was made before the continuation reached them (the
+        # lattice points of the first line, where its chains start): only compared below
+        seeded = self.isfull[rows, j]
+        kept = [a[rows[seeded], j].copy() for a in (self.R, self.F, self.dom_idx)]
         d = rightmost_index(s)
         self.R[rows, j], self.F[rows, j], self.dom_idx[rows, j] = s, floor, d
         self.done[rows, j] = True
@@ -417,7 +421,7 @@ class DominantSweep:
             self.pending.append((int(rows[k]), j))
         if len(self.pending) >= 16:
             self.submit()
-        ks = np.nonzero((reason != "") & (reason != "switch") & (reason != "verify"))[0]
+        ks = np.nonzero((reason != "") & (reason != "switch") & (reason != "verify") & ~seeded)[0]
         pre = [None] * ks.size
         if ks.size > 1:
             pre = certified_batch(
@@ -434,6 +438,12 @@ class DominantSweep:
             i = int(rows[k])
             up = self.put_full(i, j, reason[k], pk)
             if ok[k] and self.missed(i, j, s[k, d[k]], up):
+                misses.append((i, j))
+        idx = rows[seeded]
+        self.R[idx, j], self.F[idx, j], self.dom_idx[idx, j] = kept
+        for k in np.nonzero(seeded)[0]:
+            i = int(rows[k])
+            if ok[k] and self.missed(i, j, s[k, d[k]], self.R[i, j]):
                 misses.append((i, j))
         self.repair(misses, j)
 
@@ -454,18 +464,30 @@ class DominantSweep:
     def run(self):
         """Sweep every line; returns the dominant root per point (n1, n2) complex."""
         t1, t2, R, F, dom_idx = self.t1, self.t2, self.R, self.F, self.dom_idx
-        # first line (tau2 = t2[0]), sequentially along tau1
-        self.put_full(0, 0, "lattice")
-        for i in range(1, self.n1):
-            g = R[i - 1, 0][None]
-            s, bad, move = self.continue_batch(g, g, np.array([[t1[i], t2[0]]]))
+        # first line (tau2 = t2[0]): its lattice points certified in one batch, then one chain
+        # of continuation along tau1 from each to the next, the chains advanced together (each
+        # step one batch); a chain's last step reaches the next lattice point, where the
+        # continued root is compared with the certified one (a miss is repaired)
+        lat = np.nonzero(self.lat_row)[0]
+        pre = certified_batch(
+            self.system,
+            [(t1[i], t2[0]) for i in lat],
+            2 * self.L,
+            self.N_map or 16,
+            [self.need(int(i), 0) for i in lat],
+            self.L,
+            self.tmax,
+        )
+        for i, p in zip(lat, pre):
+            self.put_full(int(i), 0, "lattice", p)
+        starts, ends = lat[:-1], lat[1:]
+        for step in range(1, int(np.max(ends - starts, initial=0)) + 1):
+            rows = (starts + step)[starts + step <= ends]
+            g = R[rows - 1, 0]
+            taus = np.column_stack([t1[rows], np.full(rows.size, t2[0])])
+            s, bad, move = self.continue_batch(g, g, taus)
             self.process(
-                0,
-                np.array([i]),
-                s,
-                bad,
-                F[i - 1, 0] + self.speed_factor * move,
-                np.array([dom_idx[i - 1, 0]]),
+                0, rows, s, bad, F[rows - 1, 0] + self.speed_factor * move, dom_idx[rows - 1, 0]
             )
         self.reseed_line(0)
         # the other lines, each as one batch from the line before
