@@ -114,6 +114,7 @@ import numpy as np
 
 from .counting import line_crossings
 from .errors import ConsistencyError, InputError
+from .linecross import lines_crossings
 from .protocol import BOUNDARY_TOL
 from .rootsets import certified_batch, near_axis
 from .stability_map import stability_map
@@ -216,13 +217,18 @@ def ctcr_grid_counts(stab, tau1, tau2):
     counts = np.zeros((tau1.size, len(tau2)), int)
     bnd = np.zeros((tau1.size, len(tau2)), bool)
     tol = BOUNDARY_TOL * np.maximum(1.0, tau1)
+    # the crossings of all lines polished in one batch; a line that needs line_crossings'
+    # fallbacks is computed by it (ctcr.linecross)
+    many = lines_crossings(sysm.A0, sysm.A, stab.segments, 1, np.asarray(tau2, float), sc)
     for j, p in enumerate(tau2):
         nu, on = stab.axis[1].unstable_roots(float(p), BOUNDARY_TOL)
         col = np.full(tau1.size, nu, int)
         b = np.zeros(tau1.size, bool)
         b |= on & (np.abs(tau1) <= tol)
         if np.any(tau1 > 0):
-            lc = line_crossings(sysm.A0, sysm.A, stab.segments, 1, float(p), sc)
+            lc = many[j]
+            if lc is None:
+                lc = line_crossings(sysm.A0, sysm.A, stab.segments, 1, float(p), sc)
             if not lc.converged:
                 raise ConsistencyError(f"crossing polish did not converge on the line tau2 = {p!r}")
             for pos, ds in zip(lc.position, lc.ds):

@@ -123,3 +123,36 @@ def test_kernel_name_checked():
     with pytest.raises(InputError) as exc:
         newton_certified(system.A0, system.A, [[0.1, 0.2]], [-1.0 + 1j], kernel="fortran")
     assert exc.value.field == "kernel"
+
+
+def test_lines_crossings_equal_line_by_line(case_ii, map_case_ii):
+    """The batched crossings of 60 lines tau2 = p (ctcr.linecross) against line_crossings line by
+    line: the same crossings (positions to 1e-10, the Newton polish of each to ~1e-13), the
+    same count changes, and the grid counts they give equal to the stability map's own count
+    at points between the lines' crossings."""
+    from ctcr.counting import line_crossings
+    from ctcr.dominant import ctcr_grid_counts
+    from ctcr.linecross import lines_crossings
+
+    sysm, stab = case_ii.system, map_case_ii
+    t2 = np.linspace(0.0, case_ii.box_list[1][1], 60)
+    many = lines_crossings(sysm.A0, sysm.A, stab.segments, 1, t2, sysm.scale())
+    assert sum(lc is not None for lc in many) >= 55  # the batch handles the common case
+    crossings = 0
+    for p, lc in zip(t2, many):
+        if lc is None:
+            continue
+        ref = line_crossings(sysm.A0, sysm.A, stab.segments, 1, float(p), sysm.scale())
+        assert lc.converged and ref.converged
+        np.testing.assert_allclose(lc.position, ref.position, atol=1e-10, rtol=0)
+        np.testing.assert_allclose(lc.ds, ref.ds, atol=1e-9, rtol=1e-9)
+        np.testing.assert_array_equal(lc.change, ref.change)
+        crossings += lc.position.size
+    assert crossings > 20  # the lines cut the stability boundaries many times
+    t1 = np.linspace(0.0, case_ii.box_list[0][1], 7)
+    counts, bnd = ctcr_grid_counts(stab, t1, t2[::6])
+    for i, a in enumerate(t1):
+        for j, b in enumerate(t2[::6]):
+            v = stab.query((a, b))
+            if v.verdict != "boundary" and not bnd[i, j]:
+                assert counts[i, j] == v.unstable_roots
