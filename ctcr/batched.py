@@ -43,6 +43,7 @@ from .collocation import (
     spectral_norms,
 )
 from .errors import InputError
+from .lowrank import lowrank_quotient, lowrank_structure, woodbury_bound
 
 __all__ = [
     "count_right_of_many",
@@ -74,6 +75,13 @@ def delta_pair(A0, flat, taus, s):
     return D, Dp, E
 
 
+# From this many states on, the low-rank step is the default where it applies: measured on 800
+# roots of one grid line, at n = 4 it costs about what the dense batched inverse costs (LAPACK's
+# per-matrix work is small there), at n = 10 (the mass chain of tests/dominant_plants.py) a
+# quarter of it.
+LOWRANK_STATES = 6
+
+
 def newton_certified(
     A0, mats, taus, s0, maxit: int = NEWTON_MAXIT, kernel: str | None = None, accept: bool = True
 ):
@@ -100,10 +108,12 @@ def newton_certified(
     mats : sequence of (n, n) arrays, the active delay matrices.
     taus : (c, m) or (m,) array of delays per start.
     s0 : (c,) complex starts.
-    kernel : {None, "numpy", "jit"}
-        "numpy": the vectorised kernel (the reference); "jit": the compiled one of
-        :mod:`ctcr.batched_jit` (numba); None (default): the compiled one where
-        :func:`jit_kernel` gives it (``CTCR_JIT=1``), else numpy.
+    kernel : {None, "numpy", "lowrank", "jit"}
+        "numpy": the vectorised dense kernel (the reference); "lowrank": the steps of
+        :mod:`ctcr.lowrank` (delay matrices of total rank below n); "jit": the compiled dense
+        kernel of :mod:`ctcr.batched_jit` (numba); None (default): the compiled one where
+        :func:`jit_kernel` gives it (``CTCR_JIT=1``), else lowrank where it applies and
+        n >= LOWRANK_STATES, else numpy.
     accept : bool
         False: Newton only (the caller computes residuals itself); ``accepted`` is then None.
 
@@ -122,11 +132,16 @@ def newton_certified(
     tmax = taus.max(axis=1) if m else np.zeros(c)
     norms = spectral_norms(A0, mats)
     b = np.exp(1j * np.arange(1, n + 1))  # fixed, generic direction (as residual_ok)
-    if kernel not in (None, "numpy", "jit"):
-        raise InputError("kernel", kernel, "must be None, 'numpy' or 'jit'")
-    jit = None if kernel == "numpy" else jit_kernel(kernel == "jit")
+    if kernel not in (None, "numpy", "lowrank", "jit"):
+        raise InputError("kernel", kernel, "must be None, 'numpy', 'lowrank' or 'jit'")
+    jit = None if kernel in ("numpy", "lowrank") else jit_kernel(kernel == "jit")
     if kernel == "jit" and jit is None:
         raise InputError("kernel", kernel, "the compiled kernel needs numba installed")
+    lr = None
+    if jit is None and m and (kernel == "lowrank" or (kernel is None and n >= LOWRANK_STATES)):
+        lr = lowrank_structure(A0, mats)
+    if kernel == "lowrank" and lr is None:
+        raise InputError("kernel", kernel, "the delay matrices' total rank is not below n")
     done = np.zeros(c, bool)
     failed = np.zeros(c, bool)
     bound = np.full(c, np.inf)  # upper bound of sigma_min(Delta) at the final iterate
@@ -142,15 +157,27 @@ def newton_certified(
                 break
             sa = s[active]
             ta = taus[active]
-            D, Dp, E = delta_pair(A0, flat, ta, sa)
-            # one LU per matrix: the inverse (cheaper in a batch than a solve with the n + 1
-            # right-hand sides [Delta', b]), then trace(Delta^-1 Delta') and Delta^-1 b
-            Di = inverse_batched(D)
-            tr = np.einsum("cij,cji->c", Di, Dp)
+            if lr is not None:
+                # low-rank delay matrices: the quotient without an n x n solve (ctcr.lowrank);
+                # the dense step where it is not trusted
+                tr, dense = lowrank_quotient(lr, ta, sa)
+            else:
+                dense = slice(None)
+            exact = np.zeros(sa.size, bool)
+            if lr is None or dense.any():
+                D, Dp, E = delta_pair(A0, flat, ta[dense], sa[dense])
+                # one LU per matrix: the inverse (cheaper in a batch than a solve with the n + 1
+                # right-hand sides [Delta', b]), then trace(Delta^-1 Delta') and Delta^-1 b
+                Di = inverse_batched(D)
+                trd = np.einsum("cij,cji->c", Di, Dp)
+                # an exactly singular Delta(s) (the inverse fell back to inf): s is a root
+                exact[dense] = ~np.isfinite(trd) & np.all(np.isfinite(D.reshape(len(D), -1)), 1)
+                if lr is None:
+                    tr = trd
+                else:
+                    tr[dense] = trd
             fin = np.isfinite(tr)
             step = np.where(fin, 1.0 / tr, np.nan)
-            # an exactly singular Delta(s) (solve fell back to inf): s is a root already
-            exact = ~fin & np.all(np.isfinite(D.reshape(sa.size, -1)), axis=1)
             step = np.where(exact, 0.0, step)
             snew = sa - step
             bad = ~np.isfinite(snew) | (-snew.real * tmax[active] > EXP_MAX)
@@ -158,7 +185,7 @@ def newton_certified(
             s[active] = np.where(bad, sa, snew)
             failed[active[bad]] = True
             done[active[conv]] = True
-            if conv.any():
+            if conv.any() and lr is None:
                 v = Di[conv] @ b
                 bk = np.sqrt(n) / np.linalg.norm(v, axis=1)  # inf solve (exact root): 0
                 st = np.abs(step[conv])
@@ -172,6 +199,9 @@ def newton_certified(
         conv_all = done & ~failed
         if not accept:
             return s, conv_all, None
+        if lr is not None and conv_all.any():
+            # the bound at the final iterate itself, from a Woodbury null-vector estimate
+            bound[conv_all] = woodbury_bound(lr, A0, flat, taus[conv_all], s[conv_all], b)
         ok = np.zeros(c, bool)
         if conv_all.any():
             sc = s[conv_all]

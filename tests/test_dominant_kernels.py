@@ -35,6 +35,7 @@ def plant_points():
 
 KERNELS = [
     "numpy",
+    "lowrank",
     pytest.param("jit", marks=pytest.mark.slow),  # the first compilation takes ~8 s (cached)
 ]
 
@@ -52,9 +53,11 @@ def test_newton_certified_equals_newton_then_residual(plant_points, kernel):
     starts, tt = [], []
     for t, r in zip(taus, roots):
         up = r.roots[r.roots.imag >= 0][:3]
-        # near starts (converge), and one far start per point (diverges or lands elsewhere)
-        starts += list(up * (1 + 1e-3 * rng.normal(size=up.size))) + [40.0 + 300j]
-        tt += [t] * (up.size + 1)
+        # near starts (converge), one far start per point (diverges or lands elsewhere) and
+        # one on an eigenvalue of A0 (where the low-rank quotient is not used)
+        eig0 = np.linalg.eigvals(system.A0)
+        starts += list(up * (1 + 1e-3 * rng.normal(size=up.size))) + [40.0 + 300j, eig0[0]]
+        tt += [t] * (up.size + 2)
     starts, tt = np.array(starts), np.array(tt)
     s1, c1 = newton_roots(system.A0, system.A, tt, starts)
     ok1 = np.zeros(starts.size, bool)
@@ -156,3 +159,36 @@ def test_lines_crossings_equal_line_by_line(case_ii, map_case_ii):
             v = stab.query((a, b))
             if v.verdict != "boundary" and not bnd[i, j]:
                 assert counts[i, j] == v.unstable_roots
+
+
+def test_lowrank_kernel_on_ten_states():
+    """The low-rank step (the default from LOWRANK_STATES states on) against the dense kernel on
+    the 10-state mass chain: the same decisions, the same roots to rounding; and where the
+    delay matrices have full rank there is no low-rank structure."""
+    from ctcr.lowrank import lowrank_structure
+    from tests.dominant_plants import mass_chain
+
+    system, (h1, h2) = mass_chain()
+    lr = lowrank_structure(system.A0, system.A)
+    assert lr is not None and lr.owner.size == 2  # one actuator per delay
+    rng = np.random.default_rng(8)
+    taus = np.column_stack([rng.uniform(0.05, h1, 4), rng.uniform(0.05, h2, 4)])
+    starts, tt = [], []
+    for t in taus:
+        r = rightmost_roots(system, tuple(t), 8)
+        up = r.roots[r.roots.imag >= 0]
+        starts += list(up * (1 + 1e-4 * rng.normal(size=up.size)))
+        tt += [t] * up.size
+    starts, tt = np.array(starts), np.array(tt)
+    dense = newton_certified(system.A0, system.A, tt, starts, kernel="numpy")
+    low = newton_certified(system.A0, system.A, tt, starts)  # the default: low-rank at n = 10
+    np.testing.assert_array_equal(low[1], dense[1])
+    np.testing.assert_array_equal(low[2], dense[2])
+    assert low[2].sum() >= 0.9 * starts.size
+    ok = dense[2]
+    assert np.all(np.abs(low[0][ok] - dense[0][ok]) <= 1e-12 * (1 + np.abs(dense[0][ok])))
+    full = [np.eye(3), np.diag([1.0, 2.0, 3.0])]
+    assert lowrank_structure(-np.eye(3), full) is None
+    with pytest.raises(InputError) as exc:
+        newton_certified(-np.eye(3), full, [[0.1, 0.2]], [-1.0 + 0j], kernel="lowrank")
+    assert exc.value.field == "kernel"
