@@ -43,7 +43,7 @@ from .collocation import (
     spectral_norms,
 )
 from .errors import InputError
-from .lowrank import lowrank_quotient, lowrank_structure, woodbury_bound
+from .lowrank import lowrank_bound, lowrank_quotient, lowrank_structure
 
 __all__ = [
     "count_right_of_many",
@@ -75,11 +75,11 @@ def delta_pair(A0, flat, taus, s):
     return D, Dp, E
 
 
-# From this many states on, the low-rank step is the default where it applies: measured on 800
-# roots of one grid line, at n = 4 it costs about what the dense batched inverse costs (LAPACK's
-# per-matrix work is small there), at n = 10 (the mass chain of tests/dominant_plants.py) a
-# quarter of it.
-LOWRANK_STATES = 6
+# With CTCR_JIT=1 the compiled dense kernel is used below this many states and the low-rank
+# step (where it applies) from it on: measured on 800 roots of one grid line (min of 7 runs),
+# numpy dense / low-rank / compiled dense took 3.1 / 2.2 / 1.5 ms on case II, 3.8 / 1.9 / 1.4 ms
+# on the two-mass plant (n = 4) and 17.2 / 5.1 / 11.6 ms on the 10-state mass chain.
+JIT_STATES = 6
 
 
 def newton_certified(
@@ -111,9 +111,9 @@ def newton_certified(
     kernel : {None, "numpy", "lowrank", "jit"}
         "numpy": the vectorised dense kernel (the reference); "lowrank": the steps of
         :mod:`ctcr.lowrank` (delay matrices of total rank below n); "jit": the compiled dense
-        kernel of :mod:`ctcr.batched_jit` (numba); None (default): the compiled one where
-        :func:`jit_kernel` gives it (``CTCR_JIT=1``), else lowrank where it applies and
-        n >= LOWRANK_STATES, else numpy.
+        kernel of :mod:`ctcr.batched_jit` (numba); None (default): lowrank where it applies,
+        else numpy; with ``CTCR_JIT=1`` (:func:`jit_kernel`) the compiled kernel below
+        JIT_STATES states or where lowrank does not apply.
     accept : bool
         False: Newton only (the caller computes residuals itself); ``accepted`` is then None.
 
@@ -134,14 +134,16 @@ def newton_certified(
     b = np.exp(1j * np.arange(1, n + 1))  # fixed, generic direction (as residual_ok)
     if kernel not in (None, "numpy", "lowrank", "jit"):
         raise InputError("kernel", kernel, "must be None, 'numpy', 'lowrank' or 'jit'")
-    jit = None if kernel in ("numpy", "lowrank") else jit_kernel(kernel == "jit")
-    if kernel == "jit" and jit is None:
-        raise InputError("kernel", kernel, "the compiled kernel needs numba installed")
-    lr = None
-    if jit is None and m and (kernel == "lowrank" or (kernel is None and n >= LOWRANK_STATES)):
-        lr = lowrank_structure(A0, mats)
+    lr = lowrank_structure(A0, mats) if m and kernel in (None, "lowrank") else None
     if kernel == "lowrank" and lr is None:
         raise InputError("kernel", kernel, "the delay matrices' total rank is not below n")
+    jit = None
+    if kernel == "jit" or (kernel is None and (lr is None or n < JIT_STATES)):
+        jit = jit_kernel(kernel == "jit")
+    if kernel == "jit" and jit is None:
+        raise InputError("kernel", kernel, "the compiled kernel needs numba installed")
+    if jit is not None:
+        lr = None
     done = np.zeros(c, bool)
     failed = np.zeros(c, bool)
     bound = np.full(c, np.inf)  # upper bound of sigma_min(Delta) at the final iterate
@@ -200,8 +202,8 @@ def newton_certified(
         if not accept:
             return s, conv_all, None
         if lr is not None and conv_all.any():
-            # the bound at the final iterate itself, from a Woodbury null-vector estimate
-            bound[conv_all] = woodbury_bound(lr, A0, flat, taus[conv_all], s[conv_all], b)
+            # the bound at the final iterate itself, from the low-rank null-vector estimate
+            bound[conv_all] = lowrank_bound(lr, A0, flat, taus[conv_all], s[conv_all])
         ok = np.zeros(c, bool)
         if conv_all.any():
             sc = s[conv_all]

@@ -3,18 +3,23 @@
 The analogue of the seed paper's Figs. 7 and 8 (Re s_dom over the delay plane). A certified
 per-point computation (:func:`ctcr.roots.rightmost_roots`: collocation eigenproblem, Newton
 polish, argument-principle count) costs ~7-15 ms; here most points are reached by continuation
-(200 x 200 points in ~2-2.5 s of CPU time on the paper's case II and on the three plants of
-tests/dominant_plants.py, instead of ~6 minutes; tests/benchmarks/bench_dominant_plants.py).
+(tests/benchmarks/bench_dominant_plants.py measures 200 x 200 maps on the paper's case II and on
+four other plants, side by side with an earlier commit).
 
 The scheme
 ----------
 (The sweep itself is :class:`ctcr.sweep.DominantSweep`; the operations on tracked root sets are in
-:mod:`ctcr.rootsets`, the shared collocation and Newton primitives in :mod:`ctcr.collocation`.)
+:mod:`ctcr.rootsets`, the shared collocation and Newton primitives in :mod:`ctcr.collocation`,
+the batched kernels -- Newton with its residual test, argument-principle counts of many points,
+the low-rank Newton step, the grid lines' CTCR crossings -- in :mod:`ctcr.batched`,
+:mod:`ctcr.lowrank` and :mod:`ctcr.linecross`.)
 
 * The grid is swept line by line (tau2 = const, one column ``[:, j]`` of the arrays). Every line
   starts from the tracked roots of the previous line (with a linear predictor where the previous
-  two lines carry the same branches) and all its points x tracked roots are Newton-polished in one
-  vectorised batch (:func:`ctcr.roots.newton_roots`). The tracked set at a point is ``track``
+  two lines carry the same branches, quadratic where three do) and all its points x tracked roots
+  are Newton-polished in one vectorised batch (:func:`ctcr.batched.newton_certified`). The first
+  line is continued along tau1 in chains, one from each of its lattice points (certified first,
+  in one batch) to the next, all chains advanced together. The tracked set at a point is ``track``
   upper-half-plane roots, followed as branches; every member is a genuine root (Newton-converged,
   relative residual <= :data:`ctcr.roots.RESIDUAL_TOL`), a member that fails is an empty slot.
 * A *certified computation* is :func:`certified_batch` (the computation of

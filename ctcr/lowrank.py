@@ -15,17 +15,17 @@ Near an eigenvalue of A0 (s within 1e-3 (1 + |s|) of a diagonal entry of T) the 
 quotient cancel; there, and wherever the quotient is not finite, the dense step of
 :func:`ctcr.batched.newton_certified` is taken instead.
 
-The residual test of a converged root needs a vector close to the null vector of Delta(s): x =
-Delta^-1 b by the Woodbury formula, and then sigma_min(Delta(s)) <= |Delta(s) x| / |x| with
+The residual test of a converged root needs a vector close to the null vector of Delta(s): at a
+root, x = R(s) U c with C(s) c = 0 is one, and sigma_min(Delta(s)) <= |Delta(s) x| / |x| with
 Delta(s) x evaluated directly from the dense matrices, a rigorous bound whatever the accuracy of
-x (:func:`woodbury_bound`).
+x (:func:`lowrank_bound`).
 
 References
 ----------
 W. Michiels, S.-I. Niculescu, "Stability, Control, and Computation for Time-Delay Systems", 2nd
 ed., SIAM, 2014 (section 2.2.1, Newton correction).
-G. H. Golub, C. F. Van Loan, "Matrix Computations", 4th ed., 2013 (sections 2.1.4 and 7.1: the
-Sherman-Morrison-Woodbury formula, the Schur decomposition).
+G. H. Golub, C. F. Van Loan, "Matrix Computations", 4th ed., 2013 (section 7.1: the Schur
+decomposition).
 """
 
 from __future__ import annotations
@@ -35,9 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .collocation import solve_batched
-
-__all__ = ["LowRank", "lowrank_structure", "lowrank_quotient", "woodbury_bound"]
+__all__ = ["LowRank", "lowrank_bound", "lowrank_quotient", "lowrank_structure"]
 
 # Singular values of A_k below this, relative to the largest, are rounding of an exactly
 # low-rank product (B_k K_k gives ~1e-16); the step only needs the operator to rounding, and the
@@ -94,14 +92,16 @@ def _backsolve(T, dinvT, B):
     """(s I - T) Y = B for every root, in row-first layout: T (n, n) upper triangular, dinvT
     (n, c) = 1 / (s - T_ii), B (n, q) or (n, c, q). Returns Y (n, c, q)."""
     n, c = dinvT.shape
-    B = np.broadcast_to(B[:, None, :] if B.ndim == 2 else B, (n, c, B.shape[-1]))
-    Y = np.empty(B.shape, complex)
+    q = B.shape[-1]
+    B = np.broadcast_to(B[:, None, :] if B.ndim == 2 else B, (n, c, q))
+    Y = np.empty((n, c * q), complex)
+    flatB = B.reshape(n, c * q) if B.flags.c_contiguous else None
     for i in range(n - 1, -1, -1):
-        acc = B[i]
+        acc = flatB[i] if flatB is not None else B[i].reshape(-1)
         if i + 1 < n:
-            acc = acc + np.tensordot(T[i, i + 1 :], Y[i + 1 :], axes=1)
-        Y[i] = acc * dinvT[i, :, None]
-    return Y
+            acc = acc + T[i, i + 1 :] @ Y[i + 1 :]
+        Y[i] = (acc.reshape(c, q) * dinvT[i, :, None]).reshape(-1)
+    return Y.reshape(n, c, q)
 
 
 def _trace_inv_prod(C, Cp):
@@ -142,29 +142,35 @@ def lowrank_quotient(lr: LowRank, taus, s):
     return q, distrust
 
 
-def woodbury_bound(lr: LowRank, A0, flat, taus, s, b):
-    """An upper bound of sigma_min(Delta(s)) per root: |Delta(s) x| / |x| with x = Delta(s)^-1 b
-    by the Woodbury formula; Delta(s) x is formed from the dense matrices (``flat``: the A_k as
-    one complex (m, n^2) array), so the bound holds whatever the accuracy of x (inf where x is
-    not finite or zero)."""
+def lowrank_bound(lr: LowRank, A0, flat, taus, s):
+    """An upper bound of sigma_min(Delta(s)) per root: |Delta(s) x| / |x| for the null-vector
+    estimate x = R(s) U c, c a null vector of the capacitance matrix C(s) (at a root,
+    (s I - A0) x = U E V^T x exactly when C c = 0). Delta(s) x is formed from the dense matrices
+    (``flat``: the A_k as one complex (m, n^2) array), so the bound holds whatever the accuracy
+    of x (inf where x is not finite or zero)."""
     n = A0.shape[0]
     E = np.exp(-s[:, None] * taus)
     Er = E[:, lr.owner]
     dinv = 1.0 / (s[None, :] - lr.diag[:, None])
-    qb = (lr.Q.conj().T @ b)[:, None]
-    Y = _backsolve(lr.T, dinv, np.concatenate([lr.Ut, qb], axis=1))  # (n, c, r + 1)
-    YU, yb = Y[:, :, :-1], Y[:, :, -1]
+    Y = _backsolve(lr.T, dinv, lr.Ut)  # (n, c, r)
     r = lr.owner.size
-    C = -Er[:, :, None] * np.tensordot(lr.Vt, YU, axes=(1, 0)).transpose(1, 0, 2)
+    C = -Er[:, :, None] * np.tensordot(lr.Vt, Y, axes=(1, 0)).transpose(1, 0, 2)
     C[:, np.arange(r), np.arange(r)] += 1.0
-    rhs = Er * (lr.Vt @ yb).T
-    with np.errstate(all="ignore"):
-        w = solve_batched(C, rhs[:, :, None])[:, :, 0]  # singular C: inf, no bound
-    x = (yb.T + np.einsum("ncr,cr->cn", YU, w)) @ lr.Q.T
+    if r == 1:
+        cvec = np.ones((s.size, 1), complex)
+    elif r == 2:
+        # orthogonal (in the bilinear sense) to the larger row of C
+        first = np.abs(C[:, 0, :]).sum(axis=1) >= np.abs(C[:, 1, :]).sum(axis=1)
+        row = np.where(first[:, None], C[:, 0, :], C[:, 1, :])
+        cvec = np.column_stack([-row[:, 1], row[:, 0]])
+    else:
+        with np.errstate(all="ignore"):
+            cvec = np.linalg.svd(C)[2][:, -1, :].conj()
+    x = np.einsum("ncr,cr->cn", Y, cvec) @ lr.Q.T
     # Delta(s) x = s x - A0 x - sum_k E_k A_k x, from the dense matrices
-    Ax = (flat.reshape(-1, n, n) @ x.T[None]).transpose(2, 0, 1) if flat.shape[0] else None
     Dx = s[:, None] * x - x @ A0.T
-    if Ax is not None:
+    if flat.shape[0]:
+        Ax = (flat.reshape(-1, n, n) @ x.T[None]).transpose(2, 0, 1)  # (c, m, n)
         Dx = Dx - np.einsum("cm,cmn->cn", E, Ax)
     nx = np.linalg.norm(x, axis=1)
     bound = np.linalg.norm(Dx, axis=1) / nx

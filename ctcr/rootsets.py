@@ -3,7 +3,9 @@
 A tracked set is an array of ``L`` upper-half-plane characteristic roots per grid point (NaN: an
 empty slot), every member a Newton-polished root. The functions here are vectorised over points
 (the last axis is the set). :func:`certified_batch` makes the certified computation of
-:func:`ctcr.roots.rightmost_roots` at many points with the Newton iterations batched.
+:func:`ctcr.roots.rightmost_roots` at many points with the generator matrices, eigenproblems,
+Newton iterations and argument-principle counts batched (:mod:`ctcr.batched`), and
+:func:`verify_batch` certifies switch points with their counts batched the same way.
 
 References
 ----------
