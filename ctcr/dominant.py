@@ -16,8 +16,8 @@ the low-rank Newton step, the grid lines' CTCR crossings -- in :mod:`ctcr.batche
 
 * The grid is swept line by line (tau2 = const, one column ``[:, j]`` of the arrays). Every line
   starts from the tracked roots of the previous line (with a linear predictor where the previous
-  two lines carry the same branches, quadratic where three do) and all its points x tracked roots
-  are Newton-polished in one vectorised batch (:func:`ctcr.batched.newton_certified`). The first
+  two lines carry the same branches) and all its points x tracked roots are Newton-polished in
+  one vectorised batch (:func:`ctcr.batched.newton_certified`). The first
   line is continued along tau1 in chains, one from each of its lattice points (certified first,
   in one batch) to the next, all chains advanced together. The tracked set at a point is ``track``
   upper-half-plane roots, followed as branches; every member is a genuine root (Newton-converged,

@@ -501,14 +501,6 @@ class DominantSweep:
                 same = ~self.reseeded[:, j - 1]
                 guess[same] = 2 * prev[same] - R[same, j - 2]
                 guess = np.where(np.isnan(guess), prev, guess)
-                if j >= 3:
-                    # quadratic where the previous three do: an error O(h^3) instead of
-                    # O(h^2), so that most roots converge in one Newton step fewer
-                    three = same & ~self.reseeded[:, j - 2]
-                    w = _extrapolation_weights(t2[j - 3 : j], t2[j])
-                    quad = w[2] * prev + w[1] * R[:, j - 2] + w[0] * R[:, j - 3]
-                    use = three[:, None] & ~np.isnan(quad)
-                    guess = np.where(use, quad, guess)
                 guess = np.where(guess.imag < 0, guess.real + 0j, guess)
             taus_line[:, 1] = t2[j]
             s, bad, move = self.continue_batch(guess, prev, taus_line)
@@ -530,14 +522,3 @@ class DominantSweep:
                 f"computation"
             )
         return np.take_along_axis(R, dom_idx[:, :, None], axis=2)[:, :, 0]
-
-
-def _extrapolation_weights(nodes, t):
-    """Weights of the values at ``nodes`` in the Lagrange polynomial through them, at t."""
-    nodes = np.asarray(nodes, float)
-    w = np.ones(nodes.size)
-    for a in range(nodes.size):
-        for b in range(nodes.size):
-            if a != b:
-                w[a] *= (t - nodes[b]) / (nodes[a] - nodes[b])
-    return w
