@@ -43,7 +43,7 @@ from .collocation import (
     spectral_norms,
 )
 from .errors import InputError
-from .lowrank import lowrank_bound, lowrank_quotient, lowrank_structure
+from .lowrank import lowrank_quotient, lowrank_structure
 
 __all__ = [
     "count_right_of_many",
@@ -80,6 +80,9 @@ def delta_pair(A0, flat, taus, s):
 # numpy dense / low-rank / compiled dense took 3.1 / 2.2 / 1.5 ms on case II, 3.8 / 1.9 / 1.4 ms
 # on the two-mass plant (n = 4) and 17.2 / 5.1 / 11.6 ms on the 10-state mass chain.
 JIT_STATES = 6
+# Dense Newton steps allowed after the low-rank phase (one suffices where it converged: its
+# limit is within ~1e-12 of the dense one, and Newton converges quadratically from there).
+DENSE_POLISH = 4
 
 
 def newton_certified(
@@ -154,56 +157,63 @@ def newton_certified(
             A0, Ak, taus, s, int(maxit), STEP_TOL, EXP_MAX, b, np.asarray(norms[1:], float)
         )
     with np.errstate(all="ignore"):
-        for _ in range(maxit if jit is None else 0):
-            if active.size == 0:
-                break
-            sa = s[active]
-            ta = taus[active]
-            if lr is not None:
-                # low-rank delay matrices: the quotient without an n x n solve (ctcr.lowrank);
-                # the dense step where it is not trusted
-                tr, dense = lowrank_quotient(lr, ta, sa)
-            else:
-                dense = slice(None)
-            exact = np.zeros(sa.size, bool)
-            if lr is None or dense.any():
-                D, Dp, E = delta_pair(A0, flat, ta[dense], sa[dense])
-                # one LU per matrix: the inverse (cheaper in a batch than a solve with the n + 1
-                # right-hand sides [Delta', b]), then trace(Delta^-1 Delta') and Delta^-1 b
-                Di = inverse_batched(D)
-                trd = np.einsum("cij,cji->c", Di, Dp)
-                # an exactly singular Delta(s) (the inverse fell back to inf): s is a root
-                exact[dense] = ~np.isfinite(trd) & np.all(np.isfinite(D.reshape(len(D), -1)), 1)
-                if lr is None:
-                    tr = trd
+        for phase in ((lr, None) if lr is not None else (None,)) if jit is None else ():
+            its = maxit
+            if phase is None and lr is not None:
+                # after the low-rank phase, the dense step from every converged root: the limit is
+                # then a fixed point of the dense iteration (the Schur factors carry a backward
+                # error ~ n eps ||A0||, up to ~4e-13 in the roots of a stiff plant), its residual
+                # bound from the dense inverse; it takes one step where the low-rank one converged
+                active = np.nonzero(done & ~failed)[0]
+                done[:] = False
+                its = DENSE_POLISH
+            for _ in range(its):
+                if active.size == 0:
+                    break
+                sa = s[active]
+                ta = taus[active]
+                if phase is not None:
+                    # low-rank delay matrices: the quotient without an n x n solve (ctcr.lowrank);
+                    # the dense step where it is not trusted
+                    tr, dense = lowrank_quotient(phase, ta, sa)
                 else:
-                    tr[dense] = trd
-            fin = np.isfinite(tr)
-            step = np.where(fin, 1.0 / tr, np.nan)
-            step = np.where(exact, 0.0, step)
-            snew = sa - step
-            bad = ~np.isfinite(snew) | (-snew.real * tmax[active] > EXP_MAX)
-            conv = ~bad & (np.abs(step) <= STEP_TOL * (1.0 + np.abs(snew)))
-            s[active] = np.where(bad, sa, snew)
-            failed[active[bad]] = True
-            done[active[conv]] = True
-            if conv.any() and lr is None:
-                v = Di[conv] @ b
-                bk = np.sqrt(n) / np.linalg.norm(v, axis=1)  # inf solve (exact root): 0
-                st = np.abs(step[conv])
-                move = st
-                if m:
-                    tc = ta[conv]
-                    grow = np.abs(E[conv]) * tc * np.exp(st[:, None] * tc)
-                    move = st * (1.0 + grow @ norms[1:])
-                bound[active[conv]] = np.nan_to_num(bk, nan=np.inf) + move
-            active = active[~(bad | conv)]
+                    dense = slice(None)
+                exact = np.zeros(sa.size, bool)
+                if phase is None or dense.any():
+                    D, Dp, E = delta_pair(A0, flat, ta[dense], sa[dense])
+                    # one LU per matrix: the inverse (cheaper in a batch than a solve with the n + 1
+                    # right-hand sides [Delta', b]), then trace(Delta^-1 Delta') and Delta^-1 b
+                    Di = inverse_batched(D)
+                    trd = np.einsum("cij,cji->c", Di, Dp)
+                    # an exactly singular Delta(s) (the inverse fell back to inf): s is a root
+                    exact[dense] = ~np.isfinite(trd) & np.all(np.isfinite(D.reshape(len(D), -1)), 1)
+                    if phase is None:
+                        tr = trd
+                    else:
+                        tr[dense] = trd
+                fin = np.isfinite(tr)
+                step = np.where(fin, 1.0 / tr, np.nan)
+                step = np.where(exact, 0.0, step)
+                snew = sa - step
+                bad = ~np.isfinite(snew) | (-snew.real * tmax[active] > EXP_MAX)
+                conv = ~bad & (np.abs(step) <= STEP_TOL * (1.0 + np.abs(snew)))
+                s[active] = np.where(bad, sa, snew)
+                failed[active[bad]] = True
+                done[active[conv]] = True
+                if conv.any() and phase is None:
+                    v = Di[conv] @ b
+                    bk = np.sqrt(n) / np.linalg.norm(v, axis=1)  # inf solve (exact root): 0
+                    st = np.abs(step[conv])
+                    move = st
+                    if m:
+                        tc = ta[conv]
+                        grow = np.abs(E[conv]) * tc * np.exp(st[:, None] * tc)
+                        move = st * (1.0 + grow @ norms[1:])
+                    bound[active[conv]] = np.nan_to_num(bk, nan=np.inf) + move
+                active = active[~(bad | conv)]
         conv_all = done & ~failed
         if not accept:
             return s, conv_all, None
-        if lr is not None and conv_all.any():
-            # the bound at the final iterate itself, from the low-rank null-vector estimate
-            bound[conv_all] = lowrank_bound(lr, A0, flat, taus[conv_all], s[conv_all])
         ok = np.zeros(c, bool)
         if conv_all.any():
             sc = s[conv_all]

@@ -15,10 +15,11 @@ Near an eigenvalue of A0 (s within 1e-3 (1 + |s|) of a diagonal entry of T) the 
 quotient cancel; there, and wherever the quotient is not finite, the dense step of
 :func:`ctcr.batched.newton_certified` is taken instead.
 
-The residual test of a converged root needs a vector close to the null vector of Delta(s): at a
-root, x = R(s) U c with C(s) c = 0 is one, and sigma_min(Delta(s)) <= |Delta(s) x| / |x| with
-Delta(s) x evaluated directly from the dense matrices, a rigorous bound whatever the accuracy of
-x (:func:`lowrank_bound`).
+The Schur factors carry a backward error of a few eps ||A0|| (measured: the limits of the
+low-rank iteration lie up to ~4e-13 from the dense ones on the flexible joint of
+tests/dominant_plants.py, ||A0|| ~ 400), so :func:`ctcr.batched.newton_certified` ends every
+low-rank convergence with dense Newton steps (one, as a rule) and takes the residual test from
+the last of them.
 
 References
 ----------
@@ -35,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["LowRank", "lowrank_bound", "lowrank_quotient", "lowrank_structure"]
+__all__ = ["LowRank", "lowrank_quotient", "lowrank_structure"]
 
 # Singular values of A_k below this, relative to the largest, are rounding of an exactly
 # low-rank product (B_k K_k gives ~1e-16); the step only needs the operator to rounding, and the
@@ -140,38 +141,3 @@ def lowrank_quotient(lr: LowRank, taus, s):
     q = dinv.sum(axis=0) + _trace_inv_prod(C, Cp)
     distrust = (np.abs(dist).min(axis=0) <= NEAR_EIG * (1.0 + np.abs(s))) | ~np.isfinite(q)
     return q, distrust
-
-
-def lowrank_bound(lr: LowRank, A0, flat, taus, s):
-    """An upper bound of sigma_min(Delta(s)) per root: |Delta(s) x| / |x| for the null-vector
-    estimate x = R(s) U c, c a null vector of the capacitance matrix C(s) (at a root,
-    (s I - A0) x = U E V^T x exactly when C c = 0). Delta(s) x is formed from the dense matrices
-    (``flat``: the A_k as one complex (m, n^2) array), so the bound holds whatever the accuracy
-    of x (inf where x is not finite or zero)."""
-    n = A0.shape[0]
-    E = np.exp(-s[:, None] * taus)
-    Er = E[:, lr.owner]
-    dinv = 1.0 / (s[None, :] - lr.diag[:, None])
-    Y = _backsolve(lr.T, dinv, lr.Ut)  # (n, c, r)
-    r = lr.owner.size
-    C = -Er[:, :, None] * np.tensordot(lr.Vt, Y, axes=(1, 0)).transpose(1, 0, 2)
-    C[:, np.arange(r), np.arange(r)] += 1.0
-    if r == 1:
-        cvec = np.ones((s.size, 1), complex)
-    elif r == 2:
-        # orthogonal (in the bilinear sense) to the larger row of C
-        first = np.abs(C[:, 0, :]).sum(axis=1) >= np.abs(C[:, 1, :]).sum(axis=1)
-        row = np.where(first[:, None], C[:, 0, :], C[:, 1, :])
-        cvec = np.column_stack([-row[:, 1], row[:, 0]])
-    else:
-        with np.errstate(all="ignore"):
-            cvec = np.linalg.svd(C)[2][:, -1, :].conj()
-    x = np.einsum("ncr,cr->cn", Y, cvec) @ lr.Q.T
-    # Delta(s) x = s x - A0 x - sum_k E_k A_k x, from the dense matrices
-    Dx = s[:, None] * x - x @ A0.T
-    if flat.shape[0]:
-        Ax = (flat.reshape(-1, n, n) @ x.T[None]).transpose(2, 0, 1)  # (c, m, n)
-        Dx = Dx - np.einsum("cm,cmn->cn", E, Ax)
-    nx = np.linalg.norm(x, axis=1)
-    bound = np.linalg.norm(Dx, axis=1) / nx
-    return np.where(np.isfinite(bound) & (nx > 0), bound, np.inf)
