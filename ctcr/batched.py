@@ -75,11 +75,16 @@ def delta_pair(A0, flat, taus, s):
     return D, Dp, E
 
 
-# With CTCR_JIT=1 the compiled dense kernel is used below this many states and the low-rank
-# step (where it applies) from it on: measured on 800 roots of one grid line (min of 7 runs),
-# numpy dense / low-rank / compiled dense took 3.1 / 2.2 / 1.5 ms on case II, 3.8 / 1.9 / 1.4 ms
-# on the two-mass plant (n = 4) and 17.2 / 5.1 / 11.6 ms on the 10-state mass chain.
-JIT_STATES = 6
+# The low-rank step is the default from this many states on (where it applies), and with
+# CTCR_JIT=1 the compiled dense kernel below it. Measured on 800 roots of one grid line (min of
+# 7 runs; numpy dense / low-rank with its dense end / compiled dense): 3.3 / 2.7 / 1.5 ms on
+# case II, 3.9 / 2.5 / 1.4 ms on the two-mass plant (n = 4), 11.1 / 6.2 / 7.6 ms on the 10-state
+# mass chain. At n = 4 the gain is small and the low-rank iterates, equal to rounding where both
+# converge, now and then converge where the dense ones do not (or the reverse), which moves a
+# few jump and CTCR events of the sweep (the flexible joint: 139 full computations instead of
+# 147); the dense step keeps the 4-state maps event for event as they were.
+LOWRANK_STATES = 6
+JIT_STATES = LOWRANK_STATES
 # Dense Newton steps allowed after the low-rank phase (one suffices where it converged: its
 # limit is within ~1e-12 of the dense one, and Newton converges quadratically from there).
 DENSE_POLISH = 4
@@ -114,9 +119,9 @@ def newton_certified(
     kernel : {None, "numpy", "lowrank", "jit"}
         "numpy": the vectorised dense kernel (the reference); "lowrank": the steps of
         :mod:`ctcr.lowrank` (delay matrices of total rank below n); "jit": the compiled dense
-        kernel of :mod:`ctcr.batched_jit` (numba); None (default): lowrank where it applies,
-        else numpy; with ``CTCR_JIT=1`` (:func:`jit_kernel`) the compiled kernel below
-        JIT_STATES states or where lowrank does not apply.
+        kernel of :mod:`ctcr.batched_jit` (numba); None (default): lowrank from
+        LOWRANK_STATES states on where it applies, else numpy, or with ``CTCR_JIT=1``
+        (:func:`jit_kernel`) the compiled kernel.
     accept : bool
         False: Newton only (the caller computes residuals itself); ``accepted`` is then None.
 
@@ -137,7 +142,9 @@ def newton_certified(
     b = np.exp(1j * np.arange(1, n + 1))  # fixed, generic direction (as residual_ok)
     if kernel not in (None, "numpy", "lowrank", "jit"):
         raise InputError("kernel", kernel, "must be None, 'numpy', 'lowrank' or 'jit'")
-    lr = lowrank_structure(A0, mats) if m and kernel in (None, "lowrank") else None
+    lr = None
+    if m and (kernel == "lowrank" or (kernel is None and n >= LOWRANK_STATES)):
+        lr = lowrank_structure(A0, mats)
     if kernel == "lowrank" and lr is None:
         raise InputError("kernel", kernel, "the delay matrices' total rank is not below n")
     jit = None

@@ -162,7 +162,7 @@ def test_lines_crossings_equal_line_by_line(case_ii, map_case_ii):
 
 
 def test_lowrank_kernel_on_ten_states():
-    """The low-rank step (the default where it applies) against the dense kernel on
+    """The low-rank step (the default from LOWRANK_STATES states on) against the dense kernel on
     the 10-state mass chain: the same decisions, the same roots to rounding; and where the
     delay matrices have full rank there is no low-rank structure."""
     from ctcr.lowrank import lowrank_structure
@@ -181,7 +181,7 @@ def test_lowrank_kernel_on_ten_states():
         tt += [t] * up.size
     starts, tt = np.array(starts), np.array(tt)
     dense = newton_certified(system.A0, system.A, tt, starts, kernel="numpy")
-    low = newton_certified(system.A0, system.A, tt, starts)  # the default: low-rank
+    low = newton_certified(system.A0, system.A, tt, starts)  # the default at n = 10
     np.testing.assert_array_equal(low[1], dense[1])
     np.testing.assert_array_equal(low[2], dense[2])
     assert low[2].sum() >= 0.9 * starts.size
