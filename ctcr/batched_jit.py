@@ -1,6 +1,7 @@
 """The compiled Newton kernel of :func:`ctcr.batched.newton_certified` (optional: numba).
 
-Imported only when numba is installed and the kernel is asked for (``CTCR_JIT=1``):
+Imported only when the kernel is asked for (``CTCR_JIT=1`` or ``kernel="jit"``), and
+``newton_kernel`` is None where numba is not installed:
 :mod:`ctcr.batched` keeps the vectorised numpy kernel as the reference, and
 tests/test_dominant_kernels.py runs both on the same starts. Here each root is iterated to its
 end in compiled code: the characteristic matrices, an LU factorisation with partial pivoting
@@ -12,14 +13,17 @@ process after an install pays the compilation.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-__all__ = ["newton_kernel"]
+try:
+    import numba
+except ImportError:  # the kernel is optional: ctcr.batched.jit_kernel then gives None
+    numba = None
+
+__all__ = ["newton_kernel", "newton_loop"]
 
 
-@numba.njit(cache=True, nogil=True)
-def newton_kernel(A0, Ak, taus, s0, maxit, step_tol, exp_max, b, norms):  # pragma: no cover
+def newton_loop(A0, Ak, taus, s0, maxit, step_tol, exp_max, b, norms):  # pragma: no cover
     """Newton from each start: (iterates, converged, failed, bound of sigma_min at the end).
 
     ``Ak`` (m, n, n) float, ``taus`` (c, m), ``norms`` the 2-norms of the A_k (m,). The bound is
@@ -131,3 +135,7 @@ def newton_kernel(A0, Ak, taus, s0, maxit, step_tol, exp_max, b, norms):  # prag
             s = snew
         s_out[r] = s
     return s_out, conv, failed, bound
+
+
+# compiled once per install (numba's cache next to this module); None without numba
+newton_kernel = numba.njit(cache=True, nogil=True)(newton_loop) if numba is not None else None
