@@ -11,7 +11,8 @@ Every map is made in a fresh process (``--one``), after the CTCR stability map o
 timed alone: wall time and CPU time (user + system of that process; the switch verifications
 run in it too). Prints one row per plant and variant, side by side:
 
-* ``now``: this tree, the numpy kernels (the reference);
+* ``now``: this tree, the numpy kernels (the default: the dense batched Newton below 6 states,
+  the low-rank one of ctcr.lowrank from 6 on);
 * ``jit`` (``--jit``, numba installed): this tree with ``CTCR_JIT=1`` (the compiled Newton
   kernel; the process compiles or loads it before the timed map);
 * ``REV`` (``--against REV``, e.g. the commit before the batched kernels): that commit's ctcr,
