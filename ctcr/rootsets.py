@@ -3,7 +3,9 @@
 A tracked set is an array of ``L`` upper-half-plane characteristic roots per grid point (NaN: an
 empty slot), every member a Newton-polished root. The functions here are vectorised over points
 (the last axis is the set). :func:`certified_batch` makes the certified computation of
-:func:`ctcr.roots.rightmost_roots` at many points with the Newton iterations batched.
+:func:`ctcr.roots.rightmost_roots` at many points with the generator matrices, eigenproblems,
+Newton iterations and argument-principle counts batched (:mod:`ctcr.batched`), and
+:func:`verify_batch` certifies switch points with their counts batched the same way.
 
 References
 ----------
@@ -16,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .argument import count_right_of, count_samples
+from .argument import count_samples
+from .batched import count_right_of_many, newton_certified
 from .collocation import (
     AXIS_TOL,
     DUPLICATE_TOL,
@@ -25,14 +28,13 @@ from .collocation import (
     collocation_candidates,
     cut_below,
     expand_pairs,
-    newton_roots,
     relative_residuals,
     select_rightmost,
     upper_unique,
 )
 from .errors import ConsistencyError
 from .roots import rightmost_roots
-from .spectral import generator_matrix
+from .spectral import generator_matrices
 from .system import DelaySystem
 
 __all__ = [
@@ -160,6 +162,12 @@ def _choose_cut(A0, mats, taus, up, ur, count, need):
         nxt = float(up[k].real)
 
 
+def _structure(system, tau):
+    """The delays active at ``tau`` (non-zero matrix and delay): points with the same ones share
+    the matrices of :func:`ctcr.collocation.active_terms` and batch together."""
+    return tuple(i for i, (Ak, t) in enumerate(zip(system.A, tau)) if np.any(Ak) and t > 0)
+
+
 def scaled_size(N: int, tmax: float, tmax_ref: float | None) -> int:
     """The collocation size for a point whose largest delay is ``tmax``, given the size ``N``
     certified at a point with largest delay ``tmax_ref``.
@@ -193,8 +201,9 @@ def certified_batch(
     counting there costs more than SAMPLE_BUDGET samples (deep cuts at small delays, where the
     roots beyond the first few lie near Re s ~ -1 / tau); it then lies below fewer roots, but
     always below ``need[k]`` roots (default 1), below every root found with Re s >= 0 and the next
-    one. Points where the count disagrees are recomputed by :func:`ctcr.roots.rightmost_roots`
-    (automatic growth of N) for the number of roots chosen.
+    one. Points where the count disagrees at a scaled size are first recomputed in one more
+    batch at ``N`` itself, and those where it still disagrees by
+    :func:`ctcr.roots.rightmost_roots` (automatic growth of N) for the number of roots chosen.
 
     Parameters
     ----------
@@ -218,41 +227,62 @@ def certified_batch(
     need = [1] * len(pts) if need is None else [int(x) for x in need]
     out = [None] * len(pts)
     redo = {}
-    groups = {}
-    for k, tau in enumerate(pts):
-        A0, mats, taus = active_terms(system, tau)
-        if mats:
-            key = tuple(i for i, (Ak, t) in enumerate(zip(system.A, tau)) if np.any(Ak) and t > 0)
-            key += (scaled_size(N, float(taus.max()), tmax_ref),)
-            groups.setdefault(key, []).append((k, A0, mats, taus))
-    for key, members in groups.items():
-        A0, mats, Nk = members[0][1], members[0][2], key[-1]
-        ev = np.linalg.eigvals(
-            np.stack([generator_matrix(A0, mats, t, Nk) for _, _, _, t in members])
-        )
-        cand, owner, taus_c = [], [], []
-        for (k, _, _, taus), e in zip(members, ev):
-            c = collocation_candidates(e, Nk, float(taus.max()), max(count, need[k]))
-            cand.append(c)
-            owner.append(np.full(c.size, k))
-            taus_c.append(np.tile(taus, (c.size, 1)))
-        cand, owner, taus_c = np.concatenate(cand), np.concatenate(owner), np.vstack(taus_c)
-        sr, conv = newton_roots(A0, mats, taus_c, cand)
-        res = np.full(sr.size, np.inf)
-        if conv.any():
-            res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
-        okr = conv & (res <= RESIDUAL_TOL)
-        for k, _, _, taus in members:
-            m = owner == k
-            up, ur = upper_unique(sr[m], res[m], okr[m])
-            if up.size == 0:
-                redo[k] = max(count, need[k])
+    used = {}
+    # A point whose certificate fails at its scaled size (the collocation missed a root right of
+    # a deep cut: small delays, where scaled_size gives few nodes) is retried in a second batch
+    # at N itself, before the per-point computation with automatic growth.
+    for ref in (tmax_ref, None) if tmax_ref else (None,):
+        groups = {}
+        for k, tau in enumerate(pts):
+            if out[k] is not None:
                 continue
-            kk, cut = _choose_cut(A0, mats, taus, up, ur, max(count, need[k]), need[k])
-            full_list, _ = expand_pairs(up[:kk], ur[:kk])
-            redo[k] = full_list.size
-            if count_right_of(A0, mats, taus, cut, hints=up) == full_list.size:
-                out[k] = (up[: max(kk, keep)], cut)
+            A0, mats, taus = active_terms(system, tau)
+            if mats:
+                Nk = scaled_size(N, float(taus.max()), ref)
+                if used.get(k) == Nk:
+                    continue
+                used[k] = Nk
+                groups.setdefault(_structure(system, tau) + (Nk,), []).append((k, A0, mats, taus))
+        for key, members in groups.items():
+            A0, mats, Nk = members[0][1], members[0][2], key[-1]
+            ev = np.linalg.eigvals(
+                generator_matrices(A0, mats, np.array([t for _, _, _, t in members]), Nk)
+            )
+            cand, owner, taus_c = [], [], []
+            for (k, _, _, taus), e in zip(members, ev):
+                c = collocation_candidates(e, Nk, float(taus.max()), max(count, need[k]))
+                cand.append(c)
+                owner.append(np.full(c.size, k))
+                taus_c.append(np.tile(taus, (c.size, 1)))
+            cand, owner, taus_c = np.concatenate(cand), np.concatenate(owner), np.vstack(taus_c)
+            sr, conv, _ = newton_certified(A0, mats, taus_c, cand, accept=False)
+            res = np.full(sr.size, np.inf)
+            if conv.any():
+                res[conv] = relative_residuals(A0, mats, taus_c[conv], sr[conv])
+            okr = conv & (res <= RESIDUAL_TOL)
+            todo = []
+            for k, _, _, taus in members:
+                m = owner == k
+                up, ur = upper_unique(sr[m], res[m], okr[m])
+                if up.size == 0:
+                    redo[k] = max(count, need[k])
+                    continue
+                kk, cut = _choose_cut(A0, mats, taus, up, ur, max(count, need[k]), need[k])
+                full_list, _ = expand_pairs(up[:kk], ur[:kk])
+                redo[k] = full_list.size
+                todo.append((k, taus, cut, up, kk))
+            if todo:
+                # the certificates of the group in one batch (ctcr.batched)
+                got = count_right_of_many(
+                    A0,
+                    mats,
+                    np.array([t for _, t, _, _, _ in todo]),
+                    np.array([c for _, _, c, _, _ in todo]),
+                    hints=[u for _, _, _, u, _ in todo],
+                )
+                for (k, _, cut, up, kk), g in zip(todo, got):
+                    if g == redo[k]:
+                        out[k] = (up[: max(kk, keep)], cut)
     for k, tau in enumerate(pts):
         if out[k] is None:
             r = rightmost_roots(system, tau, max(redo.get(k, count), need[k], 1))
@@ -284,6 +314,7 @@ def verify_batch(system: DelaySystem, points, sets, N: int, tmax_ref: float | No
     """
     pts = [tuple(float(x) for x in t) for t in points]
     out = [None] * len(pts)
+    groups = {}  # the counts of points with the same active terms are made in one batch
     for k, (tau, up) in enumerate(zip(pts, sets)):
         up = np.asarray(up)
         up = up[~np.isnan(up)]
@@ -296,11 +327,20 @@ def verify_batch(system: DelaySystem, points, sets, N: int, tmax_ref: float | No
             m += 1
         cut = cut_below(float(up[m - 1].real), float(up[m].real) if m < up.size else None)
         represented = int(np.sum(np.where(up[:m].imag > 0, 2, 1)))
-        if (
-            count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET
-            and count_right_of(A0, mats, taus, cut, hints=up) == represented
-        ):
-            out[k] = (up, cut, True)
+        if count_samples(A0, mats, taus, cut) <= SAMPLE_BUDGET:
+            key = _structure(system, tau)
+            groups.setdefault(key, (A0, mats, []))[2].append((k, taus, cut, up, represented))
+    for A0, mats, members in groups.values():
+        counts = count_right_of_many(
+            A0,
+            mats,
+            np.array([t for _, t, _, _, _ in members]),
+            np.array([c for _, _, c, _, _ in members]),
+            hints=[u for _, _, _, u, _ in members],
+        )
+        for (k, _, cut, up, represented), got in zip(members, counts):
+            if got == represented:
+                out[k] = (up, cut, True)
     rest = [k for k in range(len(pts)) if out[k] is None]
     if rest:
         for k, (roots, cut) in zip(
