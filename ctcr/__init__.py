@@ -12,6 +12,8 @@
 - :func:`dominant_map` — Re s_dom over a grid of the delay plane.
 - :func:`root_sensitivity`, :func:`abscissa_gradient`, :func:`area_gradient` — derivatives of
   roots, of the spectral abscissa (active set) and of the stable area with respect to parameters.
+- :func:`delay_margin` — the half-width of the largest stable box about a delay point, exact
+  from the crossing curves, with its gradient.
 
 The package depends on numpy, scipy and shapely only, and knows nothing of the applications
 built on it.
@@ -20,6 +22,7 @@ built on it.
 from .area_gradient import AreaGradient, area_gradient
 from .dominant import dominant_map
 from .errors import ConsistencyError, InputError
+from .margin import DelayMargin, delay_margin
 from .point import point_stability
 from .protocol import DelayMap, PointVerdict, Verdict
 from .roots import RootsResult, RootsStatus, rightmost_roots
@@ -50,6 +53,8 @@ __all__ = [
 ]
 __all__ += [
     "AbscissaGradient",
+    "DelayMargin",
+    "delay_margin",
     "AreaGradient",
     "RootSensitivity",
     "abscissa_gradient",
