@@ -50,6 +50,7 @@ import numpy as np
 from ctcr.roots import rightmost_roots
 
 from design.grading.certify import augmented_roots, certified_abscissa, null_vector
+from design.grading.margin import MARGIN_PRICE, MarginTerms
 from design.grading.tracking import tracking_setup
 from design.search.structure import with_entries
 
@@ -91,6 +92,10 @@ class Descent:
     #: (``{"rms": {state: value}, "peak": {...}}``), and whether K meets every bound
     tracking: tuple = ()
     tracking_feasible: bool = True
+    #: with a margin term: the exact smallest delay margin over the points at K (s), and
+    #: whether it meets the floor
+    margin: float | None = None
+    margin_feasible: bool = True
 
 
 def _affine(problem, K, entries):
@@ -174,11 +179,15 @@ def _tracking_terms(ca, model, k, k0, bounds, rho):
     return xs, x0, lbx, ubx, g, lbg, ubg, obj, slacks
 
 
-def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None):
-    """One epigraph NLP around ``K``; returns (k, t_predicted, ok, roots, slacks):
+def _solve_round(
+    problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tracking=None, margin=None
+):
+    """One epigraph NLP around ``K``; returns (k, t_predicted, ok, roots, slacks, margin_pred):
     ``tracking`` is ``(models, bounds, rho, t_cap)`` (one model per point; ``t_cap`` an upper
     bound on the epigraph variable) or None, ``slacks`` the NLP's elastic slacks of the
-    tracking bounds (empty without them)."""
+    tracking bounds (empty without them). ``margin`` is ``(pieces, floor, maximise, price,
+    t_cap)`` of :func:`_margin_terms` or None; ``margin_pred`` the NLP's linearised margin
+    (None without it)."""
     import casadi as ca  # lazy: CasADi's native library, loaded only for the refinement
 
     base, G0, Gm = _affine(problem, K, entries)
@@ -244,10 +253,26 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tr
         lbg.append(-np.inf)
         ubg.append(radius**2)
     obj = t + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
+    u_pos = None
+    if margin is not None:
+        mxs, mx0, mlbx, mubx, mg, mlbg, mubg, mobj, u_off = _margin_terms(ca, k, k0, margin)
+        if margin[2]:  # maximise the margin: the objective is -u (t only caps Re s_dom)
+            obj = mobj + mu * ca.sumsqr((k - ca.DM(kc)) / ca.DM(w))
+        else:
+            obj += mobj
+        ubx[d] = min(ubx[d], margin[4])
+        u_pos = len(x0) + u_off
+        xs += mxs
+        x0 += mx0
+        lbx += mlbx
+        ubx += mubx
+        g += mg
+        lbg += mlbg
+        ubg += mubg
     slack_pos = []
     if tracking is not None:
         models, bounds, rho, t_cap = tracking
-        ubx[d] = t_cap  # the epigraph variable t sits after the d entries
+        ubx[d] = min(ubx[d], t_cap)  # the epigraph variable t sits after the d entries
         for model in models:
             txs, tx0, tlbx, tubx, tg, tlbg, tubg, tobj, offs = _tracking_terms(
                 ca, model, k, k0, bounds, rho
@@ -291,7 +316,44 @@ def _solve_round(problem, K, entries, points, seeds, lo, hi, w, kc, mu, ball, tr
     for ss in seeds:
         roots.append([complex(x[pos + per * q], x[pos + per * q + 1]) for q in range(len(ss))])
         pos += per * len(ss)
-    return x[:d], float(x[d]), ok, roots, [max(float(x[q]), 0.0) for q in slack_pos]
+    mpred = float(x[u_pos]) if u_pos is not None else None
+    return x[:d], float(x[d]), ok, roots, [max(float(x[q]), 0.0) for q in slack_pos], mpred
+
+
+def _margin_terms(ca, k, k0, margin):
+    """The delay margin in the NLP (module doc): its linearised pieces ``r_c + g_c . dk``
+    (:class:`design.grading.margin.MarginTerms`) under a variable ``u`` (``u <= piece`` for
+    every piece), then either ``-u`` as the objective (``maximise``) or the floor
+    ``u >= floor``, hard from a gain that meets it, elastic (``u + s >= floor``, ``s >= 0``
+    priced at ``price`` per relative unit) from one that does not. Returns the variables, their
+    start and bounds, the constraints, the objective term and the place of ``u``."""
+    pieces, floor, maximise, price, _ = margin
+    dk = k - ca.DM(k0)
+    u = ca.SX.sym("u")
+    r0 = min(r for r, _ in pieces)
+    xs, x0, lbx, ubx = [u], [r0], [-np.inf], [np.inf]
+    g, lbg, ubg = [], [], []
+    for r, grad in pieces:
+        g.append(r + ca.dot(ca.DM(grad), dk) - u)
+        lbg.append(0.0)
+        ubg.append(np.inf)
+    if maximise:
+        return xs, x0, lbx, ubx, g, lbg, ubg, -u, 0
+    obj = 0
+    if price is None:
+        lbx[0] = floor
+        x0[0] = max(r0, floor)
+    else:
+        sl = ca.SX.sym("ms")
+        xs.append(sl)
+        x0.append(max(0.0, 1.0 - r0 / floor))
+        lbx.append(0.0)
+        ubx.append(np.inf)
+        g.append(u / floor + sl - 1.0)
+        lbg.append(0.0)
+        ubg.append(np.inf)
+        obj = price * sl
+    return xs, x0, lbx, ubx, g, lbg, ubg, obj, 0
 
 
 def initial_roots(problem, K, tau, count, hint=None):
@@ -408,6 +470,7 @@ def descend(
     max_stalls: int = 2,
     start_roots=None,
     tracking: dict | None = None,
+    margin: dict | None = None,
 ) -> Descent:
     """Minimise max over ``points`` of Re s_dom over ``entries`` of K, certified (module doc).
 
@@ -435,6 +498,13 @@ def descend(
         ``alpha + rho sum max(0, measure^2 / bound^2 - 1)`` drops (an l1 exact penalty, as in
         Fletcher's S l1 QP): from an infeasible start the descent first restores the bounds,
         then descends among the gains that meet them.
+    margin : dict, optional
+        The delay margin at every point (:mod:`design.grading.margin`): ``{"floor": seconds}``
+        imposes ``r(k) >= floor`` (linearised pieces in the NLP, elastic from a gain that
+        misses it, priced at ``MARGIN_PRICE (1 + |alpha_start|)`` per relative shortfall, and a
+        step accepted on the exact margin), ``{"maximise": True}`` makes the smallest margin
+        over the points the objective (the gain kept stable: Re s_dom <= 0 in the NLP, and a
+        step to an unstable gain refused); ``"reach"`` overrides the look-up distance.
     """
     K = np.asarray(K, dtype=float)
     lo, hi, w = (np.asarray(v, float) for v in (lo, hi, w))
@@ -455,6 +525,25 @@ def descend(
     stalls = 0
     trk = _Tracking(problem, entries, points, tracking, val) if tracking else None
     pen = trk.penalty(K) if trk else 0.0
+    mg = None
+    if margin:
+        mg = MarginTerms(
+            problem,
+            entries,
+            points,
+            floor=margin.get("floor"),
+            maximise=bool(margin.get("maximise")),
+            reach=margin.get("reach"),
+        )
+        m_price = MARGIN_PRICE * (1.0 + abs(val))
+
+    def base_of(v, Kx):
+        # the merit's own objective: the abscissa, or minus the exact margin
+        return -mg.value(Kx) if (mg is not None and mg.maximise) else v
+
+    def m_pen(Kx):
+        return m_price * mg.shortfall(Kx) if (mg is not None and mg.floor is not None) else 0.0
+
     for rnd in range(1, rounds + 1):
         seeds = [_seeds(r, track) for r in rs]
         k0 = np.array([K[i, j] for i, j in entries])
@@ -466,13 +555,23 @@ def descend(
         stable = val < 0
         priced = trk is not None and stable
         tnlp = trk.nlp(K, stable) if trk else None
-        kn, pred, ok, nlp_roots, slacks = _solve_round(
-            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, tnlp
+        mnlp = None
+        if mg is not None and stable:  # a margin needs a stable point; else stabilise first
+            met = mg.floor is None or mg.feasible(K)
+            mnlp = (mg.pieces(K), mg.floor, mg.maximise, None if met else m_price, 0.0)
+        kn, pred, ok, nlp_roots, slacks, mpred = _solve_round(
+            problem, K, entries, points, seeds, rlo, rhi, w, k0, mu, ball, tnlp, mnlp
         )
         solves += 1
         usable = bool(np.all(np.isfinite(kn)) and np.isfinite(pred))
-        merit = val + (pen if priced else 0.0)
+        mpriced = mnlp is not None
+        merit = (base_of(val, K) if mpriced else val) + (pen if priced else 0.0)
+        merit += m_pen(K) if mpriced else 0.0
         pred_t, pred = pred, pred + (trk.rho * sum(slacks) if priced else 0.0)
+        if mpriced and mg.maximise:
+            pred = -mpred + (trk.rho * sum(slacks) if priced else 0.0)
+        elif mpriced and mg.floor is not None and mpred is not None:
+            pred += m_price * max(0.0, 1.0 - mpred / mg.floor) if mnlp[3] is not None else 0.0
         if not usable or pred >= merit - IMPROVE_TOL * (1 + abs(merit)):
             interior = usable and np.all((kn > rlo + 1e-9 * w) & (kn < rhi - 1e-9 * w))
             if ok and interior:
@@ -502,7 +601,11 @@ def descend(
         if overtaken and track < max_track:
             track += 1
         merit_n = vn + (pen_n if priced else 0.0)
-        if priced and vn >= 0:
+        if mpriced and good and vn < 0:
+            merit_n = base_of(vn, Kn) + (pen_n if priced else 0.0) + m_pen(Kn)
+            if mnlp[3] is None and mg.floor is not None and not mg.feasible(Kn):
+                good = False  # a gain that meets the floor does not step to one that misses it
+        if (priced or mpriced) and vn >= 0:
             good = False  # a stable gain does not step to an unstable one
         if good and merit_n < merit - IMPROVE_TOL * (1 + abs(merit)):
             stalls = 0
@@ -534,4 +637,6 @@ def descend(
         track,
         tuple(trk.measures(K)) if trk else (),
         trk.feasible(K) if trk else True,
+        mg.value(K) if mg is not None else None,
+        mg.feasible(K) if mg is not None else True,
     )
