@@ -70,6 +70,8 @@ DESIGN_KEYS = {
             "point",
             "radii",
             "state",
+            "against",  # front: what speed is traded against (tracking | delay_margin)
+            "objective",  # abscissa, joint, front: abscissa | delay_margin
         }
     ),
     "objective": frozenset({"area", "pockets", "schedulable"}),
@@ -84,6 +86,7 @@ DESIGN_KEYS = {
             "settling_time",
             "hinf",
             "hinf_output",  # the bound's performance output (problems.performance)
+            "min_delay_margin",  # s: floor on the delay margin at the operating point
         }
     ),
     "schedule": frozenset({"margin_samples", "delay_weight"}),

@@ -41,6 +41,7 @@ from design.execution.store import (
     text,
     whole,
 )
+from design.grading.margin import gain_margin
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus, StatusGroup
 from design.grading.tracking import frequency_filter
@@ -404,7 +405,14 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         performance = (
             evaluate_performance(twin, sched.tau, want, settings["twin_duration"], early) or None
         )
+    if sched.feasible and "min_delay_margin" in cons:
+        # the delay margin at the operating point, exact from the CTCR curves
+        dm = gain_margin(problem, K, sched.tau)
+        performance = (performance or {}) | {
+            "delay_margin": {"value": dm.value, "capped": dm.capped, "verdict": dm.verdict}
+        }
     violations = performance_violations(performance, cons) + _violations(sched.re_sdom, cons)
+    violations += margin_violations(performance, cons)
     roots = sched.roots
     if not sched.feasible:
         status, reason = CandidateStatus.UNSCHEDULABLE, sched.reason or None
@@ -506,7 +514,30 @@ def constraint_records(cons: dict, performance, sched) -> list:
         rec("settling_time", st, cons["settling_time"], "s")
     if "hinf" in cons:
         rec("hinf", (perf.get("hinf") or {}).get("value"), cons["hinf"], "")
+    if "min_delay_margin" in cons:
+        v = (perf.get("delay_margin") or {}).get("value")
+        out.append(
+            {
+                "name": "min_delay_margin",
+                "value": v,
+                "bound": cons["min_delay_margin"],
+                "sense": ">=",
+                "holds": None if v is None else bool(v >= cons["min_delay_margin"]),
+                "unit": "s",
+            }
+        )
     return out
+
+
+def margin_violations(performance, cons) -> list:
+    """The violation of the delay-margin floor (``min_delay_margin``), if any."""
+    if "min_delay_margin" not in cons:
+        return []
+    v = ((performance or {}).get("delay_margin") or {}).get("value")
+    b = cons["min_delay_margin"]
+    if v is None or v < b:
+        return [f"min_delay_margin: {v if v is None else round(v, 6)} < {b}"]
+    return []
 
 
 def _violations(scheduled_re_sdom, cons) -> list:

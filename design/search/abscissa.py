@@ -55,7 +55,15 @@ from design.grading.results import DesignStatus
 from design.grading.tracking import mark_imposed, recheck, tracking_options
 from design.grading.verify import bound_activity
 from design.grading.grader import evaluate_gains
-from design.search.base import SearchBase, SearchOutcome, register, whole
+from design.grading.margin import check_margin_problem
+from design.search.base import (
+    OBJECTIVES,
+    SearchBase,
+    SearchOutcome,
+    check_objective,
+    register,
+    whole,
+)
 from design.search.epigraph import descend
 from design.search.structure import (
     DEFAULT_SPREAD,
@@ -107,6 +115,8 @@ def descent_task(task) -> dict:
         "tracked": d.tracked,
         "tracking": list(d.tracking),
         "tracking_feasible": d.tracking_feasible,
+        "margin": d.margin,
+        "margin_feasible": d.margin_feasible,
         "seconds": time.perf_counter() - t0,
         "K": d.K.tolist(),
         "roots": list(d.roots),  # RootsResult objects; DESCENTS stores them as plain data
@@ -116,7 +126,7 @@ def descent_task(task) -> dict:
 #: The keys a stored descent has (what :func:`descent_task` returns).
 DESCENT_KEYS = frozenset(
     "start start_value value certified rounds evaluations nlp_solves status tracked seconds K "
-    "roots tracking tracking_feasible".split()
+    "roots tracking tracking_feasible margin margin_feasible".split()
 )
 
 
@@ -176,6 +186,8 @@ def _decode_descent(d: dict) -> dict:
     number(d.get("seconds", 0.0), f + "seconds", lo=0)
     matrix(d["K"], f + "K")
     flag(d.get("tracking_feasible", True), f + "tracking_feasible")
+    number(d.get("margin"), f + "margin", lo=0, none=True)
+    flag(d.get("margin_feasible", True), f + "margin_feasible")
     tracking = items(d.get("tracking", []), f + "tracking", _decode_tracking)
     roots = [
         _decode_roots(r, f"{f}roots[{i}]") for i, r in enumerate(items(d["roots"], f + "roots"))
@@ -294,6 +306,7 @@ def run_descents(
     tracking=None,
     K=None,
     with_tasks: bool = False,
+    margin=None,
 ):
     """The multistart descents from the context's gain (or ``K``) through the executor, stored
     under their content keys; the per-start plain data, in start order (with ``with_tasks``: the
@@ -304,6 +317,8 @@ def run_descents(
     opts = {"track": track}
     if tracking is not None:
         opts["tracking"] = tracking
+    if margin is not None:
+        opts["margin"] = margin
     tasks = [
         (ctx.problem, K, st.entries, list(taus), st.lo, st.hi, st.w, ks, opts)
         for ks in start_points(st.values(K), st.lo, st.hi, starts, seed)
@@ -364,12 +379,32 @@ def recheck_chosen(ctx, runs, tasks, keys, best: int, grade) -> bool:
     return True
 
 
-def best_descent(runs) -> int:
-    """The index of the best descent: the lowest certified value among those that meet their
-    tracking bounds (the certified ones, then all, where none does)."""
-    ok = [i for i, r in enumerate(runs) if r["certified"] and r.get("tracking_feasible", True)]
+def best_descent(runs, objective: str = "abscissa") -> int:
+    """The index of the best descent: the lowest certified value (with ``objective =
+    "delay_margin"``: the largest margin of a stable gain) among those that meet their
+    tracking bounds and margin floor (the certified ones, then all, where none does)."""
+    ok = [
+        i
+        for i, r in enumerate(runs)
+        if r["certified"] and r.get("tracking_feasible", True) and r.get("margin_feasible", True)
+    ]
     ok = ok or [i for i, r in enumerate(runs) if r["certified"]]
+    if objective == "delay_margin":
+        return max(
+            ok or range(len(runs)),
+            key=lambda i: (runs[i]["value"] < 0, runs[i].get("margin") or 0.0, -runs[i]["value"]),
+        )
     return min(ok or range(len(runs)), key=lambda i: runs[i]["value"])
+
+
+def margin_options(problem, objective: str, constraints: dict):
+    """The delay-margin term of the descents (:func:`design.search.epigraph.descend`'s
+    ``margin``): the objective (``"delay_margin"``), the floor ``min_delay_margin``, or None."""
+    if objective == "delay_margin":
+        return {"maximise": True}
+    if "min_delay_margin" in constraints:
+        return {"floor": float(constraints["min_delay_margin"])}
+    return None
 
 
 def tracking_provenance(options, reason: str, rounds: list) -> dict:
@@ -392,7 +427,12 @@ def tracking_provenance(options, reason: str, rounds: list) -> dict:
 class Abscissa(SearchBase):
     """Minimise the largest certified Re s_dom over ``points`` (names of ``analysis.points`` or
     delay vectors; default the inherent delays) over the free ``entries`` of K within
-    ``bounds``, from ``starts`` seeded starts; ``track`` roots tracked per point at first."""
+    ``bounds``, from ``starts`` seeded starts; ``track`` roots tracked per point at first.
+
+    ``objective = "delay_margin"`` maximises the smallest delay margin over the points instead
+    (:mod:`design.grading.margin`; the gain kept stable), and ``[design.constraints]
+    min_delay_margin`` is imposed in every descent as a floor (its linearised pieces in the
+    NLP, every step accepted on the exact margin) and graded again on the result."""
 
     kind = "abscissa"
     entries: tuple = ()
@@ -402,8 +442,10 @@ class Abscissa(SearchBase):
     starts: int = 8
     seed: int = 0
     track: int = 4
+    objective: str = "abscissa"
 
     def __post_init__(self):
+        check_objective(self.objective, OBJECTIVES, self.kind)
         object.__setattr__(self, "starts", whole(self.starts, "design.search.starts", 1))
         object.__setattr__(self, "seed", whole(self.seed, "design.search.seed"))
         object.__setattr__(self, "track", whole(self.track, "design.search.track", 1))
@@ -422,6 +464,8 @@ class Abscissa(SearchBase):
     def check(self, problem, spec=None) -> None:
         check_entries(self, problem)
         resolve_points(self.points, problem)
+        if self.objective == "delay_margin":
+            check_margin_problem(problem, "design.search.objective")
 
     def run(self, ctx) -> SearchOutcome:
         t0 = time.perf_counter()
@@ -430,6 +474,7 @@ class Abscissa(SearchBase):
         points = resolve_points(self.points, problem)
         taus = [t for _, t in points]
         topts, why = tracking_options(problem, ctx.spec.constraints, ctx.spec.twin_duration)
+        mopts = margin_options(problem, self.objective, ctx.spec.constraints)
         every: list = []  # the descents of every round, for the counts
         warm = {"K": None, "starts": self.starts}
 
@@ -463,9 +508,10 @@ class Abscissa(SearchBase):
                 tracking,
                 warm["K"],
                 with_tasks=True,
+                margin=mopts,
             )
             while True:  # again when the chosen descent was stored with a value its gain lacks
-                best = best_descent(runs)
+                best = best_descent(runs, self.objective)
                 redo = lambda: grade_points(runs, best)  # noqa: E731 (only for a stored descent)
                 again = recheck_chosen(ctx, runs, tasks, keys, best, redo)
                 if not again:
@@ -498,6 +544,8 @@ class Abscissa(SearchBase):
             "start": best,
             "descent_value": b["value"],
             "descent_certified": b["certified"],
+            "objective": self.objective,
+            "delay_margin": b.get("margin"),
             "rounds": b["rounds"],
             "evaluations": int(sum(r["evaluations"] for r in every)),
             "active_bounds": active,
@@ -523,6 +571,8 @@ class Abscissa(SearchBase):
             "starts": [{k: v for k, v in r.items() if k != "roots"} for r in runs],
             "best_start": int(best),
             "re_sdom": float(b["value"]),
+            "objective": self.objective,
+            "delay_margin": b.get("margin"),
             "at_points": [float(r.dominant.real) for r in b["roots"]],
             "active_bounds": active,
             "on_bound": bool(active),

@@ -32,10 +32,12 @@ from ctcr.errors import InputError
 from ctcr.system import check_number
 
 __all__ = [
+    "OBJECTIVES",
     "SEARCHES",
     "Search",
     "SearchContext",
     "SearchOutcome",
+    "check_objective",
     "register",
     "search_class",
     "whole",
@@ -125,6 +127,24 @@ def whole(v, name: str, lo: int = 0) -> int:
 
 def positive(v, name: str) -> float:
     return check_number(v, name, positive=True)
+
+
+#: The objectives a search may name (``[design.search] objective``).
+OBJECTIVES = ("abscissa", "delay_margin")
+
+
+def check_objective(value, allowed, kind: str) -> str:
+    """``value`` if it is one of the objectives the ``kind`` search takes (``allowed``), else
+    InputError naming ``design.search.objective``."""
+    if value not in OBJECTIVES:
+        raise InputError("design.search.objective", value, "must be " + " or ".join(OBJECTIVES))
+    if value not in allowed:
+        raise InputError(
+            "design.search.objective",
+            value,
+            f"does not apply to the {kind} search; it takes " + " or ".join(allowed),
+        )
+    return value
 
 
 def fields_of(cls) -> set:

@@ -34,7 +34,9 @@ from design.grading.results import DesignStatus
 from design.grading.verify import json_safe
 from design.search.abscissa import resolve_points
 from design.grading.grader import evaluate_gains
-from design.search.base import SearchBase, SearchOutcome, register
+from design.grading.margin import check_margin_problem
+from design.search.base import SearchBase, SearchOutcome, check_objective, register, whole
+from design.search.margin_front import margin_sweep, non_dominated_pairs
 from design.search.epigraph import descend, initial_roots
 from design.search.structure import (
     DEFAULT_SPREAD,
@@ -45,6 +47,9 @@ from design.search.structure import (
 from design.twin import simulate
 
 __all__ = ["Front", "ParetoResult", "ball_sweep", "non_dominated", "pareto_front"]
+
+#: What a front trades speed against.
+AGAINST = ("tracking", "delay_margin")
 
 #: The trust-ball radii of a front, in units of the box half-widths.
 RADII = (0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8)
@@ -225,7 +230,14 @@ class Front(SearchBase):
 
     ``point`` is a name of ``analysis.points`` or a delay vector (default the inherent delays);
     ``state`` a state name (default: the first state with a tracking bound, else the first
-    state)."""
+    state).
+
+    With ``against = "delay_margin"`` the trade-off is speed against the delay margin at the
+    point, traced by the epsilon-constraint sweep of :mod:`design.search.margin_front` with
+    ``points`` floors (at least ten non-dominated points wherever the trade-off allows); the
+    summary's ``front`` then lists the non-dominated candidates themselves. ``objective`` is
+    the criterion optimised under the swept bound: ``"abscissa"`` (Re s_dom), the only one a
+    front takes."""
 
     kind = "front"
     entries: tuple = ()
@@ -234,8 +246,17 @@ class Front(SearchBase):
     point: str | tuple | None = None
     radii: tuple = RADII
     state: str | None = None
+    against: str = "tracking"
+    points: int = 10
+    objective: str = "abscissa"
 
     def __post_init__(self):
+        if self.against not in AGAINST:
+            raise InputError(
+                "design.search.against", self.against, "must be " + " or ".join(AGAINST)
+            )
+        object.__setattr__(self, "points", whole(self.points, "design.search.points", 2))
+        check_objective(self.objective, ("abscissa",), "front")
         r = self.radii
         if not isinstance(r, (list, tuple)) or not r:
             raise InputError("design.search.radii", r, "must list positive radii")
@@ -254,6 +275,8 @@ class Front(SearchBase):
 
     def check(self, problem, spec=None) -> None:
         check_entries(self, problem)
+        if self.against == "delay_margin":
+            check_margin_problem(problem, "design.search.against")
         resolve_points(() if self.point is None else (self.point,), problem)
         if self.state is not None and self.state not in problem.state_names:
             raise InputError(
@@ -276,6 +299,8 @@ class Front(SearchBase):
         problem, spec = ctx.problem, ctx.spec
         ((name, tau),) = resolve_points(() if self.point is None else (self.point,), problem)
         st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
+        if self.against == "delay_margin":
+            return self._margin_front(ctx, name, tau, st, t0)
         state = self.tracked_state(problem, spec)
         sweep = ball_sweep(problem, ctx.K, st, tau, self.radii)
         # the tracking error of ``state`` is measured on every member (a bound is imposed only
@@ -337,6 +362,90 @@ class Front(SearchBase):
                 for i, g in enumerate(cands)
             ],
             "front": front,
+            "evaluations": len(cands),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=cands, best=best, summary=summary, evaluations=len(cands), status=status
+        )
+
+    def _margin_front(self, ctx, name, tau, st, t0) -> SearchOutcome:
+        """Speed against delay margin at ``tau`` (:mod:`design.search.margin_front`): every
+        sweep point graded as a candidate at the point; the non-dominated certified ones
+        (Re s_dom, -margin) are the front."""
+        problem = ctx.problem
+        sweep = margin_sweep(problem, ctx.K, st, tau, self.points)
+        cands = evaluate_gains(
+            ctx.executor,
+            problem,
+            [np.array(c["K"]) for c in sweep],
+            ctx.settings,
+            [
+                f"front, {c['source']}" + (f" r >= {c['floor']:.4g} s" if c["floor"] else "")
+                for c in sweep
+            ],
+            tau,
+        )
+        cands = [
+            replace(
+                g,
+                provenance={
+                    "mode": self.kind,
+                    "against": self.against,
+                    "point": name,
+                    "floor": c["floor"],
+                    "descent_value": c["re_sdom"],
+                    "delay_margin": c["delay_margin"],
+                    "margin_capped": c["margin_capped"],
+                },
+            )
+            for g, c in zip(cands, sweep)
+        ]
+        ok = [
+            i
+            for i, (g, c) in enumerate(zip(cands, sweep))
+            if c["certified"]
+            and g.schedulable
+            and g.scheduled_re_sdom is not None
+            and g.status.group != "unverified"
+        ]
+        nd = non_dominated_pairs(
+            [(cands[i].scheduled_re_sdom, -sweep[i]["delay_margin"]) for i in ok]
+        )
+        front = [ok[j] for j in nd]
+        feas = [g for g in cands if g.feasible]
+        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        status = DesignStatus.OK
+        if best is None:
+            status = DesignStatus.NO_FEASIBLE_CANDIDATE
+            if not any(g.schedulable for g in cands):
+                status = DesignStatus.NO_STABILISING_GAIN
+        members = [
+            {
+                "index": i,
+                "label": g.label,
+                "floor": c["floor"],
+                "K": c["K"],
+                "re_sdom": g.scheduled_re_sdom,
+                "delay_margin": c["delay_margin"],
+                "margin_capped": c["margin_capped"],
+                "nearest_crossing": c["nearest_crossing"],
+                "certified": c["certified"],
+                "feasible": g.feasible,
+                "on_front": i in front,
+            }
+            for i, (g, c) in enumerate(zip(cands, sweep))
+        ]
+        summary = {
+            "kind": self.kind,
+            "against": self.against,
+            "objective": self.objective,
+            "point": {"name": name, "tau": list(tau)},
+            **st.to_dict(),
+            "members": members,
+            "front": [members[i] for i in front],
+            "method": "epsilon-constraint sweep of the delay-margin floor, Re s_dom minimised "
+            "under each by certified descent, warm-started (design.search.margin_front)",
             "evaluations": len(cands),
             "seconds": time.perf_counter() - t0,
         }

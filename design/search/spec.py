@@ -35,6 +35,10 @@ Every key, with an example value::
     point = "P5"                      # front: its one delay point (default the inherent delays)
     radii = [0.1, 0.2, 0.4]           # front: trust-ball radii in box half-widths
     state = "x"                       # front: the state whose RMS tracking error is traded
+    against = "tracking"              # front: tracking | delay_margin (then points = 10:
+                                      #   the number of floors of the epsilon-constraint sweep)
+    objective = "abscissa"            # abscissa: abscissa | delay_margin (maximised); front:
+                                      #   abscissa
     spread = 2.0                      # structured searches' default bounds
                                       #   k0 +- spread max(|k0|, sqrt(r_i c_j)); entries
                                       #   default to the nonzero entries of K
@@ -53,6 +57,9 @@ Every key, with an example value::
     tracking_peak = { x = 0.03 }
     max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the operating point
     settling_time = 3.0               # s after an impulse disturbance
+    min_delay_margin = 0.05           # s: floor on the delay margin at the operating point
+                                      #   (design.grading.margin), imposed in the abscissa
+                                      #   search, checked by the grader everywhere
     hinf = 10.0                       # H-infinity norm, plant inputs -> states, or to
     hinf_output = { states = ["x"] }  #   z = C x + D w: { C = ..., D = ..., inputs = [...] }
     [design.schedule]
@@ -74,6 +81,7 @@ from ctcr.system import check_number as _num
 from problems.performance import parse_hinf_output, parse_state_table, tracking_aliases
 from problems.schema import DESIGN_KEYS
 
+from design.grading.margin import check_margin_problem
 from design.search.base import Search, fields_of, search_class, whole
 from design.search.given import Given
 from design.twin.linear import default_duration
@@ -212,6 +220,8 @@ def parse_design(problem) -> DesignSpec:
             cons[k] = parse_hinf_output(v, problem.state_names, problem.input_names)
         else:
             cons[k] = _num(v, f"design.constraints.{k}", positive=(k != "max_re_sdom"))
+    if "min_delay_margin" in cons:  # exact for one or two delays (design.grading.margin)
+        check_margin_problem(problem, "design.constraints.min_delay_margin")
     sc = _table(d, "schedule")
     tw = _table(d, "twin")
     spec = DesignSpec(
