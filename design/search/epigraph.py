@@ -601,7 +601,10 @@ def descend(
         if overtaken and track < max_track:
             track += 1
         merit_n = vn + (pen_n if priced else 0.0)
-        if mpriced and good and vn < 0:
+        gain = vn + (pen_n if priced else 0.0) < merit - IMPROVE_TOL * (1 + abs(merit))
+        if mpriced and good and vn < 0 and (mg.maximise or gain):
+            # the exact margin only where the step can be accepted (a floor's penalty is >= 0:
+            # a step that does not lower the abscissa's merit is refused without it)
             merit_n = base_of(vn, Kn) + (pen_n if priced else 0.0) + m_pen(Kn)
             if mnlp[3] is None and mg.floor is not None and not mg.feasible(Kn):
                 good = False  # a gain that meets the floor does not step to one that misses it

@@ -31,6 +31,12 @@ from design.search.epigraph import descend
 
 __all__ = ["margin_sweep", "non_dominated_pairs"]
 
+#: Failed trust-region reductions a floor's descent tolerates at a tie of the rightmost roots
+#: (the descent's default is 2): a sweep point starts at the previous optimum, often a tie, where
+#: the first NLP steps are too long for the tracked roots (an untracked real root overtakes);
+#: four reductions shrink the region by 0.3^4 ~ 1/120 before giving up.
+STALLS = 4
+
 
 def non_dominated_pairs(xy) -> list:
     """Indices of the points not dominated in (x, y), both minimised, by increasing x; of equal
@@ -129,6 +135,7 @@ def margin_sweep(
             rounds=rounds,
             margin={"floor": float(b), "reach": R},
             start_roots=[rec["_roots"]],
+            max_stalls=STALLS,
         )
         return out, _record(problem, out, "floor", float(b), tau, R, t0)
 
