@@ -322,6 +322,7 @@ class ReportInput(Record):
     readings: dict | None = None  #: schema in reports.readings_view
     schedule_or_retune: dict | None = None  #: schema in reports.retune_view
     pareto: dict | None = None  #: schema in reports.retune_view
+    margin_front: dict | None = None  #: schema in reports.margin_view
     skipped: dict[str, str] | None = None
     methods: list[dict] | None = None
     provenance: Provenance | None = None

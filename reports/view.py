@@ -12,6 +12,7 @@ from __future__ import annotations
 from .embed import FigureFiles
 from .readings_view import readings_view
 from .recommendation_view import recommendation_view
+from .margin_view import margin_front_view
 from .retune_view import pareto_view, retune_view
 from .schema import ReportInput
 
@@ -26,6 +27,7 @@ SECTIONS = (
     ("schedule", "Delay-scheduling recommendation"),
     ("retune", "Schedule the delays or re-tune the gain?"),
     ("pareto", "Speed against tracking"),
+    ("margin_front", "Speed against delay margin"),
     ("tracking", "Tracking"),
     ("disturbance", "Disturbance rejection"),
     ("reproduction", "Reproduction of the paper's claims"),
@@ -175,6 +177,7 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
     v["schedule"] = scheds
     v["retune"] = retune_view(inp.schedule_or_retune, figs)
     v["pareto"] = pareto_view(inp.pareto, figs)
+    v["margin_front"] = margin_front_view(inp.margin_front, figs)
 
     sims = {"tracking": [], "disturbance": []}
     for i, s in enumerate(inp.simulations or []):
@@ -207,6 +210,7 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
         "schedule": bool(scheds),
         "retune": bool(v["retune"]),
         "pareto": bool(v["pareto"]),
+        "margin_front": bool(v["margin_front"]),
         "tracking": bool(v["tracking"]),
         "disturbance": bool(v["disturbance"]),
         "reproduction": bool(v["reproduction"] or v["variants"] or v["readings"]),

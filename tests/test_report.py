@@ -228,6 +228,39 @@ def paper(tmp_path_factory):
     }
     pareto_figure(pareto, fig_dir / "pareto.png", chosen=0)
     figures["pareto.png"] = fig_dir / "pareto.png"
+    # speed against delay margin: case II's gain and a scaled copy at P3, their certified
+    # rightmost roots and exact delay margins (ctcr.margin)
+    from ctcr.margin import delay_margin
+    from design.search.margin_front import non_dominated_pairs
+    from reports.margin_figure import margin_front_figure
+
+    mpts = []
+    for label, scale in (("case II gain", 1.0), ("case II gain x 0.8", 0.8)):
+        sk = probs["case_ii"].with_gain(probs["case_ii"].K, probs["case_ii"].alpha * scale).system
+        m = delay_margin(sk, pr.points["P3"], reach=0.3)
+        rr = rightmost_roots(sk, pr.points["P3"], count=2)
+        mpts.append(
+            {
+                "source": label,
+                "floor": None,
+                "re_sdom": float(rr.dominant.real),
+                "delay_margin": m.value,
+                "margin_capped": m.capped,
+                "certified": bool(rr.certified),
+            }
+        )
+    margin_front = {
+        "method": "Test points.",
+        "tau": list(pr.points["P3"]),
+        "points": mpts,
+        "front": non_dominated_pairs([(c["re_sdom"], -c["delay_margin"]) for c in mpts]),
+        "chosen": {"label": "case II gain", **{k: mpts[0][k] for k in ("re_sdom", "delay_margin")}},
+        "statement": "Test statement.",
+        "seconds": 1.0,
+        "figures": [{"file": "margin_front.png", "caption": "Speed against delay margin"}],
+    }
+    margin_front_figure(margin_front, fig_dir / "margin_front.png")
+    figures["margin_front.png"] = fig_dir / "margin_front.png"
     result = {
         "summary": "Test report built from the real maps of case I and case II.",
         "problem": {
@@ -280,6 +313,7 @@ def paper(tmp_path_factory):
         },
         "schedule_or_retune": sor,
         "pareto": pareto,
+        "margin_front": margin_front,
         "simulations": [
             {
                 "kind": "tracking",

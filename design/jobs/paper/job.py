@@ -40,7 +40,7 @@ from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
 from design.jobs.paper.section_v import section_v
 from design.jobs.paper.sections import chosen_design, design_section, summary
 from design.jobs.recommendation import grade_baseline, recommendation
-from design.jobs.paper.tradeoff import RADII, pareto_stage
+from design.jobs.paper.tradeoff import MARGIN_POINTS, RADII, margin_front_stage, pareto_stage
 from design.jobs.stages import (
     plane_dominant,
     point_roots,
@@ -323,6 +323,16 @@ def run_paper(
     with stage(progress, timings, "Pareto front at P5"):
         result["pareto"] = pareto_stage(
             cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII
+        )
+    with stage(progress, timings, "speed against delay margin at P5"):
+        result["margin_front"] = margin_front_stage(
+            cprob,
+            cspec,
+            "P5",
+            optima.get("P5", []),
+            fig_dir,
+            figures,
+            points=MARGIN_POINTS["quick" if quick else "full"],
         )
     with stage(progress, timings, "reproduction table"):
         numbers = ClaimNumbers(

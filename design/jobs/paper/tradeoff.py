@@ -13,12 +13,25 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import time
+
+import numpy as np
+from reports.margin_figure import margin_front_figure
 from reports.pareto_figure import pareto_figure
 
+from design.grading.margin import gain_margin
 from design.jobs.stages import shown_path
 from design.search.front import pareto_front
+from design.search.margin_front import margin_sweep, non_dominated_pairs
+from design.search.structure import GainStructure
 
-__all__ = ["RADII", "pareto_stage"]
+__all__ = ["MARGIN_POINTS", "RADII", "margin_front_stage", "pareto_stage"]
+
+#: Sweep points of the main job's speed-against-margin front (the full run, and --quick). The
+#: full ten-point sweep at P5 took 75-100 s on the shared 2 cores (tests/benchmarks/
+#: bench_front.py); three points (the speed optimum from the re-tuned gain, the margin optimum,
+#: one floor between) keep the quick run's cost near 20 s.
+MARGIN_POINTS = {"full": 10, "quick": 3}
 
 #: Ball radii of the main job's front, in units of the default bound half-widths. One radius: a
 #: step from the paper's gain between it and the re-tuned optima. Measured at P5 (2 cores, load
@@ -110,5 +123,77 @@ def pareto_stage(
     ).strip()
     path = fig_dir / "pareto_case_ii_P5.png"
     pareto_figure(d, path, chosen)
+    figures[path.name] = path
+    return d
+
+
+def margin_front_stage(
+    problem, spec, point: str, optima, fig_dir: Path, figures: dict, points: int = 10
+) -> dict:
+    """Plain data for ``result["margin_front"]`` (schema in :mod:`reports.margin_view`): the
+    epsilon-constraint front of Re s_dom against the delay margin at ``point``
+    (:func:`design.search.margin_front.margin_sweep`, started from the re-tuned gain of the
+    schedule-or-retune stage, ``optima[0]``, or the problem's gain), with the chosen design (that
+    re-tuned gain) on it; draws the figure into ``fig_dir``."""
+    t0 = time.perf_counter()
+    tau = tuple(problem.points[point])
+    K = np.asarray(optima[0][1], float) if optima else problem.K
+    st = GainStructure.resolve(problem.K, spec.entries, (), spec.search.spread)
+    recs = margin_sweep(problem, K, st, tau, points)
+    pts = [{k: v for k, v in r.items() if k != "_roots"} for r in recs]
+    ok = [i for i, r in enumerate(pts) if r["certified"] and r["re_sdom"] < 0]
+    front = [
+        ok[j]
+        for j in non_dominated_pairs([(pts[i]["re_sdom"], -pts[i]["delay_margin"]) for i in ok])
+    ]
+    chosen = None
+    if optima:
+        label, Kc, roots = optima[0][0], np.asarray(optima[0][1], float), optima[0][2]
+        m = gain_margin(problem, Kc, tau)
+        chosen = {
+            "label": f"{label} (the re-tuned gain from {point})",
+            "re_sdom": float(roots.dominant.real),
+            "delay_margin": float(m.value),
+        }
+    fr = sorted(front, key=lambda i: pts[i]["re_sdom"])
+    statement = (
+        f"{len(front)} certified non-dominated points at {point}: from Re s_dom "
+        f"{pts[fr[0]]['re_sdom']:.4g} 1/s with a delay margin of "
+        f"{pts[fr[0]]['delay_margin'] * 1e3:.4g} ms to {pts[fr[-1]]['re_sdom']:.4g} 1/s with "
+        f"{'at least ' if pts[fr[-1]]['margin_capped'] else ''}"
+        f"{pts[fr[-1]]['delay_margin'] * 1e3:.4g} ms."
+        if front
+        else f"No certified stable point at {point}."
+    )
+    d = {
+        "point": point,
+        "tau": list(tau),
+        "problem": shown_path(problem.source),
+        "points": pts,
+        "front": front,
+        "chosen": chosen,
+        "statement": statement,
+        "method": (
+            f"The delay margin of a gain at {point} is the half-width of the largest stable "
+            f"box of the delay plane centred there (max-norm, clipped at delay 0), exact from "
+            f"the CTCR crossing curves (ctcr.margin). The front is traced by the "
+            f"epsilon-constraint method: the fastest gain (certified epigraph descent of Re "
+            f"s_dom over {len(spec.entries)} entries of K, from the re-tuned gain), the gain of "
+            f"largest margin (at most the look-up's reach, the analysis box seen from "
+            f"{point}), and between them descents of Re s_dom under floors on the margin, "
+            f"each from the previous optimum ({points} points asked). Every point's "
+            f"rightmost roots are certified and its margin recomputed exactly."
+        ),
+        "seconds": time.perf_counter() - t0,
+        "figures": [
+            {
+                "file": "margin_front_case_ii_P5.png",
+                "caption": f"Speed against delay margin at {point}, case II: certified Re s_dom "
+                "against the exact delay margin (line: non-dominated; ring: the chosen design)",
+            }
+        ],
+    }
+    path = fig_dir / "margin_front_case_ii_P5.png"
+    margin_front_figure(d, path)
     figures[path.name] = path
     return d
