@@ -130,3 +130,31 @@ def test_spelling_parses():
     assert spec.search.objective == "delay_margin"
     assert spec.constraints["min_delay_margin"] == 0.05
     assert load_problem("problems/paper_abscissa.toml") is not None
+
+
+@pytest.mark.slow
+def test_abscissa_search_floor_and_objective():
+    """The abscissa search on the double integrator at (0.1, 0.1) (about 15 s on 2 cores):
+    unconstrained, then with a margin floor 20 % above the unconstrained optimum's margin
+    (imposed: the result meets it exactly, graded again by the grader, and is slower), then
+    with the margin as the objective (at least the floor's margin)."""
+    from design.engine import design
+    from design.execution import Executor
+
+    base = {"kind": "abscissa", "starts": 1}
+    with Executor(workers=1) as ex:
+        free = design(_plant(_design(base)), executor=ex)
+        r0 = free.search["delay_margin"]
+        assert r0 is None
+        K0 = np.array(free.best.K)
+        m0 = delay_margin(_plant().with_gain(K0, 1.0).system, TAU, reach=0.9).value
+        floor = 1.2 * m0
+        tight = design(_plant(_design(base, {"min_delay_margin": floor})), executor=ex)
+        wide = design(_plant(_design(base | {"objective": "delay_margin"})), executor=ex)
+    b = tight.best
+    assert b is not None and b.feasible
+    rec = next(c for c in b.constraints if c["name"] == "min_delay_margin")
+    assert rec["holds"] and rec["value"] >= floor
+    assert tight.search["delay_margin"] == pytest.approx(rec["value"], rel=1e-9)
+    assert b.scheduled_re_sdom > free.best.scheduled_re_sdom  # the floor costs speed
+    assert wide.search["delay_margin"] >= tight.search["delay_margin"] * (1 - 1e-9)

@@ -48,9 +48,22 @@ from design.grading.verify import json_safe
 from design.scheduling.regions import map_regions
 from design.scheduling.schedule import schedule_delays
 from design.grading.tracking import mark_imposed, recheck, tracking_model, tracking_options
-from design.search.abscissa import best_descent, run_descents, tracking_provenance
+from design.grading.margin import check_margin_problem
+from design.search.abscissa import (
+    best_descent,
+    margin_options,
+    run_descents,
+    tracking_provenance,
+)
 from design.grading.grader import evaluate_gains
-from design.search.base import SearchBase, SearchOutcome, register, whole
+from design.search.base import (
+    OBJECTIVES,
+    SearchBase,
+    SearchOutcome,
+    check_objective,
+    register,
+    whole,
+)
 from design.search.epigraph import descend
 from design.search.structure import (
     DEFAULT_SPREAD,
@@ -206,8 +219,9 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
     inherent = tuple(float(x) for x in problem.inherent)
     st = GainStructure.resolve(K, s.entries, s.bounds, s.spread)
     t1 = time.perf_counter()
-    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track, tracking)
-    bi = best_descent(runs)
+    mopts = margin_options(problem, s.objective, ctx.spec.constraints)
+    runs = run_descents(ctx, st, [inherent], s.starts, s.seed, s.track, tracking, margin=mopts)
+    bi = best_descent(runs, s.objective)
     Kr, roots_r = np.array(runs[bi]["K"]), runs[bi]["roots"][0]
     retune = {
         "K": Kr.tolist(),
@@ -250,6 +264,7 @@ def joint_routes(ctx, s, tracking=None) -> JointResult:
             track=s.track,
             start_roots=[cur["_roots"]],
             tracking=tracking,
+            margin=mopts,
         )
         nxt = schedule_route(problem, d.K, margin, "alternate", hint=d.roots[0], t0=t2)
         history.append(
@@ -308,7 +323,12 @@ class Joint(SearchBase):
     delays (``starts`` seeded starts over the free ``entries`` within ``bounds``) then
     scheduling, and up to ``alternations`` rounds of re-tuning at the operating point and
     rescheduling. Every route's end is graded as a candidate at its operating point; the best
-    is the feasible one of lowest certified Re s_dom."""
+    is the feasible one of lowest certified Re s_dom.
+
+    ``objective = "delay_margin"`` makes every re-tuning maximise the delay margin at the point
+    it tunes at (:mod:`design.grading.margin`) instead of minimising Re s_dom there, and
+    ``[design.constraints] min_delay_margin`` is imposed as a floor in every re-tuning; the
+    grader checks the floor again at each route's scheduled point."""
 
     kind = "joint"
     entries: tuple = ()
@@ -318,8 +338,10 @@ class Joint(SearchBase):
     seed: int = 0
     track: int = 4
     alternations: int = 4
+    objective: str = "abscissa"
 
     def __post_init__(self):
+        check_objective(self.objective, OBJECTIVES, self.kind)
         object.__setattr__(self, "starts", whole(self.starts, "design.search.starts", 1))
         object.__setattr__(self, "seed", whole(self.seed, "design.search.seed"))
         object.__setattr__(self, "track", whole(self.track, "design.search.track", 1))
@@ -330,6 +352,8 @@ class Joint(SearchBase):
 
     def check(self, problem, spec=None) -> None:
         check_entries(self, problem)
+        if self.objective == "delay_margin":
+            check_margin_problem(problem, "design.search.objective")
         if problem.inherent is None or problem.sample_period is None:
             raise InputError(
                 "delays.inherent", problem.inherent, "a joint design needs inherent delays"
