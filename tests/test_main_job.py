@@ -120,6 +120,27 @@ def test_schedule_or_retune_and_pareto_sections(job):
     assert " ".join(sor["answer"].split()) in whole
 
 
+def test_margin_front_section(job):
+    """The speed-against-delay-margin front at P5 (quick: three sweep points): the chosen
+    design on it, every non-dominated point certified with a margin that grows as the speed
+    falls, the figure written and the table in the report."""
+    out, err = job
+    assert "[speed against delay margin at P5] done" in err
+    r = json.loads((out / "result.json").read_text())
+    mf = r["margin_front"]
+    assert mf["tau"] == [0.01, 0.8] and len(mf["front"]) >= 2
+    pts = [mf["points"][i] for i in mf["front"]]
+    assert all(p["certified"] and p["re_sdom"] < 0 for p in pts)
+    pts.sort(key=lambda p: p["re_sdom"])
+    assert all(a["delay_margin"] < b["delay_margin"] for a, b in zip(pts, pts[1:]))
+    # the chosen design (the re-tuned gain at P5) is no faster than the front's fastest
+    assert mf["chosen"]["re_sdom"] >= pts[0]["re_sdom"] - 1e-9
+    assert (out / "margin_front_case_ii_P5.png").stat().st_size > 1000
+    html = (out / "report.html").read_text(encoding="utf-8")
+    sec = html.split('<h2 id="margin_front">')[1].split("<h2 ")[0]
+    assert "Speed against delay margin" in html and mf["statement"].split(":")[0] in sec
+
+
 def test_the_recommendation_leads_page_1(job):
     """The paper's report opens with its recommendation; its numbers are the chosen
     candidate's; the reproduction of the paper's claims comes after it."""
