@@ -158,3 +158,37 @@ def test_abscissa_search_floor_and_objective():
     assert tight.search["delay_margin"] == pytest.approx(rec["value"], rel=1e-9)
     assert b.scheduled_re_sdom > free.best.scheduled_re_sdom  # the floor costs speed
     assert wide.search["delay_margin"] >= tight.search["delay_margin"] * (1 - 1e-9)
+
+
+@pytest.mark.slow
+def test_tracking_front_by_epsilon_constraint():
+    """Speed against tracking on the two-mass-spring test plant, where the tracking error is
+    the loop's frequency response (about 15 s on 2 cores): the sweep of RMS bounds gives
+    several non-dominated points, each certified, every bound met that the sweep claims met
+    (the frequency response, exact), and on the front faster means a larger twin error."""
+    from dataclasses import replace
+
+    from design.engine import design
+    from design.execution import Executor
+    from design.search.front import Front
+    from tests.test_tracking_constraint import ENTRIES, rigid_move
+
+    p = rigid_move()
+    spec = replace(
+        parse_design(p), search=Front(entries=ENTRIES, against="tracking", points=4, state="x2")
+    )
+    with Executor(workers=2) as ex:
+        res = design(p, spec=spec, executor=ex)
+    front = res.search["front"]
+    assert len(front) >= 3
+    from design.grading.tracking import tracking_setup
+
+    members = res.search["members"]
+    assert all(res.candidates[i].roots["certified"] for i in front)
+    setup = tracking_setup(p, (0.05,), spec.twin_duration, "sampled")
+    bounded = [g for g in res.candidates if g.provenance["bound"] is not None]
+    for g in bounded[:-1]:  # the sweep stops at the first bound it cannot meet
+        rms = setup.model(np.array(g.K), ENTRIES).measures()["rms"]["x2"]
+        assert rms <= g.provenance["bound"] * (1 + 1e-6)  # IPOPT's 1e-10 on the squared ratio
+    pts = sorted((members[i]["re_sdom"], members[i]["rms_x2"]) for i in front)
+    assert all(a[1] > b[1] for a, b in zip(pts, pts[1:]))

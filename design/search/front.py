@@ -44,6 +44,7 @@ from design.search.structure import (
     check_entries,
     normalise_structure,
 )
+from design.grading.tracking import imposable, tracking_setup
 from design.twin import simulate
 
 __all__ = ["Front", "ParetoResult", "ball_sweep", "non_dominated", "pareto_front"]
@@ -163,6 +164,64 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
     return out
 
 
+#: Each floor of the tracking sweep is this fraction of the previous one (ten points span a
+#: factor 0.75^9 ~ 0.075 of the speed optimum's error).
+TRACKING_RATIO = 0.75
+
+
+def tracking_sweep(problem, K, st: GainStructure, tau, state: str, points: int, duration: float):
+    """The epsilon-constraint sweep of speed against tracking at ``tau`` where the tracking
+    error can be imposed (:func:`design.grading.tracking.imposable`): the speed optimum, then
+    descents of Re s_dom under an RMS bound on ``state``'s steady-state error (exact from the
+    loop's frequency response, :mod:`design.grading.tracking`) lowered by
+    :data:`TRACKING_RATIO` each time, each started from the previous optimum, until ``points``
+    records or a bound that cannot be met. Plain-data records like :func:`ball_sweep`'s (with
+    ``bound`` in place of ``radius``), their certified roots under ``"_roots"``."""
+    tau = tuple(float(t) for t in tau)
+    box = (st.entries, [tau], st.lo, st.hi, st.w)
+    setup = tracking_setup(problem, tau, duration, "sampled")
+    d = descend(problem, K, *box)
+    rms = setup.model(d.K, st.entries).measures()["rms"][state]
+    out = [
+        {
+            "source": "speed optimum",
+            "radius": None,
+            "bound": None,
+            "K": d.K.tolist(),
+            "re_sdom": d.value,
+            "certified": d.certified,
+            "rms_response": rms,
+            "_roots": d.roots[0],
+        }
+    ]
+    b = rms
+    while len(out) < points:
+        b *= TRACKING_RATIO
+        d = descend(
+            problem,
+            d.K,
+            *box,
+            tracking={"bounds": {f"rms.{state}": b}, "duration": duration, "loop": "sampled"},
+            start_roots=list(d.roots),
+        )
+        got = setup.model(d.K, st.entries).measures()["rms"][state]
+        out.append(
+            {
+                "source": "tracking bound",
+                "radius": None,
+                "bound": b,
+                "K": d.K.tolist(),
+                "re_sdom": d.value,
+                "certified": d.certified,
+                "rms_response": got,
+                "_roots": d.roots[0],
+            }
+        )
+        if not d.tracking_feasible:
+            break  # tighter bounds cannot be met from here
+    return out
+
+
 def pareto_front(
     problem,
     K,
@@ -223,8 +282,12 @@ def pareto_front(
 @dataclass(frozen=True)
 class Front(SearchBase):
     """The trade-off of speed (Re s_dom at ``point``) against tracking (the RMS error of
-    ``state``) at a fixed operating point: a sweep of trust balls of ``radii`` (in units of the
-    box half-widths) around the start gain over the free ``entries``, each solved by certified
+    ``state``) at a fixed operating point. Where the tracking error is the loop's frequency
+    response (:func:`design.grading.tracking.imposable`) and no ``radii`` are given, by the
+    epsilon-constraint method (:func:`tracking_sweep`: ``points`` descents under RMS bounds
+    lowered step by step from the speed optimum's); elsewhere (the cart-pendulum), or with
+    ``radii``, by a sweep of trust balls of ``radii`` (default :data:`RADII`, in units of the box
+    half-widths) around the start gain over the free ``entries``, each solved by certified
     descent; every solution is graded as a candidate at the point, the non-dominated ones form
     the front, and the best is the fastest feasible one (every constraint met).
 
@@ -244,7 +307,7 @@ class Front(SearchBase):
     bounds: tuple = ()
     spread: float = DEFAULT_SPREAD
     point: str | tuple | None = None
-    radii: tuple = RADII
+    radii: tuple | None = None
     state: str | None = None
     against: str = "tracking"
     points: int = 10
@@ -258,11 +321,14 @@ class Front(SearchBase):
         object.__setattr__(self, "points", whole(self.points, "design.search.points", 2))
         check_objective(self.objective, ("abscissa",), "front")
         r = self.radii
-        if not isinstance(r, (list, tuple)) or not r:
+        if r is not None and (not isinstance(r, (list, tuple)) or not r):
             raise InputError("design.search.radii", r, "must list positive radii")
-        object.__setattr__(
-            self, "radii", tuple(check_number(x, "design.search.radii", positive=True) for x in r)
-        )
+        if r is not None:
+            object.__setattr__(
+                self,
+                "radii",
+                tuple(check_number(x, "design.search.radii", positive=True) for x in r),
+            )
         if self.state is not None and not isinstance(self.state, str):
             raise InputError("design.search.state", self.state, "must be a state name")
         if self.point is not None and not isinstance(self.point, str):
@@ -302,7 +368,11 @@ class Front(SearchBase):
         if self.against == "delay_margin":
             return self._margin_front(ctx, name, tau, st, t0)
         state = self.tracked_state(problem, spec)
-        sweep = ball_sweep(problem, ctx.K, st, tau, self.radii)
+        if self.radii is None and imposable(problem) == "":
+            # the tracking error is the loop's frequency response: an epsilon-constraint sweep
+            sweep = tracking_sweep(problem, ctx.K, st, tau, state, self.points, spec.twin_duration)
+        else:  # the twin's error is not the linear loop's (cart-pendulum): trust balls
+            sweep = ball_sweep(problem, ctx.K, st, tau, self.radii or RADII)
         # the tracking error of ``state`` is measured on every member (a bound is imposed only
         # where the design's constraints set one)
         settings = dict(ctx.settings, measures={"tracking_rms": [state]})
@@ -311,7 +381,12 @@ class Front(SearchBase):
             problem,
             [np.array(c["K"]) for c in sweep],
             settings,
-            [f"front, {c['source']} r={c['radius']:.3g}" for c in sweep],
+            [
+                f"front, {c['source']}"
+                + (f" r={c['radius']:.3g}" if c["radius"] is not None else "")
+                + (f" rms <= {c['bound']:.4g}" if c.get("bound") is not None else "")
+                for c in sweep
+            ],
             tau,
         )
         cands = [
@@ -320,6 +395,7 @@ class Front(SearchBase):
                 provenance={
                     "mode": self.kind,
                     "radius": c["radius"],
+                    "bound": c.get("bound"),
                     "point": name,
                     "descent_value": c["re_sdom"],
                 },
