@@ -157,6 +157,11 @@ def test_abscissa_search_floor_and_objective():
     assert rec["holds"] and rec["value"] >= floor
     assert tight.search["delay_margin"] == pytest.approx(rec["value"], rel=1e-9)
     assert b.scheduled_re_sdom > free.best.scheduled_re_sdom  # the floor costs speed
+    # the grade with its ">=" record goes through the candidate store's codec unchanged
+    from design.grading.grader import GRADES
+
+    back = GRADES.decode(GRADES.encode(b))
+    assert back.constraints == b.constraints and back.feasible
     assert wide.search["delay_margin"] >= tight.search["delay_margin"] * (1 - 1e-9)
 
 

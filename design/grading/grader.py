@@ -170,9 +170,9 @@ def decode_grade(d: dict) -> Candidate:
         v = number(c.get("value"), n + ".value", none=True)
         b = number(c.get("bound"), n + ".bound")
         holds = flag(c.get("holds"), n + ".holds", none=True)
-        if holds is not (None if v is None else v <= b):
-            raise BadEntry(f"{n}.holds: {holds} for {v} <= {b}")
-        text(c.get("sense"), n + ".sense", choices=("<=",))
+        sense = text(c.get("sense"), n + ".sense", choices=("<=", ">="))
+        if holds is not (None if v is None else (v <= b if sense == "<=" else v >= b)):
+            raise BadEntry(f"{n}.holds: {holds} for {v} {sense} {b}")
         text(c.get("unit"), n + ".unit")
     violations = items(d["violations"], f + "violations", text)
     feasible = status == CandidateStatus.FEASIBLE.value

@@ -197,8 +197,9 @@ class Candidate:
         ``verdict``, ``rms`` and ``peak`` per state, in the states' units), ``impulse`` and
         ``hinf`` when bounded; None when nothing was measured (no operating point).
     constraints : list of dict
-        Every constraint of the design: ``name``, ``value``, ``bound``, ``sense`` (``"<="``),
-        ``holds`` (True, False, or None when it could not be evaluated) and ``unit``.
+        Every constraint of the design: ``name``, ``value``, ``bound``, ``sense`` (``"<="``;
+        ``">="`` for the floor ``min_delay_margin``), ``holds`` (True, False, or None when it
+        could not be evaluated) and ``unit``.
     violations : list of str
         The constraints violated, one message each.
     score : float
