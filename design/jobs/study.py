@@ -306,6 +306,8 @@ def _run_design(p, spec, out, store, workers, quick, dask=None):
             casadi=False,
             starts=min(getattr(s, "starts", 2), 2),
         )
+        if spec.kind == "front":  # ``points`` is a front's sweep size (a list elsewhere)
+            spec = with_search_settings(spec, points=min(s.points, 3))
     with Executor(
         CandidateStore(Path(store) if store else out / ".candidates"),
         workers=workers,
