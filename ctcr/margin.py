@@ -52,7 +52,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq
 
 from .errors import InputError
 from .protocol import Verdict
@@ -68,7 +68,8 @@ __all__ = ["DelayMargin", "MarginPiece", "delay_margin"]
 AXIS_TOL = 1e-12
 #: Crossing points whose distances agree within TIE (relative to 1 + r) are both active.
 TIE = 1e-7
-#: How many local minima of the polyline distance are polished (nearest first).
+#: Local minima of the polyline distance polished at most, in units of 4 (nearest first; only
+#: those that can be within the tie of the margin are).
 CANDIDATES = 6
 
 
@@ -172,10 +173,15 @@ class DelayMargin:
         }
 
 
+class _NoPoint(Exception):
+    """The root on the axis could not be followed to a parameter value (a polish gave up)."""
+
+
 # ------------------------------------------------------------------------ the root on the axis
-def _on_axis(system, tau, s, direction, maxit: int = 40):
+def _on_axis(system, tau, s, direction, maxit: int = 40, with_slopes: bool = False):
     """Move ``tau`` along ``direction`` until the root near ``s`` is on the imaginary axis:
-    Newton's method on g(h) = Re s(tau + h direction). Returns (tau, s) or None."""
+    Newton's method on g(h) = Re s(tau + h direction). Returns (tau, s) or None; with
+    ``with_slopes`` (tau, s, ds/dtau) at the point reached."""
     tau = np.array(tau, float)
     d = np.asarray(direction, float)
     for _ in range(maxit):
@@ -187,7 +193,7 @@ def _on_axis(system, tau, s, direction, maxit: int = 40):
         if not r.simple:
             return None
         if abs(s.real) <= AXIS_TOL * (1.0 + abs(s)):
-            return tau, s
+            return (tau, s, r.d_tau) if with_slopes else (tau, s)
         slope = float(np.dot(r.d_tau.real, d))
         if slope == 0.0 or not np.isfinite(slope):
             return None
@@ -298,40 +304,39 @@ def _face(system, tau0, T, W, k, i, params):
     memo = {}
 
     def solve(t):
-        if t in memo:
-            return memo[t]
-        guess = np.empty(2)
-        guess[j] = t
-        guess[i] = np.interp(t, ts, ti)
-        w = float(np.interp(t, ts, ws))
-        e = np.zeros(2)
-        e[i] = 1.0
-        memo[t] = _on_axis(system, guess, 1j * w, e)
+        if t not in memo:
+            guess = np.empty(2)
+            guess[j] = t
+            guess[i] = np.interp(t, ts, ti)
+            w = float(np.interp(t, ts, ws))
+            e = np.zeros(2)
+            e[i] = 1.0
+            memo[t] = _on_axis(system, guess, 1j * w, e, with_slopes=True)
+        if memo[t] is None:
+            raise _NoPoint
         return memo[t]
 
-    def phi(t):
-        got = solve(t)
-        if got is None:
-            return np.inf
-        return sig * (got[0][i] - tau0[i])
+    def slope(t):
+        # d/dt of sigma_i tau_i(t) along the curve, tau_j = t: the implicit function theorem
+        # on Re s(tau) = 0 gives dtau_i/dtau_j = -Re(ds/dtau_j) / Re(ds/dtau_i)
+        _, _, dt = solve(t)
+        return -sig * dt[j].real / dt[i].real
 
     scale = max(b - a, 1e-300)
-    res = minimize_scalar(
-        phi, bounds=(a, b), method="bounded", options={"xatol": 1e-13 * max(1.0, b)}
-    )
-    t = float(res.x)
-    got = solve(t)
-    if got is None or not np.isfinite(res.fun):
-        return None
-    tau, s = got
-    at_end = min(t - a, b - t) <= 1e-9 * scale
-    if at_end:
-        if t - a <= 1e-9 * scale and a == 0.0 and abs(tau[j]) <= 1e-14:
-            kind = "edge"
+    try:
+        fa, fb = slope(a), slope(b)
+        if fa < 0 < fb:  # a minimum inside: the root of the slope (Brent's method)
+            t = brentq(slope, a, b, xtol=1e-14 * max(1.0, b), rtol=4 * np.finfo(float).eps)
+            kind = "face"
+        elif fa >= 0 and a == 0.0 and ts[0] <= 0.0:  # rising from the orthant's edge
+            t, kind = a, "edge"
         else:
             return None  # the minimum along the piece is not inside it: a corner or elsewhere
-    else:
-        kind = "face"
+        tau, s, _ = solve(t)
+    except _NoPoint:
+        return None
+    if kind == "edge" and abs(tau[j]) > 1e-14 * (1 + scale):
+        return None
     if abs(tau[j] - tau0[j]) > abs(tau[i] - tau0[i]) * (1 + 1e-9):
         return None  # not on face i: the nearest point of this stretch is a corner
     return _piece(system, tau0, tau, s, kind, params, (i,))
@@ -352,15 +357,22 @@ def _corner(system, tau0, T, W, k, params):
     return _piece(system, tau0, tau, s, "corner", params, (0, 1))
 
 
-def _two_delays(system, tau0, smap, reach, params, notes):
+def _two_delays(system, tau0, smap, reach, params, notes, tie):
     curves = [c for c in smap.curves if len(c.tau)]
     mins = _local_minima(curves, tau0, reach)
     if not mins:
         return []
     out = []
-    best_vertex = mins[0][0]
+    # a vertex is within half a chord of the curve's nearest point: local minima whose vertex
+    # is farther than the nearest vertex by more than two chords (plus the tie) cannot be
+    # within the tie of the margin
+    chord = max(
+        float(np.max(np.abs(np.diff(np.asarray(c.tau, float), axis=0)))) if len(c.tau) > 1 else 0
+        for c in curves
+    )
+    cut = mins[0][0] + 2.0 * chord + tie * (1.0 + mins[0][0])
     for dist, ci, k in mins:
-        if len(out) >= CANDIDATES and dist > best_vertex * 1.5 + 1e-12:
+        if dist > cut or len(out) >= 4 * CANDIDATES:
             break
         c = curves[ci]
         T, W = np.asarray(c.tau, float), np.asarray(c.omega, float)
@@ -438,7 +450,7 @@ def delay_margin(
     if system.m == 1:
         pieces = _one_delay(system, tau0, smap, params)
     else:
-        pieces = _two_delays(system, tau0, smap, reach, params, notes)
+        pieces = _two_delays(system, tau0, smap, reach, params, notes, tie)
     pieces = [p for p in pieces if p.distance <= reach * (1 + 1e-12)]
     if not pieces:
         return DelayMargin(t0, reach, str(v.verdict), True, reach, (), tuple(notes))
