@@ -12,8 +12,9 @@ by the epsilon-constraint method (Haimes, Lasdon & Wismer 1971; Miettinen 1999, 
    margin that large is reported as reaching it);
 3. for floors b descending from r_top to r_a in ``points - 1`` equal steps, the descent of
    Re s_dom subject to ``r(k) >= b`` (the margin's linearised pieces in the NLP, every step
-   accepted on the exact margin), each started from the previous optimum, which meets the next,
-   lower floor: the sweep is warm-started and every start feasible.
+   accepted on the exact margin, crossing points looked for up to :data:`LOOKAHEAD` times the
+   reach), each started from the previous optimum, which meets the next, lower floor: the sweep
+   is warm-started and every start feasible.
 
 Every point is certified: its rightmost roots by the certified engine (the descent's), its
 margin recomputed exactly at the final gain. The front is the non-dominated set of
@@ -36,6 +37,11 @@ __all__ = ["margin_sweep", "non_dominated_pairs"]
 #: the first NLP steps are too long for the tracked roots (an untracked real root overtakes);
 #: four reductions shrink the region by 0.3^4 ~ 1/120 before giving up.
 STALLS = 4
+#: The floors' descents look for crossing points this many times the reach away: a gain whose
+#: margin reaches the reach (the whole box stable about the point) still has a nearest crossing
+#: point, and its gradient, for the NLP's linearised floor (with none the NLP steps blind and
+#: the exact check refuses step after step); the records keep the reach.
+LOOKAHEAD = 2.0
 
 
 def non_dominated_pairs(xy) -> list:
@@ -133,7 +139,7 @@ def margin_sweep(
             *box,
             track=track,
             rounds=rounds,
-            margin={"floor": float(b), "reach": R},
+            margin={"floor": float(b), "reach": LOOKAHEAD * R},
             start_roots=[rec["_roots"]],
             max_stalls=STALLS,
         )
