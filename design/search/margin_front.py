@@ -103,7 +103,9 @@ def margin_sweep(
 
     The floors step down by ``(r_top - r_a) / (points - 1)`` from the margin each optimum
     reached (a floor the optimum exceeds gives the same gain again, so the next floor is taken
-    below the margin it reached, not below the floor); where the non-dominated points are still
+    below the margin it reached, not below the floor; a descent that cannot leave its start is
+    run again from the speed optimum, the floor then restored first); where the non-dominated
+    points are still
     fewer than ``points``, the widest margin gap between neighbours on the front is split by a
     further floor from its upper end, until ``max_descents`` (default ``2 points``) descents
     have run. ``rounds`` caps each descent's trust-region rounds."""
@@ -145,11 +147,19 @@ def margin_sweep(
         )
         return out, _record(problem, out, "floor", float(b), tau, R, t0)
 
+    def stuck(rec, start) -> bool:
+        # the descent left the start where it was: no certified progress under the floor
+        return np.allclose(rec["K"], start["K"], rtol=1e-9, atol=1e-12)
+
     cur, crec = dm, wide
     b = r_top - step
     while b > r_a + 0.25 * step and descents < budget:
         d, rec = floor_from(cur, crec, b)
         descents += 1
+        if stuck(rec, crec) and descents < budget:
+            # from the faster end instead (its floor missed: the descent restores it first)
+            d, rec = floor_from(da, fast, b)
+            descents += 1
         recs.append(rec)
         if rec["certified"] and rec["delay_margin"] >= b * (1 - 1e-6):
             cur, crec = d, rec
@@ -171,5 +181,8 @@ def margin_sweep(
         mid = 0.5 * (recs[i]["delay_margin"] + recs[j]["delay_margin"])
         _, rec = floor_from(None, recs[i], mid)
         descents += 1
+        if stuck(rec, recs[i]) and descents < budget:
+            _, rec = floor_from(None, recs[j], mid)  # from the faster neighbour
+            descents += 1
         recs.append(rec)
     return recs
