@@ -147,6 +147,9 @@ def margin_sweep(
         )
         return out, _record(problem, out, "floor", float(b), tau, R, t0)
 
+    def meets(rec, b) -> bool:
+        return rec["certified"] and rec["delay_margin"] >= b * (1 - 1e-6)
+
     def stuck(rec, start) -> bool:
         # the descent left the start where it was: no certified progress under the floor
         return np.allclose(rec["K"], start["K"], rtol=1e-9, atol=1e-12)
@@ -157,11 +160,14 @@ def margin_sweep(
         d, rec = floor_from(cur, crec, b)
         descents += 1
         if stuck(rec, crec) and descents < budget:
-            # from the faster end instead (its floor missed: the descent restores it first)
-            d, rec = floor_from(da, fast, b)
+            # from the faster end instead (its floor missed: the descent restores it first);
+            # kept only where it meets the floor and is faster
+            d2, rec2 = floor_from(da, fast, b)
             descents += 1
+            if meets(rec2, b) and rec2["re_sdom"] < rec["re_sdom"]:
+                d, rec = d2, rec2
         recs.append(rec)
-        if rec["certified"] and rec["delay_margin"] >= b * (1 - 1e-6):
+        if meets(rec, b):
             cur, crec = d, rec
         b = min(b, rec["delay_margin"]) - step
     tried = set()
@@ -182,7 +188,9 @@ def margin_sweep(
         _, rec = floor_from(None, recs[i], mid)
         descents += 1
         if stuck(rec, recs[i]) and descents < budget:
-            _, rec = floor_from(None, recs[j], mid)  # from the faster neighbour
+            _, rec2 = floor_from(None, recs[j], mid)  # from the faster neighbour
             descents += 1
+            if meets(rec2, mid):
+                recs.append(rec2)
         recs.append(rec)
     return recs
