@@ -10,11 +10,12 @@ by the epsilon-constraint method (Haimes, Lasdon & Wismer 1971; Miettinen 1999, 
 2. the margin optimum: the descent of ``-r(k)`` from there (the gain kept stable), reaching
    r_top, at most the reach of the margin look-up (the whole analysis box seen from tau0: a
    margin that large is reported as reaching it);
-3. for floors b descending from r_top to r_a in ``points - 1`` equal steps, the descent of
-   Re s_dom subject to ``r(k) >= b`` (the margin's linearised pieces in the NLP, every step
-   accepted on the exact margin, crossing points looked for up to :data:`LOOKAHEAD` times the
-   reach), each started from the previous optimum, which meets the next, lower floor: the sweep
-   is warm-started and every start feasible.
+3. floors b between them, each the middle of the widest margin gap between two neighbours on
+   the front so far, and the descent of Re s_dom subject to ``r(k) >= b`` (the margin's
+   linearised pieces in the NLP, every step accepted on the exact margin, crossing points looked
+   for up to :data:`LOOKAHEAD` times the reach), started from the wider neighbour, which meets
+   the floor: the sweep is warm-started along the front and every start feasible (see
+   :func:`margin_sweep` for a start that cannot move).
 
 Every point is certified: its rightmost roots by the certified engine (the descent's), its
 margin recomputed exactly at the final gain. The front is the non-dominated set of
@@ -101,14 +102,14 @@ def margin_sweep(
     each a plain dict (``source``, ``floor``, ``K``, ``re_sdom``, ``certified``,
     ``delay_margin``, ``margin_capped``, ...) with its certified roots under ``"_roots"``.
 
-    The floors step down by ``(r_top - r_a) / (points - 1)`` from the margin each optimum
-    reached (a floor the optimum exceeds gives the same gain again, so the next floor is taken
-    below the margin it reached, not below the floor; a descent that cannot leave its start is
-    run again from the speed optimum, the floor then restored first); where the non-dominated
-    points are still
-    fewer than ``points``, the widest margin gap between neighbours on the front is split by a
-    further floor from its upper end, until ``max_descents`` (default ``2 points``) descents
-    have run. ``rounds`` caps each descent's trust-region rounds."""
+    The floors are placed where the front needs them: while the non-dominated points are fewer
+    than ``points``, the widest margin gap between two neighbours on the front is split by a
+    floor at its middle, solved from the wider neighbour (which meets it: a warm, feasible
+    start) or, where that descent cannot leave its start (a local minimum of Re s_dom whose
+    margin exceeds the floor, or a tie the epigraph model mis-predicts), from the faster
+    neighbour (the floor restored first); a gap neither closes is left (the front is locally
+    disconnected there). At most ``max_descents`` (default ``2 points``) floors' descents run;
+    ``rounds`` caps each descent's trust-region rounds."""
     tau = tuple(float(t) for t in tau)
     R = default_reach(problem, tau) if reach is None else float(reach)
     box = (st.entries, [tau], st.lo, st.hi, st.w)
@@ -131,7 +132,6 @@ def margin_sweep(
     r_a, r_top = fast["delay_margin"], wide["delay_margin"]
     if points <= 2 or r_top <= r_a * (1 + 1e-6):
         return recs
-    step = (r_top - r_a) / (points - 1)
 
     def floor_from(d, rec, b):
         t0 = time.perf_counter()
@@ -154,22 +154,6 @@ def margin_sweep(
         # the descent left the start where it was: no certified progress under the floor
         return np.allclose(rec["K"], start["K"], rtol=1e-9, atol=1e-12)
 
-    cur, crec = dm, wide
-    b = r_top - step
-    while b > r_a + 0.25 * step and descents < budget:
-        d, rec = floor_from(cur, crec, b)
-        descents += 1
-        if stuck(rec, crec) and descents < budget:
-            # from the faster end instead (its floor missed: the descent restores it first);
-            # kept only where it meets the floor and is faster
-            d2, rec2 = floor_from(da, fast, b)
-            descents += 1
-            if meets(rec2, b) and rec2["re_sdom"] < rec["re_sdom"]:
-                d, rec = d2, rec2
-        recs.append(rec)
-        if meets(rec, b):
-            cur, crec = d, rec
-        b = min(b, rec["delay_margin"]) - step
     tried = set()
     while descents < budget:
         front = sorted(_front_of(recs), key=lambda i: -recs[i]["delay_margin"])
@@ -179,18 +163,21 @@ def margin_sweep(
             (recs[i]["delay_margin"] - recs[j]["delay_margin"], i, j)
             for i, j in zip(front, front[1:])
             if (i, j) not in tried
+            and recs[i]["delay_margin"] > recs[j]["delay_margin"] * (1 + 1e-6)
         ]
         if not gaps:
             break
         _, i, j = max(gaps)
         tried.add((i, j))
         mid = 0.5 * (recs[i]["delay_margin"] + recs[j]["delay_margin"])
-        _, rec = floor_from(None, recs[i], mid)
+        _, rec = floor_from(None, recs[i], mid)  # from the wider neighbour: its floor is met
         descents += 1
         if stuck(rec, recs[i]) and descents < budget:
-            _, rec2 = floor_from(None, recs[j], mid)  # from the faster neighbour
+            # from the faster neighbour instead (its floor missed: the descent restores it
+            # first); kept where it meets the floor
+            _, rec2 = floor_from(None, recs[j], mid)
             descents += 1
             if meets(rec2, mid):
-                recs.append(rec2)
+                rec = rec2
         recs.append(rec)
     return recs
