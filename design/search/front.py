@@ -32,7 +32,7 @@ from ctcr.system import check_number
 
 from design.grading.results import DesignStatus
 from design.grading.verify import json_safe
-from design.search.abscissa import resolve_points
+from design.search.abscissa import margin_options, resolve_points
 from design.grading.grader import evaluate_gains
 from design.grading.margin import check_margin_problem
 from design.search.base import SearchBase, SearchOutcome, check_objective, register, whole
@@ -126,10 +126,11 @@ def _graded(source, radius, K, roots) -> dict:
     }
 
 
-def ball_sweep(problem, K, st: GainStructure, tau, radii):
+def ball_sweep(problem, K, st: GainStructure, tau, radii, margin=None):
     """The certified descents of the trust-ball sweep at ``tau`` (module docstring), by
     continuation in the radius: one plain-data record per radius plus the start, each with its
-    certified roots under ``"_roots"``."""
+    certified roots under ``"_roots"``. ``margin``: a delay-margin floor every descent imposes
+    (:func:`design.search.abscissa.margin_options`), or None."""
     K = np.asarray(K, float)
     k0 = st.values(K)
     tau = tuple(float(t) for t in tau)
@@ -147,6 +148,7 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
             st.w,
             ball=(k0, st.w, float(rad)),
             start_roots=[cur_roots],
+            margin=margin,
         )
         out.append(
             {
@@ -169,18 +171,21 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
 TRACKING_RATIO = 0.75
 
 
-def tracking_sweep(problem, K, st: GainStructure, tau, state: str, points: int, duration: float):
+def tracking_sweep(
+    problem, K, st: GainStructure, tau, state: str, points: int, duration: float, margin=None
+):
     """The epsilon-constraint sweep of speed against tracking at ``tau`` where the tracking
     error can be imposed (:func:`design.grading.tracking.imposable`): the speed optimum, then
     descents of Re s_dom under an RMS bound on ``state``'s steady-state error (exact from the
     loop's frequency response, :mod:`design.grading.tracking`) lowered by
     :data:`TRACKING_RATIO` each time, each started from the previous optimum, until ``points``
     records or a bound that cannot be met. Plain-data records like :func:`ball_sweep`'s (with
-    ``bound`` in place of ``radius``), their certified roots under ``"_roots"``."""
+    ``bound`` in place of ``radius``), their certified roots under ``"_roots"``; ``margin`` a
+    delay-margin floor every descent imposes, or None."""
     tau = tuple(float(t) for t in tau)
     box = (st.entries, [tau], st.lo, st.hi, st.w)
     setup = tracking_setup(problem, tau, duration, "sampled")
-    d = descend(problem, K, *box)
+    d = descend(problem, K, *box, margin=margin)
     rms = setup.model(d.K, st.entries).measures()["rms"][state]
     out = [
         {
@@ -203,6 +208,7 @@ def tracking_sweep(problem, K, st: GainStructure, tau, state: str, points: int, 
             *box,
             tracking={"bounds": {f"rms.{state}": b}, "duration": duration, "loop": "sampled"},
             start_roots=list(d.roots),
+            margin=margin,
         )
         got = setup.model(d.K, st.entries).measures()["rms"][state]
         out.append(
@@ -368,11 +374,15 @@ class Front(SearchBase):
         if self.against == "delay_margin":
             return self._margin_front(ctx, name, tau, st, t0)
         state = self.tracked_state(problem, spec)
+        # a delay-margin floor of the constraints is imposed in every descent of the sweep
+        mopts = margin_options(problem, "abscissa", spec.constraints)
         if self.radii is None and imposable(problem) == "":
             # the tracking error is the loop's frequency response: an epsilon-constraint sweep
-            sweep = tracking_sweep(problem, ctx.K, st, tau, state, self.points, spec.twin_duration)
+            sweep = tracking_sweep(
+                problem, ctx.K, st, tau, state, self.points, spec.twin_duration, mopts
+            )
         else:  # the twin's error is not the linear loop's (cart-pendulum): trust balls
-            sweep = ball_sweep(problem, ctx.K, st, tau, self.radii or RADII)
+            sweep = ball_sweep(problem, ctx.K, st, tau, self.radii or RADII, mopts)
         # the tracking error of ``state`` is measured on every member (a bound is imposed only
         # where the design's constraints set one)
         settings = dict(ctx.settings, measures={"tracking_rms": [state]})

@@ -58,8 +58,8 @@ Every key, with an example value::
     max_re_sdom = -0.05               # 1/s, ceiling on Re s_dom at the operating point
     settling_time = 3.0               # s after an impulse disturbance
     min_delay_margin = 0.05           # s: floor on the delay margin at the operating point
-                                      #   (design.grading.margin), imposed in the abscissa
-                                      #   search, checked by the grader everywhere
+                                      #   (design.grading.margin), imposed in the abscissa,
+                                      #   joint and front descents, checked by the grader
     hinf = 10.0                       # H-infinity norm, plant inputs -> states, or to
     hinf_output = { states = ["x"] }  #   z = C x + D w: { C = ..., D = ..., inputs = [...] }
     [design.schedule]
