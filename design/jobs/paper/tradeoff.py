@@ -28,9 +28,10 @@ from design.search.structure import GainStructure
 __all__ = ["MARGIN_POINTS", "RADII", "margin_front_stage", "pareto_stage"]
 
 #: Sweep points of the main job's speed-against-margin front (the full run, and --quick). The
-#: full ten-point sweep at P5 took 75-100 s on the shared 2 cores (tests/benchmarks/
-#: bench_front.py); three points (the speed optimum from the re-tuned gain, the margin optimum,
-#: one floor between) keep the quick run's cost near 20 s.
+#: ten-point front at P5 (tests/benchmarks/bench_front.py, with the grading of every point)
+#: took 142 s wall and 44 s CPU on the 2 cores shared at a load average of about 11; three
+#: points (the speed optimum from the re-tuned gain, the margin optimum, one floor between)
+#: took 17 s, which keeps the quick run's cost near 20 s.
 MARGIN_POINTS = {"full": 10, "quick": 3}
 
 #: Ball radii of the main job's front, in units of the default bound half-widths. One radius: a
