@@ -534,7 +534,7 @@ def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium)
     page = chromium.inspect(out / "report.html")
     assert page["errors"] == []
     assert page["requests"] == []
-    assert len(page["images"]) == len(info["figures"]) == len(figures) == 6
+    assert len(page["images"]) == len(info["figures"]) == len(figures) == 7  # with the margin front
     for im, shot, fig in zip(page["images"], page["shots"], info["figures"]):
         assert im["complete"] and im["w"] > 0 and im["h"] > 0, fig
         assert im["mime"].startswith("data:" + fig["mime"])
