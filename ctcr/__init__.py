@@ -15,6 +15,8 @@
 - :class:`SampledLoop`, :func:`sampled_roots` — the sampled-data loop that runs (zero-order hold,
   whole-sample delay buffers) as an exact discrete-time system: its certified spectral radius
   and decay rate, and the rate's gradient in the gains.
+- :func:`delay_margin` — the half-width of the largest stable box about a delay point, exact
+  from the crossing curves, with its gradient.
 
 The package depends on numpy, scipy and shapely only, and knows nothing of the applications
 built on it.
@@ -23,6 +25,7 @@ built on it.
 from .area_gradient import AreaGradient, area_gradient
 from .dominant import dominant_map
 from .errors import ConsistencyError, InputError
+from .margin import DelayMargin, delay_margin
 from .point import point_stability
 from .protocol import DelayMap, PointVerdict, Verdict
 from .roots import RootsResult, RootsStatus, rightmost_roots
@@ -54,6 +57,8 @@ __all__ = [
 ]
 __all__ += [
     "AbscissaGradient",
+    "DelayMargin",
+    "delay_margin",
     "AreaGradient",
     "RootSensitivity",
     "abscissa_gradient",

@@ -41,6 +41,7 @@ from design.execution.store import (
     text,
     whole,
 )
+from design.grading.margin import gain_margin
 from design.grading.performance import evaluate_performance, performance_violations
 from design.grading.results import Candidate, CandidateStatus, StatusGroup
 from design.grading.sampled import sampled_record
@@ -170,9 +171,9 @@ def decode_grade(d: dict) -> Candidate:
         v = number(c.get("value"), n + ".value", none=True)
         b = number(c.get("bound"), n + ".bound")
         holds = flag(c.get("holds"), n + ".holds", none=True)
-        if holds is not (None if v is None else v <= b):
-            raise BadEntry(f"{n}.holds: {holds} for {v} <= {b}")
-        text(c.get("sense"), n + ".sense", choices=("<=",))
+        sense = text(c.get("sense"), n + ".sense", choices=("<=", ">="))
+        if holds is not (None if v is None else (v <= b if sense == "<=" else v >= b)):
+            raise BadEntry(f"{n}.holds: {holds} for {v} {sense} {b}")
         text(c.get("unit"), n + ".unit")
     violations = items(d["violations"], f + "violations", text)
     feasible = status == CandidateStatus.FEASIBLE.value
@@ -434,6 +435,12 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
         performance = (
             evaluate_performance(twin, sched.tau, want, settings["twin_duration"], early) or None
         )
+    if sched.feasible and "min_delay_margin" in cons:
+        # the delay margin at the operating point, exact from the CTCR curves
+        dm = gain_margin(problem, K, sched.tau)
+        performance = (performance or {}) | {
+            "delay_margin": {"value": dm.value, "capped": dm.capped, "verdict": dm.verdict}
+        }
     sampled = None
     if sched.feasible:
         sampled = _sampled(problem, K, sched, settings.get("loop", "auto"))
@@ -441,6 +448,7 @@ def grade(problem, K, settings: dict, label: str = "", at=None) -> Candidate:
     if rate is None and sampled is not None:
         rate = sampled["decay_rate_per_s"]
     violations = performance_violations(performance, cons) + _violations(rate, cons)
+    violations += margin_violations(performance, cons)
     if sampled is not None and sampled["loop"] == "sampled" and rate >= 0:
         # stable as the delay equation, unstable as the loop that runs (the hold's half sample)
         violations.insert(0, f"sampled loop: unstable, decay rate {rate:.4g} 1/s")
@@ -559,7 +567,30 @@ def constraint_records(cons: dict, performance, sched, rate: float | None = None
         rec("settling_time", st, cons["settling_time"], "s")
     if "hinf" in cons:
         rec("hinf", (perf.get("hinf") or {}).get("value"), cons["hinf"], "")
+    if "min_delay_margin" in cons:
+        v = (perf.get("delay_margin") or {}).get("value")
+        out.append(
+            {
+                "name": "min_delay_margin",
+                "value": v,
+                "bound": cons["min_delay_margin"],
+                "sense": ">=",
+                "holds": None if v is None else bool(v >= cons["min_delay_margin"]),
+                "unit": "s",
+            }
+        )
     return out
+
+
+def margin_violations(performance, cons) -> list:
+    """The violation of the delay-margin floor (``min_delay_margin``), if any."""
+    if "min_delay_margin" not in cons:
+        return []
+    v = ((performance or {}).get("delay_margin") or {}).get("value")
+    b = cons["min_delay_margin"]
+    if v is None or v < b:
+        return [f"min_delay_margin: {v if v is None else round(v, 6)} < {b}"]
+    return []
 
 
 def _violations(scheduled_re_sdom, cons) -> list:

@@ -32,9 +32,11 @@ from ctcr.system import check_number
 
 from design.grading.results import DesignStatus
 from design.grading.verify import json_safe
-from design.search.abscissa import resolve_points
+from design.search.abscissa import margin_options, resolve_points
 from design.grading.grader import evaluate_gains
-from design.search.base import SearchBase, SearchOutcome, register
+from design.grading.margin import check_margin_problem
+from design.search.base import SearchBase, SearchOutcome, check_objective, register, whole
+from design.search.margin_front import margin_sweep, non_dominated_pairs
 from design.search.epigraph import descend, initial_roots
 from design.search.structure import (
     DEFAULT_SPREAD,
@@ -42,9 +44,13 @@ from design.search.structure import (
     check_entries,
     normalise_structure,
 )
+from design.grading.tracking import imposable, tracking_setup
 from design.twin import simulate
 
 __all__ = ["Front", "ParetoResult", "ball_sweep", "non_dominated", "pareto_front"]
+
+#: What a front trades speed against.
+AGAINST = ("tracking", "delay_margin")
 
 #: The trust-ball radii of a front, in units of the box half-widths.
 RADII = (0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.8)
@@ -120,10 +126,11 @@ def _graded(source, radius, K, roots) -> dict:
     }
 
 
-def ball_sweep(problem, K, st: GainStructure, tau, radii):
+def ball_sweep(problem, K, st: GainStructure, tau, radii, margin=None):
     """The certified descents of the trust-ball sweep at ``tau`` (module docstring), by
     continuation in the radius: one plain-data record per radius plus the start, each with its
-    certified roots under ``"_roots"``."""
+    certified roots under ``"_roots"``. ``margin``: a delay-margin floor every descent imposes
+    (:func:`design.search.abscissa.margin_options`), or None."""
     K = np.asarray(K, float)
     k0 = st.values(K)
     tau = tuple(float(t) for t in tau)
@@ -141,6 +148,7 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
             st.w,
             ball=(k0, st.w, float(rad)),
             start_roots=[cur_roots],
+            margin=margin,
         )
         out.append(
             {
@@ -155,6 +163,68 @@ def ball_sweep(problem, K, st: GainStructure, tau, radii):
             }
         )
         cur, cur_roots = d.K, d.roots[0]
+    return out
+
+
+#: Each floor of the tracking sweep is this fraction of the previous one (ten points span a
+#: factor 0.75^9 ~ 0.075 of the speed optimum's error).
+TRACKING_RATIO = 0.75
+
+
+def tracking_sweep(
+    problem, K, st: GainStructure, tau, state: str, points: int, duration: float, margin=None
+):
+    """The epsilon-constraint sweep of speed against tracking at ``tau`` where the tracking
+    error can be imposed (:func:`design.grading.tracking.imposable`): the speed optimum, then
+    descents of Re s_dom under an RMS bound on ``state``'s steady-state error (exact from the
+    loop's frequency response, :mod:`design.grading.tracking`) lowered by
+    :data:`TRACKING_RATIO` each time, each started from the previous optimum, until ``points``
+    records or a bound that cannot be met. Plain-data records like :func:`ball_sweep`'s (with
+    ``bound`` in place of ``radius``), their certified roots under ``"_roots"``; ``margin`` a
+    delay-margin floor every descent imposes, or None."""
+    tau = tuple(float(t) for t in tau)
+    box = (st.entries, [tau], st.lo, st.hi, st.w)
+    setup = tracking_setup(problem, tau, duration, "sampled")
+    d = descend(problem, K, *box, margin=margin)
+    rms = setup.model(d.K, st.entries).measures()["rms"][state]
+    out = [
+        {
+            "source": "speed optimum",
+            "radius": None,
+            "bound": None,
+            "K": d.K.tolist(),
+            "re_sdom": d.value,
+            "certified": d.certified,
+            "rms_response": rms,
+            "_roots": d.roots[0],
+        }
+    ]
+    b = rms
+    while len(out) < points:
+        b *= TRACKING_RATIO
+        d = descend(
+            problem,
+            d.K,
+            *box,
+            tracking={"bounds": {f"rms.{state}": b}, "duration": duration, "loop": "sampled"},
+            start_roots=list(d.roots),
+            margin=margin,
+        )
+        got = setup.model(d.K, st.entries).measures()["rms"][state]
+        out.append(
+            {
+                "source": "tracking bound",
+                "radius": None,
+                "bound": b,
+                "K": d.K.tolist(),
+                "re_sdom": d.value,
+                "certified": d.certified,
+                "rms_response": got,
+                "_roots": d.roots[0],
+            }
+        )
+        if not d.tracking_feasible:
+            break  # tighter bounds cannot be met from here
     return out
 
 
@@ -218,30 +288,53 @@ def pareto_front(
 @dataclass(frozen=True)
 class Front(SearchBase):
     """The trade-off of speed (Re s_dom at ``point``) against tracking (the RMS error of
-    ``state``) at a fixed operating point: a sweep of trust balls of ``radii`` (in units of the
-    box half-widths) around the start gain over the free ``entries``, each solved by certified
+    ``state``) at a fixed operating point. Where the tracking error is the loop's frequency
+    response (:func:`design.grading.tracking.imposable`) and no ``radii`` are given, by the
+    epsilon-constraint method (:func:`tracking_sweep`: ``points`` descents under RMS bounds
+    lowered step by step from the speed optimum's); elsewhere (the cart-pendulum), or with
+    ``radii``, by a sweep of trust balls of ``radii`` (default :data:`RADII`, in units of the box
+    half-widths) around the start gain over the free ``entries``, each solved by certified
     descent; every solution is graded as a candidate at the point, the non-dominated ones form
     the front, and the best is the fastest feasible one (every constraint met).
 
     ``point`` is a name of ``analysis.points`` or a delay vector (default the inherent delays);
     ``state`` a state name (default: the first state with a tracking bound, else the first
-    state)."""
+    state).
+
+    With ``against = "delay_margin"`` the trade-off is speed against the delay margin at the
+    point, traced by the epsilon-constraint sweep of :mod:`design.search.margin_front` with
+    ``points`` floors (at least ten non-dominated points wherever the trade-off allows); the
+    summary's ``front`` then lists the non-dominated candidates themselves. ``objective`` is
+    the criterion optimised under the swept bound: ``"abscissa"`` (Re s_dom), the only one a
+    front takes."""
 
     kind = "front"
     entries: tuple = ()
     bounds: tuple = ()
     spread: float = DEFAULT_SPREAD
     point: str | tuple | None = None
-    radii: tuple = RADII
+    radii: tuple | None = None
     state: str | None = None
+    against: str = "tracking"
+    points: int = 10
+    objective: str = "abscissa"
 
     def __post_init__(self):
+        if self.against not in AGAINST:
+            raise InputError(
+                "design.search.against", self.against, "must be " + " or ".join(AGAINST)
+            )
+        object.__setattr__(self, "points", whole(self.points, "design.search.points", 2))
+        check_objective(self.objective, ("abscissa",), "front")
         r = self.radii
-        if not isinstance(r, (list, tuple)) or not r:
+        if r is not None and (not isinstance(r, (list, tuple)) or not r):
             raise InputError("design.search.radii", r, "must list positive radii")
-        object.__setattr__(
-            self, "radii", tuple(check_number(x, "design.search.radii", positive=True) for x in r)
-        )
+        if r is not None:
+            object.__setattr__(
+                self,
+                "radii",
+                tuple(check_number(x, "design.search.radii", positive=True) for x in r),
+            )
         if self.state is not None and not isinstance(self.state, str):
             raise InputError("design.search.state", self.state, "must be a state name")
         if self.point is not None and not isinstance(self.point, str):
@@ -254,6 +347,8 @@ class Front(SearchBase):
 
     def check(self, problem, spec=None) -> None:
         check_entries(self, problem)
+        if self.against == "delay_margin":
+            check_margin_problem(problem, "design.search.against")
         resolve_points(() if self.point is None else (self.point,), problem)
         if self.state is not None and self.state not in problem.state_names:
             raise InputError(
@@ -276,8 +371,18 @@ class Front(SearchBase):
         problem, spec = ctx.problem, ctx.spec
         ((name, tau),) = resolve_points(() if self.point is None else (self.point,), problem)
         st = GainStructure.resolve(ctx.K, self.entries, self.bounds, self.spread)
+        if self.against == "delay_margin":
+            return self._margin_front(ctx, name, tau, st, t0)
         state = self.tracked_state(problem, spec)
-        sweep = ball_sweep(problem, ctx.K, st, tau, self.radii)
+        # a delay-margin floor of the constraints is imposed in every descent of the sweep
+        mopts = margin_options(problem, "abscissa", spec.constraints)
+        if self.radii is None and imposable(problem) == "":
+            # the tracking error is the loop's frequency response: an epsilon-constraint sweep
+            sweep = tracking_sweep(
+                problem, ctx.K, st, tau, state, self.points, spec.twin_duration, mopts
+            )
+        else:  # the twin's error is not the linear loop's (cart-pendulum): trust balls
+            sweep = ball_sweep(problem, ctx.K, st, tau, self.radii or RADII, mopts)
         # the tracking error of ``state`` is measured on every member (a bound is imposed only
         # where the design's constraints set one)
         settings = dict(ctx.settings, measures={"tracking_rms": [state]})
@@ -286,7 +391,12 @@ class Front(SearchBase):
             problem,
             [np.array(c["K"]) for c in sweep],
             settings,
-            [f"front, {c['source']} r={c['radius']:.3g}" for c in sweep],
+            [
+                f"front, {c['source']}"
+                + (f" r={c['radius']:.3g}" if c["radius"] is not None else "")
+                + (f" rms <= {c['bound']:.4g}" if c.get("bound") is not None else "")
+                for c in sweep
+            ],
             tau,
         )
         cands = [
@@ -295,6 +405,7 @@ class Front(SearchBase):
                 provenance={
                     "mode": self.kind,
                     "radius": c["radius"],
+                    "bound": c.get("bound"),
                     "point": name,
                     "descent_value": c["re_sdom"],
                 },
@@ -337,6 +448,90 @@ class Front(SearchBase):
                 for i, g in enumerate(cands)
             ],
             "front": front,
+            "evaluations": len(cands),
+            "seconds": time.perf_counter() - t0,
+        }
+        return SearchOutcome(
+            candidates=cands, best=best, summary=summary, evaluations=len(cands), status=status
+        )
+
+    def _margin_front(self, ctx, name, tau, st, t0) -> SearchOutcome:
+        """Speed against delay margin at ``tau`` (:mod:`design.search.margin_front`): every
+        sweep point graded as a candidate at the point; the non-dominated certified ones
+        (Re s_dom, -margin) are the front."""
+        problem = ctx.problem
+        sweep = margin_sweep(problem, ctx.K, st, tau, self.points)
+        cands = evaluate_gains(
+            ctx.executor,
+            problem,
+            [np.array(c["K"]) for c in sweep],
+            ctx.settings,
+            [
+                f"front, {c['source']}" + (f" r >= {c['floor']:.4g} s" if c["floor"] else "")
+                for c in sweep
+            ],
+            tau,
+        )
+        cands = [
+            replace(
+                g,
+                provenance={
+                    "mode": self.kind,
+                    "against": self.against,
+                    "point": name,
+                    "floor": c["floor"],
+                    "descent_value": c["re_sdom"],
+                    "delay_margin": c["delay_margin"],
+                    "margin_capped": c["margin_capped"],
+                },
+            )
+            for g, c in zip(cands, sweep)
+        ]
+        ok = [
+            i
+            for i, (g, c) in enumerate(zip(cands, sweep))
+            if c["certified"]
+            and g.schedulable
+            and g.scheduled_re_sdom is not None
+            and g.status.group != "unverified"
+        ]
+        nd = non_dominated_pairs(
+            [(cands[i].scheduled_re_sdom, -sweep[i]["delay_margin"]) for i in ok]
+        )
+        front = [ok[j] for j in nd]
+        feas = [g for g in cands if g.feasible]
+        best = min(feas, key=lambda g: g.scheduled_re_sdom) if feas else None
+        status = DesignStatus.OK
+        if best is None:
+            status = DesignStatus.NO_FEASIBLE_CANDIDATE
+            if not any(g.schedulable for g in cands):
+                status = DesignStatus.NO_STABILISING_GAIN
+        members = [
+            {
+                "index": i,
+                "label": g.label,
+                "floor": c["floor"],
+                "K": c["K"],
+                "re_sdom": g.scheduled_re_sdom,
+                "delay_margin": c["delay_margin"],
+                "margin_capped": c["margin_capped"],
+                "nearest_crossing": c["nearest_crossing"],
+                "certified": c["certified"],
+                "feasible": g.feasible,
+                "on_front": i in front,
+            }
+            for i, (g, c) in enumerate(zip(cands, sweep))
+        ]
+        summary = {
+            "kind": self.kind,
+            "against": self.against,
+            "objective": self.objective,
+            "point": {"name": name, "tau": list(tau)},
+            **st.to_dict(),
+            "members": members,
+            "front": [members[i] for i in front],
+            "method": "epsilon-constraint sweep of the delay-margin floor, Re s_dom minimised "
+            "under each by certified descent, warm-started (design.search.margin_front)",
             "evaluations": len(cands),
             "seconds": time.perf_counter() - t0,
         }
