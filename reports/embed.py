@@ -21,9 +21,13 @@ __all__ = ["Figure", "FigureFiles", "PNG_SIGNATURE", "mime_of"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-@dataclass(frozen=True)
+@dataclass
 class Figure:
-    """A figure ready to inline: its number in the report, caption and data URI."""
+    """A figure ready to inline: its number in the report, caption and data URI.
+
+    ``number`` is set when the figure is resolved and set again by
+    :meth:`FigureFiles.renumber` once the sections' order is known (the other fields do not
+    change)."""
 
     number: int
     name: str
@@ -103,6 +107,20 @@ class FigureFiles:
         )
         self.used.append(fig)
         return fig
+
+    def renumber(self, order) -> None:
+        """Number the figures handed out in the document order ``order`` (Figure objects;
+        any figure not in it follows, in the order it was resolved); ``used`` takes that
+        order."""
+        mine = {id(f) for f in self.used}
+        ordered, placed = [], set()
+        for f in list(order) + self.used:
+            if id(f) in mine and id(f) not in placed:
+                ordered.append(f)
+                placed.add(id(f))
+        for n, f in enumerate(ordered, 1):
+            f.number = n
+        self.used = ordered
 
     def many(self, refs, where: str, default_caption: str = "") -> list:
         """The figures of a reference or a list of them (``None``: none)."""

@@ -11,7 +11,15 @@ import math
 import jinja2
 from markupsafe import Markup
 
-__all__ = ["fmt_complex", "fmt_num", "fmt_tau", "given", "paragraphs", "verdict_word"]
+__all__ = [
+    "fmt_complex",
+    "fmt_num",
+    "fmt_tau",
+    "given",
+    "paragraphs",
+    "tau_text",
+    "verdict_word",
+]
 
 
 def given(x) -> bool:
@@ -37,10 +45,23 @@ def fmt_num(x, digits: int = 4) -> str:
 
 
 def fmt_tau(v, digits: int = 4) -> str:
-    """A delay point ``(tau1, tau2, ...)`` with :func:`fmt_num` entries."""
+    """A delay point ``(tau1, tau2, ...)`` with :func:`fmt_num` entries; one delay as its value
+    alone (``0.002``, not ``(0.002)``)."""
     if not given(v):
         return "\u2014"
+    if isinstance(v, (int, float)):
+        return fmt_num(v, digits)
+    v = list(v)
+    if len(v) == 1:
+        return fmt_num(v[0], digits)
     return "(" + ", ".join(fmt_num(t, digits) for t in v) + ")"
+
+
+def tau_text(v, unit: str = "", digits: int = 4) -> str:
+    """A delay point (or a list of sample counts) as running text: ``(0.01, 0.8) s``, one delay
+    as ``0.002 s``; the same digits as the report's tables (:func:`fmt_tau`)."""
+    t = fmt_tau(v, digits)
+    return f"{t} {unit}" if unit else t
 
 
 def fmt_complex(re, im, digits: int = 4) -> str:

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 from .embed import FigureFiles
 from .labels import as_units
+from .layout import arrange, figure_order
+from .methods_view import methods_view
 from .readings_view import readings_view
 from .recommendation_view import recommendation_view
 from .retune_view import pareto_view, retune_view
 from .schema import ReportInput
 
-__all__ = ["SECTIONS", "build_view"]
+__all__ = ["SECTIONS", "build_view", "recommended_schedule"]
 
 # (id, heading), in the order of the report.
 SECTIONS = (
@@ -68,6 +70,45 @@ def _problem(v: dict, prob) -> None:
         else:
             pars.append({"name": name, "value": p, "unit": "", "meaning": ""})
     v["parameters"] = pars
+
+
+def recommended_schedule(rec: dict | None, problem: dict | None) -> dict | None:
+    """The schedule section's entry of the recommended design: the very numbers of the
+    recommendation (``rec``, :func:`reports.recommendation_view.recommendation_view`), laid
+    out as a schedule entry; None without a recommended design."""
+    d = (rec or {}).get("design")
+    if not d or d.get("tau") is None:
+        return None
+    base = rec.get("baseline") or {}
+    s_dom = d.get("s_dom")
+    inherent = base.get("tau") or (problem or {}).get("inherent")
+    return {
+        "title": "The recommended design" + (f" ({rec['problem']})" if rec.get("problem") else ""),
+        "recommended": True,
+        "inherent": inherent,
+        "samples": d.get("samples_added"),
+        "scheduled": d["tau"],
+        "real": d.get("re_sdom"),
+        "imag": abs(s_dom[1]) if s_dom and len(s_dom) > 1 else None,
+        "time_constant": d.get("time_constant"),
+        "margin_samples": d.get("margin_samples"),
+        "distance": d.get("delay_margin"),
+        "distance_note": d.get("delay_margin_note"),
+        "rationale": "The gain and delays of the recommendation (page 1) and of the chosen "
+        "candidate of the design section; the entries after it schedule the problem's given "
+        "gain.",
+        "figures": [],
+    }
+
+
+def _case_schedule(scheds: list, key: str, problem: dict | None) -> dict | None:
+    """The schedule entry of the case ``key`` from the problem's inherent delays (the first
+    entry of the case when none starts there); None when the case has no feasible one."""
+    mine = [s for s in scheds if s.get("case") == key and s.get("scheduled") is not None]
+    inherent = (problem or {}).get("inherent")
+    same = [s for s in mine if inherent is not None and s.get("inherent") == inherent]
+    pick = (same or mine or [None])[0]
+    return None if pick is None else {k: x for k, x in pick.items() if k != "figures"}
 
 
 def _provenance(inp: ReportInput) -> dict:
@@ -180,7 +221,15 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
         }
         for i, s in enumerate(inp.schedules)
     ]
+    for s in scheds:  # pockets are numbered from 1 in the report, as in the pocket tables
+        if isinstance(s.get("pocket"), int):
+            s["pocket_number"] = s["pocket"] + 1
+    rec_entry = recommended_schedule(v["recommendation"], v.get("problem"))
+    if rec_entry is not None:
+        scheds = [rec_entry, *scheds]
     v["schedule"] = scheds
+    for d in doms:  # the scheduled point of the case, beside the map's fastest grid point
+        d["scheduled"] = _case_schedule(scheds, d["key"], v.get("problem"))
     v["retune"] = retune_view(inp.schedule_or_retune, figs)
     v["pareto"] = pareto_view(inp.pareto, figs)
 
@@ -196,7 +245,6 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
     v["reproduction"] = [r.to_dict() for r in inp.reproduction or []]
     v["variants"] = [x.to_dict() for x in inp.reproduction_variants or []]
     v["readings"] = readings_view(inp.readings, figs)
-    v["methods_extra"] = inp.methods or []
     v["method_topics"] = {
         "design": "design" in v,
         "maps": bool(maps),
@@ -206,6 +254,7 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
     }
     if inp.provenance is not None and inp.provenance.to_dict():  # {} counts as absent
         v["provenance"] = _provenance(inp)
+    v["methods"], v["references"] = methods_view(v, inp.methods or [])
 
     present = {
         "problem": "problem" in v,
@@ -221,10 +270,11 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
         "methods": True,
         "provenance": "provenance" in v,
     }
-    v["sections"] = [{"id": s, "heading": h, "number": 0} for s, h in SECTIONS if present[s]]
-    for n, s in enumerate(v["sections"], 1):
-        s["number"] = n
+    v["sections"], v["appendix"] = arrange(
+        v, [{"id": s, "heading": h} for s, h in SECTIONS if present[s]]
+    )
     v["numbers"] = {s["id"]: s["number"] for s in v["sections"]}
+    figs.renumber(figure_order(v, v["sections"]))
     v["omitted"] = [h for s, h in SECTIONS if not present[s]]
     why = inp.skipped or {}
     v["omitted_why"] = [

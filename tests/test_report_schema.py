@@ -186,7 +186,8 @@ def test_input_made_in_code():
         "reproduction": [{"claim": "c", "paper": "p", "computed": "c", "agree": None}],
     }
     html, info = render_html(inp, figures={})
-    assert info["sections"] == ["problem", "reproduction", "methods"]
+    # the reproduction of a paper is the appendix, after the main body
+    assert info["sections"] == ["problem", "methods", "reproduction"]
     assert html == render_html(inp.to_dict(), figures={})[0]
     # A field set after from_dict is written too, after the keys the input gave.
     later = dataclasses.replace(ReportInput.from_dict({"title": "t"}), summary="s")

@@ -23,6 +23,7 @@ from ctcr.stability_map import stability_map
 from ctcr.system import DelaySystem, check_delays
 from problems.load import HERE as PROBLEMS
 from problems.units import SECONDS
+from reports.format import tau_text
 from reports.render import package_versions
 
 from design.execution.background import background
@@ -157,8 +158,8 @@ def schedule_entry(key: str, title: str, s, units=SECONDS) -> dict:
                     if s.inherent_re_sdom is not None
                     else ""
                 )
-                + f"; prolonging by {list(s.samples_added)} samples reaches pocket "
-                f"{s.pocket} with Re s_dom = {s.re_sdom:.4g} {units.rate} "
+                + f"; prolonging by {tau_text(s.samples_added)} samples reaches pocket "
+                f"{s.pocket + 1} with Re s_dom = {s.re_sdom:.4g} {units.rate} "
                 f"({s.graded_points} points graded)"
             ),
         }
@@ -188,7 +189,8 @@ class PointRoot:
     real, imag : float
         Re s_dom and |Im s_dom| of the dominant root (1/time, rad/time: the problem's unit).
     time_constant : float or None
-        1 / |Re s_dom| (None when Re s_dom = 0).
+        1 / |Re s_dom| where the point is stable (Re s_dom < 0); None elsewhere, where the
+        slowest mode does not decay and no time constant means anything.
     unstable_roots : int
         Roots with Re s > 0 among the four rightmost.
     ctcr_unstable_roots : int
@@ -239,7 +241,7 @@ def point_roots(system: DelaySystem, points: dict) -> dict:
             tau=t.tolist(),
             real=d.real,
             imag=abs(d.imag),
-            time_constant=None if d.real == 0 else 1.0 / abs(d.real),
+            time_constant=1.0 / abs(d.real) if d.real < 0 else None,
             unstable_roots=int(sum(1 for z in r.roots if z.real > 0)),
             ctcr_unstable_roots=unstable,
             agree=(d.real < 0) == (verdict == "stable"),

@@ -32,6 +32,7 @@ import numpy as np
 from ctcr.point import point_stability
 from ctcr.roots import rightmost_roots
 from ctcr.serialize import map_to_dict
+from reports.format import tau_text
 
 from design.engine import run_design
 from design.execution.pool import CandidateStore, Executor
@@ -178,7 +179,7 @@ def _schedule_stage(p, regions, spec, fig_dir, figures):
     )
     e = schedule_entry(
         "problem",
-        f"From the inherent delays {[round(t, 6) for t in p.inherent]} {p.units.time}",
+        f"The given gain, from the inherent delays {tau_text(p.inherent, p.units.time)}",
         s,
         p.units,
     )
@@ -349,9 +350,10 @@ def _summary(p, regions, sched, design) -> str:
     if sched is not None:
         if sched.feasible:
             s += (
-                f" Scheduling from the inherent delays {list(sched.inherent)} {u.time} "
-                f"recommends {[round(t, 6) for t in sched.tau]} {u.time} "
-                f"(+{list(sched.samples_added)} samples), Re s_dom = {sched.re_sdom:.4g} {u.rate}."
+                f" Scheduling the given gain from the inherent delays "
+                f"{tau_text(sched.inherent, u.time)} reaches {tau_text(sched.tau, u.time)} "
+                f"(+{tau_text(sched.samples_added)} samples), Re s_dom = {sched.re_sdom:.4g} "
+                f"{u.rate}."
             )
         else:
             s += f" Scheduling: {sched.reason}."

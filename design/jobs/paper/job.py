@@ -31,6 +31,7 @@ import numpy as np
 
 from problems.cart_pendulum import PARAMETER_MEANINGS, PARAMETER_UNITS, STATE_UNITS
 from problems.load import HERE as PROBLEMS, load_problem
+from reports.format import tau_text
 
 from design.engine import run_design
 from design.execution.pool import CandidateStore, Executor
@@ -175,14 +176,17 @@ def run_paper(
         entries = [
             schedule_entry(
                 "case_ii",
-                f"Case II from {name} {[round(t, 4) for t in start]}",
+                f"Case II (0.1 K) from "
+                f"{'the inherent delays' if name == 'inherent' else name} {tau_text(start, 's')}",
                 schedules[name],
             )
             for name, start in starts.items()
         ]
         entries.append(
             schedule_entry(
-                "case_i", "Case I from the inherent delays", schedules["case_i inherent"]
+                "case_i",
+                f"Case I (the paper's K) from the inherent delays {tau_text(case_i.inherent, 's')}",
+                schedules["case_i inherent"],
             )
         )
         schedule_figure(
