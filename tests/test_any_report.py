@@ -16,6 +16,7 @@ tests short.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from problems.load import load_problem
 from design.search.spec import parse_design
 from design.twin import simulate
 from tests.conftest import ROOT, run_cli
+from tests.report_consistency import assert_consistent, sections
 from tests.test_pdf_layout import assert_layout
 from tests.test_report import CHROMIUM, Chromium, _blank
 
@@ -371,3 +373,33 @@ def test_paper_problem_report_has_its_reproduction_rows(tmp_path):
     assert all(isinstance(r["agree"], bool) for r in rows)
     assert {s["kind"] for s in result["simulations"]} == {"tracking", "disturbance"}
     assert "design" in result["skipped"]
+
+
+@pytest.mark.parametrize("plant", list(PLANTS))
+def test_sections_agree(reports, plant):
+    """Every quantity printed in two places has one value: the recommendation against the
+    candidate table, the schedule section and result.json; pockets numbered one way (checked
+    against the map's geometry); time constants only where stable; single delays as values
+    (tests/report_consistency.py)."""
+    assert_consistent(reports[plant][2])
+
+
+@pytest.mark.parametrize("plant", ["servo", "tank"])
+def test_methods_text_follows_the_problem(reports, plant):
+    """A linear plant's report describes its own model, delays and twin: no cart-pendulum, no
+    seed paper; the delay equation has the problem's delays by name."""
+    prob, _res, out = reports[plant]
+    html = (out / "report.html").read_text()
+    text = " ".join(re.sub(r"<[^>]+>", " ", html.split("<body>", 1)[1]).split()).lower()
+    for word in ("cart-pendulum", "cart pendulum", "seed paper", "pendulum"):
+        assert word not in text, word
+    methods = " ".join(re.sub(r"<[^>]+>", " ", sections(html)["sec-methods"]).split())
+    assert "linear sampled-data twin" in methods
+    names = list(prob.system.names)
+    assert " + ".join(f"A{k + 1} e(t - {n})" for k, n in enumerate(names)) in methods
+    assert f"A{len(names) + 1} e(t" not in methods  # no delay the problem does not have
+    assert f"{prob.line_kind} line" in methods
+    # the references listed are the ones cited, numbered in order of first citation
+    cited = sorted({int(n) for g in re.findall(r"\[([\d, ]+)\]", methods) for n in g.split(",")})
+    refs = re.findall(r"<li>", sections(html)["sec-methods"].split('<ol class="refs">')[1])
+    assert cited == list(range(1, len(refs) + 1))

@@ -1,10 +1,12 @@
 """The README's main job end to end (reduced: a coarse dominant grid, small design searches)."""
 
 import json
+import re
 
 import pytest
 
 from tests.conftest import run_cli
+from tests.report_consistency import assert_consistent, pdf_text, sections
 from tests.test_pdf_layout import assert_layout
 
 
@@ -153,3 +155,49 @@ def test_bad_report_options(tmp_path):
     f.write_text("x")
     code, _, err = run_cli("report", "--out", str(f))
     assert code == 2 and "--out" in err
+
+
+def test_sections_agree(job):
+    """Every quantity printed in two places has one value (tests/report_consistency.py): the
+    recommendation against the candidate table, the schedule section and result.json, the
+    dominant-root section's scheduled point against the schedule's, pockets numbered one way
+    (checked against the maps' polygons), time constants only where stable."""
+    assert_consistent(job[0])
+
+
+#: At most half of the 26 pages the paper's report had before the appendix (issue 20).
+MAX_PAGES_BEFORE_APPENDIX = 13
+
+
+def test_the_paper_reproduction_is_an_appendix_after_at_most_13_pages(job):
+    """Page 1 holds the recommendation; the evidence behind it follows; the reproduction of
+    the paper (claims, readings, the K_T2 what-if, the analogues of the paper's figures) is
+    Appendix A, at the end, after at most 13 pages."""
+    out, _ = job
+    pages = pdf_text(out / "report.pdf")
+    heading = "Appendix A: reproduction of the paper"
+    # the heading itself (the contents list names it too, on an earlier page)
+    at = [i for i, t in enumerate(pages) if heading in t and "Contents" not in t]
+    assert at, "no appendix heading in the PDF"
+    first = at[0]
+    assert first <= MAX_PAGES_BEFORE_APPENDIX, f"{first} pages before the appendix"
+    assert "Recommendation" in pages[0]
+    before, after = " ".join(pages[:first]), " ".join(pages[first:])
+    for text in ("Design method and graded candidates", "Schedule the delays or re-tune the gain?"):
+        assert text in before, text
+    for text in (
+        "Reproduction of the paper's claims",
+        "The claims under other readings of the model",
+        "What if the hub motor's constant changes",
+        "analogue of the paper's Figs. 5, 6",
+        "analogue of the paper's Fig. 9",
+        "analogue of the paper's Fig. 3",
+    ):
+        assert text in after and text not in before, text
+    # the figures are numbered in the order they are printed
+    nums = [int(n) for n in re.findall(r"Figure (\d+)\.", " ".join(pages))]
+    assert nums == sorted(nums) and nums[0] == 1
+    # the methods cite the seed paper here (its model and its claims), and say which twin ran
+    html = (out / "report.html").read_text()
+    methods = " ".join(re.sub(r"<[^>]+>", " ", sections(html)["sec-methods"]).split())
+    assert "the seed paper" in methods and "nonlinear cart-pendulum" in methods

@@ -13,6 +13,7 @@ import base64
 import fcntl
 import io
 import json
+import re
 import os
 import queue
 import shutil
@@ -505,7 +506,10 @@ def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium)
         assert im["complete"] and im["w"] > 0 and im["h"] > 0, fig
         assert im["mime"].startswith("data:" + fig["mime"])
         assert not _blank(shot), f"figure {fig['name']} is blank on screen"
-    assert page["ids"] == [s for s, _ in render.SECTIONS]
+    # every section, in the report's order: the paper's reproduction in the appendix, last
+    assert page["ids"] == info["sections"]
+    assert sorted(page["ids"]) == sorted(s for s, _ in render.SECTIONS)
+    assert page["ids"][-1] == "reproduction"
     assert page["reproRows"] == len(result["reproduction"])
     # The problem title is text, not markup: no <script> element exists, the text is visible.
     assert page["scripts"] == 0
@@ -626,7 +630,7 @@ def _tiny_result(title="Small problem"):
 
 def test_absent_sections_are_omitted_and_named(tmp_path):
     html, info = render_html(_tiny_result(), figures={}, out_dir=tmp_path)
-    assert info["sections"] == ["problem", "reproduction", "methods"]
+    assert info["sections"] == ["problem", "methods", "reproduction"]  # reproduction: appendix
     assert info["figures"] == []
     for heading in (
         "Stability maps",
@@ -644,11 +648,23 @@ def test_absent_sections_are_omitted_and_named(tmp_path):
 
 def test_every_section_in_order(paper):
     result, figures, info, out = paper
-    assert info["sections"] == [s for s, _ in render.SECTIONS]
+    order = [s for s, _ in render.SECTIONS]
+    assert sorted(info["sections"]) == sorted(order)
     assert info["omitted"] == []
     html = (out / "report.html").read_text(encoding="utf-8")
-    pos = [html.index(f'<h2 id="{s}">') for s, _ in render.SECTIONS]
+    pos = [html.index(f'<h2 id="{s}">') for s in info["sections"]]
     assert pos == sorted(pos)
+    # the main body in the order of SECTIONS, then Appendix A (the reproduction of the paper
+    # and the sections whose figures are all analogues of the paper's), in the same order
+    app = html.index('<h2 class="appendix" id="appendix">Appendix A: reproduction of the paper')
+    main = [s for s in info["sections"] if html.index(f'<h2 id="{s}">') < app]
+    appendix = [s for s in info["sections"] if s not in main]
+    assert main == [s for s in order if s in main]
+    assert appendix == [s for s in order if s in appendix] and "reproduction" in appendix
+    assert {"problem", "design", "schedule", "methods", "provenance"} <= set(main)
+    # figures are numbered in the order they are printed
+    nums = [int(n) for n in re.findall(r'<span class="fignum">Figure (\d+)\.</span>', html)]
+    assert nums == list(range(1, len(nums) + 1))
 
 
 def test_retune_and_pareto_sections_show_the_result_numbers(paper):
