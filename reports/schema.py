@@ -212,7 +212,7 @@ class ScheduleEntry(Record):
     time_constant: float | None = None
     margin: float | None = None  #: in s
     margin_definition: str | None = None
-    pocket: int | None = None
+    pocket: int | None = None  #: index into the case map's pockets, from 0 (shown from 1)
     rationale: str | None = None
     alternatives: list[dict] | None = None
     figures: list | None = None  #: [figref]

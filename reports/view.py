@@ -4,7 +4,15 @@
 references in document order (:class:`reports.embed.FigureFiles`) and says which sections are
 present; it computes no number. The newer sections have their builders in their own modules,
 :mod:`reports.readings_view`, :mod:`reports.retune_view` and
-:mod:`reports.recommendation_view` (the recommendation that opens the report).
+:mod:`reports.recommendation_view` (the recommendation that opens the report); the methods
+text is written from the problem by :mod:`reports.methods_view`, and :mod:`reports.layout`
+orders the sections (a paper's reproduction as the appendix) and so the figure numbers.
+
+Where one quantity is shown in two sections it is read from one field: the schedule section's
+entry of the recommended design is the recommendation's own point; the dominant-root section
+prints the scheduled point of its case from the schedule entry beside the map's fastest grid
+point, each labelled for what it is; pockets are numbered from 1 everywhere (a schedule's
+``pocket`` field is the index into the map's pockets, from 0).
 """
 
 from __future__ import annotations

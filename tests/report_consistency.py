@@ -263,7 +263,7 @@ def _check_recommendation(r, secs, problems):
                     if b is None
                     else (b.split(" + ")[0].split(" - ")[0] if label == "Re s_dom" else b)
                 )
-                if a is None or b1 is None or not same(a, b1):
+                if a != b1 and (a is None or b1 is None or not same(a, b1)):
                     problems.append(
                         f"recommendation {label}: {a!r} on page 1, {b!r} in the schedule section"
                     )

@@ -182,9 +182,11 @@ def test_the_paper_reproduction_is_an_appendix_after_at_most_13_pages(job):
     first = at[0]
     assert first <= MAX_PAGES_BEFORE_APPENDIX, f"{first} pages before the appendix"
     assert "Recommendation" in pages[0]
-    before, after = " ".join(pages[:first]), " ".join(pages[first:])
-    for text in ("Design method and graded candidates", "Schedule the delays or re-tune the gain?"):
-        assert text in before, text
+    after = " ".join(pages[first:])
+    # the main body's text, but for the contents list's page (it names the appendix's sections)
+    before = " ".join(t for t in pages[:first] if "Contents" not in t)
+    for text in ("Graded candidates", "Schedule the delays or re-tune the gain?"):
+        assert text in " ".join(pages[:first]), text
     for text in (
         "Reproduction of the paper's claims",
         "The claims under other readings of the model",

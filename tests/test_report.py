@@ -507,9 +507,10 @@ def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium)
         assert im["mime"].startswith("data:" + fig["mime"])
         assert not _blank(shot), f"figure {fig['name']} is blank on screen"
     # every section, in the report's order: the paper's reproduction in the appendix, last
-    assert page["ids"] == info["sections"]
-    assert sorted(page["ids"]) == sorted(s for s, _ in render.SECTIONS)
-    assert page["ids"][-1] == "reproduction"
+    ids = [i for i in page["ids"] if i != "appendix"]  # the appendix's own heading
+    assert ids == info["sections"] and page["ids"].count("appendix") == 1
+    assert sorted(ids) == sorted(s for s, _ in render.SECTIONS)
+    assert ids[-1] == "reproduction"
     assert page["reproRows"] == len(result["reproduction"])
     # The problem title is text, not markup: no <script> element exists, the text is visible.
     assert page["scripts"] == 0

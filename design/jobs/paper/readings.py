@@ -78,7 +78,7 @@ def _point_roots(prob, m, names) -> dict:
             "tau": list(tau),
             "real": float(d.real),
             "imag": abs(float(d.imag)),
-            "time_constant": None if d.real == 0 else 1.0 / abs(float(d.real)),
+            "time_constant": 1.0 / abs(float(d.real)) if d.real < 0 else None,  # where stable
             "unstable_roots": int(np.sum(r.roots.real > 0)),
             "ctcr_unstable_roots": q.unstable_roots,
             "agree": (d.real < 0) == (q.verdict == "stable"),
