@@ -163,6 +163,16 @@ def _paragraphs(v: dict, uses_paper: bool) -> list[dict]:
                 f"the {lines} lines (the hold adds about half a sample to every line)."
             )
         out.append({"title": "Digital twin", "text": text})
+    if v.get("reproduction") or v.get("variants") or v.get("readings"):
+        out.append(
+            {
+                "title": "Reproduction of the paper",
+                "text": "Each claim of the seed paper [seed] is recomputed from its model as "
+                "printed (misprints corrected) by the methods above, and a stated rule decides "
+                "whether the two agree; the paper's numbers are never copied into the result. "
+                "The reproduction is the appendix.",
+            }
+        )
     return out
 
 

@@ -275,7 +275,7 @@ def build_view(inp: ReportInput, figs: FigureFiles) -> dict:
         "tracking": bool(v["tracking"]),
         "disturbance": bool(v["disturbance"]),
         "reproduction": bool(v["reproduction"] or v["variants"] or v["readings"]),
-        "methods": True,
+        "methods": bool(v["methods"] or v["references"]),  # nothing to say: no section
         "provenance": "provenance" in v,
     }
     v["sections"], v["appendix"] = arrange(
