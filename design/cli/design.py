@@ -54,6 +54,8 @@ def run(args) -> int:
             f"delaysched: {result.status.value} ({result.status.message}): "
             "nothing is presented as a design\n"
         )
+        if "robust" in result.search:
+            sys.stderr.write("delaysched: robust: " + result.search["robust"]["verdict"] + "\n")
         return 1
     if args.json != "-":
         u = prob.units
@@ -69,4 +71,6 @@ def run(args) -> int:
             f"best: {best.label}  at {tau} {u.time} ({best.schedule.get('rule', 'scheduled')}), "
             f"Re s_dom {best.scheduled_re_sdom:.4g} {u.rate}{meas}"
         )
+        if "robust" in result.search:  # [design] robust: the worst case, certified
+            print("robust: " + result.search["robust"]["verdict"])
     return 0

@@ -37,6 +37,7 @@ from design.engine import run_design
 from design.execution.pool import CandidateStore, Executor
 from design.jobs.paper.cases import case_map, case_schedules
 from design.jobs.paper.readings import readings_stage
+from design.jobs.paper.robust import robust_stage
 from design.jobs.paper.reproduction import ClaimNumbers, reproduction_rows
 from design.jobs.paper.section_v import section_v
 from design.jobs.paper.sections import chosen_design, design_section, summary
@@ -44,6 +45,7 @@ from design.jobs.recommendation import grade_baseline, recommendation
 from design.jobs.paper.tradeoff import RADII, pareto_stage
 from design.jobs.stages import (
     plane_dominant,
+    readout_grid,
     point_roots,
     problem_section,
     provenance,
@@ -92,6 +94,7 @@ def _dominant_section(prob, m, grid) -> tuple:
         f"({stats.get('full', 0)} full computations)",
         "points": {n: r.entry() for n, r in roots.items()},
         **({"best": best.entry()} if best.tau is not None else {}),
+        "grid": readout_grid(dm),  # the page's read-out (reports.interactive)
         "seconds": time.perf_counter() - t0,
     }
     return dm, roots, best, data
@@ -326,6 +329,14 @@ def run_paper(
             f"certified route. Tracking errors are the twin's RMS errors at the delays shown."
         )
         result["schedule_or_retune"] = sor
+    with stage(progress, timings, "robust design at P5"):
+        # issue 19: the gain fastest in the worst case over the readings and +-2 samples at P5,
+        # beside the nominal optimum (the re-tuned gain above)
+        best_p5 = optima.get("P5") or []
+        nominal = (f"the nominal optimum ({best_p5[0][0]})", best_p5[0][1]) if best_p5 else None
+        with Executor(CandidateStore(store), workers=workers, dask=dask, progress=True) as ex:
+            result["robust"] = robust_stage(nominal, ex, quick, progress)
+        result.setdefault("methods", []).append(result["robust"]["note"])
     with stage(progress, timings, "Pareto front at P5"):
         result["pareto"] = pareto_stage(
             cprob, cspec, "P5", optima.get("P5", []), fig_dir, figures, radii=RADII
@@ -354,6 +365,7 @@ def run_paper(
     result["summary"] = summary(rows, maps, designs)
     if readings:
         result["summary"] += " " + readings["closest"]["text"]
+    result["summary"] += " Robust design: " + result["robust"]["text"]
     if quick:
         result["summary"] += " (Quick run: reduced design searches, not the full main job.)"
     return result, figures
