@@ -401,7 +401,8 @@ def consistency_problems(out_dir) -> list[str]:
     if "recommendation" in secs:
         _check_recommendation(r, secs, problems)
     _check_dominant_and_schedule(r, secs, problems)
-    body = html.split("<body>", 1)[-1]
+    # the printed text: not the page's script nor its data blocks (JSON for the explorers)
+    body = re.sub(r"<script\b.*?</script>", " ", html.split("<body>", 1)[-1], flags=re.S)
     _check_single_values(_text(body), "HTML", problems)
     pages = pdf_text(out_dir / "report.pdf")
     _check_single_values(" ".join(pages), "PDF", problems)
