@@ -37,7 +37,9 @@ from enum import StrEnum
 
 import numpy as np
 
-from .argument import count_right_of, multiplicities
+from scipy.sparse.linalg import ArpackError
+
+from .argument import balanced_norms, count_right_of, count_samples, multiplicities
 from .balance import axis_test, describe_root
 from .collocation import (
     AXIS_TOL,
@@ -53,6 +55,7 @@ from .collocation import (
     upper_unique,
 )
 from .errors import ConsistencyError, InputError
+from .krylov import ShiftInvert, nearest_eigenvalues
 from .protocol import Verdict
 from .spectral import generator_matrix
 from .stability_map import stability_map
@@ -70,6 +73,24 @@ __all__ = [
     "relative_residuals",
     "rightmost_roots",
 ]
+
+
+METHODS = ("auto", "dense", "krylov")
+# The automatic route takes all eigenvalues of the collocation matrix (LAPACK) up to this many
+# rows, and shift-invert Arnoldi beyond (measured in tests/benchmarks/bench_roots_scaling.py:
+# near 200 rows the two cost about the same; the dense cost grows as rows^3).
+DENSE_ROWS = 200
+# The dense route stays the fallback when ARPACK fails, up to this size (a few seconds).
+DENSE_FALLBACK_ROWS = 2000
+# The cap on N: the discretisation follows |s| tau_max of the roots found (Notes of
+# rightmost_roots), not the state count; the Arnoldi route's cost grows as N^2 n per solve.
+N_CAP = 1000
+# The first shift of the Arnoldi route, times 1 + ||A0||.
+FIRST_SHIFT = 0.0137
+# Shift passes per discretisation size (each moves right of everything found so far).
+MAX_PASSES = 6
+# Samples on the line the argument-principle count may take (count_right_of's default).
+COUNT_SAMPLES = 400_000
 
 
 class RootsStatus(StrEnum):
@@ -250,6 +271,7 @@ def rightmost_roots(
     N: int | None = None,
     N_max: int | None = None,
     certify: bool = True,
+    method: str = "auto",
 ) -> RootsResult:
     """The ``count`` rightmost characteristic roots at the delay point ``tau``.
 
@@ -266,9 +288,15 @@ def rightmost_roots(
         Use this discretisation size only (no growth); the roots are still polished and, with
         ``certify``, counted.
     N_max : int, optional
-        Cap on N; default so that the collocation matrix has at most ~1600 rows.
+        Cap on N; default :data:`N_CAP` (``max(40, 1600 // n)`` with ``method="dense"``).
     certify : bool
         Count the roots right of the cut by the argument principle (see :func:`count_right_of`).
+    method : {"auto", "dense", "krylov"}
+        How the eigenvalues of the collocation matrix are found: all of them (``"dense"``), or
+        only those near a few shifts by shift-invert Arnoldi on the structured operator
+        (``"krylov"``, :mod:`ctcr.krylov`); ``"auto"`` takes the dense route while the matrix
+        has at most :data:`DENSE_ROWS` rows. Both routes feed the same Newton polish and the
+        same argument-principle count.
 
     Returns
     -------
@@ -276,7 +304,8 @@ def rightmost_roots(
 
     Notes
     -----
-    N starts at 16 and grows by a factor 1.5 until the polished rightmost roots are the same
+    N starts at 16 and grows by a factor 1.5 (or to 1.25 |s| tau_max + 8 for the largest
+    selected root s, whichever is more) until the polished rightmost roots are the same
     for two consecutive sizes and the argument-principle count agrees; Chebyshev collocation
     converges spectrally for roots with |s| tau_max small against N (Breda, Maset & Vermiglio
     2005, section 4), and the count closes the remaining gap: a root the discretisation has not
@@ -324,8 +353,10 @@ def rightmost_roots(
             taus,
         )
     tmax = float(taus.max())
+    if method not in METHODS:
+        raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
     if N_max is None:
-        N_max = max(40, 1600 // n)
+        N_max = max(40, 1600 // n) if method == "dense" else N_CAP
     fixed = N is not None
     if fixed and (isinstance(N, bool) or int(N) != N or N < 2):
         raise InputError("N", N, "must be an integer >= 2")
@@ -333,9 +364,9 @@ def rightmost_roots(
     prev = None
     status, counted, cut = RootsStatus.CAP, None, -np.inf
     best = None
+    search = _Search(count)
     while True:
-        G = generator_matrix(A0, mats, taus, Nc)
-        ev = np.linalg.eigvals(G)
+        ev = _eigenvalues(A0, mats, taus, Nc, method, search, prev, notes)
         cand = collocation_candidates(ev, Nc, tmax, count)
         s, conv = newton_roots(A0, mats, taus, cand)
         res = np.full(s.size, np.inf)
@@ -359,7 +390,7 @@ def rightmost_roots(
                 full, _ = expand_pairs(sel, sel_r)
                 counted = count_right_of(A0, mats, taus, cut, hints=up)
                 if counted is None:
-                    notes.append(f"N={Nc}: argument-principle count right of {cut:.6g} not made")
+                    notes.append(f"N={Nc}: {_why_no_count(A0, mats, taus, cut)}")
                     status = RootsStatus.CONVERGED
                     break
                 if counted == full.size:
@@ -386,10 +417,17 @@ def rightmost_roots(
                     f"N={Nc}: {counted} roots right of {cut:.6g} by the argument "
                     f"principle, {full.size} found"
                 )
+                search.widen()
             prev = sel
         if fixed:
             break
         Nn = int(np.ceil(1.5 * Nc))
+        if best is not None:
+            # resolve the selected roots: Chebyshev collocation of exp(s theta) on an interval
+            # of length tau_max needs N >~ |s| tau_max / 2 (ctcr.cost.collocation_size); the
+            # candidates are taken inside |s| <= N / tau_max, so N >= 1.25 |s| tau_max keeps
+            # every selected root inside with room
+            Nn = max(Nn, int(np.ceil(1.25 * float(np.abs(best[0]).max()) * tmax)) + 8)
         if Nc >= N_max:
             notes.append(
                 f"N reached its cap {N_max} before the rightmost roots were certified; "
@@ -422,6 +460,115 @@ def rightmost_roots(
     roots, rr = expand_pairs(sel, sel_r)
     res = RootsResult(tpl, _ro(roots), _ro(rr), Nused, status, float(cut), counted, tuple(notes))
     return _with_axis(res, A0, mats, taus)
+
+
+def _why_no_count(A0, mats, taus, cut: float) -> str:
+    """One line: why the argument-principle count right of ``cut`` was not made."""
+    need = count_samples(A0, mats, taus, cut)
+    if not np.isfinite(need) or need > COUNT_SAMPLES:
+        a0, ak = balanced_norms(A0, mats)
+        with np.errstate(over="ignore"):
+            bound = a0 + float(np.sum(ak * np.exp(-cut * np.asarray(taus, float))))
+        return (
+            f"argument-principle count right of {cut:.6g} not made: the root bound "
+            f"|s| <= {bound:.3g} (the norms of the delayed terms) needs ~{need:.3g} samples "
+            f"on the line (at most {COUNT_SAMPLES}); the roots are polished roots, "
+            f"but roots may be missing to their right"
+        )
+    return (
+        f"argument-principle count right of {cut:.6g} not made "
+        f"(a root on or within rounding of the line)"
+    )
+
+
+class _Search:
+    """Shifts and sizes of the Arnoldi route, kept from one discretisation size to the next.
+
+    The first shift is :data:`FIRST_SHIFT` (scaled by 1 + ||A0||: not 0, where plants with a
+    root at the origin for every delay would make the shifted matrix singular). Each pass
+    returns the ``k`` eigenvalues nearest its shift and the radius of the disc they fill; the
+    next shift goes half a radius right of the rightmost eigenvalue found so far, until a pass
+    whose shift lies right of everything found adds nothing further right. At the next size the
+    search starts half a radius right of the previous rightmost roots, and every previous root
+    outside the discs covered gets a pass of its own. When the argument principle counts more
+    roots than were found, :meth:`widen` doubles ``k`` (larger discs).
+    """
+
+    def __init__(self, count: int):
+        self.k = max(2 * count + 10, 20)
+        self.radius = None
+
+    def widen(self) -> None:
+        self.k *= 2
+
+    def _pass(self, op: ShiftInvert, sigma: complex):
+        for attempt in range(3):
+            try:
+                return nearest_eigenvalues(op, sigma, self.k)
+            except np.linalg.LinAlgError:
+                # the shift is (to rounding) an eigenvalue of the discretisation: move it
+                sigma = sigma + 1e-6 * (1.0 + abs(sigma)) * (1 + 1j) * (attempt + 1)
+        raise np.linalg.LinAlgError("every shift tried was singular")
+
+    def eigenvalues(self, A0, mats, taus, N: int, prev) -> np.ndarray:
+        op = ShiftInvert(A0, mats, taus, N)
+        found, discs = [], []
+        if prev is None or self.radius is None:
+            sigma = FIRST_SHIFT * (1.0 + float(np.linalg.norm(A0, 2)))
+        else:
+            sigma = float(np.max(prev.real)) + 0.5 * self.radius
+        right = -np.inf
+        for _ in range(MAX_PASSES):
+            lam, rad = self._pass(op, sigma)
+            if lam.size:
+                found.append(lam)
+                rad = rad if rad > 0 else float(np.max(np.abs(lam - sigma)))
+                discs.append((sigma, rad))
+                self.radius = rad
+            if not found:
+                break
+            r = float(max(np.max(f.real) for f in found))
+            if r <= right + 1e-9 * (1.0 + abs(r)) and sigma >= r:
+                break
+            right = r
+            sigma = r + 0.5 * (self.radius or 1.0)
+        if prev is not None:
+            for z in prev[prev.imag >= 0]:
+                if any(abs(z - c) < 0.8 * rad for c, rad in discs):
+                    continue
+                lam, rad = self._pass(op, z + 1e-3 * (1.0 + abs(z)))
+                if lam.size:
+                    found.append(lam)
+                    discs.append((z, rad if rad > 0 else float(np.max(np.abs(lam - z)))))
+        return _distinct(np.concatenate(found)) if found else np.zeros(0, complex)
+
+
+def _distinct(ev: np.ndarray) -> np.ndarray:
+    """``ev`` with copies (the same eigenvalue found from two shifts) merged."""
+    ev = ev[np.lexsort((ev.imag, ev.real))]
+    if ev.size < 2:
+        return ev
+    keep = np.ones(ev.size, bool)
+    last = ev[0]
+    for i in range(1, ev.size):
+        if abs(ev[i] - last) <= 1e-10 * (1.0 + abs(last)):
+            keep[i] = False
+        else:
+            last = ev[i]
+    return ev[keep]
+
+
+def _eigenvalues(A0, mats, taus, N: int, method: str, search: _Search, prev, notes) -> np.ndarray:
+    """Eigenvalues of the collocation matrix at size N: all (dense) or near shifts (Arnoldi)."""
+    rows = A0.shape[0] * (N + 1)
+    if method == "krylov" or (method == "auto" and rows > DENSE_ROWS):
+        try:
+            return search.eigenvalues(A0, mats, taus, N, prev)
+        except (ArpackError, np.linalg.LinAlgError, ValueError) as exc:
+            if rows > DENSE_FALLBACK_ROWS:
+                raise
+            notes.append(f"N={N}: Arnoldi failed ({type(exc).__name__}); dense eigenvalues")
+    return np.linalg.eigvals(generator_matrix(A0, mats, taus, N))
 
 
 def _with_axis(result: RootsResult, A0, mats, taus) -> RootsResult:
