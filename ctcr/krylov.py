@@ -43,7 +43,7 @@ import scipy.sparse.linalg as spla
 
 from .spectral import chebyshev
 
-__all__ = ["ShiftInvert", "lagrange_rows", "nearest_eigenvalues"]
+__all__ = ["ShiftInvert", "eigenvalues_right_of", "lagrange_rows", "nearest_eigenvalues"]
 
 
 def lagrange_rows(x, t):
@@ -170,3 +170,41 @@ def nearest_eigenvalues(op: ShiftInvert, sigma: complex, k: int, seed: int = 0):
     lam = sigma + 1.0 / mu
     radius = float(np.max(np.abs(lam - sigma))) if (complete and lam.size) else 0.0
     return lam, radius
+
+
+def eigenvalues_right_of(op: ShiftInvert, line: float, width: float, k: int, seed: int = 0):
+    """Eigenvalues of the collocated generator right of Re s = ``line``, by a Cayley transform.
+
+    C = (G - sigma I)^-1 (G - alpha I), sigma = line + width, alpha = line - width, maps an
+    eigenvalue lambda to mu = (lambda - alpha) / (lambda - sigma), and |mu| > 1 exactly when
+    Re lambda > line (the line is the bisector of alpha and sigma): the eigenvalues right of the
+    line are those of C of largest modulus (Meerbergen & Roose, IMA J. Numer. Anal. 16, 1996, on
+    Cayley transforms for the rightmost eigenvalues). C = I + 2 width (G - sigma I)^-1 costs the
+    same as the shift-invert operator. ARPACK returns the ``k`` of largest |mu|.
+
+    Returns
+    -------
+    (lam, complete) : (ndarray of complex, bool)
+        The eigenvalues found; ``complete`` when all k converged and the smallest |mu| among them
+        is below 1, so that every eigenvalue of the discretisation right of the line is in
+        ``lam``.
+    """
+    size = op.size
+    k = int(min(k, size - 2))
+    ncv = int(min(size, max(2 * k + 1, k + 30)))
+    sigma = complex(line + width)
+    T = op.operator(sigma)
+    scale = 2.0 * width
+    C = spla.LinearOperator(T.shape, matvec=lambda b: b + scale * T.matvec(b), dtype=complex)
+    rng = np.random.default_rng(seed)
+    v0 = rng.standard_normal(size) + 1j * rng.standard_normal(size)
+    try:
+        mu = spla.eigs(C, k=k, which="LM", ncv=ncv, v0=v0, tol=1e-10, return_eigenvectors=False)
+        converged = True
+    except spla.ArpackNoConvergence as exc:
+        mu = exc.eigenvalues
+        converged = False
+    mu = mu[np.isfinite(mu) & (mu != 1)]
+    lam = sigma + scale / (mu - 1.0)
+    complete = bool(converged and mu.size == k and np.min(np.abs(mu)) < 1.0)
+    return lam, complete

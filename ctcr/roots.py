@@ -55,7 +55,7 @@ from .collocation import (
     upper_unique,
 )
 from .errors import ConsistencyError, InputError
-from .krylov import ShiftInvert, nearest_eigenvalues
+from .krylov import ShiftInvert, eigenvalues_right_of, nearest_eigenvalues
 from .protocol import Verdict
 from .spectral import generator_matrix
 from .stability_map import stability_map
@@ -67,6 +67,7 @@ __all__ = [
     "RootsResult",
     "RootsStatus",
     "check_against_ctcr",
+    "count_budget",
     "roots_verdict",
     "count_right_of",
     "newton_roots",
@@ -87,10 +88,13 @@ DENSE_FALLBACK_ROWS = 2000
 N_CAP = 1000
 # The first shift of the Arnoldi route, times 1 + ||A0||.
 FIRST_SHIFT = 0.0137
-# Shift passes per discretisation size (each moves right of everything found so far).
+# Cayley passes per discretisation size (each moves the line, or doubles k).
 MAX_PASSES = 6
-# Samples on the line the argument-principle count may take (count_right_of's default).
-COUNT_SAMPLES = 400_000
+# Most eigenvalues one Arnoldi pass asks for.
+K_MAX = 320
+# The work (samples x n^3) the argument-principle count may take (count_budget): 2e9 is about
+# a second of n x n determinants and solves on one core.
+COUNT_WORK = 2e9
 
 
 class RootsStatus(StrEnum):
@@ -364,7 +368,8 @@ def rightmost_roots(
     prev = None
     status, counted, cut = RootsStatus.CAP, None, -np.inf
     best = None
-    search = _Search(count)
+    # a stiff plant (the count right of the axis beyond its budget): Cayley passes as well
+    search = _Search(count, wide=count_samples(A0, mats, taus, 0.0) > count_budget(n))
     while True:
         ev = _eigenvalues(A0, mats, taus, Nc, method, search, prev, notes)
         cand = collocation_candidates(ev, Nc, tmax, count)
@@ -388,9 +393,10 @@ def rightmost_roots(
                     status = RootsStatus.CONVERGED
                     break
                 full, _ = expand_pairs(sel, sel_r)
-                counted = count_right_of(A0, mats, taus, cut, hints=up)
+                budget = count_budget(n)
+                counted = count_right_of(A0, mats, taus, cut, max_samples=budget, hints=up)
                 if counted is None:
-                    notes.append(f"N={Nc}: {_why_no_count(A0, mats, taus, cut)}")
+                    notes.append(f"N={Nc}: {_why_no_count(A0, mats, taus, cut, budget)}")
                     status = RootsStatus.CONVERGED
                     break
                 if counted == full.size:
@@ -462,18 +468,30 @@ def rightmost_roots(
     return _with_axis(res, A0, mats, taus)
 
 
-def _why_no_count(A0, mats, taus, cut: float) -> str:
+def count_budget(n: int) -> int:
+    """Samples the argument-principle count may take on the line for n states.
+
+    Each sample is an n x n determinant and solve (~n^3 operations), so the budget is
+    :data:`COUNT_WORK` / n^3 samples, at least 2,000 and at most 400,000 (the default of
+    :func:`count_right_of`): about a second of counting whatever n. A stiff plant (large gains:
+    the root bound, hence the frequency range to sample, grows with the norms of the delayed
+    terms) is then answered with its polished roots and the reason the count was not made.
+    """
+    return int(min(400_000, max(2_000, COUNT_WORK / float(n) ** 3)))
+
+
+def _why_no_count(A0, mats, taus, cut: float, budget: int) -> str:
     """One line: why the argument-principle count right of ``cut`` was not made."""
     need = count_samples(A0, mats, taus, cut)
-    if not np.isfinite(need) or need > COUNT_SAMPLES:
+    if not np.isfinite(need) or need > budget:
         a0, ak = balanced_norms(A0, mats)
         with np.errstate(over="ignore"):
             bound = a0 + float(np.sum(ak * np.exp(-cut * np.asarray(taus, float))))
         return (
             f"argument-principle count right of {cut:.6g} not made: the root bound "
             f"|s| <= {bound:.3g} (the norms of the delayed terms) needs ~{need:.3g} samples "
-            f"on the line (at most {COUNT_SAMPLES}); the roots are polished roots, "
-            f"but roots may be missing to their right"
+            f"on the line (budget {budget} at n = {A0.shape[0]}); the roots are polished "
+            f"roots, but roots may be missing to their right"
         )
     return (
         f"argument-principle count right of {cut:.6g} not made "
@@ -484,31 +502,57 @@ def _why_no_count(A0, mats, taus, cut: float) -> str:
 class _Search:
     """Shifts and sizes of the Arnoldi route, kept from one discretisation size to the next.
 
-    The first shift is :data:`FIRST_SHIFT` (scaled by 1 + ||A0||: not 0, where plants with a
-    root at the origin for every delay would make the shifted matrix singular). Each pass
-    returns the ``k`` eigenvalues nearest its shift and the radius of the disc they fill; the
-    next shift goes half a radius right of the rightmost eigenvalue found so far, until a pass
-    whose shift lies right of everything found adds nothing further right. At the next size the
-    search starts half a radius right of the previous rightmost roots, and every previous root
-    outside the discs covered gets a pass of its own. When the argument principle counts more
-    roots than were found, :meth:`widen` doubles ``k`` (larger discs).
+    Shift-invert passes first: the first shift is :data:`FIRST_SHIFT` (scaled by 1 + ||A0||;
+    not 0, where plants with a root at the origin for every delay would make the shifted
+    matrix singular). Each pass returns the ``k`` eigenvalues nearest its shift and the radius
+    of the disc they fill; the next shift goes half a radius right of the rightmost eigenvalue
+    found so far, until a pass whose shift lies right of everything found adds nothing further
+    right. At the next size the search starts half a radius right of the previous rightmost
+    roots, and every previous root outside the discs covered gets a pass of its own.
+
+    Those discs hug the real axis. Where roots far from it may be rightmost and the argument
+    principle cannot be afforded to catch them (``wide``: a stiff plant, see
+    :func:`count_budget`), or after the count found more roots than the passes (:meth:`widen`),
+    Cayley passes follow (:func:`ctcr.krylov.eigenvalues_right_of`): every eigenvalue of the
+    discretisation right of a vertical line placed just left of the ``count`` + 2 rightmost
+    known, the line moved right when more than ``kc`` lie right of it and left when fewer than
+    ``count`` do.
     """
 
-    def __init__(self, count: int):
+    def __init__(self, count: int, wide: bool = False):
+        self.count = count
         self.k = max(2 * count + 10, 20)
+        self.kc = max(count + 8, 14)
         self.radius = None
+        self.wide = wide
 
     def widen(self) -> None:
-        self.k *= 2
+        self.k = min(2 * self.k, K_MAX)
+        self.kc = min(2 * self.kc, K_MAX)
+        self.wide = True
 
-    def _pass(self, op: ShiftInvert, sigma: complex):
+    @staticmethod
+    def _retry(fn, *args):
+        shift = 0.0
         for attempt in range(3):
             try:
-                return nearest_eigenvalues(op, sigma, self.k)
+                return fn(args[0], args[1] + shift, *args[2:])
             except np.linalg.LinAlgError:
                 # the shift is (to rounding) an eigenvalue of the discretisation: move it
-                sigma = sigma + 1e-6 * (1.0 + abs(sigma)) * (1 + 1j) * (attempt + 1)
+                shift = 1e-6 * (1.0 + abs(args[1])) * (attempt + 1)
         raise np.linalg.LinAlgError("every shift tried was singular")
+
+    def _line(self, ev) -> float:
+        x = np.sort(np.asarray(ev).real)[::-1]
+        if x.size == 0:
+            return 0.0
+        xc = float(x[min(self.count, x.size) - 1])
+        room = xc - (1.0 + 0.1 * abs(xc))
+        # midway below the next two eigenvalues known: the cut (cut_below) lies right of it
+        j = min(self.count + 2, x.size - 1)
+        if j < self.count or j < 1:
+            return room
+        return max(room, 0.5 * (float(x[j - 1]) + float(x[j])))
 
     def eigenvalues(self, A0, mats, taus, N: int, prev) -> np.ndarray:
         op = ShiftInvert(A0, mats, taus, N)
@@ -519,7 +563,7 @@ class _Search:
             sigma = float(np.max(prev.real)) + 0.5 * self.radius
         right = -np.inf
         for _ in range(MAX_PASSES):
-            lam, rad = self._pass(op, sigma)
+            lam, rad = self._retry(nearest_eigenvalues, op, sigma, self.k)
             if lam.size:
                 found.append(lam)
                 rad = rad if rad > 0 else float(np.max(np.abs(lam - sigma)))
@@ -536,11 +580,36 @@ class _Search:
             for z in prev[prev.imag >= 0]:
                 if any(abs(z - c) < 0.8 * rad for c, rad in discs):
                     continue
-                lam, rad = self._pass(op, z + 1e-3 * (1.0 + abs(z)))
+                z0 = z + 1e-3 * (1.0 + abs(z))
+                lam, rad = self._retry(nearest_eigenvalues, op, z0, self.k)
                 if lam.size:
                     found.append(lam)
                     discs.append((z, rad if rad > 0 else float(np.max(np.abs(lam - z)))))
+        if self.wide and found:
+            found += self._cayley(op, N, taus, np.concatenate(found))
         return _distinct(np.concatenate(found)) if found else np.zeros(0, complex)
+
+    def _cayley(self, op, N, taus, rough) -> list:
+        # the Cayley map separates well the eigenvalues within ~width of its pole: a quarter of
+        # the disc the collocation resolves (|s| <= N / tau_max), or twice the rough radius
+        width = max(1.0, 0.25 * N / float(np.max(taus)), 2.0 * (self.radius or 0.0))
+        line = self._line(rough)
+        out = []
+        for _ in range(MAX_PASSES):
+            lam, complete = self._retry(eigenvalues_right_of, op, line, width, self.kc)
+            out.append(lam)
+            right = lam[lam.real > line]
+            if complete:
+                if right.size >= self.count:
+                    break
+                line -= 0.5 * width  # too few right of the line
+            elif right.size >= self.count:
+                line = max(line, self._line(right))  # too many: move right
+                if right.size < self.count + 4:
+                    self.kc = min(2 * self.kc, K_MAX)
+            else:
+                self.kc = min(2 * self.kc, K_MAX)
+        return out
 
 
 def _distinct(ev: np.ndarray) -> np.ndarray:
