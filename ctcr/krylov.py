@@ -45,6 +45,10 @@ from .spectral import chebyshev
 
 __all__ = ["ShiftInvert", "eigenvalues_right_of", "lagrange_rows", "nearest_eigenvalues"]
 
+# Implicit restarts ARPACK may take per call (its default, 10 x the size, is minutes on a badly
+# conditioned operator); past it the converged eigenvalues are kept and the pass is incomplete.
+MAXITER = 60
+
 
 def lagrange_rows(x, t):
     """Values at each point of ``t`` of the Lagrange basis on the nodes ``x``: (len(t), len(x)).
@@ -161,7 +165,16 @@ def nearest_eigenvalues(op: ShiftInvert, sigma: complex, k: int, seed: int = 0):
     v0 = rng.standard_normal(size) + 1j * rng.standard_normal(size)
     T = op.operator(sigma)
     try:
-        mu = spla.eigs(T, k=k, which="LM", ncv=ncv, v0=v0, tol=1e-12, return_eigenvectors=False)
+        mu = spla.eigs(
+            T,
+            k=k,
+            which="LM",
+            ncv=ncv,
+            v0=v0,
+            tol=1e-12,
+            return_eigenvectors=False,
+            maxiter=MAXITER,
+        )
         complete = True
     except spla.ArpackNoConvergence as exc:
         mu = exc.eigenvalues
@@ -199,7 +212,16 @@ def eigenvalues_right_of(op: ShiftInvert, line: float, width: float, k: int, see
     rng = np.random.default_rng(seed)
     v0 = rng.standard_normal(size) + 1j * rng.standard_normal(size)
     try:
-        mu = spla.eigs(C, k=k, which="LM", ncv=ncv, v0=v0, tol=1e-10, return_eigenvectors=False)
+        mu = spla.eigs(
+            C,
+            k=k,
+            which="LM",
+            ncv=ncv,
+            v0=v0,
+            tol=1e-10,
+            return_eigenvectors=False,
+            maxiter=MAXITER,
+        )
         converged = True
     except spla.ArpackNoConvergence as exc:
         mu = exc.eigenvalues

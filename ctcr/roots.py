@@ -90,8 +90,10 @@ N_CAP = 1000
 FIRST_SHIFT = 0.0137
 # Cayley passes per discretisation size (each moves the line, or doubles k).
 MAX_PASSES = 6
-# Most eigenvalues one Arnoldi pass asks for.
+# Most eigenvalues one shift-invert pass asks for, and one Cayley pass (whose cost grows fast
+# with it: the eigenvalues it must separate crowd near |mu| = 1).
 K_MAX = 320
+K_MAX_CAYLEY = 64
 # The work (samples x n^3) the argument-principle count may take (count_budget): 2e9 is about
 # a second of n x n determinants and solves on one core.
 COUNT_WORK = 2e9
@@ -525,11 +527,12 @@ class _Search:
         self.kc = max(count + 8, 14)
         self.radius = None
         self.wide = wide
+        self.widened = False
 
     def widen(self) -> None:
         self.k = min(2 * self.k, K_MAX)
-        self.kc = min(2 * self.kc, K_MAX)
-        self.wide = True
+        self.kc = min(2 * self.kc, K_MAX_CAYLEY)
+        self.wide = self.widened = True
 
     @staticmethod
     def _retry(fn, *args):
@@ -585,7 +588,9 @@ class _Search:
                 if lam.size:
                     found.append(lam)
                     discs.append((z, rad if rad > 0 else float(np.max(np.abs(lam - z)))))
-        if self.wide and found:
+        if self.wide and found and (prev is None or self.widened):
+            # the global look once (later sizes track the roots it found) or after a miss
+            self.widened = False
             found += self._cayley(op, N, taus, np.concatenate(found))
         return _distinct(np.concatenate(found)) if found else np.zeros(0, complex)
 
@@ -602,13 +607,14 @@ class _Search:
             if complete:
                 if right.size >= self.count:
                     break
-                line -= 0.5 * width  # too few right of the line
+                # too few right of the line: just below the count + 2 rightmost found
+                line = min(line - 0.05 * (1.0 + abs(line)), self._line(lam))
             elif right.size >= self.count:
                 line = max(line, self._line(right))  # too many: move right
                 if right.size < self.count + 4:
-                    self.kc = min(2 * self.kc, K_MAX)
+                    self.kc = min(2 * self.kc, K_MAX_CAYLEY)
             else:
-                self.kc = min(2 * self.kc, K_MAX)
+                self.kc = min(2 * self.kc, K_MAX_CAYLEY)
         return out
 
 
