@@ -48,6 +48,9 @@ __all__ = ["ShiftInvert", "eigenvalues_right_of", "lagrange_rows", "nearest_eige
 # Implicit restarts ARPACK may take per call (its default, 10 x the size, is minutes on a badly
 # conditioned operator); past it the converged eigenvalues are kept and the pass is incomplete.
 MAXITER = 60
+# ARPACK's relative accuracy of the Ritz values: they are only starting points of the Newton
+# polish (which converges from far coarser ones), so 1e-8 is ample and far cheaper than rounding.
+ARPACK_TOL = 1e-8
 
 
 def lagrange_rows(x, t):
@@ -171,7 +174,7 @@ def nearest_eigenvalues(op: ShiftInvert, sigma: complex, k: int, seed: int = 0):
             which="LM",
             ncv=ncv,
             v0=v0,
-            tol=1e-12,
+            tol=ARPACK_TOL,
             return_eigenvectors=False,
             maxiter=MAXITER,
         )
@@ -218,7 +221,7 @@ def eigenvalues_right_of(op: ShiftInvert, line: float, width: float, k: int, see
             which="LM",
             ncv=ncv,
             v0=v0,
-            tol=1e-10,
+            tol=ARPACK_TOL,
             return_eigenvectors=False,
             maxiter=MAXITER,
         )

@@ -508,9 +508,10 @@ class _Search:
     not 0, where plants with a root at the origin for every delay would make the shifted
     matrix singular). Each pass returns the ``k`` eigenvalues nearest its shift and the radius
     of the disc they fill; the next shift goes half a radius right of the rightmost eigenvalue
-    found so far, until a pass whose shift lies right of everything found adds nothing further
-    right. At the next size the search starts half a radius right of the previous rightmost
-    roots, and every previous root outside the discs covered gets a pass of its own.
+    found so far, until the disc reaches a quarter radius right of everything found, or a pass
+    whose shift lies right of everything found adds nothing further right. At the next size
+    the search starts half a radius right of the previous rightmost roots, and every previous
+    root outside the discs covered gets a pass of its own.
 
     Those discs hug the real axis. Where roots far from it may be rightmost and the argument
     principle cannot be afforded to catch them (``wide``: a stiff plant, see
@@ -575,7 +576,11 @@ class _Search:
             if not found:
                 break
             r = float(max(np.max(f.real) for f in found))
-            if r <= right + 1e-9 * (1.0 + abs(r)) and sigma >= r:
+            if (r <= right + 1e-9 * (1.0 + abs(r)) and sigma >= r) or (
+                sigma + 0.5 * self.radius >= r + 0.25 * self.radius
+            ):
+                # nothing new further right, or the disc reaches a quarter radius right of
+                # everything found (what lies right of it off the axis the count catches)
                 break
             right = r
             sigma = r + 0.5 * (self.radius or 1.0)
