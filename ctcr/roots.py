@@ -90,6 +90,9 @@ N_CAP = 1000
 FIRST_SHIFT = 0.0137
 # Cayley passes per discretisation size (each moves the line, or doubles k).
 MAX_PASSES = 6
+# A stiff plant's Newton iterate is accepted when its steps level off below this (relative):
+# the rounding of delayed terms of norm ~1e8 leaves roots determined to ~1e-8 only.
+STIFF_STEP = 1e-6
 # Most eigenvalues one shift-invert pass asks for, and one Cayley pass (whose cost grows fast
 # with it: the eigenvalues it must separate crowd near |mu| = 1).
 K_MAX = 320
@@ -380,7 +383,24 @@ def rightmost_roots(
         if conv.any():
             res[conv] = relative_residuals(A0, mats, taus, s[conv])
         ok = conv & (res <= RESIDUAL_TOL)
+        if search.wide and not ok.any():
+            level = _noise_level(A0, mats, taus, s)
+            if level > STIFF_STEP:
+                notes.append(
+                    f"refused: Newton's steps level off at ~{level:.1e} relative at best, not "
+                    f"below {STIFF_STEP:.0e} (the delayed terms' norms, up to "
+                    f"{max(float(np.linalg.norm(M, 2)) for M in mats):.1e}, leave the roots "
+                    f"determined to about that in double precision)"
+                )
+                break
         _repolish(A0, mats, taus, cand, s, res, ok)
+        if search.wide and not ok.all():
+            loose = _accept_noise_limited(A0, mats, taus, s, res, ok)
+            if loose:
+                notes.append(
+                    f"N={Nc}: {loose} root(s) accurate only to ~{STIFF_STEP:.0e} relative "
+                    f"(Newton's steps level off at the rounding of the large delayed terms)"
+                )
         up, ur = upper_unique(s, res, ok)
         if up.size == 0:
             notes.append(f"N={Nc}: no candidate converged")
@@ -678,6 +698,39 @@ def _repolish(A0, mats, taus, cand, s, res, ok) -> None:
     s[bad[good]] = sb[good]
     res[bad[good]] = rb[good]
     ok[bad[good]] = True
+
+
+def _noise_level(A0, mats, taus, s) -> float:
+    """The least relative move of three more Newton steps from the iterates ``s``."""
+    s = s[np.isfinite(s)]
+    if s.size == 0:
+        return np.inf
+    s1, _ = newton_roots(A0, mats, taus, s, maxit=3)
+    return float(np.min(np.abs(s1 - s) / (1.0 + np.abs(s1))))
+
+
+def _accept_noise_limited(A0, mats, taus, s, res, ok) -> int:
+    """Stiff plants: accept iterates whose Newton steps level off below :data:`STIFF_STEP`.
+
+    With delayed terms of norm ~1e8 a root is determined by the data only to ~1e-16 x 1e8
+    relative: Newton's steps level off there and never reach :data:`STEP_TOL`. An iterate is
+    accepted (in place) when three more Newton steps move it by at most STIFF_STEP relative
+    and its relative residual passes :data:`RESIDUAL_TOL`. Returns how many were accepted.
+    """
+    bad = np.flatnonzero(~ok & np.isfinite(s))
+    if bad.size == 0:
+        return 0
+    s1, _ = newton_roots(A0, mats, taus, s[bad], maxit=3)
+    moved = np.abs(s1 - s[bad]) <= STIFF_STEP * (1.0 + np.abs(s1))
+    if not moved.any():
+        return 0
+    r1 = np.full(bad.size, np.inf)
+    r1[moved] = relative_residuals(A0, mats, taus, s1[moved])
+    good = moved & (r1 <= RESIDUAL_TOL)
+    s[bad[good]] = s1[good]
+    res[bad[good]] = r1[good]
+    ok[bad[good]] = True
+    return int(good.sum())
 
 
 def _ro(a):

@@ -65,6 +65,28 @@ def test_krylov_route_agrees_with_dense_route(seed):
         assert np.min(np.abs(kry.roots - z)) <= 1e-10 * (1 + abs(z))
 
 
+def lqr_plant(n: int) -> DelaySystem:
+    """The scaling family of tests/benchmarks/bench_ctcr_scaling.py (seed 0)."""
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((n, n)) / np.sqrt(n)
+    B = rng.standard_normal((n, 2))
+    P = sla.solve_continuous_are(A, B, np.eye(n), np.eye(2))
+    return DelaySystem.from_feedback(A, B, B.T @ P, lines=[[0], [1]], kind="actuation")
+
+
+@pytest.mark.slow
+def test_stiff_plant_refused_in_one_line():
+    # n = 64: gains ~1e8 behind the delays; in double precision the roots are determined to
+    # ~1e-6 relative at best (Newton's steps level off there), so the engine refuses with the
+    # reason in one line rather than return roots it cannot polish
+    r = rightmost_roots(lqr_plant(64), [0.25, 0.25], 6)
+    assert r.roots.size == 0 and r.status == RootsStatus.CAP
+    why = [x for x in r.notes if x.startswith("refused:")]
+    assert len(why) == 1 and "\n" not in why[0] and "level off" in why[0]
+
+
 @pytest.mark.slow
 def test_stiff_plant_answered_with_one_line_reason():
     # the scaling family's n = 32 plant (LQR gains ~1e4 on two delayed inputs): the root bound
@@ -72,14 +94,8 @@ def test_stiff_plant_answered_with_one_line_reason():
     # beyond the budget; the rightmost roots are still returned (genuine: Newton-polished,
     # residual below RESIDUAL_TOL) with one line saying why they are not certified, and the
     # rightmost is the dense route's (an independent route to the candidates)
-    import scipy.linalg as sla
-
     n = 32
-    rng = np.random.default_rng(0)  # as tests/benchmarks/bench_ctcr_scaling.py lqr_plant
-    A = rng.standard_normal((n, n)) / np.sqrt(n)
-    B = rng.standard_normal((n, 2))
-    P = sla.solve_continuous_are(A, B, np.eye(n), np.eye(2))
-    sysm = DelaySystem.from_feedback(A, B, B.T @ P, lines=[[0], [1]], kind="actuation")
+    sysm = lqr_plant(n)
     tau = [0.25, 0.25]
     r = rightmost_roots(sysm, tau, 6)
     assert r.roots.size >= 6
