@@ -160,9 +160,8 @@ def main():
         sysn = lqr_plant(n)
         t, r = best(lambda s=sysn: rightmost_roots(s, STIFF_TAU, 6), 1)
         k = max(float(np.abs(M).max()) for M in sysn.A)
-        line = (
-            f"  n = {n} (max |A_k| {k:.1e}): {t:.2f} s, {r.status}, N = {r.N}, "
-            f"rightmost {r.dominant:.6g}"
+        line = f"  n = {n} (max |A_k| {k:.1e}): {t:.2f} s, {r.status}, N = {r.N}, " + (
+            f"rightmost {r.dominant:.6g}" if r.roots.size else "no root returned"
         )
         if not a.no_peer:
             tt, cr = best(lambda s=sysn: tdcpy_roots(s, STIFF_TAU, 0.0), 1)
