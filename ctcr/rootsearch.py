@@ -22,8 +22,9 @@ __all__ = [
 ]
 
 # The automatic route takes all eigenvalues of the collocation matrix (LAPACK) up to this many
-# rows, and shift-invert Arnoldi beyond (measured in tests/benchmarks/bench_roots_scaling.py:
-# near 200 rows the two cost about the same; the dense cost grows as rows^3).
+# rows, and shift-invert Arnoldi beyond: on the random plants of
+# tests/benchmarks/bench_roots_scaling.py (whole calls, N = 24) 150 rows took 32 ms dense and
+# 36 ms by Arnoldi, 200 rows 49 ms and 38 ms; the dense cost grows as rows^3.
 DENSE_ROWS = 200
 # The dense route stays the fallback when ARPACK fails, up to this size (a few seconds).
 DENSE_FALLBACK_ROWS = 2000
