@@ -17,6 +17,7 @@ import pytest
 
 from problems.load import MAX_FILE_BYTES, MAX_INT_DIGITS, nesting_depth, parse_problem
 from tests.conftest import run_cli
+from tests.test_pdf_layout import assert_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -532,6 +533,7 @@ def _report(tmp_path_factory, name, title, hi, out=None):
     out = out or d / "out"
     code, _, err = run_cli("report", str(f), "--out", str(out), "--grid", "10", "--quick")
     assert code == 0, err
+    assert_layout(out / "report.pdf")  # as every report the tests build
     return out
 
 

@@ -19,6 +19,7 @@ import pytest
 from ctcr import Verdict, rightmost_roots, stability_map
 from problems.load import load_problem
 from tests.conftest import ROOT
+from tests.test_pdf_layout import assert_layout
 
 pytestmark = pytest.mark.slow  # a kernel, a design and a PDF: about 12 s on 2 cores
 
@@ -80,3 +81,4 @@ def test_the_notebook_runs_and_shows_the_designs_numbers(executed):
     page = (where / summary["report"]).read_text(encoding="utf-8")
     assert f"{re_sdom:.4g}" in page and f"{K[0, 1]:.4g}" in page
     assert (where / summary["report"]).with_suffix(".pdf").stat().st_size > 10_000
+    assert_layout((where / summary["report"]).with_suffix(".pdf"))
