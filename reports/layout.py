@@ -31,6 +31,7 @@ SECTION_KEYS = {
     "schedule": ("schedule",),
     "retune": ("retune",),
     "pareto": ("pareto",),
+    "margin_front": ("margin_front",),
     "tracking": ("tracking",),
     "disturbance": ("disturbance",),
     "reproduction": ("reproduction", "variants", "readings"),
@@ -67,11 +68,15 @@ def arrange(v: dict, sections: list[dict]) -> tuple[list[dict], dict | None]:
         else []
     )
     inside = {s["id"] for s in appendix}
-    main = [s for s in sections if s["id"] not in inside]
+    # the provenance (command, files, stage times) is back matter: after the appendix
+    back = [s for s in sections if s["id"] == "provenance"] if appendix else []
+    main = [s for s in sections if s["id"] not in inside and s not in back]
     for n, s in enumerate(main, 1):
         s.update(number=str(n), appendix=False)
     for n, s in enumerate(appendix, 1):
         s.update(number=f"A.{n}", appendix=True)
+    for s in back:
+        s.update(number="", appendix=False)
     if not appendix:
         return main, None
     moved = [s["heading"].lower() for s in appendix if s["id"] != "reproduction"]
@@ -80,7 +85,11 @@ def arrange(v: dict, sections: list[dict]) -> tuple[list[dict], dict | None]:
         + (", ".join(moved) + " (the analogues of the paper's figures), and " if moved else "")
         + "the paper's claims against what this workbench computes."
     )
-    return main + appendix, {"heading": APPENDIX_HEADING, "first": appendix[0]["id"], "text": text}
+    return main + appendix + back, {
+        "heading": APPENDIX_HEADING,
+        "first": appendix[0]["id"],
+        "text": text,
+    }
 
 
 def figure_order(v: dict, sections: list[dict]) -> list[Figure]:

@@ -41,12 +41,19 @@ GRID = (("alpha", [0.7, 0.85, 1.0]), ("K[0,1]", [0.05, 0.1, 0.15]))
 
 
 def abscissa_run(executor, path=MAGLEV, starts: int = 3):
-    """An abscissa design of the maglev's gain (``starts`` seeded starts)."""
+    """An abscissa design of the maglev's gain (``starts`` seeded starts), graded on the
+    continuous loop: these runs count the executor's tasks (each start's descent and the
+    final grade); the sampled loop's own re-tune, which adds a grade where it decides, is
+    tested in tests/test_sampled_loop.py."""
+    from dataclasses import replace
+
     from design.engine import design
     from design.search import Abscissa
     from problems.load import load_problem
 
-    return design(load_problem(path), Abscissa(starts=starts, seed=1), executor=executor)
+    prob = load_problem(path)
+    prob = replace(prob, design={**(prob.design or {}), "loop": "continuous"})
+    return design(prob, Abscissa(starts=starts, seed=1), executor=executor)
 
 
 def joint_run(executor, starts: int = 3):

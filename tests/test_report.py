@@ -545,7 +545,7 @@ def test_html_loads_offline_in_chromium_with_every_figure_drawn(paper, chromium)
     ids = [i for i in page["ids"] if i != "appendix"]  # the appendix's own heading
     assert ids == info["sections"] and page["ids"].count("appendix") == 1
     assert sorted(ids) == sorted(s for s, _ in render.SECTIONS)
-    assert ids[-1] == "reproduction"
+    assert ids[-2:] == ["reproduction", "provenance"]  # the provenance is back matter
     assert page["reproRows"] == len(result["reproduction"])
     # The problem title is text, not markup: the one <script> element is the package's own
     # (reports/templates/report.js; this result has no grid data block), the text is visible.
@@ -697,10 +697,11 @@ def test_every_section_in_order(paper):
     # and the sections whose figures are all analogues of the paper's), in the same order
     app = html.index('<h2 class="appendix" id="appendix">Appendix A: reproduction of the paper')
     main = [s for s in info["sections"] if html.index(f'<h2 id="{s}">') < app]
-    appendix = [s for s in info["sections"] if s not in main]
+    *appendix, back = [s for s in info["sections"] if s not in main]
     assert main == [s for s in order if s in main]
     assert appendix == [s for s in order if s in appendix] and "reproduction" in appendix
-    assert {"problem", "design", "schedule", "methods", "provenance"} <= set(main)
+    assert {"problem", "design", "schedule", "methods"} <= set(main)
+    assert back == "provenance"  # back matter, after the appendix
     # figures are numbered in the order they are printed
     nums = [int(n) for n in re.findall(r'<span class="fignum">Figure (\d+)\.</span>', html)]
     assert nums == list(range(1, len(nums) + 1))

@@ -189,7 +189,11 @@ def test_robust_optimum_beats_the_nominal_optimum_in_the_worst_case(tmp_path, mo
     point = (("inherent", (0.2, 0.1)),)
     with Executor(workers=1) as ex:
         # the nominal optimum at the operating point (Python API)
-        spec = DesignSpec(search=Abscissa(entries=((0, 0), (0, 1)), starts=1), choose="re_sdom")
+        # on the continuous loop, as the robust design is certified: the sampled loop's re-tune
+        # (tests/test_sampled_loop.py) would move the nominal optimum off the delay equation's
+        spec = DesignSpec(
+            search=Abscissa(entries=((0, 0), (0, 1)), starts=1), choose="re_sdom", loop="continuous"
+        )
         nom = design(p, executor=ex, spec=spec)
         Kn = np.array(nom.best.K)
         # the robust optimum over the +-0.05 s box from the nominal optimum (problem file)

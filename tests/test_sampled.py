@@ -172,7 +172,9 @@ def test_a_loop_given_without_its_plant_is_solved_densely():
     bare = SampledLoop(loop.Phi, loop.Gamma, [(0.5 * K2, 0), (0.5 * K2, 260)], 0.01)
     r = sampled_roots(bare)
     assert r.method == "dense" and r.certified
-    assert r.rho == pytest.approx(sampled_roots(loop).rho, rel=1e-12)
+    # two routes (dense QR of the bare loop, shift-invert Arnoldi of the full one) on a
+    # non-normal 262-state companion matrix: they agree to ~1e-11 relative, not to rounding
+    assert r.rho == pytest.approx(sampled_roots(loop).rho, rel=1e-10)
 
 
 def test_case_ii_at_q_long_buffers_and_a_rate_near_zero():

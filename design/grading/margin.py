@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ctcr.errors import InputError
+from ctcr.errors import ConsistencyError, InputError
 from ctcr.margin import DelayMargin, delay_margin
 
 __all__ = [
@@ -106,8 +106,12 @@ class MarginTerms:
         return self._memo[key]
 
     def value(self, K) -> float:
-        """The smallest exact margin over the points (s)."""
-        return min(m.value for m in self.margins(K))
+        """The smallest exact margin over the points (s); 0 for a gain whose exact map cannot
+        be traced (a trial step there claims no margin: it is not taken for one)."""
+        try:
+            return min(m.value for m in self.margins(K))
+        except ConsistencyError:
+            return 0.0
 
     def shortfall(self, K) -> float:
         """Relative shortfall of the floor, max(0, 1 - r / floor - FEASIBLE_TOL) (0 without a
@@ -123,7 +127,11 @@ class MarginTerms:
         """(r_c, g_c) of every crossing point kept, at every point; a capped or unstable
         point gives its value with a zero gradient (the margin does not move locally)."""
         out = []
-        for m in self.margins(K):
+        try:
+            ms = self.margins(K)
+        except ConsistencyError:  # no exact map of this gain: no margin, no direction
+            return [(0.0, np.zeros(len(self.entries)))]
+        for m in ms:
             ps = [p for p in m.pieces if p.gradient is not None and np.all(np.isfinite(p.gradient))]
             if not ps:
                 out.append((m.value, np.zeros(len(self.entries))))
