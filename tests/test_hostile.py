@@ -104,8 +104,10 @@ def test_damaged_store_entries_are_set_aside_and_recomputed(tmp_path):
     )
     assert code in (0, 1), err
     first = json.loads(out.read_text())
-    entries = sorted(store.glob("*.json"))
-    assert entries
+    # the design's own grade (the store also holds the baseline's: the given gain at the
+    # inherent delays, graded for the recommendation)
+    entries = [store / f"{first['best']['key']}.json"]
+    assert entries[0].exists()
     for damage in (b"\x00\xff not json", json.dumps({"K": [[1.0]]}).encode()):
         entries[0].write_bytes(damage)
         code, _, err = run_cli(
