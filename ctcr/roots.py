@@ -1,16 +1,13 @@
 """Rightmost characteristic roots of a delay system at one delay point, certified.
 
-(About 750 lines, above the project's usual 400: the engine, its Arnoldi search, its re-polish of
-tied clusters and the cross-check against CTCR share the result type and the certification rule.)
+(About 450 lines, above the project's usual 400: the engine, its re-polish of tied clusters and
+the cross-check against CTCR share the result type and the certification rule.)
 
 For x'(t) = A0 x(t) + sum_k A_k x(t - tau_k) the characteristic roots are the zeros of
 f(s) = det Delta(s), Delta(s) = s I - A0 - sum_k A_k exp(-s tau_k). They are found in three steps:
 
 1. Approximation: the eigenvalues of the Chebyshev collocation of the infinitesimal generator
-   (:mod:`ctcr.spectral`; Breda, Maset & Vermiglio 2005), for a growing discretisation size N:
-   all of them (LAPACK) for a small matrix, else only those near a few shifts and right of a
-   line, by shift-invert and Cayley Arnoldi on the structured operator (:mod:`ctcr.krylov`:
-   one n x n solve per application). N follows |s| tau_max of the roots found.
+   (:mod:`ctcr.spectral`; Breda, Maset & Vermiglio 2005), for a growing discretisation size N.
 2. Polishing: every candidate is refined by Newton's method on f, whose step is
    ``s -= 1 / trace(Delta(s)^-1 Delta'(s))`` (Jacobi's formula: f'/f = trace(Delta^-1 Delta')).
    Candidates that do not converge, that end with a large residual, or that duplicate another
@@ -40,7 +37,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from .argument import balanced_norms, count_right_of, count_samples, multiplicities
+from .argument import count_right_of, multiplicities
 from .balance import axis_test, describe_root
 from .collocation import (
     AXIS_TOL,
@@ -58,7 +55,7 @@ from .collocation import (
 from .display import plot_roots, roots_html
 from .errors import ConsistencyError, InputError
 from .protocol import Verdict
-from .rootsearch import RootSearch, collocation_eigenvalues
+from .spectral import generator_matrix
 from .stability_map import stability_map
 from .system import DelaySystem, check_delays
 
@@ -68,25 +65,12 @@ __all__ = [
     "RootsResult",
     "RootsStatus",
     "check_against_ctcr",
-    "count_budget",
     "roots_verdict",
     "count_right_of",
     "newton_roots",
     "relative_residuals",
     "rightmost_roots",
 ]
-
-
-METHODS = ("auto", "dense", "krylov")
-# The cap on N: the discretisation follows |s| tau_max of the roots found (Notes of
-# rightmost_roots), not the state count; the Arnoldi route's cost grows as N^2 n per solve.
-N_CAP = 1000
-# The work (samples x n^3) the argument-principle count may take (count_budget): 2e9 is about
-# a second of n x n determinants and solves on one core.
-COUNT_WORK = 2e9
-# A stiff plant's Newton iterate is accepted when its steps level off below this (relative):
-# the rounding of delayed terms of norm ~1e8 leaves roots determined to ~1e-8 only.
-STIFF_STEP = 1e-6
 
 
 class RootsStatus(StrEnum):
@@ -276,7 +260,6 @@ def rightmost_roots(
     N: int | None = None,
     N_max: int | None = None,
     certify: bool = True,
-    method: str = "auto",
 ) -> RootsResult:
     """The ``count`` rightmost characteristic roots at the delay point ``tau``.
 
@@ -293,15 +276,9 @@ def rightmost_roots(
         Use this discretisation size only (no growth); the roots are still polished and, with
         ``certify``, counted.
     N_max : int, optional
-        Cap on N; default :data:`N_CAP` (``max(40, 1600 // n)`` with ``method="dense"``).
+        Cap on N; default so that the collocation matrix has at most ~1600 rows.
     certify : bool
         Count the roots right of the cut by the argument principle (see :func:`count_right_of`).
-    method : {"auto", "dense", "krylov"}
-        How the eigenvalues of the collocation matrix are found: all of them (``"dense"``), or
-        only those near a few shifts by shift-invert Arnoldi on the structured operator
-        (``"krylov"``, :mod:`ctcr.krylov`); ``"auto"`` takes the dense route while the matrix
-        has at most :data:`ctcr.rootsearch.DENSE_ROWS` rows. Both routes feed the same Newton
-        polish and the same argument-principle count.
 
     Returns
     -------
@@ -309,8 +286,7 @@ def rightmost_roots(
 
     Notes
     -----
-    N starts at 16 and grows by a factor 1.5 (or to 1.25 |s| tau_max + 8 for the largest
-    selected root s, whichever is more) until the polished rightmost roots are the same
+    N starts at 16 and grows by a factor 1.5 until the polished rightmost roots are the same
     for two consecutive sizes and the argument-principle count agrees; Chebyshev collocation
     converges spectrally for roots with |s| tau_max small against N (Breda, Maset & Vermiglio
     2005, section 4), and the count closes the remaining gap: a root the discretisation has not
@@ -358,10 +334,8 @@ def rightmost_roots(
             taus,
         )
     tmax = float(taus.max())
-    if method not in METHODS:
-        raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
     if N_max is None:
-        N_max = max(40, 1600 // n) if method == "dense" else N_CAP
+        N_max = max(40, 1600 // n)
     fixed = N is not None
     if fixed and (isinstance(N, bool) or int(N) != N or N < 2):
         raise InputError("N", N, "must be an integer >= 2")
@@ -369,34 +343,16 @@ def rightmost_roots(
     prev = None
     status, counted, cut = RootsStatus.CAP, None, -np.inf
     best = None
-    # a stiff plant (the count right of the axis beyond its budget): Cayley passes as well
-    search = RootSearch(count, wide=count_samples(A0, mats, taus, 0.0) > count_budget(n))
     while True:
-        ev = collocation_eigenvalues(A0, mats, taus, Nc, method, search, prev, notes)
+        G = generator_matrix(A0, mats, taus, Nc)
+        ev = np.linalg.eigvals(G)
         cand = collocation_candidates(ev, Nc, tmax, count)
         s, conv = newton_roots(A0, mats, taus, cand)
         res = np.full(s.size, np.inf)
         if conv.any():
             res[conv] = relative_residuals(A0, mats, taus, s[conv])
         ok = conv & (res <= RESIDUAL_TOL)
-        if search.wide and not ok.any():
-            level = _noise_level(A0, mats, taus, s)
-            if level > STIFF_STEP:
-                notes.append(
-                    f"refused: Newton's steps level off at ~{level:.1e} relative at best, not "
-                    f"below {STIFF_STEP:.0e} (the delayed terms' norms, up to "
-                    f"{max(float(np.linalg.norm(M, 2)) for M in mats):.1e}, leave the roots "
-                    f"determined to about that in double precision)"
-                )
-                break
         _repolish(A0, mats, taus, cand, s, res, ok)
-        if search.wide and not ok.all():
-            loose = _accept_noise_limited(A0, mats, taus, s, res, ok)
-            if loose:
-                notes.append(
-                    f"N={Nc}: {loose} root(s) accurate only to ~{STIFF_STEP:.0e} relative "
-                    f"(Newton's steps level off at the rounding of the large delayed terms)"
-                )
         up, ur = upper_unique(s, res, ok)
         if up.size == 0:
             notes.append(f"N={Nc}: no candidate converged")
@@ -411,10 +367,9 @@ def rightmost_roots(
                     status = RootsStatus.CONVERGED
                     break
                 full, _ = expand_pairs(sel, sel_r)
-                budget = count_budget(n)
-                counted = count_right_of(A0, mats, taus, cut, max_samples=budget, hints=up)
+                counted = count_right_of(A0, mats, taus, cut, hints=up)
                 if counted is None:
-                    notes.append(f"N={Nc}: {_why_no_count(A0, mats, taus, cut, budget)}")
+                    notes.append(f"N={Nc}: argument-principle count right of {cut:.6g} not made")
                     status = RootsStatus.CONVERGED
                     break
                 if counted == full.size:
@@ -441,17 +396,10 @@ def rightmost_roots(
                     f"N={Nc}: {counted} roots right of {cut:.6g} by the argument "
                     f"principle, {full.size} found"
                 )
-                search.widen()
             prev = sel
         if fixed:
             break
         Nn = int(np.ceil(1.5 * Nc))
-        if best is not None:
-            # resolve the selected roots: Chebyshev collocation of exp(s theta) on an interval
-            # of length tau_max needs N >~ |s| tau_max / 2 (ctcr.cost.collocation_size); the
-            # candidates are taken inside |s| <= N / tau_max, so N >= 1.25 |s| tau_max keeps
-            # every selected root inside with room
-            Nn = max(Nn, int(np.ceil(1.25 * float(np.abs(best[0]).max()) * tmax)) + 8)
         if Nc >= N_max:
             notes.append(
                 f"N reached its cap {N_max} before the rightmost roots were certified; "
@@ -486,37 +434,6 @@ def rightmost_roots(
     return _with_axis(res, A0, mats, taus)
 
 
-def count_budget(n: int) -> int:
-    """Samples the argument-principle count may take on the line for n states.
-
-    Each sample is an n x n determinant and solve (~n^3 operations), so the budget is
-    :data:`COUNT_WORK` / n^3 samples, at least 2,000 and at most 400,000 (the default of
-    :func:`count_right_of`): about a second of counting whatever n. A stiff plant (large gains:
-    the root bound, hence the frequency range to sample, grows with the norms of the delayed
-    terms) is then answered with its polished roots and the reason the count was not made.
-    """
-    return int(min(400_000, max(2_000, COUNT_WORK / float(n) ** 3)))
-
-
-def _why_no_count(A0, mats, taus, cut: float, budget: int) -> str:
-    """One line: why the argument-principle count right of ``cut`` was not made."""
-    need = count_samples(A0, mats, taus, cut)
-    if not np.isfinite(need) or need > budget:
-        a0, ak = balanced_norms(A0, mats)
-        with np.errstate(over="ignore"):
-            bound = a0 + float(np.sum(ak * np.exp(-cut * np.asarray(taus, float))))
-        return (
-            f"argument-principle count right of {cut:.6g} not made: the root bound "
-            f"|s| <= {bound:.3g} (the norms of the delayed terms) needs ~{need:.3g} samples "
-            f"on the line (budget {budget} at n = {A0.shape[0]}); the roots are polished "
-            f"roots, but roots may be missing to their right"
-        )
-    return (
-        f"argument-principle count right of {cut:.6g} not made "
-        f"(a root on or within rounding of the line)"
-    )
-
-
 def _with_axis(result: RootsResult, A0, mats, taus) -> RootsResult:
     """``result`` with its roots' sides of the axis (:func:`ctcr.balance.axis_test`)."""
     test = axis_test(A0, mats, taus, result.roots)
@@ -544,39 +461,6 @@ def _repolish(A0, mats, taus, cand, s, res, ok) -> None:
     s[bad[good]] = sb[good]
     res[bad[good]] = rb[good]
     ok[bad[good]] = True
-
-
-def _noise_level(A0, mats, taus, s) -> float:
-    """The least relative move of three more Newton steps from the iterates ``s``."""
-    s = s[np.isfinite(s)]
-    if s.size == 0:
-        return np.inf
-    s1, _ = newton_roots(A0, mats, taus, s, maxit=3)
-    return float(np.min(np.abs(s1 - s) / (1.0 + np.abs(s1))))
-
-
-def _accept_noise_limited(A0, mats, taus, s, res, ok) -> int:
-    """Stiff plants: accept iterates whose Newton steps level off below :data:`STIFF_STEP`.
-
-    With delayed terms of norm ~1e8 a root is determined by the data only to ~1e-16 x 1e8
-    relative: Newton's steps level off there and never reach :data:`STEP_TOL`. An iterate is
-    accepted (in place) when three more Newton steps move it by at most STIFF_STEP relative
-    and its relative residual passes :data:`RESIDUAL_TOL`. Returns how many were accepted.
-    """
-    bad = np.flatnonzero(~ok & np.isfinite(s))
-    if bad.size == 0:
-        return 0
-    s1, _ = newton_roots(A0, mats, taus, s[bad], maxit=3)
-    moved = np.abs(s1 - s[bad]) <= STIFF_STEP * (1.0 + np.abs(s1))
-    if not moved.any():
-        return 0
-    r1 = np.full(bad.size, np.inf)
-    r1[moved] = relative_residuals(A0, mats, taus, s1[moved])
-    good = moved & (r1 <= RESIDUAL_TOL)
-    s[bad[good]] = s1[good]
-    res[bad[good]] = r1[good]
-    ok[bad[good]] = True
-    return int(good.sum())
 
 
 def _ro(a):
